@@ -13,5 +13,6 @@
 //! Conventions everywhere: actuator vectors are ordered (left, right), joint vectors
 //! (pitch, roll), all angles in radians.
 
+pub mod kinematics;
 pub mod mapping;
-
+pub mod plant;

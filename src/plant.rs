@@ -1,0 +1,378 @@
+//! The simulated plant: MuJoCo running `assets/ankle_fourbar.xml` at 1 kHz.
+//!
+//! The plant reports two things apart: what a real robot measures (motor angles and
+//! velocities, from the encoder sensors) and the ground truth for evaluation (the passive
+//! pitch and roll joints, and how far the closed loops have opened). Controllers get only the
+//! first.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use mujoco_rs::prelude::*;
+use nalgebra::Vector2;
+
+use crate::kinematics::names;
+
+/// The bundled model, relative to the package root.
+pub const DEFAULT_MODEL: &str = "assets/ankle_fourbar.xml";
+
+/// Errors in loading or driving the plant.
+#[derive(Debug, thiserror::Error)]
+pub enum PlantError {
+    /// The model file does not exist or cannot be read.
+    #[error("cannot read the model file {path}: {source}")]
+    Io {
+        /// The path given.
+        path: PathBuf,
+        /// What the operating system said.
+        source: std::io::Error,
+    },
+    /// MuJoCo refused the file (not MJCF, or invalid MJCF).
+    #[error("MuJoCo cannot load {path} as an MJCF model: {message}")]
+    Load {
+        /// The path given ("<string>" for an in-memory model).
+        path: PathBuf,
+        /// MuJoCo's own message.
+        message: String,
+    },
+    /// The model lacks an object the ankle needs.
+    #[error(
+        "the model {path} has no {kind} named '{name}' (see assets/ankle_fourbar.xml for the expected names)"
+    )]
+    Missing {
+        /// The model's path.
+        path: PathBuf,
+        /// "joint", "actuator", "sensor", "equality".
+        kind: &'static str,
+        /// The name looked for.
+        name: String,
+    },
+    /// An object has the right name but the wrong kind.
+    #[error("in the model {path}, '{name}' {problem}")]
+    Malformed {
+        /// The model's path.
+        path: PathBuf,
+        /// The object's name.
+        name: String,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// The simulation produced NaN or infinite values (MuJoCo's warnings, or a diverged step).
+    #[error("the simulation diverged at t = {time:.3} s (non-finite state)")]
+    Diverged {
+        /// Simulated time in seconds.
+        time: f64,
+    },
+}
+
+/// Actuator angles and velocities: what the robot's motor encoders measure.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActuatorState {
+    /// psi = (motor_left, motor_right), rad.
+    pub psi: Vector2<f64>,
+    /// psi_dot, rad/s.
+    pub psi_dot: Vector2<f64>,
+}
+
+/// The passive joints' true state (evaluation only).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointState {
+    /// q = (ankle_pitch, ankle_roll), rad.
+    pub q: Vector2<f64>,
+    /// q_dot, rad/s.
+    pub q_dot: Vector2<f64>,
+}
+
+/// Indices of everything the plant reads and writes, found by name once.
+#[derive(Debug, Clone)]
+struct Indices {
+    motor_pos: [usize; 2],
+    motor_vel: [usize; 2],
+    joint_pos: [usize; 2],
+    joint_vel: [usize; 2],
+    actuators: [usize; 2],
+    motor_qpos: [usize; 2],
+    joint_qpos: [usize; 2],
+    loops: [usize; 2],
+}
+
+/// Equality constraints that close the two loops.
+pub const LOOPS: [&str; 2] = ["loop_left", "loop_right"];
+
+/// The MuJoCo plant.
+pub struct Plant {
+    model: Arc<MjModel>,
+    data: MjData<Arc<MjModel>>,
+    idx: Indices,
+    torque_limit: [[f64; 2]; 2],
+    path: PathBuf,
+}
+
+impl std::fmt::Debug for Plant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Plant")
+            .field("path", &self.path)
+            .field("time", &self.time())
+            .finish()
+    }
+}
+
+impl Plant {
+    /// Loads a model file and checks that it has every joint, actuator, sensor and equality
+    /// the ankle needs.
+    ///
+    /// # Errors
+    /// [`PlantError::Io`] for a missing file, [`PlantError::Load`] for a file MuJoCo refuses,
+    /// [`PlantError::Missing`] / [`PlantError::Malformed`] for a model without the expected
+    /// objects.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self, PlantError> {
+        let path = path.as_ref().to_path_buf();
+        // Check readability first: MuJoCo's message for a missing file is less clear.
+        std::fs::metadata(&path).map_err(|source| PlantError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        let model = MjModel::from_xml(&path).map_err(|e| PlantError::Load {
+            path: path.clone(),
+            message: e.to_string(),
+        })?;
+        Self::from_model(Arc::new(model), path)
+    }
+
+    /// Builds a plant from MJCF text (tests, embedded models).
+    ///
+    /// # Errors
+    /// As for [`Plant::load`].
+    pub fn from_xml_str(xml: &str) -> Result<Self, PlantError> {
+        let path = PathBuf::from("<string>");
+        let model = MjModel::from_xml_string(xml).map_err(|e| PlantError::Load {
+            path: path.clone(),
+            message: e.to_string(),
+        })?;
+        Self::from_model(Arc::new(model), path)
+    }
+
+    fn from_model(model: Arc<MjModel>, path: PathBuf) -> Result<Self, PlantError> {
+        let idx = Indices::find(&model, &path)?;
+        let ctrl = model.actuator_ctrlrange();
+        let torque_limit = [ctrl[idx.actuators[0]], ctrl[idx.actuators[1]]];
+        let mut data = MjData::new(Arc::clone(&model));
+        data.forward();
+        Ok(Self {
+            model,
+            data,
+            idx,
+            torque_limit,
+            path,
+        })
+    }
+
+    /// The compiled model.
+    pub fn model(&self) -> &MjModel {
+        self.data.model()
+    }
+
+    /// A shared handle to the compiled model.
+    pub fn model_arc(&self) -> Arc<MjModel> {
+        Arc::clone(&self.model)
+    }
+
+    /// Where the model was loaded from.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The simulation timestep (s), 0.001 for the bundled model.
+    pub fn timestep(&self) -> f64 {
+        self.model().opt().timestep
+    }
+
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.data.time()
+    }
+
+    /// Back to qpos0 at rest, t = 0.
+    pub fn reset(&mut self) {
+        self.data.reset();
+        self.data.forward();
+    }
+
+    /// Motor torque limits (N m): rows (left, right), columns (lower, upper).
+    pub fn torque_limit(&self) -> [[f64; 2]; 2] {
+        self.torque_limit
+    }
+
+    /// What the robot measures: motor angles and velocities from the encoder sensors.
+    pub fn measure(&self) -> ActuatorState {
+        let s = self.data.sensordata();
+        ActuatorState {
+            psi: Vector2::new(s[self.idx.motor_pos[0]], s[self.idx.motor_pos[1]]),
+            psi_dot: Vector2::new(s[self.idx.motor_vel[0]], s[self.idx.motor_vel[1]]),
+        }
+    }
+
+    /// The true pitch and roll (evaluation only: never give this to a controller).
+    pub fn joint_truth(&self) -> JointState {
+        let s = self.data.sensordata();
+        JointState {
+            q: Vector2::new(s[self.idx.joint_pos[0]], s[self.idx.joint_pos[1]]),
+            q_dot: Vector2::new(s[self.idx.joint_vel[0]], s[self.idx.joint_vel[1]]),
+        }
+    }
+
+    /// Sets the motor torques for the next step, saturated at the model's limits; returns the
+    /// torques actually applied. A NaN torque is applied as zero.
+    pub fn set_torque(&mut self, tau: Vector2<f64>) -> Vector2<f64> {
+        let mut applied = Vector2::zeros();
+        for i in 0..2 {
+            let [lo, hi] = self.torque_limit[i];
+            let t = if tau[i].is_nan() { 0.0 } else { tau[i] };
+            applied[i] = t.clamp(lo, hi);
+        }
+        let ctrl = self.data.ctrl_mut();
+        ctrl[self.idx.actuators[0]] = applied[0];
+        ctrl[self.idx.actuators[1]] = applied[1];
+        applied
+    }
+
+    /// Advances the simulation by one timestep.
+    ///
+    /// # Errors
+    /// [`PlantError::Diverged`] if the state becomes non-finite.
+    pub fn step(&mut self) -> Result<(), PlantError> {
+        self.data.step();
+        let m = self.measure();
+        if !(m.psi.iter().chain(m.psi_dot.iter()).all(|v| v.is_finite())) {
+            return Err(PlantError::Diverged { time: self.time() });
+        }
+        Ok(())
+    }
+
+    /// The loop-closure error: the largest gap (m) between a rod end and its foot ball point,
+    /// from the equality rows of the constraint solver (`efc_pos`) at the last step.
+    pub fn loop_closure_error(&self) -> f64 {
+        let types = self.data.efc_type();
+        let ids = self.data.efc_id();
+        let pos = self.data.efc_pos();
+        let mut gap2 = [0.0_f64; 2];
+        for r in 0..types.len() {
+            if types[r] == MjtConstraint::mjCNSTR_EQUALITY {
+                for (k, &eq) in self.idx.loops.iter().enumerate() {
+                    if ids[r] as usize == eq {
+                        gap2[k] += pos[r] * pos[r];
+                    }
+                }
+            }
+        }
+        gap2[0].max(gap2[1]).sqrt()
+    }
+
+    /// Puts the motors and the foot at a loop-consistent pose (joint angles q, motor angles
+    /// psi from the exact inverse map) at rest, and recomputes positions. The rods' ball
+    /// joints are left at qpos0: the caller then steps to let the solver settle them.
+    pub fn set_pose(&mut self, psi: Vector2<f64>, q: Vector2<f64>) {
+        let qpos = self.data.qpos_mut();
+        for i in 0..2 {
+            qpos[self.idx.motor_qpos[i]] = psi[i];
+            qpos[self.idx.joint_qpos[i]] = q[i];
+        }
+        self.data.qvel_mut().fill(0.0);
+        self.data.forward();
+    }
+}
+
+impl Indices {
+    fn find(model: &MjModel, path: &Path) -> Result<Self, PlantError> {
+        let missing = |kind: &'static str, name: &str| PlantError::Missing {
+            path: path.to_path_buf(),
+            kind,
+            name: name.to_string(),
+        };
+        let malformed = |name: &str, problem: String| PlantError::Malformed {
+            path: path.to_path_buf(),
+            name: name.to_string(),
+            problem,
+        };
+        let joint = |name: &str| -> Result<usize, PlantError> {
+            let id = model
+                .name_to_id(MjtObjBase::mjOBJ_JOINT, name)
+                .ok_or_else(|| missing("joint", name))?;
+            if model.jnt_type()[id] != MjtJoint::mjJNT_HINGE {
+                return Err(malformed(name, "is not a hinge joint".into()));
+            }
+            Ok(id)
+        };
+        let sensor =
+            |name: String, joint_id: usize, kind: MjtSensor| -> Result<usize, PlantError> {
+                let id = model
+                    .name_to_id(MjtObjBase::mjOBJ_SENSOR, &name)
+                    .ok_or_else(|| missing("sensor", &name))?;
+                if model.sensor_type()[id] != kind || model.sensor_objid()[id] as usize != joint_id
+                {
+                    return Err(malformed(
+                        &name,
+                        format!("is not a {kind:?} sensor on the expected joint"),
+                    ));
+                }
+                Ok(model.sensor_adr()[id] as usize)
+            };
+        let mut idx = Self {
+            motor_pos: [0; 2],
+            motor_vel: [0; 2],
+            joint_pos: [0; 2],
+            joint_vel: [0; 2],
+            actuators: [0; 2],
+            motor_qpos: [0; 2],
+            joint_qpos: [0; 2],
+            loops: [0; 2],
+        };
+        for i in 0..2 {
+            let m = joint(names::MOTORS[i])?;
+            let j = joint(names::JOINTS[i])?;
+            idx.motor_qpos[i] = model.jnt_qposadr()[m] as usize;
+            idx.joint_qpos[i] = model.jnt_qposadr()[j] as usize;
+            idx.motor_pos[i] = sensor(
+                format!("{}_pos", names::MOTORS[i]),
+                m,
+                MjtSensor::mjSENS_JOINTPOS,
+            )?;
+            idx.motor_vel[i] = sensor(
+                format!("{}_vel", names::MOTORS[i]),
+                m,
+                MjtSensor::mjSENS_JOINTVEL,
+            )?;
+            idx.joint_pos[i] = sensor(
+                format!("{}_pos", names::JOINTS[i]),
+                j,
+                MjtSensor::mjSENS_JOINTPOS,
+            )?;
+            idx.joint_vel[i] = sensor(
+                format!("{}_vel", names::JOINTS[i]),
+                j,
+                MjtSensor::mjSENS_JOINTVEL,
+            )?;
+            let a = model
+                .name_to_id(MjtObjBase::mjOBJ_ACTUATOR, names::MOTORS[i])
+                .ok_or_else(|| missing("actuator", names::MOTORS[i]))?;
+            if model.actuator_trnid()[a][0] as usize != m {
+                return Err(malformed(
+                    names::MOTORS[i],
+                    format!(
+                        "is an actuator that does not drive joint '{}'",
+                        names::MOTORS[i]
+                    ),
+                ));
+            }
+            idx.actuators[i] = a;
+            let e = model
+                .name_to_id(MjtObjBase::mjOBJ_EQUALITY, LOOPS[i])
+                .ok_or_else(|| missing("equality", LOOPS[i]))?;
+            if model.eq_type()[e] != MjtEq::mjEQ_CONNECT {
+                return Err(malformed(LOOPS[i], "is not an equality <connect>".into()));
+            }
+            idx.loops[i] = e;
+        }
+        Ok(idx)
+    }
+}
