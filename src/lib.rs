@@ -13,6 +13,7 @@
 //! Conventions everywhere: actuator vectors are ordered (left, right), joint vectors
 //! (pitch, roll), all angles in radians.
 
+pub mod inspect;
 pub mod kinematics;
 pub mod mapping;
 pub mod plant;

@@ -20,7 +20,7 @@ pub const DEFAULT_MODEL: &str = "assets/ankle_fourbar.xml";
 #[derive(Debug, thiserror::Error)]
 pub enum PlantError {
     /// The model file does not exist or cannot be read.
-    #[error("cannot read the model file {path}: {source}")]
+    #[error("cannot read the model file {path}")]
     Io {
         /// The path given.
         path: PathBuf,
