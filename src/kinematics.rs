@@ -398,7 +398,7 @@ impl Leg {
         let cc = (d.norm_squared() + rho * rho - self.rod_length * self.rod_length) / (2.0 * rho);
         let r = a.hypot(b);
         let ratio = cc / r;
-        if !(ratio.abs() <= 1.0) {
+        if ratio.is_nan() || ratio.abs() > 1.0 {
             return None;
         }
         Some((b.atan2(a), ratio.acos()))

@@ -13,6 +13,10 @@
 //! Conventions everywhere: actuator vectors are ordered (left, right), joint vectors
 //! (pitch, roll), all angles in radians.
 
+// Loops over the two legs or the two joints index several parallel arrays at once; an index
+// reads closer to the equations than zipped iterators.
+#![allow(clippy::needless_range_loop)]
+
 pub mod inspect;
 pub mod kinematics;
 pub mod mapping;
