@@ -17,7 +17,10 @@
 // reads closer to the equations than zipped iterators.
 #![allow(clippy::needless_range_loop)]
 
+pub mod dataset;
 pub mod inspect;
 pub mod kinematics;
 pub mod mapping;
+pub mod output;
 pub mod plant;
+pub mod reference;

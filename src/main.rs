@@ -5,8 +5,45 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
 
+use ankle_mppi::dataset::{self, DEFAULT_DATASET, DatasetReport, DatasetSettings};
 use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
+
+fn bar(total: u64, what: &str) -> ProgressBar {
+    let bar = ProgressBar::new(total);
+    bar.set_style(
+        ProgressStyle::with_template(&format!(
+            "{what:>10} [{{bar:40}}] {{pos}}/{{len}} {{elapsed}} (eta {{eta}})"
+        ))
+        .expect("a valid template")
+        .progress_chars("=> "),
+    );
+    bar
+}
+
+fn make_dataset(
+    plant: &mut Plant,
+    settings: &DatasetSettings,
+    out: &std::path::Path,
+) -> anyhow::Result<DatasetReport> {
+    let progress = bar(0, "dataset");
+    let (rows, report) = dataset::sweep(plant, settings, &mut |done, total| {
+        progress.set_length(total as u64);
+        progress.set_position(done as u64);
+    })?;
+    progress.finish_and_clear();
+    dataset::write_csv(out, &rows)?;
+    eprintln!(
+        "wrote {} ({} reachable pairs of {} swept, {:.1} s); largest disagreement with the exact map {:.2e} rad",
+        out.display(),
+        report.rows,
+        report.box_pairs,
+        report.seconds,
+        report.max_disagreement_rad
+    );
+    Ok(report)
+}
 
 /// Real-time MPPI control of a humanoid parallel ankle, simulated in MuJoCo.
 #[derive(Debug, Parser)]
@@ -27,6 +64,19 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Sweep both actuators over their range in the simulator and record the joint angles
+    /// (the network's training data).
+    Dataset {
+        /// The MJCF model.
+        #[arg(long, default_value = DEFAULT_MODEL)]
+        model: PathBuf,
+        /// Where to write the CSV.
+        #[arg(long, default_value = DEFAULT_DATASET)]
+        out: PathBuf,
+        /// Grid points per actuator axis.
+        #[arg(long, default_value_t = DatasetSettings::default().grid)]
+        grid: usize,
+    },
     /// Regenerate everything in results/.
     Reproduce {
         /// The MJCF model.
@@ -46,6 +96,15 @@ fn run() -> anyhow::Result<()> {
             } else {
                 print_out(&facts.to_string())?;
             }
+        }
+        Command::Dataset { model, out, grid } => {
+            let mut plant = Plant::load(&model)?;
+            let settings = DatasetSettings {
+                grid,
+                ..DatasetSettings::default()
+            };
+            let report = make_dataset(&mut plant, &settings, &out)?;
+            print_out(&serde_json::to_string_pretty(&report)?)?;
         }
         Command::Reproduce { model } => {
             let plant = Plant::load(&model)?;

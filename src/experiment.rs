@@ -1,0 +1,228 @@
+//! Runs a scenario: every named controller on the same plant and reference, then the traces,
+//! the timing log and the metrics as files.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use serde::Serialize;
+
+use crate::controller::Controller;
+use crate::episode::{Pacing, Trace, run_episode};
+use crate::kinematics::{AnkleGeometry, ExactMapping};
+use crate::mapping::Mapping;
+use crate::metrics::{RunMetrics, evaluate};
+use crate::mppi::Mppi;
+use crate::network::MappingNetwork;
+use crate::output::{write_atomic_with, write_json_atomic};
+use crate::pd::PdController;
+use crate::plant::Plant;
+use crate::reference::Reference;
+use crate::scenario::{ControllerKind, MappingKind, Scenario};
+
+/// Where the trained network lives by default.
+pub const DEFAULT_WEIGHTS: &str = "assets/mapping_nn.json";
+
+/// One scenario's runs, one per controller.
+#[derive(Debug, Clone)]
+pub struct ScenarioRun {
+    /// The scenario.
+    pub scenario: Scenario,
+    /// Its reference.
+    pub reference: Reference,
+    /// One trace per controller, in the scenario's order.
+    pub traces: Vec<Trace>,
+    /// The metrics of each trace.
+    pub metrics: Vec<RunMetrics>,
+}
+
+/// The metrics file of a scenario.
+#[derive(Debug, Serialize)]
+struct MetricsFile<'a> {
+    scenario: &'a str,
+    description: &'a str,
+    mapping: MappingKind,
+    seed: u64,
+    controllers: Vec<(&'a str, &'a RunMetrics)>,
+}
+
+/// Loads the mapping a scenario asks for.
+///
+/// # Errors
+/// A clear error for a missing or corrupt weights file.
+pub fn load_mapping(
+    kind: MappingKind,
+    weights: Option<&Path>,
+    geometry: &AnkleGeometry,
+) -> anyhow::Result<Arc<dyn Mapping>> {
+    Ok(match kind {
+        MappingKind::Exact => Arc::new(ExactMapping::new(geometry.clone())),
+        MappingKind::Network => {
+            let path = weights.unwrap_or(Path::new(DEFAULT_WEIGHTS));
+            Arc::new(MappingNetwork::load(path)?)
+        }
+    })
+}
+
+/// Builds a controller of a scenario, seeded by the scenario.
+///
+/// # Errors
+/// The controller's own validation error.
+pub fn build_controller(
+    kind: ControllerKind,
+    scenario: &Scenario,
+    mapping: Arc<dyn Mapping>,
+) -> anyhow::Result<Box<dyn Controller>> {
+    Ok(match kind {
+        ControllerKind::Mppi => {
+            let mut settings = scenario.mppi.clone();
+            settings.seed = scenario.seed;
+            Box::new(Mppi::new(settings, mapping)?)
+        }
+        ControllerKind::Pd => Box::new(PdController::new(scenario.pd.clone(), mapping)?),
+    })
+}
+
+/// Runs every controller of the scenario on the plant.
+///
+/// # Errors
+/// Unreachable references, missing weights, a diverging simulation.
+pub fn run_scenario(
+    plant: &mut Plant,
+    scenario: Scenario,
+    reference: Reference,
+    scenario_path: &Path,
+    pacing: Pacing,
+) -> anyhow::Result<ScenarioRun> {
+    let geometry = AnkleGeometry::from_model(plant.model())?;
+    scenario.check_reachable(&reference, &geometry, scenario_path)?;
+    let mapping = load_mapping(scenario.mapping, scenario.weights.as_deref(), &geometry)?;
+    let mut traces = Vec::new();
+    let mut metrics = Vec::new();
+    for &kind in &scenario.controllers {
+        let mut controller = build_controller(kind, &scenario, Arc::clone(&mapping))?;
+        let trace = run_episode(
+            plant,
+            controller.as_mut(),
+            &reference,
+            scenario.limits.as_ref(),
+            scenario.duration_s,
+            pacing,
+        )?;
+        metrics.push(evaluate(&trace, &reference, scenario.limits.as_ref()));
+        traces.push(trace);
+    }
+    Ok(ScenarioRun {
+        scenario,
+        reference,
+        traces,
+        metrics,
+    })
+}
+
+fn f6(w: &mut dyn Write, v: f64) -> std::io::Result<()> {
+    write!(w, ",{v:.6}")
+}
+
+/// Writes `trace.csv`: time, desired joint angles, then one column set per controller (true
+/// and estimated joint angles, actuator angles and their desired values, applied torques).
+/// Fixed decimals (micro-radians) so the same seed gives the same bytes.
+///
+/// # Errors
+/// If the file cannot be written.
+pub fn write_trace_csv(path: &Path, run: &ScenarioRun) -> anyhow::Result<()> {
+    let traces = &run.traces;
+    write_atomic_with(path, |w| {
+        write!(w, "t_s,pitch_desired_rad,roll_desired_rad")?;
+        for tr in traces {
+            let c = &tr.controller;
+            write!(
+                w,
+                ",{c}_pitch_true_rad,{c}_roll_true_rad,{c}_pitch_est_rad,{c}_roll_est_rad,\
+                 {c}_pitch_vel_true_rad_s,{c}_roll_vel_true_rad_s,\
+                 {c}_psi_left_rad,{c}_psi_right_rad,{c}_psi_left_desired_rad,{c}_psi_right_desired_rad,\
+                 {c}_tau_left_nm,{c}_tau_right_nm"
+            )?;
+        }
+        writeln!(w)?;
+        let n = traces.first().map_or(0, Trace::len);
+        for i in 0..n {
+            let t0 = &traces[0];
+            write!(w, "{:.3}", t0.t[i])?;
+            f6(w, t0.q_desired[i][0])?;
+            f6(w, t0.q_desired[i][1])?;
+            for tr in traces {
+                for v in [
+                    tr.q_true[i][0],
+                    tr.q_true[i][1],
+                    tr.q_estimate[i][0],
+                    tr.q_estimate[i][1],
+                    tr.q_dot_true[i][0],
+                    tr.q_dot_true[i][1],
+                    tr.psi[i][0],
+                    tr.psi[i][1],
+                    tr.psi_desired[i][0],
+                    tr.psi_desired[i][1],
+                ] {
+                    f6(w, v)?;
+                }
+                write!(w, ",{:.4},{:.4}", tr.torque[i][0], tr.torque[i][1])?;
+            }
+            writeln!(w)?;
+        }
+        Ok(())
+    })?;
+    Ok(())
+}
+
+/// Writes `timing.csv`: measured compute time (microseconds) and the timeout flag per tick and
+/// controller. The only output no seed can fix.
+///
+/// # Errors
+/// If the file cannot be written.
+pub fn write_timing_csv(path: &Path, run: &ScenarioRun) -> anyhow::Result<()> {
+    let traces = &run.traces;
+    write_atomic_with(path, |w| {
+        write!(w, "t_s")?;
+        for tr in traces {
+            write!(w, ",{0}_compute_us,{0}_timed_out", tr.controller)?;
+        }
+        writeln!(w)?;
+        let n = traces.first().map_or(0, Trace::len);
+        for i in 0..n {
+            write!(w, "{:.3}", traces[0].t[i])?;
+            for tr in traces {
+                write!(w, ",{:.3},{}", tr.compute_s[i] * 1e6, u8::from(tr.timed_out[i]))?;
+            }
+            writeln!(w)?;
+        }
+        Ok(())
+    })?;
+    Ok(())
+}
+
+/// Writes the metrics of every controller as `metrics.json`.
+///
+/// # Errors
+/// If the file cannot be written.
+pub fn write_metrics_json(path: &Path, run: &ScenarioRun) -> anyhow::Result<()> {
+    let file = MetricsFile {
+        scenario: &run.scenario.name,
+        description: &run.scenario.description,
+        mapping: run.scenario.mapping,
+        seed: run.scenario.seed,
+        controllers: run
+            .traces
+            .iter()
+            .zip(&run.metrics)
+            .map(|(t, m)| (t.controller.as_str(), m))
+            .collect(),
+    };
+    write_json_atomic(path, &file)?;
+    Ok(())
+}
+
+/// The folder a scenario's results go to.
+pub fn results_dir(root: &Path, scenario: &Scenario) -> PathBuf {
+    root.join(&scenario.name)
+}

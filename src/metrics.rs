@@ -1,0 +1,284 @@
+//! Metrics of a closed-loop run: step response, tracking, constraints, compute time.
+//!
+//! All joint metrics use the true joint angles from the simulator (evaluation only).
+//! - settling time: from the event (the step, or the start of the spline) until the joint
+//!   enters and stays within a band of 2% of the step size around the final value (at least
+//!   1 mrad, so a tiny step does not ask for sub-encoder precision);
+//! - overshoot: how far the joint goes past the final value in the direction of the step;
+//! - steady-state error: RMS error over the last second of the run;
+//! - tracking RMSE: RMS error from the event to the end;
+//! - limit violation: the largest distance outside the joint limits, and the time spent there;
+//! - compute time: mean, median, p99 and max per tick, ticks over 1 ms, and timeouts.
+
+use nalgebra::Vector2;
+use serde::Serialize;
+
+use crate::controller::JointLimits;
+use crate::episode::Trace;
+use crate::reference::Reference;
+
+/// Width of the settling band, as a fraction of the step size.
+pub const SETTLING_BAND: f64 = 0.02;
+/// The smallest settling band, rad.
+pub const MIN_SETTLING_BAND_RAD: f64 = 1e-3;
+/// Window at the end of the run for the steady-state error, s.
+pub const STEADY_WINDOW_S: f64 = 1.0;
+
+/// Metrics of one joint.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct JointMetrics {
+    /// Time from the event to settling within the band, s (None: never settles, or no step).
+    pub settling_time_s: Option<f64>,
+    /// Largest excursion past the final value in the direction of the step, rad (>= 0).
+    pub overshoot_rad: Option<f64>,
+    /// RMS error over the last second, rad.
+    pub steady_state_error_rad: f64,
+    /// RMS tracking error from the event to the end, rad.
+    pub rmse_rad: f64,
+    /// Largest |error| from the event to the end, rad.
+    pub max_error_rad: f64,
+    /// Largest distance beyond a joint limit, rad (0 when inside or without limits).
+    pub max_violation_rad: f64,
+    /// Time spent beyond a limit, s.
+    pub time_beyond_limit_s: f64,
+}
+
+/// Metrics of one controller on one scenario.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct RunMetrics {
+    /// Largest settling time over the two joints, s (None if either never settles).
+    pub settling_time_s: Option<f64>,
+    /// Largest overshoot over the two joints, rad.
+    pub overshoot_rad: Option<f64>,
+    /// Largest steady-state error over the two joints, rad.
+    pub steady_state_error_rad: f64,
+    /// Largest tracking RMSE over the two joints, rad.
+    pub rmse_rad: f64,
+    /// Largest limit violation over both joints, rad.
+    pub max_violation_rad: f64,
+    /// Time with either joint beyond a limit, s.
+    pub time_beyond_limit_s: f64,
+    /// Mean compute time per tick, ms.
+    pub compute_ms_mean: f64,
+    /// Median compute time per tick, ms.
+    pub compute_ms_median: f64,
+    /// 99th percentile of compute time per tick, ms.
+    pub compute_ms_p99: f64,
+    /// Largest compute time of a tick, ms.
+    pub compute_ms_max: f64,
+    /// Ticks that took longer than 1 ms.
+    pub ticks_over_1ms: usize,
+    /// Ticks that hit the controller's deadline.
+    pub timeouts: usize,
+    /// Largest loop-closure error of the plant during the run, m.
+    pub loop_closure_error_m: f64,
+    /// Per joint.
+    pub pitch: JointMetrics,
+    /// Per joint.
+    pub roll: JointMetrics,
+}
+
+/// Quantile of sorted data by linear interpolation.
+fn quantile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let pos = p * (sorted.len() - 1) as f64;
+    let (i, f) = (pos.floor() as usize, pos.fract());
+    if i + 1 < sorted.len() {
+        sorted[i] * (1.0 - f) + sorted[i + 1] * f
+    } else {
+        sorted[i]
+    }
+}
+
+fn rms(values: impl Iterator<Item = f64>) -> f64 {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for v in values {
+        sum += v * v;
+        n += 1;
+    }
+    if n == 0 { 0.0 } else { (sum / n as f64).sqrt() }
+}
+
+fn joint_metrics(
+    trace: &Trace,
+    k: usize,
+    reference: &Reference,
+    limits: Option<&JointLimits>,
+) -> JointMetrics {
+    let t = &trace.t;
+    let dt = if t.len() > 1 { t[1] - t[0] } else { 0.0 };
+    let event = reference.event_time();
+    let end = t.last().copied().unwrap_or(0.0);
+    let err = |i: usize| trace.q_true[i][k] - trace.q_desired[i][k];
+    let after: Vec<usize> = (0..t.len()).filter(|&i| t[i] >= event).collect();
+    let rmse_rad = rms(after.iter().map(|&i| err(i)));
+    let max_error_rad = after.iter().map(|&i| err(i).abs()).fold(0.0, f64::max);
+    let steady_state_error_rad = rms(
+        (0..t.len())
+            .filter(|&i| t[i] >= end - STEADY_WINDOW_S)
+            .map(err),
+    );
+
+    let (mut settling_time_s, mut overshoot_rad) = (None, None);
+    if let Some((before, target)) = reference.step_values() {
+        let size = target[k] - before[k];
+        if size.abs() > 0.0 {
+            let band = (SETTLING_BAND * size.abs()).max(MIN_SETTLING_BAND_RAD);
+            // The last instant outside the band; settled from the next sample on.
+            let last_out = after
+                .iter()
+                .rev()
+                .find(|&&i| (trace.q_true[i][k] - target[k]).abs() > band);
+            settling_time_s = match last_out {
+                None => Some(0.0),
+                Some(&i) if i + 1 < t.len() => Some(t[i + 1] - event),
+                Some(_) => None,
+            };
+            let past = after
+                .iter()
+                .map(|&i| (trace.q_true[i][k] - target[k]) * size.signum())
+                .fold(0.0, f64::max);
+            overshoot_rad = Some(past);
+        }
+    }
+
+    let (mut max_violation_rad, mut beyond) = (0.0_f64, 0usize);
+    if let Some(l) = limits {
+        for q in &trace.q_true {
+            let mut v = 0.0_f64;
+            v = v.max(l.lower()[k] - q[k]).max(q[k] - l.upper()[k]);
+            if v > 0.0 {
+                beyond += 1;
+            }
+            max_violation_rad = max_violation_rad.max(v);
+        }
+    }
+    JointMetrics {
+        settling_time_s,
+        overshoot_rad,
+        steady_state_error_rad,
+        rmse_rad,
+        max_error_rad,
+        max_violation_rad,
+        time_beyond_limit_s: beyond as f64 * dt,
+    }
+}
+
+fn max_opt(a: Option<f64>, b: Option<f64>, either_none_is_none: bool) -> Option<f64> {
+    match (a, b) {
+        (Some(x), Some(y)) => Some(x.max(y)),
+        (Some(x), None) | (None, Some(x)) if !either_none_is_none => Some(x),
+        _ => None,
+    }
+}
+
+/// Computes every metric of a run.
+pub fn evaluate(trace: &Trace, reference: &Reference, limits: Option<&JointLimits>) -> RunMetrics {
+    let pitch = joint_metrics(trace, 0, reference, limits);
+    let roll = joint_metrics(trace, 1, reference, limits);
+    let mut sorted: Vec<f64> = trace.compute_s.iter().map(|s| s * 1e3).collect();
+    sorted.sort_by(f64::total_cmp);
+    let mean = if sorted.is_empty() {
+        f64::NAN
+    } else {
+        sorted.iter().sum::<f64>() / sorted.len() as f64
+    };
+    let dt = if trace.t.len() > 1 { trace.t[1] - trace.t[0] } else { 0.0 };
+    let beyond_either = match limits {
+        Some(l) => trace.q_true.iter().filter(|q| !l.contains(Vector2::from(**q))).count(),
+        None => 0,
+    };
+    // A joint without a step (equal start and target) has no settling time; the run's is the
+    // other joint's. A joint that steps but never settles makes the run's None.
+    let settles = |m: &JointMetrics| m.settling_time_s.is_some() || m.overshoot_rad.is_none();
+    let settling_time_s = if settles(&pitch) && settles(&roll) {
+        max_opt(pitch.settling_time_s, roll.settling_time_s, false)
+    } else {
+        None
+    };
+    RunMetrics {
+        settling_time_s,
+        overshoot_rad: max_opt(pitch.overshoot_rad, roll.overshoot_rad, false),
+        steady_state_error_rad: pitch.steady_state_error_rad.max(roll.steady_state_error_rad),
+        rmse_rad: pitch.rmse_rad.max(roll.rmse_rad),
+        max_violation_rad: pitch.max_violation_rad.max(roll.max_violation_rad),
+        time_beyond_limit_s: beyond_either as f64 * dt,
+        compute_ms_mean: mean,
+        compute_ms_median: quantile(&sorted, 0.5),
+        compute_ms_p99: quantile(&sorted, 0.99),
+        compute_ms_max: sorted.last().copied().unwrap_or(f64::NAN),
+        ticks_over_1ms: sorted.iter().filter(|&&ms| ms > 1.0).count(),
+        timeouts: trace.timed_out.iter().filter(|&&b| b).count(),
+        loop_closure_error_m: trace.loop_closure_error_m,
+        pitch,
+        roll,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reference::ReferenceSpec;
+
+    fn step_trace(response: impl Fn(f64) -> f64) -> (Trace, Reference) {
+        let reference = Reference::new(ReferenceSpec::Step {
+            start: [0.0, 0.0],
+            target: [0.2, 0.0],
+            time_s: 1.0,
+        })
+        .unwrap();
+        let mut trace = Trace::with_capacity("test", 3000);
+        for i in 0..3000 {
+            let t = i as f64 * 0.001;
+            let (q_d, _) = reference.at(t);
+            trace.t.push(t);
+            trace.q_desired.push(q_d.into());
+            trace.q_true.push([response(t), 0.0]);
+            trace.compute_s.push(1e-5 * (i % 10) as f64);
+            trace.timed_out.push(false);
+        }
+        (trace, reference)
+    }
+
+    #[test]
+    fn an_ideal_step_settles_at_once_without_overshoot() {
+        let (trace, reference) = step_trace(|t| if t < 1.0 { 0.0 } else { 0.2 });
+        let m = evaluate(&trace, &reference, None);
+        assert_eq!(m.pitch.settling_time_s, Some(0.0));
+        assert_eq!(m.pitch.overshoot_rad, Some(0.0));
+        assert_eq!(m.settling_time_s, Some(0.0));
+        assert!(m.pitch.steady_state_error_rad < 1e-15);
+    }
+
+    #[test]
+    fn a_first_order_step_settles_after_four_time_constants() {
+        // 0.2 (1 - exp(-(t-1)/tau)) enters the 2% band at tau ln(50) = 3.91 tau.
+        let tau = 0.05;
+        let (trace, reference) =
+            step_trace(|t| if t < 1.0 { 0.0 } else { 0.2 * (1.0 - (-(t - 1.0) / tau).exp()) });
+        let m = evaluate(&trace, &reference, None);
+        let expected = tau * 50.0_f64.ln();
+        assert!((m.pitch.settling_time_s.unwrap() - expected).abs() < 0.0015);
+        assert_eq!(m.pitch.overshoot_rad, Some(0.0));
+    }
+
+    #[test]
+    fn overshoot_and_violation_are_measured() {
+        let (trace, reference) = step_trace(|t| {
+            if t < 1.0 {
+                0.0
+            } else {
+                0.2 + 0.05 * (-(t - 1.0) * 10.0).exp() * ((t - 1.0) * 30.0).sin()
+            }
+        });
+        let limits = JointLimits::new(Vector2::new(-1.0, -1.0), Vector2::new(0.21, 1.0)).unwrap();
+        let m = evaluate(&trace, &reference, Some(&limits));
+        let o = m.pitch.overshoot_rad.unwrap();
+        assert!(o > 0.03 && o < 0.05, "{o}");
+        assert!((m.pitch.max_violation_rad - (0.2 + o - 0.21)).abs() < 1e-12);
+        assert!(m.time_beyond_limit_s > 0.0);
+        assert!((m.compute_ms_max - 0.09).abs() < 1e-12);
+    }
+}
