@@ -13,14 +13,19 @@
 //! Conventions everywhere: actuator vectors are ordered (left, right), joint vectors
 //! (pitch, roll), all angles in radians.
 
-// Loops over the two legs or the two joints index several parallel arrays at once; an index
-// reads closer to the equations than zipped iterators.
-#![allow(clippy::needless_range_loop)]
-
+pub mod controller;
 pub mod dataset;
+pub mod episode;
+pub mod experiment;
 pub mod inspect;
 pub mod kinematics;
 pub mod mapping;
+pub mod mapping_report;
+pub mod metrics;
+pub mod mppi;
+pub mod network;
 pub mod output;
+pub mod pd;
 pub mod plant;
 pub mod reference;
+pub mod scenario;
