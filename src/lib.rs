@@ -9,9 +9,11 @@
 //!   form, its Jacobian, forward map by Newton-Raphson).
 //! - [`mapping`]: the actuator-to-joint mapping interface, with the exact map and the neural
 //!   network ([`network`]) behind it.
+//! - [`controller`]: the small interface the actuation controllers share (measurement in,
+//!   torque command and tick status out).
 //!
 //! Conventions everywhere: actuator vectors are ordered (left, right), joint vectors
 //! (pitch, roll), all angles in radians.
 
+pub mod controller;
 pub mod mapping;
-
