@@ -11,9 +11,11 @@
 //!   network ([`network`]) behind it.
 //! - [`controller`]: the small interface the actuation controllers share (measurement in,
 //!   torque command and tick status out).
+//! - [`mppi`]: the MPPI actuation controller (Algorithm 1, Eqs. 3-6).
 //!
 //! Conventions everywhere: actuator vectors are ordered (left, right), joint vectors
 //! (pitch, roll), all angles in radians.
 
 pub mod controller;
 pub mod mapping;
+pub mod mppi;

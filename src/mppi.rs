@@ -1,0 +1,1029 @@
+//! The MPPI actuation controller of the paper (Sec. III-C, Algorithm 1).
+//!
+//! The MPPI state is the actuator angle pair psi = (psi_left, psi_right) and the control input
+//! u is the desired actuator velocity psi_dot^d. Each control tick:
+//!
+//! 1. psi_0 <- measured psi; draw perturbations dpsi_dot_{n,h} ~ N(0, nu) for every rollout
+//!    n < N and step h < T.
+//! 2. Roll out, Eq. (5): psi_{n,h+1} = psi_{n,h} + (u_h + dpsi_dot_{n,h}) dt, where u is the
+//!    nominal sequence warm-started from the previous tick.
+//! 3. Map every rollout state to the joint space, q_{n,h+1} = f(psi_{n,h+1})
+//!    ([`Mapping::joint_batch`]): rollouts are judged in joint space, not actuator space.
+//! 4. Cost, Eqs. (6) and (3), summed over the horizon into S_n:
+//!
+//!    l = w_track |q^d - q(psi)|^2 + P * I[q(psi) outside the limits]
+//!      + (1 - 1/nu)/2 du^T R du + u^T R du + 1/2 u^T R u.
+//!
+//!    A rollout state the mapping cannot evaluate (NaN: outside its workspace) makes
+//!    S_n = +inf, and so does any other non-finite cost.
+//!
+//! 5. Update, Eq. (4): w_n = exp(-(S_n - S_min)/lambda) / sum_m exp(-(S_m - S_min)/lambda),
+//!    u_h <- u_h + sum_n w_n du_{n,h}.
+//! 6. Output psi_dot^d = u_0, psi^d <- psi^d + u_0 dt, and the actuator PD
+//!    tau = Kp (psi^d - psi) + Kd (psi_dot^d - psi_dot), psi^d starting at the measured psi
+//!    on reset; then shift u one step for the next tick's warm start, u_h <- u_{h+1} with the
+//!    last element repeated.
+//!
+//! Rollouts are evaluated in chunks (roll out, batch-map, cost), and the wall clock is checked
+//! between chunks: past the deadline (the paper's 0.85 ms timeout) the tick stops and updates u
+//! from the rollouts it has (an "anytime" MPPI). Every buffer lives in a cache allocated once
+//! in [`Mppi::new`]; a tick allocates nothing (`tests/mppi_alloc.rs` counts).
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use nalgebra::Vector2;
+use rand::{RngExt, SeedableRng};
+use rand_distr::StandardNormal;
+use rand_pcg::Pcg64;
+use serde::Deserialize;
+
+use crate::controller::{
+    Command, Controller, JointLimits, JointReference, Measurement, TickFault, TickStatus,
+};
+use crate::mapping::Mapping;
+
+/// Settings of the MPPI controller. Defaults are the paper's Sec. IV-B values where it gives
+/// them; the rest are documented choices.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MppiSettings {
+    /// Rollouts N sampled per tick. Default 200 (paper: as many as fit in 1 kHz).
+    pub rollouts: usize,
+    /// Prediction horizon T in steps. Default 3.
+    pub horizon: usize,
+    /// Rollout time step dt in seconds, also the control period used to integrate psi^d.
+    /// Default 0.001 (1 kHz).
+    pub dt: f64,
+    /// Exploration variance nu of the Gaussian perturbation of the desired actuator velocity,
+    /// dpsi_dot ~ N(0, nu) per actuator, in rad^2/s^2. The paper uses the same nu in the
+    /// (1 - 1/nu) factor of Eq. (3). Default 9 (standard deviation 3 rad/s).
+    pub exploration_variance: f64,
+    /// Temperature lambda of the path-integral weights, Eq. (4): lower is more selective.
+    /// Default 0.1 (the paper's step tests; it used 1.0 against limits to damp vibration).
+    pub temperature: f64,
+    /// Weight of the squared joint tracking error |q^d - q|^2 in Eq. (6), per rad^2.
+    /// Default 1000.
+    pub tracking_weight: f64,
+    /// Cost P added per rollout step whose joint state lies outside the limits (the indicator
+    /// term of Eq. 6). Default 1e6.
+    pub limit_penalty: f64,
+    /// Diagonal of the control weight R of Eq. (3), (left, right), in s^2/rad^2 (cost per
+    /// (rad/s)^2). The paper gives no value. Default 0.1 each, for two reasons:
+    ///
+    /// - Eq. (3) is Williams et al.'s control cost for perturbations of covariance nu Sigma with
+    ///   Sigma = lambda R^-1 (the control terms then re-centre the weighted samples on the prior
+    ///   u + du ~ N(0, Sigma) every tick instead of accumulating updates). Reading the paper's
+    ///   du ~ N(0, nu), nu = 9, with that same nu in (1 - 1/nu) gives Sigma = 1 rad^2/s^2, so
+    ///   R = lambda = 0.1 (change R with `temperature` to keep this reading).
+    /// - On a toy plant (0.03 kg m^2 double integrator under the default actuator PD, q = A psi)
+    ///   it behaves like the paper's Sec. IV-B results: a 0.2 rad step reaches 90 % in ~80 ms
+    ///   without overshoot, and a step toward a target outside the limits stays within ~0.01 rad
+    ///   of them. R sets the speed: for small errors the joint time constant is about
+    ///   R / (w_track dt (T + 1) sigma(J J^T)), 50 ms for pitch there (sigma = 0.5).
+    ///
+    /// Smaller R (e.g. 0.01 ~ lambda / nu) settles in ~20 ms with 0.4 mrad steady jitter instead
+    /// of ~2.5 mrad, but reaches ~25 rad/s, faster than a 3 ms horizon can brake for, and runs
+    /// through the joint limits. Provisional: to be tuned on the plant.
+    pub control_weight: [f64; 2],
+    /// Actuator PD stiffness Kp in N m/rad, tau = Kp (psi^d - psi) + Kd (psi_dot^d - psi_dot).
+    /// Default 300: provisional, to be tuned on the plant (with the 0.03 kg m^2 reflected
+    /// inertia of the ankle motors it gives a 100 rad/s, critically damped actuator loop).
+    pub kp: f64,
+    /// Actuator PD damping Kd in N m s/rad. Default 6: provisional, as `kp`.
+    pub kd: f64,
+    /// Wall-time budget of one tick in seconds (the paper's 0.85 ms timeout). Past it the
+    /// tick evaluates no further chunk of rollouts and updates u from those it has; the first
+    /// chunk is always evaluated, so every tick improves u. `inf` disables it. Default 0.00085.
+    pub deadline_s: f64,
+    /// Rollouts per chunk: how many are rolled out, batch-mapped and costed between two
+    /// deadline checks. Default 32 (the deadline overshoots by at most one chunk's time).
+    pub chunk_rollouts: usize,
+    /// Anti-windup bound on |psi^d - psi| per actuator, in radians: psi^d is clamped to within
+    /// it of the measured psi after integration, so a blocked or saturated motor does not wind
+    /// the reference away. `None` (the default) integrates psi^d freely, as the paper does.
+    pub max_position_lead: Option<f64>,
+    /// Seed of the perturbation generator (PCG64); [`Controller::reset`] re-seeds with it.
+    /// Default 0.
+    pub seed: u64,
+}
+
+impl Default for MppiSettings {
+    fn default() -> Self {
+        Self {
+            rollouts: 200,
+            horizon: 3,
+            dt: 0.001,
+            exploration_variance: 9.0,
+            temperature: 0.1,
+            tracking_weight: 1000.0,
+            limit_penalty: 1e6,
+            control_weight: [0.1, 0.1],
+            kp: 300.0,
+            kd: 6.0,
+            deadline_s: 0.00085,
+            chunk_rollouts: 32,
+            max_position_lead: None,
+            seed: 0,
+        }
+    }
+}
+
+/// Why MPPI settings were rejected.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum MppiError {
+    /// A setting is out of its range; `field` is its name in [`MppiSettings`].
+    #[error("MPPI setting `{field}` = {value} is invalid: it must be {requirement}")]
+    InvalidSetting {
+        /// The field's name.
+        field: &'static str,
+        /// The value given (counts converted to f64).
+        value: f64,
+        /// What the field must satisfy.
+        requirement: &'static str,
+    },
+}
+
+fn check(
+    ok: bool,
+    field: &'static str,
+    value: f64,
+    requirement: &'static str,
+) -> Result<(), MppiError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(MppiError::InvalidSetting {
+            field,
+            value,
+            requirement,
+        })
+    }
+}
+
+fn positive_finite(field: &'static str, x: f64) -> Result<(), MppiError> {
+    check(x.is_finite() && x > 0.0, field, x, "finite and > 0")
+}
+
+fn non_negative_finite(field: &'static str, x: f64) -> Result<(), MppiError> {
+    check(x.is_finite() && x >= 0.0, field, x, "finite and >= 0")
+}
+
+impl MppiSettings {
+    /// Check every field.
+    ///
+    /// # Errors
+    /// [`MppiError::InvalidSetting`] naming the first bad field: a zero count
+    /// (`rollouts`, `horizon`, `chunk_rollouts`), a non-positive or non-finite `dt`,
+    /// `exploration_variance` or `temperature`, a negative or non-finite weight or gain, a NaN
+    /// or non-positive `deadline_s` (`inf` is allowed), or a non-positive `max_position_lead`.
+    ///
+    /// ```
+    /// use ankle_mppi::mppi::{MppiError, MppiSettings};
+    /// let s = MppiSettings { temperature: 0.0, ..MppiSettings::default() };
+    /// let MppiError::InvalidSetting { field, .. } = s.validate().unwrap_err();
+    /// assert_eq!(field, "temperature");
+    /// ```
+    pub fn validate(&self) -> Result<(), MppiError> {
+        check(self.rollouts > 0, "rollouts", self.rollouts as f64, "> 0")?;
+        check(self.horizon > 0, "horizon", self.horizon as f64, "> 0")?;
+        check(
+            self.rollouts.checked_mul(self.horizon).is_some(),
+            "horizon",
+            self.horizon as f64,
+            "small enough that rollouts * horizon fits in usize",
+        )?;
+        check(
+            self.chunk_rollouts > 0,
+            "chunk_rollouts",
+            self.chunk_rollouts as f64,
+            "> 0",
+        )?;
+        positive_finite("dt", self.dt)?;
+        positive_finite("exploration_variance", self.exploration_variance)?;
+        positive_finite("temperature", self.temperature)?;
+        non_negative_finite("tracking_weight", self.tracking_weight)?;
+        non_negative_finite("limit_penalty", self.limit_penalty)?;
+        for r in self.control_weight {
+            non_negative_finite("control_weight", r)?;
+        }
+        non_negative_finite("kp", self.kp)?;
+        non_negative_finite("kd", self.kd)?;
+        check(
+            self.deadline_s > 0.0,
+            "deadline_s",
+            self.deadline_s,
+            "> 0 (inf disables it)",
+        )?;
+        if let Some(lead) = self.max_position_lead {
+            check(
+                lead > 0.0 && !lead.is_nan(),
+                "max_position_lead",
+                lead,
+                "> 0",
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// Every buffer a tick needs, allocated once. Rollout-step arrays are indexed n * T + h
+/// (rollout-major), so a chunk of rollouts is one contiguous range for the batch mapping.
+#[derive(Debug, Clone)]
+struct Cache {
+    /// Perturbations dpsi_dot_{n,h} of the left and right actuator velocity, rad/s (N*T each).
+    perturbation_left: Vec<f64>,
+    perturbation_right: Vec<f64>,
+    /// Rollout states psi_{n,h+1}, rad (N*T each).
+    state_left: Vec<f64>,
+    state_right: Vec<f64>,
+    /// Mapped joint states q_{n,h+1} = f(psi_{n,h+1}), rad (N*T each).
+    pitch: Vec<f64>,
+    roll: Vec<f64>,
+    /// Cumulative costs S_n (N); +inf for a non-finite cost.
+    costs: Vec<f64>,
+    /// Normalised weights w_n (N).
+    weights: Vec<f64>,
+    /// Nominal input sequence u_h = psi_dot^d_h, rad/s (T).
+    nominal: Vec<Vector2<f64>>,
+}
+
+impl Cache {
+    fn new(rollouts: usize, horizon: usize) -> Self {
+        let steps = rollouts * horizon;
+        Self {
+            perturbation_left: vec![0.0; steps],
+            perturbation_right: vec![0.0; steps],
+            state_left: vec![0.0; steps],
+            state_right: vec![0.0; steps],
+            pitch: vec![0.0; steps],
+            roll: vec![0.0; steps],
+            costs: vec![f64::INFINITY; rollouts],
+            weights: vec![0.0; rollouts],
+            nominal: vec![Vector2::zeros(); horizon],
+        }
+    }
+}
+
+/// The MPPI actuation controller (Algorithm 1).
+///
+/// ```
+/// use std::sync::Arc;
+/// use ankle_mppi::controller::{Controller, JointReference, Measurement};
+/// use ankle_mppi::mapping::{Mapping, OutsideWorkspace};
+/// use ankle_mppi::mppi::{Mppi, MppiSettings};
+/// use nalgebra::{Matrix2, Vector2};
+///
+/// struct Linear; // q = A psi
+/// const A: Matrix2<f64> = Matrix2::new(0.5, 0.5, 0.7, -0.7);
+/// impl Mapping for Linear {
+///     fn name(&self) -> &str { "linear" }
+///     fn joint(&self, psi: Vector2<f64>) -> Result<Vector2<f64>, OutsideWorkspace> {
+///         Ok(A * psi)
+///     }
+///     fn joint_and_jacobian(&self, psi: Vector2<f64>)
+///         -> Result<(Vector2<f64>, Matrix2<f64>), OutsideWorkspace> { Ok((A * psi, A)) }
+/// }
+///
+/// let mut mppi = Mppi::new(MppiSettings::default(), Arc::new(Linear)).unwrap();
+/// let m = Measurement { psi: Vector2::zeros(), psi_dot: Vector2::zeros() };
+/// mppi.reset(&m);
+/// let r = JointReference { q: Vector2::new(0.2, 0.0), q_dot: Vector2::zeros() };
+/// let (command, status) = mppi.tick(&m, &r, None);
+/// assert!(command.torque.iter().all(|t| t.is_finite()));
+/// assert!(status.rollouts_evaluated > 0);
+/// ```
+pub struct Mppi {
+    settings: MppiSettings,
+    mapping: Arc<dyn Mapping>,
+    rng: Pcg64,
+    cache: Cache,
+    /// psi^d, the integral of the applied u_0; `None` until the first reset or tick.
+    psi_desired: Option<Vector2<f64>>,
+    /// Rollouts evaluated in the last tick (the valid prefix of costs and weights).
+    evaluated: usize,
+}
+
+impl Mppi {
+    /// A controller with the given settings, evaluating rollouts through `mapping`.
+    ///
+    /// # Errors
+    /// [`MppiError::InvalidSetting`] from [`MppiSettings::validate`].
+    pub fn new(settings: MppiSettings, mapping: Arc<dyn Mapping>) -> Result<Self, MppiError> {
+        settings.validate()?;
+        Ok(Self {
+            rng: Pcg64::seed_from_u64(settings.seed),
+            cache: Cache::new(settings.rollouts, settings.horizon),
+            settings,
+            mapping,
+            psi_desired: None,
+            evaluated: 0,
+        })
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &MppiSettings {
+        &self.settings
+    }
+
+    /// The normalised weights w_n of the rollouts evaluated in the last tick (Eq. 4). They sum
+    /// to one, or are all zero if no rollout had a finite cost.
+    pub fn last_weights(&self) -> &[f64] {
+        &self.cache.weights[..self.evaluated]
+    }
+
+    /// The cumulative costs S_n of the rollouts evaluated in the last tick; +inf marks a
+    /// rollout whose cost was not finite (e.g. it left the mapping's workspace).
+    pub fn last_costs(&self) -> &[f64] {
+        &self.cache.costs[..self.evaluated]
+    }
+
+    /// The nominal input sequence u_0..u_{T-1} (rad/s) that warm-starts the next tick,
+    /// i.e. after the shift.
+    pub fn nominal_inputs(&self) -> &[Vector2<f64>] {
+        &self.cache.nominal
+    }
+
+    /// The desired actuator angles psi^d (rad), if the controller has been started.
+    pub fn psi_desired(&self) -> Option<Vector2<f64>> {
+        self.psi_desired
+    }
+
+    /// Steps 1-4 for rollouts `first..last`: sample their perturbations, roll them out by
+    /// Eq. (5), map them in one batch and sum their costs (Eqs. 3 and 6) into S_n.
+    fn evaluate_chunk(
+        &mut self,
+        first: usize,
+        last: usize,
+        psi0: Vector2<f64>,
+        reference: &JointReference,
+        limits: Option<&JointLimits>,
+    ) {
+        let s = &self.settings;
+        let c = &mut self.cache;
+        let horizon = s.horizon;
+        let sigma = s.exploration_variance.sqrt();
+        let range = first * horizon..last * horizon;
+
+        // Step 1 and Eq. (5). The draws happen in (n, h, left, right) order, so the random
+        // stream, and with it the command, does not depend on the chunk size.
+        for n in first..last {
+            let mut psi = psi0;
+            for h in 0..horizon {
+                let i = n * horizon + h;
+                let du_left: f64 = sigma * self.rng.sample::<f64, _>(StandardNormal);
+                let du_right: f64 = sigma * self.rng.sample::<f64, _>(StandardNormal);
+                c.perturbation_left[i] = du_left;
+                c.perturbation_right[i] = du_right;
+                let u = c.nominal[h];
+                psi[0] += (u[0] + du_left) * s.dt;
+                psi[1] += (u[1] + du_right) * s.dt;
+                c.state_left[i] = psi[0];
+                c.state_right[i] = psi[1];
+            }
+        }
+
+        // Step 3: all states of the chunk through the mapping at once.
+        self.mapping.joint_batch(
+            &c.state_left[range.clone()],
+            &c.state_right[range.clone()],
+            &mut c.pitch[range.clone()],
+            &mut c.roll[range],
+        );
+
+        // Step 4: Eq. (6) on q_{n,h+1} plus the control terms of Eq. (3) on (u_h, du_{n,h}).
+        let [r_left, r_right] = s.control_weight;
+        let perturbation_factor = 0.5 * (1.0 - 1.0 / s.exploration_variance);
+        for n in first..last {
+            let mut total = 0.0;
+            for h in 0..horizon {
+                let i = n * horizon + h;
+                let q = Vector2::new(c.pitch[i], c.roll[i]);
+                if q[0].is_nan() || q[1].is_nan() {
+                    // Outside the mapping's workspace: no assembly exists, which is worse than
+                    // any limit violation, so the rollout gets no weight at all.
+                    total = f64::INFINITY;
+                    break;
+                }
+                let error = reference.q - q;
+                let mut l = s.tracking_weight * error.norm_squared();
+                if limits.is_some_and(|lim| !lim.contains(q)) {
+                    l += s.limit_penalty;
+                }
+                let u = c.nominal[h];
+                let (du_left, du_right) = (c.perturbation_left[i], c.perturbation_right[i]);
+                l += r_left
+                    * (perturbation_factor * du_left * du_left
+                        + u[0] * du_left
+                        + 0.5 * u[0] * u[0])
+                    + r_right
+                        * (perturbation_factor * du_right * du_right
+                            + u[1] * du_right
+                            + 0.5 * u[1] * u[1]);
+                total += l;
+            }
+            c.costs[n] = if total.is_finite() {
+                total
+            } else {
+                f64::INFINITY
+            };
+        }
+    }
+}
+
+/// Eq. (4)'s weights: w_n = exp(-(S_n - S_min)/lambda) / sum_m exp(-(S_m - S_min)/lambda).
+///
+/// Non-finite costs (NaN or inf) get weight 0. Subtracting S_min, the smallest finite cost,
+/// makes the best rollout's term exactly 1, so the sum is >= 1 and the division is safe for
+/// any costs, even ~1e12 or all carrying the same 1e6 limit penalty. Returns the number of
+/// rollouts with a finite cost; if it is 0, all weights are 0.
+fn path_integral_weights(costs: &[f64], temperature: f64, weights: &mut [f64]) -> usize {
+    let min = costs
+        .iter()
+        .copied()
+        .filter(|s| s.is_finite())
+        .fold(f64::INFINITY, f64::min);
+    if !min.is_finite() {
+        weights.fill(0.0);
+        return 0;
+    }
+    let mut finite = 0;
+    let mut sum = 0.0;
+    for (w, &s) in weights.iter_mut().zip(costs) {
+        *w = if s.is_finite() {
+            finite += 1;
+            (-(s - min) / temperature).exp()
+        } else {
+            0.0
+        };
+        sum += *w;
+    }
+    for w in weights.iter_mut() {
+        *w /= sum;
+    }
+    finite
+}
+
+impl Controller for Mppi {
+    fn name(&self) -> &str {
+        "mppi"
+    }
+
+    /// Re-seed the perturbation generator from `settings.seed`, zero the nominal sequence,
+    /// set psi^d to the measured psi and forget the last tick's costs.
+    fn reset(&mut self, m: &Measurement) {
+        self.rng = Pcg64::seed_from_u64(self.settings.seed);
+        self.cache.nominal.fill(Vector2::zeros());
+        self.cache.costs.fill(f64::INFINITY);
+        self.cache.weights.fill(0.0);
+        self.psi_desired = Some(m.psi);
+        self.evaluated = 0;
+    }
+
+    /// One iteration of Algorithm 1 (see the module docs). A tick before any reset first
+    /// resets at `m`. The reference velocity `r.q_dot` is not used: Eq. (6) tracks position.
+    fn tick(
+        &mut self,
+        m: &Measurement,
+        r: &JointReference,
+        limits: Option<&JointLimits>,
+    ) -> (Command, TickStatus) {
+        let start = Instant::now();
+        if self.psi_desired.is_none() {
+            self.reset(m);
+        }
+        let rollouts = self.settings.rollouts;
+        let chunk = self.settings.chunk_rollouts;
+
+        // Steps 1-4 chunk by chunk; at least one chunk is always evaluated so that every tick
+        // improves u, and the clock is read only between chunks.
+        let mut evaluated = 0;
+        let mut timed_out = false;
+        while evaluated < rollouts {
+            let last = (evaluated + chunk).min(rollouts);
+            self.evaluate_chunk(evaluated, last, m.psi, r, limits);
+            evaluated = last;
+            if evaluated < rollouts && start.elapsed().as_secs_f64() > self.settings.deadline_s {
+                timed_out = true;
+                break;
+            }
+        }
+        self.evaluated = evaluated;
+
+        // Step 5, Eq. (4), over the evaluated rollouts only.
+        let c = &mut self.cache;
+        let horizon = self.settings.horizon;
+        let finite = path_integral_weights(
+            &c.costs[..evaluated],
+            self.settings.temperature,
+            &mut c.weights[..evaluated],
+        );
+        if finite > 0 {
+            for (h, u) in c.nominal.iter_mut().enumerate() {
+                let mut step = Vector2::zeros();
+                for (n, &w) in c.weights[..evaluated].iter().enumerate() {
+                    let i = n * horizon + h;
+                    step[0] += w * c.perturbation_left[i];
+                    step[1] += w * c.perturbation_right[i];
+                }
+                *u += step;
+            }
+        }
+
+        // Step 6: integrate u_0 into psi^d and close the actuator PD on it.
+        let u0 = c.nominal[0];
+        let mut psi_desired = self.psi_desired.unwrap_or(m.psi) + u0 * self.settings.dt;
+        if let Some(lead) = self.settings.max_position_lead {
+            for i in 0..2 {
+                psi_desired[i] = psi_desired[i].clamp(m.psi[i] - lead, m.psi[i] + lead);
+            }
+        }
+        self.psi_desired = Some(psi_desired);
+        let torque = self.settings.kp * (psi_desired - m.psi) + self.settings.kd * (u0 - m.psi_dot);
+
+        // Warm start for the next tick: u_h <- u_{h+1}, the last element repeated, so a
+        // velocity plan (a ramp, a sine) carries on past the horizon instead of being pulled
+        // to zero at every shift.
+        c.nominal.copy_within(1.., 0);
+
+        let mut fault = (finite == 0).then_some(TickFault::NoFiniteRollout);
+        let (q_estimate, q_dot_estimate) = match self.mapping.joint_and_jacobian(m.psi) {
+            Ok((q, jacobian)) => (q, jacobian * m.psi_dot),
+            Err(outside) => {
+                fault = Some(TickFault::OutsideWorkspace(outside));
+                let nan = Vector2::repeat(f64::NAN);
+                (nan, nan)
+            }
+        };
+
+        let command = Command {
+            torque,
+            psi_desired,
+            psi_dot_desired: u0,
+            q_estimate,
+            q_dot_estimate,
+        };
+        let status = TickStatus {
+            compute_s: start.elapsed().as_secs_f64(),
+            timed_out,
+            rollouts_evaluated: evaluated,
+            fault,
+        };
+        (command, status)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::controller::test_support::{
+        DoubleIntegrator, LinearMapping, NonlinearMapping, WORKSPACE,
+    };
+
+    /// Paper settings without the deadline: the test machine is shared, and a timed-out tick
+    /// would make these runs depend on load.
+    fn settings() -> MppiSettings {
+        MppiSettings {
+            deadline_s: f64::INFINITY,
+            ..MppiSettings::default()
+        }
+    }
+
+    fn at(psi: Vector2<f64>) -> Measurement {
+        Measurement {
+            psi,
+            psi_dot: Vector2::zeros(),
+        }
+    }
+
+    fn reference(q: Vector2<f64>) -> JointReference {
+        JointReference {
+            q,
+            q_dot: Vector2::zeros(),
+        }
+    }
+
+    /// The toy plants of the closed-loop tests.
+    #[derive(Clone, Copy)]
+    enum Plant {
+        /// The 0.03 kg m^2 double integrator driven by the torque (lags psi^d).
+        Torque,
+        /// An ideal actuator that lands on psi^d: MPPI's rollout model is then exact.
+        Kinematic,
+    }
+
+    /// What a closed-loop run saw.
+    struct Run {
+        /// RMS joint error against `goal` over the second half of the run, rad.
+        settled_rms: f64,
+        /// Largest limit violation of the true joint state, rad.
+        worst_violation: f64,
+    }
+
+    /// Runs `mppi` from rest at psi = 0 toward `target` for `ticks` ticks.
+    fn closed_loop(
+        mppi: &mut Mppi,
+        mapping: &dyn Mapping,
+        plant_kind: Plant,
+        target: Vector2<f64>,
+        goal: Vector2<f64>,
+        limits: Option<&JointLimits>,
+        ticks: usize,
+    ) -> Run {
+        let mut plant = DoubleIntegrator::at_rest(Vector2::zeros());
+        mppi.reset(&plant.measure());
+        let (mut worst_violation, mut sum_sq) = (0.0_f64, 0.0);
+        for k in 0..ticks {
+            let (command, status) = mppi.tick(&plant.measure(), &reference(target), limits);
+            assert!(command.torque.iter().all(|t| t.is_finite()));
+            assert!(!status.timed_out);
+            match plant_kind {
+                Plant::Torque => plant.step(command.torque),
+                Plant::Kinematic => {
+                    plant.psi = command.psi_desired;
+                    plant.psi_dot = command.psi_dot_desired;
+                }
+            }
+            let q = mapping.joint(plant.psi).unwrap();
+            if let Some(l) = limits {
+                worst_violation = worst_violation.max(l.violation(q));
+            }
+            if k >= ticks / 2 {
+                sum_sq += (q - goal).norm_squared();
+            }
+        }
+        Run {
+            settled_rms: (sum_sq / (ticks - ticks / 2) as f64).sqrt(),
+            worst_violation,
+        }
+    }
+
+    #[test]
+    fn converges_to_a_reachable_target() {
+        for mapping in [
+            Arc::new(LinearMapping) as Arc<dyn Mapping>,
+            Arc::new(NonlinearMapping),
+        ] {
+            let mut mppi = Mppi::new(settings(), mapping.clone()).unwrap();
+            let target = Vector2::new(0.25, 0.15);
+            let run = closed_loop(
+                &mut mppi,
+                mapping.as_ref(),
+                Plant::Torque,
+                target,
+                target,
+                None,
+                1000,
+            );
+            // 5 mrad: twice the 2.0-2.7 mrad seen over seeds 0-4 on both maps. The settled
+            // error is the sampling jitter of N = 200 draws (see `control_weight`); a controller
+            // that did not converge would be off by O(0.1) rad.
+            assert!(
+                run.settled_rms < 5e-3,
+                "{}: RMS {} rad",
+                mapping.name(),
+                run.settled_rms
+            );
+        }
+    }
+
+    #[test]
+    fn respects_limits_on_a_step_toward_a_target_outside_them() {
+        let mapping = Arc::new(LinearMapping);
+        let limits = JointLimits::new(Vector2::new(-0.3, -0.3), Vector2::new(0.1, 0.05)).unwrap();
+        let target = Vector2::new(0.25, 0.15);
+        let corner = limits.upper();
+        for (plant, tolerance) in [
+            // The rollout model is exact; what is left is the convex combination of weighted
+            // rollouts (all inside, the box and the map being convex and linear) plus the tiny
+            // weights of violating ones.
+            (Plant::Kinematic, 1e-3),
+            // The torque-driven plant lags and overshoots psi^d, which the rollouts, starting
+            // from the measured psi, do not see: 15 mrad is 1.5x the worst of seeds 0-4
+            // (the paper reports ~0.01 rad against its limits).
+            (Plant::Torque, 15e-3),
+        ] {
+            let mut mppi = Mppi::new(settings(), mapping.clone()).unwrap();
+            let run = closed_loop(
+                &mut mppi,
+                mapping.as_ref(),
+                plant,
+                target,
+                corner,
+                Some(&limits),
+                1000,
+            );
+            assert!(
+                run.worst_violation < tolerance,
+                "violation {} rad",
+                run.worst_violation
+            );
+            // It still settles at the corner of the box nearest the target (the 5 mrad of the
+            // free step).
+            assert!(
+                run.settled_rms < 5e-3,
+                "RMS to the corner {} rad",
+                run.settled_rms
+            );
+        }
+    }
+
+    #[test]
+    fn weights_are_finite_and_normalised_when_every_rollout_violates() {
+        let mapping = Arc::new(LinearMapping);
+        let mut mppi = Mppi::new(settings(), mapping).unwrap();
+        // Limits far from psi = 0: every state of every rollout is outside.
+        let limits = JointLimits::new(Vector2::new(1.0, 1.0), Vector2::new(2.0, 2.0)).unwrap();
+        mppi.reset(&at(Vector2::zeros()));
+        let (command, status) = mppi.tick(
+            &at(Vector2::zeros()),
+            &reference(Vector2::new(1.5, 1.5)),
+            Some(&limits),
+        );
+        assert!(status.fault.is_none());
+        assert!(command.torque.iter().all(|t| t.is_finite()));
+        assert!(mppi.last_costs().iter().all(|&s| s >= 3e6));
+        let w = mppi.last_weights();
+        assert_eq!(w.len(), 200);
+        assert!(w.iter().all(|w| w.is_finite() && *w >= 0.0));
+        // 1e-12: the rounding of a sum of 200 terms in [0, 1].
+        assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn weights_survive_huge_and_non_finite_costs() {
+        let mut w = [0.0; 5];
+        let costs = [1e12, 1e12 + 0.05, f64::NAN, f64::INFINITY, 2e12];
+        assert_eq!(path_integral_weights(&costs, 0.1, &mut w), 3);
+        assert!(w.iter().all(|w| w.is_finite()));
+        assert_eq!((w[2], w[3], w[4]), (0.0, 0.0, 0.0));
+        // exp(-0.5) between the two near-best rollouts; 1e-4 relative because ulp(1e12) is
+        // 1.2e-4 and enters the exponent divided by lambda = 0.1.
+        assert!((w[1] / w[0] - (-0.5_f64).exp()).abs() < 1e-3);
+        assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+
+        let none = [f64::NAN, f64::INFINITY];
+        let mut w = [0.5; 2];
+        assert_eq!(path_integral_weights(&none, 0.1, &mut w), 0);
+        assert_eq!(w, [0.0, 0.0]);
+    }
+
+    #[test]
+    fn a_constant_cost_shift_leaves_the_update_unchanged() {
+        // Eq. (4) is invariant to S_n -> S_n + c; check it on the weights directly ...
+        let costs: Vec<f64> = (0..50)
+            .map(|i| (i as f64 * 0.37).sin().abs() * 3.0)
+            .collect();
+        let shifted: Vec<f64> = costs.iter().map(|s| s + 1e6).collect();
+        let (mut w, mut w_shifted) = (vec![0.0; 50], vec![0.0; 50]);
+        path_integral_weights(&costs, 0.1, &mut w);
+        path_integral_weights(&shifted, 0.1, &mut w_shifted);
+        for (a, b) in w.iter().zip(&w_shifted) {
+            // ulp(1e6) = 1.2e-10, amplified 10x by 1/lambda in the exponent.
+            assert!((a - b).abs() < 1e-8, "{a} vs {b}");
+        }
+
+        // ... and end to end: limits that every rollout state violates add exactly
+        // T * 1e6 to every S_n, so the command equals the one computed without limits.
+        let mapping = Arc::new(LinearMapping);
+        let limits = JointLimits::new(Vector2::new(1.0, 1.0), Vector2::new(2.0, 2.0)).unwrap();
+        let mut free = Mppi::new(settings(), mapping.clone()).unwrap();
+        let mut boxed = Mppi::new(settings(), mapping).unwrap();
+        let m = at(Vector2::new(0.01, -0.02));
+        free.reset(&m);
+        boxed.reset(&m);
+        for _ in 0..5 {
+            let r = reference(Vector2::new(0.2, 0.1));
+            let (a, _) = free.tick(&m, &r, None);
+            let (b, _) = boxed.tick(&m, &r, Some(&limits));
+            // 1e-6 rad/s: the shift costs ~1e-9 relative precision in the weights (above),
+            // times perturbations of a few rad/s, accumulated over 5 ticks.
+            assert!((a.psi_dot_desired - b.psi_dot_desired).abs().max() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn validation_names_the_field() {
+        let cases: [(&str, MppiSettings); 12] = [
+            (
+                "rollouts",
+                MppiSettings {
+                    rollouts: 0,
+                    ..settings()
+                },
+            ),
+            (
+                "horizon",
+                MppiSettings {
+                    horizon: 0,
+                    ..settings()
+                },
+            ),
+            (
+                "chunk_rollouts",
+                MppiSettings {
+                    chunk_rollouts: 0,
+                    ..settings()
+                },
+            ),
+            (
+                "dt",
+                MppiSettings {
+                    dt: -0.001,
+                    ..settings()
+                },
+            ),
+            (
+                "dt",
+                MppiSettings {
+                    dt: f64::NAN,
+                    ..settings()
+                },
+            ),
+            (
+                "exploration_variance",
+                MppiSettings {
+                    exploration_variance: 0.0,
+                    ..settings()
+                },
+            ),
+            (
+                "temperature",
+                MppiSettings {
+                    temperature: f64::NAN,
+                    ..settings()
+                },
+            ),
+            (
+                "tracking_weight",
+                MppiSettings {
+                    tracking_weight: -1.0,
+                    ..settings()
+                },
+            ),
+            (
+                "limit_penalty",
+                MppiSettings {
+                    limit_penalty: f64::NAN,
+                    ..settings()
+                },
+            ),
+            (
+                "control_weight",
+                MppiSettings {
+                    control_weight: [0.0, -1.0],
+                    ..settings()
+                },
+            ),
+            (
+                "deadline_s",
+                MppiSettings {
+                    deadline_s: f64::NAN,
+                    ..settings()
+                },
+            ),
+            (
+                "max_position_lead",
+                MppiSettings {
+                    max_position_lead: Some(0.0),
+                    ..settings()
+                },
+            ),
+        ];
+        for (name, s) in cases {
+            let err = s.validate().unwrap_err();
+            let MppiError::InvalidSetting { field, .. } = err;
+            assert_eq!(field, name);
+            assert!(err.to_string().contains(name));
+            assert!(Mppi::new(s, Arc::new(LinearMapping)).is_err());
+        }
+        assert!(MppiSettings::default().validate().is_ok());
+    }
+
+    #[test]
+    fn settings_load_from_toml_with_paper_defaults() {
+        let s: MppiSettings = toml::from_str("temperature = 1.0\ndeadline_s = inf").unwrap();
+        assert_eq!(s.temperature, 1.0);
+        assert_eq!(s.deadline_s, f64::INFINITY);
+        assert_eq!(
+            (s.rollouts, s.horizon, s.exploration_variance),
+            (200, 3, 9.0)
+        );
+        assert!(toml::from_str::<MppiSettings>("rolouts = 10").is_err());
+    }
+
+    #[test]
+    fn same_seed_same_commands_bit_for_bit() {
+        let run = |chunk_rollouts| {
+            let s = MppiSettings {
+                chunk_rollouts,
+                ..settings()
+            };
+            let mut mppi = Mppi::new(s, Arc::new(NonlinearMapping)).unwrap();
+            let mut plant = DoubleIntegrator::at_rest(Vector2::zeros());
+            let mut out = Vec::new();
+            // Two episodes: reset must re-seed.
+            for _ in 0..2 {
+                plant = DoubleIntegrator::at_rest(Vector2::zeros());
+                mppi.reset(&plant.measure());
+                for _ in 0..50 {
+                    let (c, _) =
+                        mppi.tick(&plant.measure(), &reference(Vector2::new(0.2, 0.1)), None);
+                    plant.step(c.torque);
+                    out.push(c);
+                }
+            }
+            let _ = plant;
+            out
+        };
+        let a = run(32);
+        assert_eq!(a[..50], a[50..], "reset re-seeds");
+        assert_eq!(a, run(32));
+        assert_eq!(a, run(7), "the chunk size does not change the result");
+        let mut other = Mppi::new(
+            MppiSettings {
+                seed: 1,
+                ..settings()
+            },
+            Arc::new(NonlinearMapping),
+        )
+        .unwrap();
+        other.reset(&at(Vector2::zeros()));
+        let (c, _) = other.tick(
+            &at(Vector2::zeros()),
+            &reference(Vector2::new(0.2, 0.1)),
+            None,
+        );
+        assert_ne!(c, a[0], "another seed gives other draws");
+    }
+
+    #[test]
+    fn zero_deadline_times_out_with_a_finite_command() {
+        let s = MppiSettings {
+            deadline_s: 1e-12,
+            ..settings()
+        };
+        let mut mppi = Mppi::new(s, Arc::new(LinearMapping)).unwrap();
+        mppi.reset(&at(Vector2::zeros()));
+        let (c, status) = mppi.tick(
+            &at(Vector2::zeros()),
+            &reference(Vector2::new(0.2, 0.0)),
+            None,
+        );
+        assert!(status.timed_out);
+        assert_eq!(
+            status.rollouts_evaluated, 32,
+            "one chunk, then the deadline"
+        );
+        assert_eq!(mppi.last_weights().len(), 32);
+        assert!(
+            c.torque
+                .iter()
+                .chain(c.psi_dot_desired.iter())
+                .all(|x| x.is_finite())
+        );
+        assert!(status.compute_s > 0.0);
+    }
+
+    #[test]
+    fn rollouts_leaving_the_workspace_get_no_weight() {
+        let mut mppi = Mppi::new(settings(), Arc::new(NonlinearMapping)).unwrap();
+        // At the edge of the workspace about half the rollouts step outside.
+        let m = at(Vector2::new(WORKSPACE, 0.0));
+        mppi.reset(&m);
+        let (c, status) = mppi.tick(&m, &reference(Vector2::zeros()), None);
+        assert!(status.fault.is_none());
+        let outside = mppi.last_costs().iter().filter(|s| s.is_infinite()).count();
+        assert!(outside > 20 && outside < 180, "{outside} rollouts outside");
+        for (s, w) in mppi.last_costs().iter().zip(mppi.last_weights()) {
+            if s.is_infinite() {
+                assert_eq!(*w, 0.0);
+            }
+        }
+        assert!(c.torque.iter().all(|t| t.is_finite()));
+
+        // Entirely outside: no finite rollout, u kept, estimates NaN, torque still finite.
+        let m = at(Vector2::new(2.0, 0.0));
+        mppi.reset(&m);
+        let (c, status) = mppi.tick(&m, &reference(Vector2::zeros()), None);
+        assert!(matches!(status.fault, Some(TickFault::OutsideWorkspace(_))));
+        assert!(mppi.nominal_inputs().iter().all(|u| *u == Vector2::zeros()));
+        assert_eq!(c.torque, Vector2::zeros());
+        assert!(c.q_estimate[0].is_nan());
+    }
+
+    #[test]
+    fn estimates_come_from_the_mapping() {
+        let mut mppi = Mppi::new(settings(), Arc::new(LinearMapping)).unwrap();
+        let m = Measurement {
+            psi: Vector2::new(0.1, -0.2),
+            psi_dot: Vector2::new(1.0, 2.0),
+        };
+        let (c, _) = mppi.tick(&m, &reference(Vector2::zeros()), None);
+        let a = crate::controller::test_support::A;
+        assert_eq!(c.q_estimate, a * m.psi);
+        assert_eq!(c.q_dot_estimate, a * m.psi_dot);
+        // psi^d started at the measurement (tick before reset) and moved by u_0 dt.
+        assert_eq!(c.psi_desired, m.psi + c.psi_dot_desired * 0.001);
+    }
+}
