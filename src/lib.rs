@@ -12,6 +12,7 @@
 //! - [`controller`]: the small interface the actuation controllers share (measurement in,
 //!   torque command and tick status out).
 //! - [`mppi`]: the MPPI actuation controller (Algorithm 1, Eqs. 3-6).
+//! - [`pd`]: the Jacobian-transpose PD baseline (Eq. 9).
 //!
 //! Conventions everywhere: actuator vectors are ordered (left, right), joint vectors
 //! (pitch, roll), all angles in radians.
@@ -19,3 +20,4 @@
 pub mod controller;
 pub mod mapping;
 pub mod mppi;
+pub mod pd;

@@ -1,0 +1,291 @@
+//! The Jacobian-transpose PD baseline of the paper's Sec. IV-B, Eq. (9):
+//!
+//! tau = J^T (Kp (q^d - q) + Kd (q_dot^d - q_dot)),
+//!
+//! with q = f(psi) and J = dq/dpsi from the mapping at the measured actuator angles,
+//! q_dot = J psi_dot, and Kp, Kd diagonal (pitch, roll). The PD is a joint-space spring-damper
+//! mapped to actuator torques by virtual work (tau^T psi_dot = f^T q_dot), and, as in the paper,
+//! it knows nothing of joint limits.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use nalgebra::Vector2;
+use serde::Deserialize;
+
+use crate::controller::{
+    Command, Controller, JointLimits, JointReference, Measurement, TickFault, TickStatus,
+};
+use crate::mapping::Mapping;
+
+/// Gains of the Jacobian-transpose PD, per joint (pitch, roll).
+///
+/// The paper tuned its gains "empirically to minimize tracking errors"; the defaults here are
+/// provisional, to be replaced by a documented search on the simulated plant.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PdSettings {
+    /// Joint stiffness Kp (pitch, roll) in N m/rad. Default 60 each (provisional).
+    pub kp: [f64; 2],
+    /// Joint damping Kd (pitch, roll) in N m s/rad. Default 2 each (provisional).
+    pub kd: [f64; 2],
+}
+
+impl Default for PdSettings {
+    fn default() -> Self {
+        Self {
+            kp: [60.0, 60.0],
+            kd: [2.0, 2.0],
+        }
+    }
+}
+
+/// Why PD settings were rejected.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum PdError {
+    /// A gain is negative or not finite; `field` is its name in [`PdSettings`].
+    #[error("PD setting `{field}` = {value} is invalid: it must be finite and >= 0")]
+    InvalidSetting {
+        /// The field's name.
+        field: &'static str,
+        /// The value given.
+        value: f64,
+    },
+}
+
+impl PdSettings {
+    /// Check every gain.
+    ///
+    /// # Errors
+    /// [`PdError::InvalidSetting`] naming `kp` or `kd` if an entry is negative or not finite.
+    pub fn validate(&self) -> Result<(), PdError> {
+        for (field, gains) in [("kp", self.kp), ("kd", self.kd)] {
+            for value in gains {
+                if !(value.is_finite() && value >= 0.0) {
+                    return Err(PdError::InvalidSetting { field, value });
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The Jacobian-transpose PD controller, Eq. (9). Stateless between ticks.
+pub struct PdController {
+    settings: PdSettings,
+    mapping: Arc<dyn Mapping>,
+}
+
+impl PdController {
+    /// A PD controller with the given gains, reaching the joint space through `mapping`.
+    ///
+    /// # Errors
+    /// [`PdError::InvalidSetting`] from [`PdSettings::validate`].
+    pub fn new(settings: PdSettings, mapping: Arc<dyn Mapping>) -> Result<Self, PdError> {
+        settings.validate()?;
+        Ok(Self { settings, mapping })
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &PdSettings {
+        &self.settings
+    }
+}
+
+impl Controller for PdController {
+    fn name(&self) -> &str {
+        "pd"
+    }
+
+    /// Nothing to reset: the PD keeps no state.
+    fn reset(&mut self, _m: &Measurement) {}
+
+    /// Eq. (9) at the measured state. `limits` are ignored, as in the paper. The command has
+    /// no actuator-space reference, so `psi_desired` and `psi_dot_desired` are NaN.
+    ///
+    /// If the mapping reports the measured psi outside its workspace there is neither q nor J:
+    /// the tick outputs zero torque (the motors go limp rather than push on a guess) with
+    /// NaN estimates and [`TickFault::OutsideWorkspace`] in the status.
+    fn tick(
+        &mut self,
+        m: &Measurement,
+        r: &JointReference,
+        _limits: Option<&JointLimits>,
+    ) -> (Command, TickStatus) {
+        let start = Instant::now();
+        let nan = Vector2::repeat(f64::NAN);
+        let (torque, q_estimate, q_dot_estimate, fault) =
+            match self.mapping.joint_and_jacobian(m.psi) {
+                Ok((q, jacobian)) => {
+                    let q_dot = jacobian * m.psi_dot;
+                    let kp = Vector2::from(self.settings.kp);
+                    let kd = Vector2::from(self.settings.kd);
+                    let joint_effort =
+                        kp.component_mul(&(r.q - q)) + kd.component_mul(&(r.q_dot - q_dot));
+                    (jacobian.transpose() * joint_effort, q, q_dot, None)
+                }
+                Err(outside) => (
+                    Vector2::zeros(),
+                    nan,
+                    nan,
+                    Some(TickFault::OutsideWorkspace(outside)),
+                ),
+            };
+        let command = Command {
+            torque,
+            psi_desired: nan,
+            psi_dot_desired: nan,
+            q_estimate,
+            q_dot_estimate,
+        };
+        let status = TickStatus {
+            compute_s: start.elapsed().as_secs_f64(),
+            timed_out: false,
+            rollouts_evaluated: 0,
+            fault,
+        };
+        (command, status)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::Matrix2;
+
+    use super::*;
+    use crate::controller::test_support::{A, LinearMapping, NonlinearMapping};
+
+    fn pd() -> PdController {
+        PdController::new(PdSettings::default(), Arc::new(LinearMapping)).unwrap()
+    }
+
+    fn tick(
+        pd: &mut PdController,
+        psi: Vector2<f64>,
+        psi_dot: Vector2<f64>,
+        q_d: Vector2<f64>,
+    ) -> Command {
+        let m = Measurement { psi, psi_dot };
+        let r = JointReference {
+            q: q_d,
+            q_dot: Vector2::zeros(),
+        };
+        pd.tick(&m, &r, None).0
+    }
+
+    #[test]
+    fn zero_error_gives_zero_torque() {
+        let mut pd = pd();
+        let psi = Vector2::new(0.1, -0.05);
+        let c = tick(&mut pd, psi, Vector2::zeros(), A * psi);
+        assert_eq!(c.torque, Vector2::zeros());
+    }
+
+    #[test]
+    fn torque_drives_the_joint_toward_the_target() {
+        // Quasi-statically the actuators move along tau, so the joints move along J tau; it
+        // must point into the joint error: e^T J tau = e^T J J^T Kp e > 0.
+        let mut pd = pd();
+        for angle in (0..12).map(|k| k as f64 * std::f64::consts::PI / 6.0) {
+            let error = 0.1 * Vector2::new(angle.cos(), angle.sin());
+            let c = tick(&mut pd, Vector2::zeros(), Vector2::zeros(), error);
+            assert!(
+                error.dot(&(A * c.torque)) > 0.0,
+                "error {error}: torque {}",
+                c.torque
+            );
+        }
+        // A pure pitch error moves both actuators the same way (pitch = their mean).
+        let c = tick(
+            &mut pd,
+            Vector2::zeros(),
+            Vector2::zeros(),
+            Vector2::new(0.1, 0.0),
+        );
+        assert!(c.torque[0] > 0.0 && c.torque[1] > 0.0);
+        // 1e-12: the same products in another order.
+        assert!((c.torque[0] - c.torque[1]).abs() < 1e-12);
+    }
+
+    #[test]
+    fn uses_the_jacobian_transpose() {
+        // Virtual work: tau^T psi_dot = f^T (J psi_dot) for the joint effort f. With J^T in
+        // place of J this fails, since A is not symmetric.
+        let mut pd = pd();
+        let error = Vector2::new(0.1, 0.05);
+        let c = tick(&mut pd, Vector2::zeros(), Vector2::zeros(), error);
+        let f = Vector2::new(60.0 * error[0], 60.0 * error[1]);
+        for psi_dot in [Vector2::new(1.0, 0.0), Vector2::new(0.3, -2.0)] {
+            // 1e-12: products of O(10) numbers.
+            assert!((c.torque.dot(&psi_dot) - f.dot(&(A * psi_dot))).abs() < 1e-12);
+        }
+        let with_j = A * f;
+        assert!(
+            (c.torque - with_j).abs().max() > 1.0,
+            "J and J^T differ here"
+        );
+    }
+
+    #[test]
+    fn damping_acts_on_the_mapped_joint_velocity() {
+        let mut pd = pd();
+        let psi = Vector2::new(0.2, 0.1);
+        let psi_dot = Vector2::new(1.0, -0.5);
+        let c = tick(&mut pd, psi, psi_dot, A * psi);
+        let q_dot = A * psi_dot;
+        assert_eq!(c.q_dot_estimate, q_dot);
+        let expected = A.transpose() * (-2.0 * q_dot);
+        // 1e-12: products of O(1) numbers.
+        assert!((c.torque - expected).abs().max() < 1e-12);
+    }
+
+    #[test]
+    fn outside_the_workspace_the_torque_is_zero_and_reported() {
+        let mut pd = PdController::new(PdSettings::default(), Arc::new(NonlinearMapping)).unwrap();
+        let m = Measurement {
+            psi: Vector2::new(3.0, 0.0),
+            psi_dot: Vector2::zeros(),
+        };
+        let r = JointReference {
+            q: Vector2::new(0.1, 0.0),
+            q_dot: Vector2::zeros(),
+        };
+        let (c, status) = pd.tick(&m, &r, None);
+        assert_eq!(c.torque, Vector2::zeros());
+        assert!(matches!(status.fault, Some(TickFault::OutsideWorkspace(_))));
+        assert!(!status.timed_out);
+        assert!(c.q_estimate[0].is_nan());
+    }
+
+    #[test]
+    fn nonlinear_jacobian_is_taken_at_the_measured_state() {
+        let mapping = NonlinearMapping;
+        let mut pd = PdController::new(PdSettings::default(), Arc::new(NonlinearMapping)).unwrap();
+        let psi = Vector2::new(0.4, -0.3);
+        let (q, jacobian): (Vector2<f64>, Matrix2<f64>) = mapping.joint_and_jacobian(psi).unwrap();
+        let q_d = q + Vector2::new(0.05, -0.02);
+        let c = tick(&mut pd, psi, Vector2::zeros(), q_d);
+        let expected = jacobian.transpose() * (60.0 * (q_d - q));
+        // 1e-12: products of O(1) numbers.
+        assert!((c.torque - expected).abs().max() < 1e-12);
+    }
+
+    #[test]
+    fn validation_names_the_field() {
+        let bad = PdSettings {
+            kd: [1.0, f64::NAN],
+            ..PdSettings::default()
+        };
+        let err = bad.validate().unwrap_err();
+        assert!(matches!(err, PdError::InvalidSetting { field: "kd", .. }));
+        assert!(err.to_string().contains("kd"));
+        let bad = PdSettings {
+            kp: [-1.0, 1.0],
+            ..PdSettings::default()
+        };
+        assert!(PdController::new(bad, Arc::new(LinearMapping)).is_err());
+        let s: PdSettings = toml::from_str("kp = [80.0, 40.0]").unwrap();
+        assert_eq!((s.kp, s.kd), ([80.0, 40.0], [2.0, 2.0]));
+        assert!(toml::from_str::<PdSettings>("ki = [1.0, 1.0]").is_err());
+    }
+}
