@@ -1,0 +1,153 @@
+//! A control tick must not touch the heap: a counting global allocator watches `tick`.
+//!
+//! The count is per thread, so the test harness's own allocations on other threads do not
+//! leak into it; everything below runs in one test so nothing else shares this thread.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::Arc;
+
+use ankle_mppi::controller::{Controller, JointLimits, JointReference, Measurement};
+use ankle_mppi::mapping::{Mapping, OutsideWorkspace};
+use ankle_mppi::mppi::{Mppi, MppiSettings};
+use ankle_mppi::pd::{PdController, PdSettings};
+use nalgebra::{Matrix2, Vector2};
+
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count() {
+    // `try_with`: the slot may already be gone while a thread is being torn down.
+    let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
+}
+
+// SAFETY: forwards to the system allocator unchanged; only counts calls.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        count();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
+
+/// q = A psi inside |psi| <= 1 rad, outside the workspace beyond.
+struct Linear;
+
+const A: Matrix2<f64> = Matrix2::new(0.5, 0.5, 0.7, -0.7);
+
+impl Mapping for Linear {
+    fn name(&self) -> &str {
+        "linear"
+    }
+    fn joint(&self, psi: Vector2<f64>) -> Result<Vector2<f64>, OutsideWorkspace> {
+        self.joint_and_jacobian(psi).map(|(q, _)| q)
+    }
+    fn joint_and_jacobian(
+        &self,
+        psi: Vector2<f64>,
+    ) -> Result<(Vector2<f64>, Matrix2<f64>), OutsideWorkspace> {
+        if psi.abs().max() > 1.0 {
+            return Err(OutsideWorkspace {
+                left: psi[0],
+                right: psi[1],
+            });
+        }
+        Ok((A * psi, A))
+    }
+}
+
+#[test]
+fn ticks_do_not_allocate() {
+    let mapping: Arc<dyn Mapping> = Arc::new(Linear);
+    let limits = JointLimits::new(Vector2::new(-0.3, -0.3), Vector2::new(0.1, 0.05)).unwrap();
+    let reference = JointReference {
+        q: Vector2::new(0.25, 0.15),
+        q_dot: Vector2::zeros(),
+    };
+    let at = |psi| Measurement {
+        psi,
+        psi_dot: Vector2::new(0.5, -0.5),
+    };
+
+    // Everything a tick can go through: full ticks, ticks that hit the deadline, limits,
+    // rollouts and measurements outside the workspace.
+    let settings = [
+        MppiSettings {
+            deadline_s: f64::INFINITY,
+            ..MppiSettings::default()
+        },
+        MppiSettings {
+            deadline_s: 1e-12,
+            ..MppiSettings::default()
+        },
+        MppiSettings {
+            rollouts: 1000,
+            horizon: 10,
+            max_position_lead: Some(0.05),
+            ..MppiSettings::default()
+        },
+    ];
+    let mut controllers: Vec<Box<dyn Controller>> = settings
+        .into_iter()
+        .map(|s| Box::new(Mppi::new(s, mapping.clone()).unwrap()) as Box<dyn Controller>)
+        .collect();
+    controllers.push(Box::new(
+        PdController::new(PdSettings::default(), mapping.clone()).unwrap(),
+    ));
+    let states = [
+        Vector2::new(0.0, 0.0),
+        Vector2::new(0.1, 0.05),
+        Vector2::new(1.0, 0.0),
+        Vector2::new(3.0, 0.0),
+    ];
+
+    for controller in &mut controllers {
+        controller.reset(&at(Vector2::zeros()));
+        let before = allocations();
+        let mut sink = 0.0;
+        for k in 0..200 {
+            let m = at(states[k % states.len()]);
+            let limits = (k % 2 == 0).then_some(&limits);
+            let (command, status) = controller.tick(&m, &reference, limits);
+            sink += command.torque[0] + status.compute_s;
+        }
+        let during = allocations() - before;
+        assert!(sink.is_finite());
+        assert_eq!(
+            during,
+            0,
+            "{} allocated {during} times in 200 ticks",
+            controller.name()
+        );
+    }
+
+    // The counter does see this thread's allocations.
+    let before = allocations();
+    let v = std::hint::black_box(vec![1u8; 16]);
+    assert!(allocations() > before);
+    drop(v);
+}
