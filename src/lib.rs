@@ -9,9 +9,17 @@
 //!   form, its Jacobian, forward map by Newton-Raphson).
 //! - [`mapping`]: the actuator-to-joint mapping interface, with the exact map and the neural
 //!   network ([`network`]) behind it.
+//! - [`controller`]: the small interface the actuation controllers share (measurement in,
+//!   torque command and tick status out).
+//! - [`mppi`]: the MPPI actuation controller (Algorithm 1, Eqs. 3-6).
+//! - [`pd`]: the Jacobian-transpose PD baseline (Eq. 9).
 //!
 //! Conventions everywhere: actuator vectors are ordered (left, right), joint vectors
 //! (pitch, roll), all angles in radians.
+
+// Loops over the two legs or the two joints index several parallel arrays at once; an index
+// reads closer to the equations than zipped iterators.
+#![allow(clippy::needless_range_loop)]
 
 pub mod controller;
 pub mod dataset;
