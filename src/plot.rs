@@ -488,7 +488,12 @@ impl Figure {
         } else {
             0
         };
-        (columns as u32 * pw, rows as u32 * ph + title)
+        // Saturating, so that absurd sizes fail validation instead of overflowing.
+        let count = |n: usize| u32::try_from(n).unwrap_or(u32::MAX);
+        (
+            count(columns).saturating_mul(pw),
+            count(rows).saturating_mul(ph).saturating_add(title),
+        )
     }
 }
 
@@ -530,6 +535,14 @@ pub enum PlotError {
         /// Requested width.
         width: u32,
         /// Requested height.
+        height: u32,
+    },
+    /// The whole figure would exceed 25 megapixels (its canvas is drawn at four times that).
+    #[error("the figure would be {width}x{height} px, over 25 megapixels")]
+    FigureTooLarge {
+        /// Figure width.
+        width: u32,
+        /// Figure height.
         height: u32,
     },
     /// A series has different numbers of x and y values.
@@ -660,6 +673,10 @@ fn validate(fig: &Figure) -> Result<(), PlotError> {
     let (width, height) = fig.panel_size;
     if !(240..=4000).contains(&width) || !(160..=4000).contains(&height) {
         return Err(PlotError::PanelSize { width, height });
+    }
+    let (width, height) = fig.pixel_size();
+    if u64::from(width) * u64::from(height) > 25_000_000 {
+        return Err(PlotError::FigureTooLarge { width, height });
     }
     for (i, panel) in fig.panels.iter().enumerate() {
         validate_panel(i, panel)?;
@@ -990,7 +1007,17 @@ impl Canvas {
         }
     }
 
-    /// A crisp one-logical-pixel outline just inside `r`.
+    /// Blends a logical rectangle with `c` at opacity `a`.
+    fn blend_rect(&mut self, r: Rect, c: RGBColor, a: f64) {
+        let r = r.scaled(SS);
+        for y in r.y0.round() as i64..r.y1.round() as i64 {
+            for x in r.x0.round() as i64..r.x1.round() as i64 {
+                self.blend(x, y, c, a);
+            }
+        }
+    }
+
+    /// A crisp outline of `width` logical px just inside `r`.
     fn stroke_rect(&mut self, r: Rect, c: RGBColor, width: f64) {
         self.fill_rect(Rect::new(r.x0, r.y0, r.x1, r.y0 + width), c);
         self.fill_rect(Rect::new(r.x0, r.y1 - width, r.x1, r.y1), c);
@@ -1452,7 +1479,7 @@ fn log_ticks(lo: f64, hi: f64, target: f64) -> Vec<Tick> {
                 continue;
             }
             let labelled = (m == 1 && k.rem_euclid(every) == 0)
-                || ((m == 2 || m == 5) && 3.0 * decades <= target.max(3.0));
+                || ((m == 2 || m == 5) && 3.0 * decades <= 1.2 * target.max(3.0));
             if labelled {
                 out.push(Tick {
                     value: v,
@@ -1909,13 +1936,13 @@ fn draw_axes(
 fn draw_curves(
     canvas: &mut Canvas,
     frame: &Frame,
-    series: &[Series],
+    series: &[&Series],
     panel: &Panel,
     fs: f64,
 ) -> Vec<Vec<(f64, f64)>> {
     let mut drawn = Vec::new();
     let clip_px = frame.rect.scaled(SS);
-    canvas.set_clip(Some(frame.rect.expanded(0.0)));
+    canvas.set_clip(Some(frame.rect));
     for s in series {
         let width = f64::from(s.style.width) * fs * SS;
         let paths = series_paths(&s.x, &s.y, frame, &clip_px.expanded(width + 2.0));
@@ -1978,7 +2005,7 @@ fn draw_ref_lines(
 
 /// The axis ranges of a line panel: fixed, or fitted to the data (x tight unless markers are
 /// drawn; y to the data inside the x range, padded 5 %), reference lines included.
-fn lines_scales(panel: &Panel, series: &[Series]) -> (Scale, Scale) {
+fn lines_scales(panel: &Panel, series: &[&Series]) -> (Scale, Scale) {
     let has_markers = series.iter().any(|s| s.style.marker != Marker::None);
     let xr = panel.x_range.unwrap_or_else(|| {
         let xs = series
@@ -2034,7 +2061,7 @@ fn draw_lines_panel(
     sizes: &Sizes,
 ) {
     let fs = sizes.fs;
-    let series: Vec<Series> = series.iter().filter(|s| !s.x.is_empty()).cloned().collect();
+    let series: Vec<&Series> = series.iter().filter(|s| !s.x.is_empty()).collect();
     let (sx, sy) = lines_scales(panel, &series);
     let lay = layout(canvas, panel, cell, sizes, (sx, sy), (0.0, None));
     let frame = Frame {
@@ -2075,7 +2102,7 @@ fn draw_lines_panel(
 fn draw_zoom(
     canvas: &mut Canvas,
     main: &Frame,
-    series: &[Series],
+    series: &[&Series],
     panel: &Panel,
     zoom: &Zoom,
     ink: &Occupancy,
@@ -2201,22 +2228,24 @@ fn draw_zoom(
         sy: zoom_frame_scales.1,
     };
 
-    // Region outline and connectors in the main axes.
+    // Region outline and connectors in the main axes, unless the zoom lies outside them.
     let outline = RGBColor(90, 90, 90);
     let lw = fs.max(1.0).round();
-    canvas.set_clip(Some(r.expanded(lw)));
-    canvas.stroke_rect(
-        Rect::new(region.x0, region.y0, region.x1 + lw, region.y1 + lw),
-        outline,
-        lw,
-    );
-    // Drawn before the inset's white box, which then hides their ends behind its tick labels.
-    // They are not marked as ink: a legend may cover a connector rather than data.
-    for (p, q) in connectors(&region, &inner) {
-        let path = [(p.0 * SS, p.1 * SS), (q.0 * SS, q.1 * SS)];
-        canvas.stroke_styled(&path, lw * SS * 0.75, outline, false);
+    if region.width() > 0.0 && region.height() > 0.0 {
+        canvas.set_clip(Some(r.expanded(lw)));
+        canvas.stroke_rect(
+            Rect::new(region.x0, region.y0, region.x1 + lw, region.y1 + lw),
+            outline,
+            lw,
+        );
+        // Drawn before the inset's white box, which then hides their ends behind its tick
+        // labels. Not marked as ink: a legend may cover a connector rather than data.
+        for (p, q) in connectors(&region, &inner) {
+            let path = [(p.0 * SS, p.1 * SS), (q.0 * SS, q.1 * SS)];
+            canvas.stroke_styled(&path, lw * SS * 0.75, outline, false);
+        }
+        canvas.set_clip(None);
     }
-    canvas.set_clip(None);
 
     canvas.fill_rect(outer, RGBColor(255, 255, 255));
     draw_grid(canvas, &inset, &x_ticks, &y_ticks, fs);
@@ -2270,7 +2299,7 @@ enum Swatch {
     Patch(RGBColor),
 }
 
-fn legend_entries(panel: &Panel, series: &[Series]) -> Vec<(String, Swatch)> {
+fn legend_entries(panel: &Panel, series: &[&Series]) -> Vec<(String, Swatch)> {
     series
         .iter()
         .filter(|s| !s.label.is_empty())
@@ -2352,7 +2381,8 @@ fn draw_legend(
         LegendPosition::LowerLeft => at(0.0, 1.0),
         LegendPosition::UpperRight | LegendPosition::Hidden => at(1.0, 0.0),
     };
-    canvas.fill_rect(bx, RGBColor(255, 255, 255));
+    // Mostly opaque, as matplotlib's legends: data it cannot avoid still shows faintly.
+    canvas.blend_rect(bx, RGBColor(255, 255, 255), 0.85);
     canvas.stroke_rect(bx, RGBColor(200, 200, 200), fs.max(1.0).round());
     for (k, (label, swatch)) in entries.iter().enumerate() {
         let cy = bx.y0 + pad + canvas.cap(font.size) / 2.0 + row * k as f64;
@@ -2865,6 +2895,38 @@ mod tests {
     }
 
     #[test]
+    fn every_inset_corner_and_legend_position_renders_deterministically() {
+        let corners = [
+            InsetCorner::Best,
+            InsetCorner::UpperLeft,
+            InsetCorner::UpperRight,
+            InsetCorner::LowerLeft,
+            InsetCorner::LowerRight,
+        ];
+        let legends = [
+            LegendPosition::Best,
+            LegendPosition::UpperRight,
+            LegendPosition::UpperLeft,
+            LegendPosition::LowerRight,
+            LegendPosition::LowerLeft,
+            LegendPosition::Hidden,
+        ];
+        let panels: Vec<Panel> = corners
+            .iter()
+            .zip(legends.iter().cycle())
+            .map(|(&c, &l)| {
+                lines_panel()
+                    .zoom(Zoom::new((2.0, 3.0)).corner(c))
+                    .legend(l)
+            })
+            .chain([lines_panel().zoom(Zoom::new((20.0, 30.0)).y_range((5.0, 6.0)))])
+            .collect();
+        let fig = Figure::new(panels).columns(3).panel_size((480, 300));
+        let first = render_rgb(&fig).unwrap();
+        assert_eq!(first, render_rgb(&fig).unwrap());
+    }
+
+    #[test]
     fn grid_layout_is_columns_by_rows() {
         let fig =
             Figure::new(vec![lines_panel(), lines_panel(), lines_panel()]).panel_size((400, 300));
@@ -2942,7 +3004,7 @@ mod tests {
             .legend(LegendPosition::Hidden);
         let img = render_rgb(&Figure::new(vec![panel.clone()])).unwrap();
         let canvas = Canvas::new(800, 500, font_metrics().unwrap());
-        let scales = lines_scales(&panel, &series);
+        let scales = lines_scales(&panel, &series.iter().collect::<Vec<_>>());
         let cell = Rect::new(0.0, 0.0, 800.0, 500.0);
         let plot = layout(&canvas, &panel, cell, &Sizes::new(1.0), scales, (0.0, None)).plot;
         let mut blue = 0;
@@ -3000,6 +3062,11 @@ mod tests {
         assert!(matches!(
             render_rgb(&Figure::new(vec![lines_panel()]).panel_size((10, 10))),
             Err(PlotError::PanelSize { .. })
+        ));
+        let many = Figure::new(vec![lines_panel(); 64]).panel_size((4000, 4000));
+        assert!(matches!(
+            render_rgb(&many),
+            Err(PlotError::FigureTooLarge { .. })
         ));
         assert!(matches!(
             render_rgb(&Figure::new(vec![Panel::histogram(vec![1.0], 0)])),
@@ -3143,7 +3210,7 @@ mod tests {
         );
         assert_eq!(labels(0.0, 2e5, 2.0, false), ["0", "1×10⁵", "2×10⁵"]);
         assert_eq!(
-            labels(10.0, 10_000.0, 8.0, true),
+            labels(10.0, 10_000.0, 6.0, true),
             ["10", "100", "1000", "10000"]
         );
         assert_eq!(
@@ -3217,9 +3284,16 @@ mod tests {
         };
         let fig = Figure::new(vec![panel(1.0), panel(-0.5), panel(0.8), panel(-1.0)]);
         let start = Instant::now();
+        let image = render_rgb(&fig).unwrap();
+        let drawn = start.elapsed();
         render_png(&fig, &demo_dir().join("four_panels_10k.png")).unwrap();
-        let elapsed = start.elapsed();
-        eprintln!("4 panels x 4 series x 10,000 points: {elapsed:?}");
+        let elapsed = start.elapsed() - drawn;
+        eprintln!(
+            "4 panels x 4 series x 10,000 points, {}x{} px: drawn in {drawn:?}, drawn and \
+             written as PNG in {elapsed:?}",
+            image.width, image.height
+        );
+        // Well under a second on a laptop core; three allows for a loaded CI machine.
         assert!(elapsed.as_secs_f64() < 3.0, "{elapsed:?}");
     }
 
@@ -3401,6 +3475,13 @@ mod tests {
             ),
         ]);
         render_png(&estimation, &dir.join("estimation_demo.png")).unwrap();
+        // The same at a small size (fonts at their lower bound), three to a row.
+        let small = Figure {
+            columns: 3,
+            panel_size: (420, 280),
+            ..estimation
+        };
+        render_png(&small, &dir.join("small_demo.png")).unwrap();
 
         for name in [
             "step_demo.png",
