@@ -34,6 +34,7 @@ pub mod mppi;
 pub mod network;
 pub mod output;
 pub mod pd;
+pub mod plot;
 pub mod plant;
 pub mod reference;
 pub mod scenario;
