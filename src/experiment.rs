@@ -226,3 +226,42 @@ pub fn write_metrics_json(path: &Path, run: &ScenarioRun) -> anyhow::Result<()> 
 pub fn results_dir(root: &Path, scenario: &Scenario) -> PathBuf {
     root.join(&scenario.name)
 }
+
+fn opt(v: Option<f64>, scale: f64) -> String {
+    v.map_or_else(|| "-".to_string(), |x| format!("{:.4}", x * scale))
+}
+
+/// A plain-text table of the run's main metrics, for the terminal.
+pub fn metrics_table(run: &ScenarioRun) -> String {
+    let mut s = format!(
+        "{}: {}\n{:<6} {:>10} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9} {:>8}\n",
+        run.scenario.name,
+        run.scenario.description,
+        "ctrl",
+        "settle_s",
+        "overshoot",
+        "ss_err",
+        "rmse",
+        "violation",
+        "tick_mean",
+        "tick_p99",
+        "tick_max",
+        "timeouts"
+    );
+    for (t, m) in run.traces.iter().zip(&run.metrics) {
+        s.push_str(&format!(
+            "{:<6} {:>10} {:>10} {:>10.5} {:>10.5} {:>10.5} {:>7.1}us {:>7.1}us {:>7.1}us {:>8}\n",
+            t.controller,
+            opt(m.settling_time_s, 1.0),
+            opt(m.overshoot_rad, 1.0),
+            m.steady_state_error_rad,
+            m.rmse_rad,
+            m.max_violation_rad,
+            m.compute_ms_mean * 1e3,
+            m.compute_ms_p99 * 1e3,
+            m.compute_ms_max * 1e3,
+            m.timeouts
+        ));
+    }
+    s.trim_end().to_string()
+}

@@ -8,7 +8,28 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use ankle_mppi::dataset::{self, DEFAULT_DATASET, DatasetReport, DatasetSettings};
+use ankle_mppi::episode::Pacing;
+use ankle_mppi::experiment;
 use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
+use ankle_mppi::scenario::{MappingKind, Scenario};
+
+/// The mapping named on the command line.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum MappingArg {
+    /// The trained network.
+    Network,
+    /// The exact Newton-Raphson map.
+    Exact,
+}
+
+impl From<MappingArg> for MappingKind {
+    fn from(m: MappingArg) -> Self {
+        match m {
+            MappingArg::Network => MappingKind::Network,
+            MappingArg::Exact => MappingKind::Exact,
+        }
+    }
+}
 
 fn bar(total: u64, what: &str) -> ProgressBar {
     let bar = ProgressBar::new(total);
@@ -77,6 +98,26 @@ enum Command {
         #[arg(long, default_value_t = DatasetSettings::default().grid)]
         grid: usize,
     },
+    /// Run a scenario: every controller it names on the same plant and reference.
+    Run {
+        /// The scenario file (scenarios/*.toml).
+        scenario: PathBuf,
+        /// The MJCF model.
+        #[arg(long, default_value = DEFAULT_MODEL)]
+        model: PathBuf,
+        /// Results root: files go to <out>/<scenario name>/.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// Use this mapping instead of the scenario's.
+        #[arg(long, value_enum)]
+        mapping: Option<MappingArg>,
+        /// Use this seed instead of the scenario's.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Pace the loop on the wall clock at the plant's rate (1 kHz).
+        #[arg(long)]
+        realtime: bool,
+    },
     /// Regenerate everything in results/.
     Reproduce {
         /// The MJCF model.
@@ -105,6 +146,35 @@ fn run() -> anyhow::Result<()> {
             };
             let report = make_dataset(&mut plant, &settings, &out)?;
             print_out(&serde_json::to_string_pretty(&report)?)?;
+        }
+        Command::Run {
+            scenario,
+            model,
+            out,
+            mapping,
+            seed,
+            realtime,
+        } => {
+            let (mut sc, reference) = Scenario::load(&scenario)?;
+            if let Some(m) = mapping {
+                sc.mapping = m.into();
+            }
+            if let Some(s) = seed {
+                sc.seed = s;
+            }
+            let mut plant = Plant::load(&model)?;
+            let pacing = if realtime {
+                Pacing::RealTime
+            } else {
+                Pacing::AsFastAsPossible
+            };
+            let run = experiment::run_scenario(&mut plant, sc, reference, &scenario, pacing)?;
+            let dir = experiment::results_dir(&out, &run.scenario);
+            experiment::write_trace_csv(&dir.join("trace.csv"), &run)?;
+            experiment::write_timing_csv(&dir.join("timing.csv"), &run)?;
+            experiment::write_metrics_json(&dir.join("metrics.json"), &run)?;
+            print_out(&experiment::metrics_table(&run))?;
+            eprintln!("wrote {}/{{trace.csv,timing.csv,metrics.json}}", dir.display());
         }
         Command::Reproduce { model } => {
             let plant = Plant::load(&model)?;

@@ -36,7 +36,7 @@ use nalgebra::Vector2;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use rand_pcg::Pcg64;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::controller::{
     Command, Controller, JointLimits, JointReference, Measurement, TickFault, TickStatus,
@@ -69,28 +69,28 @@ pub struct MppiSettings {
     /// term of Eq. 6). Default 1e6.
     pub limit_penalty: f64,
     /// Diagonal of the control weight R of Eq. (3), (left, right), in s^2/rad^2 (cost per
-    /// (rad/s)^2). The paper gives no value. Default 0.1 each, for two reasons:
+    /// (rad/s)^2). The paper gives no value. Default 0.05 each, tuned on the MuJoCo ankle
+    /// (0.2 rad step of Fig. 4 and the limit step of Fig. 5c-d, exact mapping, kp 2000,
+    /// kd 20, rollouts from psi^d):
     ///
-    /// - Eq. (3) is Williams et al.'s control cost for perturbations of covariance nu Sigma with
-    ///   Sigma = lambda R^-1 (the control terms then re-centre the weighted samples on the prior
-    ///   u + du ~ N(0, Sigma) every tick instead of accumulating updates). Reading the paper's
-    ///   du ~ N(0, nu), nu = 9, with that same nu in (1 - 1/nu) gives Sigma = 1 rad^2/s^2, so
-    ///   R = lambda = 0.1 (change R with `temperature` to keep this reading).
-    /// - On a toy plant (0.03 kg m^2 double integrator under the default actuator PD, q = A psi)
-    ///   it behaves like the paper's Sec. IV-B results: a 0.2 rad step reaches 90 % in ~80 ms
-    ///   without overshoot, and a step toward a target outside the limits stays within ~0.01 rad
-    ///   of them. R sets the speed: for small errors the joint time constant is about
-    ///   R / (w_track dt (T + 1) sigma(J J^T)), 50 ms for pitch there (sigma = 0.5).
+    /// | R    | settling | overshoot | steady RMS | violation at a 0.15 rad limit |
+    /// |------|----------|-----------|------------|-------------------------------|
+    /// | 0.01 | 69 ms    | 25 mrad   | 0.35 mrad  | (not measured)                |
+    /// | 0.05 | 45 ms    | 3.5 mrad  | 0.9 mrad   | 2.4 mrad                      |
+    /// | 0.1  | > 1 s    | 6.6 mrad  | 1.9 mrad   | 0                             |
     ///
-    /// Smaller R (e.g. 0.01 ~ lambda / nu) settles in ~20 ms with 0.4 mrad steady jitter instead
-    /// of ~2.5 mrad, but reaches ~25 rad/s, faster than a 3 ms horizon can brake for, and runs
-    /// through the joint limits. Provisional: to be tuned on the plant.
+    /// R sets the speed (for small errors the joint time constant is about
+    /// R / (w_track dt (T + 1) sigma(J J^T))) against the steady jitter; below ~0.03 the
+    /// controller reaches velocities that a 3 ms horizon cannot brake for and overshoots. Eq. (3)
+    /// read as Williams et al.'s control cost with Sigma = lambda R^-1 would give R = lambda.
     pub control_weight: [f64; 2],
     /// Actuator PD stiffness Kp in N m/rad, tau = Kp (psi^d - psi) + Kd (psi_dot^d - psi_dot).
-    /// Default 300: provisional, to be tuned on the plant (with the 0.03 kg m^2 reflected
-    /// inertia of the ankle motors it gives a 100 rad/s, critically damped actuator loop).
+    /// Default 2000 (the paper gives no value): a stiff actuator loop (about 240 rad/s with the
+    /// 0.03 kg m^2 rotors plus the foot, slightly over-damped with `kd`), so the motors follow
+    /// psi^d closely and stop where MPPI stops them at a joint limit. With 300 N m/rad the
+    /// motors' lag let the foot run 5-10 mrad past a limit.
     pub kp: f64,
-    /// Actuator PD damping Kd in N m s/rad. Default 6: provisional, as `kp`.
+    /// Actuator PD damping Kd in N m s/rad. Default 20.
     pub kd: f64,
     /// Wall-time budget of one tick in seconds (the paper's 0.85 ms timeout). Past it the
     /// tick evaluates no further chunk of rollouts and updates u from those it has; the first
@@ -103,9 +103,29 @@ pub struct MppiSettings {
     /// it of the measured psi after integration, so a blocked or saturated motor does not wind
     /// the reference away. `None` (the default) integrates psi^d freely, as the paper does.
     pub max_position_lead: Option<f64>,
+    /// Where each tick's rollouts start (psi_0 of Algorithm 1): `"measured"`, the measured
+    /// actuator angles as in the paper, or `"desired"`, the integrated command psi^d, whose
+    /// dynamics Eq. (5) describes exactly (the actuator PD's lag then stays out of the model).
+    /// Default "desired": on the MuJoCo ankle, rollouts from the measured psi (which lags
+    /// psi^d) keep pushing psi^d after the foot arrives; with R = 0.05 that ran 50 mrad through
+    /// a joint limit and, for smaller R, wound psi^d away until the motors saturated. The cost
+    /// is still evaluated on q(psi) through the mapping, and psi^d is re-anchored on the
+    /// measurement at every reset.
+    pub rollout_origin: RolloutOrigin,
     /// Seed of the perturbation generator (PCG64); [`Controller::reset`] re-seeds with it.
     /// Default 0.
     pub seed: u64,
+}
+
+/// Where MPPI's rollouts start each tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RolloutOrigin {
+    /// The measured actuator angles psi (the paper's psi_init, read literally).
+    Measured,
+    /// The desired actuator angles psi^d that the actuator PD tracks (the default).
+    #[default]
+    Desired,
 }
 
 impl Default for MppiSettings {
@@ -118,12 +138,13 @@ impl Default for MppiSettings {
             temperature: 0.1,
             tracking_weight: 1000.0,
             limit_penalty: 1e6,
-            control_weight: [0.1, 0.1],
-            kp: 300.0,
-            kd: 6.0,
+            control_weight: [0.05, 0.05],
+            kp: 2000.0,
+            kd: 20.0,
             deadline_s: 0.00085,
             chunk_rollouts: 32,
             max_position_lead: None,
+            rollout_origin: RolloutOrigin::Desired,
             seed: 0,
         }
     }
@@ -494,6 +515,10 @@ impl Controller for Mppi {
         }
         let rollouts = self.settings.rollouts;
         let chunk = self.settings.chunk_rollouts;
+        let origin = match self.settings.rollout_origin {
+            RolloutOrigin::Measured => m.psi,
+            RolloutOrigin::Desired => self.psi_desired.unwrap_or(m.psi),
+        };
 
         // Steps 1-4 chunk by chunk; at least one chunk is always evaluated so that every tick
         // improves u, and the clock is read only between chunks.
@@ -501,7 +526,7 @@ impl Controller for Mppi {
         let mut timed_out = false;
         while evaluated < rollouts {
             let last = (evaluated + chunk).min(rollouts);
-            self.evaluate_chunk(evaluated, last, m.psi, r, limits);
+            self.evaluate_chunk(evaluated, last, origin, r, limits);
             evaluated = last;
             if evaluated < rollouts && start.elapsed().as_secs_f64() > self.settings.deadline_s {
                 timed_out = true;

@@ -11,6 +11,7 @@ use std::sync::Arc;
 use mujoco_rs::prelude::*;
 use nalgebra::Vector2;
 
+use crate::controller::Measurement;
 use crate::kinematics::names;
 
 /// The bundled model, relative to the package root.
@@ -63,15 +64,6 @@ pub enum PlantError {
         /// Simulated time in seconds.
         time: f64,
     },
-}
-
-/// Actuator angles and velocities: what the robot's motor encoders measure.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ActuatorState {
-    /// psi = (motor_left, motor_right), rad.
-    pub psi: Vector2<f64>,
-    /// psi_dot, rad/s.
-    pub psi_dot: Vector2<f64>,
 }
 
 /// The passive joints' true state (evaluation only).
@@ -204,9 +196,9 @@ impl Plant {
     }
 
     /// What the robot measures: motor angles and velocities from the encoder sensors.
-    pub fn measure(&self) -> ActuatorState {
+    pub fn measure(&self) -> Measurement {
         let s = self.data.sensordata();
-        ActuatorState {
+        Measurement {
             psi: Vector2::new(s[self.idx.motor_pos[0]], s[self.idx.motor_pos[1]]),
             psi_dot: Vector2::new(s[self.idx.motor_vel[0]], s[self.idx.motor_vel[1]]),
         }
