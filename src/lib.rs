@@ -14,4 +14,4 @@
 //! (pitch, roll), all angles in radians.
 
 pub mod mapping;
-
+pub mod network;
