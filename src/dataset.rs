@@ -167,7 +167,9 @@ pub fn sweep(
     let exact = ExactMapping::new(geometry.clone());
     let range = geometry.actuator_range();
     let g = settings.grid;
-    let at = |leg: usize, k: usize| range[leg][0] + (range[leg][1] - range[leg][0]) * k as f64 / (g - 1) as f64;
+    let at = |leg: usize, k: usize| {
+        range[leg][0] + (range[leg][1] - range[leg][0]) * k as f64 / (g - 1) as f64
+    };
     let inside = |q: Vector2<f64>| {
         (0..2).all(|k| {
             q[k] >= geometry.joint_range[k][0] + settings.margin_rad
@@ -203,7 +205,8 @@ pub fn sweep(
             let f = (k as f64 / ramp.max(1) as f64).min(1.0);
             setpoint = from + (target - from) * f;
             let m = plant.measure();
-            plant.set_torque(settings.servo_kp * (setpoint - m.psi) - settings.servo_kd * m.psi_dot);
+            plant
+                .set_torque(settings.servo_kp * (setpoint - m.psi) - settings.servo_kd * m.psi_dot);
             plant.step()?;
             steps += 1;
         }
@@ -281,9 +284,14 @@ pub fn read_csv(path: &Path) -> Result<Vec<DatasetRow>, DatasetError> {
     for (i, row) in reader.deserialize::<DatasetRow>().enumerate() {
         let row = row.map_err(|e| err(format!("row {}: {e}", i + 1)))?;
         // The exact columns may be NaN where Newton failed; the training columns may not.
-        if ![row.psi_left_rad, row.psi_right_rad, row.pitch_rad, row.roll_rad]
-            .iter()
-            .all(|v| v.is_finite())
+        if ![
+            row.psi_left_rad,
+            row.psi_right_rad,
+            row.pitch_rad,
+            row.roll_rad,
+        ]
+        .iter()
+        .all(|v| v.is_finite())
         {
             return Err(err(format!("row {}: non-finite value", i + 1)));
         }

@@ -7,8 +7,6 @@
 
 use std::time::{Duration, Instant};
 
-use nalgebra::Vector2;
-
 use crate::controller::{Controller, JointLimits, JointReference};
 use crate::plant::{Plant, PlantError};
 use crate::reference::Reference;

@@ -192,7 +192,12 @@ pub fn write_timing_csv(path: &Path, run: &ScenarioRun) -> anyhow::Result<()> {
         for i in 0..n {
             write!(w, "{:.3}", traces[0].t[i])?;
             for tr in traces {
-                write!(w, ",{:.3},{}", tr.compute_s[i] * 1e6, u8::from(tr.timed_out[i]))?;
+                write!(
+                    w,
+                    ",{:.3},{}",
+                    tr.compute_s[i] * 1e6,
+                    u8::from(tr.timed_out[i])
+                )?;
             }
             writeln!(w)?;
         }

@@ -10,6 +10,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use ankle_mppi::dataset::{self, DEFAULT_DATASET, DatasetReport, DatasetSettings};
 use ankle_mppi::episode::Pacing;
 use ankle_mppi::experiment;
+use ankle_mppi::figures;
 use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
 use ankle_mppi::scenario::{MappingKind, Scenario};
 
@@ -173,8 +174,15 @@ fn run() -> anyhow::Result<()> {
             experiment::write_trace_csv(&dir.join("trace.csv"), &run)?;
             experiment::write_timing_csv(&dir.join("timing.csv"), &run)?;
             experiment::write_metrics_json(&dir.join("metrics.json"), &run)?;
+            figures::save(&figures::response_figure(&run), &dir.join("response.png"))?;
+            if let Some(fig) = figures::timing_figure(&run, "mppi") {
+                figures::save(&fig, &dir.join("compute_time.png"))?;
+            }
             print_out(&experiment::metrics_table(&run))?;
-            eprintln!("wrote {}/{{trace.csv,timing.csv,metrics.json}}", dir.display());
+            eprintln!(
+                "wrote {}/{{trace.csv,timing.csv,metrics.json,response.png,compute_time.png}}",
+                dir.display()
+            );
         }
         Command::Reproduce { model } => {
             let plant = Plant::load(&model)?;

@@ -6,7 +6,6 @@
 //! q = f(psi) and q_dot = J(psi) psi_dot from the measured actuator state, and the estimates are
 //! compared against MuJoCo's true joint state.
 
-use std::io::Write;
 use std::path::Path;
 
 use nalgebra::Vector2;
@@ -123,7 +122,13 @@ pub fn drive(
     let mut trace = MappingTrace {
         estimates: mappings
             .iter()
-            .map(|m| (m.name().to_string(), Vec::with_capacity(ticks), Vec::with_capacity(ticks)))
+            .map(|m| {
+                (
+                    m.name().to_string(),
+                    Vec::with_capacity(ticks),
+                    Vec::with_capacity(ticks),
+                )
+            })
             .collect(),
         ..MappingTrace::default()
     };
@@ -219,7 +224,11 @@ pub fn write_csv(path: &Path, trace: &MappingTrace) -> anyhow::Result<()> {
                 write!(w, ",{v:.6}")?;
             }
             for (_, q, v) in &trace.estimates {
-                write!(w, ",{:.6},{:.6},{:.6},{:.6}", q[i][0], q[i][1], v[i][0], v[i][1])?;
+                write!(
+                    w,
+                    ",{:.6},{:.6},{:.6},{:.6}",
+                    q[i][0], q[i][1], v[i][0], v[i][1]
+                )?;
             }
             writeln!(w)?;
         }

@@ -115,11 +115,9 @@ fn joint_metrics(
     let after: Vec<usize> = (0..t.len()).filter(|&i| t[i] >= event).collect();
     let rmse_rad = rms(after.iter().map(|&i| err(i)));
     let max_error_rad = after.iter().map(|&i| err(i).abs()).fold(0.0, f64::max);
-    let steady_state_error_rad = rms(
-        (0..t.len())
-            .filter(|&i| t[i] >= end - STEADY_WINDOW_S)
-            .map(err),
-    );
+    let steady_state_error_rad = rms((0..t.len())
+        .filter(|&i| t[i] >= end - STEADY_WINDOW_S)
+        .map(err));
 
     let (mut settling_time_s, mut overshoot_rad) = (None, None);
     if let Some((before, target)) = reference.step_values() {
@@ -185,9 +183,17 @@ pub fn evaluate(trace: &Trace, reference: &Reference, limits: Option<&JointLimit
     } else {
         sorted.iter().sum::<f64>() / sorted.len() as f64
     };
-    let dt = if trace.t.len() > 1 { trace.t[1] - trace.t[0] } else { 0.0 };
+    let dt = if trace.t.len() > 1 {
+        trace.t[1] - trace.t[0]
+    } else {
+        0.0
+    };
     let beyond_either = match limits {
-        Some(l) => trace.q_true.iter().filter(|q| !l.contains(Vector2::from(**q))).count(),
+        Some(l) => trace
+            .q_true
+            .iter()
+            .filter(|q| !l.contains(Vector2::from(**q)))
+            .count(),
         None => 0,
     };
     // A joint without a step (equal start and target) has no settling time; the run's is the
@@ -201,7 +207,9 @@ pub fn evaluate(trace: &Trace, reference: &Reference, limits: Option<&JointLimit
     RunMetrics {
         settling_time_s,
         overshoot_rad: max_opt(pitch.overshoot_rad, roll.overshoot_rad, false),
-        steady_state_error_rad: pitch.steady_state_error_rad.max(roll.steady_state_error_rad),
+        steady_state_error_rad: pitch
+            .steady_state_error_rad
+            .max(roll.steady_state_error_rad),
         rmse_rad: pitch.rmse_rad.max(roll.rmse_rad),
         max_violation_rad: pitch.max_violation_rad.max(roll.max_violation_rad),
         time_beyond_limit_s: beyond_either as f64 * dt,
@@ -256,8 +264,13 @@ mod tests {
     fn a_first_order_step_settles_after_four_time_constants() {
         // 0.2 (1 - exp(-(t-1)/tau)) enters the 2% band at tau ln(50) = 3.91 tau.
         let tau = 0.05;
-        let (trace, reference) =
-            step_trace(|t| if t < 1.0 { 0.0 } else { 0.2 * (1.0 - (-(t - 1.0) / tau).exp()) });
+        let (trace, reference) = step_trace(|t| {
+            if t < 1.0 {
+                0.0
+            } else {
+                0.2 * (1.0 - (-(t - 1.0) / tau).exp())
+            }
+        });
         let m = evaluate(&trace, &reference, None);
         let expected = tau * 50.0_f64.ln();
         assert!((m.pitch.settling_time_s.unwrap() - expected).abs() < 0.0015);

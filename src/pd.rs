@@ -11,7 +11,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use nalgebra::Vector2;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::controller::{
     Command, Controller, JointLimits, JointReference, Measurement, TickFault, TickStatus,
@@ -20,22 +20,24 @@ use crate::mapping::Mapping;
 
 /// Gains of the Jacobian-transpose PD, per joint (pitch, roll).
 ///
-/// The paper tuned its gains "empirically to minimize tracking errors"; the defaults here are
-/// provisional, to be replaced by a documented search on the simulated plant.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+/// The paper tuned its gains "empirically to minimize tracking errors". The defaults are the
+/// result of the documented grid search of [`crate::tuning`] (`ankle-mppi tune-pd`): the least
+/// integrated absolute error on the 0.2 rad step among gains that do not saturate the motors
+/// for more than 5% of the run (exact mapping, IAE 6.7e-3 rad s).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PdSettings {
-    /// Joint stiffness Kp (pitch, roll) in N m/rad. Default 60 each (provisional).
+    /// Joint stiffness Kp (pitch, roll) in N m/rad. Default (1500, 2000).
     pub kp: [f64; 2],
-    /// Joint damping Kd (pitch, roll) in N m s/rad. Default 2 each (provisional).
+    /// Joint damping Kd (pitch, roll) in N m s/rad. Default (16, 12).
     pub kd: [f64; 2],
 }
 
 impl Default for PdSettings {
     fn default() -> Self {
         Self {
-            kp: [60.0, 60.0],
-            kd: [2.0, 2.0],
+            kp: [1500.0, 2000.0],
+            kd: [16.0, 12.0],
         }
     }
 }
@@ -155,8 +157,16 @@ mod tests {
     use super::*;
     use crate::controller::test_support::{A, LinearMapping, NonlinearMapping};
 
+    /// Gains fixed here (not the tuned defaults), so the expected torques below are simple.
+    fn test_gains() -> PdSettings {
+        PdSettings {
+            kp: [60.0, 60.0],
+            kd: [2.0, 2.0],
+        }
+    }
+
     fn pd() -> PdController {
-        PdController::new(PdSettings::default(), Arc::new(LinearMapping)).unwrap()
+        PdController::new(test_gains(), Arc::new(LinearMapping)).unwrap()
     }
 
     fn tick(
@@ -260,7 +270,7 @@ mod tests {
     #[test]
     fn nonlinear_jacobian_is_taken_at_the_measured_state() {
         let mapping = NonlinearMapping;
-        let mut pd = PdController::new(PdSettings::default(), Arc::new(NonlinearMapping)).unwrap();
+        let mut pd = PdController::new(test_gains(), Arc::new(NonlinearMapping)).unwrap();
         let psi = Vector2::new(0.4, -0.3);
         let (q, jacobian): (Vector2<f64>, Matrix2<f64>) = mapping.joint_and_jacobian(psi).unwrap();
         let q_d = q + Vector2::new(0.05, -0.02);
@@ -285,7 +295,7 @@ mod tests {
         };
         assert!(PdController::new(bad, Arc::new(LinearMapping)).is_err());
         let s: PdSettings = toml::from_str("kp = [80.0, 40.0]").unwrap();
-        assert_eq!((s.kp, s.kd), ([80.0, 40.0], [2.0, 2.0]));
+        assert_eq!((s.kp, s.kd), ([80.0, 40.0], PdSettings::default().kd));
         assert!(toml::from_str::<PdSettings>("ki = [1.0, 1.0]").is_err());
     }
 }

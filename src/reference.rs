@@ -136,7 +136,6 @@ impl CubicSpline {
     }
 }
 
-
 /// A joint-space reference as a scenario file states it (`[reference]` table, `kind = ...`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
@@ -414,7 +413,9 @@ mod tests {
         .unwrap();
         let (q, v) = sine.at(1.25);
         assert!((q[1] - 0.2).abs() < 1e-12);
-        assert!((v[0] - 0.2 * std::f64::consts::PI * (std::f64::consts::PI / 4.0).cos()).abs() < 1e-12);
+        assert!(
+            (v[0] - 0.2 * std::f64::consts::PI * (std::f64::consts::PI / 4.0).cos()).abs() < 1e-12
+        );
     }
 
     #[test]

@@ -184,7 +184,9 @@ impl Scenario {
             )));
         }
         if scenario.controllers.is_empty() {
-            return Err(invalid("controllers must name at least one controller".into()));
+            return Err(invalid(
+                "controllers must name at least one controller".into(),
+            ));
         }
         scenario
             .mppi

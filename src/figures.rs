@@ -1,0 +1,194 @@
+//! The paper's figures from runs: Figs. 4-7 (joint responses), Fig. 8 (compute time) and
+//! Fig. 3 (mapping estimates). Paper colours: desired black dashed, joint limits red dashed,
+//! MPPI blue, PD orange; a zoom inset on the event.
+
+use std::path::Path;
+
+use crate::experiment::ScenarioRun;
+use crate::mapping_report::MappingTrace;
+use crate::plot::{
+    Figure, InsetCorner, LineStyle, Panel, PlotError, RefLine, Series, Zoom, render_png,
+};
+use crate::reference::ReferenceSpec;
+
+const JOINTS: [&str; 2] = ["pitch", "roll"];
+
+fn controller_style(name: &str) -> (LineStyle, &'static str) {
+    match name {
+        "mppi" => (LineStyle::MPPI, "MPPI"),
+        "pd" => (LineStyle::PD, "PD"),
+        _ => (LineStyle::ESTIMATE, "controller"),
+    }
+}
+
+/// The window a response figure shows, and its zoom on the event.
+fn windows(run: &ScenarioRun) -> ((f64, f64), (f64, f64)) {
+    let end = run.scenario.duration_s;
+    let event = run.reference.event_time();
+    let view = ((event - 1.0).max(0.0), end);
+    let zoom = match run.reference.spec() {
+        ReferenceSpec::Sine { frequency_hz, .. } => {
+            // One period of the faster joint, from the start of the sine.
+            let f = frequency_hz[0].max(frequency_hz[1]).max(0.1);
+            (event - 0.05, event + 1.0 / f)
+        }
+        _ => (event - 0.05, event + 0.45),
+    };
+    (view, zoom)
+}
+
+/// Figs. 4-7: pitch and roll against time for every controller of the run.
+pub fn response_figure(run: &ScenarioRun) -> Figure {
+    let (view, zoom) = windows(run);
+    let mut panels = Vec::new();
+    for (k, joint) in JOINTS.iter().enumerate() {
+        let t0 = &run.traces[0];
+        let mut series = Vec::new();
+        for tr in &run.traces {
+            let (style, label) = controller_style(&tr.controller);
+            series.push(Series::new(
+                label,
+                tr.t.clone(),
+                tr.q_true.iter().map(|q| q[k]).collect(),
+                style,
+            ));
+        }
+        series.push(Series::new(
+            "desired",
+            t0.t.clone(),
+            t0.q_desired.iter().map(|q| q[k]).collect(),
+            LineStyle::DESIRED,
+        ));
+        let mut panel = Panel::lines(series)
+            .title(format!("({}) {} joint", ['a', 'b'][k], joint))
+            .x_label("time [s]")
+            .y_label(format!("{joint} [rad]"))
+            .x_range(view);
+        if let Some(l) = &run.scenario.limits {
+            // Only the limits that matter in view: a far-away bound would squash the plot.
+            let (lo, hi) = (l.lower()[k], l.upper()[k]);
+            let data_min = t0
+                .q_desired
+                .iter()
+                .map(|q| q[k])
+                .fold(f64::INFINITY, f64::min);
+            let data_max = t0
+                .q_desired
+                .iter()
+                .map(|q| q[k])
+                .fold(f64::NEG_INFINITY, f64::max);
+            let span = (data_max - data_min).max(0.05);
+            if hi < data_max + 0.5 * span {
+                panel = panel.h_line(RefLine::new(hi, "joint limit", LineStyle::JOINT_LIMIT));
+            }
+            if lo > data_min - 0.5 * span {
+                panel = panel.h_line(RefLine::new(lo, "joint limit", LineStyle::JOINT_LIMIT));
+            }
+        }
+        panel = panel.zoom(Zoom::new(zoom).corner(InsetCorner::LowerRight));
+        panels.push(panel);
+    }
+    Figure::new(panels)
+        .columns(2)
+        .title(run.scenario.description.clone())
+}
+
+/// Fig. 8: MPPI compute time per tick over the run, and its distribution, with the paper's
+/// 0.85 ms timeout and the 1 ms budget.
+pub fn timing_figure(run: &ScenarioRun, controller: &str) -> Option<Figure> {
+    let tr = run.traces.iter().find(|t| t.controller == controller)?;
+    let us: Vec<f64> = tr.compute_s.iter().map(|s| s * 1e6).collect();
+    let mean = us.iter().sum::<f64>() / us.len().max(1) as f64;
+    let lines = |p: Panel, horizontal: bool| {
+        let budget = RefLine::new(1000.0, "1 ms budget", LineStyle::JOINT_LIMIT);
+        let timeout = RefLine::new(
+            850.0,
+            "0.85 ms timeout",
+            LineStyle::dashed(crate::plot::GREY, 2),
+        );
+        let mean_line = RefLine::new(mean, format!("mean {mean:.1} us"), LineStyle::DESIRED);
+        if horizontal {
+            p.h_line(budget).h_line(timeout).h_line(mean_line)
+        } else {
+            p.v_line(budget).v_line(timeout).v_line(mean_line)
+        }
+    };
+    let trace = lines(
+        Panel::lines(vec![Series::new(
+            "compute time",
+            tr.t.clone(),
+            us.clone(),
+            LineStyle::solid(crate::plot::MPPI_BLUE, 1),
+        )])
+        .title("(a) computation time per tick")
+        .x_label("time [s]")
+        .y_label("compute time [us]")
+        .log_y(),
+        true,
+    );
+    let histogram = lines(
+        Panel::histogram(us, 80)
+            .title("(b) distribution")
+            .x_label("compute time [us]")
+            .y_label("ticks")
+            .log_x(),
+        false,
+    );
+    Some(
+        Figure::new(vec![trace, histogram])
+            .columns(2)
+            .title(format!(
+                "{} compute time per control tick, {} ({} ticks)",
+                controller.to_uppercase(),
+                run.scenario.name,
+                tr.len()
+            )),
+    )
+}
+
+/// Fig. 3: joint angles and velocities, MuJoCo's truth against the estimates of the mapping at
+/// `index` in the trace.
+pub fn mapping_figure(trace: &MappingTrace, index: usize) -> Figure {
+    let (name, q_est, v_est) = &trace.estimates[index];
+    let mut panels = Vec::new();
+    let quantities: [(&str, &str, &Vec<[f64; 2]>, &Vec<[f64; 2]>); 2] = [
+        ("position", "rad", &trace.q_true, q_est),
+        ("velocity", "rad/s", &trace.q_dot_true, v_est),
+    ];
+    let letters = ['a', 'b', 'c', 'd'];
+    for (row, (what, unit, truth, est)) in quantities.into_iter().enumerate() {
+        for (k, joint) in JOINTS.iter().enumerate() {
+            panels.push(
+                Panel::lines(vec![
+                    Series::new(
+                        "ground truth (MuJoCo)",
+                        trace.t.clone(),
+                        truth.iter().map(|v| v[k]).collect(),
+                        LineStyle::TRUTH,
+                    ),
+                    Series::new(
+                        format!("{name} estimate"),
+                        trace.t.clone(),
+                        est.iter().map(|v| v[k]).collect(),
+                        LineStyle::ESTIMATE,
+                    ),
+                ])
+                .title(format!("({}) {joint} joint {what}", letters[row * 2 + k]))
+                .x_label("time [s]")
+                .y_label(format!("{joint} {what} [{unit}]"))
+                .zoom(Zoom::new((2.0, 3.0))),
+            );
+        }
+    }
+    Figure::new(panels).columns(2).title(format!(
+        "Joint state estimation from measured actuator states: {name} vs MuJoCo"
+    ))
+}
+
+/// Renders a figure, atomically.
+///
+/// # Errors
+/// [`PlotError`] if it cannot be drawn or written.
+pub fn save(fig: &Figure, path: &Path) -> Result<(), PlotError> {
+    render_png(fig, path)
+}
