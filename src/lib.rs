@@ -38,5 +38,6 @@ pub mod pd;
 pub mod plant;
 pub mod plot;
 pub mod reference;
+pub mod reproduce;
 pub mod scenario;
 pub mod tuning;

@@ -3,14 +3,13 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Context;
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use ankle_mppi::dataset::{self, DEFAULT_DATASET, DatasetReport, DatasetSettings};
 use ankle_mppi::episode::Pacing;
 use ankle_mppi::experiment;
-use ankle_mppi::figures;
+use ankle_mppi::reproduce::{self, Paths};
 use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
 use ankle_mppi::scenario::{MappingKind, Scenario};
 
@@ -119,11 +118,20 @@ enum Command {
         #[arg(long)]
         realtime: bool,
     },
-    /// Regenerate everything in results/.
+    /// Regenerate everything in results/: Figs. 3-8, the PD search, the summary.
     Reproduce {
         /// The MJCF model.
         #[arg(long, default_value = DEFAULT_MODEL)]
         model: PathBuf,
+        /// The network weights.
+        #[arg(long, default_value = experiment::DEFAULT_WEIGHTS)]
+        weights: PathBuf,
+        /// The folder of scenario files.
+        #[arg(long, default_value = "scenarios")]
+        scenarios: PathBuf,
+        /// The results root.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
     },
 }
 
@@ -170,30 +178,27 @@ fn run() -> anyhow::Result<()> {
                 Pacing::AsFastAsPossible
             };
             let run = experiment::run_scenario(&mut plant, sc, reference, &scenario, pacing)?;
-            let dir = experiment::results_dir(&out, &run.scenario);
-            experiment::write_trace_csv(&dir.join("trace.csv"), &run)?;
-            experiment::write_timing_csv(&dir.join("timing.csv"), &run)?;
-            experiment::write_metrics_json(&dir.join("metrics.json"), &run)?;
-            figures::save(&figures::response_figure(&run), &dir.join("response.png"))?;
-            if let Some(fig) = figures::timing_figure(&run, "mppi") {
-                figures::save(&fig, &dir.join("compute_time.png"))?;
-            }
+            let dir = reproduce::write_scenario_outputs(&out, &run)?;
             print_out(&experiment::metrics_table(&run))?;
             eprintln!(
                 "wrote {}/{{trace.csv,timing.csv,metrics.json,response.png,compute_time.png}}",
                 dir.display()
             );
         }
-        Command::Reproduce { model } => {
-            let plant = Plant::load(&model)?;
-            let facts = ankle_mppi::inspect::inspect(plant)?;
-            let json = serde_json::to_string_pretty(&facts)?;
-            let path = PathBuf::from("results/model.json");
-            std::fs::create_dir_all("results")?;
-            let tmp = path.with_extension("json.tmp");
-            std::fs::write(&tmp, json).with_context(|| format!("writing {}", tmp.display()))?;
-            std::fs::rename(&tmp, &path)?;
-            println!("wrote {}", path.display());
+        Command::Reproduce {
+            model,
+            weights,
+            scenarios,
+            out,
+        } => {
+            let paths = Paths {
+                model,
+                weights,
+                scenarios,
+                results: out,
+            };
+            let summary = reproduce::reproduce(&paths, &mut |line| eprintln!("{line}"))?;
+            eprintln!("done in {:.1} s", summary.seconds);
         }
     }
     Ok(())

@@ -1,0 +1,306 @@
+//! `ankle-mppi reproduce`: every figure of the paper and the summary, into `results/`.
+//!
+//! 1. `results/model.json`: the model's facts (`inspect`).
+//! 2. `results/mapping/`: Fig. 3, the network's (and the exact map's) joint state estimates
+//!    along cubic-spline trajectories, with `summary.json`.
+//! 3. `results/pd_tuning/`: the PD gain search and whether it still picks the defaults.
+//! 4. `results/<scenario>/`: Figs. 4-7 for every `scenarios/*.toml`, with Fig. 8 (compute
+//!    time) for each, traces, timing and metrics.
+//! 5. `results/summary.json` and `results/summary.md`: our numbers beside the paper's.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::episode::Pacing;
+use crate::experiment::{self, ScenarioRun};
+use crate::figures;
+use crate::inspect;
+use crate::kinematics::{AnkleGeometry, ExactMapping};
+use crate::mapping::Mapping;
+use crate::mapping_report::{self, EstimationErrors, ReportSettings};
+use crate::metrics::RunMetrics;
+use crate::network::MappingNetwork;
+use crate::output::{write_atomic, write_atomic_with, write_json_atomic};
+use crate::pd::PdSettings;
+use crate::plant::Plant;
+use crate::scenario::Scenario;
+use crate::tuning;
+
+/// Where things are.
+#[derive(Debug, Clone)]
+pub struct Paths {
+    /// The MJCF model.
+    pub model: PathBuf,
+    /// The network weights.
+    pub weights: PathBuf,
+    /// The scenarios folder.
+    pub scenarios: PathBuf,
+    /// The results root.
+    pub results: PathBuf,
+}
+
+/// The paper's reported numbers (Sec. IV), for the table.
+pub mod paper {
+    /// Fig. 3 network position RMSE, rad.
+    pub const POS_RMSE: f64 = 0.0036;
+    /// Fig. 3 network position max error, rad.
+    pub const POS_MAX: f64 = 0.0128;
+    /// Fig. 3 network velocity RMSE, rad/s.
+    pub const VEL_RMSE: f64 = 0.146;
+    /// Fig. 3 network velocity max error, rad/s.
+    pub const VEL_MAX: f64 = 0.709;
+    /// One network inference, ms.
+    pub const INFERENCE_MS: f64 = 0.00186;
+    /// Fig. 8 mean MPPI tick, ms.
+    pub const TICK_MEAN_MS: f64 = 0.617;
+}
+
+/// The machine-readable summary.
+#[derive(Debug, Serialize)]
+pub struct Summary {
+    /// Per scenario, per controller, every metric.
+    pub scenarios: BTreeMap<String, BTreeMap<String, RunMetrics>>,
+    /// Fig. 3 errors of the network and of the exact map.
+    pub mapping: BTreeMap<String, EstimationErrors>,
+    /// The PD gains the search picked, and whether they are the defaults in use.
+    pub pd_tuning: PdTuningSummary,
+    /// Wall time of the whole reproduction, s.
+    pub seconds: f64,
+}
+
+/// What the PD search found.
+#[derive(Debug, Serialize)]
+pub struct PdTuningSummary {
+    /// The search's best gains (network mapping).
+    pub best: PdSettings,
+    /// Its IAE, rad s.
+    pub best_iae_rad_s: f64,
+    /// The defaults used by the scenarios.
+    pub defaults: PdSettings,
+    /// The defaults' IAE in the same search, rad s.
+    pub defaults_iae_rad_s: f64,
+}
+
+/// Runs everything; `log` gets one line per step.
+///
+/// # Errors
+/// Any failure of a step, with its context.
+pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Summary> {
+    let start = Instant::now();
+    let root = &paths.results;
+
+    let plant = Plant::load(&paths.model)?;
+    let facts = inspect::inspect(plant)?;
+    write_json_atomic(&root.join("model.json"), &facts)?;
+    log("model facts -> results/model.json");
+
+    let mut plant = Plant::load(&paths.model)?;
+    let geometry = AnkleGeometry::from_model(plant.model())?;
+    let network: Arc<dyn Mapping> = Arc::new(MappingNetwork::load(&paths.weights)?);
+    let exact: Arc<dyn Mapping> = Arc::new(ExactMapping::new(geometry));
+
+    // Fig. 3.
+    let trace = mapping_report::drive(
+        &mut plant,
+        &[network.as_ref(), exact.as_ref()],
+        &ReportSettings::default(),
+    )?;
+    let dir = root.join("mapping");
+    mapping_report::write_csv(&dir.join("trace.csv"), &trace)?;
+    figures::save(&figures::mapping_figure(&trace, 0), &dir.join("estimation.png"))?;
+    let net_errors = mapping_report::errors(&trace, 0);
+    let exact_errors = mapping_report::errors(&trace, 1);
+    write_json_atomic(
+        &dir.join("summary.json"),
+        &serde_json::json!({
+            "pos_rmse_rad": net_errors.pos_rmse_rad,
+            "pos_max_rad": net_errors.pos_max_rad,
+            "vel_rmse_rad_s": net_errors.vel_rmse_rad_s,
+            "vel_max_rad_s": net_errors.vel_max_rad_s,
+            "network": net_errors,
+            "exact": exact_errors,
+            "paper": {
+                "pos_rmse_rad": paper::POS_RMSE,
+                "pos_max_rad": paper::POS_MAX,
+                "vel_rmse_rad_s": paper::VEL_RMSE,
+                "vel_max_rad_s": paper::VEL_MAX,
+            },
+        }),
+    )?;
+    log(&format!(
+        "Fig. 3 -> results/mapping/ (network position RMSE {:.5} rad, velocity RMSE {:.4} rad/s)",
+        net_errors.pos_rmse_rad, net_errors.vel_rmse_rad_s
+    ));
+
+    // The PD search, with the network Jacobian as the paper's PD used.
+    let tuning = tuning::tune_pd(&mut plant, Arc::clone(&network))?;
+    let dir = root.join("pd_tuning");
+    write_atomic_with(&dir.join("trials.csv"), |w| {
+        writeln!(
+            w,
+            "pass,kp_pitch,kp_roll,kd_pitch,kd_roll,iae_rad_s,saturated_fraction,admissible"
+        )?;
+        for t in &tuning.trials {
+            writeln!(
+                w,
+                "{},{},{},{},{},{:.6e},{:.4},{}",
+                t.pass, t.kp[0], t.kp[1], t.kd[0], t.kd[1], t.iae_rad_s, t.saturated_fraction, t.admissible
+            )?;
+        }
+        Ok(())
+    })?;
+    let defaults = PdSettings::default();
+    let defaults_iae = tuning
+        .trials
+        .iter()
+        .filter(|t| t.kp == defaults.kp && t.kd == defaults.kd)
+        .map(|t| t.iae_rad_s)
+        .fold(f64::NAN, |a, b| if a.is_nan() { b } else { a.min(b) });
+    let pd_tuning = PdTuningSummary {
+        best: tuning.best.clone(),
+        best_iae_rad_s: tuning.best_iae_rad_s,
+        defaults: defaults.clone(),
+        defaults_iae_rad_s: defaults_iae,
+    };
+    write_json_atomic(&dir.join("best.json"), &pd_tuning)?;
+    log(&format!(
+        "PD search -> results/pd_tuning/ (best kp {:?} kd {:?}, IAE {:.3e}; defaults IAE {:.3e})",
+        tuning.best.kp, tuning.best.kd, tuning.best_iae_rad_s, defaults_iae
+    ));
+
+    // Figs. 4-8.
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&paths.scenarios)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    let mut scenarios = BTreeMap::new();
+    let mut runs = Vec::new();
+    for file in &files {
+        let (scenario, reference) = Scenario::load(file)?;
+        let mut scenario = scenario;
+        if scenario.weights.is_none() {
+            scenario.weights = Some(paths.weights.clone());
+        }
+        let run = experiment::run_scenario(&mut plant, scenario, reference, file, Pacing::AsFastAsPossible)?;
+        write_scenario_outputs(root, &run)?;
+        let mut per = BTreeMap::new();
+        for (t, m) in run.traces.iter().zip(&run.metrics) {
+            per.insert(t.controller.clone(), m.clone());
+        }
+        log(&format!("{} -> results/{}/", run.scenario.name, run.scenario.name));
+        scenarios.insert(run.scenario.name.clone(), per);
+        runs.push(run);
+    }
+
+    let mut mapping = BTreeMap::new();
+    mapping.insert("network".to_string(), net_errors);
+    mapping.insert("exact".to_string(), exact_errors);
+    let summary = Summary {
+        scenarios,
+        mapping,
+        pd_tuning,
+        seconds: start.elapsed().as_secs_f64(),
+    };
+    write_json_atomic(&root.join("summary.json"), &summary)?;
+    write_atomic(&root.join("summary.md"), summary_markdown(&summary, &runs).as_bytes())?;
+    log("summary -> results/summary.json, results/summary.md");
+    Ok(summary)
+}
+
+/// Writes a scenario's trace, timing, metrics and figures into `<root>/<name>/`.
+///
+/// # Errors
+/// If a file cannot be written.
+pub fn write_scenario_outputs(root: &Path, run: &ScenarioRun) -> anyhow::Result<PathBuf> {
+    let dir = experiment::results_dir(root, &run.scenario);
+    experiment::write_trace_csv(&dir.join("trace.csv"), run)?;
+    experiment::write_timing_csv(&dir.join("timing.csv"), run)?;
+    experiment::write_metrics_json(&dir.join("metrics.json"), run)?;
+    figures::save(&figures::response_figure(run), &dir.join("response.png"))?;
+    if let Some(fig) = figures::timing_figure(run, "mppi") {
+        figures::save(&fig, &dir.join("compute_time.png"))?;
+    }
+    Ok(dir)
+}
+
+fn ms(v: f64) -> String {
+    format!("{v:.4}")
+}
+
+fn rad(v: Option<f64>) -> String {
+    v.map_or_else(|| "never".to_string(), |x| format!("{x:.4}"))
+}
+
+/// The human-readable summary: our numbers beside the paper's.
+pub fn summary_markdown(summary: &Summary, runs: &[ScenarioRun]) -> String {
+    let mut s = String::new();
+    s.push_str("# Results summary\n\n");
+    s.push_str(
+        "Regenerated by `make reproduce` (`ankle-mppi reproduce`). Simulated plant: MuJoCo 3.17.0, \
+         `assets/ankle_fourbar.xml`, 1 kHz. Joint metrics use MuJoCo's true joint angles; the \
+         controllers see only actuator angles and velocities. Compute times are measured on the \
+         machine that ran the command and are the only numbers a seed does not fix.\n\n",
+    );
+    s.push_str("## Fig. 3: joint state estimation from actuator measurements\n\n");
+    s.push_str("| mapping | position RMSE [rad] | position max [rad] | velocity RMSE [rad/s] | velocity max [rad/s] |\n|---|---|---|---|---|\n");
+    s.push_str(&format!(
+        "| paper (NN, simulation) | {} | {} | {} | {} |\n",
+        paper::POS_RMSE, paper::POS_MAX, paper::VEL_RMSE, paper::VEL_MAX
+    ));
+    for (name, e) in &summary.mapping {
+        s.push_str(&format!(
+            "| ours, {name} | {:.5} | {:.5} | {:.4} | {:.4} |\n",
+            e.pos_rmse_rad, e.pos_max_rad, e.vel_rmse_rad_s, e.vel_max_rad_s
+        ));
+    }
+    s.push_str("\n## Figs. 4-7: closed loop, MPPI vs PD\n\n");
+    s.push_str("Settling: time after the event to stay within 2% of the step (at least 1 mrad). Steady-state error: RMS over the last second. RMSE: from the event to the end. Violation: largest distance beyond a joint limit.\n\n");
+    s.push_str("| scenario | controller | settling [s] | overshoot [rad] | steady-state [rad] | RMSE [rad] | max violation [rad] | time beyond limit [s] |\n|---|---|---|---|---|---|---|---|\n");
+    for run in runs {
+        for (t, m) in run.traces.iter().zip(&run.metrics) {
+            s.push_str(&format!(
+                "| {} | {} | {} | {} | {:.5} | {:.5} | {:.5} | {:.3} |\n",
+                run.scenario.name,
+                t.controller,
+                rad(m.settling_time_s),
+                rad(m.overshoot_rad),
+                m.steady_state_error_rad,
+                m.rmse_rad,
+                m.max_violation_rad,
+                m.time_beyond_limit_s
+            ));
+        }
+    }
+    s.push_str("\nThe paper's reported values (real robot): step (Fig. 4) MPPI settles 8.0 -> 8.1 s (0.1 s) without much overshoot, PD 0.22 s with 0.06 rad overshoot in pitch; after settling PD has 0.0012 rad steady-state error in roll, MPPI an RMSE of 0.00029 rad. Limits above the target (Fig. 5a-b): PD overshoots ~0.05 rad through the limit, MPPI ~0.01 rad and respects it; settling 0.22 s vs 0.17 s. Limits below the target (Fig. 5c-d): PD crosses the limit, MPPI respects it with vibration (lambda = 1.0). Spline (Fig. 6): roll RMSE 0.0012 (MPPI) and 0.00029 (PD). Sine with limits (Fig. 7): MPPI tracks and respects the limits.\n");
+    s.push_str("\n## Fig. 8: compute time per MPPI tick\n\n");
+    s.push_str("| scenario | mean [ms] | median [ms] | p99 [ms] | max [ms] | ticks > 1 ms | timeouts |\n|---|---|---|---|---|---|---|\n");
+    s.push_str(&format!(
+        "| paper (PC, N = 200, T = 3) | {} | | | > 1 occasionally | some | 0.85 ms timeout used |\n",
+        paper::TICK_MEAN_MS
+    ));
+    for (name, per) in &summary.scenarios {
+        if let Some(m) = per.get("mppi") {
+            s.push_str(&format!(
+                "| {name} | {} | {} | {} | {} | {} | {} |\n",
+                ms(m.compute_ms_mean),
+                ms(m.compute_ms_median),
+                ms(m.compute_ms_p99),
+                ms(m.compute_ms_max),
+                m.ticks_over_1ms,
+                m.timeouts
+            ));
+        }
+    }
+    let t = &summary.pd_tuning;
+    s.push_str(&format!(
+        "\n## PD gains\n\nGrid search on the 0.2 rad step (see `src/tuning.rs`), network Jacobian: best kp {:?}, kd {:?} (IAE {:.3e} rad s); the defaults in use, kp {:?}, kd {:?}, score {:.3e} rad s in the same search.\n",
+        t.best.kp, t.best.kd, t.best_iae_rad_s, t.defaults.kp, t.defaults.kd, t.defaults_iae_rad_s
+    ));
+    s.push_str(&format!("\nWhole reproduction: {:.1} s.\n", summary.seconds));
+    s
+}
