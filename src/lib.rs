@@ -40,4 +40,5 @@ pub mod plot;
 pub mod reference;
 pub mod reproduce;
 pub mod scenario;
+pub mod train;
 pub mod tuning;

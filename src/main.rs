@@ -9,6 +9,12 @@ use indicatif::{ProgressBar, ProgressStyle};
 use ankle_mppi::dataset::{self, DEFAULT_DATASET, DatasetReport, DatasetSettings};
 use ankle_mppi::episode::Pacing;
 use ankle_mppi::experiment;
+use ankle_mppi::figures;
+use ankle_mppi::kinematics::{AnkleGeometry, ExactMapping};
+use ankle_mppi::mapping_report::{self, ReportSettings};
+use ankle_mppi::network::MappingNetwork;
+use ankle_mppi::train::{self, Sample, TrainSettings};
+use ankle_mppi::tuning;
 use ankle_mppi::reproduce::{self, Paths};
 use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
 use ankle_mppi::scenario::{MappingKind, Scenario};
@@ -98,6 +104,47 @@ enum Command {
         #[arg(long, default_value_t = DatasetSettings::default().grid)]
         grid: usize,
     },
+    /// Train the 2-32-16-2 mapping network on a dataset (seeded: the same seed and data give
+    /// the same weights).
+    Train {
+        /// The dataset CSV (from `ankle-mppi dataset`).
+        #[arg(long, default_value = DEFAULT_DATASET)]
+        data: PathBuf,
+        /// Where to write the weights.
+        #[arg(long, default_value = experiment::DEFAULT_WEIGHTS)]
+        out: PathBuf,
+        /// Seed of the initialisation, split and shuffles.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Largest number of epochs.
+        #[arg(long)]
+        epochs: Option<usize>,
+    },
+    /// Fig. 3: drive the plant along cubic splines and compare the network's (and the exact
+    /// map's) joint estimates from actuator measurements with MuJoCo's truth.
+    MappingReport {
+        /// The MJCF model.
+        #[arg(long, default_value = DEFAULT_MODEL)]
+        model: PathBuf,
+        /// The network weights.
+        #[arg(long, default_value = experiment::DEFAULT_WEIGHTS)]
+        weights: PathBuf,
+        /// Output folder.
+        #[arg(long, default_value = "results/mapping")]
+        out: PathBuf,
+    },
+    /// Search the PD baseline's gains for the least step IAE (see src/tuning.rs).
+    TunePd {
+        /// The MJCF model.
+        #[arg(long, default_value = DEFAULT_MODEL)]
+        model: PathBuf,
+        /// The mapping whose Jacobian the PD uses.
+        #[arg(long, value_enum, default_value = "network")]
+        mapping: MappingArg,
+        /// The network weights.
+        #[arg(long, default_value = experiment::DEFAULT_WEIGHTS)]
+        weights: PathBuf,
+    },
     /// Run a scenario: every controller it names on the same plant and reference.
     Run {
         /// The scenario file (scenarios/*.toml).
@@ -155,6 +202,72 @@ fn run() -> anyhow::Result<()> {
             };
             let report = make_dataset(&mut plant, &settings, &out)?;
             print_out(&serde_json::to_string_pretty(&report)?)?;
+        }
+        Command::Train {
+            data,
+            out,
+            seed,
+            epochs,
+        } => {
+            let rows = dataset::read_csv(&data)?;
+            let samples: Vec<Sample> = rows
+                .iter()
+                .map(|r| Sample {
+                    psi: r.psi(),
+                    q: r.q(),
+                })
+                .collect();
+            let mut settings = TrainSettings {
+                seed,
+                ..TrainSettings::default()
+            };
+            if let Some(e) = epochs {
+                settings.max_epochs = e;
+            }
+            let progress = bar(settings.max_epochs as u64, "training");
+            let (network, report) = train::train(&samples, &settings, &mut |p| {
+                progress.set_position(p.epoch as u64);
+                progress.set_message(format!("val rmse {:.2e}", p.validation_rmse));
+            })?;
+            progress.finish_and_clear();
+            network.save(&out)?;
+            print_out(&serde_json::to_string_pretty(&report)?)?;
+            eprintln!("wrote {}", out.display());
+        }
+        Command::MappingReport {
+            model,
+            weights,
+            out,
+        } => {
+            let mut plant = Plant::load(&model)?;
+            let geometry = AnkleGeometry::from_model(plant.model())?;
+            let network = MappingNetwork::load(&weights)?;
+            let exact = ExactMapping::new(geometry);
+            let trace =
+                mapping_report::drive(&mut plant, &[&network, &exact], &ReportSettings::default())?;
+            mapping_report::write_csv(&out.join("trace.csv"), &trace)?;
+            figures::save(&figures::mapping_figure(&trace, 0), &out.join("estimation.png"))?;
+            for (i, name) in ["network", "exact"].iter().enumerate() {
+                print_out(&format!("{name}: {:?}", mapping_report::errors(&trace, i)))?;
+            }
+            eprintln!("wrote {}/{{trace.csv,estimation.png}}", out.display());
+        }
+        Command::TunePd {
+            model,
+            mapping,
+            weights,
+        } => {
+            let mut plant = Plant::load(&model)?;
+            let geometry = AnkleGeometry::from_model(plant.model())?;
+            let map = experiment::load_mapping(mapping.into(), Some(&weights), &geometry)?;
+            let result = tuning::tune_pd(&mut plant, map)?;
+            print_out(&format!(
+                "best kp {:?} kd {:?}, IAE {:.4e} rad s ({} trials)",
+                result.best.kp,
+                result.best.kd,
+                result.best_iae_rad_s,
+                result.trials.len()
+            ))?;
         }
         Command::Run {
             scenario,

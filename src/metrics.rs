@@ -37,6 +37,10 @@ pub struct JointMetrics {
     pub rmse_rad: f64,
     /// Largest |error| from the event to the end, rad.
     pub max_error_rad: f64,
+    /// RMS error from the event to the end against the reference clipped to the joint limits
+    /// (the best any controller that respects them can do), rad; equals `rmse_rad` without
+    /// limits.
+    pub rmse_feasible_rad: f64,
     /// Largest distance beyond a joint limit, rad (0 when inside or without limits).
     pub max_violation_rad: f64,
     /// Time spent beyond a limit, s.
@@ -54,6 +58,8 @@ pub struct RunMetrics {
     pub steady_state_error_rad: f64,
     /// Largest tracking RMSE over the two joints, rad.
     pub rmse_rad: f64,
+    /// Largest RMSE against the reference clipped to the limits, rad.
+    pub rmse_feasible_rad: f64,
     /// Largest limit violation over both joints, rad.
     pub max_violation_rad: f64,
     /// Time with either joint beyond a limit, s.
@@ -115,6 +121,12 @@ fn joint_metrics(
     let after: Vec<usize> = (0..t.len()).filter(|&i| t[i] >= event).collect();
     let rmse_rad = rms(after.iter().map(|&i| err(i)));
     let max_error_rad = after.iter().map(|&i| err(i).abs()).fold(0.0, f64::max);
+    let feasible = |i: usize| {
+        let d = trace.q_desired[i][k];
+        let d = limits.map_or(d, |l| d.clamp(l.lower()[k], l.upper()[k]));
+        trace.q_true[i][k] - d
+    };
+    let rmse_feasible_rad = rms(after.iter().map(|&i| feasible(i)));
     let steady_state_error_rad = rms((0..t.len())
         .filter(|&i| t[i] >= end - STEADY_WINDOW_S)
         .map(err));
@@ -159,6 +171,7 @@ fn joint_metrics(
         steady_state_error_rad,
         rmse_rad,
         max_error_rad,
+        rmse_feasible_rad,
         max_violation_rad,
         time_beyond_limit_s: beyond as f64 * dt,
     }
@@ -211,6 +224,7 @@ pub fn evaluate(trace: &Trace, reference: &Reference, limits: Option<&JointLimit
             .steady_state_error_rad
             .max(roll.steady_state_error_rad),
         rmse_rad: pitch.rmse_rad.max(roll.rmse_rad),
+        rmse_feasible_rad: pitch.rmse_feasible_rad.max(roll.rmse_feasible_rad),
         max_violation_rad: pitch.max_violation_rad.max(roll.max_violation_rad),
         time_beyond_limit_s: beyond_either as f64 * dt,
         compute_ms_mean: mean,

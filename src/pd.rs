@@ -23,11 +23,13 @@ use crate::mapping::Mapping;
 /// The paper tuned its gains "empirically to minimize tracking errors". The defaults are the
 /// result of the documented grid search of [`crate::tuning`] (`ankle-mppi tune-pd`): the least
 /// integrated absolute error on the 0.2 rad step among gains that do not saturate the motors
-/// for more than 5% of the run (exact mapping, IAE 6.7e-3 rad s).
+/// for more than 5% of the run, with the network's Jacobian as the paper's PD used (IAE
+/// 6.6e-3 rad s; `ankle-mppi reproduce` reruns the search and reports whether it still picks
+/// these).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PdSettings {
-    /// Joint stiffness Kp (pitch, roll) in N m/rad. Default (1500, 2000).
+    /// Joint stiffness Kp (pitch, roll) in N m/rad. Default (1500, 1500).
     pub kp: [f64; 2],
     /// Joint damping Kd (pitch, roll) in N m s/rad. Default (16, 12).
     pub kd: [f64; 2],
@@ -36,7 +38,7 @@ pub struct PdSettings {
 impl Default for PdSettings {
     fn default() -> Self {
         Self {
-            kp: [1500.0, 2000.0],
+            kp: [1500.0, 1500.0],
             kd: [16.0, 12.0],
         }
     }

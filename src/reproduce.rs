@@ -260,17 +260,19 @@ pub fn summary_markdown(summary: &Summary, runs: &[ScenarioRun]) -> String {
     }
     s.push_str("\n## Figs. 4-7: closed loop, MPPI vs PD\n\n");
     s.push_str("Settling: time after the event to stay within 2% of the step (at least 1 mrad). Steady-state error: RMS over the last second. RMSE: from the event to the end. Violation: largest distance beyond a joint limit.\n\n");
-    s.push_str("| scenario | controller | settling [s] | overshoot [rad] | steady-state [rad] | RMSE [rad] | max violation [rad] | time beyond limit [s] |\n|---|---|---|---|---|---|---|---|\n");
+    s.push_str("| scenario | controller | settling [s] | overshoot [rad] | steady-state [rad] | roll steady-state [rad] | RMSE [rad] | RMSE vs clipped ref. [rad] | max violation [rad] | time beyond limit [s] |\n|---|---|---|---|---|---|---|---|---|---|\n");
     for run in runs {
         for (t, m) in run.traces.iter().zip(&run.metrics) {
             s.push_str(&format!(
-                "| {} | {} | {} | {} | {:.5} | {:.5} | {:.5} | {:.3} |\n",
+                "| {} | {} | {} | {} | {:.5} | {:.5} | {:.5} | {:.5} | {:.5} | {:.3} |\n",
                 run.scenario.name,
                 t.controller,
                 rad(m.settling_time_s),
                 rad(m.overshoot_rad),
                 m.steady_state_error_rad,
+                m.roll.steady_state_error_rad,
                 m.rmse_rad,
+                m.rmse_feasible_rad,
                 m.max_violation_rad,
                 m.time_beyond_limit_s
             ));
