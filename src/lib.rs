@@ -15,3 +15,4 @@
 
 pub mod mapping;
 pub mod network;
+pub mod train;
