@@ -107,10 +107,15 @@ pub fn timing_figure(run: &ScenarioRun, controller: &str) -> Option<Figure> {
             LineStyle::dashed(crate::plot::GREY, 2),
         );
         let mean_line = RefLine::new(mean, format!("mean {mean:.1} us"), LineStyle::DESIRED);
+        let paper = RefLine::new(
+            617.0,
+            "paper's mean, 617 us",
+            LineStyle::dashed(crate::plot::PURPLE, 2),
+        );
         if horizontal {
-            p.h_line(budget).h_line(timeout).h_line(mean_line)
+            p.h_line(budget).h_line(timeout).h_line(paper).h_line(mean_line)
         } else {
-            p.v_line(budget).v_line(timeout).v_line(mean_line)
+            p.v_line(budget).v_line(timeout).v_line(paper).v_line(mean_line)
         }
     };
     let trace = lines(
@@ -175,8 +180,7 @@ pub fn mapping_figure(trace: &MappingTrace, index: usize) -> Figure {
                 ])
                 .title(format!("({}) {joint} joint {what}", letters[row * 2 + k]))
                 .x_label("time [s]")
-                .y_label(format!("{joint} {what} [{unit}]"))
-                .zoom(Zoom::new((2.0, 3.0))),
+                .y_label(format!("{joint} {what} [{unit}]")),
             );
         }
     }
