@@ -71,9 +71,14 @@
 //! MPPI evaluates N x T states every 1 ms control tick ([`Mapping::joint_batch`]). The batch
 //! path evaluates blocks of [`BLOCK`] points at once so the compiler vectorises across
 //! points, with scratch space on the stack (no heap allocation per call); widths are capped at
-//! [`MAX_WIDTH`] so that scratch has a fixed size. On x86-64 CPUs with AVX2 and FMA both the
-//! batch and the single-point paths switch at run time to fused multiply-adds; results are
-//! then reproducible on one machine but may differ in the last bits between machines.
+//! [`MAX_WIDTH`] so that scratch has a fixed size. The single-point path vectorises across
+//! the units of a layer instead. On x86-64 CPUs with AVX2 and FMA both paths switch at run
+//! time to fused multiply-adds (and the batch path to AVX-512 where present); results are
+//! then reproducible on one machine but may differ in the last bits between machines with and
+//! without FMA. Every unit sums its bias and then its inputs in index order on every path,
+//! so batch and single-point results are bit-identical on one machine. (This fixed order is
+//! also what bounds the single-point latency: a unit's sum is a chain of dependent
+//! multiply-adds.)
 
 use std::fs;
 use std::io::Write;
@@ -89,8 +94,10 @@ use crate::mapping::{Mapping, OutsideWorkspace};
 /// for it, so it bounds the stack use (2 x `MAX_WIDTH` x [`BLOCK`] f64 for a batch call).
 pub const MAX_WIDTH: usize = 128;
 
-/// Points evaluated together by [`MappingNetwork::forward_batch`]. 16 f64 are four AVX2
-/// registers per unit, enough independent multiply-add chains to hide the FMA latency.
+/// Points evaluated together by [`MappingNetwork::forward_batch`]: four AVX2 or two AVX-512
+/// registers per unit. With two (AVX2) or four (AVX-512) units at a time that is eight
+/// independent multiply-add chains, enough to hide the FMA latency; wider blocks measured
+/// slower.
 pub const BLOCK: usize = 16;
 
 /// Units computed together by the single-point path: two AVX2 registers per quantity.
@@ -984,6 +991,33 @@ mod tests {
             // Folding and FMA change only rounding: a few ulps of outputs of order 1.
             assert!(error < 1e-13, "error {error:e} at {psi:?}");
         }
+    }
+
+    /// A file as Python's `json.dumps` writes it, without the optional `extra`.
+    const PYTHON_FILE: &str = r#"{"architecture": [2, 3, 2], "activation": "relu",
+        "input_mean": [0.5, -0.5], "input_std": [2.0, 4.0],
+        "output_mean": [0.1, -0.2], "output_std": [10.0, 100.0],
+        "layers": [
+            {"weight": [[1.0, 0.0], [0.0, 1.0], [-1.0, -1.0]], "bias": [0.0, 0.5, 0.0]},
+            {"weight": [[1.0, 2.0, 3.0], [0.0, -1.0, 1.0]], "bias": [0.25, 0.0]}
+        ],
+        "metadata": {"seed": 3, "samples": {"train": 850, "validation": 150}, "epochs": 10,
+            "validation_rmse": [0.001, 0.002], "validation_max_error": [0.004, 0.008],
+            "training_seconds": 1.5}}"#;
+
+    #[test]
+    fn python_written_file_loads_and_evaluates_by_the_equations() {
+        let net = MappingNetwork::from_json_str(PYTHON_FILE).unwrap();
+        assert_eq!(net.architecture(), [2, 3, 2]);
+        assert!(net.metadata().extra.is_empty());
+        // x = ((1.5 - 0.5) / 2, (-1.5 + 0.5) / 4) = (0.5, -0.25); h = relu(0.5, 0.25, -0.25)
+        // = (0.5, 0.25, 0); y = (0.5 + 0.5 + 0.25, -0.25) = (1.25, -0.25);
+        // q = (10 * 1.25 + 0.1, 100 * -0.25 - 0.2).
+        let (q, jacobian) = net.forward_with_jacobian(Vector2::new(1.5, -1.5));
+        assert!((q - Vector2::new(12.6, -25.2)).abs().max() < 1e-12, "{q}");
+        // Units 1 and 2 of the hidden layer are on: J = diag(10, 100) W2 D W1 diag(1/2, 1/4).
+        let expected = Matrix2::new(10.0 * 0.5, 10.0 * 2.0 * 0.25, 0.0, 100.0 * -0.25);
+        assert!((jacobian - expected).abs().max() < 1e-12, "{jacobian}");
     }
 
     #[test]

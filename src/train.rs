@@ -1208,7 +1208,10 @@ mod tests {
         );
 
         let error = train(&[], &TrainSettings::default(), &mut |_| {}).unwrap_err();
-        assert!(matches!(error, TrainError::TooFewSamples { samples: 0, .. }), "{error:?}");
+        assert!(
+            matches!(error, TrainError::TooFewSamples { samples: 0, .. }),
+            "{error:?}"
+        );
         let error = train(
             &random_samples(5, 5),
             &TrainSettings::default(),
