@@ -113,9 +113,15 @@ pub fn timing_figure(run: &ScenarioRun, controller: &str) -> Option<Figure> {
             LineStyle::dashed(crate::plot::PURPLE, 2),
         );
         if horizontal {
-            p.h_line(budget).h_line(timeout).h_line(paper).h_line(mean_line)
+            p.h_line(budget)
+                .h_line(timeout)
+                .h_line(paper)
+                .h_line(mean_line)
         } else {
-            p.v_line(budget).v_line(timeout).v_line(paper).v_line(mean_line)
+            p.v_line(budget)
+                .v_line(timeout)
+                .v_line(paper)
+                .v_line(mean_line)
         }
     };
     let trace = lines(
@@ -154,11 +160,12 @@ pub fn timing_figure(run: &ScenarioRun, controller: &str) -> Option<Figure> {
 /// Fig. 3: joint angles and velocities, MuJoCo's truth against the estimates of the mapping at
 /// `index` in the trace.
 pub fn mapping_figure(trace: &MappingTrace, index: usize) -> Figure {
-    let (name, q_est, v_est) = &trace.estimates[index];
+    let est = &trace.estimates[index];
+    let name = &est.name;
     let mut panels = Vec::new();
-    let quantities: [(&str, &str, &Vec<[f64; 2]>, &Vec<[f64; 2]>); 2] = [
-        ("position", "rad", &trace.q_true, q_est),
-        ("velocity", "rad/s", &trace.q_dot_true, v_est),
+    let quantities = [
+        ("position", "rad", &trace.q_true, &est.q),
+        ("velocity", "rad/s", &trace.q_dot_true, &est.q_dot),
     ];
     let letters = ['a', 'b', 'c', 'd'];
     for (row, (what, unit, truth, est)) in quantities.into_iter().enumerate() {

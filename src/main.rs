@@ -13,11 +13,11 @@ use ankle_mppi::figures;
 use ankle_mppi::kinematics::{AnkleGeometry, ExactMapping};
 use ankle_mppi::mapping_report::{self, ReportSettings};
 use ankle_mppi::network::MappingNetwork;
+use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
+use ankle_mppi::reproduce::{self, Paths};
+use ankle_mppi::scenario::{MappingKind, Scenario};
 use ankle_mppi::train::{self, Sample, TrainSettings};
 use ankle_mppi::tuning;
-use ankle_mppi::reproduce::{self, Paths};
-use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
-use ankle_mppi::scenario::{MappingKind, Scenario};
 
 /// The mapping named on the command line.
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -246,7 +246,10 @@ fn run() -> anyhow::Result<()> {
             let trace =
                 mapping_report::drive(&mut plant, &[&network, &exact], &ReportSettings::default())?;
             mapping_report::write_csv(&out.join("trace.csv"), &trace)?;
-            figures::save(&figures::mapping_figure(&trace, 0), &out.join("estimation.png"))?;
+            figures::save(
+                &figures::mapping_figure(&trace, 0),
+                &out.join("estimation.png"),
+            )?;
             for (i, name) in ["network", "exact"].iter().enumerate() {
                 print_out(&format!("{name}: {:?}", mapping_report::errors(&trace, i)))?;
             }

@@ -75,8 +75,19 @@ pub struct MappingTrace {
     pub q_dot_true: Vec<[f64; 2]>,
     /// Measured actuator angles, rad.
     pub psi: Vec<[f64; 2]>,
-    /// Per mapping: (name, angle estimates, velocity estimates).
-    pub estimates: Vec<(String, Vec<[f64; 2]>, Vec<[f64; 2]>)>,
+    /// Per mapping, its estimates.
+    pub estimates: Vec<Estimates>,
+}
+
+/// One mapping's estimates along the drive.
+#[derive(Debug, Clone, Default)]
+pub struct Estimates {
+    /// The mapping's name.
+    pub name: String,
+    /// Joint angle estimates q = f(psi), rad.
+    pub q: Vec<[f64; 2]>,
+    /// Joint velocity estimates J(psi) psi_dot, rad/s.
+    pub q_dot: Vec<[f64; 2]>,
 }
 
 /// Drives the plant and records every mapping's estimates.
@@ -122,12 +133,10 @@ pub fn drive(
     let mut trace = MappingTrace {
         estimates: mappings
             .iter()
-            .map(|m| {
-                (
-                    m.name().to_string(),
-                    Vec::with_capacity(ticks),
-                    Vec::with_capacity(ticks),
-                )
+            .map(|m| Estimates {
+                name: m.name().to_string(),
+                q: Vec::with_capacity(ticks),
+                q_dot: Vec::with_capacity(ticks),
             })
             .collect(),
         ..MappingTrace::default()
@@ -144,15 +153,15 @@ pub fn drive(
         trace.q_true.push(truth.q.into());
         trace.q_dot_true.push(truth.q_dot.into());
         trace.psi.push(m.psi.into());
-        for (mapping, (_, q_est, v_est)) in mappings.iter().zip(trace.estimates.iter_mut()) {
+        for (mapping, est) in mappings.iter().zip(trace.estimates.iter_mut()) {
             match mapping.joint_and_jacobian(m.psi) {
                 Ok((q, j)) => {
-                    q_est.push(q.into());
-                    v_est.push((j * m.psi_dot).into());
+                    est.q.push(q.into());
+                    est.q_dot.push((j * m.psi_dot).into());
                 }
                 Err(_) => {
-                    q_est.push([f64::NAN; 2]);
-                    v_est.push([f64::NAN; 2]);
+                    est.q.push([f64::NAN; 2]);
+                    est.q_dot.push([f64::NAN; 2]);
                 }
             }
         }
@@ -166,7 +175,11 @@ pub fn drive(
 
 /// Errors of mapping number `index` in the trace.
 pub fn errors(trace: &MappingTrace, index: usize) -> EstimationErrors {
-    let (_, q_est, v_est) = &trace.estimates[index];
+    let Estimates {
+        q: q_est,
+        q_dot: v_est,
+        ..
+    } = &trace.estimates[index];
     let (mut sp, mut mp, mut sv, mut mv, mut n, mut failures) = (0.0, 0.0_f64, 0.0, 0.0_f64, 0, 0);
     for i in 0..trace.t.len() {
         if q_est[i][0].is_nan() {
@@ -204,7 +217,7 @@ pub fn write_csv(path: &Path, trace: &MappingTrace) -> anyhow::Result<()> {
             w,
             "t_s,pitch_true_rad,roll_true_rad,pitch_vel_true_rad_s,roll_vel_true_rad_s,psi_left_rad,psi_right_rad"
         )?;
-        for (name, _, _) in &trace.estimates {
+        for Estimates { name, .. } in &trace.estimates {
             write!(
                 w,
                 ",{name}_pitch_rad,{name}_roll_rad,{name}_pitch_vel_rad_s,{name}_roll_vel_rad_s"
@@ -223,7 +236,7 @@ pub fn write_csv(path: &Path, trace: &MappingTrace) -> anyhow::Result<()> {
             ] {
                 write!(w, ",{v:.6}")?;
             }
-            for (_, q, v) in &trace.estimates {
+            for Estimates { q, q_dot: v, .. } in &trace.estimates {
                 write!(
                     w,
                     ",{:.6},{:.6},{:.6},{:.6}",

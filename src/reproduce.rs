@@ -111,7 +111,10 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
     )?;
     let dir = root.join("mapping");
     mapping_report::write_csv(&dir.join("trace.csv"), &trace)?;
-    figures::save(&figures::mapping_figure(&trace, 0), &dir.join("estimation.png"))?;
+    figures::save(
+        &figures::mapping_figure(&trace, 0),
+        &dir.join("estimation.png"),
+    )?;
     let net_errors = mapping_report::errors(&trace, 0);
     let exact_errors = mapping_report::errors(&trace, 1);
     write_json_atomic(
@@ -148,7 +151,14 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
             writeln!(
                 w,
                 "{},{},{},{},{},{:.6e},{:.4},{}",
-                t.pass, t.kp[0], t.kp[1], t.kd[0], t.kd[1], t.iae_rad_s, t.saturated_fraction, t.admissible
+                t.pass,
+                t.kp[0],
+                t.kp[1],
+                t.kd[0],
+                t.kd[1],
+                t.iae_rad_s,
+                t.saturated_fraction,
+                t.admissible
             )?;
         }
         Ok(())
@@ -186,13 +196,22 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         if scenario.weights.is_none() {
             scenario.weights = Some(paths.weights.clone());
         }
-        let run = experiment::run_scenario(&mut plant, scenario, reference, file, Pacing::AsFastAsPossible)?;
+        let run = experiment::run_scenario(
+            &mut plant,
+            scenario,
+            reference,
+            file,
+            Pacing::AsFastAsPossible,
+        )?;
         write_scenario_outputs(root, &run)?;
         let mut per = BTreeMap::new();
         for (t, m) in run.traces.iter().zip(&run.metrics) {
             per.insert(t.controller.clone(), m.clone());
         }
-        log(&format!("{} -> results/{}/", run.scenario.name, run.scenario.name));
+        log(&format!(
+            "{} -> results/{}/",
+            run.scenario.name, run.scenario.name
+        ));
         scenarios.insert(run.scenario.name.clone(), per);
         runs.push(run);
     }
@@ -207,7 +226,10 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         seconds: start.elapsed().as_secs_f64(),
     };
     write_json_atomic(&root.join("summary.json"), &summary)?;
-    write_atomic(&root.join("summary.md"), summary_markdown(&summary, &runs).as_bytes())?;
+    write_atomic(
+        &root.join("summary.md"),
+        summary_markdown(&summary, &runs).as_bytes(),
+    )?;
     log("summary -> results/summary.json, results/summary.md");
     Ok(summary)
 }
@@ -250,7 +272,10 @@ pub fn summary_markdown(summary: &Summary, runs: &[ScenarioRun]) -> String {
     s.push_str("| mapping | position RMSE [rad] | position max [rad] | velocity RMSE [rad/s] | velocity max [rad/s] |\n|---|---|---|---|---|\n");
     s.push_str(&format!(
         "| paper (NN, simulation) | {} | {} | {} | {} |\n",
-        paper::POS_RMSE, paper::POS_MAX, paper::VEL_RMSE, paper::VEL_MAX
+        paper::POS_RMSE,
+        paper::POS_MAX,
+        paper::VEL_RMSE,
+        paper::VEL_MAX
     ));
     for (name, e) in &summary.mapping {
         s.push_str(&format!(
@@ -303,6 +328,9 @@ pub fn summary_markdown(summary: &Summary, runs: &[ScenarioRun]) -> String {
         "\n## PD gains\n\nGrid search on the 0.2 rad step (see `src/tuning.rs`), network Jacobian: best kp {:?}, kd {:?} (IAE {:.3e} rad s); the defaults in use, kp {:?}, kd {:?}, score {:.3e} rad s in the same search.\n",
         t.best.kp, t.best.kd, t.best_iae_rad_s, t.defaults.kp, t.defaults.kd, t.defaults_iae_rad_s
     ));
-    s.push_str(&format!("\nWhole reproduction: {:.1} s.\n", summary.seconds));
+    s.push_str(&format!(
+        "\nWhole reproduction: {:.1} s.\n",
+        summary.seconds
+    ));
     s
 }

@@ -54,8 +54,15 @@ fn run(
     limits: Option<&JointLimits>,
     duration: f64,
 ) -> (Trace, RunMetrics) {
-    let trace = run_episode(plant, controller, reference, limits, duration, Pacing::AsFastAsPossible)
-        .unwrap();
+    let trace = run_episode(
+        plant,
+        controller,
+        reference,
+        limits,
+        duration,
+        Pacing::AsFastAsPossible,
+    )
+    .unwrap();
     let metrics = evaluate(&trace, reference, limits);
     (trace, metrics)
 }
@@ -82,7 +89,13 @@ fn mppi_stays_inside_a_limit_below_the_target_and_pd_crosses_it() {
     let (mut plant, mapping) = setup();
     let reference = step();
     let limits = JointLimits::new(Vector2::new(-0.3, -0.3), Vector2::new(0.15, 0.15)).unwrap();
-    let (_, m) = run(&mut plant, &mut mppi(&mapping, 1.0), &reference, Some(&limits), 1.3);
+    let (_, m) = run(
+        &mut plant,
+        &mut mppi(&mapping, 1.0),
+        &reference,
+        Some(&limits),
+        1.3,
+    );
     assert!(m.max_violation_rad < 0.005, "MPPI crossed the limit: {m:?}");
     // It still goes as far as the limit allows.
     assert!(m.steady_state_error_rad < 0.06, "{m:?}");
@@ -102,7 +115,13 @@ fn mppi_respects_limits_that_clip_a_sine() {
     })
     .unwrap();
     let limits = JointLimits::new(Vector2::new(-0.15, -0.15), Vector2::new(0.15, 0.15)).unwrap();
-    let (_, m) = run(&mut plant, &mut mppi(&mapping, 1.0), &reference, Some(&limits), 2.2);
+    let (_, m) = run(
+        &mut plant,
+        &mut mppi(&mapping, 1.0),
+        &reference,
+        Some(&limits),
+        2.2,
+    );
     assert!(m.max_violation_rad < 0.005, "{m:?}");
     // And it tracks the part of the sine inside the limits.
     assert!(m.rmse_feasible_rad < 0.02, "{m:?}");

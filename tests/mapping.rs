@@ -78,7 +78,10 @@ fn network_jacobian_is_close_to_the_exact_one() {
 #[test]
 fn training_on_the_simulator_dataset_meets_the_papers_accuracy_on_held_out_data() {
     let rows = dataset::read_csv(&root().join(dataset::DEFAULT_DATASET)).unwrap();
-    assert!(rows.len() >= 10_000, "the sweep covers the workspace densely");
+    assert!(
+        rows.len() >= 10_000,
+        "the sweep covers the workspace densely"
+    );
     let samples: Vec<Sample> = rows
         .iter()
         .map(|r| Sample {

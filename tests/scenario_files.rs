@@ -27,13 +27,17 @@ fn parse(text: &str) -> Result<(), String> {
 fn refused_with(text: &str, needle: &str) {
     let err = parse(text).expect_err("must be refused");
     assert!(err.contains(needle), "message {err:?} lacks {needle:?}");
-    assert!(err.contains("test.toml"), "message {err:?} lacks the file name");
+    assert!(
+        err.contains("test.toml"),
+        "message {err:?} lacks the file name"
+    );
 }
 
 #[test]
 fn shipped_scenarios_load() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
-    let plant = Plant::load(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/ankle_fourbar.xml")).unwrap();
+    let plant = Plant::load(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/ankle_fourbar.xml"))
+        .unwrap();
     let geometry = AnkleGeometry::from_model(plant.model()).unwrap();
     let mut n = 0;
     for entry in std::fs::read_dir(&dir).unwrap() {
@@ -55,14 +59,20 @@ fn a_valid_scenario_parses() {
 #[test]
 fn an_unknown_key_is_refused() {
     refused_with(&format!("{STEP}\nextra_key = 3\n"), "extra_key");
-    refused_with(&STEP.replace("time_s = 0.3", "time_s = 0.3\nwhen = 2"), "when");
+    refused_with(
+        &STEP.replace("time_s = 0.3", "time_s = 0.3\nwhen = 2"),
+        "when",
+    );
     refused_with(&format!("{STEP}\n[mppi]\nrollout = 100\n"), "rollout");
 }
 
 #[test]
 fn malformed_toml_is_refused() {
     refused_with("name = \"t\"\nduration_s = [", "test.toml");
-    refused_with(&STEP.replace("duration_s = 1.0", "duration_s = \"long\""), "duration_s");
+    refused_with(
+        &STEP.replace("duration_s = 1.0", "duration_s = \"long\""),
+        "duration_s",
+    );
 }
 
 #[test]
@@ -73,10 +83,19 @@ fn a_missing_key_is_refused() {
 #[test]
 fn bad_values_are_refused() {
     refused_with(&format!("{STEP}\n[mppi]\nrollouts = 0\n"), "rollouts");
-    refused_with(&format!("{STEP}\n[mppi]\ntemperature = nan\n"), "temperature");
+    refused_with(
+        &format!("{STEP}\n[mppi]\ntemperature = nan\n"),
+        "temperature",
+    );
     refused_with(&format!("{STEP}\n[mppi]\nhorizon = 0\n"), "horizon");
-    refused_with(&STEP.replace("duration_s = 1.0", "duration_s = -1.0"), "duration_s");
-    refused_with(&STEP.replace("target = [0.2, 0.2]", "target = [nan, 0.2]"), "target");
+    refused_with(
+        &STEP.replace("duration_s = 1.0", "duration_s = -1.0"),
+        "duration_s",
+    );
+    refused_with(
+        &STEP.replace("target = [0.2, 0.2]", "target = [nan, 0.2]"),
+        "target",
+    );
     refused_with(&format!("{STEP}\n[pd]\nkp = [-1.0, 1.0]\n"), "kp");
 }
 
@@ -92,7 +111,8 @@ fn inverted_limits_are_refused() {
 fn an_unreachable_target_is_refused() {
     let text = STEP.replace("target = [0.2, 0.2]", "target = [0.2, 0.9]");
     let (s, r) = Scenario::parse(&text, Path::new("test.toml")).unwrap();
-    let plant = Plant::load(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/ankle_fourbar.xml")).unwrap();
+    let plant = Plant::load(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/ankle_fourbar.xml"))
+        .unwrap();
     let geometry = AnkleGeometry::from_model(plant.model()).unwrap();
     let err = s
         .check_reachable(&r, &geometry, Path::new("test.toml"))
