@@ -21,18 +21,15 @@ fn controller_style(name: &str) -> (LineStyle, &'static str) {
     }
 }
 
-/// The window a response figure shows, and its zoom on the event.
-fn windows(run: &ScenarioRun) -> ((f64, f64), (f64, f64)) {
+/// The window a response figure shows, and its zoom on the event (none for a sine, whose
+/// whole run is the event).
+fn windows(run: &ScenarioRun) -> ((f64, f64), Option<(f64, f64)>) {
     let end = run.scenario.duration_s;
     let event = run.reference.event_time();
     let view = ((event - 1.0).max(0.0), end);
     let zoom = match run.reference.spec() {
-        ReferenceSpec::Sine { frequency_hz, .. } => {
-            // One period of the faster joint, from the start of the sine.
-            let f = frequency_hz[0].max(frequency_hz[1]).max(0.1);
-            (event - 0.05, event + 1.0 / f)
-        }
-        _ => (event - 0.05, event + 0.45),
+        ReferenceSpec::Sine { .. } => None,
+        _ => Some((event - 0.05, event + 0.45)),
     };
     (view, zoom)
 }
@@ -78,14 +75,34 @@ pub fn response_figure(run: &ScenarioRun) -> Figure {
                 .map(|q| q[k])
                 .fold(f64::NEG_INFINITY, f64::max);
             let span = (data_max - data_min).max(0.05);
+            let mut label = "joint limit";
             if hi < data_max + 0.5 * span {
-                panel = panel.h_line(RefLine::new(hi, "joint limit", LineStyle::JOINT_LIMIT));
+                panel = panel.h_line(RefLine::new(hi, label, LineStyle::JOINT_LIMIT));
+                label = "";
             }
             if lo > data_min - 0.5 * span {
-                panel = panel.h_line(RefLine::new(lo, "joint limit", LineStyle::JOINT_LIMIT));
+                panel = panel.h_line(RefLine::new(lo, label, LineStyle::JOINT_LIMIT));
             }
         }
-        panel = panel.zoom(Zoom::new(zoom).corner(InsetCorner::LowerRight));
+        if let Some(zoom) = zoom {
+            let mut z = Zoom::new(zoom).corner(InsetCorner::LowerRight);
+            // Zoom in y too, on the arrival: +/-12% of the step around the final value, and
+            // any limit near it, so overshoot and limit respect can be read.
+            if let Some((before, after)) = run.reference.step_values() {
+                let size = (after[k] - before[k]).abs().max(0.01);
+                let (mut lo, mut hi) = (after[k] - 0.12 * size, after[k] + 0.12 * size);
+                if let Some(l) = &run.scenario.limits {
+                    for b in [l.lower()[k], l.upper()[k]] {
+                        if (b - after[k]).abs() < 0.5 * size {
+                            lo = lo.min(b - 0.1 * size);
+                            hi = hi.max(b + 0.05 * size);
+                        }
+                    }
+                }
+                z = z.y_range((lo, hi));
+            }
+            panel = panel.zoom(z);
+        }
         panels.push(panel);
     }
     Figure::new(panels)
