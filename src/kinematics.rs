@@ -215,10 +215,14 @@ impl AnkleGeometry {
 
     /// Foot ball point c_i at joint angles q.
     pub fn foot_ball(&self, leg: usize, q: Vector2<f64>) -> Vector3<f64> {
+        self.foot_point(self.legs[leg].foot_ball, q)
+    }
+
+    /// Where a point fixed to the foot (at `p0` when q = 0, shank frame) is at joint angles q.
+    pub fn foot_point(&self, p0: Vector3<f64>, q: Vector2<f64>) -> Vector3<f64> {
         let (rp, rr) = self.foot_rotations(q);
-        let c0 = self.legs[leg].foot_ball;
         self.pitch_anchor
-            + rp * ((self.roll_anchor - self.pitch_anchor) + rr * (c0 - self.roll_anchor))
+            + rp * ((self.roll_anchor - self.pitch_anchor) + rr * (p0 - self.roll_anchor))
     }
 
     /// Foot ball point and its derivatives dc/dpitch, dc/droll.

@@ -90,6 +90,9 @@ enum Command {
         /// Print one JSON object instead of text.
         #[arg(long)]
         json: bool,
+        /// Also draw a labelled diagram of the mechanism into this PNG file.
+        #[arg(long)]
+        diagram: Option<PathBuf>,
     },
     /// Sweep both actuators over their range in the simulator and record the joint angles
     /// (the network's training data).
@@ -185,8 +188,16 @@ enum Command {
 fn run() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
-        Command::Inspect { model, json } => {
+        Command::Inspect {
+            model,
+            json,
+            diagram,
+        } => {
             let plant = Plant::load(&model)?;
+            if let Some(path) = &diagram {
+                figures::save_mechanism(&plant, path)?;
+                eprintln!("wrote {}", path.display());
+            }
             let facts = ankle_mppi::inspect::inspect(plant)?;
             if json {
                 print_out(&serde_json::to_string_pretty(&facts)?)?;

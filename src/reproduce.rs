@@ -94,9 +94,10 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
     let root = &paths.results;
 
     let plant = Plant::load(&paths.model)?;
+    figures::save_mechanism(&plant, &root.join("mechanism.png"))?;
     let facts = inspect::inspect(plant)?;
     write_json_atomic(&root.join("model.json"), &facts)?;
-    log("model facts -> results/model.json");
+    log("model facts -> results/model.json, results/mechanism.png");
 
     let mut plant = Plant::load(&paths.model)?;
     let geometry = AnkleGeometry::from_model(plant.model())?;
