@@ -98,6 +98,16 @@ pub struct DatasetRow {
     pub roll_exact_rad: f64,
 }
 
+/// The rows as training samples (measured psi, true q).
+pub fn samples(rows: &[DatasetRow]) -> Vec<crate::train::Sample> {
+    rows.iter()
+        .map(|r| crate::train::Sample {
+            psi: r.psi(),
+            q: r.q(),
+        })
+        .collect()
+}
+
 impl DatasetRow {
     /// Actuator angles (left, right).
     pub fn psi(&self) -> Vector2<f64> {

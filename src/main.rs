@@ -16,7 +16,7 @@ use ankle_mppi::network::MappingNetwork;
 use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
 use ankle_mppi::reproduce::{self, Paths};
 use ankle_mppi::scenario::{MappingKind, Scenario};
-use ankle_mppi::train::{self, Sample, TrainSettings};
+use ankle_mppi::train::{self, TrainSettings};
 use ankle_mppi::tuning;
 
 /// The mapping named on the command line.
@@ -221,13 +221,7 @@ fn run() -> anyhow::Result<()> {
             epochs,
         } => {
             let rows = dataset::read_csv(&data)?;
-            let samples: Vec<Sample> = rows
-                .iter()
-                .map(|r| Sample {
-                    psi: r.psi(),
-                    q: r.q(),
-                })
-                .collect();
+            let samples = dataset::samples(&rows);
             let mut settings = TrainSettings {
                 seed,
                 ..TrainSettings::default()

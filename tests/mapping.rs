@@ -7,7 +7,7 @@ use ankle_mppi::kinematics::{AnkleGeometry, ExactMapping};
 use ankle_mppi::mapping::Mapping;
 use ankle_mppi::network::MappingNetwork;
 use ankle_mppi::plant::Plant;
-use ankle_mppi::train::{self, Sample, TrainSettings};
+use ankle_mppi::train::{self, TrainSettings};
 use nalgebra::Vector2;
 use rand::{RngExt, SeedableRng};
 
@@ -38,18 +38,22 @@ fn random_pairs(n: usize, seed: u64) -> Vec<(Vector2<f64>, Vector2<f64>)> {
         .collect()
 }
 
-#[test]
-fn committed_network_meets_the_papers_accuracy() {
-    let network = MappingNetwork::load(root().join("assets/mapping_nn.json")).unwrap();
-    assert_eq!(network.architecture(), &[2, 32, 16, 2]);
-    let pairs = random_pairs(5000, 11);
+/// RMSE over both joints and the largest error of a network on (psi, q) pairs.
+fn errors(network: &MappingNetwork, pairs: &[(Vector2<f64>, Vector2<f64>)]) -> (f64, f64) {
     let (mut sum, mut max) = (0.0_f64, 0.0_f64);
-    for (psi, q) in &pairs {
+    for (psi, q) in pairs {
         let e = network.forward(*psi) - q;
         sum += e.norm_squared();
         max = max.max(e.abs().max());
     }
-    let rmse = (sum / (2 * pairs.len()) as f64).sqrt();
+    ((sum / (2 * pairs.len()) as f64).sqrt(), max)
+}
+
+#[test]
+fn committed_network_meets_the_papers_accuracy() {
+    let network = MappingNetwork::load(root().join("assets/mapping_nn.json")).unwrap();
+    assert_eq!(network.architecture(), &[2, 32, 16, 2]);
+    let (rmse, max) = errors(&network, &random_pairs(5000, 11));
     println!("committed network on 5000 random poses: RMSE {rmse:.2e} rad, max {max:.2e} rad");
     // The paper: RMSE 0.0036 rad, max 0.0128 rad.
     assert!(rmse < 0.0036 && max < 0.0128);
@@ -82,13 +86,7 @@ fn training_on_the_simulator_dataset_meets_the_papers_accuracy_on_held_out_data(
         rows.len() >= 10_000,
         "the sweep covers the workspace densely"
     );
-    let samples: Vec<Sample> = rows
-        .iter()
-        .map(|r| Sample {
-            psi: r.psi(),
-            q: r.q(),
-        })
-        .collect();
+    let samples = dataset::samples(&rows);
     // A short schedule keeps the test quick; the committed weights use the full one.
     let settings = TrainSettings {
         max_epochs: 60,
@@ -96,14 +94,7 @@ fn training_on_the_simulator_dataset_meets_the_papers_accuracy_on_held_out_data(
         ..TrainSettings::default()
     };
     let (network, report) = train::train(&samples, &settings, &mut |_| {}).unwrap();
-    let pairs = random_pairs(3000, 13);
-    let (mut sum, mut max) = (0.0_f64, 0.0_f64);
-    for (psi, q) in &pairs {
-        let e = network.forward(*psi) - q;
-        sum += e.norm_squared();
-        max = max.max(e.abs().max());
-    }
-    let rmse = (sum / (2 * pairs.len()) as f64).sqrt();
+    let (rmse, max) = errors(&network, &random_pairs(3000, 13));
     println!("60-epoch network: held-out RMSE {rmse:.2e} rad, max {max:.2e}; report {report:?}");
     assert!(rmse < 0.0036 && max < 0.0128);
     assert!(report.validation_rmse.iter().all(|&r| r < 0.0036));
