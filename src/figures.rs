@@ -21,15 +21,20 @@ fn controller_style(name: &str) -> (LineStyle, &'static str) {
     }
 }
 
-/// The window a response figure shows, and its zoom on the event (none for a sine, whose
-/// whole run is the event).
+/// The window a response figure shows, and its zoom (none for a sine, whose whole run is the
+/// event).
 fn windows(run: &ScenarioRun) -> ((f64, f64), Option<(f64, f64)>) {
     let end = run.scenario.duration_s;
     let event = run.reference.event_time();
     let view = ((event - 1.0).max(0.0), end);
+    // Steps: the first 0.5 s after the step. Splines: the arrival at the final value.
     let zoom = match run.reference.spec() {
         ReferenceSpec::Sine { .. } => None,
-        _ => Some((event - 0.05, event + 0.45)),
+        ReferenceSpec::Step { .. } => Some((event - 0.05, event + 0.45)),
+        ReferenceSpec::Spline { .. } => run
+            .reference
+            .rest_time()
+            .map(|rest| (rest - 0.15, rest + 0.35)),
     };
     (view, zoom)
 }
