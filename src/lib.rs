@@ -13,6 +13,7 @@
 //!   torque command and tick status out).
 //! - [`mppi`]: the MPPI actuation controller (Algorithm 1, Eqs. 3-6).
 //! - [`pd`]: the Jacobian-transpose PD baseline (Eq. 9).
+//! - [`sweep`]: parameter sweeps of the MPPI settings against PD, parallel and sharded.
 //!
 //! Conventions everywhere: actuator vectors are ordered (left, right), joint vectors
 //! (pitch, roll), all angles in radians.
@@ -40,5 +41,6 @@ pub mod plot;
 pub mod reference;
 pub mod reproduce;
 pub mod scenario;
+pub mod sweep;
 pub mod train;
 pub mod tuning;

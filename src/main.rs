@@ -16,6 +16,7 @@ use ankle_mppi::network::MappingNetwork;
 use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
 use ankle_mppi::reproduce::{self, Paths};
 use ankle_mppi::scenario::{MappingKind, Scenario};
+use ankle_mppi::sweep::{self, Axis, Shard, Sweep, SweepOverrides};
 use ankle_mppi::train::{self, Sample, TrainSettings};
 use ankle_mppi::tuning;
 
@@ -42,6 +43,20 @@ fn bar(total: u64, what: &str) -> ProgressBar {
     bar.set_style(
         ProgressStyle::with_template(&format!(
             "{what:>10} [{{bar:40}}] {{pos}}/{{len}} {{elapsed}} (eta {{eta}})"
+        ))
+        .expect("a valid template")
+        .progress_chars("=> "),
+    );
+    bar
+}
+
+/// A bar over estimated work (not items), so the time estimate weighs long runs; the message
+/// counts the items.
+fn work_bar(what: &str) -> ProgressBar {
+    let bar = ProgressBar::new(0);
+    bar.set_style(
+        ProgressStyle::with_template(&format!(
+            "{what:>10} [{{bar:40}}] {{msg}} {{elapsed}} (eta {{eta}})"
         ))
         .expect("a valid template")
         .progress_chars("=> "),
@@ -78,6 +93,61 @@ fn make_dataset(
 struct Cli {
     #[command(subcommand)]
     command: Command,
+}
+
+/// The arguments of `ankle-mppi sweep`.
+#[derive(Debug, clap::Args)]
+struct SweepArgs {
+    /// The sweep file (scenarios/sweeps/*.toml); optional with --scenario.
+    file: Option<PathBuf>,
+    /// Base scenarios: names under --scenarios, or paths (comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    scenario: Option<Vec<String>>,
+    /// Temperatures lambda.
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    lambda: Option<Vec<f64>>,
+    /// Rollouts N.
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    rollouts: Option<Vec<f64>>,
+    /// Horizons T.
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    horizon: Option<Vec<f64>>,
+    /// Exploration variances nu.
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    nu: Option<Vec<f64>>,
+    /// Seeds of the MPPI runs (default: each scenario's own).
+    #[arg(long, value_delimiter = ',')]
+    seeds: Option<Vec<u64>>,
+    /// Move each event to 0.5 s (the scenarios hold still for 8 s first).
+    #[arg(long)]
+    shorten: bool,
+    /// Metrics to plot (CSV column names).
+    #[arg(long, value_delimiter = ',')]
+    metrics: Option<Vec<String>>,
+    /// The sweep's name (default: the file's, or "quick").
+    #[arg(long)]
+    name: Option<String>,
+    /// Run the K-th of M slices of the grid (points with index = K-1 mod M), e.g. 3/8.
+    #[arg(long)]
+    shard: Option<Shard>,
+    /// Worker threads (default: one per core).
+    #[arg(long, default_value_t = 0)]
+    jobs: usize,
+    /// Start again instead of resuming an existing result file.
+    #[arg(long)]
+    fresh: bool,
+    /// Output folder (default results/sweep/<name>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// The folder that scenario names refer to.
+    #[arg(long, default_value = "scenarios")]
+    scenarios: PathBuf,
+    /// The MJCF model.
+    #[arg(long, default_value = DEFAULT_MODEL)]
+    model: PathBuf,
+    /// Network weights for scenarios that name none.
+    #[arg(long, default_value = experiment::DEFAULT_WEIGHTS)]
+    weights: PathBuf,
 }
 
 #[derive(Debug, Subcommand)]
@@ -178,6 +248,18 @@ enum Command {
         scenarios: PathBuf,
         /// The results root.
         #[arg(long, default_value = "results")]
+        out: PathBuf,
+    },
+    /// Run a grid of MPPI settings (and the PD baseline) over scenarios, in parallel; resumes
+    /// an interrupted sweep. The flags replace the file's values (or make a sweep without one).
+    Sweep(Box<SweepArgs>),
+    /// Join the shard files of a sweep into one result file (refuses mismatched grids).
+    SweepMerge {
+        /// The shard files (shard-K-of-M.csv).
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+        /// The merged file.
+        #[arg(long)]
         out: PathBuf,
     },
 }
@@ -315,6 +397,85 @@ fn run() -> anyhow::Result<()> {
             };
             let summary = reproduce::reproduce(&paths, &mut |line| eprintln!("{line}"))?;
             eprintln!("done in {:.1} s", summary.seconds);
+        }
+        Command::Sweep(args) => {
+            let SweepArgs {
+                file,
+                scenario,
+                lambda,
+                rollouts,
+                horizon,
+                nu,
+                seeds,
+                shorten,
+                metrics,
+                name,
+                shard,
+                jobs,
+                fresh,
+                out,
+                scenarios,
+                model,
+                weights,
+            } = *args;
+            let axes = [
+                (Axis::Temperature, lambda),
+                (Axis::Rollouts, rollouts),
+                (Axis::Horizon, horizon),
+                (Axis::ExplorationVariance, nu),
+            ]
+            .into_iter()
+            .filter_map(|(a, v)| v.map(|v| (a, v)))
+            .collect();
+            let overrides = SweepOverrides {
+                name,
+                scenarios: scenario,
+                axes,
+                seeds,
+                shorten: shorten.then_some(true),
+                plot_metrics: metrics,
+            };
+            if file.is_none() && overrides.scenarios.is_none() {
+                anyhow::bail!("give a sweep file or --scenario");
+            }
+            let sweep = Sweep::load(file.as_deref(), &overrides, &scenarios)?;
+            let mut opts = sweep::RunOptions::new(&sweep.name);
+            opts.model = model;
+            opts.weights = weights;
+            opts.shard = shard;
+            opts.jobs = jobs;
+            opts.fresh = fresh;
+            if let Some(out) = out {
+                opts.out_dir = out;
+            }
+            let progress = work_bar("sweep");
+            let outcome = sweep::run(&sweep, &opts, &mut |p| {
+                progress.set_length(p.work_total.round() as u64);
+                progress.set_position(p.work_done.round() as u64);
+                progress.set_message(format!("{}/{} runs", p.done, p.total));
+            })?;
+            progress.finish_and_clear();
+            eprintln!(
+                "{} runs in {:.1} s on {} threads ({} already done); {} of {} grid points in {}",
+                outcome.ran,
+                outcome.seconds,
+                outcome.threads,
+                outcome.skipped,
+                outcome.shard_points,
+                outcome.grid_points,
+                outcome.csv.display()
+            );
+            for w in &outcome.written {
+                eprintln!("wrote {}", w.display());
+            }
+        }
+        Command::SweepMerge { shards, out } => {
+            let n = sweep::merge(&shards, &out)?;
+            eprintln!(
+                "merged {} files: {n} rows -> {}",
+                shards.len(),
+                out.display()
+            );
         }
     }
     Ok(())

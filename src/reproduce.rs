@@ -6,7 +6,9 @@
 //! 3. `results/pd_tuning/`: the PD gain search and whether it still picks the defaults.
 //! 4. `results/<scenario>/`: Figs. 4-7 for every `scenarios/*.toml`, with Fig. 8 (compute
 //!    time) for each, traces, timing and metrics.
-//! 5. `results/summary.json` and `results/summary.md`: our numbers beside the paper's.
+//! 5. `results/sweep/limit_below/`: the default parameter sweep (`scenarios/sweeps/
+//!    limit_below.toml`), lambda x N at the limit below the target, and its answer.
+//! 6. `results/summary.json` and `results/summary.md`: our numbers beside the paper's.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -28,7 +30,16 @@ use crate::output::{write_atomic, write_atomic_with, write_json_atomic};
 use crate::pd::PdSettings;
 use crate::plant::Plant;
 use crate::scenario::Scenario;
+use crate::sweep::{self, Axis, Sweep, SweepOverrides};
 use crate::tuning;
+
+/// The default sweep, relative to the scenarios folder.
+pub const DEFAULT_SWEEP: &str = "sweeps/limit_below.toml";
+/// The paper's setting at the limit below the target (Fig. 5c-d): lambda = 1.0, N = 200.
+pub const PAPER_LIMIT_SETTING: [(Axis, f64); 2] =
+    [(Axis::Temperature, 1.0), (Axis::Rollouts, 200.0)];
+/// How much slower than the paper's setting the chosen one may settle: 25 %.
+pub const SETTLING_TOLERANCE: f64 = 1.25;
 
 /// Where things are.
 #[derive(Debug, Clone)]
@@ -68,6 +79,8 @@ pub struct Summary {
     pub mapping: BTreeMap<String, EstimationErrors>,
     /// The PD gains the search picked, and whether they are the defaults in use.
     pub pd_tuning: PdTuningSummary,
+    /// The default sweep's answer.
+    pub sweep: Option<SweepAnswer>,
     /// Wall time of the whole reproduction, s.
     pub seconds: f64,
 }
@@ -83,6 +96,102 @@ pub struct PdTuningSummary {
     pub defaults: PdSettings,
     /// The defaults' IAE in the same search, rad s.
     pub defaults_iae_rad_s: f64,
+}
+
+/// One setting's numbers in the sweep answer (means over the seeds; rad, s, ms).
+#[derive(Debug, Clone, Serialize)]
+pub struct SweepSetting {
+    /// lambda (None for PD).
+    pub temperature: Option<f64>,
+    /// N (None for PD).
+    pub rollouts: Option<f64>,
+    /// Seeds averaged.
+    pub seeds: usize,
+    /// Mean vibration, rad.
+    pub vibration_rad: Option<f64>,
+    /// Its spread over the seeds, rad.
+    pub vibration_std_rad: Option<f64>,
+    /// Mean settling to the final value, s.
+    pub settling_final_s: Option<f64>,
+    /// Mean largest limit violation, rad.
+    pub max_violation_rad: Option<f64>,
+    /// Mean steady error against the clipped reference, rad.
+    pub steady_state_error_feasible_rad: Option<f64>,
+    /// Mean compute time per tick, ms (measured with the sweep's threads running at once).
+    pub compute_ms_mean: Option<f64>,
+}
+
+impl SweepSetting {
+    fn of(g: &sweep::Group) -> Self {
+        Self {
+            temperature: g.setting(Axis::Temperature),
+            rollouts: g.setting(Axis::Rollouts),
+            seeds: g.seeds,
+            vibration_rad: g.mean_of("vibration_rad"),
+            vibration_std_rad: g.std_of("vibration_rad"),
+            settling_final_s: g.mean_of("settling_final_s"),
+            max_violation_rad: g.mean_of("max_violation_rad"),
+            steady_state_error_feasible_rad: g.mean_of("steady_state_error_feasible_rad"),
+            compute_ms_mean: g.mean_of("compute_ms_mean"),
+        }
+    }
+}
+
+/// What the default sweep found.
+#[derive(Debug, Clone, Serialize)]
+pub struct SweepAnswer {
+    /// The sweep file.
+    pub file: PathBuf,
+    /// The scenario swept.
+    pub scenario: String,
+    /// Grid points run.
+    pub grid_points: usize,
+    /// Worker threads.
+    pub threads: usize,
+    /// Wall time of the sweep, s.
+    pub seconds: f64,
+    /// The least-vibration setting that settles within the bound.
+    pub best: SweepSetting,
+    /// The paper's setting (lambda 1, N 200).
+    pub paper: Option<SweepSetting>,
+    /// The PD baseline.
+    pub pd: Option<SweepSetting>,
+    /// The settling bound, s (1.25 x the paper setting's).
+    pub settling_bound_s: f64,
+}
+
+/// Runs the default sweep into `<results>/sweep/<name>/` from scratch and answers the paper's
+/// question from it.
+///
+/// # Errors
+/// A bad sweep file or a failed run.
+pub fn default_sweep(paths: &Paths) -> anyhow::Result<Option<SweepAnswer>> {
+    let file = paths.scenarios.join(DEFAULT_SWEEP);
+    let sweep = Sweep::load(Some(&file), &SweepOverrides::default(), &paths.scenarios)?;
+    let mut opts = sweep::RunOptions::new(&sweep.name);
+    opts.model = paths.model.clone();
+    opts.weights = paths.weights.clone();
+    opts.out_dir = paths.results.join("sweep").join(&sweep.name);
+    opts.fresh = true;
+    let outcome = sweep::run(&sweep, &opts, &mut |_| {})?;
+    let scenario = sweep.scenarios[0].scenario.name.clone();
+    let answer = sweep::least_vibration(
+        &outcome.summary,
+        &scenario,
+        &PAPER_LIMIT_SETTING,
+        SETTLING_TOLERANCE,
+    );
+    Ok(answer.map(|a| SweepAnswer {
+        file,
+        scenario,
+        grid_points: outcome.grid_points,
+        threads: outcome.threads,
+        seconds: outcome.seconds,
+        best: SweepSetting::of(&a.best),
+        paper: a.reference.as_ref().map(SweepSetting::of),
+        pd: a.pd.as_ref().map(SweepSetting::of),
+        settling_bound_s: a.settling_bound_s,
+    }))
 }
 
 /// Runs everything; `log` gets one line per step.
@@ -216,6 +325,18 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         runs.push(run);
     }
 
+    let sweep = default_sweep(paths)?;
+    if let Some(a) = &sweep {
+        log(&format!(
+            "sweep {} -> results/sweep/ ({} runs in {:.1} s): least vibration lambda {:?}, N {:?}",
+            a.file.display(),
+            a.grid_points,
+            a.seconds,
+            a.best.temperature,
+            a.best.rollouts
+        ));
+    }
+
     let mut mapping = BTreeMap::new();
     mapping.insert("network".to_string(), net_errors);
     mapping.insert("exact".to_string(), exact_errors);
@@ -223,6 +344,7 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         scenarios,
         mapping,
         pd_tuning,
+        sweep,
         seconds: start.elapsed().as_secs_f64(),
     };
     write_json_atomic(&root.join("summary.json"), &summary)?;
@@ -328,9 +450,57 @@ pub fn summary_markdown(summary: &Summary, runs: &[ScenarioRun]) -> String {
         "\n## PD gains\n\nGrid search on the 0.2 rad step (see `src/tuning.rs`), network Jacobian: best kp {:?}, kd {:?} (IAE {:.3e} rad s); the defaults in use, kp {:?}, kd {:?}, score {:.3e} rad s in the same search.\n",
         t.best.kp, t.best.kd, t.best_iae_rad_s, t.defaults.kp, t.defaults.kd, t.defaults_iae_rad_s
     ));
+    if let Some(a) = &summary.sweep {
+        s.push_str(&sweep_markdown(a));
+    }
     s.push_str(&format!(
         "\nWhole reproduction: {:.1} s.\n",
         summary.seconds
     ));
+    s
+}
+
+fn mrad(v: Option<f64>) -> String {
+    v.map_or_else(|| "never".to_string(), |x| format!("{:.3}", x * 1e3))
+}
+
+fn msec(v: Option<f64>) -> String {
+    v.map_or_else(|| "never".to_string(), |x| format!("{:.1}", x * 1e3))
+}
+
+/// The sweep section of the summary.
+fn sweep_markdown(a: &SweepAnswer) -> String {
+    let mut s = format!(
+        "\n## Parameter sweep: lambda x N at the limit (Fig. 5c-d)\n\n`{}` on `{}` ({} runs, {:.1} s on {} threads; shortened runs: step at 0.5 s, 2 s after it; means over the seeds). Vibration: RMS of the joint's deviation from its 25 ms moving average over the last second. Settling: to the run's own final value. The least-vibration setting among those that settle within {:.0} ms (1.25 x the paper's lambda = 1, N = 200):\n\n",
+        a.file.display(),
+        a.scenario,
+        a.grid_points,
+        a.seconds,
+        a.threads,
+        a.settling_bound_s * 1e3
+    );
+    s.push_str("| setting | lambda | N | seeds | vibration [mrad] | settling [ms] | max violation [mrad] | steady error vs clipped ref. [mrad] | tick mean [ms] |\n|---|---|---|---|---|---|---|---|---|\n");
+    let row = |label: &str, x: &SweepSetting| {
+        format!(
+            "| {label} | {} | {} | {} | {} +/- {} | {} | {} | {} | {} |\n",
+            x.temperature.map_or("-".into(), |v| format!("{v}")),
+            x.rollouts.map_or("-".into(), |v| format!("{v}")),
+            x.seeds,
+            mrad(x.vibration_rad),
+            mrad(x.vibration_std_rad),
+            msec(x.settling_final_s),
+            mrad(x.max_violation_rad),
+            mrad(x.steady_state_error_feasible_rad),
+            x.compute_ms_mean.map_or("-".into(), |v| format!("{v:.4}")),
+        )
+    };
+    s.push_str(&row("least vibration", &a.best));
+    if let Some(p) = &a.paper {
+        s.push_str(&row("paper (Fig. 5c-d)", p));
+    }
+    if let Some(p) = &a.pd {
+        s.push_str(&row("PD baseline", p));
+    }
+    s.push_str("\nHeatmaps of every metric over lambda x N: `results/sweep/limit_below/*.png`; every run: `sweep.csv`; means and spreads: `summary.csv`.\n");
     s
 }
