@@ -327,13 +327,14 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
 
     let sweep = default_sweep(paths)?;
     if let Some(a) = &sweep {
+        let v = |x: Option<f64>| x.map_or_else(|| "-".to_string(), |v| format!("{v}"));
         log(&format!(
-            "sweep {} -> results/sweep/ ({} runs in {:.1} s): least vibration lambda {:?}, N {:?}",
+            "sweep {} -> results/sweep/limit_below/ ({} runs in {:.1} s): least vibration at lambda {}, N {}",
             a.file.display(),
             a.grid_points,
             a.seconds,
-            a.best.temperature,
-            a.best.rollouts
+            v(a.best.temperature),
+            v(a.best.rollouts)
         ));
     }
 

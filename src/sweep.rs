@@ -1682,10 +1682,10 @@ fn write_summary_csv(path: &Path, groups: &[Group]) -> anyhow::Result<()> {
 /// A metric's plot label and the factor to its display unit (rad -> mrad, s -> ms).
 pub fn metric_label(metric: &str) -> (String, f64) {
     let named = match metric {
-        "vibration_rad" => Some("vibration (high-pass RMS, last 1 s) [mrad]"),
-        "settling_final_s" => Some("settling time to the final value [ms]"),
-        "max_violation_rad" => Some("largest limit violation [mrad]"),
-        "steady_state_error_feasible_rad" => Some("steady error vs. clipped reference [mrad]"),
+        "vibration_rad" => Some("vibration, high-pass RMS [mrad]"),
+        "settling_final_s" => Some("settling to the final value [ms]"),
+        "max_violation_rad" => Some("limit violation, max [mrad]"),
+        "steady_state_error_feasible_rad" => Some("steady error vs clipped ref. [mrad]"),
         _ => None,
     };
     if let Some(label) = named {
@@ -1780,7 +1780,7 @@ pub fn write_plots(sweep: &Sweep, groups: &[Group], dir: &Path) -> anyhow::Resul
             .collect();
     }
     let seeds_note = match &sweep.seeds {
-        Some(s) if s.len() > 1 => format!(", mean of {} seeds", s.len()),
+        Some(s) if s.len() > 1 => format!(", {} seeds", s.len()),
         _ => String::new(),
     };
     let find = |scenario: &str, fixed: &[(Axis, f64)]| -> Vec<&Group> {
@@ -1902,7 +1902,7 @@ pub fn write_plots(sweep: &Sweep, groups: &[Group], dir: &Path) -> anyhow::Resul
         let columns = panels.len().clamp(1, 3);
         let fig = Figure::new(panels)
             .columns(columns)
-            .title(format!("{label}: sweep '{}'{seeds_note}", sweep.name));
+            .title(format!("{label}: {}{seeds_note}", sweep.name));
         let path = dir.join(format!("{metric}.png"));
         crate::plot::render_png(&fig, &path)?;
         written.push(path);
