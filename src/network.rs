@@ -360,6 +360,18 @@ impl MappingNetwork {
         &self.weights.metadata
     }
 
+    /// The batch kernel chosen for this CPU at construction: "avx512", "avx2-fma" or
+    /// "portable".
+    pub fn kernel_name(&self) -> &'static str {
+        match self.kernel {
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx512 => "avx512",
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx2Fma => "avx2-fma",
+            Kernel::Portable => "portable",
+        }
+    }
+
     /// Layer widths, `[2, hidden..., 2]`.
     pub fn architecture(&self) -> &[usize] {
         &self.weights.architecture
@@ -694,13 +706,17 @@ fn batch<const FUSED: bool, const UNITS: usize>(
     pitch: &mut [f64],
     roll: &mut [f64],
 ) {
-    let mut a = [[0.0; BLOCK]; MAX_WIDTH];
-    let mut b = [[0.0; BLOCK]; MAX_WIDTH];
+    // Left uninitialised: zeroing 2 x 16 KiB per call cost about a tenth of a 600-point batch
+    // (measured). Every layer writes all the rows the next one reads.
+    let mut a = [[MaybeUninit::<f64>::uninit(); BLOCK]; MAX_WIDTH];
+    let mut b = [[MaybeUninit::<f64>::uninit(); BLOCK]; MAX_WIDTH];
     let whole = left.len() / BLOCK * BLOCK;
     for start in (0..whole).step_by(BLOCK) {
         let range = start..start + BLOCK;
-        a[0].copy_from_slice(&left[range.clone()]);
-        a[1].copy_from_slice(&right[range.clone()]);
+        for p in 0..BLOCK {
+            a[0][p].write(left[start + p]);
+            a[1][p].write(right[start + p]);
+        }
         let out = block::<FUSED, UNITS>(layers, &mut a, &mut b);
         pitch[range.clone()].copy_from_slice(&out[0]);
         roll[range].copy_from_slice(&out[1]);
@@ -708,27 +724,36 @@ fn batch<const FUSED: bool, const UNITS: usize>(
     let rest = left.len() - whole;
     if rest > 0 {
         // Pad the last partial block with zeros and keep only the real points.
-        a[0] = [0.0; BLOCK];
-        a[1] = [0.0; BLOCK];
-        a[0][..rest].copy_from_slice(&left[whole..]);
-        a[1][..rest].copy_from_slice(&right[whole..]);
+        for p in 0..BLOCK {
+            a[0][p].write(if p < rest { left[whole + p] } else { 0.0 });
+            a[1][p].write(if p < rest { right[whole + p] } else { 0.0 });
+        }
         let out = block::<FUSED, UNITS>(layers, &mut a, &mut b);
         pitch[whole..].copy_from_slice(&out[0][..rest]);
         roll[whole..].copy_from_slice(&out[1][..rest]);
     }
 }
 
+/// Scratch rows of a block: one row of [`BLOCK`] points per unit of the widest layer.
+type BlockScratch = [[MaybeUninit<f64>; BLOCK]; MAX_WIDTH];
+
 /// One block of points through every layer; `a[0..2]` holds the inputs, the result is the
 /// two output rows.
 #[inline(always)]
 fn block<const FUSED: bool, const UNITS: usize>(
     layers: &[DenseLayer],
-    a: &mut [[f64; BLOCK]; MAX_WIDTH],
-    b: &mut [[f64; BLOCK]; MAX_WIDTH],
+    a: &mut BlockScratch,
+    b: &mut BlockScratch,
 ) -> [[f64; BLOCK]; 2] {
     let (mut src, mut dst) = (a, b);
     for layer in layers {
-        let inputs = &src[..layer.inputs];
+        // SAFETY: rows 0..inputs were written, by the input setup or by the previous layer
+        // (which has `inputs` outputs, checked at construction); MaybeUninit<f64> has f64's
+        // layout.
+        let inputs: &[[f64; BLOCK]] = unsafe {
+            &*(&src[..layer.inputs] as *const [[MaybeUninit<f64>; BLOCK]]
+                as *const [[f64; BLOCK]])
+        };
         let mut j = 0;
         while j + UNITS <= layer.outputs {
             units::<FUSED, UNITS>(layer, j, inputs, &mut dst[j..j + UNITS]);
@@ -745,7 +770,13 @@ fn block<const FUSED: bool, const UNITS: usize>(
         }
         std::mem::swap(&mut src, &mut dst);
     }
-    [src[0], src[1]]
+    // SAFETY: the output layer wrote its two rows.
+    unsafe {
+        [
+            src[0].map(|x| x.assume_init()),
+            src[1].map(|x| x.assume_init()),
+        ]
+    }
 }
 
 /// Units `j..j + U` of a layer for a block of points. The U x BLOCK accumulators stay in
@@ -756,7 +787,7 @@ fn units<const FUSED: bool, const U: usize>(
     layer: &DenseLayer,
     j: usize,
     inputs: &[[f64; BLOCK]],
-    out: &mut [[f64; BLOCK]],
+    out: &mut [[MaybeUninit<f64>; BLOCK]],
 ) {
     let n = inputs.len();
     let rows: [&[f64]; U] = std::array::from_fn(|u| &layer.weight[(j + u) * n..(j + u + 1) * n]);
@@ -770,7 +801,10 @@ fn units<const FUSED: bool, const U: usize>(
         }
     }
     for (o, a) in out.iter_mut().zip(acc) {
-        *o = if layer.relu { a.map(relu) } else { a };
+        let a = if layer.relu { a.map(relu) } else { a };
+        for p in 0..BLOCK {
+            o[p].write(a[p]);
+        }
     }
 }
 
