@@ -24,24 +24,28 @@
 //!    on reset; then shift u one step for the next tick's warm start, u_h <- u_{h+1} with the
 //!    last element repeated.
 //!
-//! Rollouts are evaluated in chunks (roll out, batch-map, cost), and the wall clock is checked
-//! between chunks: past the deadline (the paper's 0.85 ms timeout) the tick stops and updates u
-//! from the rollouts it has (an "anytime" MPPI). Every buffer lives in a cache allocated once
-//! in [`Mppi::new`]; a tick allocates nothing (`tests/mppi_alloc.rs` counts).
+//! Rollouts are evaluated in chunks (sample, roll out, batch-map, cost), and the wall clock is
+//! checked between chunks: past the deadline (the paper's 0.85 ms timeout) the tick stops and
+//! updates u from the rollouts it has (an "anytime" MPPI). Every buffer lives in a cache
+//! allocated once in [`Mppi::new`]; a tick allocates nothing (`tests/mppi_alloc.rs` counts).
+//! With `threads` > 1 the chunks are shared out over a worker pool built once with the
+//! controller ([`crate::pool`]). Rollout n of tick k draws from its own random stream
+//! ([`crate::noise`]), so neither the chunk size nor the thread count changes a command.
 
 use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use nalgebra::Vector2;
-use rand::{RngExt, SeedableRng};
-use rand_distr::StandardNormal;
-use rand_pcg::Pcg64;
+use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use crate::controller::{
     Command, Controller, JointLimits, JointReference, Measurement, TickFault, TickStatus,
 };
 use crate::mapping::Mapping;
+use crate::noise;
+use crate::pool::WorkerPool;
 
 /// Settings of the MPPI controller. Defaults are the paper's Sec. IV-B values where it gives
 /// them; the rest are documented choices.
@@ -112,9 +116,18 @@ pub struct MppiSettings {
     /// is still evaluated on q(psi) through the mapping, and psi^d is re-anchored on the
     /// measurement at every reset.
     pub rollout_origin: RolloutOrigin,
-    /// Seed of the perturbation generator (PCG64); [`Controller::reset`] re-seeds with it.
-    /// Default 0.
+    /// Seed of the perturbations ([`crate::noise`]: one SplitMix64 stream per rollout and
+    /// tick, keyed by the seed and the ticks since [`Controller::reset`]). Default 0.
     pub seed: u64,
+    /// Threads that evaluate rollouts, the calling one included: 1 (the default) evaluates
+    /// every rollout on the caller; 0 takes every CPU the process may use. Extra threads are
+    /// spawned once, in [`Mppi::new`], and used only for ticks with at least
+    /// `parallel_min_rollouts` rollouts. The commands do not depend on it.
+    pub threads: usize,
+    /// Fewest rollouts N for which a tick uses the worker threads; below it waking them costs
+    /// more than they save. Default 2000 (`ankle-mppi bench` measures the crossover: on the
+    /// 2-CPU bench machine two threads began to pay between N = 1000 and 2000 at T = 3).
+    pub parallel_min_rollouts: usize,
 }
 
 /// Where MPPI's rollouts start each tick.
@@ -146,6 +159,8 @@ impl Default for MppiSettings {
             max_position_lead: None,
             rollout_origin: RolloutOrigin::Desired,
             seed: 0,
+            threads: 1,
+            parallel_min_rollouts: 2000,
         }
     }
 }
@@ -267,6 +282,9 @@ struct Cache {
     weights: Vec<f64>,
     /// Nominal input sequence u_h = psi_dot^d_h, rad/s (T).
     nominal: Vec<Vector2<f64>>,
+    /// The update sum_n w_n du_{n,h} of u, left and right, rad/s (T each).
+    step_left: Vec<f64>,
+    step_right: Vec<f64>,
 }
 
 impl Cache {
@@ -282,8 +300,238 @@ impl Cache {
             costs: vec![f64::INFINITY; rollouts],
             weights: vec![0.0; rollouts],
             nominal: vec![Vector2::zeros(); horizon],
+            step_left: vec![0.0; horizon],
+            step_right: vec![0.0; horizon],
         }
     }
+}
+
+/// Raw views of the per-rollout arrays of a [`Cache`], so that workers can write disjoint
+/// rollout ranges of them at once.
+#[derive(Clone, Copy)]
+struct CachePtrs {
+    perturbation_left: *mut f64,
+    perturbation_right: *mut f64,
+    state_left: *mut f64,
+    state_right: *mut f64,
+    pitch: *mut f64,
+    roll: *mut f64,
+    costs: *mut f64,
+    rollouts: usize,
+    horizon: usize,
+}
+
+// SAFETY: the pointers are only turned into slices of disjoint rollout ranges
+// (`CachePtrs::rollouts`), one range per chunk handed to exactly one thread.
+unsafe impl Send for CachePtrs {}
+// SAFETY: as above.
+unsafe impl Sync for CachePtrs {}
+
+impl CachePtrs {
+    fn new(c: &mut Cache, rollouts: usize, horizon: usize) -> Self {
+        Self {
+            perturbation_left: c.perturbation_left.as_mut_ptr(),
+            perturbation_right: c.perturbation_right.as_mut_ptr(),
+            state_left: c.state_left.as_mut_ptr(),
+            state_right: c.state_right.as_mut_ptr(),
+            pitch: c.pitch.as_mut_ptr(),
+            roll: c.roll.as_mut_ptr(),
+            costs: c.costs.as_mut_ptr(),
+            rollouts,
+            horizon,
+        }
+    }
+
+    /// The arrays of rollouts `first..last`.
+    ///
+    /// # Safety
+    /// `first <= last <= rollouts`, the cache outlives the slices, and no other live slice
+    /// covers any of these rollouts.
+    unsafe fn rollouts<'a>(&self, first: usize, last: usize) -> RolloutSlices<'a> {
+        debug_assert!(first <= last && last <= self.rollouts);
+        let (start, len) = (first * self.horizon, (last - first) * self.horizon);
+        // SAFETY: in bounds of the N x T (or N) arrays, disjoint by the contract.
+        unsafe {
+            let step = |p: *mut f64| std::slice::from_raw_parts_mut(p.add(start), len);
+            RolloutSlices {
+                first,
+                perturbation_left: step(self.perturbation_left),
+                perturbation_right: step(self.perturbation_right),
+                state_left: step(self.state_left),
+                state_right: step(self.state_right),
+                pitch: step(self.pitch),
+                roll: step(self.roll),
+                costs: std::slice::from_raw_parts_mut(self.costs.add(first), last - first),
+            }
+        }
+    }
+}
+
+/// The per-rollout arrays of rollouts `first..first + costs.len()`, indexed from 0.
+struct RolloutSlices<'a> {
+    first: usize,
+    perturbation_left: &'a mut [f64],
+    perturbation_right: &'a mut [f64],
+    state_left: &'a mut [f64],
+    state_right: &'a mut [f64],
+    pitch: &'a mut [f64],
+    roll: &'a mut [f64],
+    costs: &'a mut [f64],
+}
+
+/// What every rollout of a tick reads.
+struct TickInputs<'a> {
+    settings: &'a MppiSettings,
+    mapping: &'a dyn Mapping,
+    nominal: &'a [Vector2<f64>],
+    origin: Vector2<f64>,
+    reference: Vector2<f64>,
+    /// The joint limits, or +-inf without limits (a NaN joint state is outside either way).
+    lower: [f64; 2],
+    upper: [f64; 2],
+    noise_key: u64,
+}
+
+/// Where a tick's time went, in seconds (recorded only when profiling is on, on one thread).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TickPhases {
+    /// Step 1: the Gaussian perturbations.
+    pub sampling_s: f64,
+    /// Step 2, Eq. (5).
+    pub rollout_s: f64,
+    /// Step 3: the batch mapping of every rollout state.
+    pub mapping_s: f64,
+    /// Step 4, Eqs. (3) and (6).
+    pub cost_s: f64,
+    /// Step 5: Eq. (4) and the update of u.
+    pub weighting_s: f64,
+}
+
+impl TickPhases {
+    /// Adds `other` phase by phase.
+    pub fn add(&mut self, other: &TickPhases) {
+        self.sampling_s += other.sampling_s;
+        self.rollout_s += other.rollout_s;
+        self.mapping_s += other.mapping_s;
+        self.cost_s += other.cost_s;
+        self.weighting_s += other.weighting_s;
+    }
+}
+
+/// A stopwatch that adds laps to a phase only when there is a [`TickPhases`] to add to.
+struct Laps<'a> {
+    phases: Option<&'a mut TickPhases>,
+    last: Option<Instant>,
+}
+
+impl<'a> Laps<'a> {
+    fn new(phases: Option<&'a mut TickPhases>) -> Self {
+        let last = phases.as_ref().map(|_| Instant::now());
+        Self { phases, last }
+    }
+
+    #[inline]
+    fn lap(&mut self, phase: fn(&mut TickPhases) -> &mut f64) {
+        if let (Some(p), Some(last)) = (self.phases.as_deref_mut(), self.last.as_mut()) {
+            let now = Instant::now();
+            *phase(p) += (now - *last).as_secs_f64();
+            *last = now;
+        }
+    }
+}
+
+/// Steps 1-4 for one range of rollouts: sample their perturbations (each rollout from its own
+/// stream), roll them out by Eq. (5), map them in one batch and sum their costs (Eqs. 3 and 6)
+/// into S_n.
+fn evaluate_rollouts(inputs: &TickInputs<'_>, out: RolloutSlices<'_>, laps: &mut Laps<'_>) {
+    let s = inputs.settings;
+    let horizon = s.horizon;
+    let count = out.costs.len();
+    let sigma = s.exploration_variance.sqrt();
+
+    // Step 1.
+    for j in 0..count {
+        let mut rng = noise::rollout_stream(inputs.noise_key, out.first + j);
+        let steps = j * horizon..(j + 1) * horizon;
+        for (l, r) in out.perturbation_left[steps.clone()]
+            .iter_mut()
+            .zip(&mut out.perturbation_right[steps])
+        {
+            let draw_left: f64 = StandardNormal.sample(&mut rng);
+            let draw_right: f64 = StandardNormal.sample(&mut rng);
+            *l = sigma * draw_left;
+            *r = sigma * draw_right;
+        }
+    }
+    laps.lap(|p| &mut p.sampling_s);
+
+    // Eq. (5).
+    let dt = s.dt;
+    for (((du_left, du_right), state_left), state_right) in out
+        .perturbation_left
+        .chunks_exact(horizon)
+        .zip(out.perturbation_right.chunks_exact(horizon))
+        .zip(out.state_left.chunks_exact_mut(horizon))
+        .zip(out.state_right.chunks_exact_mut(horizon))
+    {
+        let [mut left, mut right] = [inputs.origin[0], inputs.origin[1]];
+        for h in 0..horizon {
+            let u = inputs.nominal[h];
+            left += (u[0] + du_left[h]) * dt;
+            right += (u[1] + du_right[h]) * dt;
+            state_left[h] = left;
+            state_right[h] = right;
+        }
+    }
+    laps.lap(|p| &mut p.rollout_s);
+
+    // Step 3: all states of the range through the mapping at once.
+    inputs
+        .mapping
+        .joint_batch(out.state_left, out.state_right, out.pitch, out.roll);
+    laps.lap(|p| &mut p.mapping_s);
+
+    // Step 4: Eq. (6) on q_{n,h+1} plus the control terms of Eq. (3) on (u_h, du_{n,h}).
+    // Branch-free so that it vectorises: a NaN joint state (outside the mapping's workspace,
+    // where no assembly exists) makes the sum NaN, and the rollout then gets S_n = +inf and no
+    // weight at all, worse than any limit violation.
+    let [r_left, r_right] = s.control_weight;
+    let perturbation_factor = 0.5 * (1.0 - 1.0 / s.exploration_variance);
+    let (lower, upper) = (inputs.lower, inputs.upper);
+    for ((((cost, pitch), roll), du_left), du_right) in out
+        .costs
+        .iter_mut()
+        .zip(out.pitch.chunks_exact(horizon))
+        .zip(out.roll.chunks_exact(horizon))
+        .zip(out.perturbation_left.chunks_exact(horizon))
+        .zip(out.perturbation_right.chunks_exact(horizon))
+    {
+        let mut total = 0.0;
+        for h in 0..horizon {
+            let (pitch, roll) = (pitch[h], roll[h]);
+            let (e_pitch, e_roll) = (inputs.reference[0] - pitch, inputs.reference[1] - roll);
+            let inside =
+                pitch >= lower[0] && pitch <= upper[0] && roll >= lower[1] && roll <= upper[1];
+            let u = inputs.nominal[h];
+            let (du_left, du_right) = (du_left[h], du_right[h]);
+            total += s.tracking_weight * (e_pitch * e_pitch + e_roll * e_roll)
+                + if inside { 0.0 } else { s.limit_penalty }
+                + r_left
+                    * (perturbation_factor * du_left * du_left
+                        + u[0] * du_left
+                        + 0.5 * u[0] * u[0])
+                + r_right
+                    * (perturbation_factor * du_right * du_right
+                        + u[1] * du_right
+                        + 0.5 * u[1] * u[1]);
+        }
+        *cost = if total.is_finite() {
+            total
+        } else {
+            f64::INFINITY
+        };
+    }
+    laps.lap(|p| &mut p.cost_s);
 }
 
 /// The MPPI actuation controller (Algorithm 1).
@@ -317,8 +565,14 @@ impl Cache {
 pub struct Mppi {
     settings: MppiSettings,
     mapping: Arc<dyn Mapping>,
-    rng: Pcg64,
+    /// Ticks since the last reset (the key of the random streams).
+    ticks: u64,
     cache: Cache,
+    /// The worker threads, when `threads` asks for more than one.
+    pool: Option<WorkerPool>,
+    /// Whether ticks record [`TickPhases`].
+    profiling: bool,
+    phases: TickPhases,
     /// psi^d, the integral of the applied u_0; `None` until the first reset or tick.
     psi_desired: Option<Vector2<f64>>,
     /// Rollouts evaluated in the last tick (the valid prefix of costs and weights).
@@ -332,9 +586,16 @@ impl Mppi {
     /// [`MppiError::InvalidSetting`] from [`MppiSettings::validate`].
     pub fn new(settings: MppiSettings, mapping: Arc<dyn Mapping>) -> Result<Self, MppiError> {
         settings.validate()?;
+        let threads = match settings.threads {
+            0 => std::thread::available_parallelism().map_or(1, usize::from),
+            n => n,
+        };
         Ok(Self {
-            rng: Pcg64::seed_from_u64(settings.seed),
+            ticks: 0,
             cache: Cache::new(settings.rollouts, settings.horizon),
+            pool: (threads > 1).then(|| WorkerPool::new(threads - 1)),
+            profiling: false,
+            phases: TickPhases::default(),
             settings,
             mapping,
             psi_desired: None,
@@ -345,6 +606,22 @@ impl Mppi {
     /// The settings in use.
     pub fn settings(&self) -> &MppiSettings {
         &self.settings
+    }
+
+    /// Threads that evaluate rollouts in a tick with at least `parallel_min_rollouts`.
+    pub fn threads(&self) -> usize {
+        self.pool.as_ref().map_or(1, WorkerPool::threads)
+    }
+
+    /// Turns the per-phase clocks on or off (off by default: they add a few clock reads per
+    /// chunk). Phases are recorded only for ticks that run on one thread.
+    pub fn set_profiling(&mut self, on: bool) {
+        self.profiling = on;
+    }
+
+    /// Where the last tick's time went (zero unless profiling is on).
+    pub fn last_phases(&self) -> &TickPhases {
+        &self.phases
     }
 
     /// The normalised weights w_n of the rollouts evaluated in the last tick (Eq. 4). They sum
@@ -368,87 +645,6 @@ impl Mppi {
     /// The desired actuator angles psi^d (rad), if the controller has been started.
     pub fn psi_desired(&self) -> Option<Vector2<f64>> {
         self.psi_desired
-    }
-
-    /// Steps 1-4 for rollouts `first..last`: sample their perturbations, roll them out by
-    /// Eq. (5), map them in one batch and sum their costs (Eqs. 3 and 6) into S_n.
-    fn evaluate_chunk(
-        &mut self,
-        first: usize,
-        last: usize,
-        psi0: Vector2<f64>,
-        reference: &JointReference,
-        limits: Option<&JointLimits>,
-    ) {
-        let s = &self.settings;
-        let c = &mut self.cache;
-        let horizon = s.horizon;
-        let sigma = s.exploration_variance.sqrt();
-        let range = first * horizon..last * horizon;
-
-        // Step 1 and Eq. (5). The draws happen in (n, h, left, right) order, so the random
-        // stream, and with it the command, does not depend on the chunk size.
-        for n in first..last {
-            let mut psi = psi0;
-            for h in 0..horizon {
-                let i = n * horizon + h;
-                let du_left: f64 = sigma * self.rng.sample::<f64, _>(StandardNormal);
-                let du_right: f64 = sigma * self.rng.sample::<f64, _>(StandardNormal);
-                c.perturbation_left[i] = du_left;
-                c.perturbation_right[i] = du_right;
-                let u = c.nominal[h];
-                psi[0] += (u[0] + du_left) * s.dt;
-                psi[1] += (u[1] + du_right) * s.dt;
-                c.state_left[i] = psi[0];
-                c.state_right[i] = psi[1];
-            }
-        }
-
-        // Step 3: all states of the chunk through the mapping at once.
-        self.mapping.joint_batch(
-            &c.state_left[range.clone()],
-            &c.state_right[range.clone()],
-            &mut c.pitch[range.clone()],
-            &mut c.roll[range],
-        );
-
-        // Step 4: Eq. (6) on q_{n,h+1} plus the control terms of Eq. (3) on (u_h, du_{n,h}).
-        let [r_left, r_right] = s.control_weight;
-        let perturbation_factor = 0.5 * (1.0 - 1.0 / s.exploration_variance);
-        for n in first..last {
-            let mut total = 0.0;
-            for h in 0..horizon {
-                let i = n * horizon + h;
-                let q = Vector2::new(c.pitch[i], c.roll[i]);
-                if q[0].is_nan() || q[1].is_nan() {
-                    // Outside the mapping's workspace: no assembly exists, which is worse than
-                    // any limit violation, so the rollout gets no weight at all.
-                    total = f64::INFINITY;
-                    break;
-                }
-                let error = reference.q - q;
-                let mut l = s.tracking_weight * error.norm_squared();
-                if limits.is_some_and(|lim| !lim.contains(q)) {
-                    l += s.limit_penalty;
-                }
-                let u = c.nominal[h];
-                let (du_left, du_right) = (c.perturbation_left[i], c.perturbation_right[i]);
-                l += r_left
-                    * (perturbation_factor * du_left * du_left
-                        + u[0] * du_left
-                        + 0.5 * u[0] * u[0])
-                    + r_right
-                        * (perturbation_factor * du_right * du_right
-                            + u[1] * du_right
-                            + 0.5 * u[1] * u[1]);
-                total += l;
-            }
-            c.costs[n] = if total.is_finite() {
-                total
-            } else {
-                f64::INFINITY
-            };
-        }
     }
 }
 
@@ -493,7 +689,7 @@ impl Controller for Mppi {
     /// Re-seed the perturbation generator from `settings.seed`, zero the nominal sequence,
     /// set psi^d to the measured psi and forget the last tick's costs.
     fn reset(&mut self, m: &Measurement) {
-        self.rng = Pcg64::seed_from_u64(self.settings.seed);
+        self.ticks = 0;
         self.cache.nominal.fill(Vector2::zeros());
         self.cache.costs.fill(f64::INFINITY);
         self.cache.weights.fill(0.0);
@@ -520,39 +716,103 @@ impl Controller for Mppi {
             RolloutOrigin::Desired => self.psi_desired.unwrap_or(m.psi),
         };
 
+        let horizon = self.settings.horizon;
+        let deadline = self.settings.deadline_s;
+        let chunks = rollouts.div_ceil(chunk);
+        let (lower, upper) = limits.map_or(([f64::NEG_INFINITY; 2], [f64::INFINITY; 2]), |l| {
+            (l.lower().into(), l.upper().into())
+        });
+        let ptrs = CachePtrs::new(&mut self.cache, rollouts, horizon);
+        let inputs = TickInputs {
+            settings: &self.settings,
+            mapping: self.mapping.as_ref(),
+            nominal: &self.cache.nominal,
+            origin,
+            reference: r.q,
+            lower,
+            upper,
+            noise_key: noise::tick_key(self.settings.seed, self.ticks),
+        };
+        self.ticks += 1;
+        self.phases = TickPhases::default();
+        let parallel = self
+            .pool
+            .as_ref()
+            .filter(|_| rollouts >= self.settings.parallel_min_rollouts);
+
         // Steps 1-4 chunk by chunk; at least one chunk is always evaluated so that every tick
         // improves u, and the clock is read only between chunks.
-        let mut evaluated = 0;
-        let mut timed_out = false;
-        while evaluated < rollouts {
-            let last = (evaluated + chunk).min(rollouts);
-            self.evaluate_chunk(evaluated, last, origin, r, limits);
-            evaluated = last;
-            if evaluated < rollouts && start.elapsed().as_secs_f64() > self.settings.deadline_s {
-                timed_out = true;
-                break;
+        let evaluated = if let Some(pool) = parallel {
+            // Chunks are handed out in order, and a thread checks the clock before taking
+            // one, so the chunks evaluated are always a prefix 0..taken.
+            let next = AtomicUsize::new(0);
+            pool.run(&|_| {
+                loop {
+                    if next.load(Ordering::Relaxed) > 0 && start.elapsed().as_secs_f64() > deadline
+                    {
+                        break;
+                    }
+                    let k = next.fetch_add(1, Ordering::Relaxed);
+                    if k >= chunks {
+                        break;
+                    }
+                    // SAFETY: chunk k went to this thread alone (fetch_add), and the cache
+                    // outlives `run`.
+                    let out = unsafe { ptrs.rollouts(k * chunk, ((k + 1) * chunk).min(rollouts)) };
+                    evaluate_rollouts(&inputs, out, &mut Laps::new(None));
+                }
+            });
+            (next.into_inner().min(chunks) * chunk).min(rollouts)
+        } else {
+            let mut laps = Laps::new(self.profiling.then_some(&mut self.phases));
+            let mut evaluated = 0;
+            while evaluated < rollouts {
+                let last = (evaluated + chunk).min(rollouts);
+                // SAFETY: one range at a time, inside the cache, which outlives it.
+                let out = unsafe { ptrs.rollouts(evaluated, last) };
+                evaluate_rollouts(&inputs, out, &mut laps);
+                evaluated = last;
+                if evaluated < rollouts && start.elapsed().as_secs_f64() > deadline {
+                    break;
+                }
             }
-        }
+            evaluated
+        };
+        let timed_out = evaluated < rollouts;
         self.evaluated = evaluated;
+        let weighting_start = self.profiling.then(Instant::now);
 
         // Step 5, Eq. (4), over the evaluated rollouts only.
         let c = &mut self.cache;
-        let horizon = self.settings.horizon;
         let finite = path_integral_weights(
             &c.costs[..evaluated],
             self.settings.temperature,
             &mut c.weights[..evaluated],
         );
         if finite > 0 {
-            for (h, u) in c.nominal.iter_mut().enumerate() {
-                let mut step = Vector2::zeros();
-                for (n, &w) in c.weights[..evaluated].iter().enumerate() {
-                    let i = n * horizon + h;
-                    step[0] += w * c.perturbation_left[i];
-                    step[1] += w * c.perturbation_right[i];
+            // Rollout by rollout, so that the 2T sums (each in rollout order) are independent
+            // chains the CPU overlaps; h outside n made one chain of 2NT dependent additions.
+            let (step_left, step_right) = (&mut c.step_left, &mut c.step_right);
+            step_left.fill(0.0);
+            step_right.fill(0.0);
+            for ((&w, du_left), du_right) in c.weights[..evaluated]
+                .iter()
+                .zip(c.perturbation_left.chunks_exact(horizon))
+                .zip(c.perturbation_right.chunks_exact(horizon))
+            {
+                for h in 0..horizon {
+                    step_left[h] += w * du_left[h];
+                    step_right[h] += w * du_right[h];
                 }
-                *u += step;
             }
+            for (h, u) in c.nominal.iter_mut().enumerate() {
+                *u += Vector2::new(step_left[h], step_right[h]);
+            }
+        }
+        if let Some(t0) = weighting_start
+            && parallel.is_none()
+        {
+            self.phases.weighting_s = t0.elapsed().as_secs_f64();
         }
 
         // Step 6: integrate u_0 into psi^d and close the actuator PD on it.
@@ -939,9 +1199,11 @@ mod tests {
 
     #[test]
     fn same_seed_same_commands_bit_for_bit() {
-        let run = |chunk_rollouts| {
+        let run = |chunk_rollouts, threads| {
             let s = MppiSettings {
                 chunk_rollouts,
+                threads,
+                parallel_min_rollouts: 1,
                 ..settings()
             };
             let mut mppi = Mppi::new(s, Arc::new(NonlinearMapping)).unwrap();
@@ -961,10 +1223,11 @@ mod tests {
             let _ = plant;
             out
         };
-        let a = run(32);
+        let a = run(32, 1);
         assert_eq!(a[..50], a[50..], "reset re-seeds");
-        assert_eq!(a, run(32));
-        assert_eq!(a, run(7), "the chunk size does not change the result");
+        assert_eq!(a, run(32, 1));
+        assert_eq!(a, run(7, 1), "the chunk size does not change the result");
+        assert_eq!(a, run(7, 3), "nor does the thread count");
         let mut other = Mppi::new(
             MppiSettings {
                 seed: 1,

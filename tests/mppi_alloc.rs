@@ -110,6 +110,14 @@ fn ticks_do_not_allocate() {
             max_position_lead: Some(0.05),
             ..MppiSettings::default()
         },
+        // The worker pool: built in `new`, only woken per tick.
+        MppiSettings {
+            rollouts: 1000,
+            threads: 2,
+            parallel_min_rollouts: 1,
+            deadline_s: f64::INFINITY,
+            ..MppiSettings::default()
+        },
     ];
     let mut controllers: Vec<Box<dyn Controller>> = settings
         .into_iter()
