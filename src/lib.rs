@@ -21,6 +21,7 @@
 // reads closer to the equations than zipped iterators.
 #![allow(clippy::needless_range_loop)]
 
+pub mod bench;
 pub mod controller;
 pub mod dataset;
 pub mod episode;
@@ -33,10 +34,12 @@ pub mod mapping_report;
 pub mod metrics;
 pub mod mppi;
 pub mod network;
+pub mod noise;
 pub mod output;
 pub mod pd;
 pub mod plant;
 pub mod plot;
+pub mod pool;
 pub mod reference;
 pub mod reproduce;
 pub mod scenario;

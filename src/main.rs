@@ -165,6 +165,16 @@ enum Command {
         #[arg(long)]
         realtime: bool,
     },
+    /// Time the MPPI tick (paper setting and an N x T grid), the network, a MuJoCo step and a
+    /// 10 s episode; print a table, write <out>/bench.json and <out>/scaling.png.
+    Bench {
+        /// Output folder.
+        #[arg(long, default_value = "results/bench")]
+        out: PathBuf,
+        /// Worker threads of the multi-threaded comparison.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+    },
     /// Regenerate everything in results/: Figs. 3-8, the PD search, the summary.
     Reproduce {
         /// The MJCF model.
@@ -300,6 +310,16 @@ fn run() -> anyhow::Result<()> {
                 "wrote {}/{{trace.csv,timing.csv,metrics.json,response.png,compute_time.png}}",
                 dir.display()
             );
+        }
+        Command::Bench { out, threads } => {
+            let settings = ankle_mppi::bench::BenchSettings {
+                threads,
+                ..Default::default()
+            };
+            let report = ankle_mppi::bench::run(&settings, &mut |line| eprintln!("{line}"))?;
+            ankle_mppi::bench::write(&report, &out)?;
+            print_out(&ankle_mppi::bench::table(&report))?;
+            eprintln!("wrote {}/{{bench.json,scaling.png}}", out.display());
         }
         Command::Reproduce {
             model,

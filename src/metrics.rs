@@ -85,7 +85,7 @@ pub struct RunMetrics {
 }
 
 /// Quantile of sorted data by linear interpolation.
-fn quantile(sorted: &[f64], p: f64) -> f64 {
+pub(crate) fn quantile(sorted: &[f64], p: f64) -> f64 {
     if sorted.is_empty() {
         return f64::NAN;
     }

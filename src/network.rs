@@ -411,7 +411,7 @@ impl MappingNetwork {
             Kernel::Avx512 => unsafe { batch_avx512(&self.layers, left, right, pitch, roll) },
             #[cfg(target_arch = "x86_64")]
             Kernel::Avx2Fma => unsafe { batch_avx2(&self.layers, left, right, pitch, roll) },
-            Kernel::Portable => batch::<false, 2>(&self.layers, left, right, pitch, roll),
+            Kernel::Portable => batch::<false, 2, BLOCK>(&self.layers, left, right, pitch, roll),
         }
     }
 
@@ -681,7 +681,7 @@ fn batch_avx2(
     pitch: &mut [f64],
     roll: &mut [f64],
 ) {
-    batch::<true, 2>(layers, left, right, pitch, roll);
+    batch::<true, 2, BLOCK>(layers, left, right, pitch, roll);
 }
 
 // Four units at a time: 4 x BLOCK / 8 = 8 accumulators, enough to cover the FMA latency
@@ -695,11 +695,11 @@ fn batch_avx512(
     pitch: &mut [f64],
     roll: &mut [f64],
 ) {
-    batch::<true, 4>(layers, left, right, pitch, roll);
+    batch::<true, 4, BLOCK>(layers, left, right, pitch, roll);
 }
 
 #[inline(always)]
-fn batch<const FUSED: bool, const UNITS: usize>(
+fn batch<const FUSED: bool, const UNITS: usize, const B: usize>(
     layers: &[DenseLayer],
     left: &[f64],
     right: &[f64],
@@ -708,65 +708,64 @@ fn batch<const FUSED: bool, const UNITS: usize>(
 ) {
     // Left uninitialised: zeroing 2 x 16 KiB per call cost about a tenth of a 600-point batch
     // (measured). Every layer writes all the rows the next one reads.
-    let mut a = [[MaybeUninit::<f64>::uninit(); BLOCK]; MAX_WIDTH];
-    let mut b = [[MaybeUninit::<f64>::uninit(); BLOCK]; MAX_WIDTH];
-    let whole = left.len() / BLOCK * BLOCK;
-    for start in (0..whole).step_by(BLOCK) {
-        let range = start..start + BLOCK;
-        for p in 0..BLOCK {
+    let mut a = [[MaybeUninit::<f64>::uninit(); B]; MAX_WIDTH];
+    let mut b = [[MaybeUninit::<f64>::uninit(); B]; MAX_WIDTH];
+    let whole = left.len() / B * B;
+    for start in (0..whole).step_by(B) {
+        let range = start..start + B;
+        for p in 0..B {
             a[0][p].write(left[start + p]);
             a[1][p].write(right[start + p]);
         }
-        let out = block::<FUSED, UNITS>(layers, &mut a, &mut b);
+        let out = block::<FUSED, UNITS, B>(layers, &mut a, &mut b);
         pitch[range.clone()].copy_from_slice(&out[0]);
         roll[range].copy_from_slice(&out[1]);
     }
     let rest = left.len() - whole;
     if rest > 0 {
         // Pad the last partial block with zeros and keep only the real points.
-        for p in 0..BLOCK {
+        for p in 0..B {
             a[0][p].write(if p < rest { left[whole + p] } else { 0.0 });
             a[1][p].write(if p < rest { right[whole + p] } else { 0.0 });
         }
-        let out = block::<FUSED, UNITS>(layers, &mut a, &mut b);
+        let out = block::<FUSED, UNITS, B>(layers, &mut a, &mut b);
         pitch[whole..].copy_from_slice(&out[0][..rest]);
         roll[whole..].copy_from_slice(&out[1][..rest]);
     }
 }
 
-/// Scratch rows of a block: one row of [`BLOCK`] points per unit of the widest layer.
-type BlockScratch = [[MaybeUninit<f64>; BLOCK]; MAX_WIDTH];
+/// Scratch rows of a block: one row of `B` points per unit of the widest layer.
+type BlockScratch<const B: usize> = [[MaybeUninit<f64>; B]; MAX_WIDTH];
 
 /// One block of points through every layer; `a[0..2]` holds the inputs, the result is the
 /// two output rows.
 #[inline(always)]
-fn block<const FUSED: bool, const UNITS: usize>(
+fn block<const FUSED: bool, const UNITS: usize, const B: usize>(
     layers: &[DenseLayer],
-    a: &mut BlockScratch,
-    b: &mut BlockScratch,
-) -> [[f64; BLOCK]; 2] {
+    a: &mut BlockScratch<B>,
+    b: &mut BlockScratch<B>,
+) -> [[f64; B]; 2] {
     let (mut src, mut dst) = (a, b);
     for layer in layers {
         // SAFETY: rows 0..inputs were written, by the input setup or by the previous layer
         // (which has `inputs` outputs, checked at construction); MaybeUninit<f64> has f64's
         // layout.
-        let inputs: &[[f64; BLOCK]] = unsafe {
-            &*(&src[..layer.inputs] as *const [[MaybeUninit<f64>; BLOCK]]
-                as *const [[f64; BLOCK]])
+        let inputs: &[[f64; B]] = unsafe {
+            &*(&src[..layer.inputs] as *const [[MaybeUninit<f64>; B]] as *const [[f64; B]])
         };
         let mut j = 0;
         while j + UNITS <= layer.outputs {
-            units::<FUSED, UNITS>(layer, j, inputs, &mut dst[j..j + UNITS]);
+            units::<FUSED, UNITS, B>(layer, j, inputs, &mut dst[j..j + UNITS]);
             j += UNITS;
         }
         // The two-unit output layer must not fall back to one unit at a time: a lone unit
         // has too few independent accumulators.
         while j + 2 <= layer.outputs {
-            units::<FUSED, 2>(layer, j, inputs, &mut dst[j..j + 2]);
+            units::<FUSED, 2, B>(layer, j, inputs, &mut dst[j..j + 2]);
             j += 2;
         }
         if j < layer.outputs {
-            units::<FUSED, 1>(layer, j, inputs, &mut dst[j..j + 1]);
+            units::<FUSED, 1, B>(layer, j, inputs, &mut dst[j..j + 1]);
         }
         std::mem::swap(&mut src, &mut dst);
     }
@@ -779,30 +778,30 @@ fn block<const FUSED: bool, const UNITS: usize>(
     }
 }
 
-/// Units `j..j + U` of a layer for a block of points. The U x BLOCK accumulators stay in
+/// Units `j..j + U` of a layer for a block of points. The U x B accumulators stay in
 /// registers and are independent, which hides the multiply-add latency; each unit still adds
 /// its bias and then inputs 0, 1, ... in order.
 #[inline(always)]
-fn units<const FUSED: bool, const U: usize>(
+fn units<const FUSED: bool, const U: usize, const B: usize>(
     layer: &DenseLayer,
     j: usize,
-    inputs: &[[f64; BLOCK]],
-    out: &mut [[MaybeUninit<f64>; BLOCK]],
+    inputs: &[[f64; B]],
+    out: &mut [[MaybeUninit<f64>; B]],
 ) {
     let n = inputs.len();
     let rows: [&[f64]; U] = std::array::from_fn(|u| &layer.weight[(j + u) * n..(j + u + 1) * n]);
-    let mut acc: [[f64; BLOCK]; U] = std::array::from_fn(|u| [layer.bias[j + u]; BLOCK]);
+    let mut acc: [[f64; B]; U] = std::array::from_fn(|u| [layer.bias[j + u]; B]);
     for (i, x) in inputs.iter().enumerate() {
         for u in 0..U {
             let w = rows[u][i];
-            for p in 0..BLOCK {
+            for p in 0..B {
                 acc[u][p] = madd::<FUSED>(w, x[p], acc[u][p]);
             }
         }
     }
     for (o, a) in out.iter_mut().zip(acc) {
         let a = if layer.relu { a.map(relu) } else { a };
-        for p in 0..BLOCK {
+        for p in 0..B {
             o[p].write(a[p]);
         }
     }
