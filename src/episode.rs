@@ -7,6 +7,8 @@
 
 use std::time::{Duration, Instant};
 
+use serde::Serialize;
+
 use crate::controller::{Controller, JointLimits, JointReference};
 use crate::plant::{Plant, PlantError};
 use crate::reference::Reference;
@@ -43,6 +45,52 @@ pub struct Trace {
     pub timed_out: Vec<bool>,
     /// Largest loop-closure error of the plant during the run, m.
     pub loop_closure_error_m: f64,
+    /// What a real-time deployment saw ([`Pacing::RealTime`] only).
+    pub realtime: Option<RealtimeReport>,
+}
+
+/// How a run paced on the wall clock went: what a real-time deployment would see.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RealtimeReport {
+    /// Ticks run.
+    pub ticks: usize,
+    /// Lateness of each tick's start against its slot k dt on the wall clock: mean, us.
+    pub jitter_us_mean: f64,
+    /// Its 99th percentile, us.
+    pub jitter_us_p99: f64,
+    /// Its largest value, us.
+    pub jitter_us_max: f64,
+    /// Ticks whose work (control and simulator step) ended after their 1 ms slot.
+    pub deadline_misses: usize,
+    /// Ticks that hit the controller's own deadline (MPPI's 0.85 ms timeout).
+    pub timeouts: usize,
+    /// The longest tick (control and step), us.
+    pub tick_us_max: f64,
+}
+
+impl RealtimeReport {
+    /// The report of a run from the lateness of each tick's start and each tick's end, both
+    /// relative to the tick's slot start, in seconds.
+    pub fn from_ticks(lateness_s: &[f64], end_s: &[f64], dt: f64, timeouts: usize) -> Self {
+        let mut sorted: Vec<f64> = lateness_s.iter().map(|s| s * 1e6).collect();
+        sorted.sort_by(f64::total_cmp);
+        let mean = sorted.iter().sum::<f64>() / sorted.len().max(1) as f64;
+        let ticks = lateness_s.len();
+        let tick_us_max = lateness_s
+            .iter()
+            .zip(end_s)
+            .map(|(start, end)| (end - start) * 1e6)
+            .fold(0.0, f64::max);
+        Self {
+            ticks,
+            jitter_us_mean: mean,
+            jitter_us_p99: crate::metrics::quantile(&sorted, 0.99),
+            jitter_us_max: sorted.last().copied().unwrap_or(0.0),
+            deadline_misses: end_s.iter().filter(|&&e| e > dt).count(),
+            timeouts,
+            tick_us_max,
+        }
+    }
 }
 
 impl Trace {
@@ -63,6 +111,7 @@ impl Trace {
             compute_s: Vec::with_capacity(ticks),
             timed_out: Vec::with_capacity(ticks),
             loop_closure_error_m: 0.0,
+            realtime: None,
         }
     }
 
@@ -88,7 +137,10 @@ pub enum Pacing {
     RealTime,
 }
 
-/// Runs one episode from rest at qpos0 for `duration_s` of simulated time.
+/// Runs one episode from rest at qpos0 for `duration_s` of simulated time. With
+/// [`Pacing::RealTime`] tick k starts at k dt on the wall clock (a late tick is not skipped:
+/// the next ones run at once until the loop is back on its schedule) and the trace carries a
+/// [`RealtimeReport`].
 ///
 /// # Errors
 /// [`PlantError`] if the simulation diverges.
@@ -105,13 +157,22 @@ pub fn run_episode(
     let ticks = (duration_s / dt).round() as usize;
     let mut trace = Trace::with_capacity(controller.name(), ticks);
     controller.reset(&plant.measure());
+    let realtime = pacing == Pacing::RealTime;
+    let (mut lateness, mut ends) = if realtime {
+        (Vec::with_capacity(ticks), Vec::with_capacity(ticks))
+    } else {
+        (Vec::new(), Vec::new())
+    };
     let start = Instant::now();
     for k in 0..ticks {
-        if pacing == Pacing::RealTime {
-            let due = start + Duration::from_secs_f64(k as f64 * dt);
-            while Instant::now() < due {
+        let due = start + Duration::from_secs_f64(k as f64 * dt);
+        if realtime {
+            let mut now = Instant::now();
+            while now < due {
                 std::hint::spin_loop();
+                now = Instant::now();
             }
+            lateness.push((now - due).as_secs_f64());
         }
         let t = k as f64 * dt;
         let m = plant.measure();
@@ -136,7 +197,34 @@ pub fn run_episode(
         trace.compute_s.push(status.compute_s);
         trace.timed_out.push(status.timed_out);
         plant.step()?;
+        if realtime {
+            ends.push(due.elapsed().as_secs_f64());
+        }
         trace.loop_closure_error_m = trace.loop_closure_error_m.max(plant.loop_closure_error());
     }
+    if realtime {
+        let timeouts = trace.timed_out.iter().filter(|&&t| t).count();
+        trace.realtime = Some(RealtimeReport::from_ticks(&lateness, &ends, dt, timeouts));
+    }
     Ok(trace)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn realtime_report_counts_late_ends_and_jitter() {
+        // Four 1 ms slots: starts 0, 2, 5, 1 us late; the third tick ends 1.2 ms into its slot.
+        let lateness = [0.0, 2e-6, 5e-6, 1e-6];
+        let ends = [0.3e-3, 0.31e-3, 1.2e-3, 0.2e-3];
+        let r = RealtimeReport::from_ticks(&lateness, &ends, 1e-3, 1);
+        assert_eq!(r.ticks, 4);
+        assert_eq!(r.deadline_misses, 1);
+        assert_eq!(r.timeouts, 1);
+        // 1e-9 us: sums of a few exact-ish microsecond values.
+        assert!((r.jitter_us_mean - 2.0).abs() < 1e-9);
+        assert!((r.jitter_us_max - 5.0).abs() < 1e-9);
+        assert!((r.tick_us_max - 1195.0).abs() < 1e-6);
+    }
 }

@@ -8,7 +8,7 @@ use std::sync::Arc;
 use serde::Serialize;
 
 use crate::controller::Controller;
-use crate::episode::{Pacing, Trace, run_episode};
+use crate::episode::{Pacing, RealtimeReport, Trace, run_episode};
 use crate::kinematics::{AnkleGeometry, ExactMapping};
 use crate::mapping::Mapping;
 use crate::metrics::{RunMetrics, evaluate};
@@ -44,6 +44,9 @@ struct MetricsFile<'a> {
     mapping: MappingKind,
     seed: u64,
     controllers: Vec<(&'a str, &'a RunMetrics)>,
+    /// Per controller, what the wall-clock-paced run saw (`run --realtime` only).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    realtime: Vec<(&'a str, &'a RealtimeReport)>,
 }
 
 /// Loads the mapping a scenario asks for.
@@ -222,6 +225,11 @@ pub fn write_metrics_json(path: &Path, run: &ScenarioRun) -> anyhow::Result<()> 
             .zip(&run.metrics)
             .map(|(t, m)| (t.controller.as_str(), m))
             .collect(),
+        realtime: run
+            .traces
+            .iter()
+            .filter_map(|t| t.realtime.as_ref().map(|r| (t.controller.as_str(), r)))
+            .collect(),
     };
     write_json_atomic(path, &file)?;
     Ok(())
@@ -267,6 +275,20 @@ pub fn metrics_table(run: &ScenarioRun) -> String {
             m.compute_ms_max * 1e3,
             m.timeouts
         ));
+    }
+    for t in &run.traces {
+        if let Some(r) = &t.realtime {
+            s.push_str(&format!(
+                "{:<6} real time: jitter mean {:.1} us, p99 {:.1} us, max {:.1} us; {} deadline misses (tick past its 1 ms slot), {} timeouts, longest tick {:.1} us\n",
+                t.controller,
+                r.jitter_us_mean,
+                r.jitter_us_p99,
+                r.jitter_us_max,
+                r.deadline_misses,
+                r.timeouts,
+                r.tick_us_max
+            ));
+        }
     }
     s.trim_end().to_string()
 }
