@@ -1,17 +1,22 @@
 //! One MPPI control tick (Algorithm 1) with a toy linear mapping q = A psi, so the numbers are
 //! the controller's own cost; the network mapping adds its ~N * T inferences on top.
 //!
-//! `paper` is the paper's setting (N = 200, T = 3, its 0.85 ms deadline); `grid` varies the
-//! rollouts N and the horizon T with the deadline off, so every rollout is evaluated.
-//! Run with `cargo bench --bench mppi`; report the machine with the numbers.
+//! `paper` is the paper's setting (N = 200, T = 3, its 0.85 ms deadline), with the toy map and
+//! with the committed network; `grid` varies the rollouts N (50 ... 20,000) and the horizon T
+//! (1 ... 20) with the network and the deadline off, so every rollout is evaluated; `threads`
+//! compares one thread with two at T = 3. `ankle-mppi bench` measures the same ticks (and
+//! writes the CPU model beside them). Run with `cargo bench --bench mppi`; report the machine
+//! with the numbers.
 
 use std::hint::black_box;
 use std::sync::Arc;
 use std::time::Duration;
 
+use ankle_mppi::bench::grid_settings;
 use ankle_mppi::controller::{Controller, JointLimits, JointReference, Measurement};
 use ankle_mppi::mapping::{Mapping, OutsideWorkspace};
 use ankle_mppi::mppi::{Mppi, MppiSettings};
+use ankle_mppi::network::MappingNetwork;
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use nalgebra::{Matrix2, Vector2};
 
@@ -54,23 +59,49 @@ fn paper(c: &mut Criterion) {
     c.bench_function("mppi_tick_paper_N200_T3", |b| {
         b.iter(|| black_box(mppi.tick(black_box(&m), &REFERENCE, Some(&limits))))
     });
+    let mut mppi = Mppi::new(MppiSettings::default(), network()).unwrap();
+    mppi.reset(&m);
+    c.bench_function("mppi_tick_paper_N200_T3_network", |b| {
+        b.iter(|| black_box(mppi.tick(black_box(&m), &REFERENCE, Some(&limits))))
+    });
+}
+
+fn network() -> Arc<dyn Mapping> {
+    Arc::new(MappingNetwork::load("assets/mapping_nn.json").expect("the committed weights"))
+}
+
+fn threads(c: &mut Criterion) {
+    let limits = JointLimits::new(Vector2::new(-0.3, -0.3), Vector2::new(0.3, 0.3)).unwrap();
+    let mut group = c.benchmark_group("mppi_tick_threads_T3");
+    group
+        .sample_size(20)
+        .warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_secs(1));
+    for rollouts in [200, 1000, 2000, 5000, 20_000] {
+        for threads in [1, 2] {
+            let mut mppi = Mppi::new(grid_settings(rollouts, 3, threads), network()).unwrap();
+            let m = measurement();
+            mppi.reset(&m);
+            group.bench_with_input(
+                BenchmarkId::new(format!("threads{threads}"), rollouts),
+                &(),
+                |b, _| b.iter(|| black_box(mppi.tick(black_box(&m), &REFERENCE, Some(&limits)))),
+            );
+        }
+    }
+    group.finish();
 }
 
 fn grid(c: &mut Criterion) {
     let limits = JointLimits::new(Vector2::new(-0.3, -0.3), Vector2::new(0.3, 0.3)).unwrap();
     let mut group = c.benchmark_group("mppi_tick");
     group
-        .warm_up_time(Duration::from_millis(500))
-        .measurement_time(Duration::from_secs(2));
-    for rollouts in [50, 200, 1000, 5000] {
-        for horizon in [1, 3, 10] {
-            let settings = MppiSettings {
-                rollouts,
-                horizon,
-                deadline_s: f64::INFINITY,
-                ..MppiSettings::default()
-            };
-            let mut mppi = Mppi::new(settings, Arc::new(Linear)).unwrap();
+        .sample_size(20)
+        .warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_secs(1));
+    for rollouts in [50, 200, 1000, 5000, 20_000] {
+        for horizon in [1, 3, 10, 20] {
+            let mut mppi = Mppi::new(grid_settings(rollouts, horizon, 1), network()).unwrap();
             let m = measurement();
             mppi.reset(&m);
             group.throughput(Throughput::Elements((rollouts * horizon) as u64));
@@ -84,5 +115,5 @@ fn grid(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, paper, grid);
+criterion_group!(benches, paper, grid, threads);
 criterion_main!(benches);

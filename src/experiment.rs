@@ -279,7 +279,7 @@ pub fn metrics_table(run: &ScenarioRun) -> String {
     for t in &run.traces {
         if let Some(r) = &t.realtime {
             s.push_str(&format!(
-                "{:<6} real time: jitter mean {:.1} us, p99 {:.1} us, max {:.1} us; {} deadline misses (tick past its 1 ms slot), {} timeouts, longest tick {:.1} us\n",
+                "{:<6} real time: jitter mean {:.2} us, p99 {:.2} us, max {:.1} us; {} deadline misses (tick past its 1 ms slot), {} timeouts, longest tick {:.1} us\n",
                 t.controller,
                 r.jitter_us_mean,
                 r.jitter_us_p99,
