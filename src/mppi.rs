@@ -124,9 +124,11 @@ pub struct MppiSettings {
     /// spawned once, in [`Mppi::new`], and used only for ticks with at least
     /// `parallel_min_rollouts` rollouts. The commands do not depend on it.
     pub threads: usize,
-    /// Fewest rollouts N for which a tick uses the worker threads; below it waking them costs
-    /// more than they save. Default 2000 (`ankle-mppi bench` measures the crossover: on the
-    /// 2-CPU bench machine two threads began to pay between N = 1000 and 2000 at T = 3).
+    /// Fewest rollouts N for which a tick uses the worker threads. Default 2000, a
+    /// conservative choice: `ankle-mppi bench` times back-to-back ticks, where a spinning
+    /// worker made two threads faster from N = 50 on the 2-CPU bench machine, but in a 1 kHz
+    /// loop an idle worker parks after ~20-50 us and each tick must wake it, and a shared
+    /// second CPU may not be free; from N = 2000 (~240 us per tick) that costs little.
     pub parallel_min_rollouts: usize,
 }
 
