@@ -72,12 +72,23 @@ fn mppi_and_pd_reach_the_step() {
     let (mut plant, mapping) = setup();
     let reference = step();
     // 1.5 s after the step: the steady-state window (the last second) starts after settling.
-    let (_, m) = run(&mut plant, &mut mppi(&mapping, 0.1), &reference, None, 1.8);
-    // Settles within 0.2 s of the step (the paper: 0.1 s), with little overshoot.
-    assert!(m.settling_time_s.is_some_and(|t| t < 0.2), "{m:?}");
-    assert!(m.overshoot_rad.unwrap() < 0.01, "{m:?}");
-    // Steady-state jitter of the sampled update at N = 200: about 1 mrad here.
-    assert!(m.steady_state_error_rad < 0.002, "{m:?}");
+    // Settles within 0.2 s of the step (the paper: 0.1 s), with little overshoot. Over seeds
+    // 0-11, 11 settled in 46-56 ms; seed 1's roll left the 4 mrad (2%) band once, 1.15 s after
+    // the step (the sampling jitter below), so one seed in five may settle late.
+    let mut settled = 0;
+    for seed in 0..5 {
+        let settings = MppiSettings {
+            seed,
+            ..mppi(&mapping, 0.1).settings().clone()
+        };
+        let mut controller = Mppi::new(settings, Arc::clone(&mapping)).unwrap();
+        let (_, m) = run(&mut plant, &mut controller, &reference, None, 1.8);
+        settled += usize::from(m.settling_time_s.is_some_and(|t| t < 0.2));
+        assert!(m.overshoot_rad.unwrap() < 0.01, "seed {seed}: {m:?}");
+        // Steady-state jitter of the sampled update at N = 200: about 1 mrad here.
+        assert!(m.steady_state_error_rad < 0.002, "seed {seed}: {m:?}");
+    }
+    assert!(settled >= 4, "{settled} of 5 seeds settled within 0.2 s");
     let mut pd = PdController::new(PdSettings::default(), Arc::clone(&mapping)).unwrap();
     let (_, m) = run(&mut plant, &mut pd, &reference, None, 1.8);
     assert!(m.settling_time_s.is_some_and(|t| t < 0.2), "{m:?}");
