@@ -30,7 +30,7 @@ use crate::experiment;
 use crate::mapping::Mapping;
 use crate::metrics::quantile;
 use crate::mppi::{Mppi, MppiSettings, TickPhases};
-use crate::network::MappingNetwork;
+use crate::network::{MPPI_BATCH_PRECISION, MappingNetwork};
 use crate::output::write_json_atomic;
 use crate::plant::Plant;
 use crate::plot::{self, Figure, LegendPosition, LineStyle, Marker, Panel, RefLine, Series};
@@ -605,7 +605,8 @@ pub fn run(
     progress: &mut dyn FnMut(&str),
 ) -> anyhow::Result<BenchReport> {
     let start = Instant::now();
-    let network = MappingNetwork::load(&settings.weights)?;
+    let network =
+        MappingNetwork::load(&settings.weights)?.with_batch_precision(MPPI_BATCH_PRECISION);
     let network_kernel = network.kernel_name().to_string();
     let network_times = network_times(&network);
     progress(&format!(

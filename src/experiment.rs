@@ -13,7 +13,7 @@ use crate::kinematics::{AnkleGeometry, ExactMapping};
 use crate::mapping::Mapping;
 use crate::metrics::{RunMetrics, evaluate};
 use crate::mppi::Mppi;
-use crate::network::MappingNetwork;
+use crate::network::{MPPI_BATCH_PRECISION, MappingNetwork};
 use crate::output::{write_atomic_with, write_json_atomic};
 use crate::pd::PdController;
 use crate::plant::Plant;
@@ -62,7 +62,9 @@ pub fn load_mapping(
         MappingKind::Exact => Arc::new(ExactMapping::new(geometry.clone())),
         MappingKind::Network => {
             let path = weights.unwrap_or(Path::new(DEFAULT_WEIGHTS));
-            Arc::new(MappingNetwork::load(path)?)
+            // The MPPI rollouts' batch in f32 (see `MPPI_BATCH_PRECISION`); the PD and the
+            // controller's own joint estimate use the f64 single-point path either way.
+            Arc::new(MappingNetwork::load(path)?.with_batch_precision(MPPI_BATCH_PRECISION))
         }
     })
 }

@@ -79,6 +79,12 @@
 //! so batch and single-point results are bit-identical on one machine. (This fixed order is
 //! also what bounds the single-point latency: a unit's sum is a chain of dependent
 //! multiply-adds.)
+//!
+//! [`MappingNetwork::forward_batch_f32`] is the same batch kernel in f32 (weights rounded once
+//! at construction, inputs and outputs converted per block): 16 f32 lanes per AVX-512 vector
+//! instead of 8 f64. [`Precision`] picks which one [`Mapping::joint_batch`] runs;
+//! [`MPPI_BATCH_PRECISION`] (f32) is what the experiments use, for the measured numbers given
+//! there.
 
 use std::fs;
 use std::io::Write;
@@ -99,6 +105,11 @@ pub const MAX_WIDTH: usize = 128;
 /// independent multiply-add chains, enough to hide the FMA latency; wider blocks measured
 /// slower.
 pub const BLOCK: usize = 16;
+
+/// Points per block of [`MappingNetwork::forward_batch_f32`]: one AVX-512 (two AVX2)
+/// registers per unit, four units at a time. Blocks of 32, or eight units, measured 8x
+/// slower: LLVM then no longer unrolls the unit loop, and the accumulators go to memory.
+pub const BLOCK_F32: usize = 16;
 
 /// Units computed together by the single-point path: two AVX2 registers per quantity.
 const LANES: usize = 8;
@@ -253,6 +264,10 @@ struct DenseLayer {
     bias: Vec<f64>,
     /// `bias` padded with zeros to whole panels.
     bias_padded: Vec<f64>,
+    /// `weight` rounded to f32, for the f32 batch path ([`Precision::F32`]).
+    weight_f32: Vec<f32>,
+    /// `bias` rounded to f32.
+    bias_f32: Vec<f32>,
     relu: bool,
 }
 
@@ -263,6 +278,31 @@ pub struct MappingNetwork {
     layers: Vec<DenseLayer>,
     /// The instruction set found at construction.
     kernel: Kernel,
+    /// What [`Mapping::joint_batch`] computes in.
+    batch_precision: Precision,
+}
+
+/// The batch precision the experiments and `ankle-mppi bench` give the network's MPPI
+/// rollouts (`experiment::load_mapping`); [`MappingNetwork::new`] and
+/// [`MappingNetwork::load`] themselves default to [`Precision::F64`].
+///
+/// f32 because it pays and costs nothing measurable in accuracy. Measured with the committed
+/// weights on the 2-vCPU AVX-512 Xeon of the README (f64 and f32 interleaved, two runs): a
+/// 600-point batch 16.7-17.3 ns per point in f32 against 24.2-24.7 ns in f64, the paper's tick
+/// (N = 200, T = 3) 18.8-19.6 us median against 25.0 us; the largest |q_f32 - q_f64| over
+/// 100,000 uniform points of the actuator box [-0.9, 0.7]^2 was 3.2e-7 rad, a thousandth of the
+/// network's own error against the exact map (about 3e-4 rad).
+pub const MPPI_BATCH_PRECISION: Precision = Precision::F32;
+
+/// The float type of the batch path behind [`Mapping::joint_batch`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Precision {
+    /// [`MappingNetwork::forward_batch`]: bit-identical to the single-point path.
+    #[default]
+    F64,
+    /// [`MappingNetwork::forward_batch_f32`]: twice the points per vector instruction,
+    /// results within f32 rounding (about 1e-6 rad) of the f64 path.
+    F32,
 }
 
 impl MappingNetwork {
@@ -278,6 +318,7 @@ impl MappingNetwork {
             weights,
             layers,
             kernel: Kernel::detect(),
+            batch_precision: Precision::default(),
         })
     }
 
@@ -411,8 +452,58 @@ impl MappingNetwork {
             Kernel::Avx512 => unsafe { batch_avx512(&self.layers, left, right, pitch, roll) },
             #[cfg(target_arch = "x86_64")]
             Kernel::Avx2Fma => unsafe { batch_avx2(&self.layers, left, right, pitch, roll) },
-            Kernel::Portable => batch::<false, 2, BLOCK>(&self.layers, left, right, pitch, roll),
+            Kernel::Portable => {
+                batch::<false, 2, BLOCK, f64>(&self.layers, left, right, pitch, roll);
+            }
         }
+    }
+
+    /// As [`MappingNetwork::forward_batch`], computed in f32 (inputs rounded to f32 per
+    /// block, outputs widened back to f64) with the weights rounded to f32 at construction.
+    /// Differs from the f64 path by f32 rounding: at most about 1e-6 rad on the committed
+    /// network over the actuator box (module docs, Speed). No heap allocation.
+    ///
+    /// # Panics
+    /// If the four slices differ in length.
+    pub fn forward_batch_f32(
+        &self,
+        left: &[f64],
+        right: &[f64],
+        pitch: &mut [f64],
+        roll: &mut [f64],
+    ) {
+        let n = left.len();
+        assert!(
+            right.len() == n && pitch.len() == n && roll.len() == n,
+            "forward_batch_f32: slice lengths differ (left {n}, right {}, pitch {}, roll {})",
+            right.len(),
+            pitch.len(),
+            roll.len()
+        );
+        match self.kernel {
+            // SAFETY: as in `forward_batch`.
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx512 => unsafe { batch_avx512_f32(&self.layers, left, right, pitch, roll) },
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx2Fma => unsafe { batch_avx2_f32(&self.layers, left, right, pitch, roll) },
+            Kernel::Portable => {
+                batch::<false, 2, BLOCK_F32, f32>(&self.layers, left, right, pitch, roll);
+            }
+        }
+    }
+
+    /// The precision [`Mapping::joint_batch`] (the MPPI rollouts) computes in.
+    pub fn batch_precision(&self) -> Precision {
+        self.batch_precision
+    }
+
+    /// Sets the precision of [`Mapping::joint_batch`]; the single-point paths
+    /// ([`MappingNetwork::forward`], [`MappingNetwork::forward_with_jacobian`]) are f64
+    /// whatever it is.
+    #[must_use]
+    pub fn with_batch_precision(mut self, precision: Precision) -> Self {
+        self.batch_precision = precision;
+        self
     }
 
     fn single<const JACOBIAN: bool>(&self, psi: Vector2<f64>) -> (Vector2<f64>, Matrix2<f64>) {
@@ -466,7 +557,10 @@ impl Mapping for MappingNetwork {
     }
 
     fn joint_batch(&self, left: &[f64], right: &[f64], pitch: &mut [f64], roll: &mut [f64]) {
-        self.forward_batch(left, right, pitch, roll);
+        match self.batch_precision {
+            Precision::F64 => self.forward_batch(left, right, pitch, roll),
+            Precision::F32 => self.forward_batch_f32(left, right, pitch, roll),
+        }
     }
 }
 
@@ -585,6 +679,8 @@ fn fold(w: &NetworkWeights) -> Vec<DenseLayer> {
             weight_t: Vec::new(),
             bias: file.bias.clone(),
             bias_padded: Vec::new(),
+            weight_f32: Vec::new(),
+            bias_f32: Vec::new(),
             relu: l + 1 < count,
         })
         .collect();
@@ -620,6 +716,10 @@ fn fold(w: &NetworkWeights) -> Vec<DenseLayer> {
             }
             layer.bias_padded[j] = layer.bias[j];
         }
+        // Rounded from the folded f64 values, so the f32 network is the f64 one to within
+        // f32 rounding.
+        layer.weight_f32 = layer.weight.iter().map(|&w| w as f32).collect();
+        layer.bias_f32 = layer.bias.iter().map(|&b| b as f32).collect();
     }
     layers
 }
@@ -660,14 +760,76 @@ impl Kernel {
 /// a * b + c, fused (one rounding) when `FUSED`. Without hardware FMA, `mul_add` would be a
 /// slow library call, hence the switch rather than always fusing.
 #[inline(always)]
-fn madd<const FUSED: bool>(a: f64, b: f64, c: f64) -> f64 {
-    if FUSED { a.mul_add(b, c) } else { a * b + c }
+fn madd<const FUSED: bool, T: Real>(a: T, b: T, c: T) -> T {
+    if FUSED { a.fused(b, c) } else { a * b + c }
 }
 
 /// ReLU that passes NaN on (`f64::max` would turn NaN into 0 and hide a bad input).
 #[inline(always)]
-fn relu(z: f64) -> f64 {
-    if z < 0.0 { 0.0 } else { z }
+fn relu<T: Real>(z: T) -> T {
+    if z < T::ZERO { T::ZERO } else { z }
+}
+
+/// The float type a batch kernel computes in: f64 (bit-identical to the single-point path)
+/// or f32 ([`Precision::F32`]). Inputs and outputs are f64 either way.
+trait Real: Copy + PartialOrd + std::ops::Mul<Output = Self> + std::ops::Add<Output = Self> {
+    const ZERO: Self;
+    fn from_f64(x: f64) -> Self;
+    fn to_f64(self) -> f64;
+    /// `self * b + c` with one rounding.
+    fn fused(self, b: Self, c: Self) -> Self;
+    /// The layer's row-major weights in this type.
+    fn weights(layer: &DenseLayer) -> &[Self];
+    /// The layer's biases in this type.
+    fn biases(layer: &DenseLayer) -> &[Self];
+}
+
+impl Real for f64 {
+    const ZERO: Self = 0.0;
+    #[inline(always)]
+    fn from_f64(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        self
+    }
+    #[inline(always)]
+    fn fused(self, b: Self, c: Self) -> Self {
+        self.mul_add(b, c)
+    }
+    #[inline(always)]
+    fn weights(layer: &DenseLayer) -> &[Self] {
+        &layer.weight
+    }
+    #[inline(always)]
+    fn biases(layer: &DenseLayer) -> &[Self] {
+        &layer.bias
+    }
+}
+
+impl Real for f32 {
+    const ZERO: Self = 0.0;
+    #[inline(always)]
+    fn from_f64(x: f64) -> Self {
+        x as f32
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        f64::from(self)
+    }
+    #[inline(always)]
+    fn fused(self, b: Self, c: Self) -> Self {
+        self.mul_add(b, c)
+    }
+    #[inline(always)]
+    fn weights(layer: &DenseLayer) -> &[Self] {
+        &layer.weight_f32
+    }
+    #[inline(always)]
+    fn biases(layer: &DenseLayer) -> &[Self] {
+        &layer.bias_f32
+    }
 }
 
 // Two units at a time: 2 x BLOCK / 4 = 8 independent accumulators fill the 16 AVX2 registers
@@ -681,7 +843,7 @@ fn batch_avx2(
     pitch: &mut [f64],
     roll: &mut [f64],
 ) {
-    batch::<true, 2, BLOCK>(layers, left, right, pitch, roll);
+    batch::<true, 2, BLOCK, f64>(layers, left, right, pitch, roll);
 }
 
 // Four units at a time: 4 x BLOCK / 8 = 8 accumulators, enough to cover the FMA latency
@@ -695,11 +857,37 @@ fn batch_avx512(
     pitch: &mut [f64],
     roll: &mut [f64],
 ) {
-    batch::<true, 4, BLOCK>(layers, left, right, pitch, roll);
+    batch::<true, 4, BLOCK, f64>(layers, left, right, pitch, roll);
+}
+
+// f32: blocks of 16 points, four units at a time (one 512-bit or two 256-bit registers per
+// unit); see `BLOCK_F32` for why not more. The scratch is half the size of the f64 one.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn batch_avx2_f32(
+    layers: &[DenseLayer],
+    left: &[f64],
+    right: &[f64],
+    pitch: &mut [f64],
+    roll: &mut [f64],
+) {
+    batch::<true, 4, BLOCK_F32, f32>(layers, left, right, pitch, roll);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+fn batch_avx512_f32(
+    layers: &[DenseLayer],
+    left: &[f64],
+    right: &[f64],
+    pitch: &mut [f64],
+    roll: &mut [f64],
+) {
+    batch::<true, 4, BLOCK_F32, f32>(layers, left, right, pitch, roll);
 }
 
 #[inline(always)]
-fn batch<const FUSED: bool, const UNITS: usize, const B: usize>(
+fn batch<const FUSED: bool, const UNITS: usize, const B: usize, T: Real>(
     layers: &[DenseLayer],
     left: &[f64],
     right: &[f64],
@@ -708,64 +896,66 @@ fn batch<const FUSED: bool, const UNITS: usize, const B: usize>(
 ) {
     // Left uninitialised: zeroing 2 x 16 KiB per call cost about a tenth of a 600-point batch
     // (measured). Every layer writes all the rows the next one reads.
-    let mut a = [[MaybeUninit::<f64>::uninit(); B]; MAX_WIDTH];
-    let mut b = [[MaybeUninit::<f64>::uninit(); B]; MAX_WIDTH];
+    let mut a = [[MaybeUninit::<T>::uninit(); B]; MAX_WIDTH];
+    let mut b = [[MaybeUninit::<T>::uninit(); B]; MAX_WIDTH];
     let whole = left.len() / B * B;
     for start in (0..whole).step_by(B) {
-        let range = start..start + B;
         for p in 0..B {
-            a[0][p].write(left[start + p]);
-            a[1][p].write(right[start + p]);
+            a[0][p].write(T::from_f64(left[start + p]));
+            a[1][p].write(T::from_f64(right[start + p]));
         }
-        let out = block::<FUSED, UNITS, B>(layers, &mut a, &mut b);
-        pitch[range.clone()].copy_from_slice(&out[0]);
-        roll[range].copy_from_slice(&out[1]);
+        let out = block::<FUSED, UNITS, B, T>(layers, &mut a, &mut b);
+        for p in 0..B {
+            pitch[start + p] = out[0][p].to_f64();
+            roll[start + p] = out[1][p].to_f64();
+        }
     }
     let rest = left.len() - whole;
     if rest > 0 {
         // Pad the last partial block with zeros and keep only the real points.
         for p in 0..B {
-            a[0][p].write(if p < rest { left[whole + p] } else { 0.0 });
-            a[1][p].write(if p < rest { right[whole + p] } else { 0.0 });
+            a[0][p].write(T::from_f64(if p < rest { left[whole + p] } else { 0.0 }));
+            a[1][p].write(T::from_f64(if p < rest { right[whole + p] } else { 0.0 }));
         }
-        let out = block::<FUSED, UNITS, B>(layers, &mut a, &mut b);
-        pitch[whole..].copy_from_slice(&out[0][..rest]);
-        roll[whole..].copy_from_slice(&out[1][..rest]);
+        let out = block::<FUSED, UNITS, B, T>(layers, &mut a, &mut b);
+        for p in 0..rest {
+            pitch[whole + p] = out[0][p].to_f64();
+            roll[whole + p] = out[1][p].to_f64();
+        }
     }
 }
 
 /// Scratch rows of a block: one row of `B` points per unit of the widest layer.
-type BlockScratch<const B: usize> = [[MaybeUninit<f64>; B]; MAX_WIDTH];
+type BlockScratch<const B: usize, T> = [[MaybeUninit<T>; B]; MAX_WIDTH];
 
 /// One block of points through every layer; `a[0..2]` holds the inputs, the result is the
 /// two output rows.
 #[inline(always)]
-fn block<const FUSED: bool, const UNITS: usize, const B: usize>(
+fn block<const FUSED: bool, const UNITS: usize, const B: usize, T: Real>(
     layers: &[DenseLayer],
-    a: &mut BlockScratch<B>,
-    b: &mut BlockScratch<B>,
-) -> [[f64; B]; 2] {
+    a: &mut BlockScratch<B, T>,
+    b: &mut BlockScratch<B, T>,
+) -> [[T; B]; 2] {
     let (mut src, mut dst) = (a, b);
     for layer in layers {
         // SAFETY: rows 0..inputs were written, by the input setup or by the previous layer
-        // (which has `inputs` outputs, checked at construction); MaybeUninit<f64> has f64's
+        // (which has `inputs` outputs, checked at construction); MaybeUninit<T> has T's
         // layout.
-        let inputs: &[[f64; B]] = unsafe {
-            &*(&src[..layer.inputs] as *const [[MaybeUninit<f64>; B]] as *const [[f64; B]])
-        };
+        let inputs: &[[T; B]] =
+            unsafe { &*(&src[..layer.inputs] as *const [[MaybeUninit<T>; B]] as *const [[T; B]]) };
         let mut j = 0;
         while j + UNITS <= layer.outputs {
-            units::<FUSED, UNITS, B>(layer, j, inputs, &mut dst[j..j + UNITS]);
+            units::<FUSED, UNITS, B, T>(layer, j, inputs, &mut dst[j..j + UNITS]);
             j += UNITS;
         }
         // The two-unit output layer must not fall back to one unit at a time: a lone unit
         // has too few independent accumulators.
         while j + 2 <= layer.outputs {
-            units::<FUSED, 2, B>(layer, j, inputs, &mut dst[j..j + 2]);
+            units::<FUSED, 2, B, T>(layer, j, inputs, &mut dst[j..j + 2]);
             j += 2;
         }
         if j < layer.outputs {
-            units::<FUSED, 1, B>(layer, j, inputs, &mut dst[j..j + 1]);
+            units::<FUSED, 1, B, T>(layer, j, inputs, &mut dst[j..j + 1]);
         }
         std::mem::swap(&mut src, &mut dst);
     }
@@ -782,20 +972,21 @@ fn block<const FUSED: bool, const UNITS: usize, const B: usize>(
 /// registers and are independent, which hides the multiply-add latency; each unit still adds
 /// its bias and then inputs 0, 1, ... in order.
 #[inline(always)]
-fn units<const FUSED: bool, const U: usize, const B: usize>(
+fn units<const FUSED: bool, const U: usize, const B: usize, T: Real>(
     layer: &DenseLayer,
     j: usize,
-    inputs: &[[f64; B]],
-    out: &mut [[MaybeUninit<f64>; B]],
+    inputs: &[[T; B]],
+    out: &mut [[MaybeUninit<T>; B]],
 ) {
     let n = inputs.len();
-    let rows: [&[f64]; U] = std::array::from_fn(|u| &layer.weight[(j + u) * n..(j + u + 1) * n]);
-    let mut acc: [[f64; B]; U] = std::array::from_fn(|u| [layer.bias[j + u]; B]);
+    let (weight, bias) = (T::weights(layer), T::biases(layer));
+    let rows: [&[T]; U] = std::array::from_fn(|u| &weight[(j + u) * n..(j + u + 1) * n]);
+    let mut acc: [[T; B]; U] = std::array::from_fn(|u| [bias[j + u]; B]);
     for (i, x) in inputs.iter().enumerate() {
         for u in 0..U {
             let w = rows[u][i];
             for p in 0..B {
-                acc[u][p] = madd::<FUSED>(w, x[p], acc[u][p]);
+                acc[u][p] = madd::<FUSED, T>(w, x[p], acc[u][p]);
             }
         }
     }
@@ -895,10 +1086,10 @@ fn panel_group<const FUSED: bool, const JACOBIAN: bool, const P: usize>(
         for p in 0..P {
             let w = &panels[p][i];
             for k in 0..LANES {
-                z[p][k] = madd::<FUSED>(w[k], x, z[p][k]);
+                z[p][k] = madd::<FUSED, f64>(w[k], x, z[p][k]);
                 if JACOBIAN {
-                    zl[p][k] = madd::<FUSED>(w[k], xl, zl[p][k]);
-                    zr[p][k] = madd::<FUSED>(w[k], xr, zr[p][k]);
+                    zl[p][k] = madd::<FUSED, f64>(w[k], xl, zl[p][k]);
+                    zr[p][k] = madd::<FUSED, f64>(w[k], xr, zr[p][k]);
                 }
             }
         }
@@ -1173,6 +1364,47 @@ mod tests {
             // Separate rounding of product and sum: a few ulps of values of order 1.
             assert!((q - q_fused).abs().max() < 1e-13);
             assert!((jacobian - jacobian_fused).abs().max() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn f32_batch_agrees_with_f64_single_point() {
+        let mut kernels = vec![paper_network()];
+        let mut portable = paper_network();
+        portable.kernel = Kernel::Portable;
+        kernels.push(portable);
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            let mut avx2 = paper_network();
+            avx2.kernel = Kernel::Avx2Fma;
+            kernels.push(avx2);
+        }
+        for architecture in [&[2, 5, 2][..], &[2, 2], &[2, 128, 3, 2]] {
+            kernels.push(MappingNetwork::new(random_weights(architecture, 12)).unwrap());
+        }
+        for net in kernels {
+            // Whole blocks and a partial one.
+            let points = random_points(5 * BLOCK_F32 + 7, 13);
+            let left: Vec<f64> = points.iter().map(|p| p[0]).collect();
+            let right: Vec<f64> = points.iter().map(|p| p[1]).collect();
+            let (mut pitch, mut roll) = (vec![0.0; points.len()], vec![0.0; points.len()]);
+            let f32_net = net.clone().with_batch_precision(Precision::F32);
+            assert_eq!(f32_net.batch_precision(), Precision::F32);
+            f32_net.joint_batch(&left, &right, &mut pitch, &mut roll);
+            for (k, psi) in points.iter().enumerate() {
+                let q = net.forward(*psi);
+                // f32 has a relative rounding of 6e-8 per operation; through a few dozen
+                // operations on values of order 1 (|q| < 1 rad, weights of order 1) that is a
+                // few 1e-7 rad (3.2e-7 measured on the committed weights), so 1e-5 rad has a
+                // 30x margin and is still 30x below the network's own error (~3e-4 rad).
+                let error = (pitch[k] - q[0]).abs().max((roll[k] - q[1]).abs());
+                assert!(
+                    error < 1e-5,
+                    "{:?} point {k}: error {error:e}",
+                    net.architecture()
+                );
+            }
         }
     }
 

@@ -10,6 +10,7 @@ use std::sync::Arc;
 use ankle_mppi::controller::{Controller, JointLimits, JointReference, Measurement};
 use ankle_mppi::mapping::{Mapping, OutsideWorkspace};
 use ankle_mppi::mppi::{Mppi, MppiSettings};
+use ankle_mppi::network::{MappingNetwork, Precision};
 use ankle_mppi::pd::{PdController, PdSettings};
 use nalgebra::{Matrix2, Vector2};
 
@@ -126,6 +127,20 @@ fn ticks_do_not_allocate() {
     controllers.push(Box::new(
         PdController::new(PdSettings::default(), mapping.clone()).unwrap(),
     ));
+    // The committed network, through both batch kernels (stack scratch only).
+    for precision in [Precision::F64, Precision::F32] {
+        let network: Arc<dyn Mapping> = Arc::new(
+            MappingNetwork::load(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/assets/mapping_nn.json"
+            ))
+            .unwrap()
+            .with_batch_precision(precision),
+        );
+        controllers.push(Box::new(
+            Mppi::new(MppiSettings::default(), network).unwrap(),
+        ));
+    }
     let states = [
         Vector2::new(0.0, 0.0),
         Vector2::new(0.1, 0.05),
