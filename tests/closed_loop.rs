@@ -24,7 +24,10 @@ fn root() -> &'static Path {
 
 fn setup() -> (Plant, Arc<dyn Mapping>) {
     let plant = Plant::load(root().join("assets/ankle_fourbar.xml")).unwrap();
-    let network = MappingNetwork::load(root().join("assets/mapping_nn.json")).unwrap();
+    // The rollouts' batch precision the experiments use (f32; see network::MPPI_BATCH_PRECISION).
+    let network = MappingNetwork::load(root().join("assets/mapping_nn.json"))
+        .unwrap()
+        .with_batch_precision(ankle_mppi::network::MPPI_BATCH_PRECISION);
     (plant, Arc::new(network))
 }
 
