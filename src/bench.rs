@@ -907,6 +907,7 @@ pub fn scaling_figure(report: &BenchReport) -> Figure {
 pub fn write(report: &BenchReport, dir: &Path) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir)?;
     write_json_atomic(&dir.join("bench.json"), report)?;
+    crate::output::write_atomic(&dir.join("bench.txt"), (table(report) + "\n").as_bytes())?;
     crate::figures::save(&scaling_figure(report), &dir.join("scaling.png"))?;
     Ok(())
 }

@@ -406,7 +406,10 @@ fn run() -> anyhow::Result<()> {
             let report = ankle_mppi::bench::run(&settings, &mut |line| eprintln!("{line}"))?;
             ankle_mppi::bench::write(&report, &out)?;
             print_out(&ankle_mppi::bench::table(&report))?;
-            eprintln!("wrote {}/{{bench.json,scaling.png}}", out.display());
+            eprintln!(
+                "wrote {}/{{bench.json,bench.txt,scaling.png}}",
+                out.display()
+            );
         }
         Command::Reproduce {
             model,
