@@ -66,8 +66,13 @@ fn paper(c: &mut Criterion) {
     });
 }
 
+/// The committed network with the rollouts' batch precision the experiments use.
 fn network() -> Arc<dyn Mapping> {
-    Arc::new(MappingNetwork::load("assets/mapping_nn.json").expect("the committed weights"))
+    Arc::new(
+        MappingNetwork::load("assets/mapping_nn.json")
+            .expect("the committed weights")
+            .with_batch_precision(ankle_mppi::network::MPPI_BATCH_PRECISION),
+    )
 }
 
 fn threads(c: &mut Criterion) {
