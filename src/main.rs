@@ -11,7 +11,6 @@ use ankle_mppi::episode::Pacing;
 use ankle_mppi::experiment;
 use ankle_mppi::figures;
 use ankle_mppi::kinematics::{AnkleGeometry, ExactMapping};
-use ankle_mppi::mapping_report::{self, ReportSettings};
 use ankle_mppi::network::MappingNetwork;
 use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
 use ankle_mppi::reproduce::{self, Paths};
@@ -340,17 +339,12 @@ fn run() -> anyhow::Result<()> {
             let geometry = AnkleGeometry::from_model(plant.model())?;
             let network = MappingNetwork::load(&weights)?;
             let exact = ExactMapping::new(geometry);
-            let trace =
-                mapping_report::drive(&mut plant, &[&network, &exact], &ReportSettings::default())?;
-            mapping_report::write_csv(&out.join("trace.csv"), &trace)?;
-            figures::save(
-                &figures::mapping_figure(&trace, 0),
-                &out.join("estimation.png"),
-            )?;
-            for (i, name) in ["network", "exact"].iter().enumerate() {
-                print_out(&format!("{name}: {:?}", mapping_report::errors(&trace, i)))?;
-            }
-            eprintln!("wrote {}/{{trace.csv,estimation.png}}", out.display());
+            let (net, exact) = reproduce::write_mapping_report(&mut plant, &network, &exact, &out)?;
+            print_out(&format!("network: {net:?}\nexact: {exact:?}"))?;
+            eprintln!(
+                "wrote {}/{{trace.csv,estimation.png,summary.json}}",
+                out.display()
+            );
         }
         Command::TunePd {
             model,

@@ -214,35 +214,11 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
     let exact: Arc<dyn Mapping> = Arc::new(ExactMapping::new(geometry));
 
     // Fig. 3.
-    let trace = mapping_report::drive(
+    let (net_errors, exact_errors) = write_mapping_report(
         &mut plant,
-        &[network.as_ref(), exact.as_ref()],
-        &ReportSettings::default(),
-    )?;
-    let dir = root.join("mapping");
-    mapping_report::write_csv(&dir.join("trace.csv"), &trace)?;
-    figures::save(
-        &figures::mapping_figure(&trace, 0),
-        &dir.join("estimation.png"),
-    )?;
-    let net_errors = mapping_report::errors(&trace, 0);
-    let exact_errors = mapping_report::errors(&trace, 1);
-    write_json_atomic(
-        &dir.join("summary.json"),
-        &serde_json::json!({
-            "pos_rmse_rad": net_errors.pos_rmse_rad,
-            "pos_max_rad": net_errors.pos_max_rad,
-            "vel_rmse_rad_s": net_errors.vel_rmse_rad_s,
-            "vel_max_rad_s": net_errors.vel_max_rad_s,
-            "network": net_errors,
-            "exact": exact_errors,
-            "paper": {
-                "pos_rmse_rad": paper::POS_RMSE,
-                "pos_max_rad": paper::POS_MAX,
-                "vel_rmse_rad_s": paper::VEL_RMSE,
-                "vel_max_rad_s": paper::VEL_MAX,
-            },
-        }),
+        network.as_ref(),
+        exact.as_ref(),
+        &root.join("mapping"),
     )?;
     log(&format!(
         "Fig. 3 -> results/mapping/ (network position RMSE {:.5} rad, velocity RMSE {:.4} rad/s)",
@@ -274,12 +250,12 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         Ok(())
     })?;
     let defaults = PdSettings::default();
+    // The defaults' score in the same search (NaN if the grid does not hold them).
     let defaults_iae = tuning
         .trials
         .iter()
-        .filter(|t| t.kp == defaults.kp && t.kd == defaults.kd)
-        .map(|t| t.iae_rad_s)
-        .fold(f64::NAN, |a, b| if a.is_nan() { b } else { a.min(b) });
+        .find(|t| t.kp == defaults.kp && t.kd == defaults.kd)
+        .map_or(f64::NAN, |t| t.iae_rad_s);
     let pd_tuning = PdTuningSummary {
         best: tuning.best.clone(),
         best_iae_rad_s: tuning.best_iae_rad_s,
@@ -356,6 +332,46 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
     )?;
     log("summary -> results/summary.json, results/summary.md");
     Ok(summary)
+}
+
+/// Fig. 3 into `dir`: drives the plant, writes `trace.csv`, `estimation.png` (the network's
+/// estimates) and `summary.json` (network errors at the top level, the exact map's and the
+/// paper's beside them). Returns the (network, exact) errors.
+///
+/// # Errors
+/// If the simulation fails or a file cannot be written.
+pub fn write_mapping_report(
+    plant: &mut Plant,
+    network: &dyn Mapping,
+    exact: &dyn Mapping,
+    dir: &Path,
+) -> anyhow::Result<(EstimationErrors, EstimationErrors)> {
+    let trace = mapping_report::drive(plant, &[network, exact], &ReportSettings::default())?;
+    mapping_report::write_csv(&dir.join("trace.csv"), &trace)?;
+    figures::save(
+        &figures::mapping_figure(&trace, 0),
+        &dir.join("estimation.png"),
+    )?;
+    let net = mapping_report::errors(&trace, 0);
+    let exact = mapping_report::errors(&trace, 1);
+    write_json_atomic(
+        &dir.join("summary.json"),
+        &serde_json::json!({
+            "pos_rmse_rad": net.pos_rmse_rad,
+            "pos_max_rad": net.pos_max_rad,
+            "vel_rmse_rad_s": net.vel_rmse_rad_s,
+            "vel_max_rad_s": net.vel_max_rad_s,
+            "network": net,
+            "exact": exact,
+            "paper": {
+                "pos_rmse_rad": paper::POS_RMSE,
+                "pos_max_rad": paper::POS_MAX,
+                "vel_rmse_rad_s": paper::VEL_RMSE,
+                "vel_max_rad_s": paper::VEL_MAX,
+            },
+        }),
+    )?;
+    Ok((net, exact))
 }
 
 /// Writes a scenario's trace, timing, metrics and figures into `<root>/<name>/`.
