@@ -4,7 +4,9 @@
 //! u is the desired actuator velocity psi_dot^d. Each control tick:
 //!
 //! 1. psi_0 <- measured psi; draw perturbations dpsi_dot_{n,h} ~ N(0, nu) for every rollout
-//!    n < N and step h < T.
+//!    n < N and step h < T. By default they come in antithetic pairs, dpsi_dot_{2k+1} =
+//!    -dpsi_dot_{2k} (see [`Sampling`]): every sequence is still N(0, nu), and the noise that
+//!    independent draws leave in the update of step 5 cancels at rest.
 //! 2. Roll out, Eq. (5): psi_{n,h+1} = psi_{n,h} + (u_h + dpsi_dot_{n,h}) dt, where u is the
 //!    nominal sequence warm-started from the previous tick.
 //! 3. Map every rollout state to the joint space, q_{n,h+1} = f(psi_{n,h+1})
@@ -73,20 +75,26 @@ pub struct MppiSettings {
     /// term of Eq. 6). Default 1e6.
     pub limit_penalty: f64,
     /// Diagonal of the control weight R of Eq. (3), (left, right), in s^2/rad^2 (cost per
-    /// (rad/s)^2). The paper gives no value. Default 0.05 each, tuned on the MuJoCo ankle
-    /// (0.2 rad step of Fig. 4 and the limit step of Fig. 5c-d, exact mapping, kp 2000,
-    /// kd 20, rollouts from psi^d):
+    /// (rad/s)^2). The paper gives no value. Default 0.06 each, tuned on the MuJoCo ankle
+    /// (0.2 rad step of Fig. 4, lambda 0.1, and the limit step of Fig. 5c-d, lambda 1; exact
+    /// mapping, kp 2000, kd 20, rollouts from psi^d, antithetic sampling, N = 200; ranges and
+    /// largest values over seeds 1-4):
     ///
-    /// | R    | settling | overshoot | steady RMS | violation at a 0.15 rad limit |
-    /// |------|----------|-----------|------------|-------------------------------|
-    /// | 0.01 | 69 ms    | 25 mrad   | 0.35 mrad  | (not measured)                |
-    /// | 0.05 | 45 ms    | 3.5 mrad  | 0.9 mrad   | 2.4 mrad                      |
-    /// | 0.1  | > 1 s    | 6.6 mrad  | 1.9 mrad   | 0                             |
+    /// | R    | settling   | overshoot | steady RMS | violation at a 0.15 rad limit |
+    /// |------|------------|-----------|------------|-------------------------------|
+    /// | 0.03 | 32-46 ms   | 18 mrad   | 0.05 mrad  | 30 mrad                       |
+    /// | 0.05 | 45-50 ms   | 2.0 mrad  | 0.05 mrad  | 9.3 mrad                      |
+    /// | 0.06 | 55-59 ms   | 0.4 mrad  | 0.05 mrad  | 0.9 mrad                      |
+    /// | 0.07 | 60-67 ms   | 1.8 mrad  | 0.05 mrad  | 0.6 mrad                      |
+    /// | 0.08 | 69-369 ms  | 5.0 mrad  | 0.8 mrad   | 1.2 mrad                      |
+    /// | 0.1  | 1.2-1.9 s  | 5.4 mrad  | 1.6 mrad   | 0.5 mrad                      |
     ///
-    /// R sets the speed (for small errors the joint time constant is about
-    /// R / (w_track dt (T + 1) sigma(J J^T))) against the steady jitter; below ~0.03 the
-    /// controller reaches velocities that a 3 ms horizon cannot brake for and overshoots. Eq. (3)
-    /// read as Williams et al.'s control cost with Sigma = lambda R^-1 would give R = lambda.
+    /// R sets the arrival speed: below 0.06 the joints reach a limit at up to ~10 rad/s,
+    /// faster than a 3 ms horizon and 45 N m motors can brake for, and the violation depends
+    /// on the draw (0-9 mrad at 0.05). From about 0.08 on, u no longer comes to rest: the
+    /// joints wander by about 1 mrad (pairs or not) and the step may take a second to stay in
+    /// its band. Eq. (3) read as Williams et al.'s control cost with Sigma = lambda R^-1 would
+    /// give R = lambda.
     pub control_weight: [f64; 2],
     /// Actuator PD stiffness Kp in N m/rad, tau = Kp (psi^d - psi) + Kd (psi_dot^d - psi_dot).
     /// Default 2000 (the paper gives no value): a stiff actuator loop (about 240 rad/s with the
@@ -130,6 +138,34 @@ pub struct MppiSettings {
     /// loop an idle worker parks after ~20-50 us and each tick must wake it, and a shared
     /// second CPU may not be free; from N = 2000 (~240 us per tick) that costs little.
     pub parallel_min_rollouts: usize,
+    /// How the N perturbation sequences are drawn: `"antithetic"` pairs (the default) or
+    /// `"independent"` draws. See [`Sampling`].
+    pub sampling: Sampling,
+}
+
+/// How MPPI draws its N perturbation sequences. Either way each sequence is Gaussian with
+/// variance nu per actuator and step, as Algorithm 1 asks; they differ in how the sequences of
+/// one tick are correlated, which the paper does not say.
+///
+/// At rest the costs S_n differ mostly by terms even in the perturbation (the
+/// (1 - 1/nu)/2 du^T R du term of Eq. 3 spreads them over several lambda at lambda = 0.1, and
+/// the tracking cost is almost flat there), so independent draws make the update
+/// sum_n w_n du_n a random vector of size ~ sigma / sqrt(N_eff): psi^d then jitters by about
+/// 1 mrad RMS at N = 200 on the ankle, and the jitter falls only as 1 / sqrt(N). Mirrored
+/// pairs (antithetic variates; "mirrored sampling" in evolution strategies) give both members
+/// of a pair the same even terms, so that part of the update cancels exactly and only the odd
+/// part, the cost's slope along du, moves u. Measured on the MuJoCo ankle (0.2 rad step,
+/// N = 200, lambda 0.1, R 0.06, network mapping, seeds 1-8): steady-state error 0.04 mrad
+/// RMS with pairs against 1.0 mrad independent (the paper reports 0.29 mrad).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Sampling {
+    /// Rollouts come in pairs (du, -du): rollout 2k + 1 is the mirror of rollout 2k, which
+    /// draws from stream k (with an odd N the last rollout has no partner).
+    #[default]
+    Antithetic,
+    /// Every rollout n draws its own sequence from stream n.
+    Independent,
 }
 
 /// Where MPPI's rollouts start each tick.
@@ -153,7 +189,7 @@ impl Default for MppiSettings {
             temperature: 0.1,
             tracking_weight: 1000.0,
             limit_penalty: 1e6,
-            control_weight: [0.05, 0.05],
+            control_weight: [0.06, 0.06],
             kp: 2000.0,
             kd: 20.0,
             deadline_s: 0.00085,
@@ -163,6 +199,7 @@ impl Default for MppiSettings {
             seed: 0,
             threads: 1,
             parallel_min_rollouts: 2000,
+            sampling: Sampling::Antithetic,
         }
     }
 }
@@ -452,9 +489,33 @@ fn evaluate_rollouts(inputs: &TickInputs<'_>, out: RolloutSlices<'_>, laps: &mut
     let sigma = s.exploration_variance.sqrt();
 
     // Step 1.
+    let antithetic = s.sampling == Sampling::Antithetic;
     for j in 0..count {
-        let mut rng = noise::rollout_stream(inputs.noise_key, out.first + j);
+        let n = out.first + j;
         let steps = j * horizon..(j + 1) * horizon;
+        if antithetic && n % 2 == 1 {
+            if j > 0 {
+                let previous = (j - 1) * horizon;
+                for h in 0..horizon {
+                    out.perturbation_left[j * horizon + h] = -out.perturbation_left[previous + h];
+                    out.perturbation_right[j * horizon + h] = -out.perturbation_right[previous + h];
+                }
+            } else {
+                let mut rng = noise::rollout_stream(inputs.noise_key, n / 2);
+                for (l, r) in out.perturbation_left[steps.clone()]
+                    .iter_mut()
+                    .zip(&mut out.perturbation_right[steps])
+                {
+                    let draw_left: f64 = StandardNormal.sample(&mut rng);
+                    let draw_right: f64 = StandardNormal.sample(&mut rng);
+                    *l = -sigma * draw_left;
+                    *r = -sigma * draw_right;
+                }
+            }
+            continue;
+        }
+        let stream = if antithetic { n / 2 } else { n };
+        let mut rng = noise::rollout_stream(inputs.noise_key, stream);
         for (l, r) in out.perturbation_left[steps.clone()]
             .iter_mut()
             .zip(&mut out.perturbation_right[steps])
@@ -1016,6 +1077,79 @@ mod tests {
     }
 
     #[test]
+    fn antithetic_pairs_mirror_each_other_across_chunks() {
+        for chunk_rollouts in [32, 7] {
+            let s = MppiSettings {
+                chunk_rollouts,
+                ..settings()
+            };
+            let mut mppi = Mppi::new(s, Arc::new(LinearMapping)).unwrap();
+            mppi.reset(&at(Vector2::zeros()));
+            let (mut sum_sq, mut count) = (0.0, 0);
+            for _ in 0..20 {
+                mppi.tick(
+                    &at(Vector2::zeros()),
+                    &reference(Vector2::new(0.1, 0.0)),
+                    None,
+                );
+                let c = &mppi.cache;
+                for du in [&c.perturbation_left, &c.perturbation_right] {
+                    for (first, second) in du
+                        .chunks_exact(3)
+                        .step_by(2)
+                        .zip(du.chunks_exact(3).skip(1).step_by(2))
+                    {
+                        for h in 0..3 {
+                            assert_eq!(second[h], -first[h], "chunks of {chunk_rollouts}");
+                        }
+                    }
+                    sum_sq += du.iter().map(|d| d * d).sum::<f64>();
+                    count += du.len();
+                }
+            }
+            // Each draw is still N(0, 9): 24,000 draws, half of them independent, estimate the
+            // variance within ~1.3% (one standard error); 6% is over four of them.
+            let variance = sum_sq / count as f64;
+            assert!((variance - 9.0).abs() < 0.54, "variance {variance}");
+        }
+    }
+
+    #[test]
+    fn antithetic_pairs_cancel_the_sampling_jitter_at_rest() {
+        let mapping = Arc::new(LinearMapping);
+        let target = Vector2::new(0.1, 0.05);
+        let jitter = |sampling, plant| {
+            let s = MppiSettings {
+                sampling,
+                ..settings()
+            };
+            let mut mppi = Mppi::new(s, mapping.clone()).unwrap();
+            closed_loop(
+                &mut mppi,
+                mapping.as_ref(),
+                plant,
+                target,
+                target,
+                None,
+                1000,
+            )
+            .settled_rms
+        };
+        for plant in [Plant::Kinematic, Plant::Torque] {
+            let independent = jitter(Sampling::Independent, plant);
+            let antithetic = jitter(Sampling::Antithetic, plant);
+            // Independent draws leave a random update of ~ sigma / sqrt(N_eff) in u each tick
+            // (seen: 1.3-1.4 mrad RMS in q on both plants); mirrored pairs cancel its even part
+            // exactly, and at rest on the target the odd part vanishes too: seen 4e-13 rad, i.e.
+            // rounding. (On MuJoCo gravity keeps a slope, and 0.04 mrad remains.)
+            assert!(
+                antithetic < 0.01 * independent,
+                "antithetic {antithetic} rad vs independent {independent} rad"
+            );
+        }
+    }
+
+    #[test]
     fn weights_are_finite_and_normalised_when_every_rollout_violates() {
         let mapping = Arc::new(LinearMapping);
         let mut mppi = Mppi::new(settings(), mapping).unwrap();
@@ -1230,6 +1364,29 @@ mod tests {
         assert_eq!(a, run(32, 1));
         assert_eq!(a, run(7, 1), "the chunk size does not change the result");
         assert_eq!(a, run(7, 3), "nor does the thread count");
+        let independent = |chunk_rollouts, threads| {
+            let s = MppiSettings {
+                chunk_rollouts,
+                threads,
+                parallel_min_rollouts: 1,
+                sampling: Sampling::Independent,
+                ..settings()
+            };
+            let mut mppi = Mppi::new(s, Arc::new(NonlinearMapping)).unwrap();
+            let mut plant = DoubleIntegrator::at_rest(Vector2::zeros());
+            mppi.reset(&plant.measure());
+            (0..50)
+                .map(|_| {
+                    let (c, _) =
+                        mppi.tick(&plant.measure(), &reference(Vector2::new(0.2, 0.1)), None);
+                    plant.step(c.torque);
+                    c
+                })
+                .collect::<Vec<_>>()
+        };
+        let b = independent(32, 1);
+        assert_ne!(a[..50], b[..], "the sampling scheme matters");
+        assert_eq!(b, independent(7, 3), "independent draws too");
         let mut other = Mppi::new(
             MppiSettings {
                 seed: 1,

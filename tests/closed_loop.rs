@@ -75,10 +75,8 @@ fn mppi_and_pd_reach_the_step() {
     let (mut plant, mapping) = setup();
     let reference = step();
     // 1.5 s after the step: the steady-state window (the last second) starts after settling.
-    // Settles within 0.2 s of the step (the paper: 0.1 s), with little overshoot. Over seeds
-    // 0-11, 11 settled in 46-56 ms; seed 1's roll left the 4 mrad (2%) band once, 1.15 s after
-    // the step (the sampling jitter below), so one seed in five may settle late.
-    let mut settled = 0;
+    // Settles within 0.2 s of the step (the paper: 0.1 s), with little overshoot, for every
+    // seed (seen over seeds 0-4: 54-65 ms, at most 1.5 mrad).
     for seed in 0..5 {
         let settings = MppiSettings {
             seed,
@@ -86,12 +84,20 @@ fn mppi_and_pd_reach_the_step() {
         };
         let mut controller = Mppi::new(settings, Arc::clone(&mapping)).unwrap();
         let (_, m) = run(&mut plant, &mut controller, &reference, None, 1.8);
-        settled += usize::from(m.settling_time_s.is_some_and(|t| t < 0.2));
-        assert!(m.overshoot_rad.unwrap() < 0.01, "seed {seed}: {m:?}");
-        // Steady-state jitter of the sampled update at N = 200: about 1 mrad here.
-        assert!(m.steady_state_error_rad < 0.002, "seed {seed}: {m:?}");
+        assert!(
+            m.settling_time_s.is_some_and(|t| t < 0.2),
+            "seed {seed}: {m:?}"
+        );
+        assert!(m.overshoot_rad.unwrap() < 0.005, "seed {seed}: {m:?}");
+        // The paper's MPPI roll RMSE after settling, 0.00029 rad, as the bound. Seen 0.013
+        // mrad roll, 0.045 mrad overall (the pitch holds the foot against gravity, which the
+        // rollouts from psi^d do not see). Independent draws gave ~1 mrad here.
+        assert!(
+            m.roll.steady_state_error_rad < 0.00029,
+            "seed {seed}: {m:?}"
+        );
+        assert!(m.steady_state_error_rad < 0.00029, "seed {seed}: {m:?}");
     }
-    assert!(settled >= 4, "{settled} of 5 seeds settled within 0.2 s");
     let mut pd = PdController::new(PdSettings::default(), Arc::clone(&mapping)).unwrap();
     let (_, m) = run(&mut plant, &mut pd, &reference, None, 1.8);
     assert!(m.settling_time_s.is_some_and(|t| t < 0.2), "{m:?}");
@@ -103,16 +109,22 @@ fn mppi_stays_inside_a_limit_below_the_target_and_pd_crosses_it() {
     let (mut plant, mapping) = setup();
     let reference = step();
     let limits = JointLimits::new(Vector2::new(-0.3, -0.3), Vector2::new(0.15, 0.15)).unwrap();
-    let (_, m) = run(
-        &mut plant,
-        &mut mppi(&mapping, 1.0),
-        &reference,
-        Some(&limits),
-        1.3,
-    );
-    assert!(m.max_violation_rad < 0.005, "MPPI crossed the limit: {m:?}");
-    // It still goes as far as the limit allows.
-    assert!(m.steady_state_error_rad < 0.06, "{m:?}");
+    // Every seed: the arrival at the limit is where a draw could carry the foot through it
+    // (seen 0-1.3 mrad over seeds 0-4; 0-9 mrad with R = 0.05 in the 10 s scenario).
+    for seed in 0..5 {
+        let settings = MppiSettings {
+            seed,
+            ..mppi(&mapping, 1.0).settings().clone()
+        };
+        let mut controller = Mppi::new(settings, Arc::clone(&mapping)).unwrap();
+        let (_, m) = run(&mut plant, &mut controller, &reference, Some(&limits), 1.3);
+        assert!(
+            m.max_violation_rad < 0.005,
+            "seed {seed}: MPPI crossed the limit: {m:?}"
+        );
+        // It still goes as far as the limit allows.
+        assert!(m.steady_state_error_rad < 0.06, "seed {seed}: {m:?}");
+    }
     let mut pd = PdController::new(PdSettings::default(), Arc::clone(&mapping)).unwrap();
     let (_, m) = run(&mut plant, &mut pd, &reference, Some(&limits), 1.3);
     assert!(m.max_violation_rad > 0.03, "PD ignores limits: {m:?}");
