@@ -68,7 +68,23 @@ pub mod paper {
     pub const INFERENCE_MS: f64 = 0.00186;
     /// Fig. 8 mean MPPI tick, ms.
     pub const TICK_MEAN_MS: f64 = 0.617;
+    /// Fig. 4: MPPI's roll RMSE after settling, rad.
+    pub const MPPI_ROLL_STEADY_RAD: f64 = 0.00029;
+    /// The scenarios of the paper's Sec. IV-B (Figs. 4-7), as named under `scenarios/`.
+    pub const SCENARIOS: [&str; 5] = [
+        "step",
+        "step_limit_above",
+        "step_limit_below",
+        "spline",
+        "sine",
+    ];
 }
+
+/// The bounds: largest limit violation MPPI may show, rad; how much faster than the
+/// paper's tick ours must be; the whole reproduction's wall time, s.
+const VIOLATION_BOUND_RAD: f64 = 0.005;
+const SPEEDUP_BOUND: f64 = 10.0;
+const REPRODUCE_BOUND_S: f64 = 60.0;
 
 /// The machine-readable summary.
 #[derive(Debug, Serialize)]
@@ -444,6 +460,7 @@ pub fn summary_markdown(summary: &Summary, runs: &[ScenarioRun]) -> String {
         }
     }
     s.push_str("\nThe paper's reported values (real robot): step (Fig. 4) MPPI settles 8.0 -> 8.1 s (0.1 s) without much overshoot, PD 0.22 s with 0.06 rad overshoot in pitch; after settling PD has 0.0012 rad steady-state error in roll, MPPI an RMSE of 0.00029 rad. Limits above the target (Fig. 5a-b): PD overshoots ~0.05 rad through the limit, MPPI ~0.01 rad and respects it; settling 0.22 s vs 0.17 s. Limits below the target (Fig. 5c-d): PD crosses the limit, MPPI respects it with vibration (lambda = 1.0). Spline (Fig. 6): roll RMSE 0.0012 (MPPI) and 0.00029 (PD). Sine with limits (Fig. 7): MPPI tracks and respects the limits.\n");
+    s.push_str(&targets_markdown(summary));
     s.push_str("\n## Fig. 8: compute time per MPPI tick\n\n");
     s.push_str("| scenario | mean [ms] | median [ms] | p99 [ms] | max [ms] | ticks > 1 ms | timeouts |\n|---|---|---|---|---|---|---|\n");
     s.push_str(&format!(
@@ -475,6 +492,92 @@ pub fn summary_markdown(summary: &Summary, runs: &[ScenarioRun]) -> String {
         "\nWhole reproduction: {:.1} s.\n",
         summary.seconds
     ));
+    s
+}
+
+/// The targets the reproduction is held to, each with our number and whether it is met.
+fn targets_markdown(summary: &Summary) -> String {
+    let get = |scenario: &str, controller: &str| {
+        summary
+            .scenarios
+            .get(scenario)
+            .and_then(|per| per.get(controller))
+    };
+    let yes_no = |ok: bool| if ok { "yes" } else { "**no**" };
+    let mut rows: Vec<(String, String, String, &str)> = Vec::new();
+    if let Some(m) = get("step", "mppi") {
+        let v = m.roll.steady_state_error_rad;
+        rows.push((
+            "MPPI roll steady-state error after settling (`step`, RMS over the last second)".into(),
+            format!("{} rad", paper::MPPI_ROLL_STEADY_RAD),
+            format!("{v:.6} rad"),
+            yes_no(v <= paper::MPPI_ROLL_STEADY_RAD),
+        ));
+    }
+    for scenario in ["step_limit_below", "sine"] {
+        if let Some(m) = get(scenario, "mppi") {
+            let v = m.max_violation_rad;
+            rows.push((
+                format!("MPPI largest limit violation (`{scenario}`)"),
+                format!("respects the limits; bound < {VIOLATION_BOUND_RAD} rad"),
+                format!("{v:.5} rad"),
+                yes_no(v < VIOLATION_BOUND_RAD),
+            ));
+        }
+    }
+    if let Some(m) = get("step_limit_below", "pd") {
+        let v = m.max_violation_rad;
+        rows.push((
+            "PD crosses the limit (`step_limit_below`)".into(),
+            "crosses it".into(),
+            format!("{v:.5} rad beyond"),
+            yes_no(v > VIOLATION_BOUND_RAD),
+        ));
+    }
+    let paper_runs: Vec<&RunMetrics> = paper::SCENARIOS
+        .iter()
+        .filter_map(|name| get(name, "mppi"))
+        .collect();
+    if !paper_runs.is_empty() {
+        let slowest = paper_runs
+            .iter()
+            .map(|m| m.compute_ms_mean)
+            .fold(0.0, f64::max);
+        let timeouts: usize = paper_runs.iter().map(|m| m.timeouts).sum();
+        rows.push((
+            format!(
+                "MPPI mean tick, N = 200, T = 3 (slowest of the {} paper scenarios)",
+                paper_runs.len()
+            ),
+            format!(
+                "{} ms; ours at least {SPEEDUP_BOUND}x faster",
+                paper::TICK_MEAN_MS
+            ),
+            format!(
+                "{slowest:.4} ms ({:.0}x faster)",
+                paper::TICK_MEAN_MS / slowest
+            ),
+            yes_no(slowest * SPEEDUP_BOUND <= paper::TICK_MEAN_MS),
+        ));
+        rows.push((
+            "MPPI timeouts in the paper scenarios".into(),
+            "none".into(),
+            format!("{timeouts}"),
+            yes_no(timeouts == 0),
+        ));
+    }
+    rows.push((
+        "the whole `make reproduce` after the build".into(),
+        format!("under {REPRODUCE_BOUND_S} s"),
+        format!("{:.1} s", summary.seconds),
+        yes_no(summary.seconds < REPRODUCE_BOUND_S),
+    ));
+    let mut s = String::from(
+        "\n## Targets\n\n| target | paper / bound | ours | met |\n|---|---|---|---|\n",
+    );
+    for (what, bound, ours, met) in rows {
+        s.push_str(&format!("| {what} | {bound} | {ours} | {met} |\n"));
+    }
     s
 }
 
