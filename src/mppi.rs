@@ -14,7 +14,10 @@
 //! 4. Cost, Eqs. (6) and (3), summed over the horizon into S_n:
 //!
 //!    l = w_track |q^d - q(psi)|^2 + P * I[q(psi) outside the limits]
-//!      + (1 - 1/nu)/2 du^T R du + u^T R du + 1/2 u^T R u.
+//!      + (1 - 1/nu)/2 du^T R du + u^T R du + 1/2 u^T R u,
+//!
+//!    with u replaced by u - u_ref, u_ref = J^-1 q_dot^d, under
+//!    [`MppiSettings::velocity_feedforward`] (off by default).
 //!
 //!    A rollout state the mapping cannot evaluate (NaN: outside its workspace) makes
 //!    S_n = +inf, and so does any other non-finite cost.
@@ -141,6 +144,21 @@ pub struct MppiSettings {
     /// How the N perturbation sequences are drawn: `"antithetic"` pairs (the default) or
     /// `"independent"` draws. See [`Sampling`].
     pub sampling: Sampling,
+    /// Follow a moving reference without lag: centre the control cost of Eq. (3) on the
+    /// actuator velocity that the reference's own velocity asks for, u_ref = J(psi_0)^-1
+    /// q_dot^d (J = dq/dpsi from the mapping at the rollouts' start), so that R penalises
+    /// u - u_ref instead of u, and compare rollout step h with the reference extrapolated to
+    /// its time, q^d + q_dot^d (h + 1) dt. Default false (the paper's Eqs. 3 and 6).
+    ///
+    /// Without it R pulls u toward zero at every tick, so a moving reference is followed with
+    /// a lag that balances that pull against the tracking cost: on the MuJoCo ankle, 8 mrad at
+    /// 0.6 rad/s (about 14 ms) in the spline of Fig. 6, roll RMSE 2.2 mrad (paper 1.2). With
+    /// it, 0.25 mrad; the clipped sine of Fig. 7 is tracked to 3.0 mrad RMS against the clipped
+    /// reference instead of 7.6, still without crossing the limits (seeds 1-3, network
+    /// mapping; `scenarios/spline_feedforward.toml`). A step's reference has no velocity, so
+    /// steps are unchanged, bit for bit. Where the mapping gives no invertible Jacobian, u_ref
+    /// is zero.
+    pub velocity_feedforward: bool,
 }
 
 /// How MPPI draws its N perturbation sequences. Either way each sequence is Gaussian with
@@ -200,6 +218,7 @@ impl Default for MppiSettings {
             threads: 1,
             parallel_min_rollouts: 2000,
             sampling: Sampling::Antithetic,
+            velocity_feedforward: false,
         }
     }
 }
@@ -425,6 +444,12 @@ struct TickInputs<'a> {
     nominal: &'a [Vector2<f64>],
     origin: Vector2<f64>,
     reference: Vector2<f64>,
+    /// The reference's velocity for the preview along the horizon: q^d_h = q^d + q_dot^d (h + 1)
+    /// dt under [`MppiSettings::velocity_feedforward`], else zero.
+    reference_velocity: Vector2<f64>,
+    /// The input the control cost is centred on: zero (Eq. 3), or the actuator velocity the
+    /// reference's velocity asks for ([`MppiSettings::velocity_feedforward`]).
+    input_offset: Vector2<f64>,
     /// The joint limits, or +-inf without limits (a NaN joint state is outside either way).
     lower: [f64; 2],
     upper: [f64; 2],
@@ -572,10 +597,16 @@ fn evaluate_rollouts(inputs: &TickInputs<'_>, out: RolloutSlices<'_>, laps: &mut
         let mut total = 0.0;
         for h in 0..horizon {
             let (pitch, roll) = (pitch[h], roll[h]);
-            let (e_pitch, e_roll) = (inputs.reference[0] - pitch, inputs.reference[1] - roll);
+            // q^d at the rollout step's time (q^d itself unless the reference moves and
+            // velocity_feedforward is on).
+            let lead = (h + 1) as f64 * s.dt;
+            let (e_pitch, e_roll) = (
+                inputs.reference[0] + inputs.reference_velocity[0] * lead - pitch,
+                inputs.reference[1] + inputs.reference_velocity[1] * lead - roll,
+            );
             let inside =
                 pitch >= lower[0] && pitch <= upper[0] && roll >= lower[1] && roll <= upper[1];
-            let u = inputs.nominal[h];
+            let u = inputs.nominal[h] - inputs.input_offset;
             let (du_left, du_right) = (du_left[h], du_right[h]);
             total += s.tracking_weight * (e_pitch * e_pitch + e_roll * e_roll)
                 + if inside { 0.0 } else { s.limit_penalty }
@@ -705,6 +736,21 @@ impl Mppi {
         &self.cache.nominal
     }
 
+    /// u_ref = J(psi)^-1 q_dot^d, the actuator velocity that moves the joints at the
+    /// reference's velocity from psi; zero where J is not available or not invertible.
+    fn reference_input(&self, psi: Vector2<f64>, q_dot: Vector2<f64>) -> Vector2<f64> {
+        if q_dot == Vector2::zeros() {
+            return Vector2::zeros();
+        }
+        self.mapping
+            .joint_and_jacobian(psi)
+            .ok()
+            .and_then(|(_, jacobian)| jacobian.try_inverse())
+            .map(|inverse| inverse * q_dot)
+            .filter(|u| u.iter().all(|x| x.is_finite()))
+            .unwrap_or_else(Vector2::zeros)
+    }
+
     /// The desired actuator angles psi^d (rad), if the controller has been started.
     pub fn psi_desired(&self) -> Option<Vector2<f64>> {
         self.psi_desired
@@ -792,6 +838,16 @@ impl Controller for Mppi {
             nominal: &self.cache.nominal,
             origin,
             reference: r.q,
+            reference_velocity: if self.settings.velocity_feedforward {
+                r.q_dot
+            } else {
+                Vector2::zeros()
+            },
+            input_offset: if self.settings.velocity_feedforward {
+                self.reference_input(origin, r.q_dot)
+            } else {
+                Vector2::zeros()
+            },
             lower,
             upper,
             noise_key: noise::tick_key(self.settings.seed, self.ticks),
@@ -1147,6 +1203,70 @@ mod tests {
                 "antithetic {antithetic} rad vs independent {independent} rad"
             );
         }
+    }
+
+    #[test]
+    fn velocity_feedforward_removes_the_lag_behind_a_moving_reference() {
+        let mapping = Arc::new(NonlinearMapping);
+        let velocity = Vector2::new(0.5, -0.3);
+        // RMS joint error over the second half of 600 ticks following q^d = v t.
+        let lag = |velocity_feedforward| {
+            let s = MppiSettings {
+                velocity_feedforward,
+                ..settings()
+            };
+            let mut mppi = Mppi::new(s, mapping.clone()).unwrap();
+            let mut plant = DoubleIntegrator::at_rest(Vector2::zeros());
+            mppi.reset(&plant.measure());
+            let mut sum_sq = 0.0;
+            for k in 0..600 {
+                let t = k as f64 * 1e-3;
+                let r = JointReference {
+                    q: velocity * t,
+                    q_dot: velocity,
+                };
+                let (c, _) = mppi.tick(&plant.measure(), &r, None);
+                plant.psi = c.psi_desired;
+                plant.psi_dot = c.psi_dot_desired;
+                if k >= 300 {
+                    let q = mapping.joint(plant.psi).unwrap();
+                    sum_sq += (q - velocity * (t + 1e-3)).norm_squared();
+                }
+            }
+            (sum_sq / 300.0).sqrt()
+        };
+        let (plain, feedforward) = (lag(false), lag(true));
+        // R's pull toward u = 0 holds the joints back by several mrad at 0.5 rad/s; centred
+        // on u_ref, with the reference previewed along the horizon, the cost no longer pulls
+        // and the kinematic plant lands on q^d. Seen: 8.2 mrad vs 1.9 urad.
+        assert!(plain > 2e-3, "no lag to remove: {plain} rad");
+        assert!(
+            feedforward < 0.02 * plain,
+            "feedforward {feedforward} rad vs {plain} rad"
+        );
+    }
+
+    #[test]
+    fn velocity_feedforward_leaves_a_still_reference_alone() {
+        let mapping = Arc::new(NonlinearMapping);
+        let run = |velocity_feedforward| {
+            let s = MppiSettings {
+                velocity_feedforward,
+                ..settings()
+            };
+            let mut mppi = Mppi::new(s, mapping.clone()).unwrap();
+            let mut plant = DoubleIntegrator::at_rest(Vector2::zeros());
+            mppi.reset(&plant.measure());
+            (0..50)
+                .map(|_| {
+                    let (c, _) =
+                        mppi.tick(&plant.measure(), &reference(Vector2::new(0.2, 0.1)), None);
+                    plant.step(c.torque);
+                    c
+                })
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(run(false), run(true));
     }
 
     #[test]

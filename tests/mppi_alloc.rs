@@ -9,7 +9,7 @@ use std::sync::Arc;
 
 use ankle_mppi::controller::{Controller, JointLimits, JointReference, Measurement};
 use ankle_mppi::mapping::{Mapping, OutsideWorkspace};
-use ankle_mppi::mppi::{Mppi, MppiSettings};
+use ankle_mppi::mppi::{Mppi, MppiSettings, Sampling};
 use ankle_mppi::network::{MappingNetwork, Precision};
 use ankle_mppi::pd::{PdController, PdSettings};
 use nalgebra::{Matrix2, Vector2};
@@ -87,7 +87,8 @@ fn ticks_do_not_allocate() {
     let limits = JointLimits::new(Vector2::new(-0.3, -0.3), Vector2::new(0.1, 0.05)).unwrap();
     let reference = JointReference {
         q: Vector2::new(0.25, 0.15),
-        q_dot: Vector2::zeros(),
+        // A moving reference, for the velocity feedforward's Jacobian.
+        q_dot: Vector2::new(0.3, -0.2),
     };
     let at = |psi| Measurement {
         psi,
@@ -109,6 +110,13 @@ fn ticks_do_not_allocate() {
             rollouts: 1000,
             horizon: 10,
             max_position_lead: Some(0.05),
+            ..MppiSettings::default()
+        },
+        // Independent draws, and the velocity feedforward (one Jacobian per tick).
+        MppiSettings {
+            sampling: Sampling::Independent,
+            velocity_feedforward: true,
+            deadline_s: f64::INFINITY,
             ..MppiSettings::default()
         },
         // The worker pool: built in `new`, only woken per tick.
@@ -138,7 +146,14 @@ fn ticks_do_not_allocate() {
             .with_batch_precision(precision),
         );
         controllers.push(Box::new(
-            Mppi::new(MppiSettings::default(), network).unwrap(),
+            Mppi::new(
+                MppiSettings {
+                    velocity_feedforward: true,
+                    ..MppiSettings::default()
+                },
+                network,
+            )
+            .unwrap(),
         ));
     }
     let states = [
