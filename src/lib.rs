@@ -43,6 +43,7 @@ pub mod plot;
 pub mod pool;
 pub mod reference;
 pub mod reproduce;
+pub mod sampling_study;
 pub mod scenario;
 pub mod sweep;
 pub mod train;

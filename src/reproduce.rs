@@ -8,6 +8,8 @@
 //!    time) for each, traces, timing and metrics.
 //! 5. `results/sweep/limit_below/`: the default parameter sweep (`scenarios/sweeps/
 //!    limit_below.toml`), lambda x N at the limit below the target, and its answer.
+//!    `results/sweep/sampling/`: mirrored pairs vs independent draws over N
+//!    ([`crate::sampling_study`]).
 //! 6. `results/summary.json` and `results/summary.md`: our numbers beside the paper's.
 
 use std::collections::BTreeMap;
@@ -29,6 +31,7 @@ use crate::network::MappingNetwork;
 use crate::output::{write_atomic, write_atomic_with, write_json_atomic};
 use crate::pd::PdSettings;
 use crate::plant::Plant;
+use crate::sampling_study::{self, SamplingStudy};
 use crate::scenario::Scenario;
 use crate::sweep::{self, Axis, Sweep, SweepOverrides};
 use crate::tuning;
@@ -97,6 +100,8 @@ pub struct Summary {
     pub pd_tuning: PdTuningSummary,
     /// The default sweep's answer.
     pub sweep: Option<SweepAnswer>,
+    /// Mirrored pairs vs independent draws over N ([`crate::sampling_study`]).
+    pub sampling: Option<SamplingStudy>,
     /// Wall time of the whole reproduction, s.
     pub seconds: f64,
 }
@@ -331,6 +336,16 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         ));
     }
 
+    let sampling = sampling_study::run(&paths.model, &paths.weights, &paths.scenarios, root)?;
+    if let Some(st) = &sampling {
+        log(&format!(
+            "sweep {} -> results/sweep/sampling/ ({} runs in {:.1} s)",
+            st.file.display(),
+            st.grid_points,
+            st.seconds
+        ));
+    }
+
     let mut mapping = BTreeMap::new();
     mapping.insert("network".to_string(), net_errors);
     mapping.insert("exact".to_string(), exact_errors);
@@ -339,6 +354,7 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         mapping,
         pd_tuning,
         sweep,
+        sampling,
         seconds: start.elapsed().as_secs_f64(),
     };
     write_json_atomic(&root.join("summary.json"), &summary)?;
@@ -487,6 +503,9 @@ pub fn summary_markdown(summary: &Summary, runs: &[ScenarioRun]) -> String {
     ));
     if let Some(a) = &summary.sweep {
         s.push_str(&sweep_markdown(a));
+    }
+    if let Some(st) = &summary.sampling {
+        s.push_str(&sampling_study::markdown(st));
     }
     s.push_str(&format!(
         "\nWhole reproduction: {:.1} s.\n",

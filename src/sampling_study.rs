@@ -1,0 +1,299 @@
+//! Mirrored pairs against independent draws, over N: the study behind MPPI's default
+//! sampling ([`crate::mppi::Sampling`]), run by `make reproduce`.
+//!
+//! `scenarios/sweeps/sampling.toml` sweeps `sampling` x `rollouts` over seeds on the step of
+//! Fig. 4 (the paper's steady-state figure, MPPI's roll RMSE after settling) and the limit
+//! step of Fig. 5c-d (the largest violation). From its rows this module takes, per sampling
+//! scheme and N, the mean, spread and worst case over the seeds, draws
+//! `results/sweep/sampling/steady_state_vs_rollouts.png` and gives the summary its table.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use crate::figures;
+use crate::plot::{Figure, LegendPosition, LineStyle, Marker, Panel, RefLine, Series};
+use crate::sweep::{self, Sweep, SweepOverrides};
+
+/// The study's sweep file, relative to the scenarios folder.
+pub const SAMPLING_SWEEP: &str = "sweeps/sampling.toml";
+/// The scenario whose steady state is compared (the step of Fig. 4).
+const STEP: &str = "step";
+/// The scenario whose limit violation is compared (Fig. 5c-d).
+const LIMIT: &str = "step_limit_below";
+
+/// The paper's MPPI roll RMSE after settling (Fig. 4), rad.
+const PAPER_ROLL_STEADY_RAD: f64 = 0.00029;
+/// The largest violation the issue allows, rad.
+const VIOLATION_BOUND_RAD: f64 = 0.005;
+
+/// One sampling scheme at one N, over the seeds.
+#[derive(Debug, Clone, Serialize)]
+pub struct SamplingRow {
+    /// "antithetic" or "independent".
+    pub sampling: String,
+    /// Rollouts N.
+    pub rollouts: usize,
+    /// Seeds run.
+    pub seeds: usize,
+    /// Roll steady-state error after the step (RMS over the last second): mean, sample
+    /// standard deviation and largest over the seeds, rad.
+    pub roll_steady_mean_rad: f64,
+    /// See `roll_steady_mean_rad`.
+    pub roll_steady_std_rad: f64,
+    /// See `roll_steady_mean_rad`.
+    pub roll_steady_max_rad: f64,
+    /// The step's slowest settling time over the seeds, s; None if a seed never settles.
+    pub settling_max_s: Option<f64>,
+    /// Largest limit violation in the limit step: mean and largest over the seeds, rad.
+    pub violation_mean_rad: f64,
+    /// See `violation_mean_rad`.
+    pub violation_max_rad: f64,
+    /// Mean compute time per tick in the step, ms (measured with the sweep's threads
+    /// running at once).
+    pub compute_ms_mean: f64,
+}
+
+/// What the study found.
+#[derive(Debug, Clone, Serialize)]
+pub struct SamplingStudy {
+    /// The sweep file.
+    pub file: PathBuf,
+    /// Runs in the grid.
+    pub grid_points: usize,
+    /// Worker threads.
+    pub threads: usize,
+    /// Wall time of the sweep, s.
+    pub seconds: f64,
+    /// Seconds of simulated time after each step (the shortened runs').
+    pub after_event_s: f64,
+    /// Per scheme, then by N.
+    pub rows: Vec<SamplingRow>,
+}
+
+/// The seeds' values of one (scheme, N).
+#[derive(Default)]
+struct Cell {
+    roll_steady: Vec<f64>,
+    settling: Vec<Option<f64>>,
+    violation: Vec<f64>,
+    compute_ms: Vec<f64>,
+}
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+fn std(v: &[f64]) -> f64 {
+    if v.len() < 2 {
+        return 0.0;
+    }
+    let m = mean(v);
+    (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+}
+
+/// Runs the study's sweep into `<results>/sweep/<name>/` from scratch, then draws its figure
+/// there. None when the scenarios folder has no study file.
+///
+/// # Errors
+/// A bad sweep file, a failed run or write, or a result file without the expected columns.
+pub fn run(
+    model: &Path,
+    weights: &Path,
+    scenarios: &Path,
+    results: &Path,
+) -> anyhow::Result<Option<SamplingStudy>> {
+    let file = scenarios.join(SAMPLING_SWEEP);
+    if !file.exists() {
+        return Ok(None);
+    }
+    let sweep = Sweep::load(Some(&file), &SweepOverrides::default(), scenarios)?;
+    let mut opts = sweep::RunOptions::new(&sweep.name);
+    opts.model = model.to_path_buf();
+    opts.weights = weights.to_path_buf();
+    opts.out_dir = results.join("sweep").join(&sweep.name);
+    opts.fresh = true;
+    let outcome = sweep::run(&sweep, &opts, &mut |_| {})?;
+    let (header, rows) = sweep::read_csv(&outcome.csv)?;
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|c| c == name)
+            .ok_or_else(|| anyhow::anyhow!("{}: no column {name}", outcome.csv.display()))
+    };
+    let (scenario, controller, sampling, rollouts) = (
+        col("scenario")?,
+        col("controller")?,
+        col("sampling")?,
+        col("rollouts")?,
+    );
+    let (roll_steady, settling, violation, compute, duration, event) = (
+        col("roll_steady_state_error_rad")?,
+        col("settling_time_s")?,
+        col("max_violation_rad")?,
+        col("compute_ms_mean")?,
+        col("duration_s")?,
+        col("event_s")?,
+    );
+    let number = |row: &[String], i: usize| -> anyhow::Result<f64> {
+        row[i]
+            .parse()
+            .map_err(|_| anyhow::anyhow!("{}: '{}' is not a number", outcome.csv.display(), row[i]))
+    };
+    let mut cells: BTreeMap<(String, usize), Cell> = BTreeMap::new();
+    let mut after_event_s = 0.0_f64;
+    for row in rows.iter().filter(|r| r[controller] == "mppi") {
+        let n = number(row, rollouts)? as usize;
+        let cell = cells.entry((row[sampling].clone(), n)).or_default();
+        if row[scenario] == STEP {
+            cell.roll_steady.push(number(row, roll_steady)?);
+            cell.settling.push(row[settling].parse().ok());
+            cell.compute_ms.push(number(row, compute)?);
+            after_event_s = after_event_s.max(number(row, duration)? - number(row, event)?);
+        } else if row[scenario] == LIMIT {
+            cell.violation.push(number(row, violation)?);
+        }
+    }
+    let rows = cells
+        .into_iter()
+        .filter(|(_, c)| !c.roll_steady.is_empty() && !c.violation.is_empty())
+        .map(|((sampling, rollouts), c)| SamplingRow {
+            sampling,
+            rollouts,
+            seeds: c.roll_steady.len(),
+            roll_steady_mean_rad: mean(&c.roll_steady),
+            roll_steady_std_rad: std(&c.roll_steady),
+            roll_steady_max_rad: c.roll_steady.iter().copied().fold(0.0, f64::max),
+            settling_max_s: c
+                .settling
+                .iter()
+                .try_fold(0.0_f64, |m, s| s.map(|s| m.max(s))),
+            violation_mean_rad: mean(&c.violation),
+            violation_max_rad: c.violation.iter().copied().fold(0.0, f64::max),
+            compute_ms_mean: mean(&c.compute_ms),
+        })
+        .collect();
+    let study = SamplingStudy {
+        file,
+        grid_points: outcome.grid_points,
+        threads: outcome.threads,
+        seconds: outcome.seconds,
+        after_event_s,
+        rows,
+    };
+    figures::save(&figure(&study), &opts.out_dir.join("steady_state_vs_rollouts.png"))?;
+    Ok(Some(study))
+}
+
+/// The schemes of the study with their plot styles, in legend order.
+fn schemes() -> [(&'static str, &'static str, LineStyle); 2] {
+    [
+        (
+            "antithetic",
+            "MPPI, mirrored pairs (default)",
+            LineStyle::MPPI.with_marker(Marker::Circle),
+        ),
+        (
+            "independent",
+            "MPPI, independent draws",
+            LineStyle::solid(crate::plot::GREEN, 2).with_marker(Marker::Square),
+        ),
+    ]
+}
+
+/// (a) the step's roll steady-state error against N, log-log, mean and worst seed, with the
+/// paper's 0.29 mrad; (b) the limit step's largest violation against N, with the 5 mrad bound.
+pub fn figure(study: &SamplingStudy) -> Figure {
+    let mut steady = Vec::new();
+    let mut violation = Vec::new();
+    for (name, label, style) in schemes() {
+        let rows: Vec<&SamplingRow> = study.rows.iter().filter(|r| r.sampling == name).collect();
+        let n: Vec<f64> = rows.iter().map(|r| r.rollouts as f64).collect();
+        let worst = LineStyle::dashed(style.color, 1);
+        steady.push(Series::new(
+            format!("{label}, mean"),
+            n.clone(),
+            rows.iter().map(|r| r.roll_steady_mean_rad * 1e3).collect(),
+            style,
+        ));
+        steady.push(Series::new(
+            format!("{label}, worst seed"),
+            n.clone(),
+            rows.iter().map(|r| r.roll_steady_max_rad * 1e3).collect(),
+            worst,
+        ));
+        violation.push(Series::new(
+            format!("{label}, mean"),
+            n.clone(),
+            rows.iter().map(|r| r.violation_mean_rad * 1e3).collect(),
+            style,
+        ));
+        violation.push(Series::new(
+            format!("{label}, worst seed"),
+            n,
+            rows.iter().map(|r| r.violation_max_rad * 1e3).collect(),
+            worst,
+        ));
+    }
+    let seeds = study.rows.first().map_or(0, |r| r.seeds);
+    Figure::new(vec![
+        Panel::lines(steady)
+            .title("(a) step (Fig. 4): roll error after settling")
+            .x_label("rollouts N")
+            .y_label("roll steady-state RMS error [mrad]")
+            .log_x()
+            .log_y()
+            .h_line(RefLine::new(
+                PAPER_ROLL_STEADY_RAD * 1e3,
+                "paper's MPPI (0.29 mrad)",
+                LineStyle::dashed(crate::plot::BLACK, 2),
+            ))
+            .legend(LegendPosition::Best),
+        Panel::lines(violation)
+            .title("(b) limit below the target (Fig. 5c-d): largest violation")
+            .x_label("rollouts N")
+            .y_label("largest limit violation [mrad]")
+            .log_x()
+            .h_line(RefLine::new(
+                VIOLATION_BOUND_RAD * 1e3,
+                "bound (5 mrad)",
+                LineStyle::JOINT_LIMIT,
+            ))
+            .legend(LegendPosition::Best),
+    ])
+    .title(format!(
+        "MPPI perturbations: mirrored pairs vs independent draws (T = 3, {seeds} seeds, network mapping)"
+    ))
+    .columns(2)
+}
+
+/// The summary's section.
+pub fn markdown(study: &SamplingStudy) -> String {
+    let mut s = format!(
+        "\n## Sampling: mirrored pairs vs independent draws\n\n`{}` ({} runs, {:.1} s on {} threads; shortened runs, {:.0} s after each step; deadline off). Roll steady-state error: RMS over the last second of `step` (the paper's MPPI: 0.29 mrad). Violation: largest distance beyond the limit in `step_limit_below` (bound 5 mrad). Mean +/- standard deviation and worst over the seeds. Figure: `results/sweep/sampling/steady_state_vs_rollouts.png`.\n\n",
+        study.file.display(),
+        study.grid_points,
+        study.seconds,
+        study.threads,
+        study.after_event_s
+    );
+    s.push_str("| sampling | N | seeds | roll steady-state [mrad] | worst seed [mrad] | slowest settling [ms] | violation mean [mrad] | worst violation [mrad] | tick mean [ms] |\n|---|---|---|---|---|---|---|---|---|\n");
+    for r in &study.rows {
+        s.push_str(&format!(
+            "| {} | {} | {} | {:.3} +/- {:.3} | {:.3} | {} | {:.2} | {:.2} | {:.4} |\n",
+            r.sampling,
+            r.rollouts,
+            r.seeds,
+            r.roll_steady_mean_rad * 1e3,
+            r.roll_steady_std_rad * 1e3,
+            r.roll_steady_max_rad * 1e3,
+            r.settling_max_s
+                .map_or_else(|| "never".to_string(), |t| format!("{:.0}", t * 1e3)),
+            r.violation_mean_rad * 1e3,
+            r.violation_max_rad * 1e3,
+            r.compute_ms_mean
+        ));
+    }
+    s
+}
