@@ -114,6 +114,9 @@ struct SweepArgs {
     /// Exploration variances nu.
     #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     nu: Option<Vec<f64>>,
+    /// Perturbation schemes: antithetic (mirrored pairs), independent, or both.
+    #[arg(long, value_delimiter = ',', value_parser = sampling_parser())]
+    sampling: Option<Vec<f64>>,
     /// Seeds of the MPPI runs (default: each scenario's own).
     #[arg(long, value_delimiter = ',')]
     seeds: Option<Vec<u64>>,
@@ -147,6 +150,18 @@ struct SweepArgs {
     /// Network weights for scenarios that name none.
     #[arg(long, default_value = experiment::DEFAULT_WEIGHTS)]
     weights: PathBuf,
+}
+
+/// `--sampling`: a scheme's name, as the sweep's axis value (its index; see
+/// [`Axis::parse_value`]). Clap refuses other names, listing the valid ones.
+fn sampling_parser() -> impl clap::builder::TypedValueParser<Value = f64> {
+    use clap::builder::TypedValueParser as _;
+    let names = Axis::Sampling.value_names().unwrap_or_default();
+    clap::builder::PossibleValuesParser::new(names).map(|name: String| {
+        Axis::Sampling
+            .parse_value(&name)
+            .expect("clap passes only the possible values")
+    })
 }
 
 #[derive(Debug, Subcommand)]
@@ -428,6 +443,7 @@ fn run() -> anyhow::Result<()> {
                 rollouts,
                 horizon,
                 nu,
+                sampling,
                 seeds,
                 shorten,
                 metrics,
@@ -445,6 +461,7 @@ fn run() -> anyhow::Result<()> {
                 (Axis::Rollouts, rollouts),
                 (Axis::Horizon, horizon),
                 (Axis::ExplorationVariance, nu),
+                (Axis::Sampling, sampling),
             ]
             .into_iter()
             .filter_map(|(a, v)| v.map(|v| (a, v)))

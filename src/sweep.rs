@@ -14,11 +14,22 @@
 //! temperature = [0.1, 0.3, 1.0]      # lambda
 //! rollouts = [50, 200, 1000]         # N
 //! horizon = [3]                      # T
+//! sampling = ["antithetic", "independent"]  # the perturbation scheme (names, not numbers)
 //!
 //! [plot]                             # optional
 //! metrics = ["vibration_rad", "settling_final_s"]
 //! axes = ["temperature", "rollouts"] # heatmap columns, rows (default: the first two swept)
 //! ```
+//!
+//! The numeric axes are `temperature`, `rollouts`, `horizon`, `exploration_variance`,
+//! `control_weight` (both actuators), `tracking_weight`, `limit_penalty`, `kp` and `kd`; the
+//! one categorical axis is `sampling` ([`Sampling`]: `"antithetic"` pairs or `"independent"`
+//! draws), which compares the two perturbation schemes. Internally every axis value is an
+//! f64 and a categorical one is the index of its name in [`Axis::value_names`] (0 antithetic,
+//! 1 independent), but the names are what a sweep file and `--sampling` take and what the CSV
+//! cells, the plot labels and the messages show; [`Axis::parse_value`] and
+//! [`Axis::value_label`] convert. `sampling` is last in [`Axis::ALL`], so it varies fastest
+//! and the two schemes of a setting sit in adjacent rows.
 //!
 //! The grid is, per scenario in file order, the PD baseline once (PD has no random draw) and
 //! then every combination of the axes (in [`Axis::ALL`] order, the last fastest) times every
@@ -33,6 +44,12 @@
 //! second, and at the end), so an interrupted sweep keeps what it finished and a restart
 //! skips it. `--shard K/M` runs the points whose index is K-1 modulo M; [`merge`] joins the
 //! shards' files into the single-run file.
+//!
+//! [`plot_figures`] draws, per plot metric, heatmaps over two swept axes (the file's
+//! `plot.axes`, or the first two swept in [`Axis::ALL`] order) with one panel per scenario and
+//! combination of the other swept axes (titled e.g. "sampling = independent"), or lines over
+//! the one swept axis. A categorical axis has no scale to draw a line over: when `sampling`
+//! is the only swept axis the plot is a one-row heatmap, a cell per scheme.
 
 use std::collections::{BTreeMap, HashSet};
 use std::fmt::Write as _;
@@ -51,7 +68,7 @@ use crate::kinematics::AnkleGeometry;
 use crate::mapping::Mapping;
 use crate::metrics::{JointMetrics, MIN_SETTLING_BAND_RAD, RunMetrics, SETTLING_BAND};
 use crate::metrics::{STEADY_WINDOW_S, evaluate};
-use crate::mppi::MppiSettings;
+use crate::mppi::{MppiSettings, Sampling};
 use crate::output::write_atomic_with;
 use crate::plant::Plant;
 use crate::plot::{Figure, LegendPosition, LineStyle, Marker, Panel, RefLine, Series};
@@ -98,11 +115,31 @@ pub enum Axis {
     Kp,
     /// Actuator PD damping.
     Kd,
+    /// How the perturbations are drawn ([`Sampling`]): categorical, the value is the index of
+    /// the scheme's name in [`Axis::value_names`].
+    Sampling,
 }
+
+/// The perturbation schemes in the order of their index on [`Axis::Sampling`].
+const SAMPLING_SCHEMES: [Sampling; 2] = [Sampling::Antithetic, Sampling::Independent];
+
+/// The name of a scheme, as in scenario files (serde's snake case).
+const fn sampling_name(s: Sampling) -> &'static str {
+    match s {
+        Sampling::Antithetic => "antithetic",
+        Sampling::Independent => "independent",
+    }
+}
+
+/// The names of [`SAMPLING_SCHEMES`], index by index.
+const SAMPLING_NAMES: [&str; 2] = [
+    sampling_name(SAMPLING_SCHEMES[0]),
+    sampling_name(SAMPLING_SCHEMES[1]),
+];
 
 impl Axis {
     /// Every axis, in grid order (the first varies slowest).
-    pub const ALL: [Axis; 9] = [
+    pub const ALL: [Axis; 10] = [
         Axis::Temperature,
         Axis::Rollouts,
         Axis::Horizon,
@@ -112,6 +149,7 @@ impl Axis {
         Axis::LimitPenalty,
         Axis::Kp,
         Axis::Kd,
+        Axis::Sampling,
     ];
 
     /// The field name in [`MppiSettings`] (and the CSV column).
@@ -126,6 +164,7 @@ impl Axis {
             Axis::LimitPenalty => "limit_penalty",
             Axis::Kp => "kp",
             Axis::Kd => "kd",
+            Axis::Sampling => "sampling",
         }
     }
 
@@ -141,6 +180,7 @@ impl Axis {
             Axis::LimitPenalty => "P",
             Axis::Kp => "actuator kp",
             Axis::Kd => "actuator kd",
+            Axis::Sampling => "sampling",
         }
     }
 
@@ -154,6 +194,73 @@ impl Axis {
         matches!(self, Axis::Rollouts | Axis::Horizon)
     }
 
+    /// The names of a categorical axis's values, value `i` being `names[i]`; None for a
+    /// numeric axis.
+    pub fn value_names(self) -> Option<&'static [&'static str]> {
+        match self {
+            Axis::Sampling => Some(&SAMPLING_NAMES),
+            _ => None,
+        }
+    }
+
+    /// Whether the axis takes names instead of numbers (`sampling`).
+    pub fn is_categorical(self) -> bool {
+        self.value_names().is_some()
+    }
+
+    /// A value as written, in a file or on the command line, or as a CSV cell: a name of
+    /// [`Axis::value_names`] for a categorical axis (giving its index), else a number.
+    ///
+    /// # Errors
+    /// An unknown name (the message lists the valid ones), or not a number.
+    pub fn parse_value(self, text: &str) -> Result<f64, String> {
+        match self.value_names() {
+            Some(names) => names
+                .iter()
+                .position(|n| *n == text)
+                .map(|i| i as f64)
+                .ok_or_else(|| {
+                    format!(
+                        "unknown {} value '{text}' (one of: {})",
+                        self.name(),
+                        names.join(", ")
+                    )
+                }),
+            None => text
+                .parse()
+                .map_err(|_| format!("'{text}' is not a number")),
+        }
+    }
+
+    /// The name of a categorical value (None for a numeric axis or an index out of range).
+    pub fn value_name(self, v: f64) -> Option<&'static str> {
+        let names = self.value_names()?;
+        (v >= 0.0 && v.fract() == 0.0)
+            .then(|| names.get(v as usize).copied())
+            .flatten()
+    }
+
+    /// A value for people (plot ticks, titles, messages): the name of a categorical value,
+    /// a count as an integer, else the number.
+    pub fn value_label(self, v: f64) -> String {
+        if let Some(name) = self.value_name(v) {
+            name.to_string()
+        } else if self.is_count() {
+            format!("{}", v as usize)
+        } else {
+            format!("{v}")
+        }
+    }
+
+    /// The axis for a plot's axis label: "lambda (temperature)", or just "sampling".
+    fn label(self) -> String {
+        if self.symbol() == self.name() {
+            self.name().to_string()
+        } else {
+            format!("{} ({})", self.symbol(), self.name())
+        }
+    }
+
     fn apply(self, s: &mut MppiSettings, v: f64) {
         match self {
             Axis::Temperature => s.temperature = v,
@@ -165,6 +272,8 @@ impl Axis {
             Axis::LimitPenalty => s.limit_penalty = v,
             Axis::Kp => s.kp = v,
             Axis::Kd => s.kd = v,
+            // Checked by `Sweep::parse`: an index of `SAMPLING_SCHEMES`.
+            Axis::Sampling => s.sampling = SAMPLING_SCHEMES[v as usize],
         }
     }
 
@@ -187,6 +296,7 @@ impl Axis {
             Axis::LimitPenalty => num(s.limit_penalty),
             Axis::Kp => num(s.kp),
             Axis::Kd => num(s.kd),
+            Axis::Sampling => sampling_name(s.sampling).to_string(),
         }
     }
 }
@@ -222,10 +332,26 @@ struct AxesFile {
     limit_penalty: Option<Vec<f64>>,
     kp: Option<Vec<f64>>,
     kd: Option<Vec<f64>>,
+    /// Names, turned into indices by [`AxesFile::into_list`].
+    sampling: Option<Vec<String>>,
 }
 
 impl AxesFile {
-    fn into_list(self) -> Vec<(Axis, Vec<f64>)> {
+    /// The axes given, in [`Axis::ALL`] order, names turned into their indices.
+    ///
+    /// # Errors
+    /// An unknown name, the message naming the key (`axes.sampling`) and the valid names.
+    fn into_list(self) -> Result<Vec<(Axis, Vec<f64>)>, String> {
+        let sampling = self
+            .sampling
+            .map(|names| {
+                names
+                    .iter()
+                    .map(|n| Axis::Sampling.parse_value(n))
+                    .collect::<Result<Vec<f64>, String>>()
+            })
+            .transpose()
+            .map_err(|e| format!("axes.sampling: {e}"))?;
         let values = [
             self.temperature,
             self.rollouts,
@@ -236,12 +362,13 @@ impl AxesFile {
             self.limit_penalty,
             self.kp,
             self.kd,
+            sampling,
         ];
-        Axis::ALL
+        Ok(Axis::ALL
             .into_iter()
             .zip(values)
             .filter_map(|(a, v)| v.map(|v| (a, v)))
-            .collect()
+            .collect())
     }
 }
 
@@ -279,7 +406,8 @@ pub struct SweepOverrides {
     pub name: Option<String>,
     /// Scenario names or paths.
     pub scenarios: Option<Vec<String>>,
-    /// Axes to set (each replaces the file's list for that axis).
+    /// Axes to set (each replaces the file's list for that axis); a categorical axis's values
+    /// are indices of its names ([`Axis::parse_value`] gives them).
     pub axes: Vec<(Axis, Vec<f64>)>,
     /// Seeds.
     pub seeds: Option<Vec<u64>>,
@@ -360,6 +488,7 @@ pub struct Sweep {
     /// The base scenarios.
     pub scenarios: Vec<SweepScenario>,
     /// The axes that were given, in [`Axis::ALL`] order; the others keep each scenario's value.
+    /// A categorical axis's values are indices of [`Axis::value_names`].
     pub axes: Vec<(Axis, Vec<f64>)>,
     /// Seeds of the MPPI runs; `None`: each scenario's own.
     pub seeds: Option<Vec<u64>>,
@@ -525,7 +654,12 @@ impl Sweep {
         }
         let shorten_runs = overrides.shorten.unwrap_or(file.shorten);
 
-        let mut axes: BTreeMap<Axis, Vec<f64>> = file.axes.into_list().into_iter().collect();
+        let mut axes: BTreeMap<Axis, Vec<f64>> = file
+            .axes
+            .into_list()
+            .map_err(invalid)?
+            .into_iter()
+            .collect();
         for (a, v) in &overrides.axes {
             axes.insert(*a, v.clone());
         }
@@ -535,6 +669,15 @@ impl Sweep {
                 return Err(invalid(format!("{key} is empty: give at least one value")));
             }
             for &v in values {
+                if let Some(names) = axis.value_names() {
+                    if axis.value_name(v).is_none() {
+                        return Err(invalid(format!(
+                            "{key}: index {v} names no value (one of: {})",
+                            names.join(", ")
+                        )));
+                    }
+                    continue;
+                }
                 if !v.is_finite() {
                     return Err(invalid(format!("{key}: {v} is not a finite number")));
                 }
@@ -553,6 +696,7 @@ impl Sweep {
             let mut seen = HashSet::new();
             for &v in values {
                 if !seen.insert(v.to_bits()) {
+                    let v = axis.value_label(v);
                     return Err(invalid(format!("{key}: {v} is listed twice")));
                 }
             }
@@ -1587,10 +1731,16 @@ impl Group {
         self.std[i]
     }
 
-    /// The value of a setting (None for PD).
+    /// The value of a setting (None for PD): the number, or for a categorical axis the index
+    /// of its name (see [`Axis::parse_value`]); [`Group::setting_cell`] gives the name.
     pub fn setting(&self, axis: Axis) -> Option<f64> {
+        axis.parse_value(self.setting_cell(axis)?).ok()
+    }
+
+    /// A setting as its CSV cell, e.g. "200" or "independent" (None for PD).
+    pub fn setting_cell(&self, axis: Axis) -> Option<&str> {
         let i = Axis::ALL.iter().position(|a| *a == axis)?;
-        self.settings[i].parse().ok()
+        Some(self.settings.get(i)?.as_str()).filter(|c| !c.is_empty())
     }
 }
 
@@ -1715,14 +1865,6 @@ pub fn metric_label(metric: &str) -> (String, f64) {
     }
 }
 
-fn axis_value_label(axis: Axis, v: f64) -> String {
-    if axis.is_count() {
-        format!("{}", v as usize)
-    } else {
-        format!("{v}")
-    }
-}
-
 /// A value for a title, three significant digits.
 fn fmt_value(v: Option<f64>) -> String {
     match v {
@@ -1736,16 +1878,30 @@ fn fmt_value(v: Option<f64>) -> String {
     }
 }
 
-/// Writes one PNG per plot metric: heatmaps over two swept axes (one panel per scenario and
-/// combination of the other swept axes), or a line over the one swept axis, with the PD value
-/// in each panel's title (and as a dashed line on line plots). Returns the files written.
+/// Writes one PNG per plot metric, `<metric>.png`, the figures of [`plot_figures`]. Returns
+/// the files written.
 ///
 /// # Errors
 /// If a figure cannot be rendered or written.
 pub fn write_plots(sweep: &Sweep, groups: &[Group], dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    let mut written = Vec::new();
+    for (metric, fig) in plot_figures(sweep, groups) {
+        let path = dir.join(format!("{metric}.png"));
+        crate::plot::render_png(&fig, &path)?;
+        written.push(path);
+    }
+    Ok(written)
+}
+
+/// One figure per plot metric (with the metric's name; none without a swept axis): heatmaps
+/// over two swept axes (one panel per scenario and combination of the other swept axes), or
+/// a line over the one swept axis, with the PD value in each panel's title (and as a dashed
+/// line on line plots). A categorical axis's values show as their names; a lone swept
+/// categorical axis (`sampling`) gets a one-row heatmap, a cell per value, instead of a line.
+pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
     let swept = sweep.swept_axes();
     if swept.is_empty() {
-        return Ok(Vec::new());
+        return Vec::new();
     }
     let (ax, ay) = match sweep.plot_axes {
         Some(p) => p,
@@ -1793,7 +1949,7 @@ pub fn write_plots(sweep: &Sweep, groups: &[Group], dir: &Path) -> anyhow::Resul
             })
             .collect()
     };
-    let mut written = Vec::new();
+    let mut figures = Vec::new();
     for metric in &sweep.plot_metrics {
         let (label, scale) = metric_label(metric);
         let unit = label.rsplit_once('[').map_or_else(String::new, |(_, u)| {
@@ -1810,21 +1966,28 @@ pub fn write_plots(sweep: &Sweep, groups: &[Group], dir: &Path) -> anyhow::Resul
             for combo in &combos {
                 let combo_text: Vec<String> = combo
                     .iter()
-                    .map(|(a, v)| format!("{} = {}", a.symbol(), axis_value_label(*a, *v)))
+                    .map(|(a, v)| format!("{} = {}", a.symbol(), a.value_label(*v)))
                     .collect();
                 let mut title = name.clone();
                 if !combo_text.is_empty() {
                     title.push_str(&format!(", {}", combo_text.join(", ")));
                 }
                 title.push_str(&format!("; PD: {}{unit}", fmt_value(pd)));
-                if ax != ay {
+                if ax != ay || ax.is_categorical() {
+                    // One row per value of the row axis; a lone categorical axis has no scale
+                    // for a line, so it gets one row of cells.
+                    let rows: Vec<Option<f64>> = if ax != ay {
+                        ys.iter().copied().map(Some).collect()
+                    } else {
+                        vec![None]
+                    };
                     let mut grid = Vec::new();
-                    for &y in &ys {
+                    for &y in &rows {
                         let mut row = Vec::new();
                         for &x in &xs {
                             let mut fixed = combo.clone();
                             fixed.push((ax, x));
-                            fixed.push((ay, y));
+                            fixed.extend(y.map(|y| (ay, y)));
                             let v = find(name, &fixed)
                                 .first()
                                 .and_then(|g| g.mean_of(metric))
@@ -1833,20 +1996,21 @@ pub fn write_plots(sweep: &Sweep, groups: &[Group], dir: &Path) -> anyhow::Resul
                         }
                         grid.push(row);
                     }
+                    let (y_labels, y_label) = if ax != ay {
+                        (ys.iter().map(|&y| ay.value_label(y)).collect(), ay.label())
+                    } else {
+                        (vec!["MPPI".to_string()], String::new())
+                    };
                     panels.push(
                         Panel::heatmap(
-                            xs.iter().map(|&x| axis_value_label(ax, x)).collect(),
-                            ys.iter().map(|&y| axis_value_label(ay, y)).collect(),
+                            xs.iter().map(|&x| ax.value_label(x)).collect(),
+                            y_labels,
                             grid,
                             label.clone(),
                         )
                         .title(title)
-                        .x_label(format!("{} ({})", ax.symbol(), ax.name()))
-                        .y_label(format!(
-                            "{} ({})",
-                            ay.symbol(),
-                            ay.name()
-                        )),
+                        .x_label(ax.label())
+                        .y_label(y_label),
                     );
                 } else {
                     let (mut px, mut py, mut lo, mut hi) =
@@ -1878,7 +2042,7 @@ pub fn write_plots(sweep: &Sweep, groups: &[Group], dir: &Path) -> anyhow::Resul
                     }
                     let mut panel = Panel::lines(series)
                         .title(title)
-                        .x_label(format!("{} ({})", ax.symbol(), ax.name()))
+                        .x_label(ax.label())
                         .y_label(label.clone())
                         .legend(LegendPosition::Best);
                     if let Some(pd) = pd.filter(|v| v.is_finite()) {
@@ -1903,11 +2067,9 @@ pub fn write_plots(sweep: &Sweep, groups: &[Group], dir: &Path) -> anyhow::Resul
         let fig = Figure::new(panels)
             .columns(columns)
             .title(format!("{label}: {}{seeds_note}", sweep.name));
-        let path = dir.join(format!("{metric}.png"));
-        crate::plot::render_png(&fig, &path)?;
-        written.push(path);
+        figures.push((metric.clone(), fig));
     }
-    Ok(written)
+    figures
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -2115,5 +2277,36 @@ rollouts = [10, 20]
             other.grid_hash(),
             "the hash sees every setting"
         );
+        let mut other = s.clone();
+        other.scenarios[0].scenario.mppi.sampling = Sampling::Independent;
+        assert_ne!(s.grid_hash(), other.grid_hash(), "and the sampling scheme");
+    }
+
+    #[test]
+    fn sampling_values_are_names_outside_and_indices_inside() {
+        let a = Axis::Sampling;
+        assert!(a.is_categorical() && !a.is_count());
+        assert_eq!(Axis::ALL.last(), Some(&a), "varies fastest");
+        assert_eq!(Axis::from_name("sampling"), Some(a));
+        for (i, scheme) in SAMPLING_SCHEMES.into_iter().enumerate() {
+            let name = sampling_name(scheme);
+            assert_eq!(SAMPLING_NAMES[i], name);
+            assert_eq!(a.parse_value(name), Ok(i as f64));
+            assert_eq!(a.value_label(i as f64), name);
+            let mut s = MppiSettings::default();
+            a.apply(&mut s, i as f64);
+            assert_eq!(s.sampling, scheme);
+            assert_eq!(a.cell(&s), name);
+        }
+        assert_eq!(MppiSettings::default().sampling, SAMPLING_SCHEMES[0]);
+        let err = a.parse_value("0").unwrap_err();
+        assert!(err.contains("antithetic, independent"), "{err}");
+        assert_eq!(a.value_name(2.0), None);
+        assert_eq!(a.value_name(0.5), None);
+        // Numeric axes are unchanged.
+        assert_eq!(Axis::Rollouts.parse_value("200"), Ok(200.0));
+        assert_eq!(Axis::Rollouts.value_label(200.0), "200");
+        assert_eq!(Axis::Temperature.value_label(0.3), "0.3");
+        assert_eq!(Axis::Temperature.value_names(), None);
     }
 }

@@ -1,7 +1,8 @@
 //! Parameter sweeps: bad sweep files are refused before anything runs; a sweep run as shards
 //! and merged equals the single run apart from the measured compute-time columns; an
 //! interrupted sweep resumes without redoing finished points; merging refuses mismatched
-//! grids.
+//! grids; the categorical `sampling` axis is written, read back, plotted, sharded and resumed
+//! by its names.
 
 use std::path::{Path, PathBuf};
 
@@ -165,6 +166,33 @@ fn bad_sweep_files_are_refused_naming_the_problem() {
 }
 
 #[test]
+fn bad_sampling_names_are_refused_naming_the_key_and_the_valid_names() {
+    let with = |list: &str| format!("{GOOD}sampling = {list}\n");
+    refused(
+        &with(r#"["antithetic", "mirrored"]"#),
+        "axes.sampling: unknown sampling value 'mirrored' (one of: antithetic, independent)",
+    );
+    refused(
+        &with(r#"["independent", "independent"]"#),
+        "axes.sampling: independent is listed twice",
+    );
+    refused(&with("[]"), "axes.sampling is empty");
+    // Numbers are not names (the index is internal).
+    refused(&with("[0, 1]"), "expected a string");
+    // The command line's values are indices already (clap checks the names); a bad one is
+    // still refused, by name.
+    let bad = SweepOverrides {
+        scenarios: Some(vec!["step".into()]),
+        axes: vec![(sweep::Axis::Sampling, vec![0.0, 2.0])],
+        ..SweepOverrides::default()
+    };
+    let err = Sweep::load(None, &bad, &root().join("scenarios")).unwrap_err();
+    let msg = err.to_string();
+    assert!(msg.contains("axes.sampling"), "{msg}");
+    assert!(msg.contains("antithetic, independent"), "{msg}");
+}
+
+#[test]
 fn command_line_flags_make_or_override_a_sweep() {
     let overrides = SweepOverrides {
         scenarios: Some(vec!["step".into(), "step_limit_below".into()]),
@@ -259,4 +287,206 @@ fn an_interrupted_sweep_resumes_and_skips_finished_points() {
     let other = load(&sweep_text("[0.3, 2.0]"), scenarios.path());
     let err = sweep::run(&other, &options(dir.path(), None, 2), &mut |_| {}).unwrap_err();
     assert!(format!("{err:#}").contains("another grid"), "{err:#}");
+}
+
+fn sampling_text(schemes: &str) -> String {
+    format!(
+        r#"
+name = "t"
+scenarios = ["short_limit"]
+seeds = [1, 2]
+[axes]
+rollouts = [40]
+horizon = [2]
+sampling = {schemes}
+"#
+    )
+}
+
+#[test]
+fn a_sampling_sweep_writes_names_compares_the_schemes_and_shards_and_resumes() {
+    use sweep::Axis;
+    let scenarios = scenario_dir();
+    let s = load(
+        &sampling_text(r#"["antithetic", "independent"]"#),
+        scenarios.path(),
+    );
+    assert_eq!(s.axes.last(), Some(&(Axis::Sampling, vec![0.0, 1.0])));
+    let n = s.points().len();
+    assert_eq!(n, 1 + 2 * 2);
+    // The hash sees the scheme: a sweep of one scheme is not the other's.
+    let only = |scheme: &str| load(&sampling_text(&format!("[\"{scheme}\"]")), scenarios.path());
+    assert_ne!(
+        only("antithetic").grid_hash(),
+        only("independent").grid_hash()
+    );
+
+    let one = tempfile::tempdir().unwrap();
+    let single = sweep::run(&s, &options(one.path(), None, 2), &mut |_| {}).unwrap();
+    assert_eq!(single.ran, n);
+    let (header, rows) = sweep::read_csv(&single.csv).unwrap();
+    let col = |name: &str| header.iter().position(|c| c == name).unwrap();
+    let (sampling, seed) = (col("sampling"), col("seed"));
+    assert_eq!(col("sampling"), col("kd") + 1, "the last setting column");
+    let cells: Vec<(&str, &str)> = rows
+        .iter()
+        .map(|r| (r[sampling].as_str(), r[seed].as_str()))
+        .collect();
+    assert_eq!(
+        cells,
+        [
+            ("", ""),
+            ("antithetic", "1"),
+            ("antithetic", "2"),
+            ("independent", "1"),
+            ("independent", "2")
+        ],
+        "names, not indices; the scheme varies slower than the seed"
+    );
+    // Same seed, other scheme: other draws, other result.
+    let error = col("steady_state_error_rad");
+    for k in 1..=2 {
+        assert_ne!(rows[k][error], rows[k + 2][error], "seed {k}");
+    }
+
+    // The summary reads the names back: the index for lookups, the name for people.
+    let mppi: Vec<&sweep::Group> = single
+        .summary
+        .iter()
+        .filter(|g| g.controller == "mppi")
+        .collect();
+    assert_eq!(mppi.len(), 2);
+    for (g, (index, name)) in mppi.iter().zip([(0.0, "antithetic"), (1.0, "independent")]) {
+        assert_eq!(g.setting(Axis::Sampling), Some(index));
+        assert_eq!(g.setting_cell(Axis::Sampling), Some(name));
+        assert_eq!(g.seeds, 2);
+    }
+    assert_ne!(
+        mppi[0].mean_of("steady_state_error_rad"),
+        mppi[1].mean_of("steady_state_error_rad")
+    );
+    let pd = single
+        .summary
+        .iter()
+        .find(|g| g.controller == "pd")
+        .unwrap();
+    assert_eq!(pd.setting(Axis::Sampling), None);
+    let summary = std::fs::read_to_string(one.path().join("summary.csv")).unwrap();
+    assert!(summary.contains(",independent,"), "{summary}");
+    // Sampling alone is swept: a one-row heatmap per metric, a cell per scheme, no line.
+    assert!(
+        single
+            .written
+            .iter()
+            .any(|p| p.ends_with("vibration_rad.png")),
+        "{:?}",
+        single.written
+    );
+    let figures = sweep::plot_figures(&s, &single.summary);
+    assert_eq!(figures.len(), s.plot_metrics.len());
+    for (metric, fig) in &figures {
+        let (xs, ys, values) = heatmap(&fig.panels[0]);
+        assert_eq!(xs, ["antithetic", "independent"], "{metric}");
+        assert_eq!(ys, ["MPPI"], "{metric}");
+        assert_eq!(fig.panels[0].x_label, "sampling");
+        if metric == "vibration_rad" {
+            assert!(values[0].iter().all(|v| v.is_finite()), "{values:?}");
+        }
+    }
+
+    // Two shards merged equal the single run.
+    let many = tempfile::tempdir().unwrap();
+    let shards: Vec<PathBuf> = (1..=2)
+        .map(|k| {
+            let shard = Some(Shard { k, m: 2 });
+            sweep::run(&s, &options(many.path(), shard, 1), &mut |_| {})
+                .unwrap()
+                .csv
+        })
+        .collect();
+    let merged = many.path().join("merged.csv");
+    assert_eq!(sweep::merge(&shards, &merged).unwrap(), n);
+    assert_eq!(deterministic_rows(&merged), deterministic_rows(&single.csv));
+
+    // Killed after three rows: the resume redoes only the rest, to the same rows.
+    let text = std::fs::read_to_string(&single.csv).unwrap();
+    let kept: Vec<&str> = text.lines().take(1 + 3).collect();
+    std::fs::write(&single.csv, kept.join("\n") + "\n").unwrap();
+    let resumed = sweep::run(&s, &options(one.path(), None, 2), &mut |_| {}).unwrap();
+    assert_eq!((resumed.skipped, resumed.ran), (3, n - 3));
+    assert_eq!(
+        deterministic_rows(&resumed.csv),
+        deterministic_rows(&merged)
+    );
+
+    // A file of the other scheme is another grid, refused on resume.
+    let dir = tempfile::tempdir().unwrap();
+    sweep::run(
+        &only("antithetic"),
+        &options(dir.path(), None, 1),
+        &mut |_| {},
+    )
+    .unwrap();
+    let err = sweep::run(
+        &only("independent"),
+        &options(dir.path(), None, 1),
+        &mut |_| {},
+    )
+    .unwrap_err();
+    assert!(format!("{err:#}").contains("another grid"), "{err:#}");
+}
+
+#[test]
+fn sampling_can_be_a_heatmap_axis_beside_a_numeric_one() {
+    let scenarios = scenario_dir();
+    let text = sampling_text(r#"["antithetic", "independent"]"#)
+        .replace("rollouts = [40]", "rollouts = [20, 40]")
+        .replace("seeds = [1, 2]", "seeds = [1]")
+        + "[plot]\nmetrics = [\"vibration_rad\"]\naxes = [\"sampling\", \"rollouts\"]\n";
+    let s = load(&text, scenarios.path());
+    assert_eq!(
+        s.plot_axes,
+        Some((sweep::Axis::Sampling, sweep::Axis::Rollouts))
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let out = sweep::run(&s, &options(dir.path(), None, 2), &mut |_| {}).unwrap();
+    assert_eq!(out.ran, 1 + 2 * 2);
+    assert!(dir.path().join("vibration_rad.png").is_file());
+    let figures = sweep::plot_figures(&s, &out.summary);
+    let (xs, ys, values) = heatmap(&figures[0].1.panels[0]);
+    assert_eq!(xs, ["antithetic", "independent"]);
+    assert_eq!(ys, ["20", "40"]);
+    assert!(values.iter().flatten().all(|v| v.is_finite()), "{values:?}");
+
+    // Sampling swept but not plotted: a panel per scheme, titled by its name.
+    let text = text.replace(r#"axes = ["sampling", "rollouts"]"#, "");
+    let s = load(
+        &text.replace("horizon = [2]", "horizon = [1, 2]"),
+        scenarios.path(),
+    );
+    let figures = sweep::plot_figures(&s, &[]);
+    let panels = &figures[0].1.panels;
+    let titles: Vec<&str> = panels.iter().map(|p| p.title.as_str()).collect();
+    assert_eq!(titles.len(), 2, "{titles:?}");
+    assert!(titles[0].contains("sampling = antithetic"), "{titles:?}");
+    assert!(titles[1].contains("sampling = independent"), "{titles:?}");
+    let (xs, ys, _) = heatmap(&panels[0]);
+    assert_eq!((xs, ys), (vec!["20", "40"], vec!["1", "2"]));
+}
+
+/// A heatmap panel's column labels, row labels and cells.
+fn heatmap(panel: &ankle_mppi::plot::Panel) -> (Vec<&str>, Vec<&str>, &Vec<Vec<f64>>) {
+    match &panel.kind {
+        ankle_mppi::plot::PanelKind::Heatmap {
+            x_labels,
+            y_labels,
+            values,
+            ..
+        } => (
+            x_labels.iter().map(String::as_str).collect(),
+            y_labels.iter().map(String::as_str).collect(),
+            values,
+        ),
+        other => panic!("not a heatmap: {other:?}"),
+    }
 }
