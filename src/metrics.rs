@@ -25,7 +25,7 @@ pub const MIN_SETTLING_BAND_RAD: f64 = 1e-3;
 pub const STEADY_WINDOW_S: f64 = 1.0;
 
 /// Metrics of one joint.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Default, Serialize, PartialEq)]
 pub struct JointMetrics {
     /// Time from the event to settling within the band, s (None: never settles, or no step).
     pub settling_time_s: Option<f64>,
@@ -48,7 +48,7 @@ pub struct JointMetrics {
 }
 
 /// Metrics of one controller on one scenario.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Default, Serialize, PartialEq)]
 pub struct RunMetrics {
     /// Largest settling time over the two joints, s (None if either never settles).
     pub settling_time_s: Option<f64>,

@@ -173,8 +173,11 @@ pub struct MppiSettings {
 /// pairs (antithetic variates; "mirrored sampling" in evolution strategies) give both members
 /// of a pair the same even terms, so that part of the update cancels exactly and only the odd
 /// part, the cost's slope along du, moves u. Measured on the MuJoCo ankle (0.2 rad step,
-/// N = 200, lambda 0.1, R 0.06, network mapping, seeds 1-8): steady-state error 0.04 mrad
-/// RMS with pairs against 1.0 mrad independent (the paper reports 0.29 mrad).
+/// lambda 0.1, R 0.06, network mapping, seeds 1-5, `scenarios/sweeps/sampling.toml`): roll
+/// error after settling 0.013 mrad RMS with pairs at N = 200 to 3000, against 1.2 mrad
+/// independent at N = 200 and 0.31 mrad at N = 3000 (the paper reports 0.29 mrad). Pairs need
+/// enough of them: at N = 50 and 100 the foot still wanders by 2 and 0.9 mrad, presumably
+/// because so few pairs estimate the slope too noisily for the rest point to hold.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Sampling {

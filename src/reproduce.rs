@@ -644,3 +644,70 @@ fn sweep_markdown(a: &SweepAnswer) -> String {
     s.push_str("\nHeatmaps of every metric over lambda x N: `results/sweep/limit_below/*.png`; every run: `sweep.csv`; means and spreads: `summary.csv`.\n");
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn summary(step_roll_steady: f64, limit_violation: f64, tick_ms: f64) -> Summary {
+        let mut scenarios = BTreeMap::new();
+        for name in paper::SCENARIOS {
+            let mut mppi = RunMetrics {
+                compute_ms_mean: tick_ms,
+                ..RunMetrics::default()
+            };
+            if name == "step" {
+                mppi.roll.steady_state_error_rad = step_roll_steady;
+            }
+            if name == "step_limit_below" {
+                mppi.max_violation_rad = limit_violation;
+            }
+            let pd = RunMetrics {
+                max_violation_rad: 0.056,
+                ..RunMetrics::default()
+            };
+            scenarios.insert(
+                name.to_string(),
+                BTreeMap::from([("mppi".to_string(), mppi), ("pd".to_string(), pd)]),
+            );
+        }
+        Summary {
+            scenarios,
+            mapping: BTreeMap::new(),
+            pd_tuning: PdTuningSummary {
+                best: PdSettings::default(),
+                best_iae_rad_s: 0.0,
+                defaults: PdSettings::default(),
+                defaults_iae_rad_s: 0.0,
+            },
+            sweep: None,
+            sampling: None,
+            seconds: 20.0,
+        }
+    }
+
+    fn row<'a>(table: &'a str, starts: &str) -> &'a str {
+        table
+            .lines()
+            .find(|l| l.starts_with(&format!("| {starts}")))
+            .unwrap_or_else(|| panic!("no row '{starts}' in\n{table}"))
+    }
+
+    #[test]
+    fn the_targets_table_says_which_bound_is_missed() {
+        let met = targets_markdown(&summary(0.00001, 0.001, 0.02));
+        assert!(!met.contains("**no**"), "{met}");
+        assert_eq!(met.matches("| yes |").count(), 7, "{met}");
+
+        let missed = targets_markdown(&summary(0.001, 0.006, 0.1));
+        assert!(row(&missed, "MPPI roll steady-state").ends_with("| **no** |"));
+        assert!(
+            row(&missed, "MPPI largest limit violation (`step_limit_below`)")
+                .ends_with("| **no** |")
+        );
+        assert!(row(&missed, "MPPI largest limit violation (`sine`)").ends_with("| yes |"));
+        // 0.1 ms is only 6x faster than the paper's 0.617 ms.
+        assert!(row(&missed, "MPPI mean tick").ends_with("| **no** |"));
+        assert!(row(&missed, "PD crosses").ends_with("| yes |"));
+    }
+}

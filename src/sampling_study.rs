@@ -182,7 +182,10 @@ pub fn run(
         after_event_s,
         rows,
     };
-    figures::save(&figure(&study), &opts.out_dir.join("steady_state_vs_rollouts.png"))?;
+    figures::save(
+        &figure(&study),
+        &opts.out_dir.join("steady_state_vs_rollouts.png"),
+    )?;
     Ok(Some(study))
 }
 
@@ -296,4 +299,68 @@ pub fn markdown(study: &SamplingStudy) -> String {
         ));
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn study() -> SamplingStudy {
+        let rows = ["antithetic", "independent"]
+            .into_iter()
+            .flat_map(|sampling| {
+                [50, 200, 1000].into_iter().map(move |n| {
+                    let jitter = 1e-3 * (200.0 / n as f64).sqrt();
+                    SamplingRow {
+                        sampling: sampling.to_string(),
+                        rollouts: n,
+                        seeds: 3,
+                        roll_steady_mean_rad: if sampling == "antithetic" {
+                            1e-5
+                        } else {
+                            jitter
+                        },
+                        roll_steady_std_rad: 1e-6,
+                        roll_steady_max_rad: if sampling == "antithetic" {
+                            2e-5
+                        } else {
+                            1.1 * jitter
+                        },
+                        settling_max_s: (n >= 200).then_some(0.06),
+                        violation_mean_rad: 0.0,
+                        violation_max_rad: 1e-3,
+                        compute_ms_mean: 1e-4 * n as f64,
+                    }
+                })
+            })
+            .collect();
+        SamplingStudy {
+            file: PathBuf::from("sweeps/sampling.toml"),
+            grid_points: 14,
+            threads: 2,
+            seconds: 1.0,
+            after_event_s: 2.0,
+            rows,
+        }
+    }
+
+    #[test]
+    fn the_table_has_a_row_per_scheme_and_n() {
+        let md = markdown(&study());
+        let rows: Vec<&str> = md
+            .lines()
+            .filter(|l| l.starts_with("| antithetic") || l.starts_with("| independent"))
+            .collect();
+        assert_eq!(rows.len(), 6);
+        assert!(rows[0].starts_with("| antithetic | 50 | 3 | 0.010 +/- 0.001 | 0.020 | never |"));
+        assert!(rows[4].starts_with("| independent | 200 | 3 | 1.000 +/- 0.001 | 1.100 | 60 |"));
+    }
+
+    #[test]
+    fn the_figure_draws_both_schemes_with_the_papers_line_and_the_bound() {
+        let fig = figure(&study());
+        assert_eq!(fig.panels.len(), 2);
+        let image = crate::plot::render_rgb(&fig).unwrap();
+        assert!(image.width > 0 && image.height > 0);
+    }
 }
