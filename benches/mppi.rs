@@ -2,7 +2,8 @@
 //! the controller's own cost; the network mapping adds its ~N * T inferences on top.
 //!
 //! `paper` is the paper's setting (N = 200, T = 3, its 0.85 ms deadline), with the toy map and
-//! with the committed network; `grid` varies the rollouts N (50 ... 20,000) and the horizon T
+//! with the committed network (and with independent draws, and the velocity feedforward against
+//! a moving reference); `grid` varies the rollouts N (50 ... 20,000) and the horizon T
 //! (1 ... 20) with the network and the deadline off, so every rollout is evaluated; `threads`
 //! compares one thread with two at T = 3. `ankle-mppi bench` measures the same ticks (and
 //! writes the CPU model beside them). Run with `cargo bench --bench mppi`; report the machine
@@ -15,7 +16,7 @@ use std::time::Duration;
 use ankle_mppi::bench::grid_settings;
 use ankle_mppi::controller::{Controller, JointLimits, JointReference, Measurement};
 use ankle_mppi::mapping::{Mapping, OutsideWorkspace};
-use ankle_mppi::mppi::{Mppi, MppiSettings};
+use ankle_mppi::mppi::{Mppi, MppiSettings, Sampling};
 use ankle_mppi::network::MappingNetwork;
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use nalgebra::{Matrix2, Vector2};
@@ -64,6 +65,35 @@ fn paper(c: &mut Criterion) {
     c.bench_function("mppi_tick_paper_N200_T3_network", |b| {
         b.iter(|| black_box(mppi.tick(black_box(&m), &REFERENCE, Some(&limits))))
     });
+    // The variants: independent draws (twice the normals of mirrored pairs), and the velocity
+    // feedforward against a moving reference (one Jacobian per tick).
+    let variants = [
+        (
+            "mppi_tick_paper_N200_T3_network_independent",
+            MppiSettings {
+                sampling: Sampling::Independent,
+                ..MppiSettings::default()
+            },
+        ),
+        (
+            "mppi_tick_paper_N200_T3_network_feedforward",
+            MppiSettings {
+                velocity_feedforward: true,
+                ..MppiSettings::default()
+            },
+        ),
+    ];
+    let moving = JointReference {
+        q_dot: Vector2::new(0.4, -0.2),
+        ..REFERENCE
+    };
+    for (name, settings) in variants {
+        let mut mppi = Mppi::new(settings, network()).unwrap();
+        mppi.reset(&m);
+        c.bench_function(name, |b| {
+            b.iter(|| black_box(mppi.tick(black_box(&m), &moving, Some(&limits))))
+        });
+    }
 }
 
 /// The committed network with the rollouts' batch precision the experiments use.
