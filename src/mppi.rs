@@ -34,8 +34,9 @@
 //! updates u from the rollouts it has (an "anytime" MPPI). Every buffer lives in a cache
 //! allocated once in [`Mppi::new`]; a tick allocates nothing (`tests/mppi_alloc.rs` counts).
 //! With `threads` > 1 the chunks are shared out over a worker pool built once with the
-//! controller ([`crate::pool`]). Rollout n of tick k draws from its own random stream
-//! ([`crate::noise`]), so neither the chunk size nor the thread count changes a command.
+//! controller ([`crate::pool`]). Rollout n's draws depend only on (seed, tick k, n) (its
+//! own random stream, or its pair's, [`crate::noise`]), so neither the chunk size nor the
+//! thread count changes a command.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -153,11 +154,12 @@ pub struct MppiSettings {
     /// Without it R pulls u toward zero at every tick, so a moving reference is followed with
     /// a lag that balances that pull against the tracking cost: on the MuJoCo ankle, 8 mrad at
     /// 0.6 rad/s (about 14 ms) in the spline of Fig. 6, roll RMSE 2.2 mrad (paper 1.2). With
-    /// it, 0.25 mrad; the clipped sine of Fig. 7 is tracked to 3.0 mrad RMS against the clipped
-    /// reference instead of 7.6, still without crossing the limits (seeds 1-3, network
-    /// mapping; `scenarios/spline_feedforward.toml`). A step's reference has no velocity, so
-    /// steps are unchanged, bit for bit. Where the mapping gives no invertible Jacobian, u_ref
-    /// is zero.
+    /// it, 0.24-0.26 mrad; the clipped sine of Fig. 7 is tracked to 3.0 mrad RMS in roll
+    /// against the clipped reference instead of 7.6, still without crossing the limits (seeds
+    /// 1-3, network mapping; `scenarios/spline_feedforward.toml`, `sine_feedforward.toml`).
+    /// While a reference lies beyond a limit, u_ref keeps asking to move into it; the limit
+    /// penalty of Eq. (6) holds. A step's reference has no velocity, so steps are unchanged,
+    /// bit for bit. Where the mapping gives no invertible Jacobian, u_ref is zero.
     pub velocity_feedforward: bool,
 }
 
@@ -175,14 +177,16 @@ pub struct MppiSettings {
 /// part, the cost's slope along du, moves u. Measured on the MuJoCo ankle (0.2 rad step,
 /// lambda 0.1, R 0.06, network mapping, seeds 1-5, `scenarios/sweeps/sampling.toml`): roll
 /// error after settling 0.013 mrad RMS with pairs at N = 200 to 3000, against 1.2 mrad
-/// independent at N = 200 and 0.31 mrad at N = 3000 (the paper reports 0.29 mrad). Pairs need
-/// enough of them: at N = 50 and 100 the foot still wanders by 2 and 0.9 mrad, presumably
-/// because so few pairs estimate the slope too noisily for the rest point to hold.
+/// independent at N = 200 and 0.31 mrad at N = 3000 (the paper reports 0.29 mrad). At
+/// lambda = 0.1 pairs need enough of them: at N = 50 and 100 the foot still wanders by 2 and
+/// 0.9 mrad, as the weights are then so selective that a few pairs decide the update; from
+/// lambda = 0.3 on, N = 50 holds the rest as well (0.012 mrad; seeds 1-2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Sampling {
     /// Rollouts come in pairs (du, -du): rollout 2k + 1 is the mirror of rollout 2k, which
-    /// draws from stream k (with an odd N the last rollout has no partner).
+    /// draws from stream k. An unpaired last rollout (an odd N, or a deadline that stops
+    /// after an odd number) is left out of the update, whose even part would not cancel.
     #[default]
     Antithetic,
     /// Every rollout n draws its own sequence from stream n.
@@ -508,7 +512,7 @@ impl<'a> Laps<'a> {
 }
 
 /// Steps 1-4 for one range of rollouts: sample their perturbations (each rollout from its own
-/// stream), roll them out by Eq. (5), map them in one batch and sum their costs (Eqs. 3 and 6)
+/// stream, or mirroring its pair's), roll them out by Eq. (5), map them in one batch and sum their costs (Eqs. 3 and 6)
 /// into S_n.
 fn evaluate_rollouts(inputs: &TickInputs<'_>, out: RolloutSlices<'_>, laps: &mut Laps<'_>) {
     let s = inputs.settings;
@@ -721,13 +725,14 @@ impl Mppi {
         &self.phases
     }
 
-    /// The normalised weights w_n of the rollouts evaluated in the last tick (Eq. 4). They sum
-    /// to one, or are all zero if no rollout had a finite cost.
+    /// The normalised weights w_n of the rollouts the last tick's update used (Eq. 4): those
+    /// evaluated, less an unpaired last one under mirrored pairs. They sum to one, or are all
+    /// zero if no rollout had a finite cost.
     pub fn last_weights(&self) -> &[f64] {
         &self.cache.weights[..self.evaluated]
     }
 
-    /// The cumulative costs S_n of the rollouts evaluated in the last tick; +inf marks a
+    /// The cumulative costs S_n of the rollouts the last tick's update used; +inf marks a
     /// rollout whose cost was not finite (e.g. it left the mapping's workspace).
     pub fn last_costs(&self) -> &[f64] {
         &self.cache.costs[..self.evaluated]
@@ -810,7 +815,8 @@ impl Controller for Mppi {
     }
 
     /// One iteration of Algorithm 1 (see the module docs). A tick before any reset first
-    /// resets at `m`. The reference velocity `r.q_dot` is not used: Eq. (6) tracks position.
+    /// resets at `m`. The reference velocity `r.q_dot` is used only under
+    /// [`MppiSettings::velocity_feedforward`]; Eq. (6) tracks position.
     fn tick(
         &mut self,
         m: &Measurement,
@@ -901,15 +907,22 @@ impl Controller for Mppi {
             evaluated
         };
         let timed_out = evaluated < rollouts;
-        self.evaluated = evaluated;
+        // With mirrored pairs an unpaired last rollout (an odd N, or a deadline after an odd
+        // number of rollouts) would put its draw into u uncancelled: the update leaves it out.
+        let used = if self.settings.sampling == Sampling::Antithetic && evaluated >= 2 {
+            evaluated & !1
+        } else {
+            evaluated
+        };
+        self.evaluated = used;
         let weighting_start = self.profiling.then(Instant::now);
 
-        // Step 5, Eq. (4), over the evaluated rollouts only.
+        // Step 5, Eq. (4), over the evaluated (and, with pairs, paired) rollouts only.
         let c = &mut self.cache;
         let finite = path_integral_weights(
-            &c.costs[..evaluated],
+            &c.costs[..used],
             self.settings.temperature,
-            &mut c.weights[..evaluated],
+            &mut c.weights[..used],
         );
         if finite > 0 {
             // Rollout by rollout, so that the 2T sums (each in rollout order) are independent
@@ -917,7 +930,7 @@ impl Controller for Mppi {
             let (step_left, step_right) = (&mut c.step_left, &mut c.step_right);
             step_left.fill(0.0);
             step_right.fill(0.0);
-            for ((&w, du_left), du_right) in c.weights[..evaluated]
+            for ((&w, du_left), du_right) in c.weights[..used]
                 .iter()
                 .zip(c.perturbation_left.chunks_exact(horizon))
                 .zip(c.perturbation_right.chunks_exact(horizon))
@@ -1151,14 +1164,14 @@ mod tests {
                     &reference(Vector2::new(0.1, 0.0)),
                     None,
                 );
-                let c = &mppi.cache;
+                let (c, horizon) = (&mppi.cache, mppi.settings.horizon);
                 for du in [&c.perturbation_left, &c.perturbation_right] {
                     for (first, second) in du
-                        .chunks_exact(3)
+                        .chunks_exact(horizon)
                         .step_by(2)
-                        .zip(du.chunks_exact(3).skip(1).step_by(2))
+                        .zip(du.chunks_exact(horizon).skip(1).step_by(2))
                     {
-                        for h in 0..3 {
+                        for h in 0..horizon {
                             assert_eq!(second[h], -first[h], "chunks of {chunk_rollouts}");
                         }
                     }
@@ -1170,6 +1183,45 @@ mod tests {
             // variance within ~1.3% (one standard error); 6% is over four of them.
             let variance = sum_sq / count as f64;
             assert!((variance - 9.0).abs() < 0.54, "variance {variance}");
+        }
+    }
+
+    #[test]
+    fn an_unpaired_last_rollout_stays_out_of_the_update() {
+        // At rest on the target with an exact model, paired draws leave u at zero; an
+        // unpaired draw would not: it moves u on the first tick and, held at rest over 50
+        // ticks, up to 0.4 rad/s at N = 201 and 6.6 rad/s with a deadline after 7 rollouts.
+        // Enough pairs that the rest point holds
+        // (with 3 pairs the rounding of the rest pose grows; see `Sampling`).
+        let mapping = Arc::new(LinearMapping);
+        let target = Vector2::new(0.1, 0.05);
+        let psi = crate::controller::test_support::A.try_inverse().unwrap() * target;
+        for (rollouts, chunk_rollouts, deadline_s) in [
+            (201, 32, f64::INFINITY),
+            (400, 201, 1e-12),
+            (201, 201, f64::INFINITY),
+        ] {
+            let s = MppiSettings {
+                rollouts,
+                chunk_rollouts,
+                deadline_s,
+                ..settings()
+            };
+            let mut mppi = Mppi::new(s, mapping.clone()).unwrap();
+            mppi.reset(&at(psi));
+            for _ in 0..20 {
+                let (c, status) = mppi.tick(&at(psi), &reference(target), None);
+                // 1e-6 rad/s: rounding of the rest pose (seen 2.5e-9), far below the unpaired
+                // draw's 0.4-7 rad/s.
+                assert!(
+                    c.psi_dot_desired.abs().max() < 1e-6,
+                    "N {rollouts}, chunks of {chunk_rollouts}: u0 {}",
+                    c.psi_dot_desired
+                );
+                // The odd count was evaluated; the even prefix was used.
+                assert_eq!(status.rollouts_evaluated % 2, 1);
+                assert_eq!(mppi.last_weights().len(), status.rollouts_evaluated - 1);
+            }
         }
     }
 

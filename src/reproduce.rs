@@ -85,7 +85,7 @@ pub mod paper {
 
 /// The bounds: largest limit violation MPPI may show, rad; how much faster than the
 /// paper's tick ours must be; the whole reproduction's wall time, s.
-const VIOLATION_BOUND_RAD: f64 = 0.005;
+pub const VIOLATION_BOUND_RAD: f64 = 0.005;
 const SPEEDUP_BOUND: f64 = 10.0;
 const REPRODUCE_BOUND_S: f64 = 60.0;
 
@@ -550,7 +550,7 @@ fn targets_markdown(summary: &Summary) -> String {
             "PD crosses the limit (`step_limit_below`)".into(),
             "crosses it".into(),
             format!("{v:.5} rad beyond"),
-            yes_no(v > VIOLATION_BOUND_RAD),
+            yes_no(v > 0.0),
         ));
     }
     let paper_runs: Vec<&RunMetrics> = paper::SCENARIOS

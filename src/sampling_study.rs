@@ -14,6 +14,8 @@ use serde::Serialize;
 
 use crate::figures;
 use crate::plot::{Figure, LegendPosition, LineStyle, Marker, Panel, RefLine, Series};
+use crate::reproduce::VIOLATION_BOUND_RAD;
+use crate::reproduce::paper::MPPI_ROLL_STEADY_RAD as PAPER_ROLL_STEADY_RAD;
 use crate::sweep::{self, Sweep, SweepOverrides};
 
 /// The study's sweep file, relative to the scenarios folder.
@@ -22,11 +24,6 @@ pub const SAMPLING_SWEEP: &str = "sweeps/sampling.toml";
 const STEP: &str = "step";
 /// The scenario whose limit violation is compared (Fig. 5c-d).
 const LIMIT: &str = "step_limit_below";
-
-/// The paper's MPPI roll RMSE after settling (Fig. 4), rad.
-const PAPER_ROLL_STEADY_RAD: f64 = 0.00029;
-/// The largest violation the issue allows, rad.
-const VIOLATION_BOUND_RAD: f64 = 0.005;
 
 /// One sampling scheme at one N, over the seeds.
 #[derive(Debug, Clone, Serialize)]
@@ -360,6 +357,26 @@ mod tests {
     fn the_figure_draws_both_schemes_with_the_papers_line_and_the_bound() {
         let fig = figure(&study());
         assert_eq!(fig.panels.len(), 2);
+        for (panel, line) in fig.panels.iter().zip([0.29, 5.0]) {
+            let crate::plot::PanelKind::Lines { series } = &panel.kind else {
+                panic!("a line panel");
+            };
+            // Mean and worst seed per scheme, every N.
+            assert_eq!(series.len(), 4);
+            assert!(series.iter().all(|s| s.x == [50.0, 200.0, 1000.0]));
+            assert!(
+                series[0].label.contains("mirrored") && series[2].label.contains("independent")
+            );
+            assert_eq!(panel.h_lines.len(), 1);
+            assert!((panel.h_lines[0].value - line).abs() < 1e-12);
+            assert!(panel.log_x);
+        }
+        // (a) in mrad on a log scale: the independent mean at N = 200 is 1 mrad.
+        let crate::plot::PanelKind::Lines { series } = &fig.panels[0].kind else {
+            unreachable!()
+        };
+        assert!((series[2].y[1] - 1.0).abs() < 1e-12);
+        assert!(fig.panels[0].log_y && !fig.panels[1].log_y);
         let image = crate::plot::render_rgb(&fig).unwrap();
         assert!(image.width > 0 && image.height > 0);
     }

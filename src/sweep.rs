@@ -2290,7 +2290,9 @@ rollouts = [10, 20]
         assert_eq!(Axis::from_name("sampling"), Some(a));
         for (i, scheme) in SAMPLING_SCHEMES.into_iter().enumerate() {
             let name = sampling_name(scheme);
-            assert_eq!(SAMPLING_NAMES[i], name);
+            // The names are the scenario files' (serde's) spelling.
+            let parsed: MppiSettings = toml::from_str(&format!("sampling = \"{name}\"")).unwrap();
+            assert_eq!(parsed.sampling, scheme);
             assert_eq!(a.parse_value(name), Ok(i as f64));
             assert_eq!(a.value_label(i as f64), name);
             let mut s = MppiSettings::default();
