@@ -1032,6 +1032,21 @@ mod tests {
         Kinematic,
     }
 
+    /// The commands of 50 ticks toward (0.2, 0.1) rad on the torque-driven toy plant, from
+    /// rest, through the nonlinear toy map.
+    fn step_commands(s: MppiSettings) -> Vec<Command> {
+        let mut mppi = Mppi::new(s, Arc::new(NonlinearMapping)).unwrap();
+        let mut plant = DoubleIntegrator::at_rest(Vector2::zeros());
+        mppi.reset(&plant.measure());
+        (0..50)
+            .map(|_| {
+                let (c, _) = mppi.tick(&plant.measure(), &reference(Vector2::new(0.2, 0.1)), None);
+                plant.step(c.torque);
+                c
+            })
+            .collect()
+    }
+
     /// What a closed-loop run saw.
     struct Run {
         /// RMS joint error against `goal` over the second half of the run, rad.
@@ -1303,23 +1318,11 @@ mod tests {
 
     #[test]
     fn velocity_feedforward_leaves_a_still_reference_alone() {
-        let mapping = Arc::new(NonlinearMapping);
         let run = |velocity_feedforward| {
-            let s = MppiSettings {
+            step_commands(MppiSettings {
                 velocity_feedforward,
                 ..settings()
-            };
-            let mut mppi = Mppi::new(s, mapping.clone()).unwrap();
-            let mut plant = DoubleIntegrator::at_rest(Vector2::zeros());
-            mppi.reset(&plant.measure());
-            (0..50)
-                .map(|_| {
-                    let (c, _) =
-                        mppi.tick(&plant.measure(), &reference(Vector2::new(0.2, 0.1)), None);
-                    plant.step(c.torque);
-                    c
-                })
-                .collect::<Vec<_>>()
+            })
         };
         assert_eq!(run(false), run(true));
     }
@@ -1540,24 +1543,13 @@ mod tests {
         assert_eq!(a, run(7, 1), "the chunk size does not change the result");
         assert_eq!(a, run(7, 3), "nor does the thread count");
         let independent = |chunk_rollouts, threads| {
-            let s = MppiSettings {
+            step_commands(MppiSettings {
                 chunk_rollouts,
                 threads,
                 parallel_min_rollouts: 1,
                 sampling: Sampling::Independent,
                 ..settings()
-            };
-            let mut mppi = Mppi::new(s, Arc::new(NonlinearMapping)).unwrap();
-            let mut plant = DoubleIntegrator::at_rest(Vector2::zeros());
-            mppi.reset(&plant.measure());
-            (0..50)
-                .map(|_| {
-                    let (c, _) =
-                        mppi.tick(&plant.measure(), &reference(Vector2::new(0.2, 0.1)), None);
-                    plant.step(c.torque);
-                    c
-                })
-                .collect::<Vec<_>>()
+            })
         };
         let b = independent(32, 1);
         assert_ne!(a[..50], b[..], "the sampling scheme matters");

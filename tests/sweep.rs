@@ -27,18 +27,24 @@ lower = [-0.3, -0.3]
 upper = [0.15, 0.15]
 "#;
 
-fn sweep_text(lambdas: &str) -> String {
+/// A sweep file over the short scenario, seeds 1 and 2, with `axes` (TOML lines) under
+/// `[axes]`.
+fn sweep_file(axes: &str) -> String {
     format!(
         r#"
 name = "t"
 scenarios = ["short_limit"]
 seeds = [1, 2]
 [axes]
-temperature = {lambdas}
-rollouts = [20, 40]
-horizon = [2]
+{axes}
 "#
     )
+}
+
+fn sweep_text(lambdas: &str) -> String {
+    sweep_file(&format!(
+        "temperature = {lambdas}\nrollouts = [20, 40]\nhorizon = [2]"
+    ))
 }
 
 /// A temp folder holding the short scenario.
@@ -290,17 +296,9 @@ fn an_interrupted_sweep_resumes_and_skips_finished_points() {
 }
 
 fn sampling_text(schemes: &str) -> String {
-    format!(
-        r#"
-name = "t"
-scenarios = ["short_limit"]
-seeds = [1, 2]
-[axes]
-rollouts = [40]
-horizon = [2]
-sampling = {schemes}
-"#
-    )
+    sweep_file(&format!(
+        "rollouts = [40]\nhorizon = [2]\nsampling = {schemes}"
+    ))
 }
 
 #[test]
