@@ -520,42 +520,36 @@ fn evaluate_rollouts(inputs: &TickInputs<'_>, out: RolloutSlices<'_>, laps: &mut
     let count = out.costs.len();
     let sigma = s.exploration_variance.sqrt();
 
-    // Step 1.
+    // Step 1. Under mirrored pairs rollout n draws from stream n / 2, and an odd n negates
+    // its partner's draws: copied when the partner is in this range, drawn again otherwise.
     let antithetic = s.sampling == Sampling::Antithetic;
     for j in 0..count {
         let n = out.first + j;
+        let mirror = antithetic && n % 2 == 1;
         let steps = j * horizon..(j + 1) * horizon;
-        if antithetic && n % 2 == 1 {
-            if j > 0 {
-                let previous = (j - 1) * horizon;
-                for h in 0..horizon {
-                    out.perturbation_left[j * horizon + h] = -out.perturbation_left[previous + h];
-                    out.perturbation_right[j * horizon + h] = -out.perturbation_right[previous + h];
-                }
-            } else {
-                let mut rng = noise::rollout_stream(inputs.noise_key, n / 2);
-                for (l, r) in out.perturbation_left[steps.clone()]
-                    .iter_mut()
-                    .zip(&mut out.perturbation_right[steps])
-                {
-                    let draw_left: f64 = StandardNormal.sample(&mut rng);
-                    let draw_right: f64 = StandardNormal.sample(&mut rng);
-                    *l = -sigma * draw_left;
-                    *r = -sigma * draw_right;
-                }
+        if mirror && j > 0 {
+            out.perturbation_left
+                .copy_within(steps.start - horizon..steps.start, steps.start);
+            out.perturbation_right
+                .copy_within(steps.start - horizon..steps.start, steps.start);
+            for du in out.perturbation_left[steps.clone()]
+                .iter_mut()
+                .chain(&mut out.perturbation_right[steps])
+            {
+                *du = -*du;
             }
             continue;
         }
-        let stream = if antithetic { n / 2 } else { n };
-        let mut rng = noise::rollout_stream(inputs.noise_key, stream);
+        let scale = if mirror { -sigma } else { sigma };
+        let mut rng = noise::rollout_stream(inputs.noise_key, if antithetic { n / 2 } else { n });
         for (l, r) in out.perturbation_left[steps.clone()]
             .iter_mut()
             .zip(&mut out.perturbation_right[steps])
         {
             let draw_left: f64 = StandardNormal.sample(&mut rng);
             let draw_right: f64 = StandardNormal.sample(&mut rng);
-            *l = sigma * draw_left;
-            *r = sigma * draw_right;
+            *l = scale * draw_left;
+            *r = scale * draw_right;
         }
     }
     laps.lap(|p| &mut p.sampling_s);
@@ -840,6 +834,12 @@ impl Controller for Mppi {
         let (lower, upper) = limits.map_or(([f64::NEG_INFINITY; 2], [f64::INFINITY; 2]), |l| {
             (l.lower().into(), l.upper().into())
         });
+        // The velocity feedforward's preview velocity and control-cost centre; zero without.
+        let (reference_velocity, input_offset) = if self.settings.velocity_feedforward {
+            (r.q_dot, self.reference_input(origin, r.q_dot))
+        } else {
+            (Vector2::zeros(), Vector2::zeros())
+        };
         let ptrs = CachePtrs::new(&mut self.cache, rollouts, horizon);
         let inputs = TickInputs {
             settings: &self.settings,
@@ -847,16 +847,8 @@ impl Controller for Mppi {
             nominal: &self.cache.nominal,
             origin,
             reference: r.q,
-            reference_velocity: if self.settings.velocity_feedforward {
-                r.q_dot
-            } else {
-                Vector2::zeros()
-            },
-            input_offset: if self.settings.velocity_feedforward {
-                self.reference_input(origin, r.q_dot)
-            } else {
-                Vector2::zeros()
-            },
+            reference_velocity,
+            input_offset,
             lower,
             upper,
             noise_key: noise::tick_key(self.settings.seed, self.ticks),
