@@ -1158,6 +1158,14 @@ impl Canvas {
             .map_or(0.0, |(w, _)| f64::from(w) / SS)
     }
 
+    /// The widest of `texts` at `size`, logical px (0 for none).
+    fn max_text_width<'a>(&self, texts: impl IntoIterator<Item = &'a str>, size: f64) -> f64 {
+        texts
+            .into_iter()
+            .map(|t| self.text_width(t, size))
+            .fold(0.0, f64::max)
+    }
+
     /// Height from capital top to descender bottom, logical px.
     fn text_height(&self, size: f64) -> f64 {
         (self.metrics.cap + self.metrics.descent) * size
@@ -1790,15 +1798,11 @@ fn layout(
     let (top, bottom) = (top.round(), bottom.round());
     let y_ticks = ticks(&scales.1, (bottom - top) / (55.0 * fs));
     let label_w = match row_labels {
-        Some(labels) => labels
-            .iter()
-            .map(|l| canvas.text_width(l, sizes.tick))
-            .fold(0.0, f64::max),
-        None => y_ticks
-            .iter()
-            .filter_map(|t| t.label.as_deref())
-            .map(|l| canvas.text_width(l, sizes.tick))
-            .fold(0.0, f64::max),
+        Some(labels) => canvas.max_text_width(labels.iter().map(String::as_str), sizes.tick),
+        None => canvas.max_text_width(
+            y_ticks.iter().filter_map(|t| t.label.as_deref()),
+            sizes.tick,
+        ),
     };
     let mut left = cell.x0 + sizes.pad;
     if !panel.y_label.is_empty() {
@@ -2205,11 +2209,8 @@ fn draw_zoom(
     // Inner axes of the inset, leaving room for its tick labels.
     let font = TextFont::new(sizes.inset_tick, BLACK);
     let y_ticks = ticks(&zoom_frame_scales.1, h / (45.0 * fs));
-    let label_w = y_ticks
-        .iter()
-        .filter_map(|t| t.label.as_deref())
-        .map(|l| canvas.text_width(l, font.size))
-        .fold(0.0, f64::max);
+    let label_w =
+        canvas.max_text_width(y_ticks.iter().filter_map(|t| t.label.as_deref()), font.size);
     let mut inner = Rect::new(
         (outer.x0 + label_w + 12.0 * fs).round(),
         (outer.y0 + 6.0 * fs).round(),
@@ -2339,10 +2340,7 @@ fn draw_legend(
     let row = (sizes.legend * 1.45).round();
     let pad = 9.0 * fs;
     let sample = 38.0 * fs;
-    let text_w = entries
-        .iter()
-        .map(|(l, _)| canvas.text_width(l, font.size))
-        .fold(0.0, f64::max);
+    let text_w = canvas.max_text_width(entries.iter().map(|(l, _)| l.as_str()), font.size);
     let (w, h) = (
         (pad + sample + 8.0 * fs + text_w + pad).round(),
         (pad * 2.0 + row * entries.len() as f64 - (row - canvas.text_height(font.size))).round(),
@@ -2606,11 +2604,10 @@ fn draw_heatmap_panel(
     };
     let tick_font = TextFont::new(sizes.tick, BLACK);
     let bar_ticks = ticks(&bar_scale, 5.0);
-    let bar_label_w = bar_ticks
-        .iter()
-        .filter_map(|t| t.label.as_deref())
-        .map(|l| canvas.text_width(l, tick_font.size))
-        .fold(0.0, f64::max);
+    let bar_label_w = canvas.max_text_width(
+        bar_ticks.iter().filter_map(|t| t.label.as_deref()),
+        tick_font.size,
+    );
     let bar_w = 22.0 * fs;
     let right_extra = 18.0 * fs
         + bar_w
@@ -2642,11 +2639,11 @@ fn draw_heatmap_panel(
         plot.height() / rows.max(1) as f64,
     );
     // Shrink the cell text until the widest value fits its cell.
-    let widest = values
+    let cell_texts: Vec<Vec<String>> = values
         .iter()
-        .flatten()
-        .map(|&v| canvas.text_width(&format_cell(v), sizes.cell))
-        .fold(0.0, f64::max);
+        .map(|row| row.iter().map(|&v| format_cell(v)).collect())
+        .collect();
+    let widest = canvas.max_text_width(cell_texts.iter().flatten().map(String::as_str), sizes.cell);
     let cell_font = sizes
         .cell
         .min(ch * 0.5)
@@ -2674,7 +2671,7 @@ fn draw_heatmap_panel(
                 BLACK
             };
             canvas.text(
-                &format_cell(v),
+                &cell_texts[i][j],
                 ((r.x0 + r.x1) / 2.0, (r.y0 + r.y1) / 2.0),
                 TextFont::new(cell_font, text_color),
                 (HAlign::Center, VAlign::Center),
