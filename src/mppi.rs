@@ -347,6 +347,12 @@ struct Cache {
     weights: Vec<f64>,
     /// Nominal input sequence u_h = psi_dot^d_h, rad/s (T).
     nominal: Vec<Vector2<f64>>,
+    /// The joint target of rollout step h, q^d + q_dot^d (h + 1) dt with the velocity
+    /// feedforward's preview (q_dot^d taken as zero without it), rad (T).
+    targets: Vec<Vector2<f64>>,
+    /// u_h - u_ref, the input the control terms of Eq. (3) see (u_ref = 0 without the
+    /// velocity feedforward), rad/s (T).
+    centred: Vec<Vector2<f64>>,
     /// The update sum_n w_n du_{n,h} of u, left and right, rad/s (T each).
     step_left: Vec<f64>,
     step_right: Vec<f64>,
@@ -365,6 +371,8 @@ impl Cache {
             costs: vec![f64::INFINITY; rollouts],
             weights: vec![0.0; rollouts],
             nominal: vec![Vector2::zeros(); horizon],
+            targets: vec![Vector2::zeros(); horizon],
+            centred: vec![Vector2::zeros(); horizon],
             step_left: vec![0.0; horizon],
             step_right: vec![0.0; horizon],
         }
@@ -450,13 +458,10 @@ struct TickInputs<'a> {
     mapping: &'a dyn Mapping,
     nominal: &'a [Vector2<f64>],
     origin: Vector2<f64>,
-    reference: Vector2<f64>,
-    /// The reference's velocity for the preview along the horizon: q^d_h = q^d + q_dot^d (h + 1)
-    /// dt under [`MppiSettings::velocity_feedforward`], else zero.
-    reference_velocity: Vector2<f64>,
-    /// The input the control cost is centred on: zero (Eq. 3), or the actuator velocity the
-    /// reference's velocity asks for ([`MppiSettings::velocity_feedforward`]).
-    input_offset: Vector2<f64>,
+    /// q^d for rollout step h ([`Cache::targets`]).
+    targets: &'a [Vector2<f64>],
+    /// u_h as the control cost sees it ([`Cache::centred`]).
+    centred: &'a [Vector2<f64>],
     /// The joint limits, or +-inf without limits (a NaN joint state is outside either way).
     lower: [f64; 2],
     upper: [f64; 2],
@@ -598,16 +603,11 @@ fn evaluate_rollouts(inputs: &TickInputs<'_>, out: RolloutSlices<'_>, laps: &mut
         let mut total = 0.0;
         for h in 0..horizon {
             let (pitch, roll) = (pitch[h], roll[h]);
-            // q^d at the rollout step's time (q^d itself unless the reference moves and
-            // velocity_feedforward is on).
-            let lead = (h + 1) as f64 * s.dt;
-            let (e_pitch, e_roll) = (
-                inputs.reference[0] + inputs.reference_velocity[0] * lead - pitch,
-                inputs.reference[1] + inputs.reference_velocity[1] * lead - roll,
-            );
+            let target = inputs.targets[h];
+            let (e_pitch, e_roll) = (target[0] - pitch, target[1] - roll);
             let inside =
                 pitch >= lower[0] && pitch <= upper[0] && roll >= lower[1] && roll <= upper[1];
-            let u = inputs.nominal[h] - inputs.input_offset;
+            let u = inputs.centred[h];
             let (du_left, du_right) = (du_left[h], du_right[h]);
             total += s.tracking_weight * (e_pitch * e_pitch + e_roll * e_roll)
                 + if inside { 0.0 } else { s.limit_penalty }
@@ -670,8 +670,8 @@ pub struct Mppi {
     phases: TickPhases,
     /// psi^d, the integral of the applied u_0; `None` until the first reset or tick.
     psi_desired: Option<Vector2<f64>>,
-    /// Rollouts evaluated in the last tick (the valid prefix of costs and weights).
-    evaluated: usize,
+    /// Rollouts the last tick's update used (the valid prefix of costs and weights).
+    used: usize,
 }
 
 impl Mppi {
@@ -694,7 +694,7 @@ impl Mppi {
             settings,
             mapping,
             psi_desired: None,
-            evaluated: 0,
+            used: 0,
         })
     }
 
@@ -723,13 +723,13 @@ impl Mppi {
     /// evaluated, less an unpaired last one under mirrored pairs. They sum to one, or are all
     /// zero if no rollout had a finite cost.
     pub fn last_weights(&self) -> &[f64] {
-        &self.cache.weights[..self.evaluated]
+        &self.cache.weights[..self.used]
     }
 
     /// The cumulative costs S_n of the rollouts the last tick's update used; +inf marks a
     /// rollout whose cost was not finite (e.g. it left the mapping's workspace).
     pub fn last_costs(&self) -> &[f64] {
-        &self.cache.costs[..self.evaluated]
+        &self.cache.costs[..self.used]
     }
 
     /// The nominal input sequence u_0..u_{T-1} (rad/s) that warm-starts the next tick,
@@ -805,7 +805,7 @@ impl Controller for Mppi {
         self.cache.costs.fill(f64::INFINITY);
         self.cache.weights.fill(0.0);
         self.psi_desired = Some(m.psi);
-        self.evaluated = 0;
+        self.used = 0;
     }
 
     /// One iteration of Algorithm 1 (see the module docs). A tick before any reset first
@@ -834,21 +834,26 @@ impl Controller for Mppi {
         let (lower, upper) = limits.map_or(([f64::NEG_INFINITY; 2], [f64::INFINITY; 2]), |l| {
             (l.lower().into(), l.upper().into())
         });
-        // The velocity feedforward's preview velocity and control-cost centre; zero without.
+        // What the cost compares step h with: q^d, previewed along the horizon under the
+        // velocity feedforward, and u_h less the feedforward's centre u_ref.
         let (reference_velocity, input_offset) = if self.settings.velocity_feedforward {
             (r.q_dot, self.reference_input(origin, r.q_dot))
         } else {
             (Vector2::zeros(), Vector2::zeros())
         };
+        let c = &mut self.cache;
+        for (h, (target, centred)) in c.targets.iter_mut().zip(&mut c.centred).enumerate() {
+            *target = r.q + reference_velocity * ((h + 1) as f64 * self.settings.dt);
+            *centred = c.nominal[h] - input_offset;
+        }
         let ptrs = CachePtrs::new(&mut self.cache, rollouts, horizon);
         let inputs = TickInputs {
             settings: &self.settings,
             mapping: self.mapping.as_ref(),
             nominal: &self.cache.nominal,
             origin,
-            reference: r.q,
-            reference_velocity,
-            input_offset,
+            targets: &self.cache.targets,
+            centred: &self.cache.centred,
             lower,
             upper,
             noise_key: noise::tick_key(self.settings.seed, self.ticks),
@@ -906,7 +911,7 @@ impl Controller for Mppi {
         } else {
             evaluated
         };
-        self.evaluated = used;
+        self.used = used;
         let weighting_start = self.profiling.then(Instant::now);
 
         // Step 5, Eq. (4), over the evaluated (and, with pairs, paired) rollouts only.
