@@ -181,6 +181,27 @@ pub struct SweepAnswer {
     pub settling_bound_s: f64,
 }
 
+/// Runs the sweep file `file` from scratch into `<results>/sweep/<name>/`, with the model and
+/// weights of `paths`.
+///
+/// # Errors
+/// A bad sweep file, a failed run or write.
+pub(crate) fn run_sweep_fresh(
+    paths: &Paths,
+    file: &Path,
+) -> anyhow::Result<(Sweep, sweep::SweepOutcome)> {
+    let sweep = Sweep::load(Some(file), &SweepOverrides::default(), &paths.scenarios)?;
+    let opts = sweep::RunOptions {
+        model: paths.model.clone(),
+        weights: paths.weights.clone(),
+        out_dir: paths.results.join("sweep").join(&sweep.name),
+        fresh: true,
+        ..sweep::RunOptions::new(&sweep.name)
+    };
+    let outcome = sweep::run(&sweep, &opts, &mut |_| {})?;
+    Ok((sweep, outcome))
+}
+
 /// Runs the default sweep into `<results>/sweep/<name>/` from scratch and answers the paper's
 /// question from it.
 ///
@@ -188,13 +209,7 @@ pub struct SweepAnswer {
 /// A bad sweep file or a failed run.
 pub fn default_sweep(paths: &Paths) -> anyhow::Result<Option<SweepAnswer>> {
     let file = paths.scenarios.join(DEFAULT_SWEEP);
-    let sweep = Sweep::load(Some(&file), &SweepOverrides::default(), &paths.scenarios)?;
-    let mut opts = sweep::RunOptions::new(&sweep.name);
-    opts.model = paths.model.clone();
-    opts.weights = paths.weights.clone();
-    opts.out_dir = paths.results.join("sweep").join(&sweep.name);
-    opts.fresh = true;
-    let outcome = sweep::run(&sweep, &opts, &mut |_| {})?;
+    let (sweep, outcome) = run_sweep_fresh(paths, &file)?;
     let scenario = sweep.scenarios[0].scenario.name.clone();
     let answer = sweep::least_vibration(
         &outcome.summary,
@@ -336,7 +351,7 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         ));
     }
 
-    let sampling = sampling_study::run(&paths.model, &paths.weights, &paths.scenarios, root)?;
+    let sampling = sampling_study::run(paths)?;
     if let Some(st) = &sampling {
         log(&format!(
             "sweep {} -> results/sweep/sampling/ ({} runs in {:.1} s)",

@@ -7,8 +7,7 @@
 //! scheme and N, the mean, spread and worst case over the seeds, draws
 //! `results/sweep/sampling/steady_state_vs_rollouts.png` and gives the summary its table.
 
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use serde::Serialize;
 
@@ -16,7 +15,8 @@ use crate::figures;
 use crate::plot::{Figure, LegendPosition, LineStyle, Marker, Panel, RefLine, Series};
 use crate::reproduce::VIOLATION_BOUND_RAD;
 use crate::reproduce::paper::MPPI_ROLL_STEADY_RAD as PAPER_ROLL_STEADY_RAD;
-use crate::sweep::{self, Sweep, SweepOverrides};
+use crate::reproduce::{Paths, run_sweep_fresh};
+use crate::sweep::{Axis, Group};
 
 /// The study's sweep file, relative to the scenarios folder.
 pub const SAMPLING_SWEEP: &str = "sweeps/sampling.toml";
@@ -24,6 +24,8 @@ pub const SAMPLING_SWEEP: &str = "sweeps/sampling.toml";
 const STEP: &str = "step";
 /// The scenario whose limit violation is compared (Fig. 5c-d).
 const LIMIT: &str = "step_limit_below";
+/// The sweep column of the roll error after settling.
+const ROLL_STEADY: &str = "roll_steady_state_error_rad";
 
 /// One sampling scheme at one N, over the seeds.
 #[derive(Debug, Clone, Serialize)]
@@ -69,108 +71,52 @@ pub struct SamplingStudy {
     pub rows: Vec<SamplingRow>,
 }
 
-/// The seeds' values of one (scheme, N).
-#[derive(Default)]
-struct Cell {
-    roll_steady: Vec<f64>,
-    settling: Vec<Option<f64>>,
-    violation: Vec<f64>,
-    compute_ms: Vec<f64>,
-}
-
-fn mean(v: &[f64]) -> f64 {
-    v.iter().sum::<f64>() / v.len() as f64
-}
-
-fn std(v: &[f64]) -> f64 {
-    if v.len() < 2 {
-        return 0.0;
-    }
-    let m = mean(v);
-    (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
-}
-
 /// Runs the study's sweep into `<results>/sweep/<name>/` from scratch, then draws its figure
 /// there. None when the scenarios folder has no study file.
 ///
 /// # Errors
-/// A bad sweep file, a failed run or write, or a result file without the expected columns.
-pub fn run(
-    model: &Path,
-    weights: &Path,
-    scenarios: &Path,
-    results: &Path,
-) -> anyhow::Result<Option<SamplingStudy>> {
-    let file = scenarios.join(SAMPLING_SWEEP);
+/// A bad sweep file, a failed run or write.
+pub fn run(paths: &Paths) -> anyhow::Result<Option<SamplingStudy>> {
+    let file = paths.scenarios.join(SAMPLING_SWEEP);
     if !file.exists() {
         return Ok(None);
     }
-    let sweep = Sweep::load(Some(&file), &SweepOverrides::default(), scenarios)?;
-    let mut opts = sweep::RunOptions::new(&sweep.name);
-    opts.model = model.to_path_buf();
-    opts.weights = weights.to_path_buf();
-    opts.out_dir = results.join("sweep").join(&sweep.name);
-    opts.fresh = true;
-    let outcome = sweep::run(&sweep, &opts, &mut |_| {})?;
-    let (header, rows) = sweep::read_csv(&outcome.csv)?;
-    let col = |name: &str| {
-        header
+    let (sweep, outcome) = run_sweep_fresh(paths, &file)?;
+    let after_event_s = sweep
+        .scenarios
+        .iter()
+        .find(|s| s.scenario.name == STEP)
+        .map_or(0.0, |s| s.scenario.duration_s - s.reference.event_time());
+    let mppi = |scenario: &'static str| {
+        outcome
+            .summary
             .iter()
-            .position(|c| c == name)
-            .ok_or_else(|| anyhow::anyhow!("{}: no column {name}", outcome.csv.display()))
+            .filter(move |g| g.scenario == scenario && g.controller == "mppi")
     };
-    let (scenario, controller, sampling, rollouts) = (
-        col("scenario")?,
-        col("controller")?,
-        col("sampling")?,
-        col("rollouts")?,
-    );
-    let (roll_steady, settling, violation, compute, duration, event) = (
-        col("roll_steady_state_error_rad")?,
-        col("settling_time_s")?,
-        col("max_violation_rad")?,
-        col("compute_ms_mean")?,
-        col("duration_s")?,
-        col("event_s")?,
-    );
-    let number = |row: &[String], i: usize| -> anyhow::Result<f64> {
-        row[i]
-            .parse()
-            .map_err(|_| anyhow::anyhow!("{}: '{}' is not a number", outcome.csv.display(), row[i]))
-    };
-    let mut cells: BTreeMap<(String, usize), Cell> = BTreeMap::new();
-    let mut after_event_s = 0.0_f64;
-    for row in rows.iter().filter(|r| r[controller] == "mppi") {
-        let n = number(row, rollouts)? as usize;
-        let cell = cells.entry((row[sampling].clone(), n)).or_default();
-        if row[scenario] == STEP {
-            cell.roll_steady.push(number(row, roll_steady)?);
-            cell.settling.push(row[settling].parse().ok());
-            cell.compute_ms.push(number(row, compute)?);
-            after_event_s = after_event_s.max(number(row, duration)? - number(row, event)?);
-        } else if row[scenario] == LIMIT {
-            cell.violation.push(number(row, violation)?);
-        }
-    }
-    let rows = cells
-        .into_iter()
-        .filter(|(_, c)| !c.roll_steady.is_empty() && !c.violation.is_empty())
-        .map(|((sampling, rollouts), c)| SamplingRow {
-            sampling,
-            rollouts,
-            seeds: c.roll_steady.len(),
-            roll_steady_mean_rad: mean(&c.roll_steady),
-            roll_steady_std_rad: std(&c.roll_steady),
-            roll_steady_max_rad: c.roll_steady.iter().copied().fold(0.0, f64::max),
-            settling_max_s: c
-                .settling
-                .iter()
-                .try_fold(0.0_f64, |m, s| s.map(|s| m.max(s))),
-            violation_mean_rad: mean(&c.violation),
-            violation_max_rad: c.violation.iter().copied().fold(0.0, f64::max),
-            compute_ms_mean: mean(&c.compute_ms),
+    let mut rows: Vec<SamplingRow> = mppi(STEP)
+        .filter_map(|step| {
+            // The same scheme and N (the scenarios' own lambda differ).
+            let same = |g: &&Group| {
+                [Axis::Sampling, Axis::Rollouts]
+                    .iter()
+                    .all(|&a| g.setting_cell(a) == step.setting_cell(a))
+            };
+            let limit = mppi(LIMIT).find(same)?;
+            Some(SamplingRow {
+                sampling: step.setting_cell(Axis::Sampling)?.to_string(),
+                rollouts: step.setting(Axis::Rollouts)? as usize,
+                seeds: step.seeds,
+                roll_steady_mean_rad: step.mean_of(ROLL_STEADY)?,
+                roll_steady_std_rad: step.std_of(ROLL_STEADY)?,
+                roll_steady_max_rad: step.max_of(ROLL_STEADY)?,
+                settling_max_s: step.max_of("settling_time_s"),
+                violation_mean_rad: limit.mean_of("max_violation_rad")?,
+                violation_max_rad: limit.max_of("max_violation_rad")?,
+                compute_ms_mean: step.mean_of("compute_ms_mean")?,
+            })
         })
         .collect();
+    rows.sort_by(|a, b| (&a.sampling, a.rollouts).cmp(&(&b.sampling, b.rollouts)));
     let study = SamplingStudy {
         file,
         grid_points: outcome.grid_points,
@@ -179,10 +125,8 @@ pub fn run(
         after_event_s,
         rows,
     };
-    figures::save(
-        &figure(&study),
-        &opts.out_dir.join("steady_state_vs_rollouts.png"),
-    )?;
+    let dir = outcome.csv.parent().unwrap_or(&paths.results);
+    figures::save(&figure(&study), &dir.join("steady_state_vs_rollouts.png"))?;
     Ok(Some(study))
 }
 

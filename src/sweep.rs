@@ -1716,6 +1716,8 @@ pub struct Group {
     pub mean: Vec<Option<f64>>,
     /// Per [`stat_columns`]: sample standard deviation (0 for one seed).
     pub std: Vec<Option<f64>>,
+    /// Per [`stat_columns`]: the largest value over the seeds (None as for `mean`).
+    pub max: Vec<Option<f64>>,
 }
 
 impl Group {
@@ -1729,6 +1731,12 @@ impl Group {
     pub fn std_of(&self, column: &str) -> Option<f64> {
         let i = stat_columns().iter().position(|c| *c == column)?;
         self.std[i]
+    }
+
+    /// The largest value of a stat column over the seeds.
+    pub fn max_of(&self, column: &str) -> Option<f64> {
+        let i = stat_columns().iter().position(|c| *c == column)?;
+        self.max[i]
     }
 
     /// The value of a setting (None for PD): the number, or for a categorical axis the index
@@ -1765,7 +1773,7 @@ pub fn summarise(rows: &[Vec<String>]) -> Vec<Group> {
         .into_iter()
         .map(|key| {
             let members = &groups[&key];
-            let (mut mean, mut std) = (Vec::new(), Vec::new());
+            let (mut mean, mut std, mut max) = (Vec::new(), Vec::new(), Vec::new());
             for &i in &stat_idx {
                 let values: Option<Vec<f64>> =
                     members.iter().map(|r| r[i].parse::<f64>().ok()).collect();
@@ -1780,10 +1788,12 @@ pub fn summarise(rows: &[Vec<String>]) -> Vec<Group> {
                         };
                         mean.push(Some(m));
                         std.push(Some(s));
+                        max.push(Some(v.iter().copied().fold(f64::NEG_INFINITY, f64::max)));
                     }
                     _ => {
                         mean.push(None);
                         std.push(None);
+                        max.push(None);
                     }
                 }
             }
@@ -1794,6 +1804,7 @@ pub fn summarise(rows: &[Vec<String>]) -> Vec<Group> {
                 seeds: members.len(),
                 mean,
                 std,
+                max,
             }
         })
         .collect()
