@@ -98,7 +98,8 @@ pub(crate) fn quantile(sorted: &[f64], p: f64) -> f64 {
     }
 }
 
-fn rms(values: impl Iterator<Item = f64>) -> f64 {
+/// Root mean square of `values` (0 for none).
+pub(crate) fn rms(values: impl Iterator<Item = f64>) -> f64 {
     let (mut sum, mut n) = (0.0, 0usize);
     for v in values {
         sum += v * v;

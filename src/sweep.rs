@@ -67,7 +67,7 @@ use crate::experiment::{self, DEFAULT_WEIGHTS};
 use crate::kinematics::AnkleGeometry;
 use crate::mapping::Mapping;
 use crate::metrics::{JointMetrics, MIN_SETTLING_BAND_RAD, RunMetrics, SETTLING_BAND};
-use crate::metrics::{STEADY_WINDOW_S, evaluate};
+use crate::metrics::{STEADY_WINDOW_S, evaluate, rms};
 use crate::mppi::{MppiSettings, Sampling};
 use crate::output::write_atomic_with;
 use crate::plant::Plant;
@@ -949,15 +949,6 @@ pub struct SweepMetrics {
     /// RMS error over the last second against the reference clipped to the limits (the best
     /// a controller that respects them can hold), the larger of the two joints, rad.
     pub steady_state_error_feasible_rad: f64,
-}
-
-fn rms(values: impl Iterator<Item = f64>) -> f64 {
-    let (mut sum, mut n) = (0.0, 0usize);
-    for v in values {
-        sum += v * v;
-        n += 1;
-    }
-    if n == 0 { 0.0 } else { (sum / n as f64).sqrt() }
 }
 
 /// Computes [`SweepMetrics`] of a trace.
