@@ -13,8 +13,8 @@ use std::hint::black_box;
 use std::sync::Arc;
 use std::time::Duration;
 
-use ankle_mppi::bench::grid_settings;
-use ankle_mppi::controller::{Controller, JointLimits, JointReference, Measurement};
+use ankle_mppi::bench::{grid_settings, tick_inputs};
+use ankle_mppi::controller::{Controller, JointReference};
 use ankle_mppi::mapping::{Mapping, OutsideWorkspace};
 use ankle_mppi::mppi::{Mppi, MppiSettings, Sampling};
 use ankle_mppi::network::MappingNetwork;
@@ -40,30 +40,17 @@ impl Mapping for Linear {
     }
 }
 
-fn measurement() -> Measurement {
-    Measurement {
-        psi: Vector2::new(0.05, -0.02),
-        psi_dot: Vector2::new(0.3, 0.1),
-    }
-}
-
-const REFERENCE: JointReference = JointReference {
-    q: Vector2::new(0.2, 0.1),
-    q_dot: Vector2::new(0.0, 0.0),
-};
-
 fn paper(c: &mut Criterion) {
-    let limits = JointLimits::new(Vector2::new(-0.3, -0.3), Vector2::new(0.3, 0.3)).unwrap();
+    let (m, reference, limits) = tick_inputs();
     let mut mppi = Mppi::new(MppiSettings::default(), Arc::new(Linear)).unwrap();
-    let m = measurement();
     mppi.reset(&m);
     c.bench_function("mppi_tick_paper_N200_T3", |b| {
-        b.iter(|| black_box(mppi.tick(black_box(&m), &REFERENCE, Some(&limits))))
+        b.iter(|| black_box(mppi.tick(black_box(&m), &reference, Some(&limits))))
     });
     let mut mppi = Mppi::new(MppiSettings::default(), network()).unwrap();
     mppi.reset(&m);
     c.bench_function("mppi_tick_paper_N200_T3_network", |b| {
-        b.iter(|| black_box(mppi.tick(black_box(&m), &REFERENCE, Some(&limits))))
+        b.iter(|| black_box(mppi.tick(black_box(&m), &reference, Some(&limits))))
     });
     // The variants: independent draws (twice the normals of mirrored pairs), and the velocity
     // feedforward against a moving reference (one Jacobian per tick).
@@ -85,7 +72,7 @@ fn paper(c: &mut Criterion) {
     ];
     let moving = JointReference {
         q_dot: Vector2::new(0.4, -0.2),
-        ..REFERENCE
+        ..reference
     };
     for (name, settings) in variants {
         let mut mppi = Mppi::new(settings, network()).unwrap();
@@ -106,7 +93,7 @@ fn network() -> Arc<dyn Mapping> {
 }
 
 fn threads(c: &mut Criterion) {
-    let limits = JointLimits::new(Vector2::new(-0.3, -0.3), Vector2::new(0.3, 0.3)).unwrap();
+    let (m, reference, limits) = tick_inputs();
     let mut group = c.benchmark_group("mppi_tick_threads_T3");
     group
         .sample_size(20)
@@ -115,12 +102,11 @@ fn threads(c: &mut Criterion) {
     for rollouts in [200, 1000, 2000, 5000, 20_000] {
         for threads in [1, 2] {
             let mut mppi = Mppi::new(grid_settings(rollouts, 3, threads), network()).unwrap();
-            let m = measurement();
             mppi.reset(&m);
             group.bench_with_input(
                 BenchmarkId::new(format!("threads{threads}"), rollouts),
                 &(),
-                |b, _| b.iter(|| black_box(mppi.tick(black_box(&m), &REFERENCE, Some(&limits)))),
+                |b, _| b.iter(|| black_box(mppi.tick(black_box(&m), &reference, Some(&limits)))),
             );
         }
     }
@@ -128,7 +114,7 @@ fn threads(c: &mut Criterion) {
 }
 
 fn grid(c: &mut Criterion) {
-    let limits = JointLimits::new(Vector2::new(-0.3, -0.3), Vector2::new(0.3, 0.3)).unwrap();
+    let (m, reference, limits) = tick_inputs();
     let mut group = c.benchmark_group("mppi_tick");
     group
         .sample_size(20)
@@ -137,13 +123,12 @@ fn grid(c: &mut Criterion) {
     for rollouts in [50, 200, 1000, 5000, 20_000] {
         for horizon in [1, 3, 10, 20] {
             let mut mppi = Mppi::new(grid_settings(rollouts, horizon, 1), network()).unwrap();
-            let m = measurement();
             mppi.reset(&m);
             group.throughput(Throughput::Elements((rollouts * horizon) as u64));
             group.bench_with_input(
                 BenchmarkId::new(format!("T{horizon}"), rollouts),
                 &(),
-                |b, _| b.iter(|| black_box(mppi.tick(black_box(&m), &REFERENCE, Some(&limits)))),
+                |b, _| b.iter(|| black_box(mppi.tick(black_box(&m), &reference, Some(&limits)))),
             );
         }
     }

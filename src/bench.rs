@@ -397,9 +397,9 @@ pub fn crossover(points: &[ThreadPoint]) -> Option<usize> {
     answer
 }
 
-/// The measurement at which every benchmark tick runs: near the ankle's neutral pose, a
-/// 0.2 rad step in both joints ahead, the paper's limit test on.
-fn tick_inputs() -> (Measurement, JointReference, JointLimits) {
+/// The measurement at which every benchmark tick runs (here and in `benches/mppi.rs`): near
+/// the ankle's neutral pose, a 0.2 rad step in both joints ahead, the paper's limit test on.
+pub fn tick_inputs() -> (Measurement, JointReference, JointLimits) {
     let m = Measurement {
         psi: Vector2::new(0.05, -0.02),
         psi_dot: Vector2::new(0.3, 0.1),
