@@ -180,12 +180,7 @@ pub fn sweep(
     let at = |leg: usize, k: usize| {
         range[leg][0] + (range[leg][1] - range[leg][0]) * k as f64 / (g - 1) as f64
     };
-    let inside = |q: Vector2<f64>| {
-        (0..2).all(|k| {
-            q[k] >= geometry.joint_range[k][0] + settings.margin_rad
-                && q[k] <= geometry.joint_range[k][1] - settings.margin_rad
-        })
-    };
+    let inside = |q: Vector2<f64>| geometry.within_joint_range(q, settings.margin_rad);
 
     // The raster of reachable targets.
     let mut targets = Vec::new();

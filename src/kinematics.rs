@@ -136,6 +136,15 @@ fn v3(a: &[f64; 3]) -> Vector3<f64> {
     Vector3::new(a[0], a[1], a[2])
 }
 
+/// The foot's pose at some q: its pitch and roll rotations, the roll anchor and roll axis
+/// they carry.
+struct FootPose {
+    pitch: Rotation3<f64>,
+    roll: Rotation3<f64>,
+    roll_anchor: Vector3<f64>,
+    roll_axis: Vector3<f64>,
+}
+
 impl AnkleGeometry {
     /// Reads the geometry from a compiled model at qpos0.
     ///
@@ -220,25 +229,41 @@ impl AnkleGeometry {
 
     /// Where a point fixed to the foot (at `p0` when q = 0, shank frame) is at joint angles q.
     pub fn foot_point(&self, p0: Vector3<f64>, q: Vector2<f64>) -> Vector3<f64> {
-        let (rp, rr) = self.foot_rotations(q);
+        self.foot_point_rotated(p0, self.foot_rotations(q))
+    }
+
+    /// [`AnkleGeometry::foot_point`] with the foot's rotations already computed.
+    fn foot_point_rotated(
+        &self,
+        p0: Vector3<f64>,
+        (rp, rr): (Rotation3<f64>, Rotation3<f64>),
+    ) -> Vector3<f64> {
         self.pitch_anchor
             + rp * ((self.roll_anchor - self.pitch_anchor) + rr * (p0 - self.roll_anchor))
     }
 
-    /// Foot ball point and its derivatives dc/dpitch, dc/droll.
+    /// Foot ball point and its derivatives dc/dpitch, dc/droll, at the foot pose `pose`.
     fn foot_ball_with_derivatives(
         &self,
         leg: usize,
-        q: Vector2<f64>,
+        pose: &FootPose,
     ) -> (Vector3<f64>, [Vector3<f64>; 2]) {
-        let (rp, rr) = self.foot_rotations(q);
         let c0 = self.legs[leg].foot_ball;
-        let roll_anchor = self.pitch_anchor + rp * (self.roll_anchor - self.pitch_anchor);
-        let c = roll_anchor + rp * (rr * (c0 - self.roll_anchor));
-        let roll_axis = rp * self.roll_axis;
+        let c = pose.roll_anchor + pose.pitch * (pose.roll * (c0 - self.roll_anchor));
         let dc_dp = self.pitch_axis.cross(&(c - self.pitch_anchor));
-        let dc_dr = roll_axis.cross(&(c - roll_anchor));
+        let dc_dr = pose.roll_axis.cross(&(c - pose.roll_anchor));
         (c, [dc_dp, dc_dr])
+    }
+
+    /// The foot's rotations at q and where they put the roll axis: shared by both legs.
+    fn foot_pose(&self, q: Vector2<f64>) -> FootPose {
+        let (pitch, roll) = self.foot_rotations(q);
+        FootPose {
+            roll_anchor: self.pitch_anchor + pitch * (self.roll_anchor - self.pitch_anchor),
+            roll_axis: pitch * self.roll_axis,
+            pitch,
+            roll,
+        }
     }
 
     /// Crank tip b_i at actuator angle psi_i.
@@ -255,9 +280,11 @@ impl AnkleGeometry {
     /// # Errors
     /// [`KinematicsError::Unreachable`] where a rod cannot reach its foot point.
     pub fn inverse(&self, q: Vector2<f64>) -> Result<Vector2<f64>, KinematicsError> {
+        let rotations = self.foot_rotations(q);
         let mut psi = Vector2::zeros();
         for i in 0..2 {
-            psi[i] = self.leg_angle(i, q, self.foot_ball(i, q))?;
+            let c = self.foot_point_rotated(self.legs[i].foot_ball, rotations);
+            psi[i] = self.leg_angle(i, q, c)?;
         }
         Ok(psi)
     }
@@ -287,8 +314,9 @@ impl AnkleGeometry {
     ) -> Result<(Vector2<f64>, Matrix2<f64>), KinematicsError> {
         let mut psi = Vector2::zeros();
         let mut jac = Matrix2::zeros();
+        let pose = self.foot_pose(q);
         for i in 0..2 {
-            let (c, dc) = self.foot_ball_with_derivatives(i, q);
+            let (c, dc) = self.foot_ball_with_derivatives(i, &pose);
             psi[i] = self.leg_angle(i, q, c)?;
             let leg = &self.legs[i];
             let b = self.crank_tip(i, psi[i]);
@@ -352,17 +380,11 @@ impl AnkleGeometry {
         }
     }
 
-    /// A first guess for [`AnkleGeometry::forward`] from the Jacobian at q = 0.
-    pub fn linear_guess(&self, psi: Vector2<f64>) -> Vector2<f64> {
-        let (_, jac) = self
-            .inverse_with_jacobian(Vector2::zeros())
-            .expect("q = 0 is the assembled pose");
-        jac.try_inverse().map_or(Vector2::zeros(), |inv| inv * psi)
-    }
-
-    /// Whether q lies within the model's joint ranges.
-    pub fn within_joint_range(&self, q: Vector2<f64>) -> bool {
-        (0..2).all(|k| q[k] >= self.joint_range[k][0] && q[k] <= self.joint_range[k][1])
+    /// Whether q lies within the model's joint ranges, `margin` (rad) inside each bound.
+    pub fn within_joint_range(&self, q: Vector2<f64>, margin: f64) -> bool {
+        (0..2).all(|k| {
+            q[k] >= self.joint_range[k][0] + margin && q[k] <= self.joint_range[k][1] - margin
+        })
     }
 
     /// Actuator angle ranges over the joint-range rectangle: rows (left, right), columns
