@@ -252,7 +252,7 @@ pub struct NetworkWeights {
 
 /// A layer ready to evaluate, normalisation folded in.
 #[derive(Debug, Clone)]
-struct DenseLayer {
+pub(crate) struct DenseLayer {
     inputs: usize,
     outputs: usize,
     /// Row-major `outputs x inputs`, for the batch path (one weight broadcast over points).
@@ -438,24 +438,7 @@ impl MappingNetwork {
     /// # Panics
     /// If the four slices differ in length.
     pub fn forward_batch(&self, left: &[f64], right: &[f64], pitch: &mut [f64], roll: &mut [f64]) {
-        let n = left.len();
-        assert!(
-            right.len() == n && pitch.len() == n && roll.len() == n,
-            "forward_batch: slice lengths differ (left {n}, right {}, pitch {}, roll {})",
-            right.len(),
-            pitch.len(),
-            roll.len()
-        );
-        match self.kernel {
-            // SAFETY: `Kernel::detect` chose these only where the CPU has the features.
-            #[cfg(target_arch = "x86_64")]
-            Kernel::Avx512 => unsafe { batch_avx512(&self.layers, left, right, pitch, roll) },
-            #[cfg(target_arch = "x86_64")]
-            Kernel::Avx2Fma => unsafe { batch_avx2(&self.layers, left, right, pitch, roll) },
-            Kernel::Portable => {
-                batch::<false, 2, BLOCK, f64>(&self.layers, left, right, pitch, roll);
-            }
-        }
+        self.batch_in(Precision::F64, "forward_batch", left, right, pitch, roll);
     }
 
     /// As [`MappingNetwork::forward_batch`], computed in f32 (inputs rounded to f32 per
@@ -472,22 +455,59 @@ impl MappingNetwork {
         pitch: &mut [f64],
         roll: &mut [f64],
     ) {
+        self.batch_in(
+            Precision::F32,
+            "forward_batch_f32",
+            left,
+            right,
+            pitch,
+            roll,
+        );
+    }
+
+    /// The batch kernel of this CPU in `precision`; `caller` names the public method in the
+    /// length check's panic.
+    fn batch_in(
+        &self,
+        precision: Precision,
+        caller: &str,
+        left: &[f64],
+        right: &[f64],
+        pitch: &mut [f64],
+        roll: &mut [f64],
+    ) {
         let n = left.len();
         assert!(
             right.len() == n && pitch.len() == n && roll.len() == n,
-            "forward_batch_f32: slice lengths differ (left {n}, right {}, pitch {}, roll {})",
+            "{caller}: slice lengths differ (left {n}, right {}, pitch {}, roll {})",
             right.len(),
             pitch.len(),
             roll.len()
         );
-        match self.kernel {
-            // SAFETY: as in `forward_batch`.
+        let layers = &self.layers;
+        match (self.kernel, precision) {
+            // SAFETY: `Kernel::detect` chose these only where the CPU has the features.
             #[cfg(target_arch = "x86_64")]
-            Kernel::Avx512 => unsafe { batch_avx512_f32(&self.layers, left, right, pitch, roll) },
+            (Kernel::Avx512, Precision::F64) => unsafe {
+                batch_avx512(layers, left, right, pitch, roll)
+            },
             #[cfg(target_arch = "x86_64")]
-            Kernel::Avx2Fma => unsafe { batch_avx2_f32(&self.layers, left, right, pitch, roll) },
-            Kernel::Portable => {
-                batch::<false, 2, BLOCK_F32, f32>(&self.layers, left, right, pitch, roll);
+            (Kernel::Avx512, Precision::F32) => unsafe {
+                batch_avx512_f32(layers, left, right, pitch, roll)
+            },
+            #[cfg(target_arch = "x86_64")]
+            (Kernel::Avx2Fma, Precision::F64) => unsafe {
+                batch_avx2(layers, left, right, pitch, roll)
+            },
+            #[cfg(target_arch = "x86_64")]
+            (Kernel::Avx2Fma, Precision::F32) => unsafe {
+                batch_avx2_f32(layers, left, right, pitch, roll)
+            },
+            (Kernel::Portable, Precision::F64) => {
+                batch::<false, 2, BLOCK, f64>(layers, left, right, pitch, roll);
+            }
+            (Kernel::Portable, Precision::F32) => {
+                batch::<false, 2, BLOCK_F32, f32>(layers, left, right, pitch, roll);
             }
         }
     }
@@ -760,7 +780,7 @@ impl Kernel {
 /// a * b + c, fused (one rounding) when `FUSED`. Without hardware FMA, `mul_add` would be a
 /// slow library call, hence the switch rather than always fusing.
 #[inline(always)]
-fn madd<const FUSED: bool, T: Real>(a: T, b: T, c: T) -> T {
+pub(crate) fn madd<const FUSED: bool, T: Real>(a: T, b: T, c: T) -> T {
     if FUSED { a.fused(b, c) } else { a * b + c }
 }
 
@@ -772,7 +792,9 @@ fn relu<T: Real>(z: T) -> T {
 
 /// The float type a batch kernel computes in: f64 (bit-identical to the single-point path)
 /// or f32 ([`Precision::F32`]). Inputs and outputs are f64 either way.
-trait Real: Copy + PartialOrd + std::ops::Mul<Output = Self> + std::ops::Add<Output = Self> {
+pub(crate) trait Real:
+    Copy + PartialOrd + std::ops::Mul<Output = Self> + std::ops::Add<Output = Self>
+{
     const ZERO: Self;
     fn from_f64(x: f64) -> Self;
     fn to_f64(self) -> f64;

@@ -57,7 +57,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::network::{
     ACTIVATION, LayerWeights, MAX_WIDTH, MappingNetwork, Metadata, NetworkError, NetworkWeights,
-    SampleCounts,
+    SampleCounts, madd,
 };
 
 /// Fewest samples [`train`] accepts in the training split (at least this many are needed to
@@ -867,12 +867,6 @@ fn schedule(s: &TrainSettings, fraction: f64) -> f64 {
     }
 }
 
-/// a * b + c, fused when `FUSED` (see [`crate::network`]).
-#[inline(always)]
-fn madd<const FUSED: bool>(a: f64, b: f64, c: f64) -> f64 {
-    if FUSED { a.mul_add(b, c) } else { a * b + c }
-}
-
 /// Forward pass over the loaded columns of `ws`: fills `ws.h[1..]`.
 #[inline(always)]
 fn forward<const FUSED: bool>(shape: &Shape, params: &[f64], ws: &mut Workspace) {
@@ -891,7 +885,7 @@ fn forward<const FUSED: bool>(shape: &Shape, params: &[f64], ws: &mut Workspace)
                 for (i, &wji) in row.iter().enumerate() {
                     let x = &input[i * cols + c..i * cols + c + CHUNK];
                     for k in 0..CHUNK {
-                        acc[k] = madd::<FUSED>(wji, x[k], acc[k]);
+                        acc[k] = madd::<FUSED, f64>(wji, x[k], acc[k]);
                     }
                 }
                 if relu {
@@ -959,7 +953,7 @@ fn loss_and_gradient<const FUSED: bool>(
                     let wji = w[j * inputs + i];
                     let d = &delta[j * cols + c..j * cols + c + CHUNK];
                     for k in 0..CHUNK {
-                        acc[k] = madd::<FUSED>(wji, d[k], acc[k]);
+                        acc[k] = madd::<FUSED, f64>(wji, d[k], acc[k]);
                     }
                 }
                 let h = &input[i * cols + c..i * cols + c + CHUNK];
@@ -981,7 +975,7 @@ fn lane_sum<const FUSED: bool>(a: &[f64], b: Option<&[f64]>) -> f64 {
         Some(b) => {
             for (x, y) in a.chunks_exact(CHUNK).zip(b.chunks_exact(CHUNK)) {
                 for k in 0..CHUNK {
-                    acc[k] = madd::<FUSED>(x[k], y[k], acc[k]);
+                    acc[k] = madd::<FUSED, f64>(x[k], y[k], acc[k]);
                 }
             }
         }
