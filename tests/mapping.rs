@@ -16,7 +16,7 @@ fn root() -> &'static Path {
 }
 
 fn exact() -> ExactMapping {
-    let plant = Plant::load(root().join("assets/ankle_fourbar.xml")).unwrap();
+    let plant = Plant::load(root().join(ankle_mppi::plant::DEFAULT_MODEL)).unwrap();
     ExactMapping::new(AnkleGeometry::from_model(plant.model()).unwrap())
 }
 
@@ -26,12 +26,13 @@ fn exact() -> ExactMapping {
 fn random_pairs(n: usize, seed: u64) -> Vec<(Vector2<f64>, Vector2<f64>)> {
     let exact = exact();
     let g = exact.geometry();
+    let m = dataset::DatasetSettings::default().margin_rad;
     let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
     (0..n)
         .map(|_| {
             let q = Vector2::new(
-                rng.random_range(g.joint_range[0][0] + 0.005..g.joint_range[0][1] - 0.005),
-                rng.random_range(g.joint_range[1][0] + 0.005..g.joint_range[1][1] - 0.005),
+                rng.random_range(g.joint_range[0][0] + m..g.joint_range[0][1] - m),
+                rng.random_range(g.joint_range[1][0] + m..g.joint_range[1][1] - m),
             );
             (g.inverse(q).unwrap(), q)
         })
@@ -51,7 +52,8 @@ fn errors(network: &MappingNetwork, pairs: &[(Vector2<f64>, Vector2<f64>)]) -> (
 
 #[test]
 fn committed_network_meets_the_papers_accuracy() {
-    let network = MappingNetwork::load(root().join("assets/mapping_nn.json")).unwrap();
+    let network =
+        MappingNetwork::load(root().join(ankle_mppi::experiment::DEFAULT_WEIGHTS)).unwrap();
     assert_eq!(network.architecture(), &[2, 32, 16, 2]);
     let (rmse, max) = errors(&network, &random_pairs(5000, 11));
     println!("committed network on 5000 random poses: RMSE {rmse:.2e} rad, max {max:.2e} rad");
@@ -63,7 +65,8 @@ fn committed_network_meets_the_papers_accuracy() {
 
 #[test]
 fn network_jacobian_is_close_to_the_exact_one() {
-    let network = MappingNetwork::load(root().join("assets/mapping_nn.json")).unwrap();
+    let network =
+        MappingNetwork::load(root().join(ankle_mppi::experiment::DEFAULT_WEIGHTS)).unwrap();
     let exact = exact();
     let pairs = random_pairs(2000, 12);
     let mut sum = 0.0;

@@ -7,7 +7,11 @@ use nalgebra::Vector2;
 use rand::{RngExt, SeedableRng};
 
 fn model_path() -> String {
-    format!("{}/assets/ankle_fourbar.xml", env!("CARGO_MANIFEST_DIR"))
+    format!(
+        "{}/{}",
+        env!("CARGO_MANIFEST_DIR"),
+        ankle_mppi::plant::DEFAULT_MODEL
+    )
 }
 
 fn load() -> Plant {
