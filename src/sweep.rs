@@ -521,6 +521,14 @@ pub struct Point {
 }
 
 impl Point {
+    /// The controller that runs.
+    pub fn controller(&self) -> ControllerKind {
+        match self.kind {
+            PointKind::Pd => ControllerKind::Pd,
+            PointKind::Mppi(_) => ControllerKind::Mppi,
+        }
+    }
+
     /// The MPPI seed (None for PD).
     pub fn seed(&self) -> Option<u64> {
         match &self.kind {
@@ -1027,15 +1035,24 @@ const KEY_COLUMNS: [&str; 8] = [
     "event_s",
 ];
 
-const JOINT_METRICS: [&str; 8] = [
-    "settling_time_s",
-    "overshoot_rad",
-    "steady_state_error_rad",
-    "rmse_rad",
-    "max_error_rad",
-    "rmse_feasible_rad",
-    "max_violation_rad",
-    "time_beyond_limit_s",
+/// The per-joint metrics ([`joint_cells`] order), pitch then roll.
+const JOINT_COLUMNS: [&str; 16] = [
+    "pitch_settling_time_s",
+    "pitch_overshoot_rad",
+    "pitch_steady_state_error_rad",
+    "pitch_rmse_rad",
+    "pitch_max_error_rad",
+    "pitch_rmse_feasible_rad",
+    "pitch_max_violation_rad",
+    "pitch_time_beyond_limit_s",
+    "roll_settling_time_s",
+    "roll_overshoot_rad",
+    "roll_steady_state_error_rad",
+    "roll_rmse_rad",
+    "roll_max_error_rad",
+    "roll_rmse_feasible_rad",
+    "roll_max_violation_rad",
+    "roll_time_beyond_limit_s",
 ];
 
 const RUN_METRICS: [&str; 9] = [
@@ -1082,43 +1099,10 @@ pub fn columns() -> Vec<String> {
 /// The numeric result columns (metrics and compute time), which the summary averages.
 pub fn stat_columns() -> Vec<&'static str> {
     let mut c: Vec<&'static str> = RUN_METRICS.to_vec();
-    for joint in ["pitch", "roll"] {
-        for m in JOINT_METRICS {
-            c.push(joint_column(joint, m));
-        }
-    }
+    c.extend(JOINT_COLUMNS);
     c.extend(EXTRA_METRICS);
     c.extend(&MEASURED_COLUMNS[..5]);
     c
-}
-
-fn joint_column(joint: &str, metric: &str) -> &'static str {
-    // A fixed, small set: leak-free lookup in a static table.
-    const PITCH: [&str; 8] = [
-        "pitch_settling_time_s",
-        "pitch_overshoot_rad",
-        "pitch_steady_state_error_rad",
-        "pitch_rmse_rad",
-        "pitch_max_error_rad",
-        "pitch_rmse_feasible_rad",
-        "pitch_max_violation_rad",
-        "pitch_time_beyond_limit_s",
-    ];
-    const ROLL: [&str; 8] = [
-        "roll_settling_time_s",
-        "roll_overshoot_rad",
-        "roll_steady_state_error_rad",
-        "roll_rmse_rad",
-        "roll_max_error_rad",
-        "roll_rmse_feasible_rad",
-        "roll_max_violation_rad",
-        "roll_time_beyond_limit_s",
-    ];
-    let i = JOINT_METRICS
-        .iter()
-        .position(|m| *m == metric)
-        .expect("a joint metric");
-    if joint == "pitch" { PITCH[i] } else { ROLL[i] }
 }
 
 fn joint_cells(m: &JointMetrics) -> [String; 8] {
@@ -1142,11 +1126,7 @@ fn point_cells(sweep: &Sweep, grid: &str, total: usize, p: &Point) -> Vec<String
         total.to_string(),
         p.index.to_string(),
         sc.scenario.name.clone(),
-        match p.kind {
-            PointKind::Pd => ControllerKind::Pd.name(),
-            PointKind::Mppi(_) => ControllerKind::Mppi.name(),
-        }
-        .to_string(),
+        p.controller().name().to_string(),
         p.seed().map_or_else(String::new, |s| s.to_string()),
         num(sc.scenario.duration_s),
         num(sc.reference.event_time()),
@@ -1385,15 +1365,12 @@ fn run_point(
 ) -> anyhow::Result<(RunMetrics, SweepMetrics)> {
     let sc = &sweep.scenarios[p.scenario];
     let mut scenario = sc.scenario.clone();
-    let kind = match &p.kind {
-        PointKind::Pd => ControllerKind::Pd,
-        PointKind::Mppi(s) => {
-            scenario.mppi = (**s).clone();
-            scenario.seed = s.seed;
-            ControllerKind::Mppi
-        }
-    };
-    let mut controller = experiment::build_controller(kind, &scenario, Arc::clone(mapping))?;
+    if let PointKind::Mppi(s) = &p.kind {
+        scenario.mppi = (**s).clone();
+        scenario.seed = s.seed;
+    }
+    let mut controller =
+        experiment::build_controller(p.controller(), &scenario, Arc::clone(mapping))?;
     let trace = run_episode(
         plant,
         controller.as_mut(),
@@ -1537,10 +1514,7 @@ pub fn run(
                                 "grid point {} ({} {} seed {:?})",
                                 p.index,
                                 sweep.scenarios[p.scenario].scenario.name,
-                                match p.kind {
-                                    PointKind::Pd => "pd",
-                                    PointKind::Mppi(_) => "mppi",
-                                },
+                                p.controller().name(),
                                 p.seed()
                             )
                         },
