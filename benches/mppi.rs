@@ -13,11 +13,11 @@ use std::hint::black_box;
 use std::sync::Arc;
 use std::time::Duration;
 
-use ankle_mppi::bench::{grid_settings, tick_inputs};
-use ankle_mppi::controller::{Controller, JointReference};
+use ankle_mppi::control::mppi::{Mppi, MppiSettings, Sampling};
+use ankle_mppi::control::{Controller, JointReference};
+use ankle_mppi::mapping::network::MappingNetwork;
 use ankle_mppi::mapping::{Mapping, OutsideWorkspace};
-use ankle_mppi::mppi::{Mppi, MppiSettings, Sampling};
-use ankle_mppi::network::MappingNetwork;
+use ankle_mppi::study::bench::{grid_settings, tick_inputs};
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use nalgebra::{Matrix2, Vector2};
 
@@ -88,7 +88,7 @@ fn network() -> Arc<dyn Mapping> {
     Arc::new(
         MappingNetwork::load("assets/mapping_nn.json")
             .expect("the committed weights")
-            .with_batch_precision(ankle_mppi::network::MPPI_BATCH_PRECISION),
+            .with_batch_precision(ankle_mppi::mapping::network::MPPI_BATCH_PRECISION),
     )
 }
 

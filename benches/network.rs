@@ -13,7 +13,7 @@
 
 use std::hint::black_box;
 
-use ankle_mppi::network::{LayerWeights, MappingNetwork, Metadata, NetworkWeights};
+use ankle_mppi::mapping::network::{LayerWeights, MappingNetwork, Metadata, NetworkWeights};
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use nalgebra::Vector2;
 use rand::{RngExt, SeedableRng};

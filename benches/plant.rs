@@ -6,11 +6,11 @@ use std::hint::black_box;
 use std::sync::Arc;
 use std::time::Duration;
 
-use ankle_mppi::episode::{Pacing, run_episode};
-use ankle_mppi::experiment::{build_controller, load_mapping};
-use ankle_mppi::kinematics::AnkleGeometry;
+use ankle_mppi::plant::kinematics::AnkleGeometry;
 use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
-use ankle_mppi::scenario::{ControllerKind, MappingKind, Scenario};
+use ankle_mppi::sim::episode::{Pacing, run_episode};
+use ankle_mppi::sim::experiment::{build_controller, load_mapping};
+use ankle_mppi::sim::scenario::{ControllerKind, MappingKind, Scenario};
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector2;
 

@@ -6,18 +6,19 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use ankle_mppi::dataset::{self, DEFAULT_DATASET, DatasetReport, DatasetSettings};
-use ankle_mppi::episode::Pacing;
-use ankle_mppi::experiment;
-use ankle_mppi::figures;
-use ankle_mppi::kinematics::{AnkleGeometry, ExactMapping};
-use ankle_mppi::network::MappingNetwork;
+use ankle_mppi::mapping::dataset::{self, DEFAULT_DATASET, DatasetReport, DatasetSettings};
+use ankle_mppi::mapping::exact::ExactMapping;
+use ankle_mppi::mapping::network::MappingNetwork;
+use ankle_mppi::mapping::train::{self, TrainSettings};
+use ankle_mppi::plant::kinematics::AnkleGeometry;
 use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
-use ankle_mppi::reproduce::{self, Paths};
-use ankle_mppi::scenario::{MappingKind, Scenario};
-use ankle_mppi::sweep::{self, Axis, Shard, Sweep, SweepOverrides};
-use ankle_mppi::train::{self, TrainSettings};
-use ankle_mppi::tuning;
+use ankle_mppi::sim::episode::Pacing;
+use ankle_mppi::sim::experiment;
+use ankle_mppi::sim::scenario::{MappingKind, Scenario};
+use ankle_mppi::study::figures;
+use ankle_mppi::study::reproduce::{self, Paths};
+use ankle_mppi::study::sweep::{self, Axis, Shard, Sweep, SweepOverrides};
+use ankle_mppi::study::tuning;
 
 /// The mapping named on the command line.
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -304,7 +305,7 @@ fn run() -> anyhow::Result<()> {
                 figures::save_mechanism(&plant, path)?;
                 eprintln!("wrote {}", path.display());
             }
-            let facts = ankle_mppi::inspect::inspect(plant)?;
+            let facts = ankle_mppi::study::inspect::inspect(plant)?;
             if json {
                 print_out(&serde_json::to_string_pretty(&facts)?)?;
             } else {
@@ -408,13 +409,13 @@ fn run() -> anyhow::Result<()> {
             );
         }
         Command::Bench { out, threads } => {
-            let settings = ankle_mppi::bench::BenchSettings {
+            let settings = ankle_mppi::study::bench::BenchSettings {
                 threads,
                 ..Default::default()
             };
-            let report = ankle_mppi::bench::run(&settings, &mut |line| eprintln!("{line}"))?;
-            ankle_mppi::bench::write(&report, &out)?;
-            print_out(&ankle_mppi::bench::table(&report))?;
+            let report = ankle_mppi::study::bench::run(&settings, &mut |line| eprintln!("{line}"))?;
+            ankle_mppi::study::bench::write(&report, &out)?;
+            print_out(&ankle_mppi::study::bench::table(&report))?;
             eprintln!(
                 "wrote {}/{{bench.json,bench.txt,scaling.png}}",
                 out.display()

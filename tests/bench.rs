@@ -1,7 +1,7 @@
 //! `ankle-mppi bench` on a tiny grid: the report has every key the README and the issue name,
 //! and the files are written. No timing is asserted (the machine may be shared).
 
-use ankle_mppi::bench::{self, BenchSettings};
+use ankle_mppi::study::bench::{self, BenchSettings};
 
 #[test]
 fn a_tiny_bench_writes_the_report_with_its_keys() {

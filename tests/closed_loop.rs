@@ -7,15 +7,16 @@
 use std::path::Path;
 use std::sync::Arc;
 
-use ankle_mppi::controller::JointLimits;
-use ankle_mppi::episode::{Pacing, Trace, run_episode};
+use ankle_mppi::control::JointLimits;
+use ankle_mppi::control::mppi::{Mppi, MppiSettings};
+use ankle_mppi::control::pd::{PdController, PdSettings};
 use ankle_mppi::mapping::Mapping;
-use ankle_mppi::metrics::{RunMetrics, evaluate};
-use ankle_mppi::mppi::{Mppi, MppiSettings};
-use ankle_mppi::network::MappingNetwork;
-use ankle_mppi::pd::{PdController, PdSettings};
+use ankle_mppi::mapping::network::MappingNetwork;
 use ankle_mppi::plant::Plant;
-use ankle_mppi::reference::{Reference, ReferenceSpec};
+use ankle_mppi::sim::episode::{Pacing, run_episode};
+use ankle_mppi::sim::metrics::{RunMetrics, evaluate};
+use ankle_mppi::sim::reference::{Reference, ReferenceSpec};
+use ankle_mppi::sim::trace::Trace;
 use nalgebra::Vector2;
 
 fn root() -> &'static Path {
@@ -27,7 +28,7 @@ fn setup() -> (Plant, Arc<dyn Mapping>) {
     // The rollouts' batch precision the experiments use (f32; see network::MPPI_BATCH_PRECISION).
     let network = MappingNetwork::load(root().join("assets/mapping_nn.json"))
         .unwrap()
-        .with_batch_precision(ankle_mppi::network::MPPI_BATCH_PRECISION);
+        .with_batch_precision(ankle_mppi::mapping::network::MPPI_BATCH_PRECISION);
     (plant, Arc::new(network))
 }
 
@@ -52,7 +53,7 @@ fn mppi(mapping: &Arc<dyn Mapping>, temperature: f64) -> Mppi {
 
 fn run(
     plant: &mut Plant,
-    controller: &mut dyn ankle_mppi::controller::Controller,
+    controller: &mut dyn ankle_mppi::control::Controller,
     reference: &Reference,
     limits: Option<&JointLimits>,
     duration: f64,

@@ -2,12 +2,13 @@
 
 use std::path::Path;
 
-use ankle_mppi::dataset;
-use ankle_mppi::kinematics::{AnkleGeometry, ExactMapping};
 use ankle_mppi::mapping::Mapping;
-use ankle_mppi::network::MappingNetwork;
+use ankle_mppi::mapping::dataset;
+use ankle_mppi::mapping::exact::ExactMapping;
+use ankle_mppi::mapping::network::MappingNetwork;
+use ankle_mppi::mapping::train::{self, TrainSettings};
 use ankle_mppi::plant::Plant;
-use ankle_mppi::train::{self, TrainSettings};
+use ankle_mppi::plant::kinematics::AnkleGeometry;
 use nalgebra::Vector2;
 use rand::{RngExt, SeedableRng};
 
@@ -53,7 +54,7 @@ fn errors(network: &MappingNetwork, pairs: &[(Vector2<f64>, Vector2<f64>)]) -> (
 #[test]
 fn committed_network_meets_the_papers_accuracy() {
     let network =
-        MappingNetwork::load(root().join(ankle_mppi::experiment::DEFAULT_WEIGHTS)).unwrap();
+        MappingNetwork::load(root().join(ankle_mppi::sim::experiment::DEFAULT_WEIGHTS)).unwrap();
     assert_eq!(network.architecture(), &[2, 32, 16, 2]);
     let (rmse, max) = errors(&network, &random_pairs(5000, 11));
     println!("committed network on 5000 random poses: RMSE {rmse:.2e} rad, max {max:.2e} rad");
@@ -66,7 +67,7 @@ fn committed_network_meets_the_papers_accuracy() {
 #[test]
 fn network_jacobian_is_close_to_the_exact_one() {
     let network =
-        MappingNetwork::load(root().join(ankle_mppi::experiment::DEFAULT_WEIGHTS)).unwrap();
+        MappingNetwork::load(root().join(ankle_mppi::sim::experiment::DEFAULT_WEIGHTS)).unwrap();
     let exact = exact();
     let pairs = random_pairs(2000, 12);
     let mut sum = 0.0;

@@ -7,11 +7,11 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::Arc;
 
-use ankle_mppi::controller::{Controller, JointLimits, JointReference, Measurement};
+use ankle_mppi::control::mppi::{Mppi, MppiSettings, Sampling};
+use ankle_mppi::control::pd::{PdController, PdSettings};
+use ankle_mppi::control::{Controller, JointLimits, JointReference, Measurement};
+use ankle_mppi::mapping::network::{MappingNetwork, Precision};
 use ankle_mppi::mapping::{Mapping, OutsideWorkspace};
-use ankle_mppi::mppi::{Mppi, MppiSettings, Sampling};
-use ankle_mppi::network::{MappingNetwork, Precision};
-use ankle_mppi::pd::{PdController, PdSettings};
 use nalgebra::{Matrix2, Vector2};
 
 struct Counting;

@@ -1,7 +1,8 @@
 //! The MuJoCo plant against the exact kinematics (issue: the closed four-bar ankle).
 
-use ankle_mppi::kinematics::{AnkleGeometry, ExactMapping};
 use ankle_mppi::mapping::Mapping;
+use ankle_mppi::mapping::exact::ExactMapping;
+use ankle_mppi::plant::kinematics::AnkleGeometry;
 use ankle_mppi::plant::{Plant, PlantError};
 use nalgebra::Vector2;
 use rand::{RngExt, SeedableRng};

@@ -3,9 +3,9 @@
 
 use std::path::Path;
 
-use ankle_mppi::kinematics::AnkleGeometry;
 use ankle_mppi::plant::Plant;
-use ankle_mppi::scenario::Scenario;
+use ankle_mppi::plant::kinematics::AnkleGeometry;
+use ankle_mppi::sim::scenario::Scenario;
 
 const STEP: &str = r#"
 name = "t"

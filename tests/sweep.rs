@@ -6,7 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
-use ankle_mppi::sweep::{self, MEASURED_COLUMNS, RunOptions, Shard, Sweep, SweepOverrides};
+use ankle_mppi::study::sweep::{self, MEASURED_COLUMNS, RunOptions, Shard, Sweep, SweepOverrides};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -473,9 +473,9 @@ fn sampling_can_be_a_heatmap_axis_beside_a_numeric_one() {
 }
 
 /// A heatmap panel's column labels, row labels and cells.
-fn heatmap(panel: &ankle_mppi::plot::Panel) -> (Vec<&str>, Vec<&str>, &Vec<Vec<f64>>) {
+fn heatmap(panel: &ankle_mppi::report::plot::Panel) -> (Vec<&str>, Vec<&str>, &Vec<Vec<f64>>) {
     match &panel.kind {
-        ankle_mppi::plot::PanelKind::Heatmap {
+        ankle_mppi::report::plot::PanelKind::Heatmap {
             x_labels,
             y_labels,
             values,

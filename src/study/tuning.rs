@@ -14,11 +14,11 @@ use std::sync::Arc;
 
 use serde::Serialize;
 
-use crate::episode::{Pacing, run_episode};
+use crate::control::pd::{PdController, PdSettings};
 use crate::mapping::Mapping;
-use crate::pd::{PdController, PdSettings};
 use crate::plant::Plant;
-use crate::reference::{Reference, ReferenceSpec};
+use crate::sim::episode::{Pacing, run_episode};
+use crate::sim::reference::{Reference, ReferenceSpec};
 
 /// Stiffness values searched, N m/rad.
 pub const KP_GRID: [f64; 12] = [

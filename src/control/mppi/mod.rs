@@ -34,8 +34,8 @@
 //! updates u from the rollouts it has (an "anytime" MPPI). Every buffer lives in a cache
 //! allocated once in [`Mppi::new`]; a tick allocates nothing (`tests/mppi_alloc.rs` counts).
 //! With `threads` > 1 the chunks are shared out over a worker pool built once with the
-//! controller ([`crate::pool`]). Rollout n's draws depend only on (seed, tick k, n) (its
-//! own random stream, or its pair's, [`crate::noise`]), so neither the chunk size nor the
+//! controller ([`crate::control::pool`]). Rollout n's draws depend only on (seed, tick k, n) (its
+//! own random stream, or its pair's, [`crate::control::noise`]), so neither the chunk size nor the
 //! thread count changes a command.
 
 use std::sync::Arc;
@@ -46,12 +46,12 @@ use nalgebra::Vector2;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
-use crate::controller::{
+use crate::control::noise;
+use crate::control::pool::WorkerPool;
+use crate::control::{
     Command, Controller, JointLimits, JointReference, Measurement, TickFault, TickStatus,
 };
 use crate::mapping::Mapping;
-use crate::noise;
-use crate::pool::WorkerPool;
 
 /// Settings of the MPPI controller. Defaults are the paper's Sec. IV-B values where it gives
 /// them; the rest are documented choices.
@@ -128,7 +128,7 @@ pub struct MppiSettings {
     /// is still evaluated on q(psi) through the mapping, and psi^d is re-anchored on the
     /// measurement at every reset.
     pub rollout_origin: RolloutOrigin,
-    /// Seed of the perturbations ([`crate::noise`]: one SplitMix64 stream per rollout and
+    /// Seed of the perturbations ([`crate::control::noise`]: one SplitMix64 stream per rollout and
     /// tick, keyed by the seed and the ticks since [`Controller::reset`]). Default 0.
     pub seed: u64,
     /// Threads that evaluate rollouts, the calling one included: 1 (the default) evaluates
@@ -280,7 +280,7 @@ impl MppiSettings {
     /// or non-positive `deadline_s` (`inf` is allowed), or a non-positive `max_position_lead`.
     ///
     /// ```
-    /// use ankle_mppi::mppi::{MppiError, MppiSettings};
+    /// use ankle_mppi::control::mppi::{MppiError, MppiSettings};
     /// let s = MppiSettings { temperature: 0.0, ..MppiSettings::default() };
     /// let MppiError::InvalidSetting { field, .. } = s.validate().unwrap_err();
     /// assert_eq!(field, "temperature");
@@ -633,9 +633,9 @@ fn evaluate_rollouts(inputs: &TickInputs<'_>, out: RolloutSlices<'_>, laps: &mut
 ///
 /// ```
 /// use std::sync::Arc;
-/// use ankle_mppi::controller::{Controller, JointReference, Measurement};
+/// use ankle_mppi::control::{Controller, JointReference, Measurement};
 /// use ankle_mppi::mapping::{Mapping, OutsideWorkspace};
-/// use ankle_mppi::mppi::{Mppi, MppiSettings};
+/// use ankle_mppi::control::mppi::{Mppi, MppiSettings};
 /// use nalgebra::{Matrix2, Vector2};
 ///
 /// struct Linear; // q = A psi
@@ -993,7 +993,7 @@ impl Controller for Mppi {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::controller::test_support::{
+    use crate::control::test_support::{
         DoubleIntegrator, LinearMapping, NonlinearMapping, WORKSPACE,
     };
 
@@ -1207,7 +1207,7 @@ mod tests {
         // (with 3 pairs the rounding of the rest pose grows; see `Sampling`).
         let mapping = Arc::new(LinearMapping);
         let target = Vector2::new(0.1, 0.05);
-        let psi = crate::controller::test_support::A.try_inverse().unwrap() * target;
+        let psi = crate::control::test_support::A.try_inverse().unwrap() * target;
         for (rollouts, chunk_rollouts, deadline_s) in [
             (201, 32, f64::INFINITY),
             (400, 201, 1e-12),
@@ -1631,7 +1631,7 @@ mod tests {
             psi_dot: Vector2::new(1.0, 2.0),
         };
         let (c, _) = mppi.tick(&m, &reference(Vector2::zeros()), None);
-        let a = crate::controller::test_support::A;
+        let a = crate::control::test_support::A;
         assert_eq!(c.q_estimate, a * m.psi);
         assert_eq!(c.q_dot_estimate, a * m.psi_dot);
         // psi^d started at the measurement (tick before reset) and moved by u_0 dt.

@@ -3,8 +3,9 @@
 use nalgebra::{Matrix2, Vector2};
 use serde::Serialize;
 
-use crate::kinematics::{AnkleGeometry, ExactMapping, KinematicsError};
 use crate::mapping::Mapping;
+use crate::mapping::exact::ExactMapping;
+use crate::plant::kinematics::{AnkleGeometry, KinematicsError};
 use crate::plant::{Plant, PlantError};
 
 /// Errors of the inspection.

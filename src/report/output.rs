@@ -59,7 +59,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
 /// ```
 /// # let dir = tempfile::tempdir().unwrap();
 /// let path = dir.path().join("run/step.csv");
-/// ankle_mppi::output::write_atomic_with(&path, |w| {
+/// ankle_mppi::report::output::write_atomic_with(&path, |w| {
 ///     let mut csv = csv::Writer::from_writer(w);
 ///     csv.write_record(["t", "pitch"])?;
 ///     csv.write_record(["0.001", "0.25"])?;

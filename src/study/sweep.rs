@@ -38,7 +38,7 @@
 //! one, and only the measured compute-time columns ([`MEASURED_COLUMNS`]) differ between runs.
 //!
 //! Each run is one CSV row ([`columns`]): the grid's hash and size, the point's index, every
-//! setting, every metric of [`crate::metrics`] (overall and per joint) and four sweep metrics
+//! setting, every metric of [`crate::sim::metrics`] (overall and per joint) and four sweep metrics
 //! computed here from the trace ([`SweepMetrics`]), among them the vibration at a limit.
 //! Rows are written in grid order, the whole file atomically as runs finish (at most once a
 //! second, and at the end), so an interrupted sweep keeps what it finished and a restart
@@ -61,19 +61,21 @@ use std::time::{Duration, Instant};
 
 use serde::Deserialize;
 
-use crate::controller::JointLimits;
-use crate::episode::{Pacing, Trace, run_episode};
-use crate::experiment::{self, DEFAULT_WEIGHTS};
-use crate::kinematics::AnkleGeometry;
+use crate::control::JointLimits;
+use crate::control::mppi::{MppiSettings, Sampling};
 use crate::mapping::Mapping;
-use crate::metrics::{JointMetrics, MIN_SETTLING_BAND_RAD, RunMetrics, SETTLING_BAND};
-use crate::metrics::{STEADY_WINDOW_S, evaluate, rms};
-use crate::mppi::{MppiSettings, Sampling};
-use crate::output::write_atomic_with;
+use crate::math::stats::rms;
 use crate::plant::Plant;
-use crate::plot::{Figure, LegendPosition, LineStyle, Marker, Panel, RefLine, Series};
-use crate::reference::{Reference, ReferenceSpec};
-use crate::scenario::{ControllerKind, Scenario, ScenarioError};
+use crate::plant::kinematics::AnkleGeometry;
+use crate::report::output::write_atomic_with;
+use crate::report::plot::{Figure, LegendPosition, LineStyle, Marker, Panel, RefLine, Series};
+use crate::sim::episode::{Pacing, run_episode};
+use crate::sim::experiment::{self, DEFAULT_WEIGHTS};
+use crate::sim::metrics::{JointMetrics, MIN_SETTLING_BAND_RAD, RunMetrics, SETTLING_BAND};
+use crate::sim::metrics::{STEADY_WINDOW_S, evaluate};
+use crate::sim::reference::{Reference, ReferenceSpec};
+use crate::sim::scenario::{ControllerKind, Scenario, ScenarioError};
+use crate::sim::trace::Trace;
 
 /// With `shorten = true` the event (step, spline start, sine start) moves to this time, s.
 /// The scenarios hold still for 8 s before it; 0.5 s is enough for the plant to rest (it
@@ -1863,7 +1865,7 @@ pub fn write_plots(sweep: &Sweep, groups: &[Group], dir: &Path) -> anyhow::Resul
     let mut written = Vec::new();
     for (metric, fig) in plot_figures(sweep, groups) {
         let path = dir.join(format!("{metric}.png"));
-        crate::plot::render_png(&fig, &path)?;
+        crate::report::plot::render_png(&fig, &path)?;
         written.push(path);
     }
     Ok(written)
@@ -2012,7 +2014,7 @@ pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
                     if seeds_note.is_empty() {
                         // One seed: no spread to show.
                     } else {
-                        let spread = LineStyle::dashed(crate::plot::MPPI_BLUE, 1);
+                        let spread = LineStyle::dashed(crate::report::plot::MPPI_BLUE, 1);
                         series.push(Series::new("MPPI mean +/- std", px.clone(), lo, spread));
                         series.push(Series::new("", px.clone(), hi, spread));
                     }
@@ -2025,7 +2027,7 @@ pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
                         panel = panel.h_line(RefLine::new(
                             pd,
                             "PD",
-                            LineStyle::dashed(crate::plot::PD_ORANGE, 2),
+                            LineStyle::dashed(crate::report::plot::PD_ORANGE, 2),
                         ));
                     }
                     let positive = xs.iter().all(|&x| x > 0.0);

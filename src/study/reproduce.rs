@@ -9,7 +9,7 @@
 //! 5. `results/sweep/limit_below/`: the default parameter sweep (`scenarios/sweeps/
 //!    limit_below.toml`), lambda x N at the limit below the target, and its answer.
 //!    `results/sweep/sampling/`: mirrored pairs vs independent draws over N
-//!    ([`crate::sampling_study`]).
+//!    ([`crate::study::sampling`]).
 //! 6. `results/summary.json` and `results/summary.md`: our numbers beside the paper's.
 
 use std::collections::BTreeMap;
@@ -19,22 +19,23 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::episode::Pacing;
-use crate::experiment::{self, ScenarioRun};
-use crate::figures;
-use crate::inspect;
-use crate::kinematics::{AnkleGeometry, ExactMapping};
+use crate::control::pd::PdSettings;
 use crate::mapping::Mapping;
-use crate::mapping_report::{self, EstimationErrors, ReportSettings};
-use crate::metrics::RunMetrics;
-use crate::network::MappingNetwork;
-use crate::output::{write_atomic, write_atomic_with, write_json_atomic};
-use crate::pd::PdSettings;
+use crate::mapping::exact::ExactMapping;
+use crate::mapping::network::MappingNetwork;
+use crate::mapping::report::{self, EstimationErrors, ReportSettings};
 use crate::plant::Plant;
-use crate::sampling_study::{self, SamplingStudy};
-use crate::scenario::Scenario;
-use crate::sweep::{self, Axis, Sweep, SweepOverrides};
-use crate::tuning;
+use crate::plant::kinematics::AnkleGeometry;
+use crate::report::output::{write_atomic, write_atomic_with, write_json_atomic};
+use crate::sim::episode::Pacing;
+use crate::sim::experiment::{self, ScenarioRun};
+use crate::sim::metrics::RunMetrics;
+use crate::sim::scenario::Scenario;
+use crate::study::figures;
+use crate::study::inspect;
+use crate::study::sampling::{self, SamplingStudy};
+use crate::study::sweep::{self, Axis, Sweep, SweepOverrides};
+use crate::study::tuning;
 
 /// The default sweep, relative to the scenarios folder.
 pub const DEFAULT_SWEEP: &str = "sweeps/limit_below.toml";
@@ -100,7 +101,7 @@ pub struct Summary {
     pub pd_tuning: PdTuningSummary,
     /// The default sweep's answer.
     pub sweep: Option<SweepAnswer>,
-    /// Mirrored pairs vs independent draws over N ([`crate::sampling_study`]).
+    /// Mirrored pairs vs independent draws over N ([`crate::study::sampling`]).
     pub sampling: Option<SamplingStudy>,
     /// Wall time of the whole reproduction, s.
     pub seconds: f64,
@@ -351,7 +352,7 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         ));
     }
 
-    let sampling = sampling_study::run(paths)?;
+    let sampling = sampling::run(paths)?;
     if let Some(st) = &sampling {
         log(&format!(
             "sweep {} -> results/sweep/sampling/ ({} runs in {:.1} s)",
@@ -393,14 +394,14 @@ pub fn write_mapping_report(
     exact: &dyn Mapping,
     dir: &Path,
 ) -> anyhow::Result<(EstimationErrors, EstimationErrors)> {
-    let trace = mapping_report::drive(plant, &[network, exact], &ReportSettings::default())?;
-    mapping_report::write_csv(&dir.join("trace.csv"), &trace)?;
+    let trace = report::drive(plant, &[network, exact], &ReportSettings::default())?;
+    report::write_csv(&dir.join("trace.csv"), &trace)?;
     figures::save(
         &figures::mapping_figure(&trace, 0),
         &dir.join("estimation.png"),
     )?;
-    let net = mapping_report::errors(&trace, 0);
-    let exact = mapping_report::errors(&trace, 1);
+    let net = report::errors(&trace, 0);
+    let exact = report::errors(&trace, 1);
     write_json_atomic(
         &dir.join("summary.json"),
         &serde_json::json!({
@@ -520,7 +521,7 @@ pub fn summary_markdown(summary: &Summary, runs: &[ScenarioRun]) -> String {
         s.push_str(&sweep_markdown(a));
     }
     if let Some(st) = &summary.sampling {
-        s.push_str(&sampling_study::markdown(st));
+        s.push_str(&sampling::markdown(st));
     }
     s.push_str(&format!(
         "\nWhole reproduction: {:.1} s.\n",

@@ -24,17 +24,19 @@ use std::time::Instant;
 use nalgebra::Vector2;
 use serde::Serialize;
 
-use crate::controller::{Controller, JointLimits, JointReference, Measurement};
-use crate::episode::{Pacing, run_episode};
-use crate::experiment;
+use crate::control::mppi::{Mppi, MppiSettings, TickPhases};
+use crate::control::{Controller, JointLimits, JointReference, Measurement};
 use crate::mapping::Mapping;
-use crate::metrics::quantile;
-use crate::mppi::{Mppi, MppiSettings, TickPhases};
-use crate::network::{MPPI_BATCH_PRECISION, MappingNetwork};
-use crate::output::write_json_atomic;
+use crate::mapping::network::{MPPI_BATCH_PRECISION, MappingNetwork};
+use crate::math::stats::quantile;
 use crate::plant::Plant;
-use crate::plot::{self, Figure, LegendPosition, LineStyle, Marker, Panel, RefLine, Series};
-use crate::scenario::Scenario;
+use crate::report::output::write_json_atomic;
+use crate::report::plot::{
+    self, Figure, LegendPosition, LineStyle, Marker, Panel, RefLine, Series,
+};
+use crate::sim::episode::{Pacing, run_episode};
+use crate::sim::experiment;
+use crate::sim::scenario::Scenario;
 
 /// The paper's tick budget (its timeout), seconds.
 pub const BUDGET_S: f64 = 0.00085;
@@ -562,16 +564,16 @@ fn episode_times(settings: &BenchSettings, repeats: usize) -> anyhow::Result<Epi
     let (mut scenario, reference) = Scenario::load(&settings.scenario)?;
     scenario.duration_s = 10.0;
     let mut plant = Plant::load(&settings.model)?;
-    let geometry = crate::kinematics::AnkleGeometry::from_model(plant.model())?;
+    let geometry = crate::plant::kinematics::AnkleGeometry::from_model(plant.model())?;
     let mapping = experiment::load_mapping(
-        crate::scenario::MappingKind::Network,
+        crate::sim::scenario::MappingKind::Network,
         Some(&settings.weights),
         &geometry,
     )?;
     let mut walls = Vec::new();
     for _ in 0..repeats {
         let mut mppi = experiment::build_controller(
-            crate::scenario::ControllerKind::Mppi,
+            crate::sim::scenario::ControllerKind::Mppi,
             &scenario,
             Arc::clone(&mapping),
         )?;
@@ -907,8 +909,8 @@ pub fn scaling_figure(report: &BenchReport) -> Figure {
 pub fn write(report: &BenchReport, dir: &Path) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir)?;
     write_json_atomic(&dir.join("bench.json"), report)?;
-    crate::output::write_atomic(&dir.join("bench.txt"), (table(report) + "\n").as_bytes())?;
-    crate::figures::save(&scaling_figure(report), &dir.join("scaling.png"))?;
+    crate::report::output::write_atomic(&dir.join("bench.txt"), (table(report) + "\n").as_bytes())?;
+    crate::study::figures::save(&scaling_figure(report), &dir.join("scaling.png"))?;
     Ok(())
 }
 

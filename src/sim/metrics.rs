@@ -13,9 +13,10 @@
 use nalgebra::Vector2;
 use serde::Serialize;
 
-use crate::controller::JointLimits;
-use crate::episode::Trace;
-use crate::reference::Reference;
+use crate::control::JointLimits;
+use crate::math::stats::{quantile, rms};
+use crate::sim::reference::Reference;
+use crate::sim::trace::Trace;
 
 /// Width of the settling band, as a fraction of the step size.
 pub const SETTLING_BAND: f64 = 0.02;
@@ -82,30 +83,6 @@ pub struct RunMetrics {
     pub pitch: JointMetrics,
     /// Per joint.
     pub roll: JointMetrics,
-}
-
-/// Quantile of sorted data by linear interpolation.
-pub(crate) fn quantile(sorted: &[f64], p: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let pos = p * (sorted.len() - 1) as f64;
-    let (i, f) = (pos.floor() as usize, pos.fract());
-    if i + 1 < sorted.len() {
-        sorted[i] * (1.0 - f) + sorted[i + 1] * f
-    } else {
-        sorted[i]
-    }
-}
-
-/// Root mean square of `values` (0 for none).
-pub(crate) fn rms(values: impl Iterator<Item = f64>) -> f64 {
-    let (mut sum, mut n) = (0.0, 0usize);
-    for v in values {
-        sum += v * v;
-        n += 1;
-    }
-    if n == 0 { 0.0 } else { (sum / n as f64).sqrt() }
 }
 
 fn joint_metrics(
@@ -243,7 +220,7 @@ pub fn evaluate(trace: &Trace, reference: &Reference, limits: Option<&JointLimit
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::reference::ReferenceSpec;
+    use crate::sim::reference::ReferenceSpec;
 
     fn step_trace(response: impl Fn(f64) -> f64) -> (Trace, Reference) {
         let reference = Reference::new(ReferenceSpec::Step {

@@ -34,11 +34,11 @@ use std::path::{Path, PathBuf};
 use nalgebra::Vector2;
 use serde::Deserialize;
 
-use crate::controller::JointLimits;
-use crate::kinematics::AnkleGeometry;
-use crate::mppi::MppiSettings;
-use crate::pd::PdSettings;
-use crate::reference::{Reference, ReferenceError, ReferenceSpec};
+use crate::control::JointLimits;
+use crate::control::mppi::MppiSettings;
+use crate::control::pd::PdSettings;
+use crate::plant::kinematics::AnkleGeometry;
+use crate::sim::reference::{Reference, ReferenceError, ReferenceSpec};
 
 /// Which actuator-joint mapping the controllers use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default, serde::Serialize)]

@@ -15,7 +15,7 @@
 //! one and looks the same as the full polyline. Non-finite values break a line.
 //!
 //! ```
-//! use ankle_mppi::plot::{render_png, Figure, LineStyle, Panel, RefLine, Series, Zoom};
+//! use ankle_mppi::report::plot::{render_png, Figure, LineStyle, Panel, RefLine, Series, Zoom};
 //! let t: Vec<f64> = (0..10_000).map(|i| i as f64 * 1e-3).collect();
 //! let pitch: Vec<f64> = t.iter().map(|&t| if t < 8.0 { 0.0 } else { 0.3 }).collect();
 //! let panel = Panel::lines(vec![Series::new("desired", t.clone(), pitch, LineStyle::DESIRED)])
@@ -38,7 +38,7 @@ use plotters::backend::{BitMapBackend, DrawingBackend};
 pub use plotters::style::RGBColor;
 use plotters::style::{FontDesc, FontFamily, FontStyle};
 
-use crate::output::{self, OutputError};
+use crate::report::output::{self, OutputError};
 
 // ---------------------------------------------------------------------------------------------
 // Public description of a figure
@@ -769,7 +769,7 @@ fn validate_panel(panel_index: usize, panel: &Panel) -> Result<(), PlotError> {
 /// Supersampling factor: the canvas is drawn at this multiple of the output size.
 const SS: f64 = 2.0;
 const FONT_NAME: &str = "ankle-mppi-dejavu-sans";
-static FONT_BYTES: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+static FONT_BYTES: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
 /// Font and spacing scale relative to an 800x500 panel, bounded so that small panels stay
 /// legible and big ones do not shout.

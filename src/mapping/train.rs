@@ -5,7 +5,7 @@
 //! The samples are shuffled and split into a training and a validation part. Inputs and
 //! targets are normalised with the mean and (population) standard deviation of the training
 //! part, `x = (psi - mu_in) / sigma_in`, `t = (q - mu_out) / sigma_out`, and the network `y(x)`
-//! of [`crate::network`] is fitted to the mean squared error over a set B of samples
+//! of [`crate::mapping::network`] is fitted to the mean squared error over a set B of samples
 //!
 //! ```text
 //! L = 1 / (2 |B|) sum_{p in B} sum_{k in {pitch, roll}} (y_k(x_p) - t_kp)^2.
@@ -44,7 +44,7 @@
 //! `N(0, 1 / fan_in)` for the linear output layer, biases 0. Every random draw (split,
 //! initialisation, batch order) comes from one PCG-64 generator seeded with
 //! [`TrainSettings::seed`], and every sum runs in a fixed order, so the same seed and data give
-//! bit-identical weights on one machine (see [`crate::network`] on FMA across machines).
+//! bit-identical weights on one machine (see [`crate::mapping::network`] on FMA across machines).
 
 use std::time::Instant;
 
@@ -55,7 +55,7 @@ use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::Pcg64;
 use serde::{Deserialize, Serialize};
 
-use crate::network::{
+use crate::mapping::network::{
     ACTIVATION, LayerWeights, MAX_WIDTH, MappingNetwork, Metadata, NetworkError, NetworkWeights,
     SampleCounts, madd,
 };

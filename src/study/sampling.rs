@@ -1,5 +1,5 @@
 //! Mirrored pairs against independent draws, over N: the study behind MPPI's default
-//! sampling ([`crate::mppi::Sampling`]), run by `make reproduce`.
+//! sampling ([`crate::control::mppi::Sampling`]), run by `make reproduce`.
 //!
 //! `scenarios/sweeps/sampling.toml` sweeps `sampling` x `rollouts` over seeds on the step of
 //! Fig. 4 (the paper's steady-state figure, MPPI's roll RMSE after settling) and the limit
@@ -11,12 +11,12 @@ use std::path::PathBuf;
 
 use serde::Serialize;
 
-use crate::figures;
-use crate::plot::{Figure, LegendPosition, LineStyle, Marker, Panel, RefLine, Series};
-use crate::reproduce::VIOLATION_BOUND_RAD;
-use crate::reproduce::paper::MPPI_ROLL_STEADY_RAD as PAPER_ROLL_STEADY_RAD;
-use crate::reproduce::{Paths, run_sweep_fresh};
-use crate::sweep::{Axis, Group};
+use crate::report::plot::{Figure, LegendPosition, LineStyle, Marker, Panel, RefLine, Series};
+use crate::study::figures;
+use crate::study::reproduce::VIOLATION_BOUND_RAD;
+use crate::study::reproduce::paper::MPPI_ROLL_STEADY_RAD as PAPER_ROLL_STEADY_RAD;
+use crate::study::reproduce::{Paths, run_sweep_fresh};
+use crate::study::sweep::{Axis, Group};
 
 /// The study's sweep file, relative to the scenarios folder.
 pub const SAMPLING_SWEEP: &str = "sweeps/sampling.toml";
@@ -141,7 +141,7 @@ fn schemes() -> [(&'static str, &'static str, LineStyle); 2] {
         (
             "independent",
             "MPPI, independent draws",
-            LineStyle::solid(crate::plot::GREEN, 2).with_marker(Marker::Square),
+            LineStyle::solid(crate::report::plot::GREEN, 2).with_marker(Marker::Square),
         ),
     ]
 }
@@ -191,7 +191,7 @@ pub fn figure(study: &SamplingStudy) -> Figure {
             .h_line(RefLine::new(
                 PAPER_ROLL_STEADY_RAD * 1e3,
                 "paper's MPPI (0.29 mrad)",
-                LineStyle::dashed(crate::plot::BLACK, 2),
+                LineStyle::dashed(crate::report::plot::BLACK, 2),
             ))
             .legend(LegendPosition::Best),
         Panel::lines(violation)
@@ -302,7 +302,7 @@ mod tests {
         let fig = figure(&study());
         assert_eq!(fig.panels.len(), 2);
         for (panel, line) in fig.panels.iter().zip([0.29, 5.0]) {
-            let crate::plot::PanelKind::Lines { series } = &panel.kind else {
+            let crate::report::plot::PanelKind::Lines { series } = &panel.kind else {
                 panic!("a line panel");
             };
             // Mean and worst seed per scheme, every N.
@@ -316,12 +316,12 @@ mod tests {
             assert!(panel.log_x);
         }
         // (a) in mrad on a log scale: the independent mean at N = 200 is 1 mrad.
-        let crate::plot::PanelKind::Lines { series } = &fig.panels[0].kind else {
+        let crate::report::plot::PanelKind::Lines { series } = &fig.panels[0].kind else {
             unreachable!()
         };
         assert!((series[2].y[1] - 1.0).abs() < 1e-12);
         assert!(fig.panels[0].log_y && !fig.panels[1].log_y);
-        let image = crate::plot::render_rgb(&fig).unwrap();
+        let image = crate::report::plot::render_rgb(&fig).unwrap();
         assert!(image.width > 0 && image.height > 0);
     }
 }

@@ -11,8 +11,8 @@ use std::sync::Arc;
 use mujoco_rs::prelude::*;
 use nalgebra::Vector2;
 
-use crate::controller::Measurement;
-use crate::kinematics::names;
+use crate::plant::kinematics::names;
+use crate::types::Measurement;
 
 /// The bundled model, relative to the package root.
 pub const DEFAULT_MODEL: &str = "assets/ankle_fourbar.xml";

@@ -12,11 +12,11 @@ use nalgebra::Vector2;
 use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use crate::kinematics::AnkleGeometry;
 use crate::mapping::Mapping;
-use crate::output::write_atomic_with;
+use crate::math::spline::CubicSpline;
 use crate::plant::Plant;
-use crate::reference::CubicSpline;
+use crate::plant::kinematics::AnkleGeometry;
+use crate::report::output::write_atomic_with;
 
 /// Settings of the drive.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

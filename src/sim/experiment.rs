@@ -7,18 +7,20 @@ use std::sync::Arc;
 
 use serde::Serialize;
 
-use crate::controller::Controller;
-use crate::episode::{Pacing, RealtimeReport, Trace, run_episode};
-use crate::kinematics::{AnkleGeometry, ExactMapping};
+use crate::control::Controller;
+use crate::control::mppi::Mppi;
+use crate::control::pd::PdController;
 use crate::mapping::Mapping;
-use crate::metrics::{RunMetrics, evaluate};
-use crate::mppi::Mppi;
-use crate::network::{MPPI_BATCH_PRECISION, MappingNetwork};
-use crate::output::{write_atomic_with, write_json_atomic};
-use crate::pd::PdController;
+use crate::mapping::exact::ExactMapping;
+use crate::mapping::network::{MPPI_BATCH_PRECISION, MappingNetwork};
 use crate::plant::Plant;
-use crate::reference::Reference;
-use crate::scenario::{ControllerKind, MappingKind, Scenario};
+use crate::plant::kinematics::AnkleGeometry;
+use crate::report::output::{write_atomic_with, write_json_atomic};
+use crate::sim::episode::{Pacing, run_episode};
+use crate::sim::metrics::{RunMetrics, evaluate};
+use crate::sim::reference::Reference;
+use crate::sim::scenario::{ControllerKind, MappingKind, Scenario};
+use crate::sim::trace::{RealtimeReport, Trace};
 
 /// Where the trained network lives by default.
 pub const DEFAULT_WEIGHTS: &str = "assets/mapping_nn.json";

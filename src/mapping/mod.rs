@@ -4,20 +4,27 @@
 //! joint space q = (ankle_pitch, ankle_roll) through a [`Mapping`]. Two implementations stand
 //! behind it: the neural network of the paper and the exact Newton-Raphson forward map
 //! (the paper's reference [2]).
+//!
+//! | module | owns |
+//! |---|---|
+//! | [`exact`] | the exact map behind the trait (ground truth) |
+//! | [`network`] | the 2-32-16-2 network: its file format, batch kernels (f64 and f32) and the trait |
+//! | [`dataset`] | the training set sampled from the exact map |
+//! | [`train`] | the seeded Adam training of the network |
+//! | [`report`] | the Fig. 3 test trajectories: network against the simulator |
+//!
+//! Imports [`crate::types`], [`crate::plant`] (the dataset and the exact map need the model's
+//! geometry) and [`crate::report`] (files).
+
+pub mod dataset;
+pub mod exact;
+pub mod network;
+pub mod report;
+pub mod train;
 
 use nalgebra::{Matrix2, Vector2};
 
-/// Actuator angles are outside the set of motor pairs that the linkage can assemble.
-#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
-#[error(
-    "actuator angles (left {left:.4}, right {right:.4}) rad are outside the reachable workspace"
-)]
-pub struct OutsideWorkspace {
-    /// psi_left in radians.
-    pub left: f64,
-    /// psi_right in radians.
-    pub right: f64,
-}
+pub use crate::types::OutsideWorkspace;
 
 /// A map from actuator angles to joint angles, with its Jacobian.
 ///

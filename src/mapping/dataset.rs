@@ -12,10 +12,11 @@ use std::time::Instant;
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
-use crate::kinematics::{AnkleGeometry, ExactMapping};
 use crate::mapping::Mapping;
-use crate::output::{OutputError, write_atomic_with};
+use crate::mapping::exact::ExactMapping;
+use crate::plant::kinematics::AnkleGeometry;
 use crate::plant::{Plant, PlantError};
+use crate::report::output::{OutputError, write_atomic_with};
 
 /// Where `ankle-mppi dataset` writes and `ankle-mppi train` reads by default.
 pub const DEFAULT_DATASET: &str = "assets/mapping_dataset.csv";
@@ -67,7 +68,7 @@ pub enum DatasetError {
     Plant(#[from] PlantError),
     /// The model's geometry could not be read.
     #[error(transparent)]
-    Kinematics(#[from] crate::kinematics::KinematicsError),
+    Kinematics(#[from] crate::plant::kinematics::KinematicsError),
     /// Writing failed.
     #[error(transparent)]
     Output(#[from] OutputError),
@@ -99,9 +100,9 @@ pub struct DatasetRow {
 }
 
 /// The rows as training samples (measured psi, true q).
-pub fn samples(rows: &[DatasetRow]) -> Vec<crate::train::Sample> {
+pub fn samples(rows: &[DatasetRow]) -> Vec<crate::mapping::train::Sample> {
     rows.iter()
-        .map(|r| crate::train::Sample {
+        .map(|r| crate::mapping::train::Sample {
             psi: r.psi(),
             q: r.q(),
         })

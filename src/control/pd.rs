@@ -13,7 +13,7 @@ use std::time::Instant;
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
-use crate::controller::{
+use crate::control::{
     Command, Controller, JointLimits, JointReference, Measurement, TickFault, TickStatus,
 };
 use crate::mapping::Mapping;
@@ -21,7 +21,7 @@ use crate::mapping::Mapping;
 /// Gains of the Jacobian-transpose PD, per joint (pitch, roll).
 ///
 /// The paper tuned its gains "empirically to minimize tracking errors". The defaults are the
-/// result of the documented grid search of [`crate::tuning`] (`ankle-mppi tune-pd`): the least
+/// result of the documented grid search of [`crate::study::tuning`] (`ankle-mppi tune-pd`): the least
 /// integrated absolute error on the 0.2 rad step among gains that do not saturate the motors
 /// for more than 5% of the run, with the network's Jacobian as the paper's PD used (IAE
 /// 6.6e-3 rad s; `ankle-mppi reproduce` reruns the search and reports whether it still picks
@@ -157,7 +157,7 @@ mod tests {
     use nalgebra::Matrix2;
 
     use super::*;
-    use crate::controller::test_support::{A, LinearMapping, NonlinearMapping};
+    use crate::control::test_support::{A, LinearMapping, NonlinearMapping};
 
     /// Gains fixed here (not the tuned defaults), so the expected torques below are simple.
     fn test_gains() -> PdSettings {

@@ -4,12 +4,12 @@
 
 use std::path::Path;
 
-use crate::experiment::ScenarioRun;
-use crate::mapping_report::MappingTrace;
-use crate::plot::{
+use crate::mapping::report::MappingTrace;
+use crate::report::plot::{
     Figure, InsetCorner, LineStyle, Panel, PlotError, RefLine, Series, Zoom, render_png,
 };
-use crate::reference::ReferenceSpec;
+use crate::sim::experiment::ScenarioRun;
+use crate::sim::reference::ReferenceSpec;
 
 const JOINTS: [&str; 2] = ["pitch", "roll"];
 
@@ -126,13 +126,13 @@ pub fn timing_figure(run: &ScenarioRun, controller: &str) -> Option<Figure> {
         let timeout = RefLine::new(
             850.0,
             "0.85 ms timeout",
-            LineStyle::dashed(crate::plot::GREY, 2),
+            LineStyle::dashed(crate::report::plot::GREY, 2),
         );
         let mean_line = RefLine::new(mean, format!("mean {mean:.1} us"), LineStyle::DESIRED);
         let paper = RefLine::new(
             617.0,
             "paper's mean, 617 us",
-            LineStyle::dashed(crate::plot::PURPLE, 2),
+            LineStyle::dashed(crate::report::plot::PURPLE, 2),
         );
         if horizontal {
             p.h_line(budget)
@@ -151,7 +151,7 @@ pub fn timing_figure(run: &ScenarioRun, controller: &str) -> Option<Figure> {
             "compute time",
             tr.t.clone(),
             us.clone(),
-            LineStyle::solid(crate::plot::MPPI_BLUE, 1),
+            LineStyle::solid(crate::report::plot::MPPI_BLUE, 1),
         )])
         .title("(a) computation time per tick")
         .x_label("time [s]")
@@ -232,7 +232,7 @@ fn seg(
     ax: usize,
     label: String,
     pts: Vec<nalgebra::Vector3<f64>>,
-    color: crate::plot::RGBColor,
+    color: crate::report::plot::RGBColor,
     dashed: bool,
 ) {
     let style = if dashed {
@@ -255,10 +255,10 @@ fn seg(
 /// # Errors
 /// If a leg's pose cannot be assembled (it always can at these angles).
 pub fn mechanism_figure(
-    geometry: &crate::kinematics::AnkleGeometry,
+    geometry: &crate::plant::kinematics::AnkleGeometry,
     foot_boxes: &[([f64; 3], [f64; 3])],
-) -> Result<Figure, crate::kinematics::KinematicsError> {
-    use crate::plot::{BLACK, GREEN, GREY, LIMIT_RED, MPPI_BLUE, PD_ORANGE};
+) -> Result<Figure, crate::plant::kinematics::KinematicsError> {
+    use crate::report::plot::{BLACK, GREEN, GREY, LIMIT_RED, MPPI_BLUE, PD_ORANGE};
     use nalgebra::{Vector2, Vector3};
     let poses = [
         (Vector2::new(0.0, 0.0), false),
@@ -331,7 +331,7 @@ pub fn mechanism_figure(
                     "ball joints on the foot",
                     balls.iter().map(|p| p[ax]).collect(),
                     balls.iter().map(|p| p[2]).collect(),
-                    LineStyle::solid(BLACK, 0).with_marker(crate::plot::Marker::Square),
+                    LineStyle::solid(BLACK, 0).with_marker(crate::report::plot::Marker::Square),
                 ));
             }
         }
@@ -340,7 +340,7 @@ pub fn mechanism_figure(
             "motor axes",
             pivots.iter().map(|p| p[ax]).collect(),
             pivots.iter().map(|p| p[2]).collect(),
-            LineStyle::solid(GREY, 0).with_marker(crate::plot::Marker::Circle),
+            LineStyle::solid(GREY, 0).with_marker(crate::report::plot::Marker::Circle),
         ));
         seg(
             &mut series,
@@ -351,7 +351,8 @@ pub fn mechanism_figure(
             false,
         );
         if let Some(last) = series.last_mut() {
-            last.style = LineStyle::solid(LIMIT_RED, 0).with_marker(crate::plot::Marker::Circle);
+            last.style =
+                LineStyle::solid(LIMIT_RED, 0).with_marker(crate::report::plot::Marker::Circle);
         }
         panels.push(
             Panel::lines(series)
@@ -376,7 +377,7 @@ pub fn mechanism_figure(
 /// If the model lacks the `sole` geom or the ankle's joints, or the file cannot be written.
 pub fn save_mechanism(plant: &crate::plant::Plant, path: &Path) -> anyhow::Result<()> {
     let model = plant.model();
-    let geometry = crate::kinematics::AnkleGeometry::from_model(model)?;
+    let geometry = crate::plant::kinematics::AnkleGeometry::from_model(model)?;
     let mut boxes = Vec::new();
     for name in ["sole", "ankle_bracket"] {
         let id = model

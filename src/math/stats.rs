@@ -1,0 +1,42 @@
+//! Small statistics over samples: quantiles and RMS, shared by the episode loop's real-time
+//! report, the metrics and the studies.
+
+/// Quantile of sorted data by linear interpolation.
+pub fn quantile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let pos = p * (sorted.len() - 1) as f64;
+    let (i, f) = (pos.floor() as usize, pos.fract());
+    if i + 1 < sorted.len() {
+        sorted[i] * (1.0 - f) + sorted[i + 1] * f
+    } else {
+        sorted[i]
+    }
+}
+
+/// Root mean square of `values` (0 for none).
+pub fn rms(values: impl Iterator<Item = f64>) -> f64 {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for v in values {
+        sum += v * v;
+        n += 1;
+    }
+    if n == 0 { 0.0 } else { (sum / n as f64).sqrt() }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quantile_interpolates_and_rms_of_nothing_is_zero() {
+        let sorted = [1.0, 2.0, 4.0];
+        assert_eq!(quantile(&sorted, 0.0), 1.0);
+        assert_eq!(quantile(&sorted, 0.75), 3.0);
+        assert_eq!(quantile(&sorted, 1.0), 4.0);
+        assert!(quantile(&[], 0.5).is_nan());
+        assert_eq!(rms(std::iter::empty()), 0.0);
+        assert_eq!(rms([3.0, 4.0].into_iter()), (12.5f64).sqrt());
+    }
+}

@@ -1,0 +1,13 @@
+//! The robot as the simulator has it: the MuJoCo model of the closed four-bar ankle
+//! (`assets/ankle_fourbar.xml`) stepped at 1 kHz ([`mujoco`]), and the exact kinematics read
+//! from the compiled model ([`kinematics`]: the closed-form inverse map, its Jacobian, Newton's
+//! forward map).
+//!
+//! The plant reports what a real robot measures (motor angles and velocities) apart from the
+//! ground truth that only the evaluation reads (the passive joints, the loop-closure gap).
+//! Imports only [`crate::types`].
+
+pub mod kinematics;
+pub mod mujoco;
+
+pub use mujoco::{DEFAULT_MODEL, JointState, LOOPS, Plant, PlantError};

@@ -1,0 +1,5 @@
+//! Output that no experiment owns: atomic file writes ([`output`]: a reader never sees half a
+//! file) and the PNG figure renderer ([`plot`]). Imports nothing of ours.
+
+pub mod output;
+pub mod plot;

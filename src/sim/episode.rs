@@ -1,0 +1,96 @@
+//! The 1 kHz closed loop: measure, control, saturate, step.
+//!
+//! Every millisecond of simulated time the loop reads what the robot measures (actuator angles
+//! and velocities), asks the controller for torques, saturates them at the motor limits and
+//! steps MuJoCo once. The true joint state is logged beside it for evaluation; the controller
+//! never sees it.
+
+use std::time::{Duration, Instant};
+
+use crate::control::{Controller, JointLimits, JointReference};
+use crate::plant::{Plant, PlantError};
+use crate::sim::reference::Reference;
+use crate::sim::trace::{RealtimeReport, Trace};
+
+/// How to pace the loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Pacing {
+    /// As fast as the machine goes (the default: faster than real time).
+    #[default]
+    AsFastAsPossible,
+    /// On the wall clock: each tick starts one timestep after the last (a real-time
+    /// deployment's view; the simulator steps in the same loop).
+    RealTime,
+}
+
+/// Runs one episode from rest at qpos0 for `duration_s` of simulated time. With
+/// [`Pacing::RealTime`] tick k starts at k dt on the wall clock (a late tick is not skipped:
+/// the next ones run at once until the loop is back on its schedule) and the trace carries a
+/// [`RealtimeReport`].
+///
+/// # Errors
+/// [`PlantError`] if the simulation diverges.
+pub fn run_episode(
+    plant: &mut Plant,
+    controller: &mut dyn Controller,
+    reference: &Reference,
+    limits: Option<&JointLimits>,
+    duration_s: f64,
+    pacing: Pacing,
+) -> Result<Trace, PlantError> {
+    plant.reset();
+    let dt = plant.timestep();
+    let ticks = (duration_s / dt).round() as usize;
+    let mut trace = Trace::with_capacity(controller.name(), ticks);
+    controller.reset(&plant.measure());
+    let realtime = pacing == Pacing::RealTime;
+    let (mut lateness, mut ends) = if realtime {
+        (Vec::with_capacity(ticks), Vec::with_capacity(ticks))
+    } else {
+        (Vec::new(), Vec::new())
+    };
+    let start = Instant::now();
+    for k in 0..ticks {
+        let due = start + Duration::from_secs_f64(k as f64 * dt);
+        if realtime {
+            let mut now = Instant::now();
+            while now < due {
+                std::hint::spin_loop();
+                now = Instant::now();
+            }
+            lateness.push((now - due).as_secs_f64());
+        }
+        let t = k as f64 * dt;
+        let m = plant.measure();
+        let (q_d, q_dot_d) = reference.at(t);
+        let r = JointReference {
+            q: q_d,
+            q_dot: q_dot_d,
+        };
+        let (cmd, status) = controller.tick(&m, &r, limits);
+        let applied = plant.set_torque(cmd.torque);
+        let truth = plant.joint_truth();
+        trace.t.push(t);
+        trace.q_desired.push(q_d.into());
+        trace.q_dot_desired.push(q_dot_d.into());
+        trace.q_true.push(truth.q.into());
+        trace.q_dot_true.push(truth.q_dot.into());
+        trace.q_estimate.push(cmd.q_estimate.into());
+        trace.psi.push(m.psi.into());
+        trace.psi_dot.push(m.psi_dot.into());
+        trace.psi_desired.push(cmd.psi_desired.into());
+        trace.torque.push(applied.into());
+        trace.compute_s.push(status.compute_s);
+        trace.timed_out.push(status.timed_out);
+        plant.step()?;
+        if realtime {
+            ends.push(due.elapsed().as_secs_f64());
+        }
+        trace.loop_closure_error_m = trace.loop_closure_error_m.max(plant.loop_closure_error());
+    }
+    if realtime {
+        let timeouts = trace.timed_out.iter().filter(|&&t| t).count();
+        trace.realtime = Some(RealtimeReport::from_ticks(&lateness, &ends, dt, timeouts));
+    }
+    Ok(trace)
+}

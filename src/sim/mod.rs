@@ -1,0 +1,14 @@
+//! One simulated experiment: the joint reference ([`reference`]), the scenario file that names
+//! it with the limits, mapping and controllers ([`scenario`]), the 1 kHz closed loop
+//! ([`episode`]) and what it logs ([`trace`]), the closed-loop metrics ([`metrics`]), and the
+//! run of every controller of a scenario with its output files ([`experiment`]).
+//!
+//! Imports [`crate::types`], [`crate::plant`], [`crate::mapping`], [`crate::control`] and
+//! [`crate::report`].
+
+pub mod episode;
+pub mod experiment;
+pub mod metrics;
+pub mod reference;
+pub mod scenario;
+pub mod trace;
