@@ -16,7 +16,8 @@ use ankle_mppi::sim::episode::Pacing;
 use ankle_mppi::sim::experiment;
 use ankle_mppi::sim::scenario::{MappingKind, Scenario};
 use ankle_mppi::study::figures;
-use ankle_mppi::study::reproduce::{self, Paths};
+use ankle_mppi::study::paths::Paths;
+use ankle_mppi::study::reproduce;
 use ankle_mppi::study::sweep::{self, Axis, Shard, Sweep, SweepOverrides};
 use ankle_mppi::study::tuning;
 

@@ -1,13 +1,16 @@
 //! The studies the command line runs on top of single experiments: parameter sweeps
 //! ([`sweep`]), the sampling study ([`sampling`]), the PD gain search ([`tuning`]), the tick
 //! benchmark ([`bench`]), the model's facts ([`inspect`]), the paper's figures from runs
-//! ([`figures`]) and `reproduce`, which runs them all into `results/` ([`reproduce`]).
+//! ([`figures`]) and `reproduce`, which runs them all into `results/` ([`reproduce`]) and sets
+//! the numbers beside the paper's ([`paper`]). [`paths`] says where inputs and results live.
 //!
 //! May import everything below it; nothing below imports it.
 
 pub mod bench;
 pub mod figures;
 pub mod inspect;
+pub mod paper;
+pub mod paths;
 pub mod reproduce;
 pub mod sampling;
 pub mod sweep;

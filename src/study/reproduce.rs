@@ -33,8 +33,10 @@ use crate::sim::metrics::RunMetrics;
 use crate::sim::scenario::Scenario;
 use crate::study::figures;
 use crate::study::inspect;
+use crate::study::paper::{self, VIOLATION_BOUND_RAD};
+use crate::study::paths::{Paths, run_sweep_fresh};
 use crate::study::sampling::{self, SamplingStudy};
-use crate::study::sweep::{self, Axis, Sweep, SweepOverrides};
+use crate::study::sweep::{self, Axis};
 use crate::study::tuning;
 
 /// The default sweep, relative to the scenarios folder.
@@ -44,49 +46,8 @@ pub const PAPER_LIMIT_SETTING: [(Axis, f64); 2] =
     [(Axis::Temperature, 1.0), (Axis::Rollouts, 200.0)];
 /// How much slower than the paper's setting the chosen one may settle: 25 %.
 pub const SETTLING_TOLERANCE: f64 = 1.25;
-
-/// Where things are.
-#[derive(Debug, Clone)]
-pub struct Paths {
-    /// The MJCF model.
-    pub model: PathBuf,
-    /// The network weights.
-    pub weights: PathBuf,
-    /// The scenarios folder.
-    pub scenarios: PathBuf,
-    /// The results root.
-    pub results: PathBuf,
-}
-
-/// The paper's reported numbers (Sec. IV), for the table.
-pub mod paper {
-    /// Fig. 3 network position RMSE, rad.
-    pub const POS_RMSE: f64 = 0.0036;
-    /// Fig. 3 network position max error, rad.
-    pub const POS_MAX: f64 = 0.0128;
-    /// Fig. 3 network velocity RMSE, rad/s.
-    pub const VEL_RMSE: f64 = 0.146;
-    /// Fig. 3 network velocity max error, rad/s.
-    pub const VEL_MAX: f64 = 0.709;
-    /// One network inference, ms.
-    pub const INFERENCE_MS: f64 = 0.00186;
-    /// Fig. 8 mean MPPI tick, ms.
-    pub const TICK_MEAN_MS: f64 = 0.617;
-    /// Fig. 4: MPPI's roll RMSE after settling, rad.
-    pub const MPPI_ROLL_STEADY_RAD: f64 = 0.00029;
-    /// The scenarios of the paper's Sec. IV-B (Figs. 4-7), as named under `scenarios/`.
-    pub const SCENARIOS: [&str; 5] = [
-        "step",
-        "step_limit_above",
-        "step_limit_below",
-        "spline",
-        "sine",
-    ];
-}
-
-/// The bounds: largest limit violation MPPI may show, rad; how much faster than the
-/// paper's tick ours must be; the whole reproduction's wall time, s.
-pub const VIOLATION_BOUND_RAD: f64 = 0.005;
+/// How much faster than the paper's tick ours must be, and the whole reproduction's wall
+/// time, s (the reproduction issue's bounds; [`paper::VIOLATION_BOUND_RAD`] is the third).
 const SPEEDUP_BOUND: f64 = 10.0;
 const REPRODUCE_BOUND_S: f64 = 60.0;
 
@@ -180,27 +141,6 @@ pub struct SweepAnswer {
     pub pd: Option<SweepSetting>,
     /// The settling bound, s (1.25 x the paper setting's).
     pub settling_bound_s: f64,
-}
-
-/// Runs the sweep file `file` from scratch into `<results>/sweep/<name>/`, with the model and
-/// weights of `paths`.
-///
-/// # Errors
-/// A bad sweep file, a failed run or write.
-pub(crate) fn run_sweep_fresh(
-    paths: &Paths,
-    file: &Path,
-) -> anyhow::Result<(Sweep, sweep::SweepOutcome)> {
-    let sweep = Sweep::load(Some(file), &SweepOverrides::default(), &paths.scenarios)?;
-    let opts = sweep::RunOptions {
-        model: paths.model.clone(),
-        weights: paths.weights.clone(),
-        out_dir: paths.results.join("sweep").join(&sweep.name),
-        fresh: true,
-        ..sweep::RunOptions::new(&sweep.name)
-    };
-    let outcome = sweep::run(&sweep, &opts, &mut |_| {})?;
-    Ok((sweep, outcome))
 }
 
 /// Runs the default sweep into `<results>/sweep/<name>/` from scratch and answers the paper's

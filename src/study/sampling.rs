@@ -13,9 +13,9 @@ use serde::Serialize;
 
 use crate::report::plot::{Figure, LegendPosition, LineStyle, Marker, Panel, RefLine, Series};
 use crate::study::figures;
-use crate::study::reproduce::VIOLATION_BOUND_RAD;
-use crate::study::reproduce::paper::MPPI_ROLL_STEADY_RAD as PAPER_ROLL_STEADY_RAD;
-use crate::study::reproduce::{Paths, run_sweep_fresh};
+use crate::study::paper::MPPI_ROLL_STEADY_RAD as PAPER_ROLL_STEADY_RAD;
+use crate::study::paper::VIOLATION_BOUND_RAD;
+use crate::study::paths::{Paths, run_sweep_fresh};
 use crate::study::sweep::{Axis, Group};
 
 /// The study's sweep file, relative to the scenarios folder.
