@@ -1,0 +1,379 @@
+//! The MPPI controller itself: the tick of Algorithm 1 over the rollout chunks (on the worker
+//! pool when asked), the weights and update of Eq. (4), the actuator PD and the warm start.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use nalgebra::Vector2;
+
+use crate::control::noise;
+use crate::control::pool::WorkerPool;
+use crate::control::{
+    Command, Controller, JointLimits, JointReference, Measurement, TickFault, TickStatus,
+};
+use crate::mapping::Mapping;
+
+use super::rollout::*;
+use super::settings::*;
+
+/// The MPPI actuation controller (Algorithm 1).
+///
+/// ```
+/// use std::sync::Arc;
+/// use ankle_mppi::control::{Controller, JointReference, Measurement};
+/// use ankle_mppi::mapping::{Mapping, OutsideWorkspace};
+/// use ankle_mppi::control::mppi::{Mppi, MppiSettings};
+/// use nalgebra::{Matrix2, Vector2};
+///
+/// struct Linear; // q = A psi
+/// const A: Matrix2<f64> = Matrix2::new(0.5, 0.5, 0.7, -0.7);
+/// impl Mapping for Linear {
+///     fn name(&self) -> &str { "linear" }
+///     fn joint(&self, psi: Vector2<f64>) -> Result<Vector2<f64>, OutsideWorkspace> {
+///         Ok(A * psi)
+///     }
+///     fn joint_and_jacobian(&self, psi: Vector2<f64>)
+///         -> Result<(Vector2<f64>, Matrix2<f64>), OutsideWorkspace> { Ok((A * psi, A)) }
+/// }
+///
+/// let mut mppi = Mppi::new(MppiSettings::default(), Arc::new(Linear)).unwrap();
+/// let m = Measurement { psi: Vector2::zeros(), psi_dot: Vector2::zeros() };
+/// mppi.reset(&m);
+/// let r = JointReference { q: Vector2::new(0.2, 0.0), q_dot: Vector2::zeros() };
+/// let (command, status) = mppi.tick(&m, &r, None);
+/// assert!(command.torque.iter().all(|t| t.is_finite()));
+/// assert!(status.rollouts_evaluated > 0);
+/// ```
+pub struct Mppi {
+    pub(super) settings: MppiSettings,
+    pub(super) mapping: Arc<dyn Mapping>,
+    /// Ticks since the last reset (the key of the random streams).
+    pub(super) ticks: u64,
+    pub(super) cache: Cache,
+    /// The worker threads, when `threads` asks for more than one.
+    pub(super) pool: Option<WorkerPool>,
+    /// Whether ticks record [`TickPhases`].
+    pub(super) profiling: bool,
+    pub(super) phases: TickPhases,
+    /// psi^d, the integral of the applied u_0; `None` until the first reset or tick.
+    pub(super) psi_desired: Option<Vector2<f64>>,
+    /// Rollouts the last tick's update used (the valid prefix of costs and weights).
+    pub(super) used: usize,
+}
+
+impl Mppi {
+    /// A controller with the given settings, evaluating rollouts through `mapping`.
+    ///
+    /// # Errors
+    /// [`MppiError::InvalidSetting`] from [`MppiSettings::validate`].
+    pub fn new(settings: MppiSettings, mapping: Arc<dyn Mapping>) -> Result<Self, MppiError> {
+        settings.validate()?;
+        let threads = match settings.threads {
+            0 => std::thread::available_parallelism().map_or(1, usize::from),
+            n => n,
+        };
+        Ok(Self {
+            ticks: 0,
+            cache: Cache::new(settings.rollouts, settings.horizon),
+            pool: (threads > 1).then(|| WorkerPool::new(threads - 1)),
+            profiling: false,
+            phases: TickPhases::default(),
+            settings,
+            mapping,
+            psi_desired: None,
+            used: 0,
+        })
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &MppiSettings {
+        &self.settings
+    }
+
+    /// Threads that evaluate rollouts in a tick with at least `parallel_min_rollouts`.
+    pub fn threads(&self) -> usize {
+        self.pool.as_ref().map_or(1, WorkerPool::threads)
+    }
+
+    /// Turns the per-phase clocks on or off (off by default: they add a few clock reads per
+    /// chunk). Phases are recorded only for ticks that run on one thread.
+    pub fn set_profiling(&mut self, on: bool) {
+        self.profiling = on;
+    }
+
+    /// Where the last tick's time went (zero unless profiling is on).
+    pub fn last_phases(&self) -> &TickPhases {
+        &self.phases
+    }
+
+    /// The normalised weights w_n of the rollouts the last tick's update used (Eq. 4): those
+    /// evaluated, less an unpaired last one under mirrored pairs. They sum to one, or are all
+    /// zero if no rollout had a finite cost.
+    pub fn last_weights(&self) -> &[f64] {
+        &self.cache.weights[..self.used]
+    }
+
+    /// The cumulative costs S_n of the rollouts the last tick's update used; +inf marks a
+    /// rollout whose cost was not finite (e.g. it left the mapping's workspace).
+    pub fn last_costs(&self) -> &[f64] {
+        &self.cache.costs[..self.used]
+    }
+
+    /// The nominal input sequence u_0..u_{T-1} (rad/s) that warm-starts the next tick,
+    /// i.e. after the shift.
+    pub fn nominal_inputs(&self) -> &[Vector2<f64>] {
+        &self.cache.nominal
+    }
+
+    /// u_ref = J(psi)^-1 q_dot^d, the actuator velocity that moves the joints at the
+    /// reference's velocity from psi; zero where J is not available or not invertible.
+    fn reference_input(&self, psi: Vector2<f64>, q_dot: Vector2<f64>) -> Vector2<f64> {
+        if q_dot == Vector2::zeros() {
+            return Vector2::zeros();
+        }
+        self.mapping
+            .joint_and_jacobian(psi)
+            .ok()
+            .and_then(|(_, jacobian)| jacobian.try_inverse())
+            .map(|inverse| inverse * q_dot)
+            .filter(|u| u.iter().all(|x| x.is_finite()))
+            .unwrap_or_else(Vector2::zeros)
+    }
+
+    /// The desired actuator angles psi^d (rad), if the controller has been started.
+    pub fn psi_desired(&self) -> Option<Vector2<f64>> {
+        self.psi_desired
+    }
+}
+
+/// Eq. (4)'s weights: w_n = exp(-(S_n - S_min)/lambda) / sum_m exp(-(S_m - S_min)/lambda).
+///
+/// Non-finite costs (NaN or inf) get weight 0. Subtracting S_min, the smallest finite cost,
+/// makes the best rollout's term exactly 1, so the sum is >= 1 and the division is safe for
+/// any costs, even ~1e12 or all carrying the same 1e6 limit penalty. Returns the number of
+/// rollouts with a finite cost; if it is 0, all weights are 0.
+pub(super) fn path_integral_weights(costs: &[f64], temperature: f64, weights: &mut [f64]) -> usize {
+    let min = costs
+        .iter()
+        .copied()
+        .filter(|s| s.is_finite())
+        .fold(f64::INFINITY, f64::min);
+    if !min.is_finite() {
+        weights.fill(0.0);
+        return 0;
+    }
+    let mut finite = 0;
+    let mut sum = 0.0;
+    for (w, &s) in weights.iter_mut().zip(costs) {
+        *w = if s.is_finite() {
+            finite += 1;
+            (-(s - min) / temperature).exp()
+        } else {
+            0.0
+        };
+        sum += *w;
+    }
+    for w in weights.iter_mut() {
+        *w /= sum;
+    }
+    finite
+}
+
+impl Controller for Mppi {
+    fn name(&self) -> &str {
+        "mppi"
+    }
+
+    /// Re-seed the perturbation generator from `settings.seed`, zero the nominal sequence,
+    /// set psi^d to the measured psi and forget the last tick's costs.
+    fn reset(&mut self, m: &Measurement) {
+        self.ticks = 0;
+        self.cache.nominal.fill(Vector2::zeros());
+        self.cache.costs.fill(f64::INFINITY);
+        self.cache.weights.fill(0.0);
+        self.psi_desired = Some(m.psi);
+        self.used = 0;
+    }
+
+    /// One iteration of Algorithm 1 (see the module docs). A tick before any reset first
+    /// resets at `m`. The reference velocity `r.q_dot` is used only under
+    /// [`MppiSettings::velocity_feedforward`]; Eq. (6) tracks position.
+    fn tick(
+        &mut self,
+        m: &Measurement,
+        r: &JointReference,
+        limits: Option<&JointLimits>,
+    ) -> (Command, TickStatus) {
+        let start = Instant::now();
+        if self.psi_desired.is_none() {
+            self.reset(m);
+        }
+        let rollouts = self.settings.rollouts;
+        let chunk = self.settings.chunk_rollouts;
+        let origin = match self.settings.rollout_origin {
+            RolloutOrigin::Measured => m.psi,
+            RolloutOrigin::Desired => self.psi_desired.unwrap_or(m.psi),
+        };
+
+        let horizon = self.settings.horizon;
+        let deadline = self.settings.deadline_s;
+        let chunks = rollouts.div_ceil(chunk);
+        let (lower, upper) = limits.map_or(([f64::NEG_INFINITY; 2], [f64::INFINITY; 2]), |l| {
+            (l.lower().into(), l.upper().into())
+        });
+        // What the cost compares step h with: q^d, previewed along the horizon under the
+        // velocity feedforward, and u_h less the feedforward's centre u_ref.
+        let (reference_velocity, input_offset) = if self.settings.velocity_feedforward {
+            (r.q_dot, self.reference_input(origin, r.q_dot))
+        } else {
+            (Vector2::zeros(), Vector2::zeros())
+        };
+        let c = &mut self.cache;
+        for (h, (target, centred)) in c.targets.iter_mut().zip(&mut c.centred).enumerate() {
+            *target = r.q + reference_velocity * ((h + 1) as f64 * self.settings.dt);
+            *centred = c.nominal[h] - input_offset;
+        }
+        let ptrs = CachePtrs::new(&mut self.cache, rollouts, horizon);
+        let inputs = TickInputs {
+            settings: &self.settings,
+            mapping: self.mapping.as_ref(),
+            nominal: &self.cache.nominal,
+            origin,
+            targets: &self.cache.targets,
+            centred: &self.cache.centred,
+            lower,
+            upper,
+            noise_key: noise::tick_key(self.settings.seed, self.ticks),
+        };
+        self.ticks += 1;
+        self.phases = TickPhases::default();
+        let parallel = self
+            .pool
+            .as_ref()
+            .filter(|_| rollouts >= self.settings.parallel_min_rollouts);
+
+        // Steps 1-4 chunk by chunk; at least one chunk is always evaluated so that every tick
+        // improves u, and the clock is read only between chunks.
+        let evaluated = if let Some(pool) = parallel {
+            // Chunks are handed out in order, and a thread checks the clock before taking
+            // one, so the chunks evaluated are always a prefix 0..taken.
+            let next = AtomicUsize::new(0);
+            pool.run(&|_| {
+                loop {
+                    if next.load(Ordering::Relaxed) > 0 && start.elapsed().as_secs_f64() > deadline
+                    {
+                        break;
+                    }
+                    let k = next.fetch_add(1, Ordering::Relaxed);
+                    if k >= chunks {
+                        break;
+                    }
+                    // SAFETY: chunk k went to this thread alone (fetch_add), and the cache
+                    // outlives `run`.
+                    let out = unsafe { ptrs.rollouts(k * chunk, ((k + 1) * chunk).min(rollouts)) };
+                    evaluate_rollouts(&inputs, out, &mut Laps::new(None));
+                }
+            });
+            (next.into_inner().min(chunks) * chunk).min(rollouts)
+        } else {
+            let mut laps = Laps::new(self.profiling.then_some(&mut self.phases));
+            let mut evaluated = 0;
+            while evaluated < rollouts {
+                let last = (evaluated + chunk).min(rollouts);
+                // SAFETY: one range at a time, inside the cache, which outlives it.
+                let out = unsafe { ptrs.rollouts(evaluated, last) };
+                evaluate_rollouts(&inputs, out, &mut laps);
+                evaluated = last;
+                if evaluated < rollouts && start.elapsed().as_secs_f64() > deadline {
+                    break;
+                }
+            }
+            evaluated
+        };
+        let timed_out = evaluated < rollouts;
+        // With mirrored pairs an unpaired last rollout (an odd N, or a deadline after an odd
+        // number of rollouts) would put its draw into u uncancelled: the update leaves it out.
+        let used = if self.settings.sampling == Sampling::Antithetic && evaluated >= 2 {
+            evaluated & !1
+        } else {
+            evaluated
+        };
+        self.used = used;
+        let weighting_start = self.profiling.then(Instant::now);
+
+        // Step 5, Eq. (4), over the evaluated (and, with pairs, paired) rollouts only.
+        let c = &mut self.cache;
+        let finite = path_integral_weights(
+            &c.costs[..used],
+            self.settings.temperature,
+            &mut c.weights[..used],
+        );
+        if finite > 0 {
+            // Rollout by rollout, so that the 2T sums (each in rollout order) are independent
+            // chains the CPU overlaps; h outside n made one chain of 2NT dependent additions.
+            let (step_left, step_right) = (&mut c.step_left, &mut c.step_right);
+            step_left.fill(0.0);
+            step_right.fill(0.0);
+            for ((&w, du_left), du_right) in c.weights[..used]
+                .iter()
+                .zip(c.perturbation_left.chunks_exact(horizon))
+                .zip(c.perturbation_right.chunks_exact(horizon))
+            {
+                for h in 0..horizon {
+                    step_left[h] += w * du_left[h];
+                    step_right[h] += w * du_right[h];
+                }
+            }
+            for (h, u) in c.nominal.iter_mut().enumerate() {
+                *u += Vector2::new(step_left[h], step_right[h]);
+            }
+        }
+        if let Some(t0) = weighting_start
+            && parallel.is_none()
+        {
+            self.phases.weighting_s = t0.elapsed().as_secs_f64();
+        }
+
+        // Step 6: integrate u_0 into psi^d and close the actuator PD on it.
+        let u0 = c.nominal[0];
+        let mut psi_desired = self.psi_desired.unwrap_or(m.psi) + u0 * self.settings.dt;
+        if let Some(lead) = self.settings.max_position_lead {
+            for i in 0..2 {
+                psi_desired[i] = psi_desired[i].clamp(m.psi[i] - lead, m.psi[i] + lead);
+            }
+        }
+        self.psi_desired = Some(psi_desired);
+        let torque = self.settings.kp * (psi_desired - m.psi) + self.settings.kd * (u0 - m.psi_dot);
+
+        // Warm start for the next tick: u_h <- u_{h+1}, the last element repeated, so a
+        // velocity plan (a ramp, a sine) carries on past the horizon instead of being pulled
+        // to zero at every shift.
+        c.nominal.copy_within(1.., 0);
+
+        let mut fault = (finite == 0).then_some(TickFault::NoFiniteRollout);
+        let (q_estimate, q_dot_estimate) = match self.mapping.joint_and_jacobian(m.psi) {
+            Ok((q, jacobian)) => (q, jacobian * m.psi_dot),
+            Err(outside) => {
+                fault = Some(TickFault::OutsideWorkspace(outside));
+                let nan = Vector2::repeat(f64::NAN);
+                (nan, nan)
+            }
+        };
+
+        let command = Command {
+            torque,
+            psi_desired,
+            psi_dot_desired: u0,
+            q_estimate,
+            q_dot_estimate,
+        };
+        let status = TickStatus {
+            compute_s: start.elapsed().as_secs_f64(),
+            timed_out,
+            rollouts_evaluated: evaluated,
+            fault,
+        };
+        (command, status)
+    }
+}

@@ -1,0 +1,317 @@
+//! Steps 1-4 of Algorithm 1 for a range of rollouts: sample, roll out by Eq. (5), batch-map,
+//! sum the costs of Eqs. (3) and (6); and the cache of every buffer a tick needs.
+
+use std::time::Instant;
+
+use nalgebra::Vector2;
+use rand_distr::{Distribution, StandardNormal};
+
+use crate::control::noise;
+use crate::mapping::Mapping;
+
+use super::settings::{MppiSettings, Sampling};
+
+/// Every buffer a tick needs, allocated once. Rollout-step arrays are indexed n * T + h
+/// (rollout-major), so a chunk of rollouts is one contiguous range for the batch mapping.
+#[derive(Debug, Clone)]
+pub(super) struct Cache {
+    /// Perturbations dpsi_dot_{n,h} of the left and right actuator velocity, rad/s (N*T each).
+    pub(super) perturbation_left: Vec<f64>,
+    pub(super) perturbation_right: Vec<f64>,
+    /// Rollout states psi_{n,h+1}, rad (N*T each).
+    pub(super) state_left: Vec<f64>,
+    pub(super) state_right: Vec<f64>,
+    /// Mapped joint states q_{n,h+1} = f(psi_{n,h+1}), rad (N*T each).
+    pub(super) pitch: Vec<f64>,
+    pub(super) roll: Vec<f64>,
+    /// Cumulative costs S_n (N); +inf for a non-finite cost.
+    pub(super) costs: Vec<f64>,
+    /// Normalised weights w_n (N).
+    pub(super) weights: Vec<f64>,
+    /// Nominal input sequence u_h = psi_dot^d_h, rad/s (T).
+    pub(super) nominal: Vec<Vector2<f64>>,
+    /// The joint target of rollout step h, q^d + q_dot^d (h + 1) dt with the velocity
+    /// feedforward's preview (q_dot^d taken as zero without it), rad (T).
+    pub(super) targets: Vec<Vector2<f64>>,
+    /// u_h - u_ref, the input the control terms of Eq. (3) see (u_ref = 0 without the
+    /// velocity feedforward), rad/s (T).
+    pub(super) centred: Vec<Vector2<f64>>,
+    /// The update sum_n w_n du_{n,h} of u, left and right, rad/s (T each).
+    pub(super) step_left: Vec<f64>,
+    pub(super) step_right: Vec<f64>,
+}
+
+impl Cache {
+    pub(super) fn new(rollouts: usize, horizon: usize) -> Self {
+        let steps = rollouts * horizon;
+        Self {
+            perturbation_left: vec![0.0; steps],
+            perturbation_right: vec![0.0; steps],
+            state_left: vec![0.0; steps],
+            state_right: vec![0.0; steps],
+            pitch: vec![0.0; steps],
+            roll: vec![0.0; steps],
+            costs: vec![f64::INFINITY; rollouts],
+            weights: vec![0.0; rollouts],
+            nominal: vec![Vector2::zeros(); horizon],
+            targets: vec![Vector2::zeros(); horizon],
+            centred: vec![Vector2::zeros(); horizon],
+            step_left: vec![0.0; horizon],
+            step_right: vec![0.0; horizon],
+        }
+    }
+}
+
+/// Raw views of the per-rollout arrays of a [`Cache`], so that workers can write disjoint
+/// rollout ranges of them at once.
+#[derive(Clone, Copy)]
+pub(super) struct CachePtrs {
+    pub(super) perturbation_left: *mut f64,
+    pub(super) perturbation_right: *mut f64,
+    pub(super) state_left: *mut f64,
+    pub(super) state_right: *mut f64,
+    pub(super) pitch: *mut f64,
+    pub(super) roll: *mut f64,
+    pub(super) costs: *mut f64,
+    pub(super) rollouts: usize,
+    pub(super) horizon: usize,
+}
+
+// SAFETY: the pointers are only turned into slices of disjoint rollout ranges
+// (`CachePtrs::rollouts`), one range per chunk handed to exactly one thread.
+unsafe impl Send for CachePtrs {}
+// SAFETY: as above.
+unsafe impl Sync for CachePtrs {}
+
+impl CachePtrs {
+    pub(super) fn new(c: &mut Cache, rollouts: usize, horizon: usize) -> Self {
+        Self {
+            perturbation_left: c.perturbation_left.as_mut_ptr(),
+            perturbation_right: c.perturbation_right.as_mut_ptr(),
+            state_left: c.state_left.as_mut_ptr(),
+            state_right: c.state_right.as_mut_ptr(),
+            pitch: c.pitch.as_mut_ptr(),
+            roll: c.roll.as_mut_ptr(),
+            costs: c.costs.as_mut_ptr(),
+            rollouts,
+            horizon,
+        }
+    }
+
+    /// The arrays of rollouts `first..last`.
+    ///
+    /// # Safety
+    /// `first <= last <= rollouts`, the cache outlives the slices, and no other live slice
+    /// covers any of these rollouts.
+    pub(super) unsafe fn rollouts<'a>(&self, first: usize, last: usize) -> RolloutSlices<'a> {
+        debug_assert!(first <= last && last <= self.rollouts);
+        let (start, len) = (first * self.horizon, (last - first) * self.horizon);
+        // SAFETY: in bounds of the N x T (or N) arrays, disjoint by the contract.
+        unsafe {
+            let step = |p: *mut f64| std::slice::from_raw_parts_mut(p.add(start), len);
+            RolloutSlices {
+                first,
+                perturbation_left: step(self.perturbation_left),
+                perturbation_right: step(self.perturbation_right),
+                state_left: step(self.state_left),
+                state_right: step(self.state_right),
+                pitch: step(self.pitch),
+                roll: step(self.roll),
+                costs: std::slice::from_raw_parts_mut(self.costs.add(first), last - first),
+            }
+        }
+    }
+}
+
+/// The per-rollout arrays of rollouts `first..first + costs.len()`, indexed from 0.
+pub(super) struct RolloutSlices<'a> {
+    pub(super) first: usize,
+    pub(super) perturbation_left: &'a mut [f64],
+    pub(super) perturbation_right: &'a mut [f64],
+    pub(super) state_left: &'a mut [f64],
+    pub(super) state_right: &'a mut [f64],
+    pub(super) pitch: &'a mut [f64],
+    pub(super) roll: &'a mut [f64],
+    pub(super) costs: &'a mut [f64],
+}
+
+/// What every rollout of a tick reads.
+pub(super) struct TickInputs<'a> {
+    pub(super) settings: &'a MppiSettings,
+    pub(super) mapping: &'a dyn Mapping,
+    pub(super) nominal: &'a [Vector2<f64>],
+    pub(super) origin: Vector2<f64>,
+    /// q^d for rollout step h ([`Cache::targets`]).
+    pub(super) targets: &'a [Vector2<f64>],
+    /// u_h as the control cost sees it ([`Cache::centred`]).
+    pub(super) centred: &'a [Vector2<f64>],
+    /// The joint limits, or +-inf without limits (a NaN joint state is outside either way).
+    pub(super) lower: [f64; 2],
+    pub(super) upper: [f64; 2],
+    pub(super) noise_key: u64,
+}
+
+/// Where a tick's time went, in seconds (recorded only when profiling is on, on one thread).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TickPhases {
+    /// Step 1: the Gaussian perturbations.
+    pub sampling_s: f64,
+    /// Step 2, Eq. (5).
+    pub rollout_s: f64,
+    /// Step 3: the batch mapping of every rollout state.
+    pub mapping_s: f64,
+    /// Step 4, Eqs. (3) and (6).
+    pub cost_s: f64,
+    /// Step 5: Eq. (4) and the update of u.
+    pub weighting_s: f64,
+}
+
+impl TickPhases {
+    /// Adds `other` phase by phase.
+    pub fn add(&mut self, other: &TickPhases) {
+        self.sampling_s += other.sampling_s;
+        self.rollout_s += other.rollout_s;
+        self.mapping_s += other.mapping_s;
+        self.cost_s += other.cost_s;
+        self.weighting_s += other.weighting_s;
+    }
+}
+
+/// A stopwatch that adds laps to a phase only when there is a [`TickPhases`] to add to.
+pub(super) struct Laps<'a> {
+    pub(super) phases: Option<&'a mut TickPhases>,
+    pub(super) last: Option<Instant>,
+}
+
+impl<'a> Laps<'a> {
+    pub(super) fn new(phases: Option<&'a mut TickPhases>) -> Self {
+        let last = phases.as_ref().map(|_| Instant::now());
+        Self { phases, last }
+    }
+
+    #[inline]
+    pub(super) fn lap(&mut self, phase: fn(&mut TickPhases) -> &mut f64) {
+        if let (Some(p), Some(last)) = (self.phases.as_deref_mut(), self.last.as_mut()) {
+            let now = Instant::now();
+            *phase(p) += (now - *last).as_secs_f64();
+            *last = now;
+        }
+    }
+}
+
+/// Steps 1-4 for one range of rollouts: sample their perturbations (each rollout from its own
+/// stream, or mirroring its pair's), roll them out by Eq. (5), map them in one batch and sum their costs (Eqs. 3 and 6)
+/// into S_n.
+pub(super) fn evaluate_rollouts(
+    inputs: &TickInputs<'_>,
+    out: RolloutSlices<'_>,
+    laps: &mut Laps<'_>,
+) {
+    let s = inputs.settings;
+    let horizon = s.horizon;
+    let count = out.costs.len();
+    let sigma = s.exploration_variance.sqrt();
+
+    // Step 1. Under mirrored pairs rollout n draws from stream n / 2, and an odd n negates
+    // its partner's draws: copied when the partner is in this range, drawn again otherwise.
+    let antithetic = s.sampling == Sampling::Antithetic;
+    for j in 0..count {
+        let n = out.first + j;
+        let mirror = antithetic && n % 2 == 1;
+        let steps = j * horizon..(j + 1) * horizon;
+        if mirror && j > 0 {
+            out.perturbation_left
+                .copy_within(steps.start - horizon..steps.start, steps.start);
+            out.perturbation_right
+                .copy_within(steps.start - horizon..steps.start, steps.start);
+            for du in out.perturbation_left[steps.clone()]
+                .iter_mut()
+                .chain(&mut out.perturbation_right[steps])
+            {
+                *du = -*du;
+            }
+            continue;
+        }
+        let scale = if mirror { -sigma } else { sigma };
+        let mut rng = noise::rollout_stream(inputs.noise_key, if antithetic { n / 2 } else { n });
+        for (l, r) in out.perturbation_left[steps.clone()]
+            .iter_mut()
+            .zip(&mut out.perturbation_right[steps])
+        {
+            let draw_left: f64 = StandardNormal.sample(&mut rng);
+            let draw_right: f64 = StandardNormal.sample(&mut rng);
+            *l = scale * draw_left;
+            *r = scale * draw_right;
+        }
+    }
+    laps.lap(|p| &mut p.sampling_s);
+
+    // Eq. (5).
+    let dt = s.dt;
+    for (((du_left, du_right), state_left), state_right) in out
+        .perturbation_left
+        .chunks_exact(horizon)
+        .zip(out.perturbation_right.chunks_exact(horizon))
+        .zip(out.state_left.chunks_exact_mut(horizon))
+        .zip(out.state_right.chunks_exact_mut(horizon))
+    {
+        let [mut left, mut right] = [inputs.origin[0], inputs.origin[1]];
+        for h in 0..horizon {
+            let u = inputs.nominal[h];
+            left += (u[0] + du_left[h]) * dt;
+            right += (u[1] + du_right[h]) * dt;
+            state_left[h] = left;
+            state_right[h] = right;
+        }
+    }
+    laps.lap(|p| &mut p.rollout_s);
+
+    // Step 3: all states of the range through the mapping at once.
+    inputs
+        .mapping
+        .joint_batch(out.state_left, out.state_right, out.pitch, out.roll);
+    laps.lap(|p| &mut p.mapping_s);
+
+    // Step 4: Eq. (6) on q_{n,h+1} plus the control terms of Eq. (3) on (u_h, du_{n,h}).
+    // Branch-free so that it vectorises: a NaN joint state (outside the mapping's workspace,
+    // where no assembly exists) makes the sum NaN, and the rollout then gets S_n = +inf and no
+    // weight at all, worse than any limit violation.
+    let [r_left, r_right] = s.control_weight;
+    let perturbation_factor = 0.5 * (1.0 - 1.0 / s.exploration_variance);
+    let (lower, upper) = (inputs.lower, inputs.upper);
+    for ((((cost, pitch), roll), du_left), du_right) in out
+        .costs
+        .iter_mut()
+        .zip(out.pitch.chunks_exact(horizon))
+        .zip(out.roll.chunks_exact(horizon))
+        .zip(out.perturbation_left.chunks_exact(horizon))
+        .zip(out.perturbation_right.chunks_exact(horizon))
+    {
+        let mut total = 0.0;
+        for h in 0..horizon {
+            let (pitch, roll) = (pitch[h], roll[h]);
+            let target = inputs.targets[h];
+            let (e_pitch, e_roll) = (target[0] - pitch, target[1] - roll);
+            let inside =
+                pitch >= lower[0] && pitch <= upper[0] && roll >= lower[1] && roll <= upper[1];
+            let u = inputs.centred[h];
+            let (du_left, du_right) = (du_left[h], du_right[h]);
+            total += s.tracking_weight * (e_pitch * e_pitch + e_roll * e_roll)
+                + if inside { 0.0 } else { s.limit_penalty }
+                + r_left
+                    * (perturbation_factor * du_left * du_left
+                        + u[0] * du_left
+                        + 0.5 * u[0] * u[0])
+                + r_right
+                    * (perturbation_factor * du_right * du_right
+                        + u[1] * du_right
+                        + 0.5 * u[1] * u[1]);
+        }
+        *cost = if total.is_finite() {
+            total
+        } else {
+            f64::INFINITY
+        };
+    }
+    laps.lap(|p| &mut p.cost_s);
+}

@@ -1,0 +1,279 @@
+//! The MPPI controller's settings (N, T, lambda, nu, R, the actuator PD, the sampling scheme,
+//! ...) with the paper's values as defaults, and their validation.
+
+use serde::{Deserialize, Serialize};
+
+/// Settings of the MPPI controller. Defaults are the paper's Sec. IV-B values where it gives
+/// them; the rest are documented choices.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MppiSettings {
+    /// Rollouts N sampled per tick. Default 200 (paper: as many as fit in 1 kHz).
+    pub rollouts: usize,
+    /// Prediction horizon T in steps. Default 3.
+    pub horizon: usize,
+    /// Rollout time step dt in seconds, also the control period used to integrate psi^d.
+    /// Default 0.001 (1 kHz).
+    pub dt: f64,
+    /// Exploration variance nu of the Gaussian perturbation of the desired actuator velocity,
+    /// dpsi_dot ~ N(0, nu) per actuator, in rad^2/s^2. The paper uses the same nu in the
+    /// (1 - 1/nu) factor of Eq. (3). Default 9 (standard deviation 3 rad/s).
+    pub exploration_variance: f64,
+    /// Temperature lambda of the path-integral weights, Eq. (4): lower is more selective.
+    /// Default 0.1 (the paper's step tests; it used 1.0 against limits to damp vibration).
+    pub temperature: f64,
+    /// Weight of the squared joint tracking error |q^d - q|^2 in Eq. (6), per rad^2.
+    /// Default 1000.
+    pub tracking_weight: f64,
+    /// Cost P added per rollout step whose joint state lies outside the limits (the indicator
+    /// term of Eq. 6). Default 1e6.
+    pub limit_penalty: f64,
+    /// Diagonal of the control weight R of Eq. (3), (left, right), in s^2/rad^2 (cost per
+    /// (rad/s)^2). The paper gives no value. Default 0.06 each, tuned on the MuJoCo ankle
+    /// (0.2 rad step of Fig. 4, lambda 0.1, and the limit step of Fig. 5c-d, lambda 1; exact
+    /// mapping, kp 2000, kd 20, rollouts from psi^d, antithetic sampling, N = 200; ranges and
+    /// largest values over seeds 1-4):
+    ///
+    /// | R    | settling   | overshoot | steady RMS | violation at a 0.15 rad limit |
+    /// |------|------------|-----------|------------|-------------------------------|
+    /// | 0.03 | 32-46 ms   | 18 mrad   | 0.05 mrad  | 30 mrad                       |
+    /// | 0.05 | 45-50 ms   | 2.0 mrad  | 0.05 mrad  | 9.3 mrad                      |
+    /// | 0.06 | 55-59 ms   | 0.4 mrad  | 0.05 mrad  | 0.9 mrad                      |
+    /// | 0.07 | 60-67 ms   | 1.8 mrad  | 0.05 mrad  | 0.6 mrad                      |
+    /// | 0.08 | 69-369 ms  | 5.0 mrad  | 0.8 mrad   | 1.2 mrad                      |
+    /// | 0.1  | 1.2-1.9 s  | 5.4 mrad  | 1.6 mrad   | 0.5 mrad                      |
+    ///
+    /// R sets the arrival speed: below 0.06 the joints reach a limit at up to ~10 rad/s,
+    /// faster than a 3 ms horizon and 45 N m motors can brake for, and the violation depends
+    /// on the draw (0-9 mrad at 0.05). From about 0.08 on, u no longer comes to rest: the
+    /// joints wander by about 1 mrad (pairs or not) and the step may take a second to stay in
+    /// its band. Eq. (3) read as Williams et al.'s control cost with Sigma = lambda R^-1 would
+    /// give R = lambda.
+    pub control_weight: [f64; 2],
+    /// Actuator PD stiffness Kp in N m/rad, tau = Kp (psi^d - psi) + Kd (psi_dot^d - psi_dot).
+    /// Default 2000 (the paper gives no value): a stiff actuator loop (about 240 rad/s with the
+    /// 0.03 kg m^2 rotors plus the foot, slightly over-damped with `kd`), so the motors follow
+    /// psi^d closely and stop where MPPI stops them at a joint limit. With 300 N m/rad the
+    /// motors' lag let the foot run 5-10 mrad past a limit.
+    pub kp: f64,
+    /// Actuator PD damping Kd in N m s/rad. Default 20.
+    pub kd: f64,
+    /// Wall-time budget of one tick in seconds (the paper's 0.85 ms timeout). Past it the
+    /// tick evaluates no further chunk of rollouts and updates u from those it has; the first
+    /// chunk is always evaluated, so every tick improves u. `inf` disables it. Default 0.00085.
+    pub deadline_s: f64,
+    /// Rollouts per chunk: how many are rolled out, batch-mapped and costed between two
+    /// deadline checks. Default 32 (the deadline overshoots by at most one chunk's time).
+    pub chunk_rollouts: usize,
+    /// Anti-windup bound on |psi^d - psi| per actuator, in radians: psi^d is clamped to within
+    /// it of the measured psi after integration, so a blocked or saturated motor does not wind
+    /// the reference away. `None` (the default) integrates psi^d freely, as the paper does.
+    pub max_position_lead: Option<f64>,
+    /// Where each tick's rollouts start (psi_0 of Algorithm 1): `"measured"`, the measured
+    /// actuator angles as in the paper, or `"desired"`, the integrated command psi^d, whose
+    /// dynamics Eq. (5) describes exactly (the actuator PD's lag then stays out of the model).
+    /// Default "desired": on the MuJoCo ankle, rollouts from the measured psi (which lags
+    /// psi^d) keep pushing psi^d after the foot arrives; with R = 0.05 that ran 50 mrad through
+    /// a joint limit and, for smaller R, wound psi^d away until the motors saturated. The cost
+    /// is still evaluated on q(psi) through the mapping, and psi^d is re-anchored on the
+    /// measurement at every reset.
+    pub rollout_origin: RolloutOrigin,
+    /// Seed of the perturbations ([`crate::control::noise`]: one SplitMix64 stream per rollout and
+    /// tick, keyed by the seed and the ticks since [`Controller::reset`]). Default 0.
+    pub seed: u64,
+    /// Threads that evaluate rollouts, the calling one included: 1 (the default) evaluates
+    /// every rollout on the caller; 0 takes every CPU the process may use. Extra threads are
+    /// spawned once, in [`Mppi::new`], and used only for ticks with at least
+    /// `parallel_min_rollouts` rollouts. The commands do not depend on it.
+    pub threads: usize,
+    /// Fewest rollouts N for which a tick uses the worker threads. Default 2000, a
+    /// conservative choice: `ankle-mppi bench` times back-to-back ticks, where a spinning
+    /// worker made two threads faster from N = 50 on the 2-CPU bench machine, but in a 1 kHz
+    /// loop an idle worker parks after ~20-50 us and each tick must wake it, and a shared
+    /// second CPU may not be free; from N = 2000 (~240 us per tick) that costs little.
+    pub parallel_min_rollouts: usize,
+    /// How the N perturbation sequences are drawn: `"antithetic"` pairs (the default) or
+    /// `"independent"` draws. See [`Sampling`].
+    pub sampling: Sampling,
+    /// Follow a moving reference without lag: centre the control cost of Eq. (3) on the
+    /// actuator velocity that the reference's own velocity asks for, u_ref = J(psi_0)^-1
+    /// q_dot^d (J = dq/dpsi from the mapping at the rollouts' start), so that R penalises
+    /// u - u_ref instead of u, and compare rollout step h with the reference extrapolated to
+    /// its time, q^d + q_dot^d (h + 1) dt. Default false (the paper's Eqs. 3 and 6).
+    ///
+    /// Without it R pulls u toward zero at every tick, so a moving reference is followed with
+    /// a lag that balances that pull against the tracking cost: on the MuJoCo ankle, 8 mrad at
+    /// 0.6 rad/s (about 14 ms) in the spline of Fig. 6, roll RMSE 2.2 mrad (paper 1.2). With
+    /// it, 0.24-0.26 mrad; the clipped sine of Fig. 7 is tracked to 3.0 mrad RMS in roll
+    /// against the clipped reference instead of 7.6, still without crossing the limits (seeds
+    /// 1-3, network mapping; `scenarios/spline_feedforward.toml`, `sine_feedforward.toml`).
+    /// While a reference lies beyond a limit, u_ref keeps asking to move into it; the limit
+    /// penalty of Eq. (6) holds. A step's reference has no velocity, so steps are unchanged,
+    /// bit for bit. Where the mapping gives no invertible Jacobian, u_ref is zero.
+    pub velocity_feedforward: bool,
+}
+
+/// How MPPI draws its N perturbation sequences. Either way each sequence is Gaussian with
+/// variance nu per actuator and step, as Algorithm 1 asks; they differ in how the sequences of
+/// one tick are correlated, which the paper does not say.
+///
+/// At rest the costs S_n differ mostly by terms even in the perturbation (the
+/// (1 - 1/nu)/2 du^T R du term of Eq. 3 spreads them over several lambda at lambda = 0.1, and
+/// the tracking cost is almost flat there), so independent draws make the update
+/// sum_n w_n du_n a random vector of size ~ sigma / sqrt(N_eff): psi^d then jitters by about
+/// 1 mrad RMS at N = 200 on the ankle, and the jitter falls only as 1 / sqrt(N). Mirrored
+/// pairs (antithetic variates; "mirrored sampling" in evolution strategies) give both members
+/// of a pair the same even terms, so that part of the update cancels exactly and only the odd
+/// part, the cost's slope along du, moves u. Measured on the MuJoCo ankle (0.2 rad step,
+/// lambda 0.1, R 0.06, network mapping, seeds 1-5, `scenarios/sweeps/sampling.toml`): roll
+/// error after settling 0.013 mrad RMS with pairs at N = 200 to 3000, against 1.2 mrad
+/// independent at N = 200 and 0.31 mrad at N = 3000 (the paper reports 0.29 mrad). At
+/// lambda = 0.1 pairs need enough of them: at N = 50 and 100 the foot still wanders by 2 and
+/// 0.9 mrad, as the weights are then so selective that a few pairs decide the update; from
+/// lambda = 0.3 on, N = 50 holds the rest as well (0.012 mrad; seeds 1-2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Sampling {
+    /// Rollouts come in pairs (du, -du): rollout 2k + 1 is the mirror of rollout 2k, which
+    /// draws from stream k. An unpaired last rollout (an odd N, or a deadline that stops
+    /// after an odd number) is left out of the update, whose even part would not cancel.
+    #[default]
+    Antithetic,
+    /// Every rollout n draws its own sequence from stream n.
+    Independent,
+}
+
+/// Where MPPI's rollouts start each tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RolloutOrigin {
+    /// The measured actuator angles psi (the paper's psi_init, read literally).
+    Measured,
+    /// The desired actuator angles psi^d that the actuator PD tracks (the default).
+    #[default]
+    Desired,
+}
+
+impl Default for MppiSettings {
+    fn default() -> Self {
+        Self {
+            rollouts: 200,
+            horizon: 3,
+            dt: 0.001,
+            exploration_variance: 9.0,
+            temperature: 0.1,
+            tracking_weight: 1000.0,
+            limit_penalty: 1e6,
+            control_weight: [0.06, 0.06],
+            kp: 2000.0,
+            kd: 20.0,
+            deadline_s: 0.00085,
+            chunk_rollouts: 32,
+            max_position_lead: None,
+            rollout_origin: RolloutOrigin::Desired,
+            seed: 0,
+            threads: 1,
+            parallel_min_rollouts: 2000,
+            sampling: Sampling::Antithetic,
+            velocity_feedforward: false,
+        }
+    }
+}
+
+/// Why MPPI settings were rejected.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum MppiError {
+    /// A setting is out of its range; `field` is its name in [`MppiSettings`].
+    #[error("MPPI setting `{field}` = {value} is invalid: it must be {requirement}")]
+    InvalidSetting {
+        /// The field's name.
+        field: &'static str,
+        /// The value given (counts converted to f64).
+        value: f64,
+        /// What the field must satisfy.
+        requirement: &'static str,
+    },
+}
+
+fn check(
+    ok: bool,
+    field: &'static str,
+    value: f64,
+    requirement: &'static str,
+) -> Result<(), MppiError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(MppiError::InvalidSetting {
+            field,
+            value,
+            requirement,
+        })
+    }
+}
+
+fn positive_finite(field: &'static str, x: f64) -> Result<(), MppiError> {
+    check(x.is_finite() && x > 0.0, field, x, "finite and > 0")
+}
+
+fn non_negative_finite(field: &'static str, x: f64) -> Result<(), MppiError> {
+    check(x.is_finite() && x >= 0.0, field, x, "finite and >= 0")
+}
+
+impl MppiSettings {
+    /// Check every field.
+    ///
+    /// # Errors
+    /// [`MppiError::InvalidSetting`] naming the first bad field: a zero count
+    /// (`rollouts`, `horizon`, `chunk_rollouts`), a non-positive or non-finite `dt`,
+    /// `exploration_variance` or `temperature`, a negative or non-finite weight or gain, a NaN
+    /// or non-positive `deadline_s` (`inf` is allowed), or a non-positive `max_position_lead`.
+    ///
+    /// ```
+    /// use ankle_mppi::control::mppi::{MppiError, MppiSettings};
+    /// let s = MppiSettings { temperature: 0.0, ..MppiSettings::default() };
+    /// let MppiError::InvalidSetting { field, .. } = s.validate().unwrap_err();
+    /// assert_eq!(field, "temperature");
+    /// ```
+    pub fn validate(&self) -> Result<(), MppiError> {
+        check(self.rollouts > 0, "rollouts", self.rollouts as f64, "> 0")?;
+        check(self.horizon > 0, "horizon", self.horizon as f64, "> 0")?;
+        check(
+            self.rollouts.checked_mul(self.horizon).is_some(),
+            "horizon",
+            self.horizon as f64,
+            "small enough that rollouts * horizon fits in usize",
+        )?;
+        check(
+            self.chunk_rollouts > 0,
+            "chunk_rollouts",
+            self.chunk_rollouts as f64,
+            "> 0",
+        )?;
+        positive_finite("dt", self.dt)?;
+        positive_finite("exploration_variance", self.exploration_variance)?;
+        positive_finite("temperature", self.temperature)?;
+        non_negative_finite("tracking_weight", self.tracking_weight)?;
+        non_negative_finite("limit_penalty", self.limit_penalty)?;
+        for r in self.control_weight {
+            non_negative_finite("control_weight", r)?;
+        }
+        non_negative_finite("kp", self.kp)?;
+        non_negative_finite("kd", self.kd)?;
+        check(
+            self.deadline_s > 0.0,
+            "deadline_s",
+            self.deadline_s,
+            "> 0 (inf disables it)",
+        )?;
+        if let Some(lead) = self.max_position_lead {
+            check(
+                lead > 0.0 && !lead.is_nan(),
+                "max_position_lead",
+                lead,
+                "> 0",
+            )?;
+        }
+        Ok(())
+    }
+}
