@@ -1,0 +1,620 @@
+//! The sweep file and the command line's overrides, their checks, and the grid they span: points, shards, the grid hash.
+
+use super::*;
+
+/// The `[axes]` table: each key a field of [`MppiSettings`], each value a list.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct AxesFile {
+    pub(super) temperature: Option<Vec<f64>>,
+    pub(super) rollouts: Option<Vec<f64>>,
+    pub(super) horizon: Option<Vec<f64>>,
+    pub(super) exploration_variance: Option<Vec<f64>>,
+    pub(super) control_weight: Option<Vec<f64>>,
+    pub(super) tracking_weight: Option<Vec<f64>>,
+    pub(super) limit_penalty: Option<Vec<f64>>,
+    pub(super) kp: Option<Vec<f64>>,
+    pub(super) kd: Option<Vec<f64>>,
+    /// Names, turned into indices by [`AxesFile::into_list`].
+    pub(super) sampling: Option<Vec<String>>,
+}
+
+impl AxesFile {
+    /// The axes given, in [`Axis::ALL`] order, names turned into their indices.
+    ///
+    /// # Errors
+    /// An unknown name, the message naming the key (`axes.sampling`) and the valid names.
+    pub(super) fn into_list(self) -> Result<Vec<(Axis, Vec<f64>)>, String> {
+        let sampling = self
+            .sampling
+            .map(|names| {
+                names
+                    .iter()
+                    .map(|n| Axis::Sampling.parse_value(n))
+                    .collect::<Result<Vec<f64>, String>>()
+            })
+            .transpose()
+            .map_err(|e| format!("axes.sampling: {e}"))?;
+        let values = [
+            self.temperature,
+            self.rollouts,
+            self.horizon,
+            self.exploration_variance,
+            self.control_weight,
+            self.tracking_weight,
+            self.limit_penalty,
+            self.kp,
+            self.kd,
+            sampling,
+        ];
+        Ok(Axis::ALL
+            .into_iter()
+            .zip(values)
+            .filter_map(|(a, v)| v.map(|v| (a, v)))
+            .collect())
+    }
+}
+
+/// The `[plot]` table.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct PlotFile {
+    #[serde(default)]
+    pub(super) metrics: Vec<String>,
+    pub(super) axes: Option<Vec<String>>,
+}
+
+/// A sweep file as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct SweepFile {
+    pub(super) name: String,
+    #[serde(default)]
+    pub(super) description: String,
+    pub(super) scenarios: Vec<String>,
+    pub(super) seeds: Option<Vec<u64>>,
+    #[serde(default)]
+    pub(super) shorten: bool,
+    #[serde(default)]
+    pub(super) axes: AxesFile,
+    #[serde(default)]
+    pub(super) plot: PlotFile,
+}
+
+/// What the command line adds to (or puts in place of) a sweep file: each given field replaces
+/// the file's.
+#[derive(Debug, Clone, Default)]
+pub struct SweepOverrides {
+    /// The sweep's name (results go to `results/sweep/<name>/`).
+    pub name: Option<String>,
+    /// Scenario names or paths.
+    pub scenarios: Option<Vec<String>>,
+    /// Axes to set (each replaces the file's list for that axis); a categorical axis's values
+    /// are indices of its names ([`Axis::parse_value`] gives them).
+    pub axes: Vec<(Axis, Vec<f64>)>,
+    /// Seeds.
+    pub seeds: Option<Vec<u64>>,
+    /// Move the event to [`SHORT_LEAD_S`].
+    pub shorten: Option<bool>,
+    /// Metrics to plot.
+    pub plot_metrics: Option<Vec<String>>,
+}
+
+/// Errors of a sweep: its file, its grid, resuming or merging result files.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    /// A file cannot be read.
+    #[error("cannot read {}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// Not valid TOML, an unknown key, a wrong type.
+    #[error("sweep {source_name}: {message}")]
+    Parse {
+        /// The sweep file (or "command line").
+        source_name: String,
+        /// toml's message, naming the key.
+        message: String,
+    },
+    /// A value is out of range, a scenario is unknown, the grid is empty.
+    #[error("sweep {source_name}: {message}")]
+    Invalid {
+        /// The sweep file (or "command line").
+        source_name: String,
+        /// What is wrong, naming the key.
+        message: String,
+    },
+    /// A base scenario is bad.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// An existing result file does not belong to this grid.
+    #[error("{}: {message}", path.display())]
+    Mismatch {
+        /// The result file.
+        path: PathBuf,
+        /// What does not match.
+        message: String,
+    },
+    /// A CSV cannot be parsed.
+    #[error("{}: {message}", path.display())]
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// csv's message.
+        message: String,
+    },
+}
+
+/// One base scenario of a sweep, shortened if asked.
+#[derive(Debug, Clone)]
+pub struct SweepScenario {
+    /// The file it came from.
+    pub path: PathBuf,
+    /// The scenario as run (event moved and duration cut when shortened).
+    pub scenario: Scenario,
+    /// Its reference.
+    pub reference: Reference,
+}
+
+/// A checked sweep: its scenarios and axes, ready to expand into a grid.
+#[derive(Debug, Clone)]
+pub struct Sweep {
+    /// Name (the results folder).
+    pub name: String,
+    /// One line for people.
+    pub description: String,
+    /// Where it was read from ("command line" without a file).
+    pub source_name: String,
+    /// The base scenarios.
+    pub scenarios: Vec<SweepScenario>,
+    /// The axes that were given, in [`Axis::ALL`] order; the others keep each scenario's value.
+    /// A categorical axis's values are indices of [`Axis::value_names`].
+    pub axes: Vec<(Axis, Vec<f64>)>,
+    /// Seeds of the MPPI runs; `None`: each scenario's own.
+    pub seeds: Option<Vec<u64>>,
+    /// Whether the events were moved to [`SHORT_LEAD_S`].
+    pub shorten: bool,
+    /// Metrics to plot.
+    pub plot_metrics: Vec<String>,
+    /// Heatmap (columns, rows) axes, if the file names them.
+    pub plot_axes: Option<(Axis, Axis)>,
+}
+
+/// Which controller a grid point runs.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PointKind {
+    /// The PD baseline with the scenario's gains.
+    Pd,
+    /// MPPI with these settings (the axes applied, the seed set, the deadline off).
+    Mppi(Box<MppiSettings>),
+}
+
+/// One run of the grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Point {
+    /// Position in the grid (rows are sorted by it; shards are taken modulo it).
+    pub index: usize,
+    /// Which of [`Sweep::scenarios`].
+    pub scenario: usize,
+    /// What runs.
+    pub kind: PointKind,
+}
+
+impl Point {
+    /// The controller that runs.
+    pub fn controller(&self) -> ControllerKind {
+        match self.kind {
+            PointKind::Pd => ControllerKind::Pd,
+            PointKind::Mppi(_) => ControllerKind::Mppi,
+        }
+    }
+
+    /// The MPPI seed (None for PD).
+    pub fn seed(&self) -> Option<u64> {
+        match &self.kind {
+            PointKind::Pd => None,
+            PointKind::Mppi(s) => Some(s.seed),
+        }
+    }
+}
+
+/// Moves a reference's event to `SHORT_LEAD_S` and cuts the lead from the duration.
+pub(super) fn shorten(
+    scenario: &mut Scenario,
+    reference: &Reference,
+) -> Result<Reference, ScenarioError> {
+    let shift = reference.event_time() - SHORT_LEAD_S;
+    if shift <= 0.0 {
+        return Ok(reference.clone());
+    }
+    let spec = match reference.spec().clone() {
+        ReferenceSpec::Step {
+            start,
+            target,
+            time_s,
+        } => ReferenceSpec::Step {
+            start,
+            target,
+            time_s: time_s - shift,
+        },
+        ReferenceSpec::Spline {
+            knots_s,
+            pitch,
+            roll,
+        } => ReferenceSpec::Spline {
+            knots_s: knots_s.iter().map(|t| t - shift).collect(),
+            pitch,
+            roll,
+        },
+        ReferenceSpec::Sine {
+            offset,
+            amplitude,
+            frequency_hz,
+            start_s,
+        } => ReferenceSpec::Sine {
+            offset,
+            amplitude,
+            frequency_hz,
+            start_s: start_s - shift,
+        },
+    };
+    scenario.duration_s -= shift;
+    scenario.reference = spec.clone();
+    Reference::new(spec).map_err(|e| ScenarioError::Invalid {
+        path: PathBuf::from(&scenario.name),
+        message: e.to_string(),
+    })
+}
+
+/// Where a scenario entry points: a path if it ends in `.toml` or has a `/`, else
+/// `<scenarios_dir>/<name>.toml`.
+pub(super) fn scenario_path(entry: &str, scenarios_dir: &Path) -> PathBuf {
+    if entry.ends_with(".toml") || entry.contains('/') {
+        PathBuf::from(entry)
+    } else {
+        scenarios_dir.join(format!("{entry}.toml"))
+    }
+}
+
+impl Sweep {
+    /// Reads a sweep file (or none: everything from `overrides`), applies the overrides, and
+    /// checks everything a run needs: every scenario exists and loads, every axis is a
+    /// non-empty list of valid values, every grid point's settings pass
+    /// [`MppiSettings::validate`], the plot metrics and axes exist.
+    ///
+    /// # Errors
+    /// [`SweepError`] naming the file and the key.
+    pub fn load(
+        file: Option<&Path>,
+        overrides: &SweepOverrides,
+        scenarios_dir: &Path,
+    ) -> Result<Sweep, SweepError> {
+        let (text, source_name) = match file {
+            Some(path) => (
+                std::fs::read_to_string(path).map_err(|source| SweepError::Io {
+                    path: path.to_path_buf(),
+                    source,
+                })?,
+                path.display().to_string(),
+            ),
+            None => (String::new(), "command line".to_string()),
+        };
+        Self::parse(&text, &source_name, overrides, scenarios_dir)
+    }
+
+    /// As [`Sweep::load`] from text; `source_name` is for messages. Empty text with overrides
+    /// that name the scenarios is a sweep from the command line alone.
+    ///
+    /// # Errors
+    /// As [`Sweep::load`].
+    pub fn parse(
+        text: &str,
+        source_name: &str,
+        overrides: &SweepOverrides,
+        scenarios_dir: &Path,
+    ) -> Result<Sweep, SweepError> {
+        let invalid = |message: String| SweepError::Invalid {
+            source_name: source_name.to_string(),
+            message,
+        };
+        let file: SweepFile = if text.trim().is_empty() {
+            SweepFile {
+                name: "quick".into(),
+                description: "from the command line".into(),
+                scenarios: Vec::new(),
+                seeds: None,
+                shorten: false,
+                axes: AxesFile::default(),
+                plot: PlotFile::default(),
+            }
+        } else {
+            toml::from_str(text).map_err(|e| SweepError::Parse {
+                source_name: source_name.to_string(),
+                message: e.to_string().trim_end().to_string(),
+            })?
+        };
+        let name = overrides.name.clone().unwrap_or(file.name);
+        if name.is_empty()
+            || !name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        {
+            return Err(invalid(format!(
+                "name '{name}' must be non-empty letters, digits, '_' or '-' (it names the results folder)"
+            )));
+        }
+        let shorten_runs = overrides.shorten.unwrap_or(file.shorten);
+
+        let mut axes: BTreeMap<Axis, Vec<f64>> = file
+            .axes
+            .into_list()
+            .map_err(invalid)?
+            .into_iter()
+            .collect();
+        for (a, v) in &overrides.axes {
+            axes.insert(*a, v.clone());
+        }
+        for (axis, values) in &axes {
+            let key = format!("axes.{}", axis.name());
+            if values.is_empty() {
+                return Err(invalid(format!("{key} is empty: give at least one value")));
+            }
+            for &v in values {
+                if let Some(names) = axis.value_names() {
+                    if axis.value_name(v).is_none() {
+                        return Err(invalid(format!(
+                            "{key}: index {v} names no value (one of: {})",
+                            names.join(", ")
+                        )));
+                    }
+                    continue;
+                }
+                if !v.is_finite() {
+                    return Err(invalid(format!("{key}: {v} is not a finite number")));
+                }
+                if axis.is_count() && !(v >= 1.0 && v.fract() == 0.0) {
+                    return Err(invalid(format!(
+                        "{key}: {v} is not a whole number >= 1 ({} counts {})",
+                        axis.symbol(),
+                        if *axis == Axis::Rollouts {
+                            "rollouts"
+                        } else {
+                            "steps"
+                        }
+                    )));
+                }
+            }
+            let mut seen = HashSet::new();
+            for &v in values {
+                if !seen.insert(v.to_bits()) {
+                    let v = axis.value_label(v);
+                    return Err(invalid(format!("{key}: {v} is listed twice")));
+                }
+            }
+        }
+        let axes: Vec<(Axis, Vec<f64>)> = axes.into_iter().collect();
+
+        let seeds = overrides.seeds.clone().or(file.seeds);
+        if let Some(s) = &seeds {
+            if s.is_empty() {
+                return Err(invalid(
+                    "seeds is empty: give at least one, or leave it out for each scenario's own"
+                        .into(),
+                ));
+            }
+            let unique: HashSet<_> = s.iter().collect();
+            if unique.len() != s.len() {
+                return Err(invalid("seeds: a seed is listed twice".into()));
+            }
+        }
+
+        let entries = overrides.scenarios.clone().unwrap_or(file.scenarios);
+        if entries.is_empty() {
+            return Err(invalid(
+                "scenarios is empty: name at least one base scenario".into(),
+            ));
+        }
+        let mut scenarios = Vec::new();
+        let mut names = HashSet::new();
+        for entry in &entries {
+            let path = scenario_path(entry, scenarios_dir);
+            if !path.is_file() {
+                return Err(invalid(format!(
+                    "unknown scenario '{entry}': no file {}",
+                    path.display()
+                )));
+            }
+            let (mut scenario, reference) = Scenario::load(&path)?;
+            if !names.insert(scenario.name.clone()) {
+                return Err(invalid(format!(
+                    "scenario '{}' is listed twice",
+                    scenario.name
+                )));
+            }
+            let reference = if shorten_runs {
+                shorten(&mut scenario, &reference)?
+            } else {
+                reference
+            };
+            scenarios.push(SweepScenario {
+                path,
+                scenario,
+                reference,
+            });
+        }
+
+        let plot_metrics = overrides
+            .plot_metrics
+            .clone()
+            .or(if file.plot.metrics.is_empty() {
+                None
+            } else {
+                Some(file.plot.metrics)
+            })
+            .unwrap_or_else(|| DEFAULT_PLOT_METRICS.iter().map(|s| s.to_string()).collect());
+        let stats = stat_columns();
+        for m in &plot_metrics {
+            if !stats.contains(&m.as_str()) {
+                return Err(invalid(format!(
+                    "plot.metrics: unknown metric '{m}' (one of: {})",
+                    stats.join(", ")
+                )));
+            }
+        }
+        let plot_axes = match file.plot.axes {
+            None => None,
+            Some(list) => {
+                let parsed: Vec<Axis> = list
+                    .iter()
+                    .map(|n| {
+                        Axis::from_name(n)
+                            .ok_or_else(|| invalid(format!("plot.axes: unknown axis '{n}'")))
+                    })
+                    .collect::<Result<_, _>>()?;
+                if parsed.len() != 2 || parsed[0] == parsed[1] {
+                    return Err(invalid(
+                        "plot.axes must name two different axes (columns, rows)".into(),
+                    ));
+                }
+                Some((parsed[0], parsed[1]))
+            }
+        };
+
+        let sweep = Sweep {
+            name,
+            description: file.description,
+            source_name: source_name.to_string(),
+            scenarios,
+            axes,
+            seeds,
+            shorten: shorten_runs,
+            plot_metrics,
+            plot_axes,
+        };
+        for p in sweep.points() {
+            if let PointKind::Mppi(s) = &p.kind {
+                s.validate().map_err(|e| {
+                    invalid(format!(
+                        "axes: scenario '{}': {e}",
+                        sweep.scenarios[p.scenario].scenario.name
+                    ))
+                })?;
+            }
+        }
+        Ok(sweep)
+    }
+
+    /// Every combination of the axes' values, the first axis slowest.
+    pub(super) fn combinations(&self) -> Vec<Vec<f64>> {
+        let mut combos = vec![Vec::new()];
+        for (_, values) in &self.axes {
+            combos = combos
+                .into_iter()
+                .flat_map(|c| {
+                    values.iter().map(move |&v| {
+                        let mut c = c.clone();
+                        c.push(v);
+                        c
+                    })
+                })
+                .collect();
+        }
+        combos
+    }
+
+    /// The whole grid, in order: per scenario the PD baseline, then every combination of the
+    /// axes times every seed.
+    pub fn points(&self) -> Vec<Point> {
+        let mut points = Vec::new();
+        let combos = self.combinations();
+        for (si, sc) in self.scenarios.iter().enumerate() {
+            points.push(Point {
+                index: points.len(),
+                scenario: si,
+                kind: PointKind::Pd,
+            });
+            let seeds = self.seeds.clone().unwrap_or_else(|| vec![sc.scenario.seed]);
+            for combo in &combos {
+                for &seed in &seeds {
+                    let mut s = sc.scenario.mppi.clone();
+                    for ((axis, _), &v) in self.axes.iter().zip(combo) {
+                        axis.apply(&mut s, v);
+                    }
+                    s.seed = seed;
+                    // Results must not depend on the machine's load.
+                    s.deadline_s = f64::INFINITY;
+                    points.push(Point {
+                        index: points.len(),
+                        scenario: si,
+                        kind: PointKind::Mppi(Box::new(s)),
+                    });
+                }
+            }
+        }
+        points
+    }
+
+    /// A hash of everything that decides the rows: each scenario as run (reference, limits,
+    /// duration, every setting) and every point. Two files with the same hash come from the
+    /// same grid. FNV-1a 64 over a canonical text (no dependency, stable across builds).
+    pub fn grid_hash(&self) -> String {
+        let mut text = String::from("ankle-mppi sweep v1\n");
+        for sc in &self.scenarios {
+            let _ = writeln!(text, "{:?}", sc.scenario);
+        }
+        for p in self.points() {
+            let _ = writeln!(text, "{p:?}");
+        }
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for b in text.bytes() {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+        format!("{h:016x}")
+    }
+
+    /// The axes with more than one value (the ones plotted).
+    pub fn swept_axes(&self) -> Vec<(Axis, Vec<f64>)> {
+        self.axes
+            .iter()
+            .filter(|(_, v)| v.len() > 1)
+            .cloned()
+            .collect()
+    }
+}
+
+/// A slice of the grid: the points whose index is `k - 1` modulo `m` (`k` counts from 1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// Which slice, 1..=m.
+    pub k: usize,
+    /// How many slices.
+    pub m: usize,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let bad = || format!("--shard '{s}' must be K/M with 1 <= K <= M, e.g. 2/8");
+        let (k, m) = s.split_once('/').ok_or_else(bad)?;
+        let (k, m): (usize, usize) = (
+            k.trim().parse().map_err(|_| bad())?,
+            m.trim().parse().map_err(|_| bad())?,
+        );
+        if k == 0 || k > m {
+            return Err(bad());
+        }
+        Ok(Shard { k, m })
+    }
+}
+
+impl Shard {
+    /// Whether this shard runs grid point `index`.
+    pub fn contains(self, index: usize) -> bool {
+        index % self.m == self.k - 1
+    }
+}

@@ -1,0 +1,111 @@
+//! Parameter sweeps: the MPPI settings (lambda, N, T, nu, R, ...) over a grid, against the PD
+//! baseline, on one or more scenarios, in parallel on one machine or sharded over many.
+//!
+//! A sweep file (`scenarios/sweeps/*.toml`) names base scenarios and the axes:
+//!
+//! ```toml
+//! name = "limit_below"
+//! description = "lambda x N at the limit below the target (Fig. 5c-d)"
+//! scenarios = ["step_limit_below"]   # names under scenarios/, or paths to .toml files
+//! seeds = [1, 2, 3]                  # optional: each scenario's own seed by default
+//! shorten = true                     # optional: event at 0.5 s instead of 8 s (see below)
+//!
+//! [axes]                             # MppiSettings field names; each a non-empty list
+//! temperature = [0.1, 0.3, 1.0]      # lambda
+//! rollouts = [50, 200, 1000]         # N
+//! horizon = [3]                      # T
+//! sampling = ["antithetic", "independent"]  # the perturbation scheme (names, not numbers)
+//!
+//! [plot]                             # optional
+//! metrics = ["vibration_rad", "settling_final_s"]
+//! axes = ["temperature", "rollouts"] # heatmap columns, rows (default: the first two swept)
+//! ```
+//!
+//! The numeric axes are `temperature`, `rollouts`, `horizon`, `exploration_variance`,
+//! `control_weight` (both actuators), `tracking_weight`, `limit_penalty`, `kp` and `kd`; the
+//! one categorical axis is `sampling` ([`Sampling`]: `"antithetic"` pairs or `"independent"`
+//! draws), which compares the two perturbation schemes. Internally every axis value is an
+//! f64 and a categorical one is the index of its name in [`Axis::value_names`] (0 antithetic,
+//! 1 independent), but the names are what a sweep file and `--sampling` take and what the CSV
+//! cells, the plot labels and the messages show; [`Axis::parse_value`] and
+//! [`Axis::value_label`] convert. `sampling` is last in [`Axis::ALL`], so it varies fastest
+//! and the two schemes of a setting sit in adjacent rows.
+//!
+//! The grid is, per scenario in file order, the PD baseline once (PD has no random draw) and
+//! then every combination of the axes (in [`Axis::ALL`] order, the last fastest) times every
+//! seed. A grid point's run is fully determined by (scenario, settings, seed): MPPI's deadline
+//! is disabled (`deadline_s = inf`), so a loaded machine computes the same rollouts as an idle
+//! one, and only the measured compute-time columns ([`MEASURED_COLUMNS`]) differ between runs.
+//!
+//! Each run is one CSV row ([`columns`]): the grid's hash and size, the point's index, every
+//! setting, every metric of [`crate::sim::metrics`] (overall and per joint) and four sweep metrics
+//! computed here from the trace ([`SweepMetrics`]), among them the vibration at a limit.
+//! Rows are written in grid order, the whole file atomically as runs finish (at most once a
+//! second, and at the end), so an interrupted sweep keeps what it finished and a restart
+//! skips it. `--shard K/M` runs the points whose index is K-1 modulo M; [`merge`] joins the
+//! shards' files into the single-run file.
+//!
+//! [`plot_figures`] draws, per plot metric, heatmaps over two swept axes (the file's
+//! `plot.axes`, or the first two swept in [`Axis::ALL`] order) with one panel per scenario and
+//! combination of the other swept axes (titled e.g. "sampling = independent"), or lines over
+//! the one swept axis. A categorical axis has no scale to draw a line over: when `sampling`
+//! is the only swept axis the plot is a one-row heatmap, a cell per scheme.
+
+use std::collections::{BTreeMap, HashSet};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use serde::Deserialize;
+
+use crate::control::JointLimits;
+use crate::control::mppi::{MppiSettings, Sampling};
+use crate::mapping::Mapping;
+use crate::math::stats::rms;
+use crate::plant::Plant;
+use crate::plant::kinematics::AnkleGeometry;
+use crate::report::output::write_atomic_with;
+use crate::report::plot::{Figure, LegendPosition, LineStyle, Marker, Panel, RefLine, Series};
+use crate::sim::episode::{Pacing, run_episode};
+use crate::sim::experiment::{self, DEFAULT_WEIGHTS};
+use crate::sim::metrics::{JointMetrics, MIN_SETTLING_BAND_RAD, RunMetrics, SETTLING_BAND};
+use crate::sim::metrics::{STEADY_WINDOW_S, evaluate};
+use crate::sim::reference::{Reference, ReferenceSpec};
+use crate::sim::scenario::{ControllerKind, Scenario, ScenarioError};
+use crate::sim::trace::Trace;
+
+/// With `shorten = true` the event (step, spline start, sine start) moves to this time, s.
+/// The scenarios hold still for 8 s before it; 0.5 s is enough for the plant to rest (it
+/// starts at rest at qpos0), and the run keeps the same time after the event.
+pub const SHORT_LEAD_S: f64 = 0.5;
+/// Width of the centred moving average that [`SweepMetrics::vibration_rad`] subtracts, s:
+/// the limit vibration of MPPI has a period near 10 ms, a settling drift lasts 50 ms or more.
+pub const VIBRATION_WINDOW_S: f64 = 0.025;
+/// The plot metrics when a sweep file names none.
+pub const DEFAULT_PLOT_METRICS: [&str; 4] = [
+    "vibration_rad",
+    "settling_final_s",
+    "max_violation_rad",
+    "compute_ms_mean",
+];
+
+mod axes;
+mod file;
+mod metrics;
+mod plots;
+mod rows;
+mod run;
+mod summary;
+#[cfg(test)]
+mod tests;
+
+pub use axes::*;
+pub use file::*;
+pub use metrics::*;
+pub use plots::*;
+pub use rows::*;
+pub use run::*;
+pub use summary::*;

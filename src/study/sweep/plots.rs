@@ -1,0 +1,246 @@
+//! The sweep's figures: heatmaps over two swept axes, or lines over one.
+
+use super::*;
+
+/// A metric's plot label and the factor to its display unit (rad -> mrad, s -> ms).
+pub fn metric_label(metric: &str) -> (String, f64) {
+    let named = match metric {
+        "vibration_rad" => Some("vibration, high-pass RMS [mrad]"),
+        "settling_final_s" => Some("settling to the final value [ms]"),
+        "max_violation_rad" => Some("limit violation, max [mrad]"),
+        "steady_state_error_feasible_rad" => Some("steady error vs clipped ref. [mrad]"),
+        _ => None,
+    };
+    if let Some(label) = named {
+        let scale = if metric.ends_with("_rad") || metric.ends_with("_s") {
+            1e3
+        } else {
+            1.0
+        };
+        return (label.to_string(), scale);
+    }
+    let pretty = |base: &str| base.replace('_', " ");
+    if let Some(q) = metric.strip_prefix("compute_ms_") {
+        return (format!("compute time per tick, {q} [ms]"), 1.0);
+    }
+    if let Some(base) = metric.strip_suffix("_rad_s") {
+        (format!("{} [rad/s]", pretty(base)), 1.0)
+    } else if let Some(base) = metric.strip_suffix("_rad") {
+        (format!("{} [mrad]", pretty(base)), 1e3)
+    } else if let Some(base) = metric.strip_suffix("_ms") {
+        (format!("{} [ms]", pretty(base)), 1.0)
+    } else if let Some(base) = metric.strip_suffix("_s") {
+        (format!("{} [ms]", pretty(base)), 1e3)
+    } else if let Some(base) = metric.strip_suffix("_m") {
+        (format!("{} [m]", pretty(base)), 1.0)
+    } else {
+        (pretty(metric), 1.0)
+    }
+}
+
+/// A value for a title, three significant digits.
+pub(super) fn fmt_value(v: Option<f64>) -> String {
+    match v {
+        None => "none".into(),
+        Some(v) if v == 0.0 || !v.is_finite() => format!("{v}"),
+        Some(v) if !(1e-3..1e5).contains(&v.abs()) => format!("{v:.2e}"),
+        Some(v) => {
+            let decimals = (2 - v.abs().log10().floor() as i32).max(0) as usize;
+            format!("{v:.decimals$}")
+        }
+    }
+}
+
+/// Writes one PNG per plot metric, `<metric>.png`, the figures of [`plot_figures`]. Returns
+/// the files written.
+///
+/// # Errors
+/// If a figure cannot be rendered or written.
+pub fn write_plots(sweep: &Sweep, groups: &[Group], dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    let mut written = Vec::new();
+    for (metric, fig) in plot_figures(sweep, groups) {
+        let path = dir.join(format!("{metric}.png"));
+        crate::report::plot::render_png(&fig, &path)?;
+        written.push(path);
+    }
+    Ok(written)
+}
+
+/// One figure per plot metric (with the metric's name; none without a swept axis): heatmaps
+/// over two swept axes (one panel per scenario and combination of the other swept axes), or
+/// a line over the one swept axis, with the PD value in each panel's title (and as a dashed
+/// line on line plots). A categorical axis's values show as their names; a lone swept
+/// categorical axis (`sampling`) gets a one-row heatmap, a cell per value, instead of a line.
+pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
+    let swept = sweep.swept_axes();
+    if swept.is_empty() {
+        return Vec::new();
+    }
+    let (ax, ay) = match sweep.plot_axes {
+        Some(p) => p,
+        None if swept.len() >= 2 => (swept[0].0, swept[1].0),
+        None => (swept[0].0, swept[0].0),
+    };
+    let values_of = |a: Axis| -> Vec<f64> {
+        sweep
+            .axes
+            .iter()
+            .find(|(x, _)| *x == a)
+            .map_or_else(Vec::new, |(_, v)| v.clone())
+    };
+    let (xs, ys) = (values_of(ax), values_of(ay));
+    // The other swept axes: one panel per combination.
+    let others: Vec<(Axis, Vec<f64>)> = swept
+        .iter()
+        .filter(|(a, _)| *a != ax && *a != ay)
+        .cloned()
+        .collect();
+    let mut combos: Vec<Vec<(Axis, f64)>> = vec![Vec::new()];
+    for (a, vs) in &others {
+        combos = combos
+            .into_iter()
+            .flat_map(|c| {
+                vs.iter().map(move |&v| {
+                    let mut c = c.clone();
+                    c.push((*a, v));
+                    c
+                })
+            })
+            .collect();
+    }
+    let seeds_note = match &sweep.seeds {
+        Some(s) if s.len() > 1 => format!(", {} seeds", s.len()),
+        _ => String::new(),
+    };
+    let find = |scenario: &str, fixed: &[(Axis, f64)]| -> Vec<&Group> {
+        groups
+            .iter()
+            .filter(|g| {
+                g.scenario == scenario
+                    && g.controller == "mppi"
+                    && fixed.iter().all(|(a, v)| g.setting(*a) == Some(*v))
+            })
+            .collect()
+    };
+    let mut figures = Vec::new();
+    for metric in &sweep.plot_metrics {
+        let (label, scale) = metric_label(metric);
+        let unit = label.rsplit_once('[').map_or_else(String::new, |(_, u)| {
+            format!(" {}", u.trim_end_matches(']'))
+        });
+        let mut panels = Vec::new();
+        for sc in &sweep.scenarios {
+            let name = &sc.scenario.name;
+            let pd = groups
+                .iter()
+                .find(|g| &g.scenario == name && g.controller == "pd")
+                .and_then(|g| g.mean_of(metric))
+                .map(|v| v * scale);
+            for combo in &combos {
+                let combo_text: Vec<String> = combo
+                    .iter()
+                    .map(|(a, v)| format!("{} = {}", a.symbol(), a.value_label(*v)))
+                    .collect();
+                let mut title = name.clone();
+                if !combo_text.is_empty() {
+                    title.push_str(&format!(", {}", combo_text.join(", ")));
+                }
+                title.push_str(&format!("; PD: {}{unit}", fmt_value(pd)));
+                if ax != ay || ax.is_categorical() {
+                    // One row per value of the row axis; a lone categorical axis has no scale
+                    // for a line, so it gets one row of cells.
+                    let rows: Vec<Option<f64>> = if ax != ay {
+                        ys.iter().copied().map(Some).collect()
+                    } else {
+                        vec![None]
+                    };
+                    let mut grid = Vec::new();
+                    for &y in &rows {
+                        let mut row = Vec::new();
+                        for &x in &xs {
+                            let mut fixed = combo.clone();
+                            fixed.push((ax, x));
+                            fixed.extend(y.map(|y| (ay, y)));
+                            let v = find(name, &fixed)
+                                .first()
+                                .and_then(|g| g.mean_of(metric))
+                                .map_or(f64::NAN, |v| v * scale);
+                            row.push(v);
+                        }
+                        grid.push(row);
+                    }
+                    let (y_labels, y_label) = if ax != ay {
+                        (ys.iter().map(|&y| ay.value_label(y)).collect(), ay.label())
+                    } else {
+                        (vec!["MPPI".to_string()], String::new())
+                    };
+                    panels.push(
+                        Panel::heatmap(
+                            xs.iter().map(|&x| ax.value_label(x)).collect(),
+                            y_labels,
+                            grid,
+                            label.clone(),
+                        )
+                        .title(title)
+                        .x_label(ax.label())
+                        .y_label(y_label),
+                    );
+                } else {
+                    let (mut px, mut py, mut lo, mut hi) =
+                        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+                    for &x in &xs {
+                        let mut fixed = combo.clone();
+                        fixed.push((ax, x));
+                        let g = find(name, &fixed);
+                        let Some(g) = g.first() else { continue };
+                        let m = g.mean_of(metric).map_or(f64::NAN, |v| v * scale);
+                        let s = g.std_of(metric).map_or(0.0, |v| v * scale);
+                        px.push(x);
+                        py.push(m);
+                        lo.push(m - s);
+                        hi.push(m + s);
+                    }
+                    let mut series = vec![Series::new(
+                        "MPPI",
+                        px.clone(),
+                        py,
+                        LineStyle::MPPI.with_marker(Marker::Circle),
+                    )];
+                    if seeds_note.is_empty() {
+                        // One seed: no spread to show.
+                    } else {
+                        let spread = LineStyle::dashed(crate::report::plot::MPPI_BLUE, 1);
+                        series.push(Series::new("MPPI mean +/- std", px.clone(), lo, spread));
+                        series.push(Series::new("", px.clone(), hi, spread));
+                    }
+                    let mut panel = Panel::lines(series)
+                        .title(title)
+                        .x_label(ax.label())
+                        .y_label(label.clone())
+                        .legend(LegendPosition::Best);
+                    if let Some(pd) = pd.filter(|v| v.is_finite()) {
+                        panel = panel.h_line(RefLine::new(
+                            pd,
+                            "PD",
+                            LineStyle::dashed(crate::report::plot::PD_ORANGE, 2),
+                        ));
+                    }
+                    let positive = xs.iter().all(|&x| x > 0.0);
+                    let (mn, mx) = xs
+                        .iter()
+                        .fold((f64::INFINITY, 0.0_f64), |(a, b), &x| (a.min(x), b.max(x)));
+                    if positive && mx / mn >= 10.0 {
+                        panel = panel.log_x();
+                    }
+                    panels.push(panel);
+                }
+            }
+        }
+        let columns = panels.len().clamp(1, 3);
+        let fig = Figure::new(panels)
+            .columns(columns)
+            .title(format!("{label}: {}{seeds_note}", sweep.name));
+        figures.push((metric.clone(), fig));
+    }
+    figures
+}

@@ -1,0 +1,253 @@
+//! One CSV row per run: its columns, the row of a finished run, and reading and writing the result files.
+
+use super::*;
+
+/// The columns that say which run a row is (before the metrics).
+pub(super) const KEY_COLUMNS: [&str; 8] = [
+    "grid",
+    "grid_points",
+    "index",
+    "scenario",
+    "controller",
+    "seed",
+    "duration_s",
+    "event_s",
+];
+
+/// The per-joint metrics ([`joint_cells`] order), pitch then roll.
+pub(super) const JOINT_COLUMNS: [&str; 16] = [
+    "pitch_settling_time_s",
+    "pitch_overshoot_rad",
+    "pitch_steady_state_error_rad",
+    "pitch_rmse_rad",
+    "pitch_max_error_rad",
+    "pitch_rmse_feasible_rad",
+    "pitch_max_violation_rad",
+    "pitch_time_beyond_limit_s",
+    "roll_settling_time_s",
+    "roll_overshoot_rad",
+    "roll_steady_state_error_rad",
+    "roll_rmse_rad",
+    "roll_max_error_rad",
+    "roll_rmse_feasible_rad",
+    "roll_max_violation_rad",
+    "roll_time_beyond_limit_s",
+];
+
+pub(super) const RUN_METRICS: [&str; 9] = [
+    "settling_time_s",
+    "overshoot_rad",
+    "steady_state_error_rad",
+    "rmse_rad",
+    "rmse_feasible_rad",
+    "max_violation_rad",
+    "time_beyond_limit_s",
+    "timeouts",
+    "loop_closure_error_m",
+];
+
+pub(super) const EXTRA_METRICS: [&str; 4] = [
+    "settling_final_s",
+    "steady_state_error_feasible_rad",
+    "vibration_rad",
+    "velocity_rms_rad_s",
+];
+
+/// The columns that hold measured wall time (and the thread count it was measured under):
+/// the only cells that differ between two runs of the same grid. Compute time is measured
+/// per tick while `threads` simulations run at once, one per worker thread; on a machine
+/// with fewer free cores than threads it is inflated by the sharing.
+pub const MEASURED_COLUMNS: [&str; 6] = [
+    "compute_ms_mean",
+    "compute_ms_median",
+    "compute_ms_p99",
+    "compute_ms_max",
+    "ticks_over_1ms",
+    "threads",
+];
+
+/// Every column of a sweep CSV, in order: key, settings, metrics, measured.
+pub fn columns() -> Vec<String> {
+    let mut c: Vec<String> = KEY_COLUMNS.iter().map(|s| s.to_string()).collect();
+    c.extend(Axis::ALL.iter().map(|a| a.name().to_string()));
+    c.extend(stat_columns().iter().map(|s| s.to_string()));
+    c.push("threads".into());
+    c
+}
+
+/// The numeric result columns (metrics and compute time), which the summary averages.
+pub fn stat_columns() -> Vec<&'static str> {
+    let mut c: Vec<&'static str> = RUN_METRICS.to_vec();
+    c.extend(JOINT_COLUMNS);
+    c.extend(EXTRA_METRICS);
+    c.extend(&MEASURED_COLUMNS[..5]);
+    c
+}
+
+pub(super) fn joint_cells(m: &JointMetrics) -> [String; 8] {
+    [
+        opt_num(m.settling_time_s),
+        opt_num(m.overshoot_rad),
+        num(m.steady_state_error_rad),
+        num(m.rmse_rad),
+        num(m.max_error_rad),
+        num(m.rmse_feasible_rad),
+        num(m.max_violation_rad),
+        num(m.time_beyond_limit_s),
+    ]
+}
+
+/// The key and settings cells of a point (the row without its results).
+pub(super) fn point_cells(sweep: &Sweep, grid: &str, total: usize, p: &Point) -> Vec<String> {
+    let sc = &sweep.scenarios[p.scenario];
+    let mut c = vec![
+        grid.to_string(),
+        total.to_string(),
+        p.index.to_string(),
+        sc.scenario.name.clone(),
+        p.controller().name().to_string(),
+        p.seed().map_or_else(String::new, |s| s.to_string()),
+        num(sc.scenario.duration_s),
+        num(sc.reference.event_time()),
+    ];
+    for a in Axis::ALL {
+        c.push(match &p.kind {
+            PointKind::Pd => String::new(),
+            PointKind::Mppi(s) => a.cell(s),
+        });
+    }
+    c
+}
+
+pub(super) fn result_cells(m: &RunMetrics, x: &SweepMetrics, threads: usize) -> Vec<String> {
+    let mut c = vec![
+        opt_num(m.settling_time_s),
+        opt_num(m.overshoot_rad),
+        num(m.steady_state_error_rad),
+        num(m.rmse_rad),
+        num(m.rmse_feasible_rad),
+        num(m.max_violation_rad),
+        num(m.time_beyond_limit_s),
+        m.timeouts.to_string(),
+        num(m.loop_closure_error_m),
+    ];
+    c.extend(joint_cells(&m.pitch));
+    c.extend(joint_cells(&m.roll));
+    c.extend([
+        opt_num(x.settling_final_s),
+        num(x.steady_state_error_feasible_rad),
+        num(x.vibration_rad),
+        num(x.velocity_rms_rad_s),
+        num(m.compute_ms_mean),
+        num(m.compute_ms_median),
+        num(m.compute_ms_p99),
+        num(m.compute_ms_max),
+        m.ticks_over_1ms.to_string(),
+        threads.to_string(),
+    ]);
+    c
+}
+
+/// A relative cost of a point, for ordering work (longest first) and for the time estimate.
+pub(super) fn cost(sweep: &Sweep, p: &Point) -> f64 {
+    let ticks = sweep.scenarios[p.scenario].scenario.duration_s * 1000.0;
+    match &p.kind {
+        // Per tick: the plant step and mapping (~4 us), plus ~0.09 us per rollout step.
+        PointKind::Pd => ticks * 4.0,
+        PointKind::Mppi(s) => ticks * (4.0 + 0.09 * (s.rollouts * s.horizon) as f64),
+    }
+}
+
+pub(super) fn write_csv(
+    path: &Path,
+    header: &[String],
+    rows: &BTreeMap<usize, Vec<String>>,
+) -> anyhow::Result<()> {
+    write_atomic_with(path, |w| {
+        let mut csv = csv::Writer::from_writer(w);
+        csv.write_record(header)?;
+        for row in rows.values() {
+            csv.write_record(row)?;
+        }
+        csv.flush()
+    })?;
+    Ok(())
+}
+
+/// Reads a sweep CSV: its header and rows.
+///
+/// # Errors
+/// [`SweepError::Io`] or [`SweepError::Csv`].
+pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), SweepError> {
+    let csv_err = |e: csv::Error| SweepError::Csv {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    let file = std::fs::File::open(path).map_err(|source| SweepError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut reader = csv::Reader::from_reader(file);
+    let header: Vec<String> = reader
+        .headers()
+        .map_err(csv_err)?
+        .iter()
+        .map(String::from)
+        .collect();
+    let mut rows = Vec::new();
+    for record in reader.records() {
+        rows.push(record.map_err(csv_err)?.iter().map(String::from).collect());
+    }
+    Ok((header, rows))
+}
+
+/// Checks rows of a file against the grid and returns them by index.
+pub(super) fn check_existing(
+    path: &Path,
+    header: &[String],
+    rows: Vec<Vec<String>>,
+    expected: &BTreeMap<usize, Vec<String>>,
+) -> Result<BTreeMap<usize, Vec<String>>, SweepError> {
+    let mismatch = |message: String| SweepError::Mismatch {
+        path: path.to_path_buf(),
+        message,
+    };
+    let want = columns();
+    if header != want.as_slice() {
+        return Err(mismatch(format!(
+            "its columns differ from this version's ({} vs {}): it was written by another version; move it away or pass --fresh",
+            header.len(),
+            want.len()
+        )));
+    }
+    let n_key = KEY_COLUMNS.len() + Axis::ALL.len();
+    let mut done = BTreeMap::new();
+    for row in rows {
+        let index: usize = row[2]
+            .parse()
+            .map_err(|_| mismatch(format!("index '{}' is not a number", row[2])))?;
+        let Some(key) = expected.get(&index) else {
+            return Err(mismatch(format!(
+                "row with index {index} is not a point of this sweep (grid {} of {} points in the file, {} here): another grid; move it away or pass --fresh",
+                row[0],
+                row[1],
+                want_grid(expected)
+            )));
+        };
+        if row[..n_key] != key[..] {
+            return Err(mismatch(format!(
+                "row {index} was made by another grid (file: grid {}, {} points, {} {} seed '{}'; this sweep: grid {}): move it away or pass --fresh",
+                row[0], row[1], row[3], row[4], row[5], key[0]
+            )));
+        }
+        done.insert(index, row);
+    }
+    Ok(done)
+}
+
+pub(super) fn want_grid(expected: &BTreeMap<usize, Vec<String>>) -> String {
+    expected
+        .values()
+        .next()
+        .map_or_else(String::new, |k| format!("{} of {} points", k[0], k[1]))
+}

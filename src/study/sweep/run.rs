@@ -1,0 +1,379 @@
+//! Running a grid (in parallel, resumable, by shard) and merging the shards' files.
+
+use super::*;
+
+/// How to run a sweep.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// The MJCF model.
+    pub model: PathBuf,
+    /// Network weights for scenarios that name none.
+    pub weights: PathBuf,
+    /// Output folder: `sweep.csv` (or `shard-K-of-M.csv`), `summary.csv`, the PNGs.
+    pub out_dir: PathBuf,
+    /// Run only this slice of the grid.
+    pub shard: Option<Shard>,
+    /// Worker threads (0: one per core).
+    pub jobs: usize,
+    /// Ignore (and overwrite) an existing result file instead of resuming it.
+    pub fresh: bool,
+}
+
+impl RunOptions {
+    /// Defaults: the shipped model and weights, `results/sweep/<name>/`, every core, resume.
+    pub fn new(name: &str) -> Self {
+        Self {
+            model: PathBuf::from(crate::plant::DEFAULT_MODEL),
+            weights: PathBuf::from(DEFAULT_WEIGHTS),
+            out_dir: Path::new("results/sweep").join(name),
+            shard: None,
+            jobs: 0,
+            fresh: false,
+        }
+    }
+
+    /// The result file this run writes.
+    pub fn csv_path(&self) -> PathBuf {
+        match self.shard {
+            None => self.out_dir.join("sweep.csv"),
+            Some(s) => self.out_dir.join(format!("shard-{}-of-{}.csv", s.k, s.m)),
+        }
+    }
+}
+
+/// Where a sweep stands, for a progress bar.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SweepProgress {
+    /// Runs finished in this invocation.
+    pub done: usize,
+    /// Runs this invocation has to do (the shard's points less those already in the file).
+    pub total: usize,
+    /// Estimated work done, in the units of `work_total` (for the time estimate).
+    pub work_done: f64,
+    /// Estimated work in all.
+    pub work_total: f64,
+}
+
+/// What a sweep run did.
+#[derive(Debug, Clone)]
+pub struct SweepOutcome {
+    /// The result file.
+    pub csv: PathBuf,
+    /// Points of the grid.
+    pub grid_points: usize,
+    /// Points of this shard (the whole grid without one).
+    pub shard_points: usize,
+    /// Runs done now.
+    pub ran: usize,
+    /// Runs found finished in the file and skipped.
+    pub skipped: usize,
+    /// Worker threads used.
+    pub threads: usize,
+    /// Wall time, s.
+    pub seconds: f64,
+    /// The summary over seeds (whole grids only).
+    pub summary: Vec<Group>,
+    /// Files written besides the result file (summary CSV, PNGs).
+    pub written: Vec<PathBuf>,
+}
+
+/// Runs one grid point on a plant.
+pub(super) fn run_point(
+    plant: &mut Plant,
+    sweep: &Sweep,
+    mapping: &Arc<dyn Mapping>,
+    p: &Point,
+) -> anyhow::Result<(RunMetrics, SweepMetrics)> {
+    let sc = &sweep.scenarios[p.scenario];
+    let mut scenario = sc.scenario.clone();
+    if let PointKind::Mppi(s) = &p.kind {
+        scenario.mppi = (**s).clone();
+        scenario.seed = s.seed;
+    }
+    let mut controller =
+        experiment::build_controller(p.controller(), &scenario, Arc::clone(mapping))?;
+    let trace = run_episode(
+        plant,
+        controller.as_mut(),
+        &sc.reference,
+        scenario.limits.as_ref(),
+        scenario.duration_s,
+        Pacing::AsFastAsPossible,
+    )?;
+    let limits = scenario.limits.as_ref();
+    Ok((
+        evaluate(&trace, &sc.reference, limits),
+        sweep_metrics(&trace, &sc.reference, limits),
+    ))
+}
+
+/// Runs the sweep (or its shard): loads and checks everything first, resumes an existing
+/// result file, runs the missing points on `jobs` threads (each with its own MuJoCo plant),
+/// rewrites the result file atomically as runs finish, and for a whole grid writes
+/// `summary.csv` and the plots. `progress` is called after every run.
+///
+/// # Errors
+/// Unreachable references, missing weights, a result file from another grid (see
+/// [`SweepError::Mismatch`]), a failed run (the finished rows are kept), a failed write.
+pub fn run(
+    sweep: &Sweep,
+    opts: &RunOptions,
+    progress: &mut dyn FnMut(&SweepProgress),
+) -> anyhow::Result<SweepOutcome> {
+    let start = Instant::now();
+    let probe = Plant::load(&opts.model)?;
+    let geometry = AnkleGeometry::from_model(probe.model())?;
+    let mut mappings = Vec::new();
+    for sc in &sweep.scenarios {
+        sc.scenario
+            .check_reachable(&sc.reference, &geometry, &sc.path)?;
+        let weights = sc.scenario.weights.as_deref().unwrap_or(&opts.weights);
+        mappings.push(experiment::load_mapping(
+            sc.scenario.mapping,
+            Some(weights),
+            &geometry,
+        )?);
+    }
+    drop(probe);
+
+    let points = sweep.points();
+    let grid = sweep.grid_hash();
+    let total = points.len();
+    let mine: Vec<&Point> = points
+        .iter()
+        .filter(|p| opts.shard.is_none_or(|s| s.contains(p.index)))
+        .collect();
+    let keys: BTreeMap<usize, Vec<String>> = mine
+        .iter()
+        .map(|p| (p.index, point_cells(sweep, &grid, total, p)))
+        .collect();
+
+    let csv_path = opts.csv_path();
+    let header = columns();
+    let mut rows = if csv_path.exists() && !opts.fresh {
+        let (h, r) = read_csv(&csv_path)?;
+        check_existing(&csv_path, &h, r, &keys)?
+    } else {
+        BTreeMap::new()
+    };
+    let skipped = rows.len();
+    let mut pending: Vec<&Point> = mine
+        .iter()
+        .copied()
+        .filter(|p| !rows.contains_key(&p.index))
+        .collect();
+    // Longest first: the last runs to finish are then short, and the threads end together.
+    pending.sort_by(|a, b| cost(sweep, b).total_cmp(&cost(sweep, a)));
+    let work_total: f64 = pending.iter().map(|p| cost(sweep, p)).sum();
+    let threads = if opts.jobs == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        opts.jobs
+    }
+    .min(pending.len().max(1));
+
+    let mut state = SweepProgress {
+        done: 0,
+        total: pending.len(),
+        work_done: 0.0,
+        work_total,
+    };
+    progress(&state);
+    let next = AtomicUsize::new(0);
+    let stop = AtomicBool::new(false);
+    let mut failure: Option<anyhow::Error> = None;
+    std::thread::scope(|scope| {
+        let (tx, rx) = mpsc::channel::<(usize, anyhow::Result<Vec<String>>)>();
+        for _ in 0..threads {
+            let tx = tx.clone();
+            let (pending, next, stop, mappings) = (&pending, &next, &stop, &mappings);
+            let model = &opts.model;
+            scope.spawn(move || {
+                let mut plant = match Plant::load(model) {
+                    Ok(p) => p,
+                    Err(e) => {
+                        let _ = tx.send((usize::MAX, Err(e.into())));
+                        return;
+                    }
+                };
+                while !stop.load(Ordering::Relaxed) {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(p) = pending.get(i) else { break };
+                    let result = run_point(&mut plant, sweep, &mappings[p.scenario], p)
+                        .map(|(m, x)| result_cells(&m, &x, threads));
+                    if tx.send((i, result)).is_err() {
+                        break;
+                    }
+                }
+            });
+        }
+        drop(tx);
+        let mut last_write = Instant::now();
+        for (i, result) in rx {
+            match result {
+                Ok(cells) => {
+                    let p = pending[i];
+                    let mut row = keys[&p.index].clone();
+                    row.extend(cells);
+                    rows.insert(p.index, row);
+                    state.done += 1;
+                    state.work_done += cost(sweep, p);
+                    if last_write.elapsed() >= Duration::from_secs(1) || state.done == state.total {
+                        if let Err(e) = write_csv(&csv_path, &header, &rows) {
+                            failure.get_or_insert(e);
+                            stop.store(true, Ordering::Relaxed);
+                        }
+                        last_write = Instant::now();
+                    }
+                    progress(&state);
+                }
+                Err(e) => {
+                    let what = pending.get(i).map_or_else(
+                        || "a worker could not load the model".to_string(),
+                        |p| {
+                            format!(
+                                "grid point {} ({} {} seed {:?})",
+                                p.index,
+                                sweep.scenarios[p.scenario].scenario.name,
+                                p.controller().name(),
+                                p.seed()
+                            )
+                        },
+                    );
+                    failure.get_or_insert(e.context(what));
+                    stop.store(true, Ordering::Relaxed);
+                }
+            }
+        }
+    });
+    // Keep what finished, even after a failure.
+    write_csv(&csv_path, &header, &rows)?;
+    if let Some(e) = failure {
+        return Err(e.context(format!(
+            "sweep stopped; {} finished runs kept in {}",
+            rows.len(),
+            csv_path.display()
+        )));
+    }
+
+    let mut written = Vec::new();
+    let mut summary = Vec::new();
+    if opts.shard.is_none() {
+        let all: Vec<Vec<String>> = rows.into_values().collect();
+        summary = summarise(&all);
+        let path = opts.out_dir.join("summary.csv");
+        write_summary_csv(&path, &summary)?;
+        written.push(path);
+        written.extend(write_plots(sweep, &summary, &opts.out_dir)?);
+    }
+    Ok(SweepOutcome {
+        csv: csv_path,
+        grid_points: total,
+        shard_points: mine.len(),
+        ran: state.done,
+        skipped,
+        threads,
+        seconds: start.elapsed().as_secs_f64(),
+        summary,
+        written,
+    })
+}
+
+/// Joins shard files into one result file (sorted by index), identical to a single run's file
+/// apart from the [`MEASURED_COLUMNS`]. Refuses files of another version (columns), of
+/// different grids (the `grid` hash or size), conflicting duplicates and missing points.
+/// Returns the number of rows written.
+///
+/// # Errors
+/// [`SweepError::Mismatch`] naming the file and the problem; nothing is written then.
+pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<usize, SweepError> {
+    let want = columns();
+    let measured: HashSet<usize> = want
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| MEASURED_COLUMNS.contains(&c.as_str()))
+        .map(|(i, _)| i)
+        .collect();
+    let mut first: Option<(PathBuf, String, usize)> = None;
+    let mut rows: BTreeMap<usize, Vec<String>> = BTreeMap::new();
+    if inputs.is_empty() {
+        return Err(SweepError::Mismatch {
+            path: out.to_path_buf(),
+            message: "no shard files to merge".into(),
+        });
+    }
+    for path in inputs {
+        let mismatch = |message: String| SweepError::Mismatch {
+            path: path.clone(),
+            message,
+        };
+        let (header, file_rows) = read_csv(path)?;
+        if header != want {
+            return Err(mismatch(
+                "its columns are not a sweep file's of this version".into(),
+            ));
+        }
+        for row in file_rows {
+            let points: usize = row[1]
+                .parse()
+                .map_err(|_| mismatch(format!("grid_points '{}' is not a number", row[1])))?;
+            let index: usize = row[2]
+                .parse()
+                .map_err(|_| mismatch(format!("index '{}' is not a number", row[2])))?;
+            match &first {
+                None => first = Some((path.clone(), row[0].clone(), points)),
+                Some((p0, g0, n0)) => {
+                    if *g0 != row[0] || *n0 != points {
+                        return Err(mismatch(format!(
+                            "mismatched grids: this file is grid {} of {points} points, {} is grid {g0} of {n0} points",
+                            row[0],
+                            p0.display()
+                        )));
+                    }
+                }
+            }
+            if index >= points {
+                return Err(mismatch(format!(
+                    "index {index} is outside the grid of {points} points"
+                )));
+            }
+            if let Some(old) = rows.get(&index) {
+                let same = old
+                    .iter()
+                    .zip(&row)
+                    .enumerate()
+                    .all(|(i, (a, b))| measured.contains(&i) || a == b);
+                if !same {
+                    return Err(mismatch(format!(
+                        "grid point {index} appears twice with different results"
+                    )));
+                }
+                continue;
+            }
+            rows.insert(index, row);
+        }
+    }
+    let Some((_, grid, points)) = first else {
+        return Err(SweepError::Mismatch {
+            path: out.to_path_buf(),
+            message: "the shard files hold no rows".into(),
+        });
+    };
+    let missing: Vec<usize> = (0..points).filter(|i| !rows.contains_key(i)).collect();
+    if !missing.is_empty() {
+        return Err(SweepError::Mismatch {
+            path: out.to_path_buf(),
+            message: format!(
+                "grid {grid} has {points} points but the shards hold {}: {} missing (first: index {}); run the missing shards, or resume them",
+                rows.len(),
+                missing.len(),
+                missing[0]
+            ),
+        });
+    }
+    write_csv(out, &want, &rows).map_err(|e| SweepError::Mismatch {
+        path: out.to_path_buf(),
+        message: format!("{e:#}"),
+    })?;
+    Ok(rows.len())
+}

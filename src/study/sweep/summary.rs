@@ -1,0 +1,200 @@
+//! The summary over seeds per setting, and the paper's question (which setting vibrates least at the limit) answered from it.
+
+use super::*;
+
+/// The runs of one setting (scenario, controller, every axis) over its seeds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Group {
+    /// Scenario name.
+    pub scenario: String,
+    /// "mppi" or "pd".
+    pub controller: String,
+    /// The setting cells, one per [`Axis::ALL`] (empty for PD).
+    pub settings: Vec<String>,
+    /// Seeds averaged.
+    pub seeds: usize,
+    /// Per [`stat_columns`]: mean over the seeds (None if any seed has no value, e.g. never
+    /// settles).
+    pub mean: Vec<Option<f64>>,
+    /// Per [`stat_columns`]: sample standard deviation (0 for one seed).
+    pub std: Vec<Option<f64>>,
+    /// Per [`stat_columns`]: the largest value over the seeds (None as for `mean`).
+    pub max: Vec<Option<f64>>,
+}
+
+impl Group {
+    /// The mean of a stat column.
+    pub fn mean_of(&self, column: &str) -> Option<f64> {
+        let i = stat_columns().iter().position(|c| *c == column)?;
+        self.mean[i]
+    }
+
+    /// The spread of a stat column.
+    pub fn std_of(&self, column: &str) -> Option<f64> {
+        let i = stat_columns().iter().position(|c| *c == column)?;
+        self.std[i]
+    }
+
+    /// The largest value of a stat column over the seeds.
+    pub fn max_of(&self, column: &str) -> Option<f64> {
+        let i = stat_columns().iter().position(|c| *c == column)?;
+        self.max[i]
+    }
+
+    /// The value of a setting (None for PD): the number, or for a categorical axis the index
+    /// of its name (see [`Axis::parse_value`]); [`Group::setting_cell`] gives the name.
+    pub fn setting(&self, axis: Axis) -> Option<f64> {
+        axis.parse_value(self.setting_cell(axis)?).ok()
+    }
+
+    /// A setting as its CSV cell, e.g. "200" or "independent" (None for PD).
+    pub fn setting_cell(&self, axis: Axis) -> Option<&str> {
+        let i = Axis::ALL.iter().position(|a| *a == axis)?;
+        Some(self.settings.get(i)?.as_str()).filter(|c| !c.is_empty())
+    }
+}
+
+/// Groups rows (in grid order) by everything but the seed and averages every stat column.
+pub fn summarise(rows: &[Vec<String>]) -> Vec<Group> {
+    let header = columns();
+    let col = |name: &str| header.iter().position(|c| c == name).expect("a column");
+    let stats = stat_columns();
+    let stat_idx: Vec<usize> = stats.iter().map(|s| col(s)).collect();
+    let settings = KEY_COLUMNS.len()..KEY_COLUMNS.len() + Axis::ALL.len();
+    let mut order: Vec<Vec<String>> = Vec::new();
+    let mut groups: BTreeMap<Vec<String>, Vec<&Vec<String>>> = BTreeMap::new();
+    for row in rows {
+        let mut key = vec![row[3].clone(), row[4].clone()];
+        key.extend(row[settings.clone()].iter().cloned());
+        if !groups.contains_key(&key) {
+            order.push(key.clone());
+        }
+        groups.entry(key).or_default().push(row);
+    }
+    order
+        .into_iter()
+        .map(|key| {
+            let members = &groups[&key];
+            let (mut mean, mut std, mut max) = (Vec::new(), Vec::new(), Vec::new());
+            for &i in &stat_idx {
+                let values: Option<Vec<f64>> =
+                    members.iter().map(|r| r[i].parse::<f64>().ok()).collect();
+                match values {
+                    Some(v) if !v.is_empty() => {
+                        let n = v.len() as f64;
+                        let m = v.iter().sum::<f64>() / n;
+                        let s = if v.len() > 1 {
+                            (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1.0)).sqrt()
+                        } else {
+                            0.0
+                        };
+                        mean.push(Some(m));
+                        std.push(Some(s));
+                        max.push(Some(v.iter().copied().fold(f64::NEG_INFINITY, f64::max)));
+                    }
+                    _ => {
+                        mean.push(None);
+                        std.push(None);
+                        max.push(None);
+                    }
+                }
+            }
+            Group {
+                scenario: key[0].clone(),
+                controller: key[1].clone(),
+                settings: key[2..].to_vec(),
+                seeds: members.len(),
+                mean,
+                std,
+                max,
+            }
+        })
+        .collect()
+}
+
+pub(super) fn write_summary_csv(path: &Path, groups: &[Group]) -> anyhow::Result<()> {
+    write_atomic_with(path, |w| {
+        let mut csv = csv::Writer::from_writer(w);
+        let mut header = vec!["scenario".to_string(), "controller".to_string()];
+        header.extend(Axis::ALL.iter().map(|a| a.name().to_string()));
+        header.push("seeds".into());
+        for s in stat_columns() {
+            header.push(format!("{s}_mean"));
+            header.push(format!("{s}_std"));
+        }
+        csv.write_record(&header)?;
+        for g in groups {
+            let mut row = vec![g.scenario.clone(), g.controller.clone()];
+            row.extend(g.settings.iter().cloned());
+            row.push(g.seeds.to_string());
+            for (m, s) in g.mean.iter().zip(&g.std) {
+                row.push(opt_num(*m));
+                row.push(opt_num(*s));
+            }
+            csv.write_record(&row)?;
+        }
+        csv.flush()
+    })?;
+    Ok(())
+}
+
+/// The answer to "which lambda and N vibrate least at the limit without slowing the arrival":
+/// among the MPPI settings of a scenario whose mean `settling_final_s` is within
+/// `settling_tolerance` (a factor) of the reference setting's, the one of least mean
+/// `vibration_rad`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LeastVibration {
+    /// The chosen setting.
+    pub best: Group,
+    /// The reference setting (the paper's choice), if it is in the grid.
+    pub reference: Option<Group>,
+    /// The PD baseline on the same scenario.
+    pub pd: Option<Group>,
+    /// The settling time the best had to stay under, s.
+    pub settling_bound_s: f64,
+}
+
+/// Picks the setting of least vibration that keeps the settling time; `reference` is the
+/// setting to keep it with (e.g. the paper's lambda = 1, N = 200), as (axis, value) pairs.
+/// None if no MPPI setting of the scenario settles.
+pub fn least_vibration(
+    groups: &[Group],
+    scenario: &str,
+    reference: &[(Axis, f64)],
+    settling_tolerance: f64,
+) -> Option<LeastVibration> {
+    let mppi: Vec<&Group> = groups
+        .iter()
+        .filter(|g| g.scenario == scenario && g.controller == "mppi")
+        .collect();
+    let reference_group = mppi
+        .iter()
+        .find(|g| reference.iter().all(|(a, v)| g.setting(*a) == Some(*v)))
+        .map(|g| (*g).clone());
+    let fastest = mppi
+        .iter()
+        .filter_map(|g| g.mean_of("settling_final_s"))
+        .fold(f64::INFINITY, f64::min);
+    let base = reference_group
+        .as_ref()
+        .and_then(|g| g.mean_of("settling_final_s"))
+        .unwrap_or(fastest);
+    let bound = base * settling_tolerance;
+    let best = mppi
+        .iter()
+        .filter(|g| g.mean_of("settling_final_s").is_some_and(|s| s <= bound))
+        .filter(|g| g.mean_of("vibration_rad").is_some())
+        .min_by(|a, b| {
+            let v = |g: &Group| g.mean_of("vibration_rad").unwrap_or(f64::INFINITY);
+            v(a).total_cmp(&v(b))
+        })?;
+    Some(LeastVibration {
+        best: (*best).clone(),
+        reference: reference_group,
+        pd: groups
+            .iter()
+            .find(|g| g.scenario == scenario && g.controller == "pd")
+            .cloned(),
+        settling_bound_s: bound,
+    })
+}

@@ -1,0 +1,172 @@
+use super::*;
+
+#[test]
+fn shards_parse_and_partition_the_grid() {
+    assert_eq!("2/8".parse::<Shard>(), Ok(Shard { k: 2, m: 8 }));
+    for bad in ["0/4", "5/4", "1", "a/b", "1/0"] {
+        assert!(bad.parse::<Shard>().is_err(), "{bad}");
+    }
+    let m = 3;
+    for i in 0..10 {
+        let owners = (1..=m).filter(|&k| Shard { k, m }.contains(i)).count();
+        assert_eq!(owners, 1, "each point in exactly one shard");
+    }
+}
+
+#[test]
+fn cells_read_back_to_the_same_number() {
+    for v in [
+        0.0,
+        0.034,
+        1e-12,
+        2.0792661674482627e-14,
+        123.5,
+        1e9,
+        -3.25e-7,
+    ] {
+        assert_eq!(num(v).parse::<f64>().unwrap(), v, "{}", num(v));
+    }
+    assert_eq!(num(0.05), "0.05");
+    assert_eq!(num(2.5e-11), "2.5e-11");
+}
+
+/// A step to 0.2 rad at 0.5 s that the joint follows to `level`, plus a 5 ms chatter of
+/// amplitude `a` in pitch during the last second.
+fn limited_trace(level: f64, a: f64) -> (Trace, Reference) {
+    let reference = Reference::new(ReferenceSpec::Step {
+        start: [0.0, 0.0],
+        target: [0.2, 0.0],
+        time_s: 0.5,
+    })
+    .unwrap();
+    let mut trace = Trace::with_capacity("test", 2500);
+    for i in 0..2500 {
+        let t = i as f64 * 1e-3;
+        let mut q = if t < 0.5 {
+            0.0
+        } else {
+            level * (1.0 - (-(t - 0.5) / 0.01).exp())
+        };
+        if t >= 1.5 {
+            q += a * (std::f64::consts::TAU * t / 0.005).sin();
+        }
+        trace.t.push(t);
+        trace.q_desired.push(reference.at(t).0.into());
+        trace.q_true.push([q, 0.0]);
+        trace.q_dot_true.push([0.0, 0.0]);
+    }
+    (trace, reference)
+}
+
+#[test]
+fn vibration_is_the_chatter_not_the_offset() {
+    let limits = JointLimits::new(
+        nalgebra::Vector2::new(-0.3, -0.3),
+        nalgebra::Vector2::new(0.15, 0.15),
+    )
+    .unwrap();
+    let (quiet, r) = limited_trace(0.147, 0.0);
+    let m = sweep_metrics(&quiet, &r, Some(&limits));
+    assert!(m.vibration_rad < 1e-9, "{}", m.vibration_rad);
+    // 3 mrad short of the clipped target (0.15).
+    assert!((m.steady_state_error_feasible_rad - 0.003).abs() < 1e-6);
+    // 0.147 (1 - exp(-t/10 ms)) enters the 4 mrad band (2% of the 0.2 rad step) around
+    // 0.147 at 10 ms ln(147/4) = 36 ms; one sample of slack.
+    let expected = 0.01 * (0.147_f64 / 0.004).ln();
+    assert!((m.settling_final_s.unwrap() - expected).abs() < 1.5e-3);
+
+    let (chatter, r) = limited_trace(0.147, 1e-3);
+    let m = sweep_metrics(&chatter, &r, Some(&limits));
+    // RMS of a sine is a / sqrt(2); the 27-sample moving average leaves up to 2 samples of
+    // a 5-sample period in the mean, hence 10%.
+    let rms = 1e-3 / 2.0_f64.sqrt();
+    assert!(
+        (m.vibration_rad - rms).abs() < 0.1 * rms,
+        "{}",
+        m.vibration_rad
+    );
+
+    // A chatter wider than the band: never settles.
+    let (loud, r) = limited_trace(0.147, 6e-3);
+    assert_eq!(
+        sweep_metrics(&loud, &r, Some(&limits)).settling_final_s,
+        None
+    );
+}
+
+#[test]
+fn the_grid_runs_pd_first_then_the_last_axis_fastest_and_seeds_innermost() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let text = r#"
+name = "g"
+scenarios = ["step"]
+seeds = [7, 8]
+[axes]
+temperature = [0.1, 1.0]
+rollouts = [10, 20]
+"#;
+    let s = Sweep::parse(text, "g.toml", &SweepOverrides::default(), &dir).unwrap();
+    let key: Vec<String> = s
+        .points()
+        .iter()
+        .map(|p| match &p.kind {
+            PointKind::Pd => "pd".to_string(),
+            PointKind::Mppi(m) => format!("{} {} {}", m.temperature, m.rollouts, m.seed),
+        })
+        .collect();
+    assert_eq!(
+        key,
+        [
+            "pd", "0.1 10 7", "0.1 10 8", "0.1 20 7", "0.1 20 8", "1 10 7", "1 10 8", "1 20 7",
+            "1 20 8"
+        ]
+    );
+    for p in s.points() {
+        if let PointKind::Mppi(m) = p.kind {
+            assert!(
+                m.deadline_s.is_infinite(),
+                "results must not depend on load"
+            );
+        }
+    }
+    let mut other = s.clone();
+    other.scenarios[0].scenario.mppi.kp += 1.0;
+    assert_ne!(
+        s.grid_hash(),
+        other.grid_hash(),
+        "the hash sees every setting"
+    );
+    let mut other = s.clone();
+    other.scenarios[0].scenario.mppi.sampling = Sampling::Independent;
+    assert_ne!(s.grid_hash(), other.grid_hash(), "and the sampling scheme");
+}
+
+#[test]
+fn sampling_values_are_names_outside_and_indices_inside() {
+    let a = Axis::Sampling;
+    assert!(a.is_categorical() && !a.is_count());
+    assert_eq!(Axis::ALL.last(), Some(&a), "varies fastest");
+    assert_eq!(Axis::from_name("sampling"), Some(a));
+    for (i, scheme) in SAMPLING_SCHEMES.into_iter().enumerate() {
+        let name = sampling_name(scheme);
+        // The names are the scenario files' (serde's) spelling.
+        let parsed: MppiSettings = toml::from_str(&format!("sampling = \"{name}\"")).unwrap();
+        assert_eq!(parsed.sampling, scheme);
+        assert_eq!(a.parse_value(name), Ok(i as f64));
+        assert_eq!(a.value_label(i as f64), name);
+        let mut s = MppiSettings::default();
+        a.apply(&mut s, i as f64);
+        assert_eq!(s.sampling, scheme);
+        assert_eq!(a.cell(&s), name);
+    }
+    assert_eq!(MppiSettings::default().sampling, SAMPLING_SCHEMES[0]);
+    let err = a.parse_value("0").unwrap_err();
+    assert!(err.contains("antithetic, independent"), "{err}");
+    assert_eq!(a.value_name(2.0), None);
+    assert_eq!(a.value_name(0.5), None);
+    // Numeric axes are unchanged.
+    assert_eq!(Axis::Rollouts.parse_value("200"), Ok(200.0));
+    assert_eq!(Axis::Rollouts.value_label(200.0), "200");
+    assert_eq!(Axis::Temperature.value_label(0.3), "0.3");
+    assert_eq!(Axis::Temperature.value_names(), None);
+}
