@@ -3,14 +3,14 @@
 //! machine goes. Run with `cargo bench --bench plant`; report the machine with the numbers.
 
 use std::hint::black_box;
-use std::sync::Arc;
 use std::time::Duration;
 
+use ankle_mppi::control::registry::BuildContext;
 use ankle_mppi::plant::kinematics::AnkleGeometry;
 use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
 use ankle_mppi::sim::episode::{Pacing, run_episode};
-use ankle_mppi::sim::experiment::{build_controller, load_mapping};
-use ankle_mppi::sim::scenario::{ControllerKind, MappingKind, Scenario};
+use ankle_mppi::sim::experiment::load_mapping;
+use ankle_mppi::sim::scenario::{MappingKind, Scenario};
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector2;
 
@@ -34,22 +34,28 @@ fn step(c: &mut Criterion) {
 fn episode(c: &mut Criterion) {
     let (mut scenario, reference) = Scenario::load("scenarios/step.toml").unwrap();
     scenario.duration_s = 10.0;
-    scenario.controllers = vec![ControllerKind::Mppi];
+    let spec = scenario.controllers.remove(0);
+    assert_eq!(spec.name, "mppi", "the step scenario lists MPPI first");
     let mut plant = Plant::load(DEFAULT_MODEL).unwrap();
     let geometry = AnkleGeometry::from_model(plant.model()).unwrap();
     let mapping = load_mapping(MappingKind::Network, None, &geometry).unwrap();
+    let ctx = BuildContext {
+        mapping,
+        seed: scenario.seed,
+        enforce_deadline: false,
+    };
     let mut group = c.benchmark_group("episode");
     group
         .sample_size(10)
         .measurement_time(Duration::from_secs(5));
     group.bench_function("mppi_10s_1kHz", |b| {
         b.iter(|| {
-            let mut mppi =
-                build_controller(ControllerKind::Mppi, &scenario, Arc::clone(&mapping)).unwrap();
+            let mut mppi = spec.build(&ctx).unwrap();
             black_box(
                 run_episode(
                     &mut plant,
                     mppi.as_mut(),
+                    &spec.name,
                     &reference,
                     scenario.limits.as_ref(),
                     scenario.duration_s,

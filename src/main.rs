@@ -104,6 +104,10 @@ struct SweepArgs {
     /// Base scenarios: names under --scenarios, or paths (comma-separated).
     #[arg(long, value_delimiter = ',')]
     scenario: Option<Vec<String>>,
+    /// The controller (by name in the scenarios) whose settings the axes flags vary
+    /// (default: the file's, else "mppi").
+    #[arg(long)]
+    controller: Option<String>,
     /// Temperatures lambda.
     #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     lambda: Option<Vec<f64>>,
@@ -441,6 +445,7 @@ fn run() -> anyhow::Result<()> {
             let SweepArgs {
                 file,
                 scenario,
+                controller,
                 lambda,
                 rollouts,
                 horizon,
@@ -471,6 +476,7 @@ fn run() -> anyhow::Result<()> {
             let overrides = SweepOverrides {
                 name,
                 scenarios: scenario,
+                controller,
                 axes,
                 seeds,
                 shorten: shorten.then_some(true),

@@ -61,6 +61,7 @@ fn run(
     let trace = run_episode(
         plant,
         controller,
+        "controller",
         reference,
         limits,
         duration,

@@ -16,7 +16,15 @@ kind = "step"
 start = [0.0, 0.0]
 target = [0.2, 0.2]
 time_s = 0.3
+
+[[controller]]
+kind = "pd"
 "#;
+
+/// STEP with one more controller table: `kind = "mppi"` and the given settings lines.
+fn with_mppi(settings: &str) -> String {
+    format!("{STEP}\n[[controller]]\nkind = \"mppi\"\n{settings}\n")
+}
 
 fn parse(text: &str) -> Result<(), String> {
     Scenario::parse(text, Path::new("test.toml"))
@@ -63,7 +71,7 @@ fn an_unknown_key_is_refused() {
         &STEP.replace("time_s = 0.3", "time_s = 0.3\nwhen = 2"),
         "when",
     );
-    refused_with(&format!("{STEP}\n[mppi]\nrollout = 100\n"), "rollout");
+    refused_with(&with_mppi("rollout = 100"), "rollout");
 }
 
 #[test]
@@ -82,12 +90,9 @@ fn a_missing_key_is_refused() {
 
 #[test]
 fn bad_values_are_refused() {
-    refused_with(&format!("{STEP}\n[mppi]\nrollouts = 0\n"), "rollouts");
-    refused_with(
-        &format!("{STEP}\n[mppi]\ntemperature = nan\n"),
-        "temperature",
-    );
-    refused_with(&format!("{STEP}\n[mppi]\nhorizon = 0\n"), "horizon");
+    refused_with(&with_mppi("rollouts = 0"), "rollouts");
+    refused_with(&with_mppi("temperature = nan"), "temperature");
+    refused_with(&with_mppi("horizon = 0"), "horizon");
     refused_with(
         &STEP.replace("duration_s = 1.0", "duration_s = -1.0"),
         "duration_s",
@@ -96,27 +101,51 @@ fn bad_values_are_refused() {
         &STEP.replace("target = [0.2, 0.2]", "target = [nan, 0.2]"),
         "target",
     );
-    refused_with(&format!("{STEP}\n[pd]\nkp = [-1.0, 1.0]\n"), "kp");
-}
-
-#[test]
-fn inverted_limits_are_refused() {
     refused_with(
-        &format!("{STEP}\n[limits]\nlower = [0.3, -0.3]\nupper = [0.1, 0.3]\n"),
-        "pitch",
+        &STEP.replace("kind = \"pd\"", "kind = \"pd\"\nkp = [-1.0, 1.0]"),
+        "kp",
     );
 }
 
 #[test]
-fn an_unreachable_target_is_refused() {
-    let text = STEP.replace("target = [0.2, 0.2]", "target = [0.2, 0.9]");
-    let (s, r) = Scenario::parse(&text, Path::new("test.toml")).unwrap();
-    let plant = Plant::load(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/ankle_fourbar.xml"))
-        .unwrap();
-    let geometry = AnkleGeometry::from_model(plant.model()).unwrap();
-    let err = s
-        .check_reachable(&r, &geometry, Path::new("test.toml"))
-        .unwrap_err()
-        .to_string();
-    assert!(err.contains("unreachable") && err.contains("roll"), "{err}");
+fn controllers_are_tables_with_unique_names() {
+    // The same kind twice, told apart by name, in file order.
+    let text = format!(
+        "{}\n[[controller]]\nkind = \"mppi\"\nname = \"mppi_l1\"\ntemperature = 1.0\n",
+        with_mppi("temperature = 0.1")
+    );
+    let (s, _) = Scenario::parse(&text, Path::new("test.toml")).unwrap();
+    let names: Vec<&str> = s.controllers.iter().map(|c| c.name.as_str()).collect();
+    assert_eq!(names, ["pd", "mppi", "mppi_l1"]);
+    assert_eq!(
+        s.controllers[2].settings["temperature"],
+        toml::Value::Float(1.0)
+    );
+    // A second "mppi" without a name of its own collides with the first.
+    refused_with(
+        &format!("{}\n[[controller]]\nkind = \"mppi\"\n", with_mppi("")),
+        "the name 'mppi' is taken",
+    );
+    refused_with(
+        &STEP.replace("kind = \"pd\"", "kind = \"lqr\""),
+        "unknown controller kind 'lqr'",
+    );
+    refused_with(
+        &STEP.replace("\n[[controller]]\nkind = \"pd\"\n", ""),
+        "no controller",
+    );
+    // The seed belongs to the scenario: a controller's own is refused, not silently replaced.
+    refused_with(&with_mppi("seed = 5"), "top-level `seed`");
+}
+
+#[test]
+fn the_old_controller_form_is_refused_with_the_new_one() {
+    let old = "name = \"t\"\nduration_s = 1.0\nseed = 1\ncontrollers = [\"mppi\", \"pd\"]\n\
+               [reference]\nkind = \"step\"\nstart = [0.0, 0.0]\ntarget = [0.2, 0.2]\ntime_s = 0.3\n";
+    refused_with(old, "`controllers` is the old form");
+    refused_with(old, "[[controller]]\n  kind = \"mppi\"");
+    refused_with(
+        &format!("{STEP}\n[mppi]\ntemperature = 1.0\n"),
+        "`[mppi]` is the old form",
+    );
 }

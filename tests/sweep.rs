@@ -25,17 +25,21 @@ time_s = 0.2
 [limits]
 lower = [-0.3, -0.3]
 upper = [0.15, 0.15]
+[[controller]]
+kind = "mppi"
+[[controller]]
+kind = "pd"
 "#;
 
 /// A sweep file over the short scenario, seeds 1 and 2, with `axes` (TOML lines) under
-/// `[axes]`.
+/// `[axes.mppi]` (the settings of the controller named "mppi").
 fn sweep_file(axes: &str) -> String {
     format!(
         r#"
 name = "t"
 scenarios = ["short_limit"]
 seeds = [1, 2]
-[axes]
+[axes.mppi]
 {axes}
 "#
     )
@@ -104,7 +108,7 @@ fn refused(text: &str, needle: &str) {
 const GOOD: &str = r#"
 name = "ok"
 scenarios = ["step_limit_below"]
-[axes]
+[axes.mppi]
 temperature = [0.1, 1.0]
 rollouts = [50, 200]
 "#;
@@ -134,15 +138,15 @@ fn the_shipped_sweep_and_a_good_file_load() {
 fn bad_sweep_files_are_refused_naming_the_problem() {
     refused(
         &GOOD.replace("temperature = [0.1, 1.0]", "temperature = []"),
-        "axes.temperature is empty",
+        "axes.mppi.temperature is empty",
     );
     refused(
         &GOOD.replace("rollouts = [50, 200]", "rollouts = [50, -5]"),
-        "axes.rollouts: -5",
+        "axes.mppi.rollouts: -5",
     );
     refused(
         &GOOD.replace("rollouts = [50, 200]", "rollouts = [2.5]"),
-        "axes.rollouts: 2.5",
+        "axes.mppi.rollouts: 2.5",
     );
     refused(
         &GOOD.replace("temperature = [0.1, 1.0]", "temperature = [0.0, 1.0]"),
@@ -153,6 +157,23 @@ fn bad_sweep_files_are_refused_naming_the_problem() {
         "unknown scenario 'no_such_scenario'",
     );
     refused(&format!("{GOOD}colour = 3\n"), "colour");
+    // Axes are settings by path: the old flat form is refused with the new one.
+    refused(
+        &GOOD.replace("[axes.mppi]", "[axes]"),
+        "e.g. `mppi.rollouts = [...]` (an axis is a setting by path",
+    );
+    refused(
+        &format!("{GOOD}[axes.pd]\nkp = [1.0]\n"),
+        "axes name settings of two controllers",
+    );
+    refused(
+        &GOOD.replace("[axes.mppi]", "[axes.mppi_fast]"),
+        "scenario 'step_limit_below' has no controller named 'mppi_fast' (its controllers: mppi, pd)",
+    );
+    refused(
+        &GOOD.replace("[axes.mppi]", "[axes.pd]"),
+        "controller 'pd' of scenario 'step_limit_below' is of kind 'pd'",
+    );
     refused(
         &GOOD.replace("rollouts = [50, 200]", "rollout = [50, 200]"),
         "rollout",
@@ -176,13 +197,13 @@ fn bad_sampling_names_are_refused_naming_the_key_and_the_valid_names() {
     let with = |list: &str| format!("{GOOD}sampling = {list}\n");
     refused(
         &with(r#"["antithetic", "mirrored"]"#),
-        "axes.sampling: unknown sampling value 'mirrored' (one of: antithetic, independent)",
+        "axes.mppi.sampling: unknown sampling value 'mirrored' (one of: antithetic, independent)",
     );
     refused(
         &with(r#"["independent", "independent"]"#),
-        "axes.sampling: independent is listed twice",
+        "axes.mppi.sampling: independent is listed twice",
     );
-    refused(&with("[]"), "axes.sampling is empty");
+    refused(&with("[]"), "axes.mppi.sampling is empty");
     // Numbers are not names (the index is internal).
     refused(&with("[0, 1]"), "expected a string");
     // The command line's values are indices already (clap checks the names); a bad one is
@@ -194,7 +215,7 @@ fn bad_sampling_names_are_refused_naming_the_key_and_the_valid_names() {
     };
     let err = Sweep::load(None, &bad, &root().join("scenarios")).unwrap_err();
     let msg = err.to_string();
-    assert!(msg.contains("axes.sampling"), "{msg}");
+    assert!(msg.contains("axes.mppi.sampling"), "{msg}");
     assert!(msg.contains("antithetic, independent"), "{msg}");
 }
 
@@ -216,7 +237,7 @@ fn command_line_flags_make_or_override_a_sweep() {
         ..overrides
     };
     let err = Sweep::load(None, &bad, &root().join("scenarios")).unwrap_err();
-    assert!(err.to_string().contains("axes.rollouts: -3"), "{err}");
+    assert!(err.to_string().contains("axes.mppi.rollouts: -3"), "{err}");
 }
 
 #[test]

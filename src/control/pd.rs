@@ -13,6 +13,7 @@ use std::time::Instant;
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
+use crate::control::registry::{BuildContext, ControllerKind, parse_settings};
 use crate::control::{
     Command, Controller, JointLimits, JointReference, Measurement, TickFault, TickStatus,
 };
@@ -73,6 +74,23 @@ impl PdSettings {
         Ok(())
     }
 }
+
+/// The PD baseline in the [controller registry](crate::control::registry): `kind = "pd"`, the
+/// table's keys are the fields of [`PdSettings`]. It has no random draw and no deadline.
+pub static KIND: ControllerKind = ControllerKind {
+    kind: "pd",
+    label: "PD",
+    colour: [255, 127, 14],
+    seeded: false,
+    check: |table| {
+        let s: PdSettings = parse_settings(table)?;
+        s.validate().map_err(|e| e.to_string())
+    },
+    build: |table, ctx: &BuildContext| {
+        let s: PdSettings = parse_settings(table).map_err(anyhow::Error::msg)?;
+        Ok(Box::new(PdController::new(s, Arc::clone(&ctx.mapping))?))
+    },
+};
 
 /// The Jacobian-transpose PD controller, Eq. (9). Stateless between ticks.
 pub struct PdController {

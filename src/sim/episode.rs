@@ -33,6 +33,7 @@ pub enum Pacing {
 pub fn run_episode(
     plant: &mut Plant,
     controller: &mut dyn Controller,
+    name: &str,
     reference: &Reference,
     limits: Option<&JointLimits>,
     duration_s: f64,
@@ -41,7 +42,7 @@ pub fn run_episode(
     plant.reset();
     let dt = plant.timestep();
     let ticks = (duration_s / dt).round() as usize;
-    let mut trace = Trace::with_capacity(controller.name(), ticks);
+    let mut trace = Trace::with_capacity(name, ticks);
     controller.reset(&plant.measure());
     let realtime = pacing == Pacing::RealTime;
     let (mut lateness, mut ends) = if realtime {

@@ -7,9 +7,7 @@ use std::sync::Arc;
 
 use serde::Serialize;
 
-use crate::control::Controller;
-use crate::control::mppi::Mppi;
-use crate::control::pd::PdController;
+use crate::control::registry::BuildContext;
 use crate::mapping::Mapping;
 use crate::mapping::exact::ExactMapping;
 use crate::mapping::network::{MPPI_BATCH_PRECISION, MappingNetwork};
@@ -19,7 +17,7 @@ use crate::report::output::{write_atomic_with, write_json_atomic};
 use crate::sim::episode::{Pacing, run_episode};
 use crate::sim::metrics::{RunMetrics, evaluate};
 use crate::sim::reference::Reference;
-use crate::sim::scenario::{ControllerKind, MappingKind, Scenario};
+use crate::sim::scenario::{MappingKind, Scenario};
 use crate::sim::trace::{RealtimeReport, Trace};
 
 /// Where the trained network lives by default.
@@ -71,25 +69,6 @@ pub fn load_mapping(
     })
 }
 
-/// Builds a controller of a scenario, seeded by the scenario.
-///
-/// # Errors
-/// The controller's own validation error.
-pub fn build_controller(
-    kind: ControllerKind,
-    scenario: &Scenario,
-    mapping: Arc<dyn Mapping>,
-) -> anyhow::Result<Box<dyn Controller>> {
-    Ok(match kind {
-        ControllerKind::Mppi => {
-            let mut settings = scenario.mppi.clone();
-            settings.seed = scenario.seed;
-            Box::new(Mppi::new(settings, mapping)?)
-        }
-        ControllerKind::Pd => Box::new(PdController::new(scenario.pd.clone(), mapping)?),
-    })
-}
-
 /// Runs every controller of the scenario on the plant.
 ///
 /// # Errors
@@ -104,13 +83,19 @@ pub fn run_scenario(
     let geometry = AnkleGeometry::from_model(plant.model())?;
     scenario.check_reachable(&reference, &geometry, scenario_path)?;
     let mapping = load_mapping(scenario.mapping, scenario.weights.as_deref(), &geometry)?;
+    let ctx = BuildContext {
+        mapping,
+        seed: scenario.seed,
+        enforce_deadline: scenario.enforce_deadline || pacing == Pacing::RealTime,
+    };
     let mut traces = Vec::new();
     let mut metrics = Vec::new();
-    for &kind in &scenario.controllers {
-        let mut controller = build_controller(kind, &scenario, Arc::clone(&mapping))?;
+    for spec in &scenario.controllers {
+        let mut controller = spec.build(&ctx)?;
         let trace = run_episode(
             plant,
             controller.as_mut(),
+            &spec.name,
             &reference,
             scenario.limits.as_ref(),
             scenario.duration_s,

@@ -9,7 +9,7 @@
 //! duration_s = 10.0
 //! seed = 1
 //! mapping = "network"          # or "exact"
-//! controllers = ["mppi", "pd"]
+//! enforce_deadline = false     # optional: true enforces MPPI's wall-clock deadline offline
 //!
 //! [reference]
 //! kind = "step"                # step | spline | sine
@@ -21,10 +21,13 @@
 //! lower = [-0.5, -0.5]
 //! upper = [0.21, 0.21]
 //!
-//! [mppi]                       # optional: overrides of the MPPI settings
-//! temperature = 0.1
+//! [[controller]]               # one table per controller, run side by side
+//! kind = "mppi"                # a kind of the registry (crate::control::registry)
+//! name = "mppi"                # optional, default the kind; unique in the file
+//! temperature = 0.1            # that kind's settings (MppiSettings), defaults otherwise
 //!
-//! [pd]                         # optional: overrides of the PD gains
+//! [[controller]]
+//! kind = "pd"                  # PdSettings: kp, kd
 //! ```
 //!
 //! Unknown keys and bad values are refused with a message that names the key.
@@ -35,8 +38,7 @@ use nalgebra::Vector2;
 use serde::Deserialize;
 
 use crate::control::JointLimits;
-use crate::control::mppi::MppiSettings;
-use crate::control::pd::PdSettings;
+use crate::control::registry::ControllerSpec;
 use crate::plant::kinematics::AnkleGeometry;
 use crate::sim::reference::{Reference, ReferenceError, ReferenceSpec};
 
@@ -51,64 +53,64 @@ pub enum MappingKind {
     Exact,
 }
 
-/// Which controllers run, side by side on the same plant and reference.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ControllerKind {
-    /// The MPPI actuation controller (Algorithm 1).
-    Mppi,
-    /// The Jacobian-transpose PD baseline (Eq. 9).
-    Pd,
-}
-
-impl ControllerKind {
-    /// The name used in file names and column names.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Mppi => "mppi",
-            Self::Pd => "pd",
-        }
-    }
-}
-
-fn default_controllers() -> Vec<ControllerKind> {
-    vec![ControllerKind::Mppi, ControllerKind::Pd]
-}
-
-/// A scenario as read from its file.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// A scenario as read from its file. Build it with [`Scenario::load`] or [`Scenario::parse`],
+/// which check every key.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
     /// Short name; results go to `results/<name>/`.
     pub name: String,
     /// One line for people.
-    #[serde(default)]
     pub description: String,
     /// Simulated time, s.
     pub duration_s: f64,
     /// Seed of every random draw (MPPI's perturbations).
     pub seed: u64,
-    /// The mapping both controllers use.
-    #[serde(default)]
+    /// The mapping every controller uses.
     pub mapping: MappingKind,
     /// The network weights file, for `mapping = "network"`.
-    #[serde(default)]
     pub weights: Option<PathBuf>,
-    /// The controllers to run.
-    #[serde(default = "default_controllers")]
-    pub controllers: Vec<ControllerKind>,
+    /// The controllers to run, in the file's order, names unique.
+    pub controllers: Vec<ControllerSpec>,
     /// The joint reference.
     pub reference: ReferenceSpec,
     /// Joint limits for the controllers (and the violation metrics).
-    #[serde(default)]
     pub limits: Option<JointLimits>,
-    /// MPPI settings (defaults: the paper's).
-    #[serde(default)]
-    pub mppi: MppiSettings,
-    /// PD settings.
-    #[serde(default)]
-    pub pd: PdSettings,
+    /// Enforce the controllers' wall-clock deadlines in an offline run too (MPPI's 0.85 ms
+    /// timeout), as `run --realtime` does. Default false: offline every rollout is computed,
+    /// so the traces do not depend on the machine's load.
+    pub enforce_deadline: bool,
 }
+
+/// The file's shape. The old `controllers = [...]` list with `[mppi]` / `[pd]` tables is read
+/// only to refuse it with the new form.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ScenarioFile {
+    name: String,
+    #[serde(default)]
+    description: String,
+    duration_s: f64,
+    seed: u64,
+    #[serde(default)]
+    mapping: MappingKind,
+    #[serde(default)]
+    weights: Option<PathBuf>,
+    #[serde(default)]
+    controller: Vec<toml::Table>,
+    reference: ReferenceSpec,
+    #[serde(default)]
+    limits: Option<JointLimits>,
+    #[serde(default)]
+    enforce_deadline: bool,
+    controllers: Option<toml::Value>,
+    mppi: Option<toml::Value>,
+    pd: Option<toml::Value>,
+}
+
+/// What the refusal of the old controller keys shows.
+const NEW_CONTROLLER_FORM: &str = "controllers are now listed as tables, one per controller, \
+each with a `kind`, an optional unique `name` and that kind's settings, e.g.\n\
+  [[controller]]\n  kind = \"mppi\"\n  temperature = 0.1\n\n  [[controller]]\n  kind = \"pd\"";
 
 /// Errors in a scenario file.
 #[derive(Debug, thiserror::Error)]
@@ -158,13 +160,52 @@ impl Scenario {
     /// # Errors
     /// As for [`Scenario::load`].
     pub fn parse(text: &str, path: &Path) -> Result<(Self, Reference), ScenarioError> {
-        let scenario: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+        let file: ScenarioFile = toml::from_str(text).map_err(|e| ScenarioError::Parse {
             path: path.to_path_buf(),
             message: e.to_string().trim_end().to_string(),
         })?;
         let invalid = |message: String| ScenarioError::Invalid {
             path: path.to_path_buf(),
             message,
+        };
+        for (key, given) in [
+            ("controllers", file.controllers.is_some()),
+            ("[mppi]", file.mppi.is_some()),
+            ("[pd]", file.pd.is_some()),
+        ] {
+            if given {
+                return Err(invalid(format!(
+                    "`{key}` is the old form: {NEW_CONTROLLER_FORM}"
+                )));
+            }
+        }
+        if file.controller.is_empty() {
+            return Err(invalid(format!("no controller: {NEW_CONTROLLER_FORM}")));
+        }
+        let mut controllers: Vec<ControllerSpec> = Vec::new();
+        for (i, table) in file.controller.into_iter().enumerate() {
+            let spec = ControllerSpec::from_table(table)
+                .map_err(|e| invalid(format!("controller {}: {e}", i + 1)))?;
+            if controllers.iter().any(|c| c.name == spec.name) {
+                return Err(invalid(format!(
+                    "controller {}: the name '{}' is taken; give each controller a unique `name`",
+                    i + 1,
+                    spec.name
+                )));
+            }
+            controllers.push(spec);
+        }
+        let scenario = Scenario {
+            name: file.name,
+            description: file.description,
+            duration_s: file.duration_s,
+            seed: file.seed,
+            mapping: file.mapping,
+            weights: file.weights,
+            controllers,
+            reference: file.reference,
+            limits: file.limits,
+            enforce_deadline: file.enforce_deadline,
         };
         if scenario.name.is_empty()
             || !scenario
@@ -183,19 +224,6 @@ impl Scenario {
                 scenario.duration_s
             )));
         }
-        if scenario.controllers.is_empty() {
-            return Err(invalid(
-                "controllers must name at least one controller".into(),
-            ));
-        }
-        scenario
-            .mppi
-            .validate()
-            .map_err(|e| invalid(format!("mppi: {e}")))?;
-        scenario
-            .pd
-            .validate()
-            .map_err(|e| invalid(format!("pd: {e}")))?;
         let reference = Reference::new(scenario.reference.clone())
             .map_err(|e: ReferenceError| invalid(e.to_string()))?;
         Ok((scenario, reference))

@@ -6,19 +6,52 @@ use std::path::Path;
 
 use crate::mapping::report::MappingTrace;
 use crate::report::plot::{
-    Figure, InsetCorner, LineStyle, Panel, PlotError, RefLine, Series, Zoom, render_png,
+    Figure, GREEN, GREY, InsetCorner, LineStyle, PURPLE, Panel, PlotError, RGBColor, RefLine,
+    Series, Zoom, render_png,
 };
 use crate::sim::experiment::ScenarioRun;
 use crate::sim::reference::ReferenceSpec;
 
 const JOINTS: [&str; 2] = ["pitch", "roll"];
 
-fn controller_style(name: &str) -> (LineStyle, &'static str) {
-    match name {
-        "mppi" => (LineStyle::MPPI, "MPPI"),
-        "pd" => (LineStyle::PD, "PD"),
-        _ => (LineStyle::ESTIMATE, "controller"),
-    }
+/// Colours for controllers beyond the first of each kind, in order (tab10 less blue, orange,
+/// red and grey, which mean MPPI, PD, limits and the desired path).
+const PALETTE: [RGBColor; 5] = [
+    GREEN,
+    PURPLE,
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(23, 190, 207),
+];
+
+/// The line style and legend label of each controller of a run, in its order: the first of a
+/// kind in the kind's colour, later ones in the next free palette colour; labelled by the
+/// kind's label ("MPPI") while the run has one controller of that kind named as the kind,
+/// else by its name.
+pub fn controller_styles(run: &ScenarioRun) -> Vec<(LineStyle, String)> {
+    let specs = &run.scenario.controllers;
+    let mut used: Vec<RGBColor> = Vec::new();
+    let mut palette = PALETTE.into_iter();
+    specs
+        .iter()
+        .map(|c| {
+            let [r, g, b] = c.kind.colour;
+            let own = RGBColor(r, g, b);
+            let colour = if used.contains(&own) {
+                palette.by_ref().find(|p| !used.contains(p)).unwrap_or(GREY)
+            } else {
+                own
+            };
+            used.push(colour);
+            let alone = specs.iter().filter(|o| std::ptr::eq(o.kind, c.kind)).count() == 1;
+            let label = if alone && c.name == c.kind.kind {
+                c.kind.label.to_string()
+            } else {
+                c.name.clone()
+            };
+            (LineStyle::solid(colour, 2), label)
+        })
+        .collect()
 }
 
 /// The window a response figure shows, and its zoom (none for a sine, whose whole run is the
@@ -46,8 +79,7 @@ pub fn response_figure(run: &ScenarioRun) -> Figure {
     for (k, joint) in JOINTS.iter().enumerate() {
         let t0 = &run.traces[0];
         let mut series = Vec::new();
-        for tr in &run.traces {
-            let (style, label) = controller_style(&tr.controller);
+        for (tr, (style, label)) in run.traces.iter().zip(controller_styles(run)) {
             series.push(Series::new(
                 label,
                 tr.t.clone(),

@@ -65,6 +65,7 @@ fn trial(
     let trace = match run_episode(
         plant,
         &mut pd,
+        "pd",
         reference,
         None,
         1.5,

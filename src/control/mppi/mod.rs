@@ -47,3 +47,27 @@ mod tests;
 pub use controller::Mppi;
 pub use rollout::TickPhases;
 pub use settings::{MppiError, MppiSettings, RolloutOrigin, Sampling};
+
+use crate::control::registry::{BuildContext, ControllerKind, parse_settings};
+
+/// MPPI in the [controller registry](crate::control::registry): `kind = "mppi"`, the table's
+/// keys are the fields of [`MppiSettings`]. The scenario's seed seeds the perturbations; with
+/// the deadline not enforced (offline runs) every rollout is evaluated.
+pub static KIND: ControllerKind = ControllerKind {
+    kind: "mppi",
+    label: "MPPI",
+    colour: [31, 119, 180],
+    seeded: true,
+    check: |table| {
+        let s: MppiSettings = parse_settings(table)?;
+        s.validate().map_err(|e| e.to_string())
+    },
+    build: |table, ctx: &BuildContext| {
+        let mut s: MppiSettings = parse_settings(table).map_err(anyhow::Error::msg)?;
+        s.seed = ctx.seed;
+        if !ctx.enforce_deadline {
+            s.deadline_s = f64::INFINITY;
+        }
+        Ok(Box::new(Mppi::new(s, std::sync::Arc::clone(&ctx.mapping))?))
+    },
+};

@@ -281,15 +281,22 @@ pub(super) fn episode_times(
     )?;
     let mut walls = Vec::new();
     for _ in 0..repeats {
-        let mut mppi = experiment::build_controller(
-            crate::sim::scenario::ControllerKind::Mppi,
-            &scenario,
-            Arc::clone(&mapping),
-        )?;
+        let spec = scenario
+            .controllers
+            .iter()
+            .find(|c| c.name == "mppi")
+            .ok_or_else(|| anyhow::anyhow!("the bench scenario has no controller named 'mppi'"))?;
+        let ctx = crate::control::registry::BuildContext {
+            mapping: Arc::clone(&mapping),
+            seed: scenario.seed,
+            enforce_deadline: false,
+        };
+        let mut mppi = spec.build(&ctx)?;
         let t0 = Instant::now();
         run_episode(
             &mut plant,
             mppi.as_mut(),
+            &spec.name,
             &reference,
             scenario.limits.as_ref(),
             scenario.duration_s,

@@ -46,6 +46,9 @@ pub(super) const SAMPLING_NAMES: [&str; 2] = [
 ];
 
 impl Axis {
+    /// The controller kind whose settings these are.
+    pub const KIND: &str = "mppi";
+
     /// Every axis, in grid order (the first varies slowest).
     pub const ALL: [Axis; 10] = [
         Axis::Temperature,
@@ -169,19 +172,16 @@ impl Axis {
         }
     }
 
-    pub(super) fn apply(self, s: &mut MppiSettings, v: f64) {
+    /// The value `v` as the setting's TOML value in a controller table (the registry checks
+    /// it when the point is built): a count as an integer, `control_weight` on both actuators,
+    /// a categorical index as its name.
+    pub fn toml_value(self, v: f64) -> toml::Value {
         match self {
-            Axis::Temperature => s.temperature = v,
-            Axis::Rollouts => s.rollouts = v as usize,
-            Axis::Horizon => s.horizon = v as usize,
-            Axis::ExplorationVariance => s.exploration_variance = v,
-            Axis::ControlWeight => s.control_weight = [v, v],
-            Axis::TrackingWeight => s.tracking_weight = v,
-            Axis::LimitPenalty => s.limit_penalty = v,
-            Axis::Kp => s.kp = v,
-            Axis::Kd => s.kd = v,
+            Axis::Rollouts | Axis::Horizon => toml::Value::Integer(v as i64),
+            Axis::ControlWeight => toml::Value::Array(vec![v.into(), v.into()]),
             // Checked by `Sweep::parse`: an index of `SAMPLING_SCHEMES`.
-            Axis::Sampling => s.sampling = SAMPLING_SCHEMES[v as usize],
+            Axis::Sampling => sampling_name(SAMPLING_SCHEMES[v as usize]).into(),
+            _ => toml::Value::Float(v),
         }
     }
 

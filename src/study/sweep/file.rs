@@ -55,6 +55,47 @@ impl AxesFile {
     }
 }
 
+/// Axes and their values, in [`Axis::ALL`] order.
+type AxisList = Vec<(Axis, Vec<f64>)>;
+
+/// The controller a sweep's axes apply to when neither the file nor the command line names one.
+pub const DEFAULT_TARGET: &str = "mppi";
+
+/// Splits the file's `[axes]` table, `controller.setting = [values]`, into the controller it
+/// names and its axes.
+///
+/// # Errors
+/// A setting given without its controller (the old flat form), axes for two controllers, an
+/// unknown setting or value; each message names the key.
+fn axes_by_controller(
+    table: toml::Table,
+) -> Result<(Option<String>, AxisList), String> {
+    let mut target = None;
+    let mut axes = Vec::new();
+    for (name, value) in table {
+        let toml::Value::Table(settings) = value else {
+            return Err(format!(
+                "axes.{name}: name the controller whose setting this is, e.g. \
+                 `{DEFAULT_TARGET}.{name} = [...]` (an axis is a setting by path, controller.setting)"
+            ));
+        };
+        if let Some(first) = &target {
+            return Err(format!(
+                "axes name settings of two controllers ('{first}', '{name}'); a sweep varies one \
+                 controller's settings, the scenario's others run beside it"
+            ));
+        }
+        let file: AxesFile = toml::Value::Table(settings)
+            .try_into()
+            .map_err(|e: toml::de::Error| format!("axes.{name}: {}", e.to_string().trim_end()))?;
+        axes = file
+            .into_list()
+            .map_err(|e| e.replacen("axes.", &format!("axes.{name}."), 1))?;
+        target = Some(name);
+    }
+    Ok((target, axes))
+}
+
 /// The `[plot]` table.
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -75,8 +116,9 @@ pub(super) struct SweepFile {
     pub(super) seeds: Option<Vec<u64>>,
     #[serde(default)]
     pub(super) shorten: bool,
+    /// `controller.setting = [values]`: one table per controller name.
     #[serde(default)]
-    pub(super) axes: AxesFile,
+    pub(super) axes: toml::Table,
     #[serde(default)]
     pub(super) plot: PlotFile,
 }
@@ -89,6 +131,8 @@ pub struct SweepOverrides {
     pub name: Option<String>,
     /// Scenario names or paths.
     pub scenarios: Option<Vec<String>>,
+    /// The controller the axes below apply to (by name; default: the file's, else "mppi").
+    pub controller: Option<String>,
     /// Axes to set (each replaces the file's list for that axis); a categorical axis's values
     /// are indices of its names ([`Axis::parse_value`] gives them).
     pub axes: Vec<(Axis, Vec<f64>)>,
@@ -173,7 +217,10 @@ pub struct Sweep {
     /// The axes that were given, in [`Axis::ALL`] order; the others keep each scenario's value.
     /// A categorical axis's values are indices of [`Axis::value_names`].
     pub axes: Vec<(Axis, Vec<f64>)>,
-    /// Seeds of the MPPI runs; `None`: each scenario's own.
+    /// The controller (by name) the axes apply to, in every scenario of the sweep; the
+    /// scenarios' other controllers run beside it as baselines.
+    pub target: String,
+    /// Seeds of the seeded controllers' runs; `None`: each scenario's own.
     pub seeds: Option<Vec<u64>>,
     /// Whether the events were moved to [`SHORT_LEAD_S`].
     pub shorten: bool,
@@ -183,15 +230,6 @@ pub struct Sweep {
     pub plot_axes: Option<(Axis, Axis)>,
 }
 
-/// Which controller a grid point runs.
-#[derive(Debug, Clone, PartialEq)]
-pub enum PointKind {
-    /// The PD baseline with the scenario's gains.
-    Pd,
-    /// MPPI with these settings (the axes applied, the seed set, the deadline off).
-    Mppi(Box<MppiSettings>),
-}
-
 /// One run of the grid.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Point {
@@ -199,25 +237,35 @@ pub struct Point {
     pub index: usize,
     /// Which of [`Sweep::scenarios`].
     pub scenario: usize,
-    /// What runs.
-    pub kind: PointKind,
+    /// The controller that runs: one of the scenario's, with the axes applied if it is the
+    /// swept one ([`Sweep::target`]).
+    pub controller: ControllerSpec,
+    /// Whether the axes apply to it (false for the scenario's other controllers, the
+    /// baselines run beside it).
+    pub swept: bool,
+    /// The seed of the run for a seeded controller (the sweep's, or the scenario's own); None
+    /// for one without random draws (PD), which runs once.
+    pub seed: Option<u64>,
 }
 
 impl Point {
-    /// The controller that runs.
-    pub fn controller(&self) -> ControllerKind {
-        match self.kind {
-            PointKind::Pd => ControllerKind::Pd,
-            PointKind::Mppi(_) => ControllerKind::Mppi,
-        }
+    /// The name of the controller that runs.
+    pub fn controller_name(&self) -> &str {
+        &self.controller.name
     }
 
-    /// The MPPI seed (None for PD).
+    /// The seed of the run (None for a controller without random draws).
     pub fn seed(&self) -> Option<u64> {
-        match &self.kind {
-            PointKind::Pd => None,
-            PointKind::Mppi(s) => Some(s.seed),
+        self.seed
+    }
+
+    /// The MPPI settings of a swept point (the axes are MPPI's settings); None for a
+    /// baseline.
+    pub fn swept_settings(&self) -> Option<MppiSettings> {
+        if !self.swept {
+            return None;
         }
+        parse_settings(&self.controller.settings).ok()
     }
 }
 
@@ -327,7 +375,7 @@ impl Sweep {
                 scenarios: Vec::new(),
                 seeds: None,
                 shorten: false,
-                axes: AxesFile::default(),
+                axes: toml::Table::new(),
                 plot: PlotFile::default(),
             }
         } else {
@@ -348,17 +396,24 @@ impl Sweep {
         }
         let shorten_runs = overrides.shorten.unwrap_or(file.shorten);
 
-        let mut axes: BTreeMap<Axis, Vec<f64>> = file
-            .axes
-            .into_list()
-            .map_err(invalid)?
-            .into_iter()
-            .collect();
+        let (file_target, file_axes) = axes_by_controller(file.axes).map_err(invalid)?;
+        let target = match (&overrides.controller, file_target) {
+            (Some(cli), Some(f)) if *cli != f && !overrides.axes.is_empty() => {
+                return Err(invalid(format!(
+                    "the command line's axes are for controller '{cli}' but the file's are for '{f}'; \
+                     a sweep varies one controller's settings"
+                )));
+            }
+            (Some(cli), _) => cli.clone(),
+            (None, Some(f)) => f,
+            (None, None) => DEFAULT_TARGET.to_string(),
+        };
+        let mut axes: BTreeMap<Axis, Vec<f64>> = file_axes.into_iter().collect();
         for (a, v) in &overrides.axes {
             axes.insert(*a, v.clone());
         }
         for (axis, values) in &axes {
-            let key = format!("axes.{}", axis.name());
+            let key = format!("axes.{target}.{}", axis.name());
             if values.is_empty() {
                 return Err(invalid(format!("{key} is empty: give at least one value")));
             }
@@ -439,6 +494,28 @@ impl Sweep {
             } else {
                 reference
             };
+            if let Some(c) = scenario.controllers.iter().find(|c| c.name == target) {
+                if c.kind.kind != Axis::KIND && !axes.is_empty() {
+                    return Err(invalid(format!(
+                        "axes.{target}: controller '{target}' of scenario '{}' is of kind '{}'; \
+                         the sweep axes are settings of the '{}' kind",
+                        scenario.name,
+                        c.kind.kind,
+                        Axis::KIND
+                    )));
+                }
+            } else if !axes.is_empty() {
+                let names: Vec<&str> = scenario
+                    .controllers
+                    .iter()
+                    .map(|c| c.name.as_str())
+                    .collect();
+                return Err(invalid(format!(
+                    "axes.{target}: scenario '{}' has no controller named '{target}' (its controllers: {})",
+                    scenario.name,
+                    names.join(", ")
+                )));
+            }
             scenarios.push(SweepScenario {
                 path,
                 scenario,
@@ -489,21 +566,13 @@ impl Sweep {
             source_name: source_name.to_string(),
             scenarios,
             axes,
+            target,
             seeds,
             shorten: shorten_runs,
             plot_metrics,
             plot_axes,
         };
-        for p in sweep.points() {
-            if let PointKind::Mppi(s) = &p.kind {
-                s.validate().map_err(|e| {
-                    invalid(format!(
-                        "axes: scenario '{}': {e}",
-                        sweep.scenarios[p.scenario].scenario.name
-                    ))
-                })?;
-            }
-        }
+        sweep.try_points().map_err(invalid)?;
         Ok(sweep)
     }
 
@@ -525,36 +594,69 @@ impl Sweep {
         combos
     }
 
-    /// The whole grid, in order: per scenario the PD baseline, then every combination of the
-    /// axes times every seed.
+    /// The whole grid, in order: per scenario its baselines (every controller but the swept
+    /// one, in the scenario's order: once, or once per seed if seeded), then every
+    /// combination of the axes times every seed for the swept controller ([`Sweep::target`]).
     pub fn points(&self) -> Vec<Point> {
+        self.try_points()
+            .expect("every point was checked when the sweep was read")
+    }
+
+    /// As [`Sweep::points`], each swept setting checked by the controller's kind.
+    ///
+    /// # Errors
+    /// The kind's refusal of an axis value, naming the scenario and the setting.
+    fn try_points(&self) -> Result<Vec<Point>, String> {
         let mut points = Vec::new();
         let combos = self.combinations();
         for (si, sc) in self.scenarios.iter().enumerate() {
-            points.push(Point {
-                index: points.len(),
-                scenario: si,
-                kind: PointKind::Pd,
-            });
             let seeds = self.seeds.clone().unwrap_or_else(|| vec![sc.scenario.seed]);
-            for combo in &combos {
-                for &seed in &seeds {
-                    let mut s = sc.scenario.mppi.clone();
-                    for ((axis, _), &v) in self.axes.iter().zip(combo) {
-                        axis.apply(&mut s, v);
+            let mut push = |controller: &ControllerSpec, swept: bool, seed: Option<u64>| {
+                points.push(Point {
+                    index: points.len(),
+                    scenario: si,
+                    controller: controller.clone(),
+                    swept,
+                    seed,
+                });
+            };
+            for c in &sc.scenario.controllers {
+                if c.name == self.target {
+                    continue;
+                }
+                if c.kind.seeded {
+                    for &seed in &seeds {
+                        push(c, false, Some(seed));
                     }
-                    s.seed = seed;
-                    // Results must not depend on the machine's load.
-                    s.deadline_s = f64::INFINITY;
-                    points.push(Point {
-                        index: points.len(),
-                        scenario: si,
-                        kind: PointKind::Mppi(Box::new(s)),
-                    });
+                } else {
+                    push(c, false, None);
+                }
+            }
+            let Some(target) = sc
+                .scenario
+                .controllers
+                .iter()
+                .find(|c| c.name == self.target)
+            else {
+                continue;
+            };
+            for combo in &combos {
+                let mut c = target.clone();
+                for ((axis, _), &v) in self.axes.iter().zip(combo) {
+                    c = c
+                        .with_setting(axis.name(), axis.toml_value(v))
+                        .map_err(|e| format!("axes: scenario '{}': {e}", sc.scenario.name))?;
+                }
+                if target.kind.seeded {
+                    for &seed in &seeds {
+                        push(&c, true, Some(seed));
+                    }
+                } else {
+                    push(&c, true, None);
                 }
             }
         }
-        points
+        Ok(points)
     }
 
     /// A hash of everything that decides the rows: each scenario as run (reference, limits,

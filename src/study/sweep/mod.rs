@@ -10,7 +10,7 @@
 //! seeds = [1, 2, 3]                  # optional: each scenario's own seed by default
 //! shorten = true                     # optional: event at 0.5 s instead of 8 s (see below)
 //!
-//! [axes]                             # MppiSettings field names; each a non-empty list
+//! [axes.mppi]                        # the controller (by name) and its settings; lists
 //! temperature = [0.1, 0.3, 1.0]      # lambda
 //! rollouts = [50, 200, 1000]         # N
 //! horizon = [3]                      # T
@@ -31,10 +31,17 @@
 //! [`Axis::value_label`] convert. `sampling` is last in [`Axis::ALL`], so it varies fastest
 //! and the two schemes of a setting sit in adjacent rows.
 //!
-//! The grid is, per scenario in file order, the PD baseline once (PD has no random draw) and
+//! The axes are settings by path, `controller.setting`: `[axes.mppi]` varies the settings of
+//! the scenarios' controller named `mppi` ([`Sweep::target`]; one controller per sweep, of the
+//! `mppi` kind, whose settings the axes know), and `--controller` names it on the command line.
+//! Every value is checked by the controller's kind in the registry when the grid is built. The
+//! scenarios' other controllers are the baselines: each runs once (once per seed if it draws
+//! random numbers) beside the swept one.
+//!
+//! The grid is, per scenario in file order, the baselines (PD once: it has no random draw) and
 //! then every combination of the axes (in [`Axis::ALL`] order, the last fastest) times every
-//! seed. A grid point's run is fully determined by (scenario, settings, seed): MPPI's deadline
-//! is disabled (`deadline_s = inf`), so a loaded machine computes the same rollouts as an idle
+//! seed. A grid point's run is fully determined by (scenario, settings, seed): the wall-clock
+//! deadline is not enforced, so a loaded machine computes the same rollouts as an idle
 //! one, and only the measured compute-time columns ([`MEASURED_COLUMNS`]) differ between runs.
 //!
 //! Each run is one CSV row ([`columns`]): the grid's hash and size, the point's index, every
@@ -63,6 +70,7 @@ use serde::Deserialize;
 
 use crate::control::JointLimits;
 use crate::control::mppi::{MppiSettings, Sampling};
+use crate::control::registry::{BuildContext, ControllerSpec, parse_settings};
 use crate::mapping::Mapping;
 use crate::math::stats::rms;
 use crate::plant::Plant;
@@ -74,7 +82,7 @@ use crate::sim::experiment::{self, DEFAULT_WEIGHTS};
 use crate::sim::metrics::{JointMetrics, MIN_SETTLING_BAND_RAD, RunMetrics, SETTLING_BAND};
 use crate::sim::metrics::{STEADY_WINDOW_S, evaluate};
 use crate::sim::reference::{Reference, ReferenceSpec};
-use crate::sim::scenario::{ControllerKind, Scenario, ScenarioError};
+use crate::sim::scenario::{Scenario, ScenarioError};
 use crate::sim::trace::Trace;
 
 /// With `shorten = true` the event (step, spline start, sine start) moves to this time, s.

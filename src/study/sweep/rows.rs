@@ -105,15 +105,16 @@ pub(super) fn point_cells(sweep: &Sweep, grid: &str, total: usize, p: &Point) ->
         total.to_string(),
         p.index.to_string(),
         sc.scenario.name.clone(),
-        p.controller().name().to_string(),
+        p.controller_name().to_string(),
         p.seed().map_or_else(String::new, |s| s.to_string()),
         num(sc.scenario.duration_s),
         num(sc.reference.event_time()),
     ];
+    let settings = p.swept_settings();
     for a in Axis::ALL {
-        c.push(match &p.kind {
-            PointKind::Pd => String::new(),
-            PointKind::Mppi(s) => a.cell(s),
+        c.push(match &settings {
+            None => String::new(),
+            Some(s) => a.cell(s),
         });
     }
     c
@@ -151,10 +152,10 @@ pub(super) fn result_cells(m: &RunMetrics, x: &SweepMetrics, threads: usize) -> 
 /// A relative cost of a point, for ordering work (longest first) and for the time estimate.
 pub(super) fn cost(sweep: &Sweep, p: &Point) -> f64 {
     let ticks = sweep.scenarios[p.scenario].scenario.duration_s * 1000.0;
-    match &p.kind {
+    match &p.swept_settings() {
         // Per tick: the plant step and mapping (~4 us), plus ~0.09 us per rollout step.
-        PointKind::Pd => ticks * 4.0,
-        PointKind::Mppi(s) => ticks * (4.0 + 0.09 * (s.rollouts * s.horizon) as f64),
+        None => ticks * 4.0,
+        Some(s) => ticks * (4.0 + 0.09 * (s.rollouts * s.horizon) as f64),
     }
 }
 

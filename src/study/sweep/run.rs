@@ -85,16 +85,18 @@ pub(super) fn run_point(
     p: &Point,
 ) -> anyhow::Result<(RunMetrics, SweepMetrics)> {
     let sc = &sweep.scenarios[p.scenario];
-    let mut scenario = sc.scenario.clone();
-    if let PointKind::Mppi(s) = &p.kind {
-        scenario.mppi = (**s).clone();
-        scenario.seed = s.seed;
-    }
-    let mut controller =
-        experiment::build_controller(p.controller(), &scenario, Arc::clone(mapping))?;
+    let scenario = &sc.scenario;
+    // Offline: the deadline is off, so a loaded machine computes the same rollouts.
+    let ctx = BuildContext {
+        mapping: Arc::clone(mapping),
+        seed: p.seed.unwrap_or(scenario.seed),
+        enforce_deadline: false,
+    };
+    let mut controller = p.controller.build(&ctx)?;
     let trace = run_episode(
         plant,
         controller.as_mut(),
+        &p.controller.name,
         &sc.reference,
         scenario.limits.as_ref(),
         scenario.duration_s,
@@ -235,7 +237,7 @@ pub fn run(
                                 "grid point {} ({} {} seed {:?})",
                                 p.index,
                                 sweep.scenarios[p.scenario].scenario.name,
-                                p.controller().name(),
+                                p.controller_name(),
                                 p.seed()
                             )
                         },

@@ -101,7 +101,7 @@ fn the_grid_runs_pd_first_then_the_last_axis_fastest_and_seeds_innermost() {
 name = "g"
 scenarios = ["step"]
 seeds = [7, 8]
-[axes]
+[axes.mppi]
 temperature = [0.1, 1.0]
 rollouts = [10, 20]
 "#;
@@ -109,9 +109,9 @@ rollouts = [10, 20]
     let key: Vec<String> = s
         .points()
         .iter()
-        .map(|p| match &p.kind {
-            PointKind::Pd => "pd".to_string(),
-            PointKind::Mppi(m) => format!("{} {} {}", m.temperature, m.rollouts, m.seed),
+        .map(|p| match p.swept_settings() {
+            None => p.controller_name().to_string(),
+            Some(m) => format!("{} {} {}", m.temperature, m.rollouts, p.seed.unwrap()),
         })
         .collect();
     assert_eq!(
@@ -121,23 +121,20 @@ rollouts = [10, 20]
             "1 20 8"
         ]
     );
-    for p in s.points() {
-        if let PointKind::Mppi(m) = p.kind {
-            assert!(
-                m.deadline_s.is_infinite(),
-                "results must not depend on load"
-            );
-        }
-    }
-    let mut other = s.clone();
-    other.scenarios[0].scenario.mppi.kp += 1.0;
+    let set = |s: &Sweep, key: &str, value: toml::Value| {
+        let mut other = s.clone();
+        let c = &mut other.scenarios[0].scenario.controllers[0];
+        assert_eq!(c.name, "mppi");
+        *c = c.with_setting(key, value).unwrap();
+        other
+    };
+    let other = set(&s, "kp", toml::Value::Float(2001.0));
     assert_ne!(
         s.grid_hash(),
         other.grid_hash(),
         "the hash sees every setting"
     );
-    let mut other = s.clone();
-    other.scenarios[0].scenario.mppi.sampling = Sampling::Independent;
+    let other = set(&s, "sampling", "independent".into());
     assert_ne!(s.grid_hash(), other.grid_hash(), "and the sampling scheme");
 }
 
@@ -154,8 +151,8 @@ fn sampling_values_are_names_outside_and_indices_inside() {
         assert_eq!(parsed.sampling, scheme);
         assert_eq!(a.parse_value(name), Ok(i as f64));
         assert_eq!(a.value_label(i as f64), name);
-        let mut s = MppiSettings::default();
-        a.apply(&mut s, i as f64);
+        let table = toml::Table::from_iter([("sampling".to_string(), a.toml_value(i as f64))]);
+        let s: MppiSettings = parse_settings(&table).unwrap();
         assert_eq!(s.sampling, scheme);
         assert_eq!(a.cell(&s), name);
     }

@@ -1,0 +1,287 @@
+//! The controller registry: every controller kind a scenario may name, each one entry.
+//!
+//! A scenario lists its controllers as `[[controller]]` tables, each with a `kind`, an
+//! optional `name` (unique in the scenario; the kind by default) and that kind's settings:
+//!
+//! ```toml
+//! [[controller]]
+//! kind = "mppi"
+//! name = "mppi_l01"
+//! temperature = 0.1
+//!
+//! [[controller]]
+//! kind = "pd"
+//! ```
+//!
+//! A [`ControllerKind`] says how to check such a table (parse it into the kind's settings
+//! struct, refusing unknown keys, and validate it) and how to build a [`Controller`] from it.
+//! Everything downstream (trace columns, metrics, figures, summaries, sweeps) works from the
+//! controllers' names and never matches on a kind. A new kind is one file that defines its
+//! `ControllerKind` and one line in [`BUILTIN`]; code outside the crate (a test, a user's
+//! experiment) adds its own with [`register`].
+//!
+//! Settings that every controller shares come from the scenario, not from the table: the seed
+//! (`seed` in a controller table is refused: the scenario's `seed` seeds every random draw)
+//! and whether the wall-clock deadline is enforced ([`BuildContext::enforce_deadline`]).
+
+use std::fmt;
+use std::sync::{Arc, RwLock};
+
+use serde::de::DeserializeOwned;
+
+use crate::control::{Controller, mppi, pd};
+use crate::mapping::Mapping;
+
+/// The kinds built into the crate, in the order `kinds()` lists them.
+pub const BUILTIN: [&ControllerKind; 2] = [&mppi::KIND, &pd::KIND];
+
+/// What every controller of a run shares.
+#[derive(Clone)]
+pub struct BuildContext {
+    /// The actuator-joint mapping the controllers see the joints through.
+    pub mapping: Arc<dyn Mapping>,
+    /// The scenario's seed: every random draw of a controller comes from it.
+    pub seed: u64,
+    /// Whether the controller stops its work at its wall-clock deadline (MPPI's 0.85 ms
+    /// timeout). Off in offline runs, so the commands do not depend on the machine's load;
+    /// on under `--realtime` or `enforce_deadline = true`.
+    pub enforce_deadline: bool,
+}
+
+/// One controller kind.
+pub struct ControllerKind {
+    /// The `kind` a scenario names it by ("mppi").
+    pub kind: &'static str,
+    /// How reports name it for people ("MPPI").
+    pub label: &'static str,
+    /// The colour its first controller in a figure is drawn in, RGB (the paper's: MPPI blue,
+    /// PD orange); further controllers of the kind take the next free colour of the palette.
+    pub colour: [u8; 3],
+    /// Whether its commands depend on the seed (a sweep then runs it once per seed).
+    pub seeded: bool,
+    /// Checks a settings table (the `[[controller]]` table less `kind` and `name`): parses
+    /// it, refusing unknown keys, and validates the values. The message names the key.
+    pub check: fn(&toml::Table) -> Result<(), String>,
+    /// Builds a controller from a checked settings table.
+    pub build: fn(&toml::Table, &BuildContext) -> anyhow::Result<Box<dyn Controller>>,
+}
+
+impl fmt::Debug for ControllerKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.kind)
+    }
+}
+
+/// Parses a settings table into a kind's settings struct (serde, so an unknown key or a value
+/// of the wrong type is refused with toml's message, which names the key), refusing `seed`.
+///
+/// # Errors
+/// toml's message, or the `seed` refusal.
+pub fn parse_settings<S: DeserializeOwned>(table: &toml::Table) -> Result<S, String> {
+    if table.contains_key("seed") {
+        return Err(
+            "`seed` is not a controller setting: the scenario's top-level `seed` seeds every \
+             controller"
+                .into(),
+        );
+    }
+    toml::Value::Table(table.clone())
+        .try_into()
+        .map_err(|e: toml::de::Error| e.to_string().trim_end().to_string())
+}
+
+/// Why a kind could not be registered.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum RegistryError {
+    /// A kind of that name is already registered.
+    #[error("a controller kind `{0}` is already registered")]
+    Duplicate(String),
+}
+
+fn registered() -> &'static RwLock<Vec<&'static ControllerKind>> {
+    static EXTRA: RwLock<Vec<&'static ControllerKind>> = RwLock::new(Vec::new());
+    &EXTRA
+}
+
+/// Adds a controller kind for the rest of the process (after the built-in ones).
+///
+/// # Errors
+/// [`RegistryError::Duplicate`] if a kind of that name exists.
+pub fn register(kind: &'static ControllerKind) -> Result<(), RegistryError> {
+    let mut extra = registered().write().unwrap_or_else(|e| e.into_inner());
+    if BUILTIN
+        .iter()
+        .chain(extra.iter())
+        .any(|k| k.kind == kind.kind)
+    {
+        return Err(RegistryError::Duplicate(kind.kind.to_string()));
+    }
+    extra.push(kind);
+    Ok(())
+}
+
+/// The kind registered under `kind`.
+pub fn lookup(kind: &str) -> Option<&'static ControllerKind> {
+    BUILTIN
+        .iter()
+        .copied()
+        .find(|k| k.kind == kind)
+        .or_else(|| {
+            let extra = registered().read().unwrap_or_else(|e| e.into_inner());
+            extra.iter().copied().find(|k| k.kind == kind)
+        })
+}
+
+/// The names of every registered kind, built-in first.
+pub fn kinds() -> Vec<&'static str> {
+    let extra = registered().read().unwrap_or_else(|e| e.into_inner());
+    BUILTIN.iter().chain(extra.iter()).map(|k| k.kind).collect()
+}
+
+/// One controller of a scenario: its name, its kind and its (checked) settings table.
+#[derive(Debug, Clone)]
+pub struct ControllerSpec {
+    /// Unique in the scenario: trace columns, metrics, legends and sweeps name it so.
+    pub name: String,
+    /// Its kind.
+    pub kind: &'static ControllerKind,
+    /// Its settings, `kind` and `name` removed; checked by the kind.
+    pub settings: toml::Table,
+}
+
+impl PartialEq for ControllerSpec {
+    fn eq(&self, other: &Self) -> bool {
+        self.name == other.name
+            && std::ptr::eq(self.kind, other.kind)
+            && self.settings == other.settings
+    }
+}
+
+impl ControllerSpec {
+    /// A spec from a `[[controller]]` table: `kind` looked up, `name` (default: the kind)
+    /// checked for letters, digits and '_' (it becomes column and file names), the settings
+    /// checked by the kind.
+    ///
+    /// # Errors
+    /// A message naming the key: no or an unknown `kind` (listing the registered ones), a bad
+    /// `name`, or the kind's own refusal of a setting.
+    pub fn from_table(mut table: toml::Table) -> Result<Self, String> {
+        let kind_name = match table.remove("kind") {
+            Some(toml::Value::String(k)) => k,
+            Some(other) => return Err(format!("`kind` must be a string, got {other}")),
+            None => {
+                return Err(format!(
+                    "a [[controller]] needs a `kind` (one of: {})",
+                    kinds().join(", ")
+                ));
+            }
+        };
+        let kind = lookup(&kind_name).ok_or_else(|| {
+            format!(
+                "unknown controller kind '{kind_name}' (one of: {})",
+                kinds().join(", ")
+            )
+        })?;
+        let name = match table.remove("name") {
+            Some(toml::Value::String(n)) => n,
+            Some(other) => return Err(format!("`name` must be a string, got {other}")),
+            None => kind.kind.to_string(),
+        };
+        if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+            return Err(format!(
+                "controller name '{name}' must be non-empty letters, digits or '_' (it names \
+                 trace columns)"
+            ));
+        }
+        (kind.check)(&table).map_err(|e| format!("controller '{name}' ({kind_name}): {e}"))?;
+        Ok(Self {
+            name,
+            kind,
+            settings: table,
+        })
+    }
+
+    /// A spec of `kind` with its default settings, named as the kind.
+    ///
+    /// # Panics
+    /// If no such kind is registered (a programming error).
+    pub fn default_of(kind: &str) -> Self {
+        let kind = lookup(kind).unwrap_or_else(|| panic!("no controller kind '{kind}'"));
+        Self {
+            name: kind.kind.to_string(),
+            kind,
+            settings: toml::Table::new(),
+        }
+    }
+
+    /// The same controller with one setting replaced, checked again by the kind.
+    ///
+    /// # Errors
+    /// The kind's refusal, naming the key.
+    pub fn with_setting(&self, key: &str, value: toml::Value) -> Result<Self, String> {
+        let mut settings = self.settings.clone();
+        settings.insert(key.to_string(), value);
+        (self.kind.check)(&settings).map_err(|e| format!("{}.{key}: {e}", self.name))?;
+        Ok(Self {
+            settings,
+            ..self.clone()
+        })
+    }
+
+    /// Builds the controller.
+    ///
+    /// # Errors
+    /// The kind's own error.
+    pub fn build(&self, ctx: &BuildContext) -> anyhow::Result<Box<dyn Controller>> {
+        (self.kind.build)(&self.settings, ctx)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table(text: &str) -> toml::Table {
+        toml::from_str(text).unwrap()
+    }
+
+    #[test]
+    fn specs_name_their_kind_and_refuse_what_they_do_not_know() {
+        let s = ControllerSpec::from_table(table("kind = 'mppi'\ntemperature = 1.0")).unwrap();
+        assert_eq!((s.name.as_str(), s.kind.kind), ("mppi", "mppi"));
+        assert!(!s.settings.contains_key("kind"));
+        let err = ControllerSpec::from_table(table("kind = 'lqr'")).unwrap_err();
+        assert!(err.contains("unknown controller kind 'lqr'") && err.contains("mppi, pd"));
+        let err = ControllerSpec::from_table(table("kind = 'pd'\nname = 'a b'")).unwrap_err();
+        assert!(err.contains("'a b'"), "{err}");
+        let err = ControllerSpec::from_table(table("kind = 'mppi'\ntemprature = 1")).unwrap_err();
+        assert!(err.contains("temprature"), "{err}");
+        let err = ControllerSpec::from_table(table("kind = 'mppi'\nseed = 3")).unwrap_err();
+        assert!(err.contains("top-level `seed`"), "{err}");
+        let err = ControllerSpec::from_table(table("kind = 'mppi'\nrollouts = 0")).unwrap_err();
+        assert!(err.contains("rollouts"), "{err}");
+        assert!(ControllerSpec::from_table(table("name = 'x'")).is_err());
+    }
+
+    #[test]
+    fn a_setting_replaced_is_checked_again() {
+        let s = ControllerSpec::default_of("mppi");
+        let t = s
+            .with_setting("temperature", toml::Value::Float(0.3))
+            .unwrap();
+        assert_eq!(t.settings["temperature"], toml::Value::Float(0.3));
+        let err = s
+            .with_setting("temperature", toml::Value::Float(-1.0))
+            .unwrap_err();
+        assert!(err.starts_with("mppi.temperature"), "{err}");
+    }
+
+    #[test]
+    fn a_kind_is_registered_once() {
+        assert_eq!(
+            register(&mppi::KIND),
+            Err(RegistryError::Duplicate("mppi".into()))
+        );
+        assert!(lookup("pd").is_some() && lookup("nope").is_none());
+    }
+}
