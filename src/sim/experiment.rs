@@ -34,6 +34,8 @@ pub struct ScenarioRun {
     pub traces: Vec<Trace>,
     /// The metrics of each trace.
     pub metrics: Vec<RunMetrics>,
+    /// Whether the controllers' wall-clock deadlines were enforced.
+    pub deadline_enforced: bool,
 }
 
 /// The metrics file of a scenario.
@@ -43,10 +45,37 @@ struct MetricsFile<'a> {
     description: &'a str,
     mapping: MappingKind,
     seed: u64,
-    controllers: Vec<(&'a str, &'a RunMetrics)>,
-    /// Per controller, what the wall-clock-paced run saw (`run --realtime` only).
-    #[serde(skip_serializing_if = "Vec::is_empty")]
-    realtime: Vec<(&'a str, &'a RealtimeReport)>,
+    /// Whether the controllers' wall-clock deadlines were enforced (`--realtime` or
+    /// `enforce_deadline`); otherwise every rollout was computed and `ticks_over_budget` says
+    /// how many ticks an enforced deadline would have cut.
+    deadline_enforced: bool,
+    /// Per controller name, in the scenario's order.
+    controllers: ByName<'a, RunMetrics>,
+    /// Per controller name, what the wall-clock-paced run saw (`run --realtime` only).
+    #[serde(skip_serializing_if = "ByName::is_empty")]
+    realtime: ByName<'a, RealtimeReport>,
+}
+
+/// A JSON object keyed by controller name, in the scenario's order (a map that keeps the
+/// order without a map type that would sort it).
+#[derive(Debug)]
+struct ByName<'a, T>(Vec<(&'a str, &'a T)>);
+
+impl<T> ByName<'_, T> {
+    fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+}
+
+impl<T: Serialize> Serialize for ByName<'_, T> {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = serializer.serialize_map(Some(self.0.len()))?;
+        for (name, value) in &self.0 {
+            map.serialize_entry(name, value)?;
+        }
+        map.end()
+    }
 }
 
 /// Loads the mapping a scenario asks for.
@@ -83,10 +112,11 @@ pub fn run_scenario(
     let geometry = AnkleGeometry::from_model(plant.model())?;
     scenario.check_reachable(&reference, &geometry, scenario_path)?;
     let mapping = load_mapping(scenario.mapping, scenario.weights.as_deref(), &geometry)?;
+    let deadline_enforced = scenario.enforce_deadline || pacing == Pacing::RealTime;
     let ctx = BuildContext {
         mapping,
         seed: scenario.seed,
-        enforce_deadline: scenario.enforce_deadline || pacing == Pacing::RealTime,
+        enforce_deadline: deadline_enforced,
     };
     let mut traces = Vec::new();
     let mut metrics = Vec::new();
@@ -109,6 +139,7 @@ pub fn run_scenario(
         reference,
         traces,
         metrics,
+        deadline_enforced,
     })
 }
 
@@ -208,17 +239,20 @@ pub fn write_metrics_json(path: &Path, run: &ScenarioRun) -> anyhow::Result<()> 
         description: &run.scenario.description,
         mapping: run.scenario.mapping,
         seed: run.scenario.seed,
-        controllers: run
-            .traces
-            .iter()
-            .zip(&run.metrics)
-            .map(|(t, m)| (t.controller.as_str(), m))
-            .collect(),
-        realtime: run
-            .traces
-            .iter()
-            .filter_map(|t| t.realtime.as_ref().map(|r| (t.controller.as_str(), r)))
-            .collect(),
+        deadline_enforced: run.deadline_enforced,
+        controllers: ByName(
+            run.traces
+                .iter()
+                .zip(&run.metrics)
+                .map(|(t, m)| (t.controller.as_str(), m))
+                .collect(),
+        ),
+        realtime: ByName(
+            run.traces
+                .iter()
+                .filter_map(|t| t.realtime.as_ref().map(|r| (t.controller.as_str(), r)))
+                .collect(),
+        ),
     };
     write_json_atomic(path, &file)?;
     Ok(())
@@ -236,7 +270,7 @@ fn opt(v: Option<f64>, scale: f64) -> String {
 /// A plain-text table of the run's main metrics, for the terminal.
 pub fn metrics_table(run: &ScenarioRun) -> String {
     let mut s = format!(
-        "{}: {}\n{:<6} {:>10} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9} {:>8}\n",
+        "{}: {}\n{:<8} {:>10} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9} {:>11} {:>8}\n",
         run.scenario.name,
         run.scenario.description,
         "ctrl",
@@ -248,11 +282,12 @@ pub fn metrics_table(run: &ScenarioRun) -> String {
         "tick_mean",
         "tick_p99",
         "tick_max",
+        "over_budget",
         "timeouts"
     );
     for (t, m) in run.traces.iter().zip(&run.metrics) {
         s.push_str(&format!(
-            "{:<6} {:>10} {:>10} {:>10.5} {:>10.5} {:>10.5} {:>7.1}us {:>7.1}us {:>7.1}us {:>8}\n",
+            "{:<8} {:>10} {:>10} {:>10.5} {:>10.5} {:>10.5} {:>7.1}us {:>7.1}us {:>7.1}us {:>11} {:>8}\n",
             t.controller,
             opt(m.settling_time_s, 1.0),
             opt(m.overshoot_rad, 1.0),
@@ -262,8 +297,15 @@ pub fn metrics_table(run: &ScenarioRun) -> String {
             m.compute_ms_mean * 1e3,
             m.compute_ms_p99 * 1e3,
             m.compute_ms_max * 1e3,
+            m.ticks_over_budget,
             m.timeouts
         ));
+    }
+    if !run.deadline_enforced {
+        s.push_str(
+            "deadline not enforced (offline run): every rollout computed; over_budget counts the \
+             ticks past 0.85 ms that --realtime would have cut\n",
+        );
     }
     for t in &run.traces {
         if let Some(r) = &t.realtime {

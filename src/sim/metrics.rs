@@ -24,6 +24,9 @@ pub const SETTLING_BAND: f64 = 0.02;
 pub const MIN_SETTLING_BAND_RAD: f64 = 1e-3;
 /// Window at the end of the run for the steady-state error, s.
 pub const STEADY_WINDOW_S: f64 = 1.0;
+/// The compute budget of one 1 kHz tick, s: the paper's 0.85 ms MPPI timeout, leaving the
+/// rest of the millisecond to the bus and the drive (MPPI's default `deadline_s`).
+pub const TICK_BUDGET_S: f64 = 0.00085;
 
 /// Metrics of one joint.
 #[derive(Debug, Clone, Default, Serialize, PartialEq)]
@@ -75,7 +78,11 @@ pub struct RunMetrics {
     pub compute_ms_max: f64,
     /// Ticks that took longer than 1 ms.
     pub ticks_over_1ms: usize,
-    /// Ticks that hit the controller's deadline.
+    /// Ticks whose compute time exceeded the paper's 0.85 ms budget ([`TICK_BUDGET_S`]): in
+    /// an offline run, where no deadline is enforced, the ticks an enforced deadline would
+    /// have cut short. Measured, so it depends on the machine and its load.
+    pub ticks_over_budget: usize,
+    /// Ticks that hit the controller's deadline (only when the deadline is enforced).
     pub timeouts: usize,
     /// Largest loop-closure error of the plant during the run, m.
     pub loop_closure_error_m: f64,
@@ -210,6 +217,10 @@ pub fn evaluate(trace: &Trace, reference: &Reference, limits: Option<&JointLimit
         compute_ms_p99: quantile(&sorted, 0.99),
         compute_ms_max: sorted.last().copied().unwrap_or(f64::NAN),
         ticks_over_1ms: sorted.iter().filter(|&&ms| ms > 1.0).count(),
+        ticks_over_budget: sorted
+            .iter()
+            .filter(|&&ms| ms > TICK_BUDGET_S * 1e3)
+            .count(),
         timeouts: trace.timed_out.iter().filter(|&&b| b).count(),
         loop_closure_error_m: trace.loop_closure_error_m,
         pitch,
