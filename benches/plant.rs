@@ -7,8 +7,9 @@ use std::time::Duration;
 
 use ankle_mppi::control::registry::BuildContext;
 use ankle_mppi::plant::kinematics::AnkleGeometry;
+use ankle_mppi::plant::robot::Robot;
 use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
-use ankle_mppi::sim::episode::{Pacing, run_episode};
+use ankle_mppi::sim::episode::{Episode, Pacing, run_episode};
 use ankle_mppi::sim::experiment::load_mapping;
 use ankle_mppi::sim::scenario::{MappingKind, Scenario};
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -51,15 +52,19 @@ fn episode(c: &mut Criterion) {
     group.bench_function("mppi_10s_1kHz", |b| {
         b.iter(|| {
             let mut mppi = spec.build(&ctx).unwrap();
+            let episode = Episode {
+                reference: &reference,
+                limits: scenario.limits.as_ref(),
+                duration_s: scenario.duration_s,
+                pacing: Pacing::AsFastAsPossible,
+            };
             black_box(
                 run_episode(
                     &mut plant,
+                    &mut Robot::ideal(),
                     mppi.as_mut(),
                     &spec.name,
-                    &reference,
-                    scenario.limits.as_ref(),
-                    scenario.duration_s,
-                    Pacing::AsFastAsPossible,
+                    &episode,
                 )
                 .unwrap(),
             )

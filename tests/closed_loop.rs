@@ -13,7 +13,8 @@ use ankle_mppi::control::pd::{PdController, PdSettings};
 use ankle_mppi::mapping::Mapping;
 use ankle_mppi::mapping::network::MappingNetwork;
 use ankle_mppi::plant::Plant;
-use ankle_mppi::sim::episode::{Pacing, run_episode};
+use ankle_mppi::plant::robot::Robot;
+use ankle_mppi::sim::episode::{Episode, Pacing, run_episode};
 use ankle_mppi::sim::metrics::{RunMetrics, evaluate};
 use ankle_mppi::sim::reference::{Reference, ReferenceSpec};
 use ankle_mppi::sim::trace::Trace;
@@ -58,14 +59,18 @@ fn run(
     limits: Option<&JointLimits>,
     duration: f64,
 ) -> (Trace, RunMetrics) {
-    let trace = run_episode(
-        plant,
-        controller,
-        "controller",
+    let episode = Episode {
         reference,
         limits,
-        duration,
-        Pacing::AsFastAsPossible,
+        duration_s: duration,
+        pacing: Pacing::AsFastAsPossible,
+    };
+    let trace = run_episode(
+        plant,
+        &mut Robot::ideal(),
+        controller,
+        "controller",
+        &episode,
     )
     .unwrap();
     let metrics = evaluate(&trace, reference, limits);

@@ -13,14 +13,12 @@
 //! |---|---|
 //! | [`mppi`] | the MPPI actuation controller (Algorithm 1, Eqs. 3-6) |
 //! | [`pd`] | the Jacobian-transpose PD baseline (Eq. 9) |
-//! | [`noise`] | MPPI's counter-keyed random streams |
 //! | [`pool`] | the persistent worker pool MPPI's rollouts run on |
 //! | [`registry`] | every controller kind a scenario may name: check its settings, build it |
 //!
 //! Imports [`crate::types`] and the [`Mapping`](crate::mapping::Mapping) trait, nothing above.
 
 pub mod mppi;
-pub mod noise;
 pub mod pd;
 pub mod pool;
 pub mod registry;

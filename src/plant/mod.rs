@@ -1,13 +1,15 @@
 //! The robot as the simulator has it: the MuJoCo model of the closed four-bar ankle
 //! (`assets/ankle_fourbar.xml`) stepped at 1 kHz ([`mujoco`]), and the exact kinematics read
 //! from the compiled model ([`kinematics`]: the closed-form inverse map, its Jacobian, Newton's
-//! forward map).
+//! forward map), and the robot interface between the plant and the controller ([`robot`]:
+//! the sensor and actuator stages a real robot puts between mechanism and control law).
 //!
 //! The plant reports what a real robot measures (motor angles and velocities) apart from the
 //! ground truth that only the evaluation reads (the passive joints, the loop-closure gap).
-//! Imports only [`crate::types`].
+//! Imports only [`crate::types`] and [`crate::math`].
 
 pub mod kinematics;
 pub mod mujoco;
+pub mod robot;
 
 pub use mujoco::{DEFAULT_MODEL, JointState, LOOPS, Plant, PlantError};

@@ -8,6 +8,7 @@
 use std::time::{Duration, Instant};
 
 use crate::control::{Controller, JointLimits, JointReference};
+use crate::plant::robot::Robot;
 use crate::plant::{Plant, PlantError};
 use crate::sim::reference::Reference;
 use crate::sim::trace::{RealtimeReport, Trace};
@@ -23,27 +24,49 @@ pub enum Pacing {
     RealTime,
 }
 
-/// Runs one episode from rest at qpos0 for `duration_s` of simulated time. With
-/// [`Pacing::RealTime`] tick k starts at k dt on the wall clock (a late tick is not skipped:
-/// the next ones run at once until the loop is back on its schedule) and the trace carries a
-/// [`RealtimeReport`].
+/// What an episode asks of the loop: the reference to track, the limits to respect, how long
+/// and how paced.
+#[derive(Debug, Clone, Copy)]
+pub struct Episode<'a> {
+    /// The joint reference q^d(t).
+    pub reference: &'a Reference,
+    /// The joint limits handed to the controller, if any.
+    pub limits: Option<&'a JointLimits>,
+    /// Simulated time, s.
+    pub duration_s: f64,
+    /// As fast as possible, or on the wall clock.
+    pub pacing: Pacing,
+}
+
+/// Runs one episode from rest at qpos0 for `duration_s` of simulated time. Each tick the
+/// controller sees what the robot's sensor stage makes of MuJoCo's encoders, and its torque
+/// passes the actuator stage before the plant saturates and applies it ([`Robot`]); the true
+/// joint state goes to the trace for evaluation only. With [`Pacing::RealTime`] tick k starts
+/// at k dt on the wall clock (a late tick is not skipped: the next ones run at once until the
+/// loop is back on its schedule) and the trace carries a [`RealtimeReport`].
 ///
 /// # Errors
 /// [`PlantError`] if the simulation diverges.
 pub fn run_episode(
     plant: &mut Plant,
+    robot: &mut Robot,
     controller: &mut dyn Controller,
     name: &str,
-    reference: &Reference,
-    limits: Option<&JointLimits>,
-    duration_s: f64,
-    pacing: Pacing,
+    episode: &Episode<'_>,
 ) -> Result<Trace, PlantError> {
+    let Episode {
+        reference,
+        limits,
+        duration_s,
+        pacing,
+    } = *episode;
     plant.reset();
+    robot.reset();
     let dt = plant.timestep();
     let ticks = (duration_s / dt).round() as usize;
     let mut trace = Trace::with_capacity(name, ticks);
-    controller.reset(&plant.measure());
+    let first = robot.sense(plant.measure());
+    controller.reset(&first);
     let realtime = pacing == Pacing::RealTime;
     let (mut lateness, mut ends) = if realtime {
         (Vec::with_capacity(ticks), Vec::with_capacity(ticks))
@@ -62,14 +85,19 @@ pub fn run_episode(
             lateness.push((now - due).as_secs_f64());
         }
         let t = k as f64 * dt;
-        let m = plant.measure();
+        let truth_psi = plant.measure();
+        let m = if k == 0 {
+            first
+        } else {
+            robot.sense(truth_psi)
+        };
         let (q_d, q_dot_d) = reference.at(t);
         let r = JointReference {
             q: q_d,
             q_dot: q_dot_d,
         };
         let (cmd, status) = controller.tick(&m, &r, limits);
-        let applied = plant.set_torque(cmd.torque);
+        let applied = plant.set_torque(robot.actuate(cmd.torque));
         let truth = plant.joint_truth();
         trace.t.push(t);
         trace.q_desired.push(q_d.into());
@@ -78,6 +106,7 @@ pub fn run_episode(
         trace.q_dot_true.push(truth.q_dot.into());
         trace.q_estimate.push(cmd.q_estimate.into());
         trace.psi.push(m.psi.into());
+        trace.psi_true.push(truth_psi.psi.into());
         trace.psi_dot.push(m.psi_dot.into());
         trace.psi_desired.push(cmd.psi_desired.into());
         trace.torque.push(applied.into());

@@ -13,8 +13,9 @@ use crate::mapping::exact::ExactMapping;
 use crate::mapping::network::{MPPI_BATCH_PRECISION, MappingNetwork};
 use crate::plant::Plant;
 use crate::plant::kinematics::AnkleGeometry;
+use crate::plant::robot::Robot;
 use crate::report::output::{write_atomic_with, write_json_atomic};
-use crate::sim::episode::{Pacing, run_episode};
+use crate::sim::episode::{Episode, Pacing, run_episode};
 use crate::sim::metrics::{RunMetrics, evaluate};
 use crate::sim::reference::Reference;
 use crate::sim::scenario::{MappingKind, Scenario};
@@ -120,17 +121,16 @@ pub fn run_scenario(
     };
     let mut traces = Vec::new();
     let mut metrics = Vec::new();
+    let mut robot = Robot::new(scenario.plant.clone(), scenario.seed)?;
+    let episode = Episode {
+        reference: &reference,
+        limits: scenario.limits.as_ref(),
+        duration_s: scenario.duration_s,
+        pacing,
+    };
     for spec in &scenario.controllers {
         let mut controller = spec.build(&ctx)?;
-        let trace = run_episode(
-            plant,
-            controller.as_mut(),
-            &spec.name,
-            &reference,
-            scenario.limits.as_ref(),
-            scenario.duration_s,
-            pacing,
-        )?;
+        let trace = run_episode(plant, &mut robot, controller.as_mut(), &spec.name, &episode)?;
         metrics.push(evaluate(&trace, &reference, scenario.limits.as_ref()));
         traces.push(trace);
     }

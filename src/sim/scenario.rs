@@ -28,6 +28,10 @@
 //!
 //! [[controller]]
 //! kind = "pd"                  # PdSettings: kp, kd
+//!
+//! [[plant.sensor]]             # optional: the robot between plant and controllers
+//! kind = "offset"              # (crate::plant::robot: sensor and actuator effects, in order)
+//! psi_rad = [0.002, 0.0]
 //! ```
 //!
 //! Unknown keys and bad values are refused with a message that names the key.
@@ -40,6 +44,7 @@ use serde::Deserialize;
 use crate::control::JointLimits;
 use crate::control::registry::ControllerSpec;
 use crate::plant::kinematics::AnkleGeometry;
+use crate::plant::robot::RobotSpec;
 use crate::sim::reference::{Reference, ReferenceError, ReferenceSpec};
 
 /// Which actuator-joint mapping the controllers use.
@@ -79,6 +84,9 @@ pub struct Scenario {
     /// timeout), as `run --realtime` does. Default false: offline every rollout is computed,
     /// so the traces do not depend on the machine's load.
     pub enforce_deadline: bool,
+    /// The robot between plant and controllers (`[plant]`: sensor and actuator effects);
+    /// none by default.
+    pub plant: RobotSpec,
 }
 
 /// The file's shape. The old `controllers = [...]` list with `[mppi]` / `[pd]` tables is read
@@ -102,6 +110,8 @@ struct ScenarioFile {
     limits: Option<JointLimits>,
     #[serde(default)]
     enforce_deadline: bool,
+    #[serde(default)]
+    plant: RobotSpec,
     controllers: Option<toml::Value>,
     mppi: Option<toml::Value>,
     pd: Option<toml::Value>,
@@ -206,7 +216,12 @@ impl Scenario {
             reference: file.reference,
             limits: file.limits,
             enforce_deadline: file.enforce_deadline,
+            plant: file.plant,
         };
+        scenario
+            .plant
+            .validate()
+            .map_err(|e| invalid(e.to_string()))?;
         if scenario.name.is_empty()
             || !scenario
                 .name

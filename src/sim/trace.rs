@@ -23,8 +23,12 @@ pub struct Trace {
     pub q_dot_true: Vec<[f64; 2]>,
     /// The controller's joint estimate through its mapping, rad.
     pub q_estimate: Vec<[f64; 2]>,
-    /// Measured actuator angles (left, right), rad.
+    /// Measured actuator angles (left, right), rad: what the controller saw, after the
+    /// robot's sensor stage.
     pub psi: Vec<[f64; 2]>,
+    /// The true actuator angles from MuJoCo's encoders, before the sensor stage, rad
+    /// (evaluation only).
+    pub psi_true: Vec<[f64; 2]>,
     /// Measured actuator velocities, rad/s.
     pub psi_dot: Vec<[f64; 2]>,
     /// Desired actuator angles (NaN for the PD baseline), rad.
@@ -97,6 +101,7 @@ impl Trace {
             q_dot_true: Vec::with_capacity(ticks),
             q_estimate: Vec::with_capacity(ticks),
             psi: Vec::with_capacity(ticks),
+            psi_true: Vec::with_capacity(ticks),
             psi_dot: Vec::with_capacity(ticks),
             psi_desired: Vec::with_capacity(ticks),
             torque: Vec::with_capacity(ticks),

@@ -43,7 +43,11 @@ pub fn controller_styles(run: &ScenarioRun) -> Vec<(LineStyle, String)> {
                 own
             };
             used.push(colour);
-            let alone = specs.iter().filter(|o| std::ptr::eq(o.kind, c.kind)).count() == 1;
+            let alone = specs
+                .iter()
+                .filter(|o| std::ptr::eq(o.kind, c.kind))
+                .count()
+                == 1;
             let label = if alone && c.name == c.kind.kind {
                 c.kind.label.to_string()
             } else {

@@ -17,7 +17,8 @@ use serde::Serialize;
 use crate::control::pd::{PdController, PdSettings};
 use crate::mapping::Mapping;
 use crate::plant::Plant;
-use crate::sim::episode::{Pacing, run_episode};
+use crate::plant::robot::Robot;
+use crate::sim::episode::{Episode, Pacing, run_episode};
 use crate::sim::reference::{Reference, ReferenceSpec};
 
 /// Stiffness values searched, N m/rad.
@@ -62,15 +63,13 @@ fn trial(
     settings: &PdSettings,
 ) -> anyhow::Result<(f64, f64)> {
     let mut pd = PdController::new(settings.clone(), Arc::clone(mapping))?;
-    let trace = match run_episode(
-        plant,
-        &mut pd,
-        "pd",
+    let episode = Episode {
         reference,
-        None,
-        1.5,
-        Pacing::AsFastAsPossible,
-    ) {
+        limits: None,
+        duration_s: 1.5,
+        pacing: Pacing::AsFastAsPossible,
+    };
+    let trace = match run_episode(plant, &mut Robot::ideal(), &mut pd, "pd", &episode) {
         Ok(t) => t,
         Err(_) => return Ok((f64::INFINITY, 1.0)),
     };

@@ -7,12 +7,12 @@ use std::time::Instant;
 
 use nalgebra::Vector2;
 
-use crate::control::noise;
 use crate::control::pool::WorkerPool;
 use crate::control::{
     Command, Controller, JointLimits, JointReference, Measurement, TickFault, TickStatus,
 };
 use crate::mapping::Mapping;
+use crate::math::noise;
 
 use super::rollout::*;
 use super::settings::*;

@@ -35,7 +35,7 @@
 //! allocated once in [`Mppi::new`]; a tick allocates nothing (`tests/mppi_alloc.rs` counts).
 //! With `threads` > 1 the chunks are shared out over a worker pool built once with the
 //! controller ([`crate::control::pool`]). Rollout n's draws depend only on (seed, tick k, n) (its
-//! own random stream, or its pair's, [`crate::control::noise`]), so neither the chunk size nor the
+//! own random stream, or its pair's, [`crate::math::noise`]), so neither the chunk size nor the
 //! thread count changes a command.
 
 mod controller;

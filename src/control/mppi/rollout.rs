@@ -6,8 +6,8 @@ use std::time::Instant;
 use nalgebra::Vector2;
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::control::noise;
 use crate::mapping::Mapping;
+use crate::math::noise;
 
 use super::settings::{MppiSettings, Sampling};
 

@@ -78,7 +78,7 @@ pub struct MppiSettings {
     /// is still evaluated on q(psi) through the mapping, and psi^d is re-anchored on the
     /// measurement at every reset.
     pub rollout_origin: RolloutOrigin,
-    /// Seed of the perturbations ([`crate::control::noise`]: one SplitMix64 stream per rollout and
+    /// Seed of the perturbations ([`crate::math::noise`]: one SplitMix64 stream per rollout and
     /// tick, keyed by the seed and the ticks since [`Controller::reset`]). Default 0.
     pub seed: u64,
     /// Threads that evaluate rollouts, the calling one included: 1 (the default) evaluates

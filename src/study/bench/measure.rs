@@ -293,15 +293,14 @@ pub(super) fn episode_times(
         };
         let mut mppi = spec.build(&ctx)?;
         let t0 = Instant::now();
-        run_episode(
-            &mut plant,
-            mppi.as_mut(),
-            &spec.name,
-            &reference,
-            scenario.limits.as_ref(),
-            scenario.duration_s,
-            Pacing::AsFastAsPossible,
-        )?;
+        let mut robot = crate::plant::robot::Robot::new(scenario.plant.clone(), scenario.seed)?;
+        let episode = crate::sim::episode::Episode {
+            reference: &reference,
+            limits: scenario.limits.as_ref(),
+            duration_s: scenario.duration_s,
+            pacing: Pacing::AsFastAsPossible,
+        };
+        run_episode(&mut plant, &mut robot, mppi.as_mut(), &spec.name, &episode)?;
         walls.push(t0.elapsed().as_secs_f64());
     }
     walls.sort_by(f64::total_cmp);

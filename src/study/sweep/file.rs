@@ -67,9 +67,7 @@ pub const DEFAULT_TARGET: &str = "mppi";
 /// # Errors
 /// A setting given without its controller (the old flat form), axes for two controllers, an
 /// unknown setting or value; each message names the key.
-fn axes_by_controller(
-    table: toml::Table,
-) -> Result<(Option<String>, AxisList), String> {
+fn axes_by_controller(table: toml::Table) -> Result<(Option<String>, AxisList), String> {
     let mut target = None;
     let mut axes = Vec::new();
     for (name, value) in table {

@@ -93,14 +93,19 @@ pub(super) fn run_point(
         enforce_deadline: false,
     };
     let mut controller = p.controller.build(&ctx)?;
+    let mut robot = Robot::new(scenario.plant.clone(), ctx.seed)?;
+    let episode = Episode {
+        reference: &sc.reference,
+        limits: scenario.limits.as_ref(),
+        duration_s: scenario.duration_s,
+        pacing: Pacing::AsFastAsPossible,
+    };
     let trace = run_episode(
         plant,
+        &mut robot,
         controller.as_mut(),
         &p.controller.name,
-        &sc.reference,
-        scenario.limits.as_ref(),
-        scenario.duration_s,
-        Pacing::AsFastAsPossible,
+        &episode,
     )?;
     let limits = scenario.limits.as_ref();
     Ok((
