@@ -509,3 +509,14 @@ fn heatmap(panel: &ankle_mppi::report::plot::Panel) -> (Vec<&str>, Vec<&str>, &V
         other => panic!("not a heatmap: {other:?}"),
     }
 }
+
+#[test]
+fn the_results_comparison_script_knows_every_measured_column() {
+    let script = std::fs::read_to_string(root().join("scripts/compare-results.py")).unwrap();
+    for c in MEASURED_COLUMNS {
+        assert!(
+            script.contains(&format!("\"{c}\"")),
+            "scripts/compare-results.py lacks {c}"
+        );
+    }
+}

@@ -277,6 +277,37 @@ mod tests {
     }
 
     #[test]
+    fn the_deadline_binds_only_when_enforced() {
+        use crate::control::test_support::LinearMapping;
+        use crate::types::{JointReference, Measurement};
+        use nalgebra::Vector2;
+        // A deadline no tick can meet: enforced, the tick stops after its first chunk.
+        let spec = ControllerSpec::default_of("mppi")
+            .with_setting("deadline_s", toml::Value::Float(1e-12))
+            .unwrap();
+        let m = Measurement {
+            psi: Vector2::zeros(),
+            psi_dot: Vector2::zeros(),
+        };
+        let r = JointReference {
+            q: Vector2::new(0.1, 0.0),
+            q_dot: Vector2::zeros(),
+        };
+        for (enforce, timed_out, evaluated) in [(true, true, 32), (false, false, 200)] {
+            let ctx = BuildContext {
+                mapping: Arc::new(LinearMapping),
+                seed: 1,
+                enforce_deadline: enforce,
+            };
+            let mut c = spec.build(&ctx).unwrap();
+            c.reset(&m);
+            let (_, status) = c.tick(&m, &r, None);
+            assert_eq!(status.timed_out, timed_out, "enforce {enforce}");
+            assert_eq!(status.rollouts_evaluated, evaluated, "enforce {enforce}");
+        }
+    }
+
+    #[test]
     fn a_kind_is_registered_once() {
         assert_eq!(
             register(&mppi::KIND),
