@@ -254,6 +254,10 @@ enum Command {
         /// Use this seed instead of the scenario's.
         #[arg(long)]
         seed: Option<u64>,
+        /// Set a controller's setting by path, e.g. `--set mppi.temperature=1.0` or
+        /// `--set pd.kp=[1000,1000]` (the value in TOML); repeatable.
+        #[arg(long = "set", value_name = "PATH=VALUE", value_parser = parse_setting)]
+        set: Vec<(String, toml::Value)>,
         /// Pace the loop on the wall clock at the plant's rate (1 kHz).
         #[arg(long)]
         realtime: bool,
@@ -390,6 +394,7 @@ fn run() -> anyhow::Result<()> {
             out,
             mapping,
             seed,
+            set,
             realtime,
         } => {
             let (mut sc, reference) = Scenario::load(&scenario)?;
@@ -398,6 +403,10 @@ fn run() -> anyhow::Result<()> {
             }
             if let Some(s) = seed {
                 sc.seed = s;
+            }
+            for (path, value) in set {
+                sc.set(&path, value)
+                    .map_err(|e| anyhow::anyhow!("--set {path}: {e}"))?;
             }
             let mut plant = Plant::load(&model)?;
             let pacing = if realtime {
@@ -556,4 +565,17 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// `PATH=VALUE` of `run --set`, the value read as TOML (a bare word as a string).
+fn parse_setting(text: &str) -> Result<(String, toml::Value), String> {
+    let (path, value) = text
+        .split_once('=')
+        .ok_or_else(|| format!("'{text}' must be PATH=VALUE, e.g. mppi.temperature=1.0"))?;
+    let (path, value) = (path.trim(), value.trim());
+    let parsed = toml::from_str::<toml::Table>(&format!("v = {value}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(value.to_string()));
+    Ok((path.to_string(), parsed))
 }

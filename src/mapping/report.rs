@@ -16,7 +16,7 @@ use crate::mapping::Mapping;
 use crate::math::spline::CubicSpline;
 use crate::plant::Plant;
 use crate::plant::kinematics::AnkleGeometry;
-use crate::report::output::write_atomic_with;
+use crate::report::series::{Column, write_time_series};
 
 /// Settings of the drive.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -212,40 +212,22 @@ pub fn errors(trace: &MappingTrace, index: usize) -> EstimationErrors {
 /// # Errors
 /// If the file cannot be written.
 pub fn write_csv(path: &Path, trace: &MappingTrace) -> anyhow::Result<()> {
-    write_atomic_with(path, |w| {
-        write!(
-            w,
-            "t_s,pitch_true_rad,roll_true_rad,pitch_vel_true_rad_s,roll_vel_true_rad_s,psi_left_rad,psi_right_rad"
-        )?;
-        for Estimates { name, .. } in &trace.estimates {
-            write!(
-                w,
-                ",{name}_pitch_rad,{name}_roll_rad,{name}_pitch_vel_rad_s,{name}_roll_vel_rad_s"
-            )?;
-        }
-        writeln!(w)?;
-        for i in 0..trace.t.len() {
-            write!(w, "{:.3}", trace.t[i])?;
-            for v in [
-                trace.q_true[i][0],
-                trace.q_true[i][1],
-                trace.q_dot_true[i][0],
-                trace.q_dot_true[i][1],
-                trace.psi[i][0],
-                trace.psi[i][1],
-            ] {
-                write!(w, ",{v:.6}")?;
-            }
-            for Estimates { q, q_dot: v, .. } in &trace.estimates {
-                write!(
-                    w,
-                    ",{:.6},{:.6},{:.6},{:.6}",
-                    q[i][0], q[i][1], v[i][0], v[i][1]
-                )?;
-            }
-            writeln!(w)?;
-        }
-        Ok(())
-    })?;
+    let mut columns = Vec::new();
+    for (signal, data) in [
+        ("true_rad", &trace.q_true),
+        ("vel_true_rad_s", &trace.q_dot_true),
+    ] {
+        columns.push(Column::pair(format!("pitch_{signal}"), 6, data, 0));
+        columns.push(Column::pair(format!("roll_{signal}"), 6, data, 1));
+    }
+    columns.push(Column::pair("psi_left_rad", 6, &trace.psi, 0));
+    columns.push(Column::pair("psi_right_rad", 6, &trace.psi, 1));
+    for Estimates { name, q, q_dot, .. } in &trace.estimates {
+        columns.push(Column::pair(format!("{name}_pitch_rad"), 6, q, 0));
+        columns.push(Column::pair(format!("{name}_roll_rad"), 6, q, 1));
+        columns.push(Column::pair(format!("{name}_pitch_vel_rad_s"), 6, q_dot, 0));
+        columns.push(Column::pair(format!("{name}_roll_vel_rad_s"), 6, q_dot, 1));
+    }
+    write_time_series(path, &trace.t, &columns)?;
     Ok(())
 }

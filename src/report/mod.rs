@@ -1,5 +1,7 @@
 //! Output that no experiment owns: atomic file writes ([`output`]: a reader never sees half a
-//! file) and the PNG figure renderer ([`plot`]). Imports nothing of ours.
+//! file), the one writer of CSV files with a time axis ([`series`]) and the PNG figure
+//! renderer ([`plot`]). Imports nothing of ours.
 
 pub mod output;
 pub mod plot;
+pub mod series;

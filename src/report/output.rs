@@ -42,6 +42,14 @@ pub enum OutputError {
         #[source]
         source: serde_json::Error,
     },
+    /// The data to write are inconsistent (a programming error); nothing was written.
+    #[error("cannot write {}: {message}", path.display())]
+    Invalid {
+        /// The target file.
+        path: PathBuf,
+        /// What is inconsistent.
+        message: String,
+    },
 }
 
 /// Replaces `path` with `bytes` atomically, creating missing parent directories.

@@ -1,7 +1,6 @@
 //! Runs a scenario: every named controller on the same plant and reference, then the traces,
 //! the timing log and the metrics as files.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -14,7 +13,8 @@ use crate::mapping::network::{MPPI_BATCH_PRECISION, MappingNetwork};
 use crate::plant::Plant;
 use crate::plant::kinematics::AnkleGeometry;
 use crate::plant::robot::Robot;
-use crate::report::output::{write_atomic_with, write_json_atomic};
+use crate::report::output::write_json_atomic;
+use crate::report::series::{Column, write_time_series};
 use crate::sim::episode::{Episode, Pacing, run_episode};
 use crate::sim::metrics::{RunMetrics, evaluate};
 use crate::sim::reference::Reference;
@@ -143,58 +143,39 @@ pub fn run_scenario(
     })
 }
 
-fn f6(w: &mut dyn Write, v: f64) -> std::io::Result<()> {
-    write!(w, ",{v:.6}")
-}
-
 /// Writes `trace.csv`: time, desired joint angles, then one column set per controller (true
-/// and estimated joint angles, actuator angles and their desired values, applied torques).
-/// Fixed decimals (micro-radians) so the same seed gives the same bytes.
+/// and estimated joint angles, true joint velocities, the actuator angles the controller saw
+/// and their desired values, applied torques). Fixed decimals (micro-radians, 0.1 mN m) so
+/// the same seed gives the same bytes.
 ///
 /// # Errors
 /// If the file cannot be written.
 pub fn write_trace_csv(path: &Path, run: &ScenarioRun) -> anyhow::Result<()> {
-    let traces = &run.traces;
-    write_atomic_with(path, |w| {
-        write!(w, "t_s,pitch_desired_rad,roll_desired_rad")?;
-        for tr in traces {
-            let c = &tr.controller;
-            write!(
-                w,
-                ",{c}_pitch_true_rad,{c}_roll_true_rad,{c}_pitch_est_rad,{c}_roll_est_rad,\
-                 {c}_pitch_vel_true_rad_s,{c}_roll_vel_true_rad_s,\
-                 {c}_psi_left_rad,{c}_psi_right_rad,{c}_psi_left_desired_rad,{c}_psi_right_desired_rad,\
-                 {c}_tau_left_nm,{c}_tau_right_nm"
-            )?;
+    let Some(t0) = run.traces.first() else {
+        anyhow::bail!("{}: a run without a trace", path.display());
+    };
+    let mut columns = vec![
+        Column::pair("pitch_desired_rad", 6, &t0.q_desired, 0),
+        Column::pair("roll_desired_rad", 6, &t0.q_desired, 1),
+    ];
+    for tr in &run.traces {
+        let c = &tr.controller;
+        for (signal, data) in [
+            ("true_rad", &tr.q_true),
+            ("est_rad", &tr.q_estimate),
+            ("vel_true_rad_s", &tr.q_dot_true),
+        ] {
+            columns.push(Column::pair(format!("{c}_pitch_{signal}"), 6, data, 0));
+            columns.push(Column::pair(format!("{c}_roll_{signal}"), 6, data, 1));
         }
-        writeln!(w)?;
-        let n = traces.first().map_or(0, Trace::len);
-        for i in 0..n {
-            let t0 = &traces[0];
-            write!(w, "{:.3}", t0.t[i])?;
-            f6(w, t0.q_desired[i][0])?;
-            f6(w, t0.q_desired[i][1])?;
-            for tr in traces {
-                for v in [
-                    tr.q_true[i][0],
-                    tr.q_true[i][1],
-                    tr.q_estimate[i][0],
-                    tr.q_estimate[i][1],
-                    tr.q_dot_true[i][0],
-                    tr.q_dot_true[i][1],
-                    tr.psi[i][0],
-                    tr.psi[i][1],
-                    tr.psi_desired[i][0],
-                    tr.psi_desired[i][1],
-                ] {
-                    f6(w, v)?;
-                }
-                write!(w, ",{:.4},{:.4}", tr.torque[i][0], tr.torque[i][1])?;
-            }
-            writeln!(w)?;
+        for (signal, data) in [("rad", &tr.psi), ("desired_rad", &tr.psi_desired)] {
+            columns.push(Column::pair(format!("{c}_psi_left_{signal}"), 6, data, 0));
+            columns.push(Column::pair(format!("{c}_psi_right_{signal}"), 6, data, 1));
         }
-        Ok(())
-    })?;
+        columns.push(Column::pair(format!("{c}_tau_left_nm"), 4, &tr.torque, 0));
+        columns.push(Column::pair(format!("{c}_tau_right_nm"), 4, &tr.torque, 1));
+    }
+    write_time_series(path, &t0.t, &columns)?;
     Ok(())
 }
 
@@ -204,28 +185,22 @@ pub fn write_trace_csv(path: &Path, run: &ScenarioRun) -> anyhow::Result<()> {
 /// # Errors
 /// If the file cannot be written.
 pub fn write_timing_csv(path: &Path, run: &ScenarioRun) -> anyhow::Result<()> {
-    let traces = &run.traces;
-    write_atomic_with(path, |w| {
-        write!(w, "t_s")?;
-        for tr in traces {
-            write!(w, ",{0}_compute_us,{0}_timed_out", tr.controller)?;
-        }
-        writeln!(w)?;
-        let n = traces.first().map_or(0, Trace::len);
-        for i in 0..n {
-            write!(w, "{:.3}", traces[0].t[i])?;
-            for tr in traces {
-                write!(
-                    w,
-                    ",{:.3},{}",
-                    tr.compute_s[i] * 1e6,
-                    u8::from(tr.timed_out[i])
-                )?;
-            }
-            writeln!(w)?;
-        }
-        Ok(())
-    })?;
+    let Some(t0) = run.traces.first() else {
+        anyhow::bail!("{}: a run without a trace", path.display());
+    };
+    let mut columns = Vec::new();
+    for tr in &run.traces {
+        let c = &tr.controller;
+        let us = &tr.compute_s;
+        columns.push(Column::new(
+            format!("{c}_compute_us"),
+            3,
+            us.len(),
+            move |i| us[i] * 1e6,
+        ));
+        columns.push(Column::flags(format!("{c}_timed_out"), &tr.timed_out));
+    }
+    write_time_series(path, &t0.t, &columns)?;
     Ok(())
 }
 

@@ -244,6 +244,31 @@ impl Scenario {
         Ok((scenario, reference))
     }
 
+    /// Sets one setting by its path, `controller.setting` (a controller's name in this
+    /// scenario, then a key of its kind), checked by the controller's kind in the registry:
+    /// the same check a scenario file's table and a sweep axis get.
+    ///
+    /// # Errors
+    /// A path that names no controller (listing them) or a setting the kind refuses.
+    pub fn set(&mut self, path: &str, value: toml::Value) -> Result<(), String> {
+        let Some((name, key)) = path.split_once('.') else {
+            return Err(format!(
+                "setting path '{path}' must be controller.setting, e.g. mppi.temperature"
+            ));
+        };
+        let Some(c) = self.controllers.iter_mut().find(|c| c.name == name) else {
+            let names: Vec<&str> = self.controllers.iter().map(|c| c.name.as_str()).collect();
+            return Err(format!(
+                "setting path '{path}': scenario '{}' has no controller named '{name}' (its \
+                 controllers: {})",
+                self.name,
+                names.join(", ")
+            ));
+        };
+        *c = c.with_setting(key, value)?;
+        Ok(())
+    }
+
     /// Checks that the reference stays inside the ankle's joint range (and so can be reached),
     /// sampled every 10 ms of the run.
     ///
