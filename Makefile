@@ -24,3 +24,4 @@ bench: mujoco
 lint: mujoco
 	$(CARGO) fmt --check
 	$(CARGO) clippy --all-targets -- -D warnings
+	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --no-deps

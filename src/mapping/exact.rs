@@ -1,5 +1,5 @@
 //! The exact forward map behind the [`Mapping`] interface: Newton-Raphson on the closed-form
-//! inverse kinematics of [`crate::plant::kinematics`] (the paper's reference [2]). The ground
+//! inverse kinematics of [`crate::plant::kinematics`] (the paper's reference \[2\]). The ground
 //! truth the network of [`crate::mapping::network`] is trained against.
 
 use nalgebra::{Matrix2, Vector2};
@@ -7,7 +7,7 @@ use nalgebra::{Matrix2, Vector2};
 use crate::mapping::{Mapping, OutsideWorkspace};
 use crate::plant::kinematics::AnkleGeometry;
 
-/// The exact forward map behind the [`Mapping`] interface (the paper's reference [2]).
+/// The exact forward map behind the [`Mapping`] interface (the paper's reference \[2\]).
 ///
 /// Stateless: each call warm-starts Newton from the linear guess, so it can be shared between
 /// threads and called on MPPI's batches in any order.

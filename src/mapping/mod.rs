@@ -3,7 +3,7 @@
 //! Controllers only ever see actuator angles psi = (motor_left, motor_right); they reach the
 //! joint space q = (ankle_pitch, ankle_roll) through a [`Mapping`]. Two implementations stand
 //! behind it: the neural network of the paper and the exact Newton-Raphson forward map
-//! (the paper's reference [2]).
+//! (the paper's reference \[2\]).
 //!
 //! | module | owns |
 //! |---|---|

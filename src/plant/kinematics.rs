@@ -15,7 +15,7 @@
 //!   vector rbar_i = b_i - a_i, dpsi_i/dq_k = (s_i . dc_i/dq_k) / (s_i . (n_i x rbar_i)); it is
 //!   singular where a crank reaches dead centre (s_i . (n_i x rbar_i) -> 0).
 //! - Forward map (actuator -> joint): Newton-Raphson on the inverse map,
-//!   q_{k+1} = q_k - J_ik(q_k)^{-1} (IK(q_k) - psi) (the paper's reference [2]).
+//!   q_{k+1} = q_k - J_ik(q_k)^{-1} (IK(q_k) - psi) (the paper's reference \[2\]).
 //!
 //! Every geometric value comes from the compiled model at qpos0 (joint anchors and axes, site
 //! and body positions), never from a second copy of the numbers.

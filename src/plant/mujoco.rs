@@ -31,7 +31,7 @@ pub enum PlantError {
     /// MuJoCo refused the file (not MJCF, or invalid MJCF).
     #[error("MuJoCo cannot load {path} as an MJCF model: {message}")]
     Load {
-        /// The path given ("<string>" for an in-memory model).
+        /// The path given (`"<string>"` for an in-memory model).
         path: PathBuf,
         /// MuJoCo's own message.
         message: String,

@@ -1,4 +1,4 @@
-//! One simulated experiment: the joint reference ([`reference`]), the scenario file that names
+//! One simulated experiment: the joint reference ([`reference`](mod@reference)), the scenario file that names
 //! it with the limits, mapping and controllers ([`scenario`]), the 1 kHz closed loop
 //! ([`episode`]) and what it logs ([`trace`]), the closed-loop metrics ([`metrics`]), and the
 //! run of every controller of a scenario with its output files ([`experiment`]).

@@ -54,7 +54,7 @@ pub enum MappingKind {
     /// The 2-32-16-2 network of the paper (`assets/mapping_nn.json`).
     #[default]
     Network,
-    /// The exact Newton-Raphson forward map (the paper's reference [2]).
+    /// The exact Newton-Raphson forward map (the paper's reference \[2\]).
     Exact,
 }
 

@@ -41,7 +41,7 @@ pub struct Trace {
     pub timed_out: Vec<bool>,
     /// Largest loop-closure error of the plant during the run, m.
     pub loop_closure_error_m: f64,
-    /// What a real-time deployment saw ([`Pacing::RealTime`] only).
+    /// What a real-time deployment saw ([`Pacing::RealTime`](crate::sim::episode::Pacing::RealTime) only).
     pub realtime: Option<RealtimeReport>,
 }
 

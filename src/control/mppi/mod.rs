@@ -10,7 +10,7 @@
 //! 2. Roll out, Eq. (5): psi_{n,h+1} = psi_{n,h} + (u_h + dpsi_dot_{n,h}) dt, where u is the
 //!    nominal sequence warm-started from the previous tick.
 //! 3. Map every rollout state to the joint space, q_{n,h+1} = f(psi_{n,h+1})
-//!    ([`Mapping::joint_batch`]): rollouts are judged in joint space, not actuator space.
+//!    ([`Mapping::joint_batch`](crate::mapping::Mapping::joint_batch)): rollouts are judged in joint space, not actuator space.
 //! 4. Cost, Eqs. (6) and (3), summed over the horizon into S_n:
 //!
 //!    l = w_track |q^d - q(psi)|^2 + P * I[q(psi) outside the limits]

@@ -79,11 +79,11 @@ pub struct MppiSettings {
     /// measurement at every reset.
     pub rollout_origin: RolloutOrigin,
     /// Seed of the perturbations ([`crate::math::noise`]: one SplitMix64 stream per rollout and
-    /// tick, keyed by the seed and the ticks since [`Controller::reset`]). Default 0.
+    /// tick, keyed by the seed and the ticks since [`Controller::reset`](crate::control::Controller::reset)). Default 0.
     pub seed: u64,
     /// Threads that evaluate rollouts, the calling one included: 1 (the default) evaluates
     /// every rollout on the caller; 0 takes every CPU the process may use. Extra threads are
-    /// spawned once, in [`Mppi::new`], and used only for ticks with at least
+    /// spawned once, in [`Mppi::new`](super::Mppi::new), and used only for ticks with at least
     /// `parallel_min_rollouts` rollouts. The commands do not depend on it.
     pub threads: usize,
     /// Fewest rollouts N for which a tick uses the worker threads. Default 2000, a
