@@ -5,7 +5,7 @@
 use std::hint::black_box;
 use std::time::Duration;
 
-use ankle_mppi::control::registry::BuildContext;
+use ankle_mppi::control::kind::BuildContext;
 use ankle_mppi::plant::kinematics::AnkleGeometry;
 use ankle_mppi::plant::robot::Robot;
 use ankle_mppi::plant::{DEFAULT_MODEL, Plant};

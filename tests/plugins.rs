@@ -10,7 +10,8 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
-use ankle_mppi::control::registry::{self, BuildContext, ControllerKind, parse_settings};
+use ankle_mppi::control::kind::{BuildContext, ControllerKind, parse_settings};
+use ankle_mppi::control::registry;
 use ankle_mppi::control::{
     Command, Controller, JointLimits, JointReference, Measurement, TickStatus,
 };

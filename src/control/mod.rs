@@ -14,10 +14,12 @@
 //! | [`mppi`] | the MPPI actuation controller (Algorithm 1, Eqs. 3-6) |
 //! | [`pd`] | the Jacobian-transpose PD baseline (Eq. 9) |
 //! | [`pool`] | the persistent worker pool MPPI's rollouts run on |
+//! | [`kind`] | what a controller kind provides: check its settings, build it |
 //! | [`registry`] | every controller kind a scenario may name: check its settings, build it |
 //!
 //! Imports [`crate::types`] and the [`Mapping`](crate::mapping::Mapping) trait, nothing above.
 
+pub mod kind;
 pub mod mppi;
 pub mod pd;
 pub mod pool;

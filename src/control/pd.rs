@@ -13,7 +13,7 @@ use std::time::Instant;
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
-use crate::control::registry::{BuildContext, ControllerKind, parse_settings};
+use crate::control::kind::{BuildContext, ControllerKind, parse_settings};
 use crate::control::{
     Command, Controller, JointLimits, JointReference, Measurement, TickFault, TickStatus,
 };

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use serde::Serialize;
 
-use crate::control::registry::BuildContext;
+use crate::control::kind::BuildContext;
 use crate::mapping::Mapping;
 use crate::mapping::exact::ExactMapping;
 use crate::mapping::network::{MPPI_BATCH_PRECISION, MappingNetwork};

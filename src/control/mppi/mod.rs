@@ -48,7 +48,7 @@ pub use controller::Mppi;
 pub use rollout::TickPhases;
 pub use settings::{MppiError, MppiSettings, RolloutOrigin, Sampling};
 
-use crate::control::registry::{BuildContext, ControllerKind, parse_settings};
+use crate::control::kind::{BuildContext, ControllerKind, parse_settings};
 
 /// MPPI in the [controller registry](crate::control::registry): `kind = "mppi"`, the table's
 /// keys are the fields of [`MppiSettings`]. The scenario's seed seeds the perturbations; with

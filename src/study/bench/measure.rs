@@ -286,7 +286,7 @@ pub(super) fn episode_times(
             .iter()
             .find(|c| c.name == "mppi")
             .ok_or_else(|| anyhow::anyhow!("the bench scenario has no controller named 'mppi'"))?;
-        let ctx = crate::control::registry::BuildContext {
+        let ctx = crate::control::kind::BuildContext {
             mapping: Arc::clone(&mapping),
             seed: scenario.seed,
             enforce_deadline: false,

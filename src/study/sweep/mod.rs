@@ -69,8 +69,9 @@ use std::time::{Duration, Instant};
 use serde::Deserialize;
 
 use crate::control::JointLimits;
+use crate::control::kind::{BuildContext, parse_settings};
 use crate::control::mppi::{MppiSettings, Sampling};
-use crate::control::registry::{BuildContext, ControllerSpec, parse_settings};
+use crate::control::registry::ControllerSpec;
 use crate::mapping::Mapping;
 use crate::math::stats::rms;
 use crate::plant::Plant;

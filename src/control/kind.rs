@@ -1,0 +1,66 @@
+//! What a controller kind is: the entry a kind's own file defines ([`ControllerKind`]), what
+//! every controller of a run shares ([`BuildContext`]), and the one way a kind reads its
+//! settings table ([`parse_settings`]). [`crate::control::registry`] lists the kinds.
+
+use std::fmt;
+use std::sync::Arc;
+
+use serde::de::DeserializeOwned;
+
+use crate::control::Controller;
+use crate::mapping::Mapping;
+
+/// What every controller of a run shares.
+#[derive(Clone)]
+pub struct BuildContext {
+    /// The actuator-joint mapping the controllers see the joints through.
+    pub mapping: Arc<dyn Mapping>,
+    /// The scenario's seed: every random draw of a controller comes from it.
+    pub seed: u64,
+    /// Whether the controller stops its work at its wall-clock deadline (MPPI's 0.85 ms
+    /// timeout). Off in offline runs, so the commands do not depend on the machine's load;
+    /// on under `--realtime` or `enforce_deadline = true`.
+    pub enforce_deadline: bool,
+}
+
+/// One controller kind.
+pub struct ControllerKind {
+    /// The `kind` a scenario names it by ("mppi").
+    pub kind: &'static str,
+    /// How reports name it for people ("MPPI").
+    pub label: &'static str,
+    /// The colour its first controller in a figure is drawn in, RGB (the paper's: MPPI blue,
+    /// PD orange); further controllers of the kind take the next free colour of the palette.
+    pub colour: [u8; 3],
+    /// Whether its commands depend on the seed (a sweep then runs it once per seed).
+    pub seeded: bool,
+    /// Checks a settings table (the `[[controller]]` table less `kind` and `name`): parses
+    /// it, refusing unknown keys, and validates the values. The message names the key.
+    pub check: fn(&toml::Table) -> Result<(), String>,
+    /// Builds a controller from a checked settings table.
+    pub build: fn(&toml::Table, &BuildContext) -> anyhow::Result<Box<dyn Controller>>,
+}
+
+impl fmt::Debug for ControllerKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.kind)
+    }
+}
+
+/// Parses a settings table into a kind's settings struct (serde, so an unknown key or a value
+/// of the wrong type is refused with toml's message, which names the key), refusing `seed`.
+///
+/// # Errors
+/// toml's message, or the `seed` refusal.
+pub fn parse_settings<S: DeserializeOwned>(table: &toml::Table) -> Result<S, String> {
+    if table.contains_key("seed") {
+        return Err(
+            "`seed` is not a controller setting: the scenario's top-level `seed` seeds every \
+             controller"
+                .into(),
+        );
+    }
+    toml::Value::Table(table.clone())
+        .try_into()
+        .map_err(|e: toml::de::Error| e.to_string().trim_end().to_string())
+}
