@@ -162,9 +162,9 @@ struct SweepArgs {
 /// [`Axis::parse_value`]). Clap refuses other names, listing the valid ones.
 fn sampling_parser() -> impl clap::builder::TypedValueParser<Value = f64> {
     use clap::builder::TypedValueParser as _;
-    let names = Axis::Sampling.value_names().unwrap_or_default();
+    let names = Axis::mppi("sampling").value_names().unwrap_or_default();
     clap::builder::PossibleValuesParser::new(names).map(|name: String| {
-        Axis::Sampling
+        Axis::mppi("sampling")
             .parse_value(&name)
             .expect("clap passes only the possible values")
     })
@@ -473,11 +473,11 @@ fn run() -> anyhow::Result<()> {
                 weights,
             } = *args;
             let axes = [
-                (Axis::Temperature, lambda),
-                (Axis::Rollouts, rollouts),
-                (Axis::Horizon, horizon),
-                (Axis::ExplorationVariance, nu),
-                (Axis::Sampling, sampling),
+                (Axis::mppi("temperature"), lambda),
+                (Axis::mppi("rollouts"), rollouts),
+                (Axis::mppi("horizon"), horizon),
+                (Axis::mppi("exploration_variance"), nu),
+                (Axis::mppi("sampling"), sampling),
             ]
             .into_iter()
             .filter_map(|(a, v)| v.map(|v| (a, v)))

@@ -10,7 +10,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
-use ankle_mppi::control::kind::{BuildContext, ControllerKind, parse_settings};
+use ankle_mppi::control::kind::{
+    BuildContext, ControllerKind, Setting, SettingValue, effective_settings, parse_settings,
+};
 use ankle_mppi::control::registry;
 use ankle_mppi::control::{
     Command, Controller, JointLimits, JointReference, Measurement, TickStatus,
@@ -22,7 +24,7 @@ use ankle_mppi::sim::experiment::{ScenarioRun, run_scenario};
 use ankle_mppi::sim::scenario::Scenario;
 use ankle_mppi::study::sweep::{self, RunOptions, Sweep, SweepOverrides};
 use nalgebra::Vector2;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -35,7 +37,7 @@ struct Toy {
     mapping: Arc<dyn Mapping>,
 }
 
-#[derive(Deserialize)]
+#[derive(Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 struct ToySettings {
     gain: f64,
@@ -83,8 +85,7 @@ static TOY: ControllerKind = ControllerKind {
     kind: "toy",
     label: "Toy",
     colour: [44, 160, 44],
-    // Marked seeded so that a sweep over two seeds runs it twice.
-    seeded: true,
+    seeded: false,
     check: |table| {
         let s: ToySettings = parse_settings(table)?;
         if s.gain.is_finite() && s.gain > 0.0 {
@@ -100,6 +101,13 @@ static TOY: ControllerKind = ControllerKind {
             mapping: Arc::clone(&ctx.mapping),
         }))
     },
+    // Sweepable: `[axes.toy] gain = [...]`.
+    settings: &[Setting {
+        name: "gain",
+        symbol: "k",
+        value: SettingValue::Real,
+    }],
+    effective: effective_settings::<ToySettings>,
 };
 
 fn register_toy() {
@@ -165,27 +173,41 @@ fn a_controller_registered_outside_the_crate_runs_in_a_scenario_and_a_sweep() {
     let err = Scenario::parse(&typo, Path::new("plugin.toml")).unwrap_err();
     assert!(err.to_string().contains("gian"), "{err}");
 
-    // A two-point sweep: the toy is seeded, so seeds 1 and 2 run it twice; PD runs once.
+    // A two-point sweep of the toy's own setting, by path; PD runs once beside it.
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("toy_step.toml"), &text).unwrap();
-    let sweep_text = "name = \"toy\"\nscenarios = [\"toy_step\"]\nseeds = [1, 2]\n";
-    let overrides = SweepOverrides {
-        controller: Some("toy".into()),
-        ..SweepOverrides::default()
-    };
-    let s = Sweep::parse(sweep_text, "toy.toml", &overrides, dir.path()).unwrap();
-    let points: Vec<(String, Option<u64>)> = s
+    let sweep_text =
+        "name = \"toy\"\nscenarios = [\"toy_step\"]\n[axes.toy]\ngain = [400.0, 1200.0]\n";
+    let s = Sweep::parse(
+        sweep_text,
+        "toy.toml",
+        &SweepOverrides::default(),
+        dir.path(),
+    )
+    .unwrap();
+    let points: Vec<(String, bool)> = s
         .points()
         .iter()
-        .map(|p| (p.controller_name().to_string(), p.seed()))
+        .map(|p| (p.controller_name().to_string(), p.swept))
         .collect();
     assert_eq!(
         points,
         [
-            ("pd".to_string(), None),
-            ("toy".to_string(), Some(1)),
-            ("toy".to_string(), Some(2))
+            ("pd".to_string(), false),
+            ("toy".to_string(), true),
+            ("toy".to_string(), true)
         ]
+    );
+    // A value the toy's kind refuses is refused when the sweep is read, naming the path.
+    let bad = sweep_text.replace("400.0", "-4.0");
+    let err = Sweep::parse(&bad, "toy.toml", &SweepOverrides::default(), dir.path()).unwrap_err();
+    assert!(err.to_string().contains("toy.gain"), "{err}");
+    let typo = sweep_text.replace("gain", "gian");
+    let err = Sweep::parse(&typo, "toy.toml", &SweepOverrides::default(), dir.path()).unwrap_err();
+    assert!(
+        err.to_string()
+            .contains("'gian' is not a sweepable setting of kind 'toy' (one of: gain)"),
+        "{err}"
     );
     let mut opts = RunOptions::new("toy");
     opts.model = root().join("assets/ankle_fourbar.xml");
@@ -198,6 +220,13 @@ fn a_controller_registered_outside_the_crate_runs_in_a_scenario_and_a_sweep() {
     let col = header.iter().position(|c| c == "controller").unwrap();
     let names: Vec<&str> = rows.iter().map(|r| r[col].as_str()).collect();
     assert_eq!(names, ["pd", "toy", "toy"]);
+    // The settings columns are the toy's: one, `gain`, empty for the PD baseline.
+    let gain = header.iter().position(|c| c == "gain").unwrap();
+    let gains: Vec<&str> = rows.iter().map(|r| r[gain].as_str()).collect();
+    assert_eq!(gains, ["", "400", "1200"]);
+    // Different gains, different runs.
+    let rmse = header.iter().position(|c| c == "rmse_rad").unwrap();
+    assert_ne!(rows[1][rmse], rows[2][rmse]);
 }
 
 #[test]

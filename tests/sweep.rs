@@ -172,7 +172,7 @@ fn bad_sweep_files_are_refused_naming_the_problem() {
     );
     refused(
         &GOOD.replace("[axes.mppi]", "[axes.pd]"),
-        "controller 'pd' of scenario 'step_limit_below' is of kind 'pd'",
+        "axes.pd.rollouts: 'rollouts' is not a sweepable setting of kind 'pd' (one of: kp, kd)",
     );
     refused(
         &GOOD.replace("rollouts = [50, 200]", "rollout = [50, 200]"),
@@ -205,12 +205,15 @@ fn bad_sampling_names_are_refused_naming_the_key_and_the_valid_names() {
     );
     refused(&with("[]"), "axes.mppi.sampling is empty");
     // Numbers are not names (the index is internal).
-    refused(&with("[0, 1]"), "expected a string");
+    refused(
+        &with("[0, 1]"),
+        "axes.mppi.sampling: 0 is not a name (one of: antithetic, independent)",
+    );
     // The command line's values are indices already (clap checks the names); a bad one is
     // still refused, by name.
     let bad = SweepOverrides {
         scenarios: Some(vec!["step".into()]),
-        axes: vec![(sweep::Axis::Sampling, vec![0.0, 2.0])],
+        axes: vec![(sweep::Axis::mppi("sampling"), vec![0.0, 2.0])],
         ..SweepOverrides::default()
     };
     let err = Sweep::load(None, &bad, &root().join("scenarios")).unwrap_err();
@@ -223,7 +226,7 @@ fn bad_sampling_names_are_refused_naming_the_key_and_the_valid_names() {
 fn command_line_flags_make_or_override_a_sweep() {
     let overrides = SweepOverrides {
         scenarios: Some(vec!["step".into(), "step_limit_below".into()]),
-        axes: vec![(sweep::Axis::Horizon, vec![1.0, 3.0, 10.0])],
+        axes: vec![(sweep::Axis::mppi("horizon"), vec![1.0, 3.0, 10.0])],
         seeds: Some(vec![1, 2]),
         shorten: Some(true),
         ..SweepOverrides::default()
@@ -233,7 +236,7 @@ fn command_line_flags_make_or_override_a_sweep() {
     // Per scenario: PD, then 3 horizons x 2 seeds.
     assert_eq!(s.points().len(), 2 * (1 + 3 * 2));
     let bad = SweepOverrides {
-        axes: vec![(sweep::Axis::Rollouts, vec![-3.0])],
+        axes: vec![(sweep::Axis::mppi("rollouts"), vec![-3.0])],
         ..overrides
     };
     let err = Sweep::load(None, &bad, &root().join("scenarios")).unwrap_err();
@@ -330,7 +333,10 @@ fn a_sampling_sweep_writes_names_compares_the_schemes_and_shards_and_resumes() {
         &sampling_text(r#"["antithetic", "independent"]"#),
         scenarios.path(),
     );
-    assert_eq!(s.axes.last(), Some(&(Axis::Sampling, vec![0.0, 1.0])));
+    assert_eq!(
+        s.axes.last(),
+        Some(&(Axis::mppi("sampling"), vec![0.0, 1.0]))
+    );
     let n = s.points().len();
     assert_eq!(n, 1 + 2 * 2);
     // The hash sees the scheme: a sweep of one scheme is not the other's.
@@ -376,8 +382,8 @@ fn a_sampling_sweep_writes_names_compares_the_schemes_and_shards_and_resumes() {
         .collect();
     assert_eq!(mppi.len(), 2);
     for (g, (index, name)) in mppi.iter().zip([(0.0, "antithetic"), (1.0, "independent")]) {
-        assert_eq!(g.setting(Axis::Sampling), Some(index));
-        assert_eq!(g.setting_cell(Axis::Sampling), Some(name));
+        assert_eq!(g.setting(Axis::mppi("sampling")), Some(index));
+        assert_eq!(g.setting_cell(Axis::mppi("sampling")), Some(name));
         assert_eq!(g.seeds, 2);
     }
     assert_ne!(
@@ -389,7 +395,7 @@ fn a_sampling_sweep_writes_names_compares_the_schemes_and_shards_and_resumes() {
         .iter()
         .find(|g| g.controller == "pd")
         .unwrap();
-    assert_eq!(pd.setting(Axis::Sampling), None);
+    assert_eq!(pd.setting(Axis::mppi("sampling")), None);
     let summary = std::fs::read_to_string(one.path().join("summary.csv")).unwrap();
     assert!(summary.contains(",independent,"), "{summary}");
     // Sampling alone is swept: a one-row heatmap per metric, a cell per scheme, no line.
@@ -465,7 +471,7 @@ fn sampling_can_be_a_heatmap_axis_beside_a_numeric_one() {
     let s = load(&text, scenarios.path());
     assert_eq!(
         s.plot_axes,
-        Some((sweep::Axis::Sampling, sweep::Axis::Rollouts))
+        Some((sweep::Axis::mppi("sampling"), sweep::Axis::mppi("rollouts")))
     );
     let dir = tempfile::tempdir().unwrap();
     let out = sweep::run(&s, &options(dir.path(), None, 2), &mut |_| {}).unwrap();

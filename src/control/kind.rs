@@ -39,6 +39,49 @@ pub struct ControllerKind {
     pub check: fn(&toml::Table) -> Result<(), String>,
     /// Builds a controller from a checked settings table.
     pub build: fn(&toml::Table, &BuildContext) -> anyhow::Result<Box<dyn Controller>>,
+    /// The settings a sweep may vary, in grid order (the first varies slowest), with their
+    /// symbols and what values they take: the one list that sweep files, `--set` paths and
+    /// the command line's axis flags are checked against.
+    pub settings: &'static [Setting],
+    /// Every setting's value in effect for a checked table (the table's, else the default),
+    /// as a table: what a sweep writes in its settings columns.
+    pub effective: fn(&toml::Table) -> Result<toml::Table, String>,
+}
+
+/// What values a sweepable setting takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SettingValue {
+    /// A real number.
+    Real,
+    /// A whole number >= 1 (N, T).
+    Count,
+    /// A real number applied to both entries of a pair (e.g. R on both actuators).
+    Pair,
+    /// One of these names (a categorical setting, e.g. the sampling scheme).
+    Choice(&'static [&'static str]),
+}
+
+/// One sweepable setting of a kind.
+#[derive(Debug)]
+pub struct Setting {
+    /// Its key in the kind's settings table (the field name).
+    pub name: &'static str,
+    /// The paper's symbol, for plot labels ("lambda"); the name if it has none.
+    pub symbol: &'static str,
+    /// What values it takes.
+    pub value: SettingValue,
+}
+
+/// [`ControllerKind::effective`] for a settings struct: parsed (defaults filled in) and
+/// written back as a table.
+///
+/// # Errors
+/// The parse's message, or a struct that cannot be written as TOML.
+pub fn effective_settings<S: DeserializeOwned + serde::Serialize>(
+    table: &toml::Table,
+) -> Result<toml::Table, String> {
+    let s: S = parse_settings(table)?;
+    toml::Table::try_from(&s).map_err(|e| e.to_string())
 }
 
 impl fmt::Debug for ControllerKind {

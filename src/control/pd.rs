@@ -13,7 +13,9 @@ use std::time::Instant;
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
-use crate::control::kind::{BuildContext, ControllerKind, parse_settings};
+use crate::control::kind::{
+    BuildContext, ControllerKind, Setting, SettingValue, effective_settings, parse_settings,
+};
 use crate::control::{
     Command, Controller, JointLimits, JointReference, Measurement, TickFault, TickStatus,
 };
@@ -90,6 +92,19 @@ pub static KIND: ControllerKind = ControllerKind {
         let s: PdSettings = parse_settings(table).map_err(anyhow::Error::msg)?;
         Ok(Box::new(PdController::new(s, Arc::clone(&ctx.mapping))?))
     },
+    settings: &[
+        Setting {
+            name: "kp",
+            symbol: "Kp",
+            value: SettingValue::Pair,
+        },
+        Setting {
+            name: "kd",
+            symbol: "Kd",
+            value: SettingValue::Pair,
+        },
+    ],
+    effective: effective_settings::<PdSettings>,
 };
 
 /// The Jacobian-transpose PD controller, Eq. (9). Stateless between ticks.

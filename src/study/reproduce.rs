@@ -42,8 +42,7 @@ use crate::study::tuning;
 /// The default sweep, relative to the scenarios folder.
 pub const DEFAULT_SWEEP: &str = "sweeps/limit_below.toml";
 /// The paper's setting at the limit below the target (Fig. 5c-d): lambda = 1.0, N = 200.
-pub const PAPER_LIMIT_SETTING: [(Axis, f64); 2] =
-    [(Axis::Temperature, 1.0), (Axis::Rollouts, 200.0)];
+pub const PAPER_LIMIT_SETTING: [(&str, f64); 2] = [("temperature", 1.0), ("rollouts", 200.0)];
 /// How much slower than the paper's setting the chosen one may settle: 25 %.
 pub const SETTLING_TOLERANCE: f64 = 1.25;
 /// How much faster than the paper's tick ours must be, and the whole reproduction's wall
@@ -107,8 +106,8 @@ pub struct SweepSetting {
 impl SweepSetting {
     fn of(g: &sweep::Group) -> Self {
         Self {
-            temperature: g.setting(Axis::Temperature),
-            rollouts: g.setting(Axis::Rollouts),
+            temperature: g.setting(Axis::mppi("temperature")),
+            rollouts: g.setting(Axis::mppi("rollouts")),
             seeds: g.seeds,
             vibration_rad: g.mean_of("vibration_rad"),
             vibration_std_rad: g.std_of("vibration_rad"),

@@ -97,14 +97,14 @@ pub fn run(paths: &Paths) -> anyhow::Result<Option<SamplingStudy>> {
         .filter_map(|step| {
             // The same scheme and N (the scenarios' own lambda differ).
             let same = |g: &&Group| {
-                [Axis::Sampling, Axis::Rollouts]
+                [Axis::mppi("sampling"), Axis::mppi("rollouts")]
                     .iter()
                     .all(|&a| g.setting_cell(a) == step.setting_cell(a))
             };
             let limit = mppi(LIMIT).find(same)?;
             Some(SamplingRow {
-                sampling: step.setting_cell(Axis::Sampling)?.to_string(),
-                rollouts: step.setting(Axis::Rollouts)? as usize,
+                sampling: step.setting_cell(Axis::mppi("sampling"))?.to_string(),
+                rollouts: step.setting(Axis::mppi("rollouts"))? as usize,
                 seeds: step.seeds,
                 roll_steady_mean_rad: step.mean_of(ROLL_STEADY)?,
                 roll_steady_std_rad: step.std_of(ROLL_STEADY)?,

@@ -48,7 +48,67 @@ pub use controller::Mppi;
 pub use rollout::TickPhases;
 pub use settings::{MppiError, MppiSettings, RolloutOrigin, Sampling};
 
-use crate::control::kind::{BuildContext, ControllerKind, parse_settings};
+use crate::control::kind::{
+    BuildContext, ControllerKind, Setting, SettingValue, effective_settings, parse_settings,
+};
+
+/// The names of the sampling schemes ([`Sampling`]), as scenario files write them.
+pub const SAMPLING_NAMES: [&str; 2] = ["antithetic", "independent"];
+
+/// MPPI's sweepable settings, in grid order (`sampling` last, so the two schemes of a setting
+/// sit in adjacent rows).
+pub static SETTINGS: [Setting; 10] = [
+    Setting {
+        name: "temperature",
+        symbol: "lambda",
+        value: SettingValue::Real,
+    },
+    Setting {
+        name: "rollouts",
+        symbol: "N",
+        value: SettingValue::Count,
+    },
+    Setting {
+        name: "horizon",
+        symbol: "T",
+        value: SettingValue::Count,
+    },
+    Setting {
+        name: "exploration_variance",
+        symbol: "nu",
+        value: SettingValue::Real,
+    },
+    Setting {
+        name: "control_weight",
+        symbol: "R",
+        value: SettingValue::Pair,
+    },
+    Setting {
+        name: "tracking_weight",
+        symbol: "w_track",
+        value: SettingValue::Real,
+    },
+    Setting {
+        name: "limit_penalty",
+        symbol: "P",
+        value: SettingValue::Real,
+    },
+    Setting {
+        name: "kp",
+        symbol: "actuator kp",
+        value: SettingValue::Real,
+    },
+    Setting {
+        name: "kd",
+        symbol: "actuator kd",
+        value: SettingValue::Real,
+    },
+    Setting {
+        name: "sampling",
+        symbol: "sampling",
+        value: SettingValue::Choice(&SAMPLING_NAMES),
+    },
+];
 
 /// MPPI in the [controller registry](crate::control::registry): `kind = "mppi"`, the table's
 /// keys are the fields of [`MppiSettings`]. The scenario's seed seeds the perturbations; with
@@ -70,4 +130,6 @@ pub static KIND: ControllerKind = ControllerKind {
         }
         Ok(Box::new(Mppi::new(s, std::sync::Arc::clone(&ctx.mapping))?))
     },
+    settings: &SETTINGS,
+    effective: effective_settings::<MppiSettings>,
 };

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 /// Settings of the MPPI controller. Defaults are the paper's Sec. IV-B values where it gives
 /// them; the rest are documented choices.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MppiSettings {
     /// Rollouts N sampled per tick. Default 200 (paper: as many as fit in 1 kHz).

@@ -1,115 +1,101 @@
-//! The settings a sweep can vary (its axes): names, symbols, value parsing and labels, and how a value is applied to the settings.
+//! The settings a sweep can vary (its axes), as the swept controller's kind lists them
+//! ([`ControllerKind::settings`]): names, symbols, value parsing and labels, the TOML value
+//! a point's settings table gets, and a setting's CSV cell.
 
 use super::*;
+use crate::control::kind::{Setting, SettingValue};
 
-/// An MPPI setting a sweep can vary, named as the field of [`MppiSettings`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum Axis {
-    /// Temperature lambda (Eq. 4).
-    Temperature,
-    /// Rollouts N.
-    Rollouts,
-    /// Horizon T, steps.
-    Horizon,
-    /// Exploration variance nu, (rad/s)^2.
-    ExplorationVariance,
-    /// Control weight R, the same on both actuators.
-    ControlWeight,
-    /// Tracking weight of Eq. (6).
-    TrackingWeight,
-    /// Limit penalty P of Eq. (6).
-    LimitPenalty,
-    /// Actuator PD stiffness.
-    Kp,
-    /// Actuator PD damping.
-    Kd,
-    /// How the perturbations are drawn ([`Sampling`]): categorical, the value is the index of
-    /// the scheme's name in [`Axis::value_names`].
-    Sampling,
+/// One sweepable setting of a controller kind: entry `index` of the kind's
+/// [`ControllerKind::settings`]. Axes order as the kind lists them (the first varies slowest).
+#[derive(Clone, Copy)]
+pub struct Axis {
+    kind: &'static ControllerKind,
+    index: usize,
 }
 
-/// The perturbation schemes in the order of their index on [`Axis::Sampling`].
-pub(super) const SAMPLING_SCHEMES: [Sampling; 2] = [Sampling::Antithetic, Sampling::Independent];
-
-/// The name of a scheme, as in scenario files (serde's snake case).
-pub(super) const fn sampling_name(s: Sampling) -> &'static str {
-    match s {
-        Sampling::Antithetic => "antithetic",
-        Sampling::Independent => "independent",
+impl std::fmt::Debug for Axis {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}.{}", self.kind.kind, self.name())
     }
 }
 
-/// The names of [`SAMPLING_SCHEMES`], index by index.
-pub(super) const SAMPLING_NAMES: [&str; 2] = [
-    sampling_name(SAMPLING_SCHEMES[0]),
-    sampling_name(SAMPLING_SCHEMES[1]),
-];
+impl PartialEq for Axis {
+    fn eq(&self, other: &Self) -> bool {
+        std::ptr::eq(self.kind, other.kind) && self.index == other.index
+    }
+}
+
+impl Eq for Axis {}
+
+impl PartialOrd for Axis {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Axis {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        (self.kind.kind, self.index).cmp(&(other.kind.kind, other.index))
+    }
+}
+
+impl std::hash::Hash for Axis {
+    fn hash<H: std::hash::Hasher>(&self, state: &mut H) {
+        (self.kind.kind, self.index).hash(state);
+    }
+}
 
 impl Axis {
-    /// The controller kind whose settings these are.
-    pub const KIND: &str = "mppi";
+    /// Every sweepable setting of `kind`, in grid order.
+    pub fn all(kind: &'static ControllerKind) -> Vec<Axis> {
+        (0..kind.settings.len())
+            .map(|index| Axis { kind, index })
+            .collect()
+    }
 
-    /// Every axis, in grid order (the first varies slowest).
-    pub const ALL: [Axis; 10] = [
-        Axis::Temperature,
-        Axis::Rollouts,
-        Axis::Horizon,
-        Axis::ExplorationVariance,
-        Axis::ControlWeight,
-        Axis::TrackingWeight,
-        Axis::LimitPenalty,
-        Axis::Kp,
-        Axis::Kd,
-        Axis::Sampling,
-    ];
+    /// The setting of `kind` called `name`.
+    pub fn named(kind: &'static ControllerKind, name: &str) -> Option<Axis> {
+        Axis::all(kind).into_iter().find(|a| a.name() == name)
+    }
 
-    /// The field name in [`MppiSettings`] (and the CSV column).
+    /// An MPPI setting by name (the paper's axes: lambda, N, T, nu, sampling, ...).
+    ///
+    /// # Panics
+    /// If MPPI has no such setting (a programming error; a test lists them).
+    pub fn mppi(name: &str) -> Axis {
+        Axis::named(&crate::control::mppi::KIND, name)
+            .unwrap_or_else(|| panic!("MPPI has no sweepable setting '{name}'"))
+    }
+
+    /// The kind whose setting this is.
+    pub fn kind(self) -> &'static ControllerKind {
+        self.kind
+    }
+
+    fn setting(self) -> &'static Setting {
+        &self.kind.settings[self.index]
+    }
+
+    /// The key in the kind's settings table (and the CSV column).
     pub fn name(self) -> &'static str {
-        match self {
-            Axis::Temperature => "temperature",
-            Axis::Rollouts => "rollouts",
-            Axis::Horizon => "horizon",
-            Axis::ExplorationVariance => "exploration_variance",
-            Axis::ControlWeight => "control_weight",
-            Axis::TrackingWeight => "tracking_weight",
-            Axis::LimitPenalty => "limit_penalty",
-            Axis::Kp => "kp",
-            Axis::Kd => "kd",
-            Axis::Sampling => "sampling",
-        }
+        self.setting().name
     }
 
     /// The paper's symbol, for plot labels.
     pub fn symbol(self) -> &'static str {
-        match self {
-            Axis::Temperature => "lambda",
-            Axis::Rollouts => "N",
-            Axis::Horizon => "T",
-            Axis::ExplorationVariance => "nu",
-            Axis::ControlWeight => "R",
-            Axis::TrackingWeight => "w_track",
-            Axis::LimitPenalty => "P",
-            Axis::Kp => "actuator kp",
-            Axis::Kd => "actuator kd",
-            Axis::Sampling => "sampling",
-        }
-    }
-
-    /// The axis of a field name.
-    pub fn from_name(name: &str) -> Option<Axis> {
-        Axis::ALL.into_iter().find(|a| a.name() == name)
+        self.setting().symbol
     }
 
     /// Whether the setting is a count (N, T): whole numbers >= 1.
     pub fn is_count(self) -> bool {
-        matches!(self, Axis::Rollouts | Axis::Horizon)
+        self.setting().value == SettingValue::Count
     }
 
     /// The names of a categorical axis's values, value `i` being `names[i]`; None for a
     /// numeric axis.
     pub fn value_names(self) -> Option<&'static [&'static str]> {
-        match self {
-            Axis::Sampling => Some(&SAMPLING_NAMES),
+        match self.setting().value {
+            SettingValue::Choice(names) => Some(names),
             _ => None,
         }
     }
@@ -172,39 +158,42 @@ impl Axis {
         }
     }
 
-    /// The value `v` as the setting's TOML value in a controller table (the registry checks
-    /// it when the point is built): a count as an integer, `control_weight` on both actuators,
-    /// a categorical index as its name.
+    /// The value `v` as the setting's TOML value in a controller table (the kind checks it
+    /// when the point is built): a count as an integer, a pair with `v` twice, a categorical
+    /// index as its name.
     pub fn toml_value(self, v: f64) -> toml::Value {
-        match self {
-            Axis::Rollouts | Axis::Horizon => toml::Value::Integer(v as i64),
-            Axis::ControlWeight => toml::Value::Array(vec![v.into(), v.into()]),
-            // Checked by `Sweep::parse`: an index of `SAMPLING_SCHEMES`.
-            Axis::Sampling => sampling_name(SAMPLING_SCHEMES[v as usize]).into(),
-            _ => toml::Value::Float(v),
+        match self.setting().value {
+            SettingValue::Count => toml::Value::Integer(v as i64),
+            SettingValue::Pair => toml::Value::Array(vec![v.into(), v.into()]),
+            // Checked by `Sweep::parse`: an index of the names.
+            SettingValue::Choice(names) => names[v as usize].into(),
+            SettingValue::Real => toml::Value::Float(v),
         }
     }
 
-    /// The setting's value as its CSV cell.
-    pub(super) fn cell(self, s: &MppiSettings) -> String {
-        match self {
-            Axis::Temperature => num(s.temperature),
-            Axis::Rollouts => s.rollouts.to_string(),
-            Axis::Horizon => s.horizon.to_string(),
-            Axis::ExplorationVariance => num(s.exploration_variance),
-            Axis::ControlWeight => {
-                let [l, r] = s.control_weight;
-                if l == r {
-                    num(l)
-                } else {
-                    format!("{};{}", num(l), num(r))
+    /// The setting's CSV cell from a table of the values in effect
+    /// ([`ControllerKind::effective`]): a number in its shortest exact form, a pair as one
+    /// number when both are equal (else "l;r"), a name as it is. Empty if absent.
+    pub(super) fn cell(self, effective: &toml::Table) -> String {
+        fn number(v: &toml::Value) -> Option<String> {
+            match v {
+                toml::Value::Float(f) => Some(num(*f)),
+                toml::Value::Integer(i) => Some(i.to_string()),
+                _ => None,
+            }
+        }
+        match effective.get(self.name()) {
+            None => String::new(),
+            Some(toml::Value::String(s)) => s.clone(),
+            Some(toml::Value::Array(pair)) if pair.len() == 2 => {
+                let (l, r) = (number(&pair[0]), number(&pair[1]));
+                match (l, r) {
+                    (Some(l), Some(r)) if l == r => l,
+                    (Some(l), Some(r)) => format!("{l};{r}"),
+                    _ => String::new(),
                 }
             }
-            Axis::TrackingWeight => num(s.tracking_weight),
-            Axis::LimitPenalty => num(s.limit_penalty),
-            Axis::Kp => num(s.kp),
-            Axis::Kd => num(s.kd),
-            Axis::Sampling => sampling_name(s.sampling).to_string(),
+            Some(v) => number(v).unwrap_or_default(),
         }
     }
 }

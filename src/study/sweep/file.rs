@@ -2,74 +2,22 @@
 
 use super::*;
 
-/// The `[axes]` table: each key a field of [`MppiSettings`], each value a list.
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub(super) struct AxesFile {
-    pub(super) temperature: Option<Vec<f64>>,
-    pub(super) rollouts: Option<Vec<f64>>,
-    pub(super) horizon: Option<Vec<f64>>,
-    pub(super) exploration_variance: Option<Vec<f64>>,
-    pub(super) control_weight: Option<Vec<f64>>,
-    pub(super) tracking_weight: Option<Vec<f64>>,
-    pub(super) limit_penalty: Option<Vec<f64>>,
-    pub(super) kp: Option<Vec<f64>>,
-    pub(super) kd: Option<Vec<f64>>,
-    /// Names, turned into indices by [`AxesFile::into_list`].
-    pub(super) sampling: Option<Vec<String>>,
-}
-
-impl AxesFile {
-    /// The axes given, in [`Axis::ALL`] order, names turned into their indices.
-    ///
-    /// # Errors
-    /// An unknown name, the message naming the key (`axes.sampling`) and the valid names.
-    pub(super) fn into_list(self) -> Result<Vec<(Axis, Vec<f64>)>, String> {
-        let sampling = self
-            .sampling
-            .map(|names| {
-                names
-                    .iter()
-                    .map(|n| Axis::Sampling.parse_value(n))
-                    .collect::<Result<Vec<f64>, String>>()
-            })
-            .transpose()
-            .map_err(|e| format!("axes.sampling: {e}"))?;
-        let values = [
-            self.temperature,
-            self.rollouts,
-            self.horizon,
-            self.exploration_variance,
-            self.control_weight,
-            self.tracking_weight,
-            self.limit_penalty,
-            self.kp,
-            self.kd,
-            sampling,
-        ];
-        Ok(Axis::ALL
-            .into_iter()
-            .zip(values)
-            .filter_map(|(a, v)| v.map(|v| (a, v)))
-            .collect())
-    }
-}
-
-/// Axes and their values, in [`Axis::ALL`] order.
+/// Axes and their values, in the kind's order.
 type AxisList = Vec<(Axis, Vec<f64>)>;
 
 /// The controller a sweep's axes apply to when neither the file nor the command line names one.
 pub const DEFAULT_TARGET: &str = "mppi";
 
 /// Splits the file's `[axes]` table, `controller.setting = [values]`, into the controller it
-/// names and its axes.
+/// names and that controller's table of setting lists (read once the controller's kind is
+/// known, [`axes_of_kind`]).
 ///
 /// # Errors
-/// A setting given without its controller (the old flat form), axes for two controllers, an
-/// unknown setting or value; each message names the key.
-fn axes_by_controller(table: toml::Table) -> Result<(Option<String>, AxisList), String> {
+/// A setting given without its controller (the old flat form), or axes for two controllers;
+/// each message names the key.
+fn axes_by_controller(table: toml::Table) -> Result<(Option<String>, toml::Table), String> {
     let mut target = None;
-    let mut axes = Vec::new();
+    let mut axes = toml::Table::new();
     for (name, value) in table {
         let toml::Value::Table(settings) = value else {
             return Err(format!(
@@ -83,15 +31,56 @@ fn axes_by_controller(table: toml::Table) -> Result<(Option<String>, AxisList), 
                  controller's settings, the scenario's others run beside it"
             ));
         }
-        let file: AxesFile = toml::Value::Table(settings)
-            .try_into()
-            .map_err(|e: toml::de::Error| format!("axes.{name}: {}", e.to_string().trim_end()))?;
-        axes = file
-            .into_list()
-            .map_err(|e| e.replacen("axes.", &format!("axes.{name}."), 1))?;
+        axes = settings;
         target = Some(name);
     }
     Ok((target, axes))
+}
+
+/// The axes of `axes.<target>`, each key a sweepable setting of `kind` and each value a list
+/// (names for a categorical setting, numbers otherwise), in the kind's order.
+///
+/// # Errors
+/// A key that is no sweepable setting of the kind (the message lists them), a value that is
+/// not a list, a name that is not one of the setting's, a number where a name belongs or the
+/// other way round.
+fn axes_of_kind(
+    kind: &'static ControllerKind,
+    target: &str,
+    table: toml::Table,
+) -> Result<AxisList, String> {
+    let mut axes = Vec::new();
+    for (key, value) in table {
+        let path = format!("axes.{target}.{key}");
+        let axis = Axis::named(kind, &key).ok_or_else(|| {
+            let names: Vec<&str> = kind.settings.iter().map(|s| s.name).collect();
+            format!(
+                "{path}: '{key}' is not a sweepable setting of kind '{}' (one of: {})",
+                kind.kind,
+                names.join(", ")
+            )
+        })?;
+        let toml::Value::Array(items) = value else {
+            return Err(format!("{path} must be a list of values, got {value}"));
+        };
+        let values = items
+            .iter()
+            .map(|v| match (v, axis.is_categorical()) {
+                (toml::Value::String(name), true) => axis.parse_value(name),
+                (toml::Value::Float(x), false) => Ok(*x),
+                (toml::Value::Integer(i), false) => Ok(*i as f64),
+                (other, true) => Err(format!(
+                    "{other} is not a name (one of: {})",
+                    axis.value_names().unwrap_or_default().join(", ")
+                )),
+                (other, false) => Err(format!("{other} is not a number")),
+            })
+            .collect::<Result<Vec<f64>, String>>()
+            .map_err(|e| format!("{path}: {e}"))?;
+        axes.push((axis, values));
+    }
+    axes.sort_by_key(|(a, _)| *a);
+    Ok(axes)
 }
 
 /// The `[plot]` table.
@@ -212,12 +201,14 @@ pub struct Sweep {
     pub source_name: String,
     /// The base scenarios.
     pub scenarios: Vec<SweepScenario>,
-    /// The axes that were given, in [`Axis::ALL`] order; the others keep each scenario's value.
+    /// The axes that were given, in the kind's order; the others keep each scenario's value.
     /// A categorical axis's values are indices of [`Axis::value_names`].
     pub axes: Vec<(Axis, Vec<f64>)>,
     /// The controller (by name) the axes apply to, in every scenario of the sweep; the
     /// scenarios' other controllers run beside it as baselines.
     pub target: String,
+    /// Its kind, whose sweepable settings are the axes and the settings columns.
+    pub kind: &'static ControllerKind,
     /// Seeds of the seeded controllers' runs; `None`: each scenario's own.
     pub seeds: Option<Vec<u64>>,
     /// Whether the events were moved to [`SHORT_LEAD_S`].
@@ -257,13 +248,13 @@ impl Point {
         self.seed
     }
 
-    /// The MPPI settings of a swept point (the axes are MPPI's settings); None for a
-    /// baseline.
-    pub fn swept_settings(&self) -> Option<MppiSettings> {
+    /// Every setting in effect of a swept point ([`ControllerKind::effective`]: its table with
+    /// the defaults filled in); None for a baseline.
+    pub fn swept_settings(&self) -> Option<toml::Table> {
         if !self.swept {
             return None;
         }
-        parse_settings(&self.controller.settings).ok()
+        (self.controller.kind.effective)(&self.controller.settings).ok()
     }
 }
 
@@ -328,8 +319,8 @@ pub(super) fn scenario_path(entry: &str, scenarios_dir: &Path) -> PathBuf {
 impl Sweep {
     /// Reads a sweep file (or none: everything from `overrides`), applies the overrides, and
     /// checks everything a run needs: every scenario exists and loads, every axis is a
-    /// non-empty list of valid values, every grid point's settings pass
-    /// [`MppiSettings::validate`], the plot metrics and axes exist.
+    /// non-empty list of valid values, every grid point's settings pass their
+    /// kind's check ([`ControllerKind::check`]), the plot metrics and axes exist.
     ///
     /// # Errors
     /// [`SweepError`] naming the file and the key.
@@ -394,7 +385,7 @@ impl Sweep {
         }
         let shorten_runs = overrides.shorten.unwrap_or(file.shorten);
 
-        let (file_target, file_axes) = axes_by_controller(file.axes).map_err(invalid)?;
+        let (file_target, file_axes_table) = axes_by_controller(file.axes).map_err(invalid)?;
         let target = match (&overrides.controller, file_target) {
             (Some(cli), Some(f)) if *cli != f && !overrides.axes.is_empty() => {
                 return Err(invalid(format!(
@@ -406,50 +397,6 @@ impl Sweep {
             (None, Some(f)) => f,
             (None, None) => DEFAULT_TARGET.to_string(),
         };
-        let mut axes: BTreeMap<Axis, Vec<f64>> = file_axes.into_iter().collect();
-        for (a, v) in &overrides.axes {
-            axes.insert(*a, v.clone());
-        }
-        for (axis, values) in &axes {
-            let key = format!("axes.{target}.{}", axis.name());
-            if values.is_empty() {
-                return Err(invalid(format!("{key} is empty: give at least one value")));
-            }
-            for &v in values {
-                if let Some(names) = axis.value_names() {
-                    if axis.value_name(v).is_none() {
-                        return Err(invalid(format!(
-                            "{key}: index {v} names no value (one of: {})",
-                            names.join(", ")
-                        )));
-                    }
-                    continue;
-                }
-                if !v.is_finite() {
-                    return Err(invalid(format!("{key}: {v} is not a finite number")));
-                }
-                if axis.is_count() && !(v >= 1.0 && v.fract() == 0.0) {
-                    return Err(invalid(format!(
-                        "{key}: {v} is not a whole number >= 1 ({} counts {})",
-                        axis.symbol(),
-                        if *axis == Axis::Rollouts {
-                            "rollouts"
-                        } else {
-                            "steps"
-                        }
-                    )));
-                }
-            }
-            let mut seen = HashSet::new();
-            for &v in values {
-                if !seen.insert(v.to_bits()) {
-                    let v = axis.value_label(v);
-                    return Err(invalid(format!("{key}: {v} is listed twice")));
-                }
-            }
-        }
-        let axes: Vec<(Axis, Vec<f64>)> = axes.into_iter().collect();
-
         let seeds = overrides.seeds.clone().or(file.seeds);
         if let Some(s) = &seeds {
             if s.is_empty() {
@@ -472,6 +419,7 @@ impl Sweep {
         }
         let mut scenarios = Vec::new();
         let mut names = HashSet::new();
+        let mut kind: Option<&'static ControllerKind> = None;
         for entry in &entries {
             let path = scenario_path(entry, scenarios_dir);
             if !path.is_file() {
@@ -492,17 +440,20 @@ impl Sweep {
             } else {
                 reference
             };
+            let any_axes = !file_axes_table.is_empty() || !overrides.axes.is_empty();
             if let Some(c) = scenario.controllers.iter().find(|c| c.name == target) {
-                if c.kind.kind != Axis::KIND && !axes.is_empty() {
-                    return Err(invalid(format!(
-                        "axes.{target}: controller '{target}' of scenario '{}' is of kind '{}'; \
-                         the sweep axes are settings of the '{}' kind",
-                        scenario.name,
-                        c.kind.kind,
-                        Axis::KIND
-                    )));
+                match kind {
+                    None => kind = Some(c.kind),
+                    Some(k) if !std::ptr::eq(k, c.kind) => {
+                        return Err(invalid(format!(
+                            "controller '{target}' is of kind '{}' in scenario '{}' but '{}' in \
+                             another; a sweep's axes are one kind's settings",
+                            c.kind.kind, scenario.name, k.kind
+                        )));
+                    }
+                    Some(_) => {}
                 }
-            } else if !axes.is_empty() {
+            } else if any_axes {
                 let names: Vec<&str> = scenario
                     .controllers
                     .iter()
@@ -520,6 +471,62 @@ impl Sweep {
                 reference,
             });
         }
+
+        // The swept controller's kind: its settings are the axes and the settings columns
+        // (MPPI's when no scenario has the controller and nothing is swept).
+        let kind: &'static ControllerKind = kind
+            .or_else(|| overrides.axes.first().map(|(a, _)| a.kind()))
+            .unwrap_or(&crate::control::mppi::KIND);
+        let mut axes: BTreeMap<Axis, Vec<f64>> = axes_of_kind(kind, &target, file_axes_table)
+            .map_err(invalid)?
+            .into_iter()
+            .collect();
+        for (a, v) in &overrides.axes {
+            if !std::ptr::eq(a.kind(), kind) {
+                return Err(invalid(format!(
+                    "the command line's axis {} is a setting of kind '{}', but controller \
+                     '{target}' is of kind '{}'",
+                    a.name(),
+                    a.kind().kind,
+                    kind.kind
+                )));
+            }
+            axes.insert(*a, v.clone());
+        }
+        for (axis, values) in &axes {
+            let key = format!("axes.{target}.{}", axis.name());
+            if values.is_empty() {
+                return Err(invalid(format!("{key} is empty: give at least one value")));
+            }
+            for &v in values {
+                if let Some(names) = axis.value_names() {
+                    if axis.value_name(v).is_none() {
+                        return Err(invalid(format!(
+                            "{key}: index {v} names no value (one of: {})",
+                            names.join(", ")
+                        )));
+                    }
+                    continue;
+                }
+                if !v.is_finite() {
+                    return Err(invalid(format!("{key}: {v} is not a finite number")));
+                }
+                if axis.is_count() && !(v >= 1.0 && v.fract() == 0.0) {
+                    return Err(invalid(format!(
+                        "{key}: {v} is not a whole number >= 1 ({} is a count)",
+                        axis.symbol()
+                    )));
+                }
+            }
+            let mut seen = HashSet::new();
+            for &v in values {
+                if !seen.insert(v.to_bits()) {
+                    let v = axis.value_label(v);
+                    return Err(invalid(format!("{key}: {v} is listed twice")));
+                }
+            }
+        }
+        let axes: Vec<(Axis, Vec<f64>)> = axes.into_iter().collect();
 
         let plot_metrics = overrides
             .plot_metrics
@@ -545,7 +552,7 @@ impl Sweep {
                 let parsed: Vec<Axis> = list
                     .iter()
                     .map(|n| {
-                        Axis::from_name(n)
+                        Axis::named(kind, n)
                             .ok_or_else(|| invalid(format!("plot.axes: unknown axis '{n}'")))
                     })
                     .collect::<Result<_, _>>()?;
@@ -565,6 +572,7 @@ impl Sweep {
             scenarios,
             axes,
             target,
+            kind,
             seeds,
             shorten: shorten_runs,
             plot_metrics,

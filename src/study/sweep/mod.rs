@@ -21,25 +21,26 @@
 //! axes = ["temperature", "rollouts"] # heatmap columns, rows (default: the first two swept)
 //! ```
 //!
-//! The numeric axes are `temperature`, `rollouts`, `horizon`, `exploration_variance`,
-//! `control_weight` (both actuators), `tracking_weight`, `limit_penalty`, `kp` and `kd`; the
-//! one categorical axis is `sampling` ([`Sampling`]: `"antithetic"` pairs or `"independent"`
-//! draws), which compares the two perturbation schemes. Internally every axis value is an
-//! f64 and a categorical one is the index of its name in [`Axis::value_names`] (0 antithetic,
-//! 1 independent), but the names are what a sweep file and `--sampling` take and what the CSV
-//! cells, the plot labels and the messages show; [`Axis::parse_value`] and
-//! [`Axis::value_label`] convert. `sampling` is last in [`Axis::ALL`], so it varies fastest
-//! and the two schemes of a setting sit in adjacent rows.
-//!
 //! The axes are settings by path, `controller.setting`: `[axes.mppi]` varies the settings of
-//! the scenarios' controller named `mppi` ([`Sweep::target`]; one controller per sweep, of the
-//! `mppi` kind, whose settings the axes know), and `--controller` names it on the command line.
-//! Every value is checked by the controller's kind in the registry when the grid is built. The
-//! scenarios' other controllers are the baselines: each runs once (once per seed if it draws
-//! random numbers) beside the swept one.
+//! the scenarios' controller named `mppi` ([`Sweep::target`]; one controller per sweep), and
+//! `--controller` names it on the command line. Which settings can be swept, their symbols and
+//! their values come from that controller's kind in the registry
+//! ([`ControllerKind::settings`], the one list; [`Axis`] is an entry of it), and every value
+//! is checked by the kind when the grid is built, as a scenario file's table is. The scenarios'
+//! other controllers are the baselines: each runs once (once per seed if it draws random
+//! numbers) beside the swept one.
+//!
+//! MPPI's axes are `temperature`, `rollouts`, `horizon`, `exploration_variance`,
+//! `control_weight` (both actuators), `tracking_weight`, `limit_penalty`, `kp` and `kd`, and
+//! the categorical `sampling` (`"antithetic"` pairs or `"independent"` draws); PD's are `kp`
+//! and `kd` (both joints). Internally every axis value is an f64 and a categorical one is the
+//! index of its name in [`Axis::value_names`], but the names are what a sweep file and
+//! `--sampling` take and what the CSV cells, the plot labels and the messages show;
+//! [`Axis::parse_value`] and [`Axis::value_label`] convert. `sampling` is last in MPPI's list,
+//! so it varies fastest and the two schemes of a setting sit in adjacent rows.
 //!
 //! The grid is, per scenario in file order, the baselines (PD once: it has no random draw) and
-//! then every combination of the axes (in [`Axis::ALL`] order, the last fastest) times every
+//! then every combination of the axes (in the kind's order, the last fastest) times every
 //! seed. A grid point's run is fully determined by (scenario, settings, seed): the wall-clock
 //! deadline is not enforced, so a loaded machine computes the same rollouts as an idle
 //! one, and only the measured compute-time columns ([`MEASURED_COLUMNS`]) differ between runs.
@@ -53,7 +54,7 @@
 //! shards' files into the single-run file.
 //!
 //! [`plot_figures`] draws, per plot metric, heatmaps over two swept axes (the file's
-//! `plot.axes`, or the first two swept in [`Axis::ALL`] order) with one panel per scenario and
+//! `plot.axes`, or the first two swept in the kind's order) with one panel per scenario and
 //! combination of the other swept axes (titled e.g. "sampling = independent"), or lines over
 //! the one swept axis. A categorical axis has no scale to draw a line over: when `sampling`
 //! is the only swept axis the plot is a one-row heatmap, a cell per scheme.
@@ -69,8 +70,7 @@ use std::time::{Duration, Instant};
 use serde::Deserialize;
 
 use crate::control::JointLimits;
-use crate::control::kind::{BuildContext, parse_settings};
-use crate::control::mppi::{MppiSettings, Sampling};
+use crate::control::kind::{BuildContext, ControllerKind};
 use crate::control::registry::ControllerSpec;
 use crate::mapping::Mapping;
 use crate::math::stats::rms;

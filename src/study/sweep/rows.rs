@@ -66,10 +66,11 @@ pub const MEASURED_COLUMNS: [&str; 6] = [
     "threads",
 ];
 
-/// Every column of a sweep CSV, in order: key, settings, metrics, measured.
-pub fn columns() -> Vec<String> {
+/// Every column of a sweep CSV whose swept controller is of `kind`, in order: key, the
+/// kind's sweepable settings, metrics, measured.
+pub fn columns(kind: &'static ControllerKind) -> Vec<String> {
     let mut c: Vec<String> = KEY_COLUMNS.iter().map(|s| s.to_string()).collect();
-    c.extend(Axis::ALL.iter().map(|a| a.name().to_string()));
+    c.extend(Axis::all(kind).iter().map(|a| a.name().to_string()));
     c.extend(stat_columns().iter().map(|s| s.to_string()));
     c.push("threads".into());
     c
@@ -111,7 +112,7 @@ pub(super) fn point_cells(sweep: &Sweep, grid: &str, total: usize, p: &Point) ->
         num(sc.reference.event_time()),
     ];
     let settings = p.swept_settings();
-    for a in Axis::ALL {
+    for a in Axis::all(sweep.kind) {
         c.push(match &settings {
             None => String::new(),
             Some(s) => a.cell(s),
@@ -152,10 +153,13 @@ pub(super) fn result_cells(m: &RunMetrics, x: &SweepMetrics, threads: usize) -> 
 /// A relative cost of a point, for ordering work (longest first) and for the time estimate.
 pub(super) fn cost(sweep: &Sweep, p: &Point) -> f64 {
     let ticks = sweep.scenarios[p.scenario].scenario.duration_s * 1000.0;
-    match &p.swept_settings() {
-        // Per tick: the plant step and mapping (~4 us), plus ~0.09 us per rollout step.
-        None => ticks * 4.0,
-        Some(s) => ticks * (4.0 + 0.09 * (s.rollouts * s.horizon) as f64),
+    // Per tick: the plant step and mapping (~4 us), plus ~0.09 us per rollout step of a
+    // sampling controller (its effective `rollouts` and `horizon`, MPPI's defaults otherwise).
+    let effective = (p.controller.kind.effective)(&p.controller.settings).unwrap_or_default();
+    let count = |key: &str| effective.get(key).and_then(toml::Value::as_integer);
+    match (count("rollouts"), count("horizon")) {
+        (Some(n), Some(t)) => ticks * (4.0 + 0.09 * (n * t) as f64),
+        _ => ticks * 4.0,
     }
 }
 
@@ -204,6 +208,7 @@ pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), SweepErr
 
 /// Checks rows of a file against the grid and returns them by index.
 pub(super) fn check_existing(
+    kind: &'static ControllerKind,
     path: &Path,
     header: &[String],
     rows: Vec<Vec<String>>,
@@ -213,7 +218,7 @@ pub(super) fn check_existing(
         path: path.to_path_buf(),
         message,
     };
-    let want = columns();
+    let want = columns(kind);
     if header != want.as_slice() {
         return Err(mismatch(format!(
             "its columns differ from this version's ({} vs {}): it was written by another version; move it away or pass --fresh",
@@ -221,7 +226,7 @@ pub(super) fn check_existing(
             want.len()
         )));
     }
-    let n_key = KEY_COLUMNS.len() + Axis::ALL.len();
+    let n_key = KEY_COLUMNS.len() + kind.settings.len();
     let mut done = BTreeMap::new();
     for row in rows {
         let index: usize = row[2]

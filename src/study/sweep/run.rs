@@ -156,10 +156,10 @@ pub fn run(
         .collect();
 
     let csv_path = opts.csv_path();
-    let header = columns();
+    let header = columns(sweep.kind);
     let mut rows = if csv_path.exists() && !opts.fresh {
         let (h, r) = read_csv(&csv_path)?;
-        check_existing(&csv_path, &h, r, &keys)?
+        check_existing(sweep.kind, &csv_path, &h, r, &keys)?
     } else {
         BTreeMap::new()
     };
@@ -267,9 +267,9 @@ pub fn run(
     let mut summary = Vec::new();
     if opts.shard.is_none() {
         let all: Vec<Vec<String>> = rows.into_values().collect();
-        summary = summarise(&all);
+        summary = summarise(sweep.kind, &all);
         let path = opts.out_dir.join("summary.csv");
-        write_summary_csv(&path, &summary)?;
+        write_summary_csv(sweep.kind, &path, &summary)?;
         written.push(path);
         written.extend(write_plots(sweep, &summary, &opts.out_dir)?);
     }
@@ -294,7 +294,20 @@ pub fn run(
 /// # Errors
 /// [`SweepError::Mismatch`] naming the file and the problem; nothing is written then.
 pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<usize, SweepError> {
-    let want = columns();
+    // The columns of the first file, if they are a sweep file's for some registered kind;
+    // every other file must have the same.
+    let want: Vec<String> = match inputs.first() {
+        Some(path) => {
+            let (header, _) = read_csv(path)?;
+            crate::control::registry::kinds()
+                .into_iter()
+                .filter_map(crate::control::registry::lookup)
+                .map(columns)
+                .find(|c| *c == header)
+                .unwrap_or_default()
+        }
+        None => Vec::new(),
+    };
     let measured: HashSet<usize> = want
         .iter()
         .enumerate()
@@ -315,7 +328,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<usize, SweepError> {
             message,
         };
         let (header, file_rows) = read_csv(path)?;
-        if header != want {
+        if want.is_empty() || header != want {
             return Err(mismatch(
                 "its columns are not a sweep file's of this version".into(),
             ));

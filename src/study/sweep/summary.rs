@@ -9,7 +9,9 @@ pub struct Group {
     pub scenario: String,
     /// "mppi" or "pd".
     pub controller: String,
-    /// The setting cells, one per [`Axis::ALL`] (empty for PD).
+    /// The names of the settings columns (the swept kind's sweepable settings).
+    pub setting_names: Vec<String>,
+    /// The setting cells, one per name (empty for a baseline).
     pub settings: Vec<String>,
     /// Seeds averaged.
     pub seeds: usize,
@@ -49,18 +51,20 @@ impl Group {
 
     /// A setting as its CSV cell, e.g. "200" or "independent" (None for PD).
     pub fn setting_cell(&self, axis: Axis) -> Option<&str> {
-        let i = Axis::ALL.iter().position(|a| *a == axis)?;
+        let i = self.setting_names.iter().position(|n| n == axis.name())?;
         Some(self.settings.get(i)?.as_str()).filter(|c| !c.is_empty())
     }
 }
 
-/// Groups rows (in grid order) by everything but the seed and averages every stat column.
-pub fn summarise(rows: &[Vec<String>]) -> Vec<Group> {
-    let header = columns();
+/// Groups rows (in grid order) by everything but the seed and averages every stat column;
+/// `kind` is the swept controller's (its settings are the settings columns).
+pub fn summarise(kind: &'static ControllerKind, rows: &[Vec<String>]) -> Vec<Group> {
+    let header = columns(kind);
     let col = |name: &str| header.iter().position(|c| c == name).expect("a column");
     let stats = stat_columns();
     let stat_idx: Vec<usize> = stats.iter().map(|s| col(s)).collect();
-    let settings = KEY_COLUMNS.len()..KEY_COLUMNS.len() + Axis::ALL.len();
+    let settings = KEY_COLUMNS.len()..KEY_COLUMNS.len() + kind.settings.len();
+    let setting_names: Vec<String> = header[settings.clone()].to_vec();
     let mut order: Vec<Vec<String>> = Vec::new();
     let mut groups: BTreeMap<Vec<String>, Vec<&Vec<String>>> = BTreeMap::new();
     for row in rows {
@@ -102,6 +106,7 @@ pub fn summarise(rows: &[Vec<String>]) -> Vec<Group> {
             Group {
                 scenario: key[0].clone(),
                 controller: key[1].clone(),
+                setting_names: setting_names.clone(),
                 settings: key[2..].to_vec(),
                 seeds: members.len(),
                 mean,
@@ -112,11 +117,15 @@ pub fn summarise(rows: &[Vec<String>]) -> Vec<Group> {
         .collect()
 }
 
-pub(super) fn write_summary_csv(path: &Path, groups: &[Group]) -> anyhow::Result<()> {
+pub(super) fn write_summary_csv(
+    kind: &'static ControllerKind,
+    path: &Path,
+    groups: &[Group],
+) -> anyhow::Result<()> {
     write_atomic_with(path, |w| {
         let mut csv = csv::Writer::from_writer(w);
         let mut header = vec!["scenario".to_string(), "controller".to_string()];
-        header.extend(Axis::ALL.iter().map(|a| a.name().to_string()));
+        header.extend(Axis::all(kind).iter().map(|a| a.name().to_string()));
         header.push("seeds".into());
         for s in stat_columns() {
             header.push(format!("{s}_mean"));
@@ -160,7 +169,7 @@ pub struct LeastVibration {
 pub fn least_vibration(
     groups: &[Group],
     scenario: &str,
-    reference: &[(Axis, f64)],
+    reference: &[(&str, f64)],
     settling_tolerance: f64,
 ) -> Option<LeastVibration> {
     let mppi: Vec<&Group> = groups
@@ -169,7 +178,12 @@ pub fn least_vibration(
         .collect();
     let reference_group = mppi
         .iter()
-        .find(|g| reference.iter().all(|(a, v)| g.setting(*a) == Some(*v)))
+        .find(|g| {
+            reference.iter().all(|(name, v)| {
+                Axis::named(&crate::control::mppi::KIND, name)
+                    .is_some_and(|a| g.setting(a) == Some(*v))
+            })
+        })
         .map(|g| (*g).clone());
     let fastest = mppi
         .iter()

@@ -111,7 +111,12 @@ rollouts = [10, 20]
         .iter()
         .map(|p| match p.swept_settings() {
             None => p.controller_name().to_string(),
-            Some(m) => format!("{} {} {}", m.temperature, m.rollouts, p.seed.unwrap()),
+            Some(m) => format!(
+                "{} {} {}",
+                Axis::mppi("temperature").cell(&m),
+                Axis::mppi("rollouts").cell(&m),
+                p.seed.unwrap()
+            ),
         })
         .collect();
     assert_eq!(
@@ -140,12 +145,20 @@ rollouts = [10, 20]
 
 #[test]
 fn sampling_values_are_names_outside_and_indices_inside() {
-    let a = Axis::Sampling;
+    use crate::control::kind::parse_settings;
+    use crate::control::mppi::{MppiSettings, SAMPLING_NAMES, Sampling};
+    let a = Axis::mppi("sampling");
     assert!(a.is_categorical() && !a.is_count());
-    assert_eq!(Axis::ALL.last(), Some(&a), "varies fastest");
-    assert_eq!(Axis::from_name("sampling"), Some(a));
-    for (i, scheme) in SAMPLING_SCHEMES.into_iter().enumerate() {
-        let name = sampling_name(scheme);
+    assert_eq!(
+        Axis::all(&crate::control::mppi::KIND).last(),
+        Some(&a),
+        "varies fastest"
+    );
+    for (i, (name, scheme)) in SAMPLING_NAMES
+        .into_iter()
+        .zip([Sampling::Antithetic, Sampling::Independent])
+        .enumerate()
+    {
         // The names are the scenario files' (serde's) spelling.
         let parsed: MppiSettings = toml::from_str(&format!("sampling = \"{name}\"")).unwrap();
         assert_eq!(parsed.sampling, scheme);
@@ -154,16 +167,55 @@ fn sampling_values_are_names_outside_and_indices_inside() {
         let table = toml::Table::from_iter([("sampling".to_string(), a.toml_value(i as f64))]);
         let s: MppiSettings = parse_settings(&table).unwrap();
         assert_eq!(s.sampling, scheme);
-        assert_eq!(a.cell(&s), name);
+        let effective = (crate::control::mppi::KIND.effective)(&table).unwrap();
+        assert_eq!(a.cell(&effective), name);
     }
-    assert_eq!(MppiSettings::default().sampling, SAMPLING_SCHEMES[0]);
+    assert_eq!(MppiSettings::default().sampling, Sampling::Antithetic);
     let err = a.parse_value("0").unwrap_err();
     assert!(err.contains("antithetic, independent"), "{err}");
     assert_eq!(a.value_name(2.0), None);
     assert_eq!(a.value_name(0.5), None);
-    // Numeric axes are unchanged.
-    assert_eq!(Axis::Rollouts.parse_value("200"), Ok(200.0));
-    assert_eq!(Axis::Rollouts.value_label(200.0), "200");
-    assert_eq!(Axis::Temperature.value_label(0.3), "0.3");
-    assert_eq!(Axis::Temperature.value_names(), None);
+    // Numeric axes.
+    let (n, lambda) = (Axis::mppi("rollouts"), Axis::mppi("temperature"));
+    assert_eq!(n.parse_value("200"), Ok(200.0));
+    assert_eq!(n.value_label(200.0), "200");
+    assert_eq!(lambda.value_label(0.3), "0.3");
+    assert_eq!(lambda.value_names(), None);
+}
+
+#[test]
+fn every_sweepable_setting_is_a_setting_of_its_kind_and_its_cell_reads_the_defaults() {
+    // Each listed name is a key the kind's settings table accepts (a typo would be refused
+    // here, not in a user's sweep), and the effective table holds a value for it.
+    for kind in crate::control::registry::BUILTIN {
+        let defaults = (kind.effective)(&toml::Table::new()).unwrap();
+        for a in Axis::all(kind) {
+            let c = crate::control::registry::ControllerSpec::default_of(kind.kind);
+            let v = a.toml_value(if a.is_categorical() { 0.0 } else { 1.0 });
+            c.with_setting(a.name(), v)
+                .unwrap_or_else(|e| panic!("{}: {e}", a.name()));
+            assert!(!a.cell(&defaults).is_empty(), "{kind:?}.{}", a.name());
+        }
+    }
+    // The committed sweep columns: MPPI's defaults as before the registry held them.
+    let d = (crate::control::mppi::KIND.effective)(&toml::Table::new()).unwrap();
+    let cells: Vec<String> = Axis::all(&crate::control::mppi::KIND)
+        .iter()
+        .map(|a| a.cell(&d))
+        .collect();
+    assert_eq!(
+        cells,
+        [
+            "0.1",
+            "200",
+            "3",
+            "9",
+            "0.06",
+            "1000",
+            "1000000",
+            "2000",
+            "20",
+            "antithetic"
+        ]
+    );
 }
