@@ -1,0 +1,138 @@
+//! The legend: its entries (labelled series and reference lines, histogram bars) and a box at a
+//! fixed corner or where it covers the least ink.
+
+use super::RGBColor;
+use super::canvas::{Canvas, Rect, SS};
+use super::figure::{LegendPosition, Panel, Series};
+use super::inset::region_area;
+use super::occupancy::Occupancy;
+use super::style::{BLACK, LineStyle, Marker};
+use super::text::{HAlign, Sizes, TextFont, VAlign};
+
+pub(super) enum Swatch {
+    Line(LineStyle),
+    Patch(RGBColor),
+}
+
+pub(super) fn legend_entries(panel: &Panel, series: &[&Series]) -> Vec<(String, Swatch)> {
+    series
+        .iter()
+        .filter(|s| !s.label.is_empty())
+        .map(|s| (s.label.clone(), Swatch::Line(s.style)))
+        .chain(
+            panel
+                .h_lines
+                .iter()
+                .chain(&panel.v_lines)
+                .filter(|l| !l.label.is_empty())
+                .map(|l| {
+                    (
+                        l.label.clone(),
+                        Swatch::Line(LineStyle {
+                            marker: Marker::None,
+                            ..l.style
+                        }),
+                    )
+                }),
+        )
+        .collect()
+}
+
+pub(super) fn draw_legend(
+    canvas: &mut Canvas,
+    panel: &Panel,
+    entries: Vec<(String, Swatch)>,
+    ink: &Occupancy,
+    keep_clear: &[Rect],
+    sizes: &Sizes,
+) {
+    if entries.is_empty() || panel.legend == LegendPosition::Hidden {
+        return;
+    }
+    let fs = sizes.fs;
+    let font = TextFont::new(sizes.legend, BLACK);
+    let row = (sizes.legend * 1.45).round();
+    let pad = 9.0 * fs;
+    let sample = 38.0 * fs;
+    let text_w = canvas.max_text_width(entries.iter().map(|(l, _)| l.as_str()), font.size);
+    let (w, h) = (
+        (pad + sample + 8.0 * fs + text_w + pad).round(),
+        (pad * 2.0 + row * entries.len() as f64 - (row - canvas.text_height(font.size))).round(),
+    );
+    let r = ink.rect;
+    let m = 8.0 * fs;
+    let at = |fx: f64, fy: f64| {
+        let x = (r.x0 + m + fx * (r.width() - 2.0 * m - w)).round();
+        let y = (r.y0 + m + fy * (r.height() - 2.0 * m - h)).round();
+        Rect::new(x, y, x + w, y + h)
+    };
+    let bx = match panel.legend {
+        LegendPosition::Best => {
+            // The four corners first, then a 7x7 grid of places: each must cover clearly less
+            // to win over an earlier one.
+            let corners = [(1.0, 0.0), (0.0, 0.0), (1.0, 1.0), (0.0, 1.0)];
+            let grid =
+                (0..7).flat_map(|i| (0..7).map(move |j| (f64::from(j) / 6.0, f64::from(i) / 6.0)));
+            corners
+                .into_iter()
+                .map(|c| (c, 0.0))
+                .chain(grid.map(|c| (c, 0.02)))
+                .map(|((fx, fy), bias)| {
+                    let b = at(fx, fy);
+                    let clash: f64 = keep_clear
+                        .iter()
+                        .map(|c| b.overlap_area(c) / region_area(&b))
+                        .sum();
+                    (ink.coverage(&b) + 2.0 * clash + bias, b)
+                })
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .map_or_else(|| at(1.0, 0.0), |(_, b)| b)
+        }
+        LegendPosition::UpperLeft => at(0.0, 0.0),
+        LegendPosition::LowerRight => at(1.0, 1.0),
+        LegendPosition::LowerLeft => at(0.0, 1.0),
+        LegendPosition::UpperRight | LegendPosition::Hidden => at(1.0, 0.0),
+    };
+    // Mostly opaque, as matplotlib's legends: data it cannot avoid still shows faintly.
+    canvas.blend_rect(bx, RGBColor(255, 255, 255), 0.85);
+    canvas.stroke_rect(bx, RGBColor(200, 200, 200), fs.max(1.0).round());
+    for (k, (label, swatch)) in entries.iter().enumerate() {
+        let cy = bx.y0 + pad + canvas.cap(font.size) / 2.0 + row * k as f64;
+        let sx0 = bx.x0 + pad;
+        match swatch {
+            Swatch::Line(style) => {
+                let width = f64::from(style.width.max(1)) * fs * SS;
+                if style.width > 0 {
+                    canvas.stroke_styled(
+                        &[(sx0 * SS, cy * SS), ((sx0 + sample) * SS, cy * SS)],
+                        width,
+                        style.color,
+                        style.dashed,
+                    );
+                }
+                if style.marker != Marker::None {
+                    let radius = (3.0 + f64::from(style.width)) * fs * SS;
+                    canvas.marker(
+                        ((sx0 + sample / 2.0) * SS, cy * SS),
+                        style.marker,
+                        radius,
+                        style.color,
+                    );
+                }
+            }
+            Swatch::Patch(color) => {
+                let half = canvas.cap(font.size) / 2.0 + 2.0 * fs;
+                canvas.fill_rect(
+                    Rect::new(sx0 + sample * 0.2, cy - half, sx0 + sample * 0.8, cy + half),
+                    *color,
+                );
+            }
+        }
+        canvas.text(
+            label,
+            (sx0 + sample + 8.0 * fs, cy),
+            font,
+            (HAlign::Left, VAlign::Center),
+        );
+    }
+}

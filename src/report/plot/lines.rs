@@ -1,0 +1,278 @@
+//! Line panels: axis ranges fitted to the series, curves and reference lines stroked into the
+//! axes (clipped), then the zoom inset and the legend.
+
+use super::axes::{draw_axes, draw_grid, draw_titles, layout};
+use super::canvas::{Canvas, Rect, SS};
+use super::clip::series_paths;
+use super::figure::{Panel, Series};
+use super::inset::draw_zoom;
+use super::legend::{draw_legend, legend_entries};
+use super::occupancy::Occupancy;
+use super::style::{BLACK, Marker};
+use super::text::{Sizes, TextFont};
+use super::ticks::{Frame, Scale, data_range, default_range, pad_range};
+
+/// Strokes series and reference lines into `frame`, clipped to it. Returns the drawn paths
+/// (physical px) so the caller can record where ink is.
+pub(super) fn draw_curves(
+    canvas: &mut Canvas,
+    frame: &Frame,
+    series: &[&Series],
+    panel: &Panel,
+    fs: f64,
+) -> Vec<Vec<(f64, f64)>> {
+    let mut drawn = Vec::new();
+    let clip_px = frame.rect.scaled(SS);
+    canvas.set_clip(Some(frame.rect));
+    for s in series {
+        let width = f64::from(s.style.width) * fs * SS;
+        let paths = series_paths(&s.x, &s.y, frame, &clip_px.expanded(width + 2.0));
+        if s.style.width > 0 {
+            for p in &paths {
+                canvas.stroke_styled(p, width, s.style.color, s.style.dashed);
+            }
+        }
+        if s.style.marker != Marker::None {
+            let radius = (3.0 + f64::from(s.style.width)) * fs * SS;
+            for (&x, &y) in s.x.iter().zip(&s.y) {
+                let (px, py) = frame.pixel(x, y);
+                let p = (px * SS, py * SS);
+                if clip_px.expanded(radius).contains(p) {
+                    canvas.marker(p, s.style.marker, radius, s.style.color);
+                    drawn.push(vec![p]);
+                }
+            }
+        }
+        drawn.extend(paths);
+    }
+    drawn.extend(draw_ref_lines(canvas, frame, panel, fs));
+    canvas.set_clip(None);
+    drawn
+}
+
+pub(super) fn draw_ref_lines(
+    canvas: &mut Canvas,
+    frame: &Frame,
+    panel: &Panel,
+    fs: f64,
+) -> Vec<Vec<(f64, f64)>> {
+    let r = frame.rect;
+    let mut drawn = Vec::new();
+    let lines = panel
+        .h_lines
+        .iter()
+        .map(|l| (l, true))
+        .chain(panel.v_lines.iter().map(|l| (l, false)));
+    for (line, horizontal) in lines {
+        let path = if horizontal {
+            let y = frame.pixel(frame.sx.lo, line.value).1;
+            vec![(r.x0 * SS, y * SS), (r.x1 * SS, y * SS)]
+        } else {
+            let x = frame.pixel(line.value, frame.sy.lo).0;
+            vec![(x * SS, r.y1 * SS), (x * SS, r.y0 * SS)]
+        };
+        if path.iter().any(|p| !(p.0.is_finite() && p.1.is_finite()))
+            || !r.scaled(SS).expanded(1.0).contains(path[0])
+                && !r.scaled(SS).expanded(1.0).contains(path[1])
+        {
+            continue;
+        }
+        let width = f64::from(line.style.width.max(1)) * fs * SS;
+        canvas.stroke_styled(&path, width, line.style.color, line.style.dashed);
+        drawn.push(path);
+    }
+    drawn
+}
+
+/// The axis ranges of a line panel: fixed, or fitted to the data (x tight unless markers are
+/// drawn; y to the data inside the x range, padded 5 %), reference lines included.
+pub(super) fn lines_scales(panel: &Panel, series: &[&Series]) -> (Scale, Scale) {
+    let has_markers = series.iter().any(|s| s.style.marker != Marker::None);
+    let xr = panel.x_range.unwrap_or_else(|| {
+        let xs = series
+            .iter()
+            .flat_map(|s| {
+                s.x.iter()
+                    .zip(&s.y)
+                    .filter(|(_, y)| y.is_finite())
+                    .map(|(x, _)| *x)
+            })
+            .chain(panel.v_lines.iter().map(|l| l.value));
+        match data_range(xs, panel.log_x) {
+            Some(r) if has_markers || r.0 == r.1 || panel.log_x => {
+                pad_range(r, if has_markers { 0.05 } else { 0.0 }, panel.log_x)
+            }
+            Some(r) => r,
+            None => default_range(panel.log_x),
+        }
+    });
+    let y = panel.y_range.unwrap_or_else(|| {
+        let ys = series
+            .iter()
+            .flat_map(|s| {
+                s.x.iter()
+                    .zip(&s.y)
+                    .filter(|(x, _)| **x >= xr.0 && **x <= xr.1)
+                    .map(|(_, y)| *y)
+            })
+            .chain(panel.h_lines.iter().map(|l| l.value));
+        data_range(ys, panel.log_y)
+            .map(|r| pad_range(r, 0.05, panel.log_y))
+            .unwrap_or_else(|| default_range(panel.log_y))
+    });
+    (
+        Scale {
+            lo: xr.0,
+            hi: xr.1,
+            log: panel.log_x,
+        },
+        Scale {
+            lo: y.0,
+            hi: y.1,
+            log: panel.log_y,
+        },
+    )
+}
+
+pub(super) fn draw_lines_panel(
+    canvas: &mut Canvas,
+    panel: &Panel,
+    series: &[Series],
+    cell: Rect,
+    sizes: &Sizes,
+) {
+    let fs = sizes.fs;
+    let series: Vec<&Series> = series.iter().filter(|s| !s.x.is_empty()).collect();
+    let (sx, sy) = lines_scales(panel, &series);
+    let lay = layout(canvas, panel, cell, sizes, (sx, sy), (0.0, None));
+    let frame = Frame {
+        rect: lay.plot,
+        sx,
+        sy,
+    };
+    draw_grid(canvas, &frame, &lay.x_ticks, &lay.y_ticks, fs);
+    let paths = draw_curves(canvas, &frame, &series, panel, fs);
+    draw_axes(
+        canvas,
+        &frame,
+        (&lay.x_ticks, &lay.y_ticks),
+        TextFont::new(sizes.tick, BLACK),
+        fs,
+    );
+    draw_titles(canvas, panel, cell, lay.plot, sizes);
+
+    let mut ink = Occupancy::new(lay.plot, 6.0 * fs);
+    for p in &paths {
+        ink.mark_path(p);
+    }
+    let mut keep_clear = Vec::new();
+    if let Some(zoom) = &panel.zoom {
+        keep_clear = draw_zoom(canvas, &frame, &series, panel, zoom, &ink, sizes);
+    }
+    draw_legend(
+        canvas,
+        panel,
+        legend_entries(panel, &series),
+        &ink,
+        &keep_clear,
+        sizes,
+    );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::plot::testutil::{blue_columns, is_blue, ramp};
+    use crate::report::plot::text::font_metrics;
+    use crate::report::plot::{Figure, LegendPosition, LineStyle, render_rgb};
+
+    #[test]
+    fn nan_breaks_the_line_and_degenerate_data_render() {
+        // y = 0.5 on [0, 10] with NaN on (4, 6): no blue in the middle fifth of the axes.
+        let t = ramp(1001, 0.01);
+        let y: Vec<f64> = t
+            .iter()
+            .map(|&t| if t > 4.0 && t < 6.0 { f64::NAN } else { 0.5 })
+            .collect();
+        let panel = Panel::lines(vec![Series::new("", t, y, LineStyle::MPPI)]).y_range((0.0, 1.0));
+        let img = render_rgb(&Figure::new(vec![panel])).unwrap();
+        let cols = blue_columns(&img);
+        let (first, last) = (cols[0], *cols.last().unwrap());
+        let span = f64::from(last - first);
+        let gap_lo = first + (0.42 * span) as u32;
+        let gap_hi = first + (0.58 * span) as u32;
+        assert!(
+            cols.iter().all(|&c| c < gap_lo || c > gap_hi),
+            "line not broken at NaN"
+        );
+        assert!(cols.iter().any(|&c| c < gap_lo) && cols.iter().any(|&c| c > gap_hi));
+
+        // Empty, all-NaN, infinite, constant and single-point series: no panic, valid size.
+        let series = vec![
+            Series::new("empty", vec![], vec![], LineStyle::PD),
+            Series::new(
+                "nan",
+                vec![0.0, 1.0],
+                vec![f64::NAN, f64::NAN],
+                LineStyle::PD,
+            ),
+            Series::new(
+                "inf",
+                vec![0.0, 1.0, 2.0],
+                vec![1.0, f64::INFINITY, 1.0],
+                LineStyle::PD,
+            ),
+            Series::new(
+                "const",
+                vec![0.0, 1.0, 2.0],
+                vec![1.0, 1.0, 1.0],
+                LineStyle::MPPI,
+            ),
+            Series::new("point", vec![1.0], vec![1.0], LineStyle::DESIRED),
+        ];
+        let fig = Figure::new(vec![
+            Panel::lines(series.clone()),
+            Panel::lines(series).log_x().log_y(),
+            Panel::lines(vec![]),
+            Panel::histogram(vec![f64::NAN, 2.0, 2.0], 10),
+            Panel::histogram(vec![], 10).log_y(),
+            Panel::heatmap(vec![], vec![], vec![], ""),
+        ]);
+        let img = render_rgb(&fig).unwrap();
+        assert_eq!((img.width, img.height), (1600, 1500));
+    }
+
+    #[test]
+    fn data_outside_a_fixed_range_is_clipped_to_the_axes() {
+        // y = 100 t on [0, 10] seen through x in [2, 8], y in [0, 500]: leaves through the top.
+        let t = ramp(101, 0.1);
+        let y: Vec<f64> = t.iter().map(|t| 100.0 * t).collect();
+        let series = vec![Series::new("", t, y, LineStyle::MPPI)];
+        let panel = Panel::lines(series.clone())
+            .x_range((2.0, 8.0))
+            .y_range((0.0, 500.0))
+            .legend(LegendPosition::Hidden);
+        let img = render_rgb(&Figure::new(vec![panel.clone()])).unwrap();
+        let canvas = Canvas::new(800, 500, font_metrics().unwrap());
+        let scales = lines_scales(&panel, &series.iter().collect::<Vec<_>>());
+        let cell = Rect::new(0.0, 0.0, 800.0, 500.0);
+        let plot = layout(&canvas, &panel, cell, &Sizes::new(1.0), scales, (0.0, None)).plot;
+        let mut blue = 0;
+        for y in 0..img.height {
+            for x in 0..img.width {
+                if is_blue(img.pixel(x, y)) {
+                    blue += 1;
+                    let (x, y) = (f64::from(x), f64::from(y));
+                    assert!(
+                        x >= plot.x0 - 1.0
+                            && x <= plot.x1 + 1.0
+                            && y >= plot.y0 - 1.0
+                            && y <= plot.y1 + 1.0,
+                        "blue pixel ({x}, {y}) outside the axes {plot:?}"
+                    );
+                }
+            }
+        }
+        assert!(blue > 100, "the visible part is drawn");
+    }
+}
