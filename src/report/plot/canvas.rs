@@ -357,6 +357,33 @@ pub(super) fn dashes(path: &[(f64, f64)], on: f64, off: f64) -> Vec<Vec<(f64, f6
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::report::plot::BLACK;
+    use crate::report::plot::text::font_metrics;
+
+    #[test]
+    fn fills_stay_inside_the_clip_and_pixels_average_their_samples() {
+        let mut canvas = Canvas::new(10, 10, font_metrics().unwrap());
+        canvas.set_clip(Some(Rect::new(2.0, 2.0, 8.0, 8.0)));
+        canvas.fill_rect(Rect::new(0.0, 0.0, 10.0, 10.0), BLACK);
+        canvas.fill_disk((10.0, 10.0), 30.0, BLACK);
+        canvas.set_clip(None);
+        // A rectangle 1.5 px wide: one pixel full, the next half covered.
+        canvas.fill_rect(Rect::new(0.0, 0.0, 1.5, 1.0), RGBColor(0, 0, 200));
+        let img = canvas.into_image();
+        assert_eq!((img.width, img.height), (10, 10));
+        for y in 0..10 {
+            for x in 0..10 {
+                let inside = (2..8).contains(&x) && (2..8).contains(&y);
+                let want = match (x, y) {
+                    (0, 0) => [0, 0, 200],
+                    (1, 0) => [128, 128, 228],
+                    _ if inside => [0, 0, 0],
+                    _ => [255, 255, 255],
+                };
+                assert_eq!(img.pixel(x, y), want, "pixel ({x}, {y})");
+            }
+        }
+    }
 
     #[test]
     fn dashes_follow_the_path() {

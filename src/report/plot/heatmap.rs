@@ -7,7 +7,7 @@ use super::canvas::{Canvas, Rect, SS};
 use super::figure::Panel;
 use super::style::BLACK;
 use super::text::{HAlign, Sizes, TextFont, VAlign};
-use super::ticks::{Scale, data_range, minus, pad_range, ticks};
+use super::ticks::{Scale, Tick, data_range, minus, pad_range, ticks};
 
 /// Matplotlib's viridis, sampled at nine points and interpolated linearly.
 pub(super) fn viridis(t: f64) -> RGBColor {
@@ -50,15 +50,28 @@ pub(super) fn format_cell(v: f64) -> String {
     minus(&format!("{v:.decimals$}"))
 }
 
-pub(super) fn draw_heatmap_panel(
-    canvas: &mut Canvas,
+/// Where a heatmap's parts go inside its cell.
+pub(super) struct HeatmapLayout {
+    /// The axes holding the table's cells.
+    pub(super) plot: Rect,
+    /// The colour bar, right of the axes.
+    pub(super) bar: Rect,
+    /// The values' range, mapped onto viridis.
+    pub(super) scale: Scale,
+    /// The colour bar's ticks.
+    pub(super) bar_ticks: Vec<Tick>,
+}
+
+/// Lays out a heatmap: the colour scale from the finite values, room on the right for the
+/// colour bar, its tick labels and label, and the row names as y tick labels.
+pub(super) fn heatmap_layout(
+    canvas: &Canvas,
     panel: &Panel,
-    (x_labels, y_labels, values, colorbar_label): (&[String], &[String], &[Vec<f64>], &String),
+    (y_labels, values, colorbar_label): (&[String], &[Vec<f64>], &String),
     cell: Rect,
     sizes: &Sizes,
-) {
+) -> HeatmapLayout {
     let fs = sizes.fs;
-    let (rows, cols) = (y_labels.len(), x_labels.len());
     let range = data_range(values.iter().flatten().copied(), false)
         .map(|r| {
             if r.0 == r.1 {
@@ -68,16 +81,15 @@ pub(super) fn draw_heatmap_panel(
             }
         })
         .unwrap_or((0.0, 1.0));
-    let bar_scale = Scale {
+    let scale = Scale {
         lo: range.0,
         hi: range.1,
         log: false,
     };
-    let tick_font = TextFont::new(sizes.tick, BLACK);
-    let bar_ticks = ticks(&bar_scale, 5.0);
+    let bar_ticks = ticks(&scale, 5.0);
     let bar_label_w = canvas.max_text_width(
         bar_ticks.iter().filter_map(|t| t.label.as_deref()),
-        tick_font.size,
+        sizes.tick,
     );
     let bar_w = 22.0 * fs;
     let right_extra = 18.0 * fs
@@ -105,6 +117,57 @@ pub(super) fn draw_heatmap_panel(
         (right_extra, Some(y_labels)),
     )
     .plot;
+    let bar = Rect::new(
+        (plot.x1 + 18.0 * fs).round(),
+        plot.y0,
+        (plot.x1 + 18.0 * fs + bar_w).round(),
+        plot.y1,
+    );
+    HeatmapLayout {
+        plot,
+        bar,
+        scale,
+        bar_ticks,
+    }
+}
+
+/// The cell of row `i` (from the top) and column `j` of a `rows` x `cols` table in `plot`,
+/// edges on whole logical pixels.
+pub(super) fn cell_rect(plot: Rect, (rows, cols): (usize, usize), (i, j): (usize, usize)) -> Rect {
+    let (cw, ch) = (
+        plot.width() / cols.max(1) as f64,
+        plot.height() / rows.max(1) as f64,
+    );
+    Rect::new(
+        (plot.x0 + j as f64 * cw).round(),
+        (plot.y0 + i as f64 * ch).round(),
+        (plot.x0 + (j + 1) as f64 * cw).round(),
+        (plot.y0 + (i + 1) as f64 * ch).round(),
+    )
+}
+
+pub(super) fn draw_heatmap_panel(
+    canvas: &mut Canvas,
+    panel: &Panel,
+    (x_labels, y_labels, values, colorbar_label): (&[String], &[String], &[Vec<f64>], &String),
+    cell: Rect,
+    sizes: &Sizes,
+) {
+    let fs = sizes.fs;
+    let (rows, cols) = (y_labels.len(), x_labels.len());
+    let HeatmapLayout {
+        plot,
+        bar,
+        scale: bar_scale,
+        bar_ticks,
+    } = heatmap_layout(
+        canvas,
+        panel,
+        (y_labels, values, colorbar_label),
+        cell,
+        sizes,
+    );
+    let tick_font = TextFont::new(sizes.tick, BLACK);
     let (cw, ch) = (
         plot.width() / cols.max(1) as f64,
         plot.height() / rows.max(1) as f64,
@@ -121,12 +184,7 @@ pub(super) fn draw_heatmap_panel(
         .min(sizes.cell * 0.85 * cw / widest.max(1.0));
     for (i, row) in values.iter().enumerate() {
         for (j, &v) in row.iter().enumerate() {
-            let r = Rect::new(
-                (plot.x0 + j as f64 * cw).round(),
-                (plot.y0 + i as f64 * ch).round(),
-                (plot.x0 + (j + 1) as f64 * cw).round(),
-                (plot.y0 + (i + 1) as f64 * ch).round(),
-            );
+            let r = cell_rect(plot, (rows, cols), (i, j));
             let color = if v.is_finite() {
                 viridis(bar_scale.frac(v))
             } else {
@@ -189,12 +247,6 @@ pub(super) fn draw_heatmap_panel(
     draw_titles(canvas, panel, cell, plot, sizes);
 
     // Colour bar.
-    let bar = Rect::new(
-        (plot.x1 + 18.0 * fs).round(),
-        plot.y0,
-        (plot.x1 + 18.0 * fs + bar_w).round(),
-        plot.y1,
-    );
     let steps = (bar.height() * SS) as usize;
     for k in 0..steps {
         let y0 = bar.y1 - (k + 1) as f64 / SS;
@@ -226,4 +278,108 @@ pub(super) fn draw_heatmap_panel(
         TextFont::new(sizes.label, BLACK),
         (HAlign::Center, VAlign::Top),
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::plot::testutil::{default_panel, is, pixel_at};
+    use crate::report::plot::{Figure, PanelKind, render_rgb};
+
+    #[test]
+    fn viridis_runs_through_its_stops_and_brightens() {
+        assert_eq!(viridis(0.0), RGBColor(68, 1, 84));
+        assert_eq!(viridis(0.5), RGBColor(33, 144, 141));
+        assert_eq!(viridis(1.0), RGBColor(253, 231, 37));
+        // Halfway between the first two stops.
+        assert_eq!(viridis(1.0 / 16.0), RGBColor(70, 23, 103));
+        assert_eq!(viridis(-1.0), viridis(0.0));
+        assert_eq!(viridis(2.0), viridis(1.0));
+        assert_eq!(viridis(f64::NAN), viridis(0.0));
+        let luma =
+            |c: RGBColor| 0.299 * f64::from(c.0) + 0.587 * f64::from(c.1) + 0.114 * f64::from(c.2);
+        let lumas: Vec<f64> = (0..=50)
+            .map(|k| luma(viridis(f64::from(k) / 50.0)))
+            .collect();
+        assert!(lumas.windows(2).all(|w| w[0] < w[1]), "{lumas:?}");
+    }
+
+    #[test]
+    fn heatmap_cells_have_the_colour_maps_colours() {
+        let panel = Panel::heatmap(
+            vec!["a".into(), "b".into(), "c".into()],
+            vec!["top".into(), "bottom".into()],
+            vec![vec![0.0, 1.0, 2.0], vec![3.0, f64::NAN, 6.0]],
+            "value",
+        )
+        .title("cells")
+        .x_label("column")
+        .y_label("row");
+        let img = render_rgb(&Figure::new(vec![panel.clone()])).unwrap();
+        let (canvas, cell, sizes) = default_panel();
+        let PanelKind::Heatmap {
+            y_labels,
+            values,
+            colorbar_label,
+            ..
+        } = &panel.kind
+        else {
+            unreachable!()
+        };
+        let lay = heatmap_layout(
+            &canvas,
+            &panel,
+            (y_labels, values, colorbar_label),
+            cell,
+            &sizes,
+        );
+        assert_eq!((lay.scale.lo, lay.scale.hi), (0.0, 6.0));
+        for (i, row) in values.iter().enumerate() {
+            for (j, &v) in row.iter().enumerate() {
+                let r = cell_rect(lay.plot, (2, 3), (i, j));
+                let want = if v.is_finite() {
+                    viridis(v / 6.0)
+                } else {
+                    RGBColor(200, 200, 200)
+                };
+                // Near the corners, away from the value printed in the middle.
+                for (fx, fy) in [(0.1, 0.1), (0.9, 0.1), (0.1, 0.9), (0.9, 0.9)] {
+                    let (x, y) = pixel_at((r.x0 + fx * r.width(), r.y0 + fy * r.height()));
+                    let got = img.pixel(x, y);
+                    assert!(
+                        is(got, want),
+                        "cell ({i}, {j}) = {v}: {got:?} at ({x}, {y}), want {want:?}"
+                    );
+                }
+                // The value in the middle: white on a dark cell, black on a light one.
+                let (cx, cy) = pixel_at(((r.x0 + r.x1) / 2.0, (r.y0 + r.y1) / 2.0));
+                let middle = (cx - 15..cx + 15).flat_map(|x| (cy - 8..cy + 8).map(move |y| (x, y)));
+                let text = |p: [u8; 3]| match v {
+                    0.0 => p.iter().all(|&c| c > 200),
+                    6.0 => p.iter().all(|&c| c < 60),
+                    _ => !is(p, want),
+                };
+                assert!(
+                    middle.into_iter().any(|(x, y)| text(img.pixel(x, y))),
+                    "cell ({i}, {j}): no value printed"
+                );
+            }
+        }
+        // The colour bar: viridis from the lowest value at the bottom to the highest on top.
+        let bar = lay.bar;
+        let x = ((bar.x0 + bar.x1) / 2.0) as u32;
+        for y in [
+            bar.y1 as u32 - 2,
+            ((bar.y0 + bar.y1) / 2.0) as u32,
+            bar.y0 as u32 + 2,
+        ] {
+            let want = viridis((bar.y1 - (f64::from(y) + 0.5)) / bar.height());
+            let got = img.pixel(x, y);
+            let close = [want.0, want.1, want.2]
+                .iter()
+                .zip(got)
+                .all(|(&w, g)| w.abs_diff(g) <= 2);
+            assert!(close, "colour bar row {y}: {got:?}, want {want:?}");
+        }
+    }
 }

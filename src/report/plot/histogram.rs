@@ -117,3 +117,40 @@ pub(super) fn draw_histogram_panel(
     entries.extend(legend_entries(panel, &[]));
     draw_legend(canvas, panel, entries, &ink, &[], sizes);
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::plot::testutil::{axes_rect, is, is_blue, pixel_at};
+    use crate::report::plot::{Figure, LegendPosition, MPPI_BLUE, render_rgb};
+
+    #[test]
+    fn histogram_bars_rise_to_their_counts() {
+        // Four bins of width 1 on [0, 4]: counts 3, 1, 0, 2; a value outside the range and a
+        // NaN are not counted.
+        let values = vec![0.2, 0.5, 0.7, 1.5, 3.1, 3.9, 7.0, f64::NAN];
+        let panel = Panel::histogram(values, 4)
+            .x_range((0.0, 4.0))
+            .y_range((0.0, 4.0))
+            .legend(LegendPosition::Hidden);
+        let unit = |hi| Scale {
+            lo: 0.0,
+            hi,
+            log: false,
+        };
+        let plot = axes_rect(&panel, (unit(4.0), unit(4.0)));
+        let img = render_rgb(&Figure::new(vec![panel])).unwrap();
+        for (k, n) in [3.0, 1.0, 0.0, 2.0].into_iter().enumerate() {
+            let x = plot.x0 + (k as f64 + 0.5) / 4.0 * plot.width();
+            let top = plot.y1 - n / 4.0 * plot.height();
+            let (bx, by) = pixel_at((x, top + 3.0));
+            assert_eq!(
+                is(img.pixel(bx, by), MPPI_BLUE),
+                n > 0.0,
+                "bin {k} below {n}"
+            );
+            let (ax, ay) = pixel_at((x, top - 3.0));
+            assert!(!is_blue(img.pixel(ax, ay)), "bin {k} above {n}");
+        }
+    }
+}

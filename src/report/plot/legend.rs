@@ -136,3 +136,92 @@ pub(super) fn draw_legend(
         );
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::plot::testutil::{all_inside, is, lines_rect, pixels_where};
+    use crate::report::plot::{Figure, GREY, PURPLE, render_rgb};
+
+    /// Grey data on the diagonal (lower left to upper right) and a labelled purple series
+    /// wholly outside the axes: the only purple in the picture is the legend's swatch.
+    fn panel(legend: LegendPosition) -> Panel {
+        Panel::lines(vec![
+            Series::new(
+                "",
+                vec![0.0, 1.0],
+                vec![0.0, 1.0],
+                LineStyle::solid(GREY, 2),
+            ),
+            Series::new(
+                "off the axes",
+                vec![5.0, 6.0],
+                vec![5.0, 6.0],
+                LineStyle::solid(PURPLE, 3),
+            ),
+        ])
+        .x_range((0.0, 1.0))
+        .y_range((0.0, 1.0))
+        .legend(legend)
+    }
+
+    /// The smallest whole-pixel rectangle holding `pixels`.
+    fn bounds(pixels: &[(u32, u32)]) -> Rect {
+        let (mut x0, mut y0, mut x1, mut y1) = (u32::MAX, u32::MAX, 0, 0);
+        for &(x, y) in pixels {
+            (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x + 1), y1.max(y + 1));
+        }
+        Rect::new(x0.into(), y0.into(), x1.into(), y1.into())
+    }
+
+    #[test]
+    fn legend_entry_is_drawn_inside_the_axes_where_asked() {
+        let plot = lines_rect(&panel(LegendPosition::Hidden));
+        let cases = [
+            (LegendPosition::UpperLeft, (true, true)),
+            (LegendPosition::UpperRight, (false, true)),
+            (LegendPosition::LowerLeft, (true, false)),
+            (LegendPosition::LowerRight, (false, false)),
+            // The data cross the upper right corner: the next corner tried is upper left.
+            (LegendPosition::Best, (true, true)),
+        ];
+        let mut placed = Vec::new();
+        for (legend, (left, top)) in cases {
+            let img = render_rgb(&Figure::new(vec![panel(legend)])).unwrap();
+            let swatch = pixels_where(&img, |p| is(p, PURPLE));
+            assert!(!swatch.is_empty(), "{legend:?}: no swatch");
+            assert!(
+                all_inside(&swatch, &plot),
+                "{legend:?}: swatch outside {plot:?}"
+            );
+            let b = bounds(&swatch);
+            // A 38 px sample of a 3 px line, with round caps.
+            assert!(
+                (37.0..=41.0).contains(&b.width()) && (2.0..=3.0).contains(&b.height()),
+                "{legend:?}: swatch {b:?}"
+            );
+            // In its corner: the box 8 px inside the axes, the swatch 9 px inside the box (on
+            // the right, the label comes between them).
+            let from_side = if left { b.x0 - plot.x0 } else { plot.x1 - b.x1 };
+            let from_edge = if top { b.y0 - plot.y0 } else { plot.y1 - b.y1 };
+            let max_side = if left { 20.0 } else { 130.0 };
+            assert!(
+                (8.0..=max_side).contains(&from_side) && (8.0..=28.0).contains(&from_edge),
+                "{legend:?}: swatch {b:?} not in its corner of {plot:?}"
+            );
+            // Its label: dark text right of the swatch, on its row (the grey data are lighter).
+            let row = ((b.y0 + b.y1) / 2.0) as u32;
+            let text_columns = (b.x1 as u32 + 2..(b.x1 as u32 + 140).min(plot.x1 as u32))
+                .filter(|&x| (row - 6..row + 6).any(|y| img.pixel(x, y).iter().all(|&c| c < 80)))
+                .count();
+            assert!(
+                text_columns > 20,
+                "{legend:?}: {text_columns} columns of text"
+            );
+            placed.push(b);
+        }
+        assert_eq!(placed[4], placed[0], "Best is upper left");
+        let hidden = render_rgb(&Figure::new(vec![panel(LegendPosition::Hidden)])).unwrap();
+        assert!(pixels_where(&hidden, |p| is(p, PURPLE)).is_empty());
+    }
+}

@@ -182,9 +182,19 @@ pub(super) fn draw_lines_panel(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::report::plot::testutil::{blue_columns, is_blue, ramp};
+    use crate::report::plot::testutil::{
+        all_inside, blue_columns, is, is_blue, lines_rect, pixel_at, pixels_where, ramp,
+    };
     use crate::report::plot::text::font_metrics;
-    use crate::report::plot::{Figure, LegendPosition, LineStyle, render_rgb};
+    use crate::report::plot::{Figure, LegendPosition, LineStyle, MPPI_BLUE, render_rgb};
+
+    /// A line panel of `series` over the fixed unit square, without a legend.
+    fn unit_panel(series: Vec<Series>) -> Panel {
+        Panel::lines(series)
+            .x_range((0.0, 1.0))
+            .y_range((0.0, 1.0))
+            .legend(LegendPosition::Hidden)
+    }
 
     #[test]
     fn nan_breaks_the_line_and_degenerate_data_render() {
@@ -274,5 +284,117 @@ mod tests {
             }
         }
         assert!(blue > 100, "the visible part is drawn");
+    }
+
+    #[test]
+    fn a_straight_line_crosses_the_pixels_it_should() {
+        // The diagonal of the unit square: in every pixel column of the axes the blue ink sits
+        // where the line crosses that column, full colour at its centre, nowhere else.
+        let panel = unit_panel(vec![Series::new(
+            "",
+            vec![0.0, 1.0],
+            vec![0.0, 1.0],
+            LineStyle::MPPI,
+        )]);
+        let r = lines_rect(&panel);
+        let img = render_rgb(&Figure::new(vec![panel])).unwrap();
+        let mut full = 0;
+        for x in (r.x0 as u32 + 3)..(r.x1 as u32 - 3) {
+            let t = (f64::from(x) + 0.5 - r.x0) / r.width();
+            let y_line = r.y1 - t * r.height();
+            let rows: Vec<u32> = (0..img.height)
+                .filter(|&y| is_blue(img.pixel(x, y)))
+                .collect();
+            assert!(!rows.is_empty(), "column {x}: no line");
+            for &y in &rows {
+                assert!(
+                    (f64::from(y) + 0.5 - y_line).abs() <= 3.0,
+                    "column {x}: blue at row {y}, the line is at {y_line:.1}"
+                );
+            }
+            full += usize::from(is(img.pixel(x, y_line.floor() as u32), MPPI_BLUE));
+        }
+        // Two pixels wide: the pixel under the line's centre is solid blue (a few may be
+        // anti-aliased where the centre passes near a pixel corner).
+        let columns = (r.x1 - r.x0) as usize - 6;
+        assert!(
+            full * 10 >= columns * 9,
+            "{full} of {columns} columns solid"
+        );
+    }
+
+    #[test]
+    fn a_dashed_line_alternates_dashes_and_gaps() {
+        // A horizontal line at y = 0.5, solid and dashed: the row under it is all blue, or
+        // dashes of 12 px (4 widths + 4 px) and gaps of 7 px (2 widths + 3 px) at width 2.
+        let runs = |style: LineStyle| -> Vec<(bool, u32)> {
+            let panel = unit_panel(vec![Series::new("", vec![0.0, 1.0], vec![0.5, 0.5], style)]);
+            let r = lines_rect(&panel);
+            let img = render_rgb(&Figure::new(vec![panel])).unwrap();
+            let (_, y) = pixel_at((r.x0, r.y1 - 0.5 * r.height()));
+            let mut runs: Vec<(bool, u32)> = Vec::new();
+            // Inside the frame, whose left edge covers the first column.
+            for x in r.x0 as u32 + 1..r.x1 as u32 {
+                let on = is_blue(img.pixel(x, y));
+                match runs.last_mut() {
+                    Some((state, n)) if *state == on => *n += 1,
+                    _ => runs.push((on, 1)),
+                }
+            }
+            runs
+        };
+        let solid = runs(LineStyle::solid(MPPI_BLUE, 2));
+        assert_eq!(solid.len(), 1, "{solid:?}");
+        assert!(solid[0].0);
+
+        let dashed = runs(LineStyle::dashed(MPPI_BLUE, 2));
+        assert!(dashed[0].0, "the pattern starts with a dash: {dashed:?}");
+        assert!(dashed.len() > 60, "{} runs", dashed.len());
+        // The first dash runs under the frame, the last one may be cut short by the line's end.
+        for &(on, n) in &dashed[1..dashed.len() - 1] {
+            assert_eq!(n, if on { 12 } else { 7 }, "a run of {on}: {dashed:?}");
+        }
+    }
+
+    #[test]
+    fn markers_outside_the_range_are_clipped_at_the_axes() {
+        // Markers only (width 0, radius 3 px): one inside, one 2 px right of the axes and one
+        // 1 px above them (their disks reach 1 and 2 px in, the top row being the frame's),
+        // one far off.
+        let plot = lines_rect(&unit_panel(vec![]));
+        let (dx, dy) = (2.0 / plot.width(), 1.0 / plot.height());
+        let style = LineStyle::solid(MPPI_BLUE, 0).with_marker(Marker::Circle);
+        let panel = unit_panel(vec![Series::new(
+            "",
+            vec![0.5, 1.0 + dx, 0.25, 3.0],
+            vec![0.5, 0.5, 1.0 + dy, 3.0],
+            style,
+        )]);
+        assert_eq!(lines_rect(&panel), plot);
+        let img = render_rgb(&Figure::new(vec![panel])).unwrap();
+        let blue = pixels_where(&img, is_blue);
+        assert!(all_inside(&blue, &plot), "marker ink outside {plot:?}");
+
+        let centre =
+            |x: f64, y: f64| pixel_at((plot.x0 + x * plot.width(), plot.y1 - y * plot.height()));
+        let (x, y) = centre(0.5, 0.5);
+        assert!(is(img.pixel(x, y), MPPI_BLUE), "the inside marker");
+        let (_, y) = centre(1.0, 0.5);
+        assert!(
+            is_blue(img.pixel(plot.x1 as u32 - 1, y)),
+            "right marker's edge"
+        );
+        let (x, _) = centre(0.25, 1.0);
+        assert!(
+            is_blue(img.pixel(x, plot.y0 as u32 + 1)),
+            "top marker's edge"
+        );
+        // Only those three: about a disk and two slivers.
+        let disk = std::f64::consts::PI * 9.0;
+        assert!(
+            (blue.len() as f64) < disk + 20.0,
+            "{} blue pixels",
+            blue.len()
+        );
     }
 }

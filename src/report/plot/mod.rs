@@ -43,13 +43,14 @@
 //! `bitmap_encoder`, `ab_glyph`) the chart builder and log coordinates compile but
 //! `LineSeries`, histograms and colour maps do not, and enabling them would still leave most of
 //! this module to write: plotters has no heatmap with a colour bar, no zoom inset with
-//! connectors, no legend placed where it covers the least data, and no decimation of a
-//! 10,000-point series. Its bitmap rasteriser works in integer pixels and anti-aliases only
-//! 1-px lines, so wide solid and dashed curves would come out jagged, where our canvas
-//! supersamples everything 2x2. Tick labels with a real minus sign, `×10ⁿ` notation and decade
-//! labels on log axes would need custom formatters and layout code either way. So the
-//! hand-written renderer is kept: plotters rasterises the glyphs and encodes the PNG, and the
-//! ~2,000 lines of drawing here stay small, tested, and the same on every machine.
+//! connectors, only fixed legend positions (none placed where it covers the least data), and
+//! no decimation of a 10,000-point series. Its bitmap rasteriser works in whole pixels and
+//! anti-aliases only 1-px lines, so wide solid and dashed curves would come out jagged where
+//! this canvas supersamples everything 2x2. Tick labels with a real minus sign, `×10ⁿ`
+//! notation and labelled 2 and 5 on short log axes would need custom formatters and layout code
+//! either way, and a port would change every figure's pixels. So the hand-written renderer is
+//! kept: plotters rasterises the glyphs and encodes the PNG, and the rest stays plain code
+//! (about 2,400 lines without tests) whose output is tested pixel by pixel.
 
 mod axes;
 mod canvas;

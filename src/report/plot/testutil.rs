@@ -2,8 +2,14 @@
 
 use std::path::Path;
 
-use super::figure::{Image, Panel, Series};
+use super::RGBColor;
+use super::axes::layout;
+use super::canvas::{Canvas, Rect};
+use super::figure::{Image, Panel, PanelKind, Series};
+use super::lines::lines_scales;
 use super::style::LineStyle;
+use super::text::{Sizes, font_metrics};
+use super::ticks::Scale;
 
 /// Width and height from a PNG's signature and IHDR chunk; also checks that the file ends
 /// with an IEND chunk (a truncated file would not).
@@ -80,4 +86,55 @@ pub(super) fn blue_columns(img: &Image) -> Vec<u32> {
     (0..img.width)
         .filter(|&x| (0..img.height).any(|y| is_blue(img.pixel(x, y))))
         .collect()
+}
+
+/// An empty canvas the size of one default panel (800x500, font scale 1), its cell and sizes:
+/// what a single-panel [`Figure::new`](super::Figure::new) lays its panel out on.
+pub(super) fn default_panel() -> (Canvas, Rect, Sizes) {
+    (
+        Canvas::new(800, 500, font_metrics().unwrap()),
+        Rect::new(0.0, 0.0, 800.0, 500.0),
+        Sizes::new(1.0),
+    )
+}
+
+/// The axes rectangle of `panel` drawn alone in a default figure, given its scales.
+pub(super) fn axes_rect(panel: &Panel, scales: (Scale, Scale)) -> Rect {
+    let (canvas, cell, sizes) = default_panel();
+    layout(&canvas, panel, cell, &sizes, scales, (0.0, None)).plot
+}
+
+/// The axes rectangle of a line panel drawn alone in a default figure.
+pub(super) fn lines_rect(panel: &Panel) -> Rect {
+    let PanelKind::Lines { series } = &panel.kind else {
+        panic!("not a line panel");
+    };
+    let series: Vec<&Series> = series.iter().filter(|s| !s.x.is_empty()).collect();
+    axes_rect(panel, lines_scales(panel, &series))
+}
+
+/// The output pixel (column, row) that holds the logical point `p`.
+pub(super) fn pixel_at(p: (f64, f64)) -> (u32, u32) {
+    (p.0.floor() as u32, p.1.floor() as u32)
+}
+
+/// Whether `p` is exactly `c`.
+pub(super) fn is(p: [u8; 3], c: RGBColor) -> bool {
+    p == [c.0, c.1, c.2]
+}
+
+/// The pixels of `img` for which `pred` holds, as (column, row).
+pub(super) fn pixels_where(img: &Image, pred: impl Fn([u8; 3]) -> bool) -> Vec<(u32, u32)> {
+    (0..img.height)
+        .flat_map(|y| (0..img.width).map(move |x| (x, y)))
+        .filter(|&(x, y)| pred(img.pixel(x, y)))
+        .collect()
+}
+
+/// Whether every pixel lies in the half-open logical rectangle `r` (whole-pixel edges).
+pub(super) fn all_inside(pixels: &[(u32, u32)], r: &Rect) -> bool {
+    pixels.iter().all(|&(x, y)| {
+        let (x, y) = (f64::from(x), f64::from(y));
+        x >= r.x0 && x < r.x1 && y >= r.y0 && y < r.y1
+    })
 }
