@@ -226,7 +226,7 @@ enum Command {
         #[arg(long, default_value = "results/mapping")]
         out: PathBuf,
     },
-    /// Search the PD baseline's gains for the least step IAE (see src/tuning.rs).
+    /// Search the PD baseline's gains for the least step IAE (see src/study/tuning.rs).
     TunePd {
         /// The MJCF model.
         #[arg(long, default_value = DEFAULT_MODEL)]

@@ -453,7 +453,7 @@ pub fn summary_markdown(summary: &Summary, runs: &[ScenarioRun]) -> String {
     }
     let t = &summary.pd_tuning;
     s.push_str(&format!(
-        "\n## PD gains\n\nGrid search on the 0.2 rad step (see `src/tuning.rs`), network Jacobian: best kp {:?}, kd {:?} (IAE {:.3e} rad s); the defaults in use, kp {:?}, kd {:?}, score {:.3e} rad s in the same search.\n",
+        "\n## PD gains\n\nGrid search on the 0.2 rad step (see `src/study/tuning.rs`), network Jacobian: best kp {:?}, kd {:?} (IAE {:.3e} rad s); the defaults in use, kp {:?}, kd {:?}, score {:.3e} rad s in the same search.\n",
         t.best.kp, t.best.kd, t.best_iae_rad_s, t.defaults.kp, t.defaults.kd, t.defaults_iae_rad_s
     ));
     if let Some(a) = &summary.sweep {
