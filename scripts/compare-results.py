@@ -2,7 +2,8 @@
 """Compares two results folders (e.g. the committed results/ and a fresh
 `ankle-mppi reproduce --out /tmp/r`) on what a seed decides.
 
-- Every `*/trace.csv` (the scenarios' and the mapping report's) must be the same bytes.
+- Every `*/trace.csv` (the scenarios' and the mapping report's) and the PD gain search's
+  `pd_tuning/trials.csv` must be the same bytes.
 - Every sweep's `sweep.csv` and `summary.csv` must have the same header and the same cells in
   every column that is not measured: the measured compute-time columns (MEASURED below, and
   their `_mean` / `_std` in the summary) and the grid hash (`grid`, a fingerprint of the code's
@@ -59,6 +60,7 @@ def main():
     a, b = Path(sys.argv[1]), Path(sys.argv[2])
     failures = 0
     traces = sorted(p.relative_to(a) for p in a.glob("*/trace.csv"))
+    traces += [p.relative_to(a) for p in a.glob("pd_tuning/trials.csv")]
     sweeps = sorted(p.relative_to(a) for p in a.glob("sweep/*/*.csv"))
     if not traces:
         print(f"no */trace.csv under {a}", file=sys.stderr)
@@ -69,7 +71,7 @@ def main():
             print(f"MISSING {rel} in {b}")
             failures += 1
             continue
-        if rel.name == "trace.csv":
+        if rel.parts[0] != "sweep":
             problem = None if (a / rel).read_bytes() == other.read_bytes() else "bytes differ"
         else:
             problem = compare_csv(a / rel, other)

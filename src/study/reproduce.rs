@@ -204,26 +204,35 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
     // The PD search, with the network Jacobian as the paper's PD used.
     let tuning = tuning::tune_pd(&mut plant, Arc::clone(&network))?;
     let dir = root.join("pd_tuning");
+    /// One row of `trials.csv`: numbers as Rust prints them (gains) or with fixed decimals
+    /// (scores), so the same search gives the same bytes.
+    #[derive(Serialize)]
+    struct TrialRow<'a> {
+        pass: &'a str,
+        kp_pitch: String,
+        kp_roll: String,
+        kd_pitch: String,
+        kd_roll: String,
+        iae_rad_s: String,
+        saturated_fraction: String,
+        admissible: bool,
+    }
     write_atomic_with(&dir.join("trials.csv"), |w| {
-        writeln!(
-            w,
-            "pass,kp_pitch,kp_roll,kd_pitch,kd_roll,iae_rad_s,saturated_fraction,admissible"
-        )?;
+        let mut csv = csv::Writer::from_writer(w);
         for t in &tuning.trials {
-            writeln!(
-                w,
-                "{},{},{},{},{},{:.6e},{:.4},{}",
-                t.pass,
-                t.kp[0],
-                t.kp[1],
-                t.kd[0],
-                t.kd[1],
-                t.iae_rad_s,
-                t.saturated_fraction,
-                t.admissible
-            )?;
+            csv.serialize(TrialRow {
+                pass: t.pass,
+                kp_pitch: t.kp[0].to_string(),
+                kp_roll: t.kp[1].to_string(),
+                kd_pitch: t.kd[0].to_string(),
+                kd_roll: t.kd[1].to_string(),
+                iae_rad_s: format!("{:.6e}", t.iae_rad_s),
+                saturated_fraction: format!("{:.4}", t.saturated_fraction),
+                admissible: t.admissible,
+            })
+            .map_err(std::io::Error::other)?;
         }
-        Ok(())
+        csv.flush()
     })?;
     let defaults = PdSettings::default();
     // The defaults' score in the same search (NaN if the grid does not hold them).
