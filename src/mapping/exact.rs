@@ -64,18 +64,8 @@ impl Mapping for ExactMapping {
 
 #[cfg(test)]
 mod tests {
-    use mujoco_rs::prelude::*;
-
     use super::*;
-
-    fn geometry() -> AnkleGeometry {
-        let model = MjModel::from_xml(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/assets/ankle_fourbar.xml"
-        ))
-        .expect("the bundled model loads");
-        AnkleGeometry::from_model(&model).expect("geometry")
-    }
+    use crate::plant::kinematics::bundled_geometry as geometry;
 
     #[test]
     fn forward_inverts_inverse_over_the_joint_range() {

@@ -438,17 +438,23 @@ fn wrap(a: f64) -> f64 {
     if w <= -std::f64::consts::PI { w + t } else { w }
 }
 
+/// The bundled model's geometry, for unit tests here and in [`crate::mapping`].
+#[cfg(test)]
+pub(crate) fn bundled_geometry() -> AnkleGeometry {
+    let model = MjModel::from_xml(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/ankle_fourbar.xml"
+    ))
+    .expect("the bundled model loads");
+    AnkleGeometry::from_model(&model).expect("geometry")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn geometry() -> AnkleGeometry {
-        let model = MjModel::from_xml(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/assets/ankle_fourbar.xml"
-        ))
-        .expect("the bundled model loads");
-        AnkleGeometry::from_model(&model).expect("geometry")
+        bundled_geometry()
     }
 
     #[test]
