@@ -152,16 +152,21 @@ pub fn response_figure(run: &ScenarioRun) -> Figure {
 }
 
 /// Fig. 8: MPPI compute time per tick over the run, and its distribution, with the paper's
-/// 0.85 ms timeout and the 1 ms budget.
+/// 0.85 ms timeout (labelled as not enforced in an offline run) and the 1 ms budget.
 pub fn timing_figure(run: &ScenarioRun, controller: &str) -> Option<Figure> {
     let tr = run.traces.iter().find(|t| t.controller == controller)?;
     let us: Vec<f64> = tr.compute_s.iter().map(|s| s * 1e6).collect();
     let mean = us.iter().sum::<f64>() / us.len().max(1) as f64;
     let lines = |p: Panel, horizontal: bool| {
         let budget = RefLine::new(1000.0, "1 ms budget", LineStyle::JOINT_LIMIT);
+        // Offline runs compute every rollout: the line marks where a paced run would cut.
         let timeout = RefLine::new(
             850.0,
-            "0.85 ms timeout",
+            if run.deadline_enforced {
+                "0.85 ms timeout"
+            } else {
+                "0.85 ms timeout (off offline)"
+            },
             LineStyle::dashed(crate::report::plot::GREY, 2),
         );
         let mean_line = RefLine::new(mean, format!("mean {mean:.1} us"), LineStyle::DESIRED);
