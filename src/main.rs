@@ -123,7 +123,7 @@ struct SweepArgs {
     /// Perturbation schemes: antithetic (mirrored pairs), independent, or both.
     #[arg(long, value_delimiter = ',', value_parser = sampling_parser())]
     sampling: Option<Vec<f64>>,
-    /// Seeds of the MPPI runs (default: each scenario's own).
+    /// Seeds of the runs that draw random numbers (default: each scenario's own).
     #[arg(long, value_delimiter = ',')]
     seeds: Option<Vec<u64>>,
     /// Move each event to 0.5 s (the scenarios hold still for 8 s first).
@@ -287,8 +287,9 @@ enum Command {
         #[arg(long, default_value = "results")]
         out: PathBuf,
     },
-    /// Run a grid of MPPI settings (and the PD baseline) over scenarios, in parallel; resumes
-    /// an interrupted sweep. The flags replace the file's values (or make a sweep without one).
+    /// Run a grid of one controller's settings (MPPI's by default; the scenarios' other
+    /// controllers, e.g. PD, run beside it) over scenarios, in parallel; resumes an interrupted
+    /// sweep. The flags replace the file's values (or make a sweep without one).
     Sweep(Box<SweepArgs>),
     /// Join the shard files of a sweep into one result file (refuses mismatched grids).
     SweepMerge {
@@ -406,7 +407,7 @@ fn run() -> anyhow::Result<()> {
             }
             for (path, value) in set {
                 sc.set(&path, value)
-                    .map_err(|e| anyhow::anyhow!("--set {path}: {e}"))?;
+                    .map_err(|e| anyhow::anyhow!("--set {e}"))?;
             }
             let mut plant = Plant::load(&model)?;
             let pacing = if realtime {
@@ -415,12 +416,9 @@ fn run() -> anyhow::Result<()> {
                 Pacing::AsFastAsPossible
             };
             let run = experiment::run_scenario(&mut plant, sc, reference, &scenario, pacing)?;
-            let dir = reproduce::write_scenario_outputs(&out, &run)?;
+            let (dir, written) = reproduce::write_scenario_outputs(&out, &run)?;
             print_out(&experiment::metrics_table(&run))?;
-            eprintln!(
-                "wrote {}/{{trace.csv,timing.csv,metrics.json,response.png,compute_time.png}}",
-                dir.display()
-            );
+            eprintln!("wrote {}/{{{}}}", dir.display(), written.join(","));
         }
         Command::Bench { out, threads } => {
             let settings = ankle_mppi::study::bench::BenchSettings {
@@ -573,9 +571,19 @@ fn parse_setting(text: &str) -> Result<(String, toml::Value), String> {
         .split_once('=')
         .ok_or_else(|| format!("'{text}' must be PATH=VALUE, e.g. mppi.temperature=1.0"))?;
     let (path, value) = (path.trim(), value.trim());
-    let parsed = toml::from_str::<toml::Table>(&format!("v = {value}"))
-        .ok()
-        .and_then(|mut t| t.remove("v"))
-        .unwrap_or_else(|| toml::Value::String(value.to_string()));
-    Ok((path.to_string(), parsed))
+    // A bare word (a name such as `independent`) is a string; anything else must be exactly one
+    // TOML value.
+    if !value.is_empty()
+        && value.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+        && value.starts_with(|c: char| c.is_ascii_alphabetic())
+        && !matches!(value, "true" | "false" | "inf" | "nan")
+    {
+        return Ok((path.to_string(), toml::Value::String(value.to_string())));
+    }
+    let mut table = toml::from_str::<toml::Table>(&format!("v = {value}"))
+        .map_err(|e| format!("'{value}' is not one TOML value: {}", e.message()))?;
+    match (table.remove("v"), table.is_empty()) {
+        (Some(v), true) => Ok((path.to_string(), v)),
+        _ => Err(format!("'{value}' is not one TOML value")),
+    }
 }

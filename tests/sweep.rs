@@ -160,7 +160,8 @@ fn bad_sweep_files_are_refused_naming_the_problem() {
     // Axes are settings by path: the old flat form is refused with the new one.
     refused(
         &GOOD.replace("[axes.mppi]", "[axes]"),
-        "e.g. `mppi.rollouts = [...]` (an axis is a setting by path",
+        "an axis is a setting by path, controller.setting = [values]: put it under the \
+         controller's table, e.g. [axes.mppi] rollouts = [...]",
     );
     refused(
         &format!("{GOOD}[axes.pd]\nkp = [1.0]\n"),
@@ -525,4 +526,105 @@ fn the_results_comparison_script_knows_every_measured_column() {
             "scripts/compare-results.py lacks {c}"
         );
     }
+}
+
+#[test]
+fn the_swept_controller_is_one_every_scenario_has_and_the_file_and_flags_agree_on() {
+    let scenarios = root().join("scenarios");
+    let load = |text: &str, o: &SweepOverrides| Sweep::parse(text, "t.toml", o, &scenarios);
+    let err = |text: &str, o: &SweepOverrides| load(text, o).unwrap_err().to_string();
+    // --controller naming another controller than the file's axes: refused, not moved over.
+    let other = SweepOverrides {
+        controller: Some("pd".into()),
+        ..SweepOverrides::default()
+    };
+    let msg = err(GOOD, &other);
+    assert!(
+        msg.contains("--controller names 'pd' but the file's axes are for 'mppi'"),
+        "{msg}"
+    );
+    // A target no scenario has (a typo) is refused even without axes.
+    let typo = SweepOverrides {
+        scenarios: Some(vec!["step".into()]),
+        controller: Some("mpi".into()),
+        ..SweepOverrides::default()
+    };
+    let msg = err("", &typo);
+    assert!(msg.contains("has no controller named 'mpi'"), "{msg}");
+    // PD's own gains are sweepable by path; MPPI is then the baseline, once per seed.
+    let pd = "name = \"p\"\nscenarios = [\"step\"]\nseeds = [1, 2]\n[axes.pd]\nkp = [100, 200]\n";
+    let s = load(pd, &SweepOverrides::default()).unwrap();
+    let points: Vec<(String, Option<u64>, bool)> = s
+        .points()
+        .iter()
+        .map(|p| (p.controller_name().to_string(), p.seed(), p.swept))
+        .collect();
+    assert_eq!(
+        points,
+        [
+            ("mppi".into(), Some(1), false),
+            ("mppi".into(), Some(2), false),
+            ("pd".into(), None, true),
+            ("pd".into(), None, true)
+        ]
+    );
+    assert_eq!(s.kind.kind, "pd");
+    let columns = sweep::columns(s.kind);
+    assert!(columns.contains(&"kp".to_string()) && !columns.contains(&"temperature".to_string()));
+}
+
+#[test]
+fn a_sweep_refuses_an_enforced_deadline_and_seeds_every_run_of_a_noisy_robot() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, extra: &str| {
+        let text = SHORT_SCENARIO.replace("name = \"short_limit\"", &format!("name = \"{name}\""));
+        std::fs::write(
+            dir.path().join(format!("{name}.toml")),
+            format!("{text}{extra}"),
+        )
+        .unwrap();
+    };
+    write("enforced", "");
+    let text = std::fs::read_to_string(dir.path().join("enforced.toml")).unwrap();
+    std::fs::write(
+        dir.path().join("enforced.toml"),
+        text.replacen("seed = 1\n", "seed = 1\nenforce_deadline = true\n", 1),
+    )
+    .unwrap();
+    let sweep = |scenario: &str| {
+        format!(
+            "name = \"t\"\nscenarios = [\"{scenario}\"]\nseeds = [1, 2]\n[axes.mppi]\nhorizon = [2]\n"
+        )
+    };
+    let err = Sweep::parse(
+        &sweep("enforced"),
+        "t.toml",
+        &SweepOverrides::default(),
+        dir.path(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("never enforces the wall-clock deadline"),
+        "{err}"
+    );
+    // With sensor noise PD's run depends on the seed too: it runs once per seed.
+    write(
+        "noisy",
+        "[[plant.sensor]]\nkind = \"noise\"\npsi_std_rad = [0.001, 0.001]\n",
+    );
+    let s = Sweep::parse(
+        &sweep("noisy"),
+        "t.toml",
+        &SweepOverrides::default(),
+        dir.path(),
+    )
+    .unwrap();
+    let pd: Vec<Option<u64>> = s
+        .points()
+        .iter()
+        .filter(|p| p.controller_name() == "pd")
+        .map(|p| p.seed())
+        .collect();
+    assert_eq!(pd, [Some(1), Some(2)]);
 }

@@ -163,6 +163,14 @@ impl RobotSpec {
         Ok(())
     }
 
+    /// Whether an effect draws random numbers (then every controller's run depends on the
+    /// seed, even one without random draws of its own).
+    pub fn draws_random(&self) -> bool {
+        self.sensor
+            .iter()
+            .any(|e| matches!(e, SensorEffect::Noise { .. }))
+    }
+
     /// Whether both stages are empty (the ideal robot).
     pub fn is_ideal(&self) -> bool {
         self.sensor.is_empty() && self.actuator.is_empty()

@@ -145,7 +145,8 @@ pub fn run_scenario(
 
 /// Writes `trace.csv`: time, desired joint angles, then one column set per controller (true
 /// and estimated joint angles, true joint velocities, the actuator angles the controller saw
-/// and their desired values, applied torques). Fixed decimals (micro-radians, 0.1 mN m) so
+/// and their desired values, with sensor effects also the true actuator angles, applied
+/// torques). Fixed decimals (micro-radians, 0.1 mN m) so
 /// the same seed gives the same bytes.
 ///
 /// # Errors
@@ -168,7 +169,12 @@ pub fn write_trace_csv(path: &Path, run: &ScenarioRun) -> anyhow::Result<()> {
             columns.push(Column::pair(format!("{c}_pitch_{signal}"), 6, data, 0));
             columns.push(Column::pair(format!("{c}_roll_{signal}"), 6, data, 1));
         }
-        for (signal, data) in [("rad", &tr.psi), ("desired_rad", &tr.psi_desired)] {
+        let mut actuator = vec![("rad", &tr.psi), ("desired_rad", &tr.psi_desired)];
+        if !run.scenario.plant.sensor.is_empty() {
+            // With sensor effects `psi` is what the controller saw; the truth goes beside it.
+            actuator.push(("true_rad", &tr.psi_true));
+        }
+        for (signal, data) in actuator {
             columns.push(Column::pair(format!("{c}_psi_left_{signal}"), 6, data, 0));
             columns.push(Column::pair(format!("{c}_psi_right_{signal}"), 6, data, 1));
         }
@@ -279,7 +285,7 @@ pub fn metrics_table(run: &ScenarioRun) -> String {
     if !run.deadline_enforced {
         s.push_str(
             "deadline not enforced (offline run): every rollout computed; over_budget counts the \
-             ticks past 0.85 ms that --realtime would have cut\n",
+             ticks past the paper's 0.85 ms budget\n",
         );
     }
     for t in &run.traces {

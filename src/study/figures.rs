@@ -213,7 +213,11 @@ pub fn timing_figure(run: &ScenarioRun, controller: &str) -> Option<Figure> {
             .columns(2)
             .title(format!(
                 "{} compute time per control tick, {} ({} ticks)",
-                controller.to_uppercase(),
+                run.traces
+                    .iter()
+                    .zip(controller_styles(run))
+                    .find(|(t, _)| t.controller == controller)
+                    .map_or_else(|| controller.to_string(), |(_, (_, label))| label),
                 run.scenario.name,
                 tr.len()
             )),

@@ -374,16 +374,24 @@ pub fn write_mapping_report(
 ///
 /// # Errors
 /// If a file cannot be written.
-pub fn write_scenario_outputs(root: &Path, run: &ScenarioRun) -> anyhow::Result<PathBuf> {
+/// The folder and the names of the files written. Fig. 8 (`compute_time.png`) shows the
+/// scenario's first controller (MPPI in the paper's).
+pub fn write_scenario_outputs(
+    root: &Path,
+    run: &ScenarioRun,
+) -> anyhow::Result<(PathBuf, Vec<&'static str>)> {
     let dir = experiment::results_dir(root, &run.scenario);
     experiment::write_trace_csv(&dir.join("trace.csv"), run)?;
     experiment::write_timing_csv(&dir.join("timing.csv"), run)?;
     experiment::write_metrics_json(&dir.join("metrics.json"), run)?;
     figures::save(&figures::response_figure(run), &dir.join("response.png"))?;
-    if let Some(fig) = figures::timing_figure(run, "mppi") {
+    let mut written = vec!["trace.csv", "timing.csv", "metrics.json", "response.png"];
+    let first = run.traces.first().map(|t| t.controller.as_str());
+    if let Some(fig) = first.and_then(|c| figures::timing_figure(run, c)) {
         figures::save(&fig, &dir.join("compute_time.png"))?;
+        written.push("compute_time.png");
     }
-    Ok(dir)
+    Ok((dir, written))
 }
 
 fn ms(v: f64) -> String {

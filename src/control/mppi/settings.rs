@@ -220,6 +220,10 @@ fn non_negative_finite(field: &'static str, x: f64) -> Result<(), MppiError> {
     check(x.is_finite() && x >= 0.0, field, x, "finite and >= 0")
 }
 
+/// The most rollout steps N * T a tick may have: its buffers (eight f64 arrays of N T) stay
+/// under 256 MB, and a tick then takes about half a second, far past any real-time use.
+pub const MAX_ROLLOUT_STEPS: usize = 4_000_000;
+
 impl MppiSettings {
     /// Check every field.
     ///
@@ -239,10 +243,13 @@ impl MppiSettings {
         check(self.rollouts > 0, "rollouts", self.rollouts as f64, "> 0")?;
         check(self.horizon > 0, "horizon", self.horizon as f64, "> 0")?;
         check(
-            self.rollouts.checked_mul(self.horizon).is_some(),
-            "horizon",
-            self.horizon as f64,
-            "small enough that rollouts * horizon fits in usize",
+            self.rollouts
+                .checked_mul(self.horizon)
+                .is_some_and(|n| n <= MAX_ROLLOUT_STEPS),
+            "rollouts",
+            self.rollouts as f64,
+            "such that rollouts * horizon <= 4,000,000 (the tick's buffers would pass 256 MB; \
+             the paper's tick has 600 rollout steps, the largest that fits 0.85 ms here ~18,000)",
         )?;
         check(
             self.chunk_rollouts > 0,

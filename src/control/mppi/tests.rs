@@ -648,3 +648,20 @@ fn estimates_come_from_the_mapping() {
     // psi^d started at the measurement (tick before reset) and moved by u_0 dt.
     assert_eq!(c.psi_desired, m.psi + c.psi_dot_desired * 0.001);
 }
+
+#[test]
+fn a_tick_too_large_for_memory_is_refused_before_anything_is_allocated() {
+    let s = MppiSettings {
+        rollouts: 2_000_001,
+        horizon: 2,
+        ..MppiSettings::default()
+    };
+    let MppiError::InvalidSetting { field, .. } = s.validate().unwrap_err();
+    assert_eq!(field, "rollouts");
+    let at_bound = MppiSettings {
+        rollouts: MAX_ROLLOUT_STEPS / 20,
+        horizon: 20,
+        ..MppiSettings::default()
+    };
+    assert!(at_bound.validate().is_ok());
+}

@@ -21,8 +21,8 @@ fn axes_by_controller(table: toml::Table) -> Result<(Option<String>, toml::Table
     for (name, value) in table {
         let toml::Value::Table(settings) = value else {
             return Err(format!(
-                "axes.{name}: name the controller whose setting this is, e.g. \
-                 `{DEFAULT_TARGET}.{name} = [...]` (an axis is a setting by path, controller.setting)"
+                "axes.{name} = {value}: an axis is a setting by path, controller.setting = [values]: \
+                 put it under the controller's table, e.g. [axes.{DEFAULT_TARGET}] {name} = [...]"
             ));
         };
         if let Some(first) = &target {
@@ -387,9 +387,9 @@ impl Sweep {
 
         let (file_target, file_axes_table) = axes_by_controller(file.axes).map_err(invalid)?;
         let target = match (&overrides.controller, file_target) {
-            (Some(cli), Some(f)) if *cli != f && !overrides.axes.is_empty() => {
+            (Some(cli), Some(f)) if *cli != f => {
                 return Err(invalid(format!(
-                    "the command line's axes are for controller '{cli}' but the file's are for '{f}'; \
+                    "--controller names '{cli}' but the file's axes are for '{f}' ([axes.{f}]); \
                      a sweep varies one controller's settings"
                 )));
             }
@@ -440,7 +440,14 @@ impl Sweep {
             } else {
                 reference
             };
-            let any_axes = !file_axes_table.is_empty() || !overrides.axes.is_empty();
+            if scenario.enforce_deadline {
+                return Err(invalid(format!(
+                    "scenario '{}' sets enforce_deadline = true, but a sweep never enforces the \
+                     wall-clock deadline (its rows must not depend on the machine's load); \
+                     remove the key or run the scenario with `run`",
+                    scenario.name
+                )));
+            }
             if let Some(c) = scenario.controllers.iter().find(|c| c.name == target) {
                 match kind {
                     None => kind = Some(c.kind),
@@ -453,14 +460,16 @@ impl Sweep {
                     }
                     Some(_) => {}
                 }
-            } else if any_axes {
+            } else {
                 let names: Vec<&str> = scenario
                     .controllers
                     .iter()
                     .map(|c| c.name.as_str())
                     .collect();
                 return Err(invalid(format!(
-                    "axes.{target}: scenario '{}' has no controller named '{target}' (its controllers: {})",
+                    "axes.{target}: scenario '{}' has no controller named '{target}' (its \
+                     controllers: {}); a sweep varies one controller of every scenario, named by \
+                     [axes.NAME] or --controller (default {DEFAULT_TARGET})",
                     scenario.name,
                     names.join(", ")
                 )));
@@ -472,11 +481,9 @@ impl Sweep {
             });
         }
 
-        // The swept controller's kind: its settings are the axes and the settings columns
-        // (MPPI's when no scenario has the controller and nothing is swept).
-        let kind: &'static ControllerKind = kind
-            .or_else(|| overrides.axes.first().map(|(a, _)| a.kind()))
-            .unwrap_or(&crate::control::mppi::KIND);
+        // The swept controller's kind: its settings are the axes and the settings columns.
+        let kind: &'static ControllerKind =
+            kind.expect("every scenario has the swept controller, and there is one at least");
         let mut axes: BTreeMap<Axis, Vec<f64>> = axes_of_kind(kind, &target, file_axes_table)
             .map_err(invalid)?
             .into_iter()
@@ -626,11 +633,13 @@ impl Sweep {
                     seed,
                 });
             };
+            // A run depends on the seed if its controller or the scenario's robot draws.
+            let noisy = sc.scenario.plant.draws_random();
             for c in &sc.scenario.controllers {
                 if c.name == self.target {
                     continue;
                 }
-                if c.kind.seeded {
+                if c.kind.seeded || noisy {
                     for &seed in &seeds {
                         push(c, false, Some(seed));
                     }
@@ -653,7 +662,7 @@ impl Sweep {
                         .with_setting(axis.name(), axis.toml_value(v))
                         .map_err(|e| format!("axes: scenario '{}': {e}", sc.scenario.name))?;
                 }
-                if target.kind.seeded {
+                if target.kind.seeded || noisy {
                     for &seed in &seeds {
                         push(&c, true, Some(seed));
                     }
@@ -682,6 +691,13 @@ impl Sweep {
             h = h.wrapping_mul(0x0000_0100_0000_01b3);
         }
         format!("{h:016x}")
+    }
+
+    /// Whether a scenario's robot draws random numbers (so every run depends on the seed).
+    pub fn any_robot_draws(&self) -> bool {
+        self.scenarios
+            .iter()
+            .any(|sc| sc.scenario.plant.draws_random())
     }
 
     /// The axes with more than one value (the ones plotted).

@@ -68,8 +68,8 @@ pub fn write_plots(sweep: &Sweep, groups: &[Group], dir: &Path) -> anyhow::Resul
 
 /// One figure per plot metric (with the metric's name; none without a swept axis): heatmaps
 /// over two swept axes (one panel per scenario and combination of the other swept axes), or
-/// a line over the one swept axis, with the PD value in each panel's title (and as a dashed
-/// line on line plots). A categorical axis's values show as their names; a lone swept
+/// a line over the one swept axis, with the first baseline's value (PD in the paper's
+/// scenarios) in each panel's title (and as a dashed line on line plots). A categorical axis's values show as their names; a lone swept
 /// categorical axis (`sampling`) gets a one-row heatmap, a cell per value, instead of a line.
 pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
     let swept = sweep.swept_axes();
@@ -108,8 +108,30 @@ pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
             })
             .collect();
     }
+    // Legends go by the controllers' names (the kind's label for one named as its kind), in
+    // their kind's colour: the swept one, and the first baseline of each scenario.
+    let label_of = |c: &ControllerSpec| {
+        if c.name == c.kind.kind {
+            c.kind.label.to_string()
+        } else {
+            c.name.clone()
+        }
+    };
+    let colour_of = |c: &ControllerSpec| {
+        let [r, g, b] = c.kind.colour;
+        crate::report::plot::RGBColor(r, g, b)
+    };
+    let target_spec = sweep.scenarios.iter().find_map(|sc| {
+        sc.scenario
+            .controllers
+            .iter()
+            .find(|c| c.name == sweep.target)
+    });
+    let target_label = target_spec.map_or_else(|| sweep.target.clone(), label_of);
+    let target_colour = target_spec.map_or(crate::report::plot::MPPI_BLUE, colour_of);
+    let seeded = target_spec.is_some_and(|c| c.kind.seeded) || sweep.any_robot_draws();
     let seeds_note = match &sweep.seeds {
-        Some(s) if s.len() > 1 => format!(", {} seeds", s.len()),
+        Some(s) if s.len() > 1 && seeded => format!(", {} seeds", s.len()),
         _ => String::new(),
     };
     let find = |scenario: &str, fixed: &[(Axis, f64)]| -> Vec<&Group> {
@@ -117,7 +139,7 @@ pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
             .iter()
             .filter(|g| {
                 g.scenario == scenario
-                    && g.controller == "mppi"
+                    && g.controller == sweep.target
                     && fixed.iter().all(|(a, v)| g.setting(*a) == Some(*v))
             })
             .collect()
@@ -131,11 +153,20 @@ pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
         let mut panels = Vec::new();
         for sc in &sweep.scenarios {
             let name = &sc.scenario.name;
-            let pd = groups
+            let baseline = sc
+                .scenario
+                .controllers
                 .iter()
-                .find(|g| &g.scenario == name && g.controller == "pd")
+                .find(|c| c.name != sweep.target);
+            let pd = baseline
+                .and_then(|b| {
+                    groups
+                        .iter()
+                        .find(|g| &g.scenario == name && g.controller == b.name)
+                })
                 .and_then(|g| g.mean_of(metric))
                 .map(|v| v * scale);
+            let baseline_label = baseline.map(label_of);
             for combo in &combos {
                 let combo_text: Vec<String> = combo
                     .iter()
@@ -145,7 +176,9 @@ pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
                 if !combo_text.is_empty() {
                     title.push_str(&format!(", {}", combo_text.join(", ")));
                 }
-                title.push_str(&format!("; PD: {}{unit}", fmt_value(pd)));
+                if let Some(b) = &baseline_label {
+                    title.push_str(&format!("; {b}: {}{unit}", fmt_value(pd)));
+                }
                 if ax != ay || ax.is_categorical() {
                     // One row per value of the row axis; a lone categorical axis has no scale
                     // for a line, so it gets one row of cells.
@@ -172,7 +205,7 @@ pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
                     let (y_labels, y_label) = if ax != ay {
                         (ys.iter().map(|&y| ay.value_label(y)).collect(), ay.label())
                     } else {
-                        (vec!["MPPI".to_string()], String::new())
+                        (vec![target_label.clone()], String::new())
                     };
                     panels.push(
                         Panel::heatmap(
@@ -201,16 +234,21 @@ pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
                         hi.push(m + s);
                     }
                     let mut series = vec![Series::new(
-                        "MPPI",
+                        target_label.clone(),
                         px.clone(),
                         py,
-                        LineStyle::MPPI.with_marker(Marker::Circle),
+                        LineStyle::solid(target_colour, 2).with_marker(Marker::Circle),
                     )];
                     if seeds_note.is_empty() {
                         // One seed: no spread to show.
                     } else {
-                        let spread = LineStyle::dashed(crate::report::plot::MPPI_BLUE, 1);
-                        series.push(Series::new("MPPI mean +/- std", px.clone(), lo, spread));
+                        let spread = LineStyle::dashed(target_colour, 1);
+                        series.push(Series::new(
+                            format!("{target_label} mean +/- std"),
+                            px.clone(),
+                            lo,
+                            spread,
+                        ));
                         series.push(Series::new("", px.clone(), hi, spread));
                     }
                     let mut panel = Panel::lines(series)
@@ -218,11 +256,11 @@ pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
                         .x_label(ax.label())
                         .y_label(label.clone())
                         .legend(LegendPosition::Best);
-                    if let Some(pd) = pd.filter(|v| v.is_finite()) {
+                    if let (Some(pd), Some(b)) = (pd.filter(|v| v.is_finite()), baseline) {
                         panel = panel.h_line(RefLine::new(
                             pd,
-                            "PD",
-                            LineStyle::dashed(crate::report::plot::PD_ORANGE, 2),
+                            label_of(b),
+                            LineStyle::dashed(colour_of(b), 2),
                         ));
                     }
                     let positive = xs.iter().all(|&x| x > 0.0);

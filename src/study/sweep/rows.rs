@@ -221,7 +221,7 @@ pub(super) fn check_existing(
     let want = columns(kind);
     if header != want.as_slice() {
         return Err(mismatch(format!(
-            "its columns differ from this version's ({} vs {}): it was written by another version; move it away or pass --fresh",
+            "its columns differ from this sweep's ({} vs {}): it was written by a sweep of another controller kind or by another version; move it away or pass --fresh",
             header.len(),
             want.len()
         )));
@@ -241,9 +241,13 @@ pub(super) fn check_existing(
             )));
         };
         if row[..n_key] != key[..] {
+            let column = (0..n_key)
+                .find(|&i| row[i] != key[i])
+                .map_or("?", |i| header[i].as_str());
+            let i = header.iter().position(|h| h == column).unwrap_or(0);
             return Err(mismatch(format!(
-                "row {index} was made by another grid (file: grid {}, {} points, {} {} seed '{}'; this sweep: grid {}): move it away or pass --fresh",
-                row[0], row[1], row[3], row[4], row[5], key[0]
+                "row {index} was made by another grid: its {column} is '{}', this sweep's '{}' (file: grid {}, {} points, {} {} seed '{}'; this sweep: grid {}): move it away or pass --fresh",
+                row[i], key[i], row[0], row[1], row[3], row[4], row[5], key[0]
             )));
         }
         done.insert(index, row);

@@ -328,9 +328,16 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<usize, SweepError> {
             message,
         };
         let (header, file_rows) = read_csv(path)?;
-        if want.is_empty() || header != want {
+        if want.is_empty() {
             return Err(mismatch(
                 "its columns are not a sweep file's of this version".into(),
+            ));
+        }
+        if header != want {
+            return Err(mismatch(
+                "its columns differ from the first file's (another controller kind's settings, \
+                 or another version)"
+                    .into(),
             ));
         }
         for row in file_rows {

@@ -7,7 +7,7 @@ use super::*;
 pub struct Group {
     /// Scenario name.
     pub scenario: String,
-    /// "mppi" or "pd".
+    /// The controller's name in the scenario.
     pub controller: String,
     /// The names of the settings columns (the swept kind's sweepable settings).
     pub setting_names: Vec<String>,
