@@ -3,9 +3,8 @@
 //! to one rectangle, and averaged down into an [`Image`] (2x2 supersampling).
 
 use super::RGBColor;
-use super::figure::Image;
+use super::font::FontMetrics;
 use super::style::Marker;
-use super::text::FontMetrics;
 
 /// Supersampling factor: the canvas is drawn at this multiple of the output size.
 pub(super) const SS: f64 = 2.0;
@@ -358,7 +357,7 @@ pub(super) fn dashes(path: &[(f64, f64)], on: f64, off: f64) -> Vec<Vec<(f64, f6
 mod tests {
     use super::*;
     use crate::report::plot::BLACK;
-    use crate::report::plot::text::font_metrics;
+    use crate::report::plot::font::font_metrics;
 
     #[test]
     fn fills_stay_inside_the_clip_and_pixels_average_their_samples() {
@@ -405,4 +404,32 @@ mod tests {
             }
         }
     }
+}
+
+/// A rendered figure: 8-bit RGB, row-major, top row first.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Image {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// `3 * width * height` bytes.
+    pub rgb: Vec<u8>,
+}
+
+impl Image {
+    /// The colour at (`x`, `y`).
+    ///
+    /// # Panics
+    /// If the pixel is outside the image.
+    pub fn pixel(&self, x: u32, y: u32) -> [u8; 3] {
+        assert!(x < self.width && y < self.height, "pixel outside the image");
+        let i = 3 * (y as usize * self.width as usize + x as usize);
+        [self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]]
+    }
+}
+
+/// The area of a rectangle, at least 1 (so ratios of areas stay finite).
+pub(super) fn region_area(r: &Rect) -> f64 {
+    (r.width() * r.height()).max(1.0)
 }

@@ -1,9 +1,9 @@
 //! The public description of a figure: [`Series`] and [`RefLine`]s in [`Panel`]s, a [`Zoom`]
-//! inset, the legend placement, the [`Figure`] grid, and the rendered [`Image`].
+//! inset, the legend placement, the [`Figure`] grid (the rendered image is [`super::Image`]).
 
 use super::RGBColor;
+use super::font::{font_scale, title_height};
 use super::style::{LineStyle, MPPI_BLUE};
-use super::text::{font_scale, title_height};
 
 /// One curve: y over x, with a legend label (empty: not in the legend).
 #[derive(Debug, Clone, PartialEq)]
@@ -372,28 +372,5 @@ impl Figure {
             count(columns).saturating_mul(pw),
             count(rows).saturating_mul(ph).saturating_add(title),
         )
-    }
-}
-
-/// A rendered figure: 8-bit RGB, row-major, top row first.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Image {
-    /// Width in pixels.
-    pub width: u32,
-    /// Height in pixels.
-    pub height: u32,
-    /// `3 * width * height` bytes.
-    pub rgb: Vec<u8>,
-}
-
-impl Image {
-    /// The colour at (`x`, `y`).
-    ///
-    /// # Panics
-    /// If the pixel is outside the image.
-    pub fn pixel(&self, x: u32, y: u32) -> [u8; 3] {
-        assert!(x < self.width && y < self.height, "pixel outside the image");
-        let i = 3 * (y as usize * self.width as usize + x as usize);
-        [self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]]
     }
 }

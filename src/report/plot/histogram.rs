@@ -3,9 +3,9 @@
 use super::RGBColor;
 use super::axes::{draw_axes, draw_grid, draw_titles, layout};
 use super::canvas::{Canvas, Rect, SS};
+use super::curves::draw_ref_lines;
 use super::figure::Panel;
 use super::legend::{Swatch, draw_legend, legend_entries};
-use super::lines::draw_ref_lines;
 use super::occupancy::Occupancy;
 use super::style::BLACK;
 use super::text::{Sizes, TextFont};

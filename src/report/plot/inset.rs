@@ -3,9 +3,9 @@
 
 use super::RGBColor;
 use super::axes::{draw_axes, draw_grid};
-use super::canvas::{Canvas, Rect, SS};
+use super::canvas::{Canvas, Rect, SS, region_area};
+use super::curves::draw_curves;
 use super::figure::{InsetCorner, Panel, Series, Zoom};
-use super::lines::draw_curves;
 use super::occupancy::Occupancy;
 use super::style::BLACK;
 use super::text::{Sizes, TextFont};
@@ -162,10 +162,6 @@ pub(super) fn draw_zoom(
     draw_curves(canvas, &inset, series, panel, fs * 0.85);
     draw_axes(canvas, &inset, (&x_ticks, &y_ticks), font, fs);
     vec![outer, region]
-}
-
-pub(super) fn region_area(r: &Rect) -> f64 {
-    (r.width() * r.height()).max(1.0)
 }
 
 /// Two lines joining the facing edges of the zoomed region and the inset axes, across the

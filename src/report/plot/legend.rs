@@ -2,9 +2,9 @@
 //! fixed corner or where it covers the least ink.
 
 use super::RGBColor;
+use super::canvas::region_area;
 use super::canvas::{Canvas, Rect, SS};
 use super::figure::{LegendPosition, Panel, Series};
-use super::inset::region_area;
 use super::occupancy::Occupancy;
 use super::style::{BLACK, LineStyle, Marker};
 use super::text::{HAlign, Sizes, TextFont, VAlign};

@@ -31,12 +31,14 @@
 //! ```
 //!
 //! The renderer's parts, one file each: [`Figure`] and its [`Panel`]s (`figure`), colours and
-//! [`LineStyle`] (`style`), [`PlotError`] and the checks before drawing (`validate`), the
-//! supersampled canvas and its fill primitives (`canvas`), font, metrics and text (`text`),
-//! scales, ticks and ranges (`ticks`), series clipping and decimation (`clip`), where ink is
-//! (`occupancy`), a panel's layout, grid and frame (`axes`), line panels (`lines`), the zoom
-//! inset (`inset`), the legend (`legend`), histograms (`histogram`), heatmaps and viridis
-//! (`heatmap`); this file puts a figure's panels on one canvas.
+//! [`LineStyle`] (`style`), [`PlotError`] (`error`) and the checks before drawing
+//! (`validate`), the embedded font and its metrics (`font`), the supersampled canvas, its fill
+//! primitives and the rendered [`Image`] (`canvas`), text on the canvas (`text`), scales, ticks
+//! and ranges (`ticks`), series clipping and decimation (`clip`), where ink is (`occupancy`),
+//! a panel's layout, grid and frame (`axes`), curves and reference lines in a frame (`curves`),
+//! line panels (`lines`), the zoom inset (`inset`), the legend (`legend`), histograms
+//! (`histogram`), heatmaps and viridis (`heatmap`); this file puts a figure's panels on one
+//! canvas. No file imports one that imports it back.
 //!
 //! Why not plotters' own chart layer ([`ChartBuilder`](plotters::chart::ChartBuilder), its
 //! mesh, `LineSeries`, log ranges)? With the features this crate enables (`bitmap_backend`,
@@ -55,9 +57,12 @@
 mod axes;
 mod canvas;
 mod clip;
+mod curves;
 #[cfg(test)]
 mod demo;
+mod error;
 mod figure;
+mod font;
 mod heatmap;
 mod histogram;
 mod inset;
@@ -77,18 +82,18 @@ use std::path::Path;
 use plotters::backend::{BitMapBackend, DrawingBackend};
 pub use plotters::style::RGBColor;
 
-pub use figure::{
-    Figure, Image, InsetCorner, LegendPosition, Panel, PanelKind, RefLine, Series, Zoom,
-};
+pub use canvas::Image;
+pub use error::PlotError;
+pub use figure::{Figure, InsetCorner, LegendPosition, Panel, PanelKind, RefLine, Series, Zoom};
 pub use style::{BLACK, GREEN, GREY, LIMIT_RED, LineStyle, MPPI_BLUE, Marker, PD_ORANGE, PURPLE};
-pub use validate::PlotError;
 
 use crate::report::output;
 use canvas::{Canvas, Rect};
+use font::{font_metrics, font_scale, title_height};
 use heatmap::draw_heatmap_panel;
 use histogram::draw_histogram_panel;
 use lines::draw_lines_panel;
-use text::{HAlign, Sizes, TextFont, VAlign, font_metrics, font_scale, title_height};
+use text::{HAlign, Sizes, TextFont, VAlign};
 use validate::validate;
 
 /// Renders `fig` and writes it to `path` as PNG, atomically: the picture is encoded to a

@@ -4,11 +4,12 @@ use std::path::Path;
 
 use super::RGBColor;
 use super::axes::layout;
-use super::canvas::{Canvas, Rect};
-use super::figure::{Image, Panel, PanelKind, Series};
+use super::canvas::{Canvas, Image, Rect};
+use super::figure::{Panel, PanelKind, Series};
+use super::font::font_metrics;
 use super::lines::lines_scales;
 use super::style::LineStyle;
-use super::text::{Sizes, font_metrics};
+use super::text::Sizes;
 use super::ticks::Scale;
 
 /// Width and height from a PNG's signature and IHDR chunk; also checks that the file ends
