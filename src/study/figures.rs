@@ -434,3 +434,55 @@ pub fn save_mechanism(plant: &crate::plant::Plant, path: &Path) -> anyhow::Resul
     save(&fig, path)?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+    use crate::report::plot::{MPPI_BLUE, PD_ORANGE};
+    use crate::sim::scenario::Scenario;
+
+    fn run_of(controllers: &str) -> ScenarioRun {
+        let text = format!(
+            "name = \"t\"\nduration_s = 1.0\nseed = 1\n[reference]\nkind = \"step\"\n\
+             start = [0.0, 0.0]\ntarget = [0.1, 0.1]\ntime_s = 0.5\n{controllers}"
+        );
+        let (scenario, reference) = Scenario::parse(&text, Path::new("t.toml")).unwrap();
+        ScenarioRun {
+            scenario,
+            reference,
+            traces: Vec::new(),
+            metrics: Vec::new(),
+            deadline_enforced: false,
+        }
+    }
+
+    #[test]
+    fn controllers_are_drawn_by_kind_colour_and_told_apart_by_name() {
+        let paper = run_of("[[controller]]\nkind = \"mppi\"\n[[controller]]\nkind = \"pd\"\n");
+        let styles = controller_styles(&paper);
+        assert_eq!(
+            styles,
+            [
+                (LineStyle::MPPI, "MPPI".to_string()),
+                (LineStyle::PD, "PD".to_string())
+            ],
+            "the paper's colours and labels"
+        );
+        let two = run_of(
+            "[[controller]]\nkind = \"mppi\"\nname = \"mppi_l01\"\n\
+             [[controller]]\nkind = \"mppi\"\nname = \"mppi_l1\"\n[[controller]]\nkind = \"pd\"\n",
+        );
+        let styles = controller_styles(&two);
+        let labels: Vec<&str> = styles.iter().map(|(_, l)| l.as_str()).collect();
+        assert_eq!(labels, ["mppi_l01", "mppi_l1", "PD"]);
+        let colours: Vec<_> = styles.iter().map(|(s, _)| s.color).collect();
+        assert_eq!(colours[0], MPPI_BLUE);
+        assert_eq!(colours[2], PD_ORANGE);
+        assert!(
+            colours[1] != MPPI_BLUE && colours[1] != PD_ORANGE,
+            "a second MPPI gets a colour of its own"
+        );
+    }
+}
