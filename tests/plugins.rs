@@ -11,7 +11,8 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use ankle_mppi::control::kind::{
-    BuildContext, ControllerKind, Setting, SettingValue, effective_settings, parse_settings,
+    BuildContext, ControllerKind, KindSettings, Setting, SettingValue, check_settings,
+    effective_settings, parse_settings,
 };
 use ankle_mppi::control::registry;
 use ankle_mppi::control::{
@@ -41,6 +42,16 @@ struct Toy {
 #[serde(deny_unknown_fields)]
 struct ToySettings {
     gain: f64,
+}
+
+impl KindSettings for ToySettings {
+    fn check(&self) -> Result<(), String> {
+        if self.gain.is_finite() && self.gain > 0.0 {
+            Ok(())
+        } else {
+            Err(format!("`gain` = {} must be finite and > 0", self.gain))
+        }
+    }
 }
 
 impl Controller for Toy {
@@ -80,20 +91,14 @@ impl Controller for Toy {
     }
 }
 
-/// The whole plug-in: this and one `registry::register(&TOY)`.
+/// The whole plug-in: `Toy`, its settings with their check, this, and one
+/// `registry::register(&TOY)`.
 static TOY: ControllerKind = ControllerKind {
     kind: "toy",
     label: "Toy",
     colour: [44, 160, 44],
     seeded: false,
-    check: |table| {
-        let s: ToySettings = parse_settings(table)?;
-        if s.gain.is_finite() && s.gain > 0.0 {
-            Ok(())
-        } else {
-            Err(format!("`gain` = {} must be finite and > 0", s.gain))
-        }
-    },
+    check: check_settings::<ToySettings>,
     build: |table, ctx: &BuildContext| {
         let s: ToySettings = parse_settings(table).map_err(anyhow::Error::msg)?;
         Ok(Box::new(Toy {

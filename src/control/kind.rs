@@ -72,14 +72,31 @@ pub struct Setting {
     pub value: SettingValue,
 }
 
+/// A kind's settings struct: read from its table by serde (defaults for what is missing) and
+/// checked by its own rules. [`check_settings`] and [`effective_settings`] turn it into a
+/// kind's `check` and `effective`.
+pub trait KindSettings: DeserializeOwned + serde::Serialize {
+    /// Checks every value.
+    ///
+    /// # Errors
+    /// A message naming the first bad field.
+    fn check(&self) -> Result<(), String>;
+}
+
+/// [`ControllerKind::check`] for a settings struct: parsed and checked.
+///
+/// # Errors
+/// The parse's or the check's message.
+pub fn check_settings<S: KindSettings>(table: &toml::Table) -> Result<(), String> {
+    parse_settings::<S>(table)?.check()
+}
+
 /// [`ControllerKind::effective`] for a settings struct: parsed (defaults filled in) and
 /// written back as a table.
 ///
 /// # Errors
 /// The parse's message, or a struct that cannot be written as TOML.
-pub fn effective_settings<S: DeserializeOwned + serde::Serialize>(
-    table: &toml::Table,
-) -> Result<toml::Table, String> {
+pub fn effective_settings<S: KindSettings>(table: &toml::Table) -> Result<toml::Table, String> {
     let s: S = parse_settings(table)?;
     toml::Table::try_from(&s).map_err(|e| e.to_string())
 }

@@ -14,7 +14,8 @@ use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
 use crate::control::kind::{
-    BuildContext, ControllerKind, Setting, SettingValue, effective_settings, parse_settings,
+    BuildContext, ControllerKind, KindSettings, Setting, SettingValue, check_settings,
+    effective_settings, parse_settings,
 };
 use crate::control::{
     Command, Controller, JointLimits, JointReference, Measurement, TickFault, TickStatus,
@@ -77,6 +78,12 @@ impl PdSettings {
     }
 }
 
+impl KindSettings for PdSettings {
+    fn check(&self) -> Result<(), String> {
+        self.validate().map_err(|e| e.to_string())
+    }
+}
+
 /// The PD baseline in the [controller registry](crate::control::registry): `kind = "pd"`, the
 /// table's keys are the fields of [`PdSettings`]. It has no random draw and no deadline.
 pub static KIND: ControllerKind = ControllerKind {
@@ -84,10 +91,7 @@ pub static KIND: ControllerKind = ControllerKind {
     label: "PD",
     colour: [255, 127, 14],
     seeded: false,
-    check: |table| {
-        let s: PdSettings = parse_settings(table)?;
-        s.validate().map_err(|e| e.to_string())
-    },
+    check: check_settings::<PdSettings>,
     build: |table, ctx: &BuildContext| {
         let s: PdSettings = parse_settings(table).map_err(anyhow::Error::msg)?;
         Ok(Box::new(PdController::new(s, Arc::clone(&ctx.mapping))?))

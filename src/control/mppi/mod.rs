@@ -49,7 +49,8 @@ pub use rollout::TickPhases;
 pub use settings::{MppiError, MppiSettings, RolloutOrigin, Sampling};
 
 use crate::control::kind::{
-    BuildContext, ControllerKind, Setting, SettingValue, effective_settings, parse_settings,
+    BuildContext, ControllerKind, KindSettings, Setting, SettingValue, check_settings,
+    effective_settings, parse_settings,
 };
 
 /// The names of the sampling schemes ([`Sampling`]), as scenario files write them.
@@ -110,6 +111,12 @@ pub static SETTINGS: [Setting; 10] = [
     },
 ];
 
+impl KindSettings for MppiSettings {
+    fn check(&self) -> Result<(), String> {
+        self.validate().map_err(|e| e.to_string())
+    }
+}
+
 /// MPPI in the [controller registry](crate::control::registry): `kind = "mppi"`, the table's
 /// keys are the fields of [`MppiSettings`]. The scenario's seed seeds the perturbations; with
 /// the deadline not enforced (offline runs) every rollout is evaluated.
@@ -118,10 +125,7 @@ pub static KIND: ControllerKind = ControllerKind {
     label: "MPPI",
     colour: [31, 119, 180],
     seeded: true,
-    check: |table| {
-        let s: MppiSettings = parse_settings(table)?;
-        s.validate().map_err(|e| e.to_string())
-    },
+    check: check_settings::<MppiSettings>,
     build: |table, ctx: &BuildContext| {
         let mut s: MppiSettings = parse_settings(table).map_err(anyhow::Error::msg)?;
         s.seed = ctx.seed;
