@@ -169,9 +169,11 @@ pub fn run(
         .copied()
         .filter(|p| !rows.contains_key(&p.index))
         .collect();
+    // Each point's cost once (it reads the point's settings table).
+    let costs: BTreeMap<usize, f64> = pending.iter().map(|p| (p.index, cost(sweep, p))).collect();
     // Longest first: the last runs to finish are then short, and the threads end together.
-    pending.sort_by(|a, b| cost(sweep, b).total_cmp(&cost(sweep, a)));
-    let work_total: f64 = pending.iter().map(|p| cost(sweep, p)).sum();
+    pending.sort_by(|a, b| costs[&b.index].total_cmp(&costs[&a.index]));
+    let work_total: f64 = costs.values().sum();
     let threads = if opts.jobs == 0 {
         std::thread::available_parallelism().map_or(1, |n| n.get())
     } else {
@@ -224,7 +226,7 @@ pub fn run(
                     row.extend(cells);
                     rows.insert(p.index, row);
                     state.done += 1;
-                    state.work_done += cost(sweep, p);
+                    state.work_done += costs[&p.index];
                     if last_write.elapsed() >= Duration::from_secs(1) || state.done == state.total {
                         if let Err(e) = write_csv(&csv_path, &header, &rows) {
                             failure.get_or_insert(e);
