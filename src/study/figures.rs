@@ -4,6 +4,8 @@
 
 use std::path::Path;
 
+use crate::control::kind::ControllerKind;
+use crate::control::registry::ControllerSpec;
 use crate::mapping::report::MappingTrace;
 use crate::report::plot::{
     Figure, GREEN, GREY, InsetCorner, LineStyle, PURPLE, Panel, PlotError, RGBColor, RefLine,
@@ -24,10 +26,27 @@ const PALETTE: [RGBColor; 5] = [
     RGBColor(23, 190, 207),
 ];
 
+/// A kind's own colour (the paper's MPPI blue, PD orange).
+pub fn kind_colour(kind: &ControllerKind) -> RGBColor {
+    let [r, g, b] = kind.colour;
+    RGBColor(r, g, b)
+}
+
+/// How figures name controller `c` of a scenario with controllers `all`: by its kind's label
+/// ("MPPI") while it is the one controller of its kind and named as the kind, else by its
+/// name.
+pub fn controller_label(c: &ControllerSpec, all: &[ControllerSpec]) -> String {
+    let alone = all.iter().filter(|o| std::ptr::eq(o.kind, c.kind)).count() == 1;
+    if alone && c.name == c.kind.kind {
+        c.kind.label.to_string()
+    } else {
+        c.name.clone()
+    }
+}
+
 /// The line style and legend label of each controller of a run, in its order: the first of a
-/// kind in the kind's colour, later ones in the next free palette colour; labelled by the
-/// kind's label ("MPPI") while the run has one controller of that kind named as the kind,
-/// else by its name.
+/// kind in the kind's colour, later ones in the next free palette colour; labelled by
+/// [`controller_label`].
 pub fn controller_styles(run: &ScenarioRun) -> Vec<(LineStyle, String)> {
     let specs = &run.scenario.controllers;
     let mut used: Vec<RGBColor> = Vec::new();
@@ -35,25 +54,14 @@ pub fn controller_styles(run: &ScenarioRun) -> Vec<(LineStyle, String)> {
     specs
         .iter()
         .map(|c| {
-            let [r, g, b] = c.kind.colour;
-            let own = RGBColor(r, g, b);
+            let own = kind_colour(c.kind);
             let colour = if used.contains(&own) {
                 palette.by_ref().find(|p| !used.contains(p)).unwrap_or(GREY)
             } else {
                 own
             };
             used.push(colour);
-            let alone = specs
-                .iter()
-                .filter(|o| std::ptr::eq(o.kind, c.kind))
-                .count()
-                == 1;
-            let label = if alone && c.name == c.kind.kind {
-                c.kind.label.to_string()
-            } else {
-                c.name.clone()
-            };
-            (LineStyle::solid(colour, 2), label)
+            (LineStyle::solid(colour, 2), controller_label(c, specs))
         })
         .collect()
 }

@@ -1,6 +1,7 @@
 //! The sweep's figures: heatmaps over two swept axes, or lines over one.
 
 use super::*;
+use crate::study::figures::{controller_label, kind_colour};
 
 /// A metric's plot label and the factor to its display unit (rad -> mrad, s -> ms).
 pub fn metric_label(metric: &str) -> (String, f64) {
@@ -166,7 +167,7 @@ pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
                 })
                 .and_then(|g| g.mean_of(metric))
                 .map(|v| v * scale);
-            let baseline_label = baseline.map(label_of);
+            let baseline_label = baseline.map(|b| controller_label(b, &sc.scenario.controllers));
             for combo in &combos {
                 let combo_text: Vec<String> = combo
                     .iter()
@@ -256,11 +257,13 @@ pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
                         .x_label(ax.label())
                         .y_label(label.clone())
                         .legend(LegendPosition::Best);
-                    if let (Some(pd), Some(b)) = (pd.filter(|v| v.is_finite()), baseline) {
+                    if let (Some(pd), Some(b), Some(label)) =
+                        (pd.filter(|v| v.is_finite()), baseline, &baseline_label)
+                    {
                         panel = panel.h_line(RefLine::new(
                             pd,
-                            label_of(b),
-                            LineStyle::dashed(colour_of(b), 2),
+                            label.clone(),
+                            LineStyle::dashed(kind_colour(b.kind), 2),
                         ));
                     }
                     let positive = xs.iter().all(|&x| x > 0.0);
