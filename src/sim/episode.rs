@@ -1,8 +1,8 @@
 //! The 1 kHz closed loop: measure, control, saturate, step.
 //!
 //! Every millisecond of simulated time the loop reads what the robot measures (actuator angles
-//! and velocities), asks the controller for torques, saturates them at the motor limits and
-//! steps MuJoCo once. The true joint state is logged beside it for evaluation; the controller
+//! and velocities, through the robot's sensor stage), asks the controller for torques, passes
+//! them through the actuator stage, saturates them at the motor limits and steps MuJoCo once. The true joint state is logged beside it for evaluation; the controller
 //! never sees it.
 
 use std::time::{Duration, Instant};
@@ -65,8 +65,6 @@ pub fn run_episode(
     let dt = plant.timestep();
     let ticks = (duration_s / dt).round() as usize;
     let mut trace = Trace::with_capacity(name, ticks);
-    let first = robot.sense(plant.measure());
-    controller.reset(&first);
     let realtime = pacing == Pacing::RealTime;
     let (mut lateness, mut ends) = if realtime {
         (Vec::with_capacity(ticks), Vec::with_capacity(ticks))
@@ -86,11 +84,11 @@ pub fn run_episode(
         }
         let t = k as f64 * dt;
         let truth_psi = plant.measure();
-        let m = if k == 0 {
-            first
-        } else {
-            robot.sense(truth_psi)
-        };
+        let m = robot.sense(truth_psi);
+        if k == 0 {
+            // A new episode starts from what the first tick measures.
+            controller.reset(&m);
+        }
         let (q_d, q_dot_d) = reference.at(t);
         let r = JointReference {
             q: q_d,
