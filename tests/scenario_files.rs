@@ -149,3 +149,25 @@ fn the_old_controller_form_is_refused_with_the_new_one() {
         "`[mppi]` is the old form",
     );
 }
+
+#[test]
+fn inverted_limits_are_refused() {
+    refused_with(
+        &format!("{STEP}\n[limits]\nlower = [0.3, -0.3]\nupper = [0.1, 0.3]\n"),
+        "pitch",
+    );
+}
+
+#[test]
+fn an_unreachable_target_is_refused() {
+    let text = STEP.replace("target = [0.2, 0.2]", "target = [0.2, 0.9]");
+    let (s, r) = Scenario::parse(&text, Path::new("test.toml")).unwrap();
+    let plant = Plant::load(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/ankle_fourbar.xml"))
+        .unwrap();
+    let geometry = AnkleGeometry::from_model(plant.model()).unwrap();
+    let err = s
+        .check_reachable(&r, &geometry, Path::new("test.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("unreachable") && err.contains("roll"), "{err}");
+}

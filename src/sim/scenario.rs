@@ -244,6 +244,12 @@ impl Scenario {
         Ok((scenario, reference))
     }
 
+    /// The controllers' names, comma-separated, for messages.
+    pub fn controller_names(&self) -> String {
+        let names: Vec<&str> = self.controllers.iter().map(|c| c.name.as_str()).collect();
+        names.join(", ")
+    }
+
     /// Sets one setting by its path, `controller.setting` (a controller's name in this
     /// scenario, then a key of its kind), checked by the controller's kind in the registry:
     /// the same check a scenario file's table and a sweep axis get.
@@ -256,13 +262,12 @@ impl Scenario {
                 "setting path '{path}' must be controller.setting, e.g. mppi.temperature"
             ));
         };
+        let names = self.controller_names();
         let Some(c) = self.controllers.iter_mut().find(|c| c.name == name) else {
-            let names: Vec<&str> = self.controllers.iter().map(|c| c.name.as_str()).collect();
             return Err(format!(
                 "setting path '{path}': scenario '{}' has no controller named '{name}' (its \
-                 controllers: {})",
-                self.name,
-                names.join(", ")
+                 controllers: {names})",
+                self.name
             ));
         };
         *c = c.with_setting(key, value)?;

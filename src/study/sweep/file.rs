@@ -461,17 +461,12 @@ impl Sweep {
                     Some(_) => {}
                 }
             } else {
-                let names: Vec<&str> = scenario
-                    .controllers
-                    .iter()
-                    .map(|c| c.name.as_str())
-                    .collect();
                 return Err(invalid(format!(
                     "axes.{target}: scenario '{}' has no controller named '{target}' (its \
                      controllers: {}); a sweep varies one controller of every scenario, named by \
                      [axes.NAME] or --controller (default {DEFAULT_TARGET})",
                     scenario.name,
-                    names.join(", ")
+                    scenario.controller_names()
                 )));
             }
             scenarios.push(SweepScenario {
