@@ -242,7 +242,7 @@ fn the_robot_stages_change_what_the_controller_sees_and_what_the_motors_get() {
     let biased = run(&scenario_text(
         "biased",
         &format!(
-            "{pd}[[plant.sensor]]\nkind = \"offset\"\npsi_rad = [{}, {}]\n",
+            "{pd}[plant.sensor]\noffset_rad = [{}, {}]\n",
             offset[0], offset[1]
         ),
     ));
@@ -272,12 +272,12 @@ fn the_robot_stages_change_what_the_controller_sees_and_what_the_motors_get() {
     // A unit torque scale is the identity, bit for bit.
     let unit = run(&scenario_text(
         "unit",
-        &format!("{pd}[[plant.actuator]]\nkind = \"torque_scale\"\nscale = [1.0, 1.0]\n"),
+        &format!("{pd}[plant.actuator]\ntorque_scale = [1.0, 1.0]\n"),
     ));
     assert_eq!(unit.traces[0].q_true, a.q_true);
     let weak = run(&scenario_text(
         "weak",
-        &format!("{pd}[[plant.actuator]]\nkind = \"torque_scale\"\nscale = [0.5, 0.5]\n"),
+        &format!("{pd}[plant.actuator]\ntorque_scale = 0.5\n"),
     ));
     let w = &weak.traces[0];
     // Half the torque is half the PD's effective gains: a different response (at the step
@@ -291,7 +291,7 @@ fn the_robot_stages_change_what_the_controller_sees_and_what_the_motors_get() {
     let a0 = run(&off(scenario_text("ideal0", pd)));
     let w0 = run(&off(scenario_text(
         "weak0",
-        &format!("{pd}[[plant.actuator]]\nkind = \"torque_scale\"\nscale = [0.5, 0.5]\n"),
+        &format!("{pd}[plant.actuator]\ntorque_scale = 0.5\n"),
     )));
     let (ta, tw) = (a0.traces[0].torque[0], w0.traces[0].torque[0]);
     assert!(

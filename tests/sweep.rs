@@ -609,10 +609,7 @@ fn a_sweep_refuses_an_enforced_deadline_and_seeds_every_run_of_a_noisy_robot() {
         "{err}"
     );
     // With sensor noise PD's run depends on the seed too: it runs once per seed.
-    write(
-        "noisy",
-        "[[plant.sensor]]\nkind = \"noise\"\npsi_std_rad = [0.001, 0.001]\n",
-    );
+    write("noisy", "[plant.sensor]\nnoise_rad = 0.001\n");
     let s = Sweep::parse(
         &sweep("noisy"),
         "t.toml",

@@ -135,6 +135,12 @@ impl ControllerSpec {
                  trace columns)"
             ));
         }
+        if name == "plant" {
+            return Err(
+                "controller name 'plant' is reserved: `plant.key` paths name the [plant] table"
+                    .into(),
+            );
+        }
         (kind.check)(&table).map_err(|e| format!("controller '{name}' ({kind_name}): {e}"))?;
         Ok(Self {
             name,

@@ -2,7 +2,10 @@
 //! (`assets/ankle_fourbar.xml`) stepped at 1 kHz ([`mujoco`]), and the exact kinematics read
 //! from the compiled model ([`kinematics`]: the closed-form inverse map, its Jacobian, Newton's
 //! forward map), and the robot interface between the plant and the controller ([`robot`]:
-//! the sensor and actuator stages a real robot puts between mechanism and control law).
+//! the sensor and actuator stages a real robot puts between mechanism and control law, and
+//! the disturbances), the scenario's `[plant]` table that configures them ([`spec`], with the
+//! `ideal` and `hardware` profiles), and the MuJoCo model variant that puts the mechanism's
+//! effects into the model (`variant`: [`Plant::variant`]).
 //!
 //! The plant reports what a real robot measures (motor angles and velocities) apart from the
 //! ground truth that only the evaluation reads (the passive joints, the loop-closure gap).
@@ -11,5 +14,8 @@
 pub mod kinematics;
 pub mod mujoco;
 pub mod robot;
+pub mod spec;
+mod variant;
 
-pub use mujoco::{DEFAULT_MODEL, JointState, LOOPS, Plant, PlantError};
+pub use mujoco::{DEFAULT_MODEL, JointState, LOOPS, ModelSource, Plant, PlantError};
+pub use variant::play_joint;

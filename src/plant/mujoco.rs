@@ -58,6 +58,17 @@ pub enum PlantError {
         /// What is wrong with it.
         problem: String,
     },
+    /// A geometry error leaves a loop that cannot close.
+    #[error("the plant {path} does not assemble with the given geometry errors: {reason}")]
+    Assembly {
+        /// The model's path.
+        path: PathBuf,
+        /// Why.
+        reason: String,
+    },
+    /// The model's kinematics cannot be read (a loop open at qpos0, a missing site).
+    #[error(transparent)]
+    Kinematics(#[from] crate::plant::kinematics::KinematicsError),
     /// The simulation produced NaN or infinite values (MuJoCo's warnings, or a diverged step).
     #[error("the simulation diverged at t = {time:.3} s (non-finite state)")]
     Diverged {
@@ -85,7 +96,18 @@ struct Indices {
     actuators: [usize; 2],
     motor_qpos: [usize; 2],
     joint_qpos: [usize; 2],
+    joint_dofs: [usize; 2],
+    motor_dofs: [usize; 2],
     loops: [usize; 2],
+}
+
+/// Where a plant's model came from, so that a variant can be built from the same text.
+#[derive(Debug, Clone)]
+pub enum ModelSource {
+    /// An MJCF file.
+    File(PathBuf),
+    /// MJCF text.
+    Xml(String),
 }
 
 /// Equality constraints that close the two loops.
@@ -98,6 +120,9 @@ pub struct Plant {
     idx: Indices,
     torque_limit: [[f64; 2]; 2],
     path: PathBuf,
+    source: ModelSource,
+    /// The start pose when it is not qpos0 (a variant with geometry errors).
+    pub(super) initial_qpos: Option<Vec<f64>>,
 }
 
 impl std::fmt::Debug for Plant {
@@ -128,7 +153,7 @@ impl Plant {
             path: path.clone(),
             message: e.to_string(),
         })?;
-        Self::from_model(Arc::new(model), path)
+        Self::from_compiled(Arc::new(model), path.clone(), ModelSource::File(path))
     }
 
     /// Builds a plant from MJCF text (tests, embedded models).
@@ -141,10 +166,14 @@ impl Plant {
             path: path.clone(),
             message: e.to_string(),
         })?;
-        Self::from_model(Arc::new(model), path)
+        Self::from_compiled(Arc::new(model), path, ModelSource::Xml(xml.to_string()))
     }
 
-    fn from_model(model: Arc<MjModel>, path: PathBuf) -> Result<Self, PlantError> {
+    pub(super) fn from_compiled(
+        model: Arc<MjModel>,
+        path: PathBuf,
+        source: ModelSource,
+    ) -> Result<Self, PlantError> {
         let idx = Indices::find(&model, &path)?;
         let ctrl = model.actuator_ctrlrange();
         let torque_limit = [ctrl[idx.actuators[0]], ctrl[idx.actuators[1]]];
@@ -156,7 +185,18 @@ impl Plant {
             idx,
             torque_limit,
             path,
+            source,
+            initial_qpos: None,
         })
+    }
+
+    /// Where the model came from.
+    pub fn source(&self) -> &ModelSource {
+        &self.source
+    }
+
+    pub(super) fn set_initial_qpos(&mut self, qpos: Vec<f64>) {
+        self.initial_qpos = Some(qpos);
     }
 
     /// The compiled model.
@@ -184,10 +224,42 @@ impl Plant {
         self.data.time()
     }
 
-    /// Back to qpos0 at rest, t = 0.
+    /// Back to the start pose (qpos0, or a variant's assembled pose) at rest, t = 0, with no
+    /// external torque.
     pub fn reset(&mut self) {
         self.data.reset();
+        if let Some(q) = &self.initial_qpos {
+            self.data.qpos_mut().copy_from_slice(q);
+        }
         self.data.forward();
+    }
+
+    /// The motors' true velocities (rad/s), for the actuator stage's torque-speed limit.
+    pub fn motor_velocity(&self) -> Vector2<f64> {
+        let v = self.data.qvel();
+        Vector2::new(v[self.idx.motor_dofs[0]], v[self.idx.motor_dofs[1]])
+    }
+
+    /// Sets the external torque on the ankle's (pitch, roll) hinges for the next steps (MuJoCo
+    /// `qfrc_applied`): a push or a disturbance.
+    pub fn set_external_torque(&mut self, tau: Vector2<f64>) {
+        let f = self.data.qfrc_applied_mut();
+        f[self.idx.joint_dofs[0]] = tau[0];
+        f[self.idx.joint_dofs[1]] = tau[1];
+    }
+
+    /// The torque each motor's actuator applies now (N m): the command after the saturation
+    /// and, with a torque bandwidth, after its lag.
+    pub fn actuator_force(&self) -> Vector2<f64> {
+        let f = self.data.actuator_force();
+        Vector2::new(f[self.idx.actuators[0]], f[self.idx.actuators[1]])
+    }
+
+    /// A joint's angle by name, straight from the state (qpos: a hinge's first coordinate),
+    /// for tests of the mechanism (e.g. a backlash hinge); None for an unknown name.
+    pub fn joint_qpos(&self, name: &str) -> Option<f64> {
+        let id = self.model().name_to_id(MjtObjBase::mjOBJ_JOINT, name)?;
+        Some(self.data.qpos()[self.model().jnt_qposadr()[id] as usize])
     }
 
     /// Motor torque limits (N m): rows (left, right), columns (lower, upper).
@@ -317,6 +389,8 @@ impl Indices {
             actuators: [0; 2],
             motor_qpos: [0; 2],
             joint_qpos: [0; 2],
+            joint_dofs: [0; 2],
+            motor_dofs: [0; 2],
             loops: [0; 2],
         };
         for i in 0..2 {
@@ -324,6 +398,8 @@ impl Indices {
             let j = joint(names::JOINTS[i])?;
             idx.motor_qpos[i] = model.jnt_qposadr()[m] as usize;
             idx.joint_qpos[i] = model.jnt_qposadr()[j] as usize;
+            idx.motor_dofs[i] = model.jnt_dofadr()[m] as usize;
+            idx.joint_dofs[i] = model.jnt_dofadr()[j] as usize;
             idx.motor_pos[i] = sensor(
                 format!("{}_pos", names::MOTORS[i]),
                 m,

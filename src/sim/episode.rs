@@ -2,8 +2,9 @@
 //!
 //! Every millisecond of simulated time the loop reads what the robot measures (actuator angles
 //! and velocities, through the robot's sensor stage), asks the controller for torques, passes
-//! them through the actuator stage, saturates them at the motor limits and steps MuJoCo once. The true joint state is logged beside it for evaluation; the controller
-//! never sees it.
+//! them through the actuator stage, saturates them at the motor limits, applies the
+//! disturbance torques on the foot and steps MuJoCo once. The true joint state is logged
+//! beside it for evaluation; the controller never sees it.
 
 use std::time::{Duration, Instant};
 
@@ -65,6 +66,10 @@ pub fn run_episode(
     let dt = plant.timestep();
     let ticks = (duration_s / dt).round() as usize;
     let mut trace = Trace::with_capacity(name, ticks);
+    let disturbed = robot.spec().disturbance.is_active();
+    if disturbed {
+        trace.external_torque.reserve(ticks);
+    }
     let realtime = pacing == Pacing::RealTime;
     let (mut lateness, mut ends) = if realtime {
         (Vec::with_capacity(ticks), Vec::with_capacity(ticks))
@@ -95,7 +100,12 @@ pub fn run_episode(
             q_dot: q_dot_d,
         };
         let (cmd, status) = controller.tick(&m, &r, limits);
-        let applied = plant.set_torque(robot.actuate(cmd.torque));
+        let applied = plant.set_torque(robot.actuate(cmd.torque, plant.motor_velocity()));
+        if disturbed {
+            let tau = robot.disturbance(k);
+            plant.set_external_torque(tau);
+            trace.external_torque.push(tau.into());
+        }
         let truth = plant.joint_truth();
         trace.t.push(t);
         trace.q_desired.push(q_d.into());

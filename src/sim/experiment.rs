@@ -12,7 +12,6 @@ use crate::mapping::exact::ExactMapping;
 use crate::mapping::network::{MPPI_BATCH_PRECISION, MappingNetwork};
 use crate::plant::Plant;
 use crate::plant::kinematics::AnkleGeometry;
-use crate::plant::robot::Robot;
 use crate::report::output::write_json_atomic;
 use crate::report::series::{Column, write_time_series};
 use crate::sim::episode::{Episode, Pacing, run_episode};
@@ -116,7 +115,13 @@ pub fn run_scenario(
     };
     let mut traces = Vec::new();
     let mut metrics = Vec::new();
-    let mut robot = Robot::new(scenario.plant.clone(), scenario.seed)?;
+    let spec = scenario.plant.spec();
+    let mut variant = plant.variant_for(spec)?;
+    let plant = match variant.as_mut() {
+        Some(v) => v,
+        None => plant,
+    };
+    let mut robot = plant.robot(spec, scenario.seed)?;
     let episode = Episode {
         reference: &reference,
         limits: scenario.limits.as_ref(),
@@ -165,7 +170,7 @@ pub fn write_trace_csv(path: &Path, run: &ScenarioRun) -> anyhow::Result<()> {
             columns.push(Column::pair(format!("{c}_roll_{signal}"), 6, data, 1));
         }
         let mut actuator = vec![("rad", &tr.psi), ("desired_rad", &tr.psi_desired)];
-        if !run.scenario.plant.sensor.is_empty() {
+        if run.scenario.plant.spec().sensor_is_active() {
             // With sensor effects `psi` is what the controller saw; the truth goes beside it.
             actuator.push(("true_rad", &tr.psi_true));
         }
@@ -175,6 +180,11 @@ pub fn write_trace_csv(path: &Path, run: &ScenarioRun) -> anyhow::Result<()> {
         }
         columns.push(Column::pair(format!("{c}_tau_left_nm"), 4, &tr.torque, 0));
         columns.push(Column::pair(format!("{c}_tau_right_nm"), 4, &tr.torque, 1));
+        if !tr.external_torque.is_empty() {
+            let d = &tr.external_torque;
+            columns.push(Column::pair(format!("{c}_tau_ext_pitch_nm"), 4, d, 0));
+            columns.push(Column::pair(format!("{c}_tau_ext_roll_nm"), 4, d, 1));
+        }
     }
     write_time_series(path, &t0.t, &columns)?;
     Ok(())

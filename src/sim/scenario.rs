@@ -29,9 +29,10 @@
 //! [[controller]]
 //! kind = "pd"                  # PdSettings: kp, kd
 //!
-//! [[plant.sensor]]             # optional: the robot between plant and controllers
-//! kind = "offset"              # (crate::plant::robot: sensor and actuator effects, in order)
-//! psi_rad = [0.002, 0.0]
+//! [plant]                      # optional: the robot as it really is (crate::plant::spec)
+//! profile = "hardware"         # "ideal" (default) or "hardware", then any key overridden:
+//! [plant.sensor]
+//! delay_ticks = 2
 //! ```
 //!
 //! Unknown keys and bad values are refused with a message that names the key.
@@ -44,7 +45,7 @@ use serde::Deserialize;
 use crate::control::JointLimits;
 use crate::control::registry::ControllerSpec;
 use crate::plant::kinematics::AnkleGeometry;
-use crate::plant::robot::RobotSpec;
+use crate::plant::spec::PlantTable;
 use crate::sim::reference::{Reference, ReferenceError, ReferenceSpec};
 
 /// Which actuator-joint mapping the controllers use.
@@ -84,9 +85,9 @@ pub struct Scenario {
     /// timeout), as `run --realtime` does. Default false: offline every rollout is computed,
     /// so the traces do not depend on the machine's load.
     pub enforce_deadline: bool,
-    /// The robot between plant and controllers (`[plant]`: sensor and actuator effects);
-    /// none by default.
-    pub plant: RobotSpec,
+    /// The robot as it really is (`[plant]`: a profile, sensor, actuator, mechanism and
+    /// disturbance effects, [`crate::plant::spec`]); the ideal plant by default.
+    pub plant: PlantTable,
 }
 
 /// The file's shape. The old `controllers = [...]` list with `[mppi]` / `[pd]` tables is read
@@ -111,7 +112,7 @@ struct ScenarioFile {
     #[serde(default)]
     enforce_deadline: bool,
     #[serde(default)]
-    plant: RobotSpec,
+    plant: toml::Table,
     controllers: Option<toml::Value>,
     mppi: Option<toml::Value>,
     pd: Option<toml::Value>,
@@ -205,6 +206,16 @@ impl Scenario {
             }
             controllers.push(spec);
         }
+        for stage in ["sensor", "actuator"] {
+            if matches!(file.plant.get(stage), Some(toml::Value::Array(_))) {
+                return Err(invalid(format!(
+                    "[[plant.{stage}]] lists of effects are now one [plant.{stage}] table of \
+                     named keys, e.g.\n  [plant.sensor]\n  offset_rad = [0.002, 0.0]\n  \
+                     noise_rad = 0.0002\n(see src/plant/spec.rs for every key)"
+                )));
+            }
+        }
+        let plant = PlantTable::new(file.plant).map_err(|e| invalid(e.to_string()))?;
         let scenario = Scenario {
             name: file.name,
             description: file.description,
@@ -216,12 +227,8 @@ impl Scenario {
             reference: file.reference,
             limits: file.limits,
             enforce_deadline: file.enforce_deadline,
-            plant: file.plant,
+            plant,
         };
-        scenario
-            .plant
-            .validate()
-            .map_err(|e| invalid(e.to_string()))?;
         if scenario.name.is_empty()
             || !scenario
                 .name
@@ -250,13 +257,18 @@ impl Scenario {
         names.join(", ")
     }
 
-    /// Sets one setting by its path, `controller.setting` (a controller's name in this
-    /// scenario, then a key of its kind), checked by the controller's kind in the registry:
-    /// the same check a scenario file's table and a sweep axis get.
+    /// Sets one setting by its path: `controller.setting` (a controller's name in this
+    /// scenario, then a key of its kind), checked by the controller's kind in the registry,
+    /// or `plant.key...` (a key of the `[plant]` table, e.g. `plant.sensor.delay_ticks` or
+    /// `plant.profile`), checked with the whole table: the same checks a scenario file and a
+    /// sweep axis get.
     ///
     /// # Errors
     /// A path that names no controller (listing them) or a setting the kind refuses.
     pub fn set(&mut self, path: &str, value: toml::Value) -> Result<(), String> {
+        if let Some(key) = path.strip_prefix("plant.") {
+            return self.plant.set(key, value).map_err(|e| e.to_string());
+        }
         let Some((name, key)) = path.split_once('.') else {
             return Err(format!(
                 "setting path '{path}' must be controller.setting, e.g. mppi.temperature"

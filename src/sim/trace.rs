@@ -35,6 +35,9 @@ pub struct Trace {
     pub psi_desired: Vec<[f64; 2]>,
     /// Torques applied after saturation, N m.
     pub torque: Vec<[f64; 2]>,
+    /// External torque on the ankle's (pitch, roll) hinges, N m: pushes and disturbances
+    /// (empty when the plant has none).
+    pub external_torque: Vec<[f64; 2]>,
     /// Measured compute time of the tick, s.
     pub compute_s: Vec<f64>,
     /// Whether the tick hit the controller's deadline.
@@ -105,6 +108,7 @@ impl Trace {
             psi_dot: Vec::with_capacity(ticks),
             psi_desired: Vec::with_capacity(ticks),
             torque: Vec::with_capacity(ticks),
+            external_torque: Vec::new(),
             compute_s: Vec::with_capacity(ticks),
             timed_out: Vec::with_capacity(ticks),
             loop_closure_error_m: 0.0,

@@ -293,7 +293,7 @@ pub(super) fn episode_times(
         };
         let mut mppi = spec.build(&ctx)?;
         let t0 = Instant::now();
-        let mut robot = crate::plant::robot::Robot::new(scenario.plant.clone(), scenario.seed)?;
+        let mut robot = plant.robot(scenario.plant.spec(), scenario.seed)?;
         let episode = crate::sim::episode::Episode {
             reference: &reference,
             limits: scenario.limits.as_ref(),

@@ -629,7 +629,7 @@ impl Sweep {
                 });
             };
             // A run depends on the seed if its controller or the scenario's robot draws.
-            let noisy = sc.scenario.plant.draws_random();
+            let noisy = sc.scenario.plant.spec().draws_random();
             for c in &sc.scenario.controllers {
                 if c.name == self.target {
                     continue;
@@ -692,7 +692,7 @@ impl Sweep {
     pub fn any_robot_draws(&self) -> bool {
         self.scenarios
             .iter()
-            .any(|sc| sc.scenario.plant.draws_random())
+            .any(|sc| sc.scenario.plant.spec().draws_random())
     }
 
     /// The axes with more than one value (the ones plotted).

@@ -76,7 +76,6 @@ use crate::mapping::Mapping;
 use crate::math::stats::rms;
 use crate::plant::Plant;
 use crate::plant::kinematics::AnkleGeometry;
-use crate::plant::robot::Robot;
 use crate::report::output::write_atomic_with;
 use crate::report::plot::{Figure, LegendPosition, LineStyle, Marker, Panel, RefLine, Series};
 use crate::sim::episode::{Episode, Pacing, run_episode};

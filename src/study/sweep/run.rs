@@ -93,7 +93,13 @@ pub(super) fn run_point(
         enforce_deadline: false,
     };
     let mut controller = p.controller.build(&ctx)?;
-    let mut robot = Robot::new(scenario.plant.clone(), ctx.seed)?;
+    let spec = scenario.plant.spec();
+    let mut variant = plant.variant_for(spec)?;
+    let plant = match variant.as_mut() {
+        Some(v) => v,
+        None => plant,
+    };
+    let mut robot = plant.robot(spec, ctx.seed)?;
     let episode = Episode {
         reference: &sc.reference,
         limits: scenario.limits.as_ref(),

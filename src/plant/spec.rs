@@ -1,0 +1,802 @@
+//! The scenario's `[plant]` table: the robot as it really is, effect by effect.
+//!
+//! ```toml
+//! [plant]
+//! profile = "hardware"         # optional: "ideal" (the default) or "hardware"
+//!
+//! [plant.sensor]               # what the drive makes of the motor encoders
+//! encoder_bits = 14            # counts per motor turn = 2^bits (0.38 mrad at 14 bits)
+//! velocity = "difference"      # "exact" (MuJoCo's) or "difference" (of the quantised angle)
+//! delay_ticks = 1              # the measurement is this many ticks old
+//!
+//! [plant.actuator]
+//! delay_ticks = 1              # the command reaches the drive this many ticks late
+//! bandwidth_hz = 300           # first-order lag of the applied torque
+//!
+//! [plant.mechanism]
+//! motor_friction_nm = 0.5      # Coulomb friction (MuJoCo frictionloss) on each motor
+//! backlash_rad = 0.002         # play between each motor and its crank
+//!
+//! [plant.mechanism.geometry]   # the real robot against the model the mapping knows
+//! rod_length_mm = [1.0, -1.0]
+//! ```
+//!
+//! Every key is optional; an absent key is the ideal plant's value (no effect). A scenario
+//! that names a `profile` starts from that profile's table ([`PROFILES`]; the `hardware`
+//! values and their sources are in `assets/profiles/hardware.toml`) and overrides any key.
+//! A value given for both motors (or both joints) is a pair `[left, right]` (`[pitch, roll]`)
+//! or one number for both ([`Pair`]), so that one sweep axis can move both.
+//!
+//! The table is kept as written ([`PlantTable`]) beside the resolved [`PlantSpec`], so that a
+//! sweep or `run --set` can change one key by its path (`plant.sensor.delay_ticks`) and the
+//! result is checked as a file would be. [`PlantSpec::validate`] refuses a bad value before
+//! anything runs, naming its key (a delay < 0, 0 encoder bits, a NaN friction, a geometry
+//! error over [`MAX_GEOMETRY_ERROR_MM`]); a geometry that does not assemble is refused when
+//! the plant is built ([`crate::plant::Plant::variant`]).
+
+use serde::{Deserialize, Serialize};
+
+/// Largest geometry error accepted per dimension, mm: beyond it the robot is another design,
+/// not the model with an error.
+pub const MAX_GEOMETRY_ERROR_MM: f64 = 20.0;
+/// Largest delay accepted, ticks (100 ms at 1 kHz).
+pub const MAX_DELAY_TICKS: i64 = 100;
+
+/// The built-in profiles: name and table text.
+pub const PROFILES: [(&str, &str); 2] = [
+    ("ideal", ""),
+    (
+        "hardware",
+        include_str!("../../assets/profiles/hardware.toml"),
+    ),
+];
+
+/// Two values, one per motor (left, right) or per joint (pitch, roll). A file gives a pair
+/// or one number for both.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct Pair(pub [f64; 2]);
+
+impl Pair {
+    /// The same value for both.
+    pub const fn both(v: f64) -> Self {
+        Pair([v, v])
+    }
+
+    /// Whether both are zero.
+    pub fn is_zero(&self) -> bool {
+        self.0 == [0.0, 0.0]
+    }
+}
+
+impl<'de> Deserialize<'de> for Pair {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Repr {
+            One(f64),
+            Two([f64; 2]),
+        }
+        match Repr::deserialize(d) {
+            Ok(Repr::One(v)) => Ok(Pair([v, v])),
+            Ok(Repr::Two(v)) => Ok(Pair(v)),
+            Err(_) => Err(serde::de::Error::custom(
+                "expected a number or a pair [a, b] of numbers",
+            )),
+        }
+    }
+}
+
+/// How the drive estimates the motor velocity.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VelocityEstimate {
+    /// MuJoCo's joint velocity (with the configured noise): an ideal velocity sensor.
+    #[default]
+    Exact,
+    /// The backward difference of the measured (quantised, noisy) angle over one tick, as a
+    /// drive computes it, then the optional low-pass.
+    Difference,
+}
+
+/// `[plant.sensor]`: the encoders and what the drive makes of them. Applied in this order:
+/// the zero calibration, offset and noise on the true angle, quantisation to the encoder's count, the velocity
+/// estimate, its low-pass, then the delay of the whole measurement.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorSpec {
+    /// Encoder resolution, bits per motor turn (1-32); absent: a continuous reading. A 14-bit
+    /// magnetic encoder counts 2 pi / 2^14 = 0.38 mrad.
+    pub encoder_bits: Option<i64>,
+    /// Zero calibration: the encoders' zero is set where the motors stand with the foot level
+    /// (q = 0, on a jig), as on a real robot. With geometry errors the assembled motors stand
+    /// off the nominal zero (1.5 mm of rod length is ~35 mrad at the motor); calibration
+    /// removes that constant part and leaves the geometry's error away from q = 0 and
+    /// `offset_rad`. Default false (no effect without geometry errors).
+    #[serde(default)]
+    pub calibrate_zero: bool,
+    /// Calibration offset added to the measured angles (left, right), rad. Typical: a few
+    /// counts, 0.4-2 mrad.
+    #[serde(default = "zero_pair")]
+    pub offset_rad: Pair,
+    /// Standard deviation of white noise on the angles before quantisation, rad. Typical: up
+    /// to one count (0.1-0.4 mrad).
+    #[serde(default = "zero_pair")]
+    pub noise_rad: Pair,
+    /// Standard deviation of white noise on the velocity (with `velocity = "exact"`), rad/s.
+    #[serde(default = "zero_pair")]
+    pub velocity_noise_rad_s: Pair,
+    /// The velocity estimate.
+    #[serde(default)]
+    pub velocity: VelocityEstimate,
+    /// Cut-off of a first-order low-pass on the velocity estimate, Hz (below half the control
+    /// rate); absent: none. Drives use 100-1000 Hz.
+    pub velocity_cutoff_hz: Option<f64>,
+    /// Age of the measurement, ticks (0-100). A 1 kHz EtherCAT bus delivers the drive's
+    /// reading one cycle late.
+    #[serde(default)]
+    pub delay_ticks: i64,
+}
+
+/// `[plant.actuator]`: from the controller's torque to the torque at the motor. Applied in
+/// this order: the delay, the torque-constant error, the torque-speed limit, the motor's
+/// saturation (the model's `ctrlrange`), then the torque bandwidth (MuJoCo's first-order
+/// `filterexact` actuator dynamics).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActuatorSpec {
+    /// Command delay, ticks (0-100): bus latency.
+    #[serde(default)]
+    pub delay_ticks: i64,
+    /// Torque bandwidth, Hz: the applied torque follows the command with a first-order lag of
+    /// time constant 1 / (2 pi f). Absent: instantaneous.
+    pub bandwidth_hz: Option<f64>,
+    /// Torque-constant error: the motor applies `torque_scale` times the command (> 0).
+    #[serde(default = "unit_pair")]
+    pub torque_scale: Pair,
+    /// No-load speed omega_max, rad/s: a DC motor's voltage limit leaves
+    /// tau in [-tau_max (1 + omega / omega_max), tau_max (1 - omega / omega_max)], tau_max the
+    /// motor's torque limit. Absent: no speed limit.
+    pub no_load_speed_rad_s: Option<f64>,
+}
+
+impl Default for ActuatorSpec {
+    fn default() -> Self {
+        Self {
+            delay_ticks: 0,
+            bandwidth_hz: None,
+            torque_scale: unit_pair(),
+            no_load_speed_rad_s: None,
+        }
+    }
+}
+
+/// `[plant.mechanism.geometry]`: how the real linkage differs from the model, mm, per leg
+/// (left, right). The controllers' mapping (network or exact map) stays the nominal one.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct GeometrySpec {
+    /// Crank radius error, mm (nominal 43 mm).
+    #[serde(default = "zero_pair")]
+    pub crank_radius_mm: Pair,
+    /// Rod length error, mm (nominal 184 and 124 mm).
+    #[serde(default = "zero_pair")]
+    pub rod_length_mm: Pair,
+    /// Foot ball point position error along x (forward), mm.
+    #[serde(default = "zero_pair")]
+    pub ball_x_mm: Pair,
+    /// Foot ball point position error along y (left), mm.
+    #[serde(default = "zero_pair")]
+    pub ball_y_mm: Pair,
+    /// Foot ball point position error along z (up), mm.
+    #[serde(default = "zero_pair")]
+    pub ball_z_mm: Pair,
+}
+
+impl GeometrySpec {
+    /// The five errors with their keys.
+    pub fn entries(&self) -> [(&'static str, Pair); 5] {
+        [
+            ("crank_radius_mm", self.crank_radius_mm),
+            ("rod_length_mm", self.rod_length_mm),
+            ("ball_x_mm", self.ball_x_mm),
+            ("ball_y_mm", self.ball_y_mm),
+            ("ball_z_mm", self.ball_z_mm),
+        ]
+    }
+
+    /// Whether every error is zero.
+    pub fn is_nominal(&self) -> bool {
+        self.entries().iter().all(|(_, p)| p.is_zero())
+    }
+}
+
+/// `[plant.mechanism]`: friction, damping, play, payload and geometry, all put into the
+/// MuJoCo model ([`crate::plant::Plant::variant`]). Friction and damping add to the model's
+/// own values (motors 0.05, ankle hinges 0.02 N m s/rad of damping).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MechanismSpec {
+    /// Coulomb friction on each motor hinge (MuJoCo `frictionloss`), N m.
+    #[serde(default = "zero_pair")]
+    pub motor_friction_nm: Pair,
+    /// Extra viscous damping on each motor hinge, N m s/rad.
+    #[serde(default = "zero_pair")]
+    pub motor_damping_nms: Pair,
+    /// Extra reflected rotor inertia (armature) on each motor hinge, kg m^2 (model: 0.03).
+    #[serde(default = "zero_pair")]
+    pub motor_armature_kgm2: Pair,
+    /// Coulomb friction on the ankle hinges (pitch, roll), N m.
+    #[serde(default = "zero_pair")]
+    pub joint_friction_nm: Pair,
+    /// Extra viscous damping on the ankle hinges (pitch, roll), N m s/rad.
+    #[serde(default = "zero_pair")]
+    pub joint_damping_nms: Pair,
+    /// Play between each motor and its crank, total width, rad: a second hinge on the crank,
+    /// free within +/- half the width (a stiff joint limit at its ends). The encoder reads the
+    /// motor, not the crank.
+    #[serde(default = "zero_pair")]
+    pub backlash_rad: Pair,
+    /// Extra mass on the foot (a payload, or a foot heavier than modelled), kg.
+    #[serde(default)]
+    pub payload_kg: f64,
+    /// Where the payload sits, in the foot's frame (at q = 0 the shank frame), m. Default:
+    /// under the middle of the sole.
+    #[serde(default = "default_payload_pos")]
+    pub payload_pos_m: [f64; 3],
+    /// The linkage's geometry errors.
+    #[serde(default)]
+    pub geometry: GeometrySpec,
+}
+
+impl Default for MechanismSpec {
+    fn default() -> Self {
+        Self {
+            motor_friction_nm: zero_pair(),
+            motor_damping_nms: zero_pair(),
+            motor_armature_kgm2: zero_pair(),
+            joint_friction_nm: zero_pair(),
+            joint_damping_nms: zero_pair(),
+            backlash_rad: zero_pair(),
+            payload_kg: 0.0,
+            payload_pos_m: default_payload_pos(),
+            geometry: GeometrySpec::default(),
+        }
+    }
+}
+
+/// One push: a torque on the foot, about the pitch and roll axes, for a while.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Push {
+    /// Start, s.
+    pub time_s: f64,
+    /// Length, s (> 0).
+    pub duration_s: f64,
+    /// Torque (pitch, roll), N m.
+    pub torque_nm: [f64; 2],
+}
+
+/// `[plant.disturbance]`: external torques on the foot (MuJoCo `qfrc_applied` on the ankle
+/// hinges).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DisturbanceSpec {
+    /// Pushes, `[[plant.disturbance.push]]` tables.
+    #[serde(default)]
+    pub push: Vec<Push>,
+    /// Standard deviation of a random torque (pitch, roll), N m: white noise through a
+    /// first-order low-pass, scaled so that its stationary deviation is this.
+    #[serde(default = "zero_pair")]
+    pub random_torque_nm: Pair,
+    /// Cut-off of the random torque's low-pass, Hz.
+    #[serde(default = "default_random_cutoff")]
+    pub random_cutoff_hz: f64,
+}
+
+impl Default for DisturbanceSpec {
+    fn default() -> Self {
+        Self {
+            push: Vec::new(),
+            random_torque_nm: zero_pair(),
+            random_cutoff_hz: default_random_cutoff(),
+        }
+    }
+}
+
+impl DisturbanceSpec {
+    /// Whether any torque is applied.
+    pub fn is_active(&self) -> bool {
+        !self.push.is_empty() || !self.random_torque_nm.is_zero()
+    }
+}
+
+/// The resolved `[plant]` table.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantSpec {
+    /// The sensor stage.
+    #[serde(default)]
+    pub sensor: SensorSpec,
+    /// The actuator stage.
+    #[serde(default)]
+    pub actuator: ActuatorSpec,
+    /// The mechanism (in the MuJoCo model).
+    #[serde(default)]
+    pub mechanism: MechanismSpec,
+    /// External torques.
+    #[serde(default)]
+    pub disturbance: DisturbanceSpec,
+}
+
+fn zero_pair() -> Pair {
+    Pair::both(0.0)
+}
+fn unit_pair() -> Pair {
+    Pair::both(1.0)
+}
+fn default_payload_pos() -> [f64; 3] {
+    [0.035, 0.0, -0.07]
+}
+fn default_random_cutoff() -> f64 {
+    2.0
+}
+
+/// Why a `[plant]` table was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlantSpecError {
+    /// Not the table's shape (an unknown key, a wrong type); toml's message names the key.
+    #[error("[plant]: {0}")]
+    Parse(String),
+    /// A value out of range; `key` is its path.
+    #[error("{key} = {value} is invalid: it must be {requirement}")]
+    Invalid {
+        /// The path, e.g. `plant.sensor.delay_ticks`.
+        key: String,
+        /// The value given.
+        value: String,
+        /// What it must satisfy.
+        requirement: String,
+    },
+    /// An unknown profile.
+    #[error("plant.profile = '{0}' is not a profile (one of: ideal, hardware)")]
+    UnknownProfile(String),
+}
+
+/// The `[plant]` table as written, and what it resolves to.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PlantTable {
+    table: toml::Table,
+    spec: PlantSpec,
+}
+
+impl PlantTable {
+    /// Resolves and checks a `[plant]` table: the named profile's values, then the table's
+    /// own over them.
+    ///
+    /// # Errors
+    /// [`PlantSpecError`] naming the key.
+    pub fn new(table: toml::Table) -> Result<Self, PlantSpecError> {
+        let spec = resolve(&table)?;
+        Ok(Self { table, spec })
+    }
+
+    /// A named profile with no overrides.
+    ///
+    /// # Errors
+    /// [`PlantSpecError::UnknownProfile`].
+    pub fn profile(name: &str) -> Result<Self, PlantSpecError> {
+        let mut t = toml::Table::new();
+        t.insert("profile".into(), toml::Value::String(name.into()));
+        Self::new(t)
+    }
+
+    /// The resolved values.
+    pub fn spec(&self) -> &PlantSpec {
+        &self.spec
+    }
+
+    /// The table as written.
+    pub fn table(&self) -> &toml::Table {
+        &self.table
+    }
+
+    /// The profile named (`ideal` when none).
+    pub fn profile_name(&self) -> &str {
+        self.table
+            .get("profile")
+            .and_then(|v| v.as_str())
+            .unwrap_or("ideal")
+    }
+
+    /// Sets one key by its path below `plant.` (e.g. `sensor.delay_ticks`, `profile`), then
+    /// resolves and checks the whole table again.
+    ///
+    /// # Errors
+    /// A path into a value that is not a table, or a value the check refuses.
+    pub fn set(&mut self, path: &str, value: toml::Value) -> Result<(), PlantSpecError> {
+        let mut table = self.table.clone();
+        let keys: Vec<&str> = path.split('.').collect();
+        let mut t = &mut table;
+        for k in &keys[..keys.len() - 1] {
+            let entry = t
+                .entry(k.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            t = entry.as_table_mut().ok_or_else(|| {
+                PlantSpecError::Parse(format!("plant.{path}: '{k}' is not a table"))
+            })?;
+        }
+        t.insert(keys[keys.len() - 1].to_string(), value);
+        *self = Self::new(table)?;
+        Ok(())
+    }
+}
+
+/// Merges `over` into `base`: tables key by key, every other value replaced.
+fn merge(base: &mut toml::Table, over: &toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            _ => {
+                base.insert(k.clone(), v.clone());
+            }
+        }
+    }
+}
+
+fn resolve(table: &toml::Table) -> Result<PlantSpec, PlantSpecError> {
+    let mut own = table.clone();
+    let mut base = match own.remove("profile") {
+        None => toml::Table::new(),
+        Some(toml::Value::String(name)) => {
+            let Some((_, text)) = PROFILES.iter().find(|(n, _)| *n == name) else {
+                return Err(PlantSpecError::UnknownProfile(name));
+            };
+            text.parse::<toml::Table>()
+                .map_err(|e| PlantSpecError::Parse(format!("profile '{name}': {e}")))?
+        }
+        Some(other) => return Err(PlantSpecError::UnknownProfile(other.to_string())),
+    };
+    merge(&mut base, &own);
+    let spec: PlantSpec = toml::Value::Table(base)
+        .try_into()
+        .map_err(|e: toml::de::Error| PlantSpecError::Parse(e.to_string().trim_end().into()))?;
+    spec.validate()?;
+    Ok(spec)
+}
+
+/// A check on one value.
+fn check(
+    key: &str,
+    ok: bool,
+    value: impl std::fmt::Display,
+    requirement: &str,
+) -> Result<(), PlantSpecError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(PlantSpecError::Invalid {
+            key: format!("plant.{key}"),
+            value: value.to_string(),
+            requirement: requirement.to_string(),
+        })
+    }
+}
+
+fn check_pair(
+    key: &str,
+    p: Pair,
+    ok: impl Fn(f64) -> bool,
+    requirement: &str,
+) -> Result<(), PlantSpecError> {
+    for v in p.0 {
+        check(key, ok(v), v, requirement)?;
+    }
+    Ok(())
+}
+
+fn non_negative(v: f64) -> bool {
+    v.is_finite() && v >= 0.0
+}
+
+impl PlantSpec {
+    /// Checks every value, naming the first bad key.
+    ///
+    /// # Errors
+    /// [`PlantSpecError::Invalid`].
+    pub fn validate(&self) -> Result<(), PlantSpecError> {
+        let s = &self.sensor;
+        if let Some(bits) = s.encoder_bits {
+            check(
+                "sensor.encoder_bits",
+                (1..=32).contains(&bits),
+                bits,
+                "a whole number of bits from 1 to 32",
+            )?;
+        }
+        check_pair(
+            "sensor.offset_rad",
+            s.offset_rad,
+            |v| v.is_finite() && v.abs() <= 0.5,
+            "finite and within +/- 0.5 rad",
+        )?;
+        check_pair(
+            "sensor.noise_rad",
+            s.noise_rad,
+            |v| non_negative(v) && v <= 0.1,
+            "finite, >= 0 and <= 0.1 rad",
+        )?;
+        check_pair(
+            "sensor.velocity_noise_rad_s",
+            s.velocity_noise_rad_s,
+            |v| non_negative(v) && v <= 100.0,
+            "finite, >= 0 and <= 100 rad/s",
+        )?;
+        if let Some(fc) = s.velocity_cutoff_hz {
+            check(
+                "sensor.velocity_cutoff_hz",
+                fc.is_finite() && fc > 0.0 && fc < 500.0,
+                fc,
+                "> 0 and below half the 1 kHz control rate (500 Hz)",
+            )?;
+        }
+        let delay_req = format!("a whole number of ticks from 0 to {MAX_DELAY_TICKS}");
+        check(
+            "sensor.delay_ticks",
+            (0..=MAX_DELAY_TICKS).contains(&s.delay_ticks),
+            s.delay_ticks,
+            &delay_req,
+        )?;
+        let a = &self.actuator;
+        check(
+            "actuator.delay_ticks",
+            (0..=MAX_DELAY_TICKS).contains(&a.delay_ticks),
+            a.delay_ticks,
+            &delay_req,
+        )?;
+        if let Some(f) = a.bandwidth_hz {
+            check(
+                "actuator.bandwidth_hz",
+                f.is_finite() && f > 0.0,
+                f,
+                "finite and > 0 Hz",
+            )?;
+        }
+        check_pair(
+            "actuator.torque_scale",
+            a.torque_scale,
+            |v| v.is_finite() && v > 0.0 && v <= 10.0,
+            "finite, > 0 and <= 10",
+        )?;
+        if let Some(w) = a.no_load_speed_rad_s {
+            check(
+                "actuator.no_load_speed_rad_s",
+                w.is_finite() && w > 0.0,
+                w,
+                "finite and > 0 rad/s",
+            )?;
+        }
+        let m = &self.mechanism;
+        for (key, p, max) in [
+            ("mechanism.motor_friction_nm", m.motor_friction_nm, 45.0),
+            ("mechanism.motor_damping_nms", m.motor_damping_nms, 100.0),
+            ("mechanism.motor_armature_kgm2", m.motor_armature_kgm2, 10.0),
+            ("mechanism.joint_friction_nm", m.joint_friction_nm, 45.0),
+            ("mechanism.joint_damping_nms", m.joint_damping_nms, 100.0),
+            ("mechanism.backlash_rad", m.backlash_rad, 0.2),
+        ] {
+            check_pair(
+                key,
+                p,
+                |v| non_negative(v) && v <= max,
+                &format!("finite, >= 0 and <= {max}"),
+            )?;
+        }
+        check(
+            "mechanism.payload_kg",
+            non_negative(m.payload_kg) && m.payload_kg <= 50.0,
+            m.payload_kg,
+            "finite, >= 0 and <= 50 kg",
+        )?;
+        for v in m.payload_pos_m {
+            check(
+                "mechanism.payload_pos_m",
+                v.is_finite() && v.abs() <= 1.0,
+                v,
+                "finite and within 1 m of the ankle",
+            )?;
+        }
+        for (key, p) in m.geometry.entries() {
+            check_pair(
+                &format!("mechanism.geometry.{key}"),
+                p,
+                |v| v.is_finite() && v.abs() <= MAX_GEOMETRY_ERROR_MM,
+                &format!("finite and within +/- {MAX_GEOMETRY_ERROR_MM} mm"),
+            )?;
+        }
+        let d = &self.disturbance;
+        for (i, p) in d.push.iter().enumerate() {
+            let key = format!("disturbance.push[{i}]");
+            check(
+                &format!("{key}.time_s"),
+                p.time_s.is_finite() && p.time_s >= 0.0,
+                p.time_s,
+                "finite and >= 0 s",
+            )?;
+            check(
+                &format!("{key}.duration_s"),
+                p.duration_s.is_finite() && p.duration_s > 0.0,
+                p.duration_s,
+                "finite and > 0 s",
+            )?;
+            for v in p.torque_nm {
+                check(
+                    &format!("{key}.torque_nm"),
+                    v.is_finite() && v.abs() <= 200.0,
+                    v,
+                    "finite and within +/- 200 N m",
+                )?;
+            }
+        }
+        check_pair(
+            "disturbance.random_torque_nm",
+            d.random_torque_nm,
+            |v| non_negative(v) && v <= 100.0,
+            "finite, >= 0 and <= 100 N m",
+        )?;
+        check(
+            "disturbance.random_cutoff_hz",
+            d.random_cutoff_hz.is_finite()
+                && d.random_cutoff_hz > 0.0
+                && d.random_cutoff_hz < 500.0,
+            d.random_cutoff_hz,
+            "> 0 and below 500 Hz",
+        )?;
+        Ok(())
+    }
+
+    /// Whether an effect draws random numbers (then every controller's run depends on the
+    /// seed, even one without random draws of its own).
+    pub fn draws_random(&self) -> bool {
+        !self.sensor.noise_rad.is_zero()
+            || (!self.sensor.velocity_noise_rad_s.is_zero()
+                && self.sensor.velocity == VelocityEstimate::Exact)
+            || !self.disturbance.random_torque_nm.is_zero()
+    }
+
+    /// Whether the sensor stage changes what the controller sees.
+    pub fn sensor_is_active(&self) -> bool {
+        self.sensor != SensorSpec::default()
+    }
+
+    /// Whether the MuJoCo model must be edited (mechanism effects or the torque bandwidth).
+    pub fn edits_model(&self) -> bool {
+        self.mechanism != MechanismSpec::default() || self.actuator.bandwidth_hz.is_some()
+    }
+
+    /// Whether nothing differs from the ideal plant.
+    pub fn is_ideal(&self) -> bool {
+        *self == PlantSpec::default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table(text: &str) -> toml::Table {
+        text.parse().unwrap()
+    }
+
+    #[test]
+    fn an_empty_table_and_the_ideal_profile_are_the_ideal_plant() {
+        assert!(
+            PlantTable::new(toml::Table::new())
+                .unwrap()
+                .spec()
+                .is_ideal()
+        );
+        assert!(PlantTable::profile("ideal").unwrap().spec().is_ideal());
+    }
+
+    #[test]
+    fn the_hardware_profile_resolves_and_a_scenario_overrides_one_key() {
+        let hw = PlantTable::profile("hardware").unwrap();
+        let s = hw.spec();
+        assert_eq!(s.sensor.encoder_bits, Some(14));
+        assert!(s.actuator.delay_ticks + s.sensor.delay_ticks >= 1);
+        assert!(s.edits_model());
+        let over =
+            PlantTable::new(table("profile = 'hardware'\n[sensor]\ndelay_ticks = 3\n")).unwrap();
+        assert_eq!(over.spec().sensor.delay_ticks, 3);
+        // Everything else is the profile's.
+        assert_eq!(over.spec().sensor.encoder_bits, Some(14));
+        assert_eq!(over.spec().mechanism, s.mechanism);
+    }
+
+    #[test]
+    fn a_pair_is_one_number_or_two() {
+        let t = PlantTable::new(table(
+            "[mechanism]\nmotor_friction_nm = 0.3\nbacklash_rad = [0.001, 0.002]\n",
+        ))
+        .unwrap();
+        assert_eq!(t.spec().mechanism.motor_friction_nm, Pair([0.3, 0.3]));
+        assert_eq!(t.spec().mechanism.backlash_rad, Pair([0.001, 0.002]));
+        let int = PlantTable::new(table("[mechanism]\nmotor_friction_nm = 1\n")).unwrap();
+        assert_eq!(int.spec().mechanism.motor_friction_nm, Pair([1.0, 1.0]));
+    }
+
+    #[test]
+    fn set_by_path_changes_one_key_and_checks_it() {
+        let mut t = PlantTable::profile("hardware").unwrap();
+        t.set("sensor.encoder_bits", toml::Value::Integer(10))
+            .unwrap();
+        assert_eq!(t.spec().sensor.encoder_bits, Some(10));
+        t.set("mechanism.geometry.rod_length_mm", toml::Value::Float(2.0))
+            .unwrap();
+        assert_eq!(t.spec().mechanism.geometry.rod_length_mm, Pair([2.0, 2.0]));
+        let err = t
+            .set("sensor.delay_ticks", toml::Value::Integer(-1))
+            .unwrap_err();
+        assert!(
+            err.to_string().contains("plant.sensor.delay_ticks"),
+            "{err}"
+        );
+        // A refused value leaves the table as it was.
+        assert_eq!(t.spec().sensor.encoder_bits, Some(10));
+        let err = t
+            .set("sensor.encoder_bit", toml::Value::Integer(3))
+            .unwrap_err();
+        assert!(err.to_string().contains("encoder_bit"), "{err}");
+    }
+
+    #[test]
+    fn bad_values_are_refused_naming_the_key() {
+        for (text, key) in [
+            ("[sensor]\ndelay_ticks = -1", "plant.sensor.delay_ticks"),
+            (
+                "[actuator]\ndelay_ticks = 1000",
+                "plant.actuator.delay_ticks",
+            ),
+            ("[sensor]\nencoder_bits = 0", "plant.sensor.encoder_bits"),
+            (
+                "[mechanism]\nmotor_friction_nm = nan",
+                "plant.mechanism.motor_friction_nm",
+            ),
+            (
+                "[mechanism]\njoint_friction_nm = [0.1, -0.1]",
+                "plant.mechanism.joint_friction_nm",
+            ),
+            (
+                "[mechanism.geometry]\nrod_length_mm = 50",
+                "plant.mechanism.geometry.rod_length_mm",
+            ),
+            (
+                "[actuator]\ntorque_scale = 0",
+                "plant.actuator.torque_scale",
+            ),
+            (
+                "[sensor]\nvelocity_cutoff_hz = 600",
+                "plant.sensor.velocity_cutoff_hz",
+            ),
+            (
+                "[[disturbance.push]]\ntime_s = 1\nduration_s = 0\ntorque_nm = [1, 0]",
+                "plant.disturbance.push[0].duration_s",
+            ),
+        ] {
+            let err = PlantTable::new(table(text)).unwrap_err().to_string();
+            assert!(err.contains(key), "{text}: {err}");
+        }
+        let err = PlantTable::new(table("profile = 'lab'"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("lab") && err.contains("hardware"), "{err}");
+        let err = PlantTable::new(table("[sensor]\nvelocity = 'guess'"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("guess"), "{err}");
+        let err = PlantTable::new(table("[sensr]\ndelay_ticks = 1"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("sensr"), "{err}");
+    }
+}
