@@ -569,7 +569,7 @@ fn the_swept_controller_is_one_every_scenario_has_and_the_file_and_flags_agree_o
         ]
     );
     assert_eq!(s.kind.kind, "pd");
-    let columns = sweep::columns(s.kind);
+    let columns = s.columns();
     assert!(columns.contains(&"kp".to_string()) && !columns.contains(&"temperature".to_string()));
 }
 
@@ -624,4 +624,152 @@ fn a_sweep_refuses_an_enforced_deadline_and_seeds_every_run_of_a_noisy_robot() {
         .map(|p| p.seed())
         .collect();
     assert_eq!(pd, [Some(1), Some(2)]);
+}
+
+/// A sweep over plant axes only: the command delay x the encoder resolution (difference
+/// velocity for every point), MPPI with few rollouts and PD.
+fn plant_sweep(delays: &str) -> String {
+    format!(
+        r#"
+name = "rob"
+scenarios = ["short_limit"]
+seeds = [1]
+[axes.mppi]
+rollouts = [20]
+[axes.plant.actuator]
+delay_ticks = {delays}
+[axes.plant.sensor]
+encoder_bits = [10, 14]
+velocity = ["difference"]
+"#
+    )
+}
+
+#[test]
+fn plant_axes_make_one_scenario_per_combination_with_its_columns_and_checks() {
+    let scenarios = scenario_dir();
+    let s = load(&plant_sweep("[0, 3]"), scenarios.path());
+    // 2 delays x 2 resolutions (x 1 velocity estimate): 4 scenarios, each with PD and MPPI.
+    assert_eq!(s.scenarios.len(), 4);
+    assert_eq!(s.points().len(), 8);
+    let cells: Vec<Vec<String>> = s
+        .scenarios
+        .iter()
+        .map(|sc| sc.plant_cells.clone())
+        .collect();
+    assert_eq!(
+        cells,
+        [
+            ["0", "10", "difference"],
+            ["0", "14", "difference"],
+            ["3", "10", "difference"],
+            ["3", "14", "difference"]
+        ]
+    );
+    let last = s.scenarios[3].scenario.plant.spec();
+    assert_eq!(
+        (last.actuator.delay_ticks, last.sensor.encoder_bits),
+        (3, Some(14))
+    );
+    let columns = s.columns();
+    assert_eq!(
+        columns[8..11],
+        [
+            "plant.actuator.delay_ticks",
+            "plant.sensor.encoder_bits",
+            "plant.sensor.velocity"
+        ]
+    );
+    // A bad value is refused before anything runs, naming the axis and the key it sets.
+    refused_in(
+        &plant_sweep("[0, -1]"),
+        scenarios.path(),
+        "axes.plant.actuator.delay_ticks",
+    );
+    refused_in(
+        &plant_sweep("[0, -1]"),
+        scenarios.path(),
+        "plant.actuator.delay_ticks = -1 is invalid",
+    );
+    let typo = plant_sweep("[0]").replace("encoder_bits", "encoder_bit");
+    refused_in(&typo, scenarios.path(), "encoder_bit");
+    refused_in(&plant_sweep("[1, 1]"), scenarios.path(), "listed twice");
+}
+
+fn refused_in(text: &str, scenarios: &Path, needle: &str) {
+    let err = Sweep::parse(text, "t.toml", &SweepOverrides::default(), scenarios).unwrap_err();
+    assert!(err.to_string().contains(needle), "{err} lacks {needle:?}");
+}
+
+#[test]
+fn a_plant_sweep_runs_shards_merge_and_its_boundaries_see_the_delay() {
+    let scenarios = scenario_dir();
+    let s = load(&plant_sweep("[0, 3]"), scenarios.path());
+    let one = tempfile::tempdir().unwrap();
+    let single = sweep::run(&s, &options(one.path(), None, 2), &mut |_| {}).unwrap();
+    let (header, rows) = sweep::read_csv(&single.csv).unwrap();
+    let delay = header
+        .iter()
+        .position(|c| c == "plant.actuator.delay_ticks")
+        .unwrap();
+    let ctrl = header.iter().position(|c| c == "controller").unwrap();
+    let cells: Vec<(&str, &str)> = rows
+        .iter()
+        .map(|r| (r[delay].as_str(), r[ctrl].as_str()))
+        .collect();
+    assert_eq!(cells[..2], [("0", "pd"), ("0", "mppi")]);
+    // Shards merge into the same rows (the plant columns found from the header).
+    let many = tempfile::tempdir().unwrap();
+    let shards: Vec<PathBuf> = (1..=2)
+        .map(|k| {
+            sweep::run(
+                &s,
+                &options(many.path(), Some(Shard { k, m: 2 }), 1),
+                &mut |_| {},
+            )
+            .unwrap()
+            .csv
+        })
+        .collect();
+    let merged = many.path().join("merged.csv");
+    assert_eq!(sweep::merge(&shards, &merged).unwrap(), rows.len());
+    assert_eq!(deterministic_rows(&merged), deterministic_rows(&single.csv));
+    // One summary group per plant point and controller, and the heatmaps.
+    assert_eq!(single.summary.len(), 8);
+    assert!(
+        one.path()
+            .join("robustness_max_violation_rad.png")
+            .is_file()
+    );
+    // Three ticks of command delay push PD's step through the limit further, and the
+    // boundary table says where each controller fails.
+    let bounds = sweep::boundaries(&s, &single.summary);
+    assert_eq!(bounds.len(), 2);
+    let violation = |controller: &str, delay: &str| {
+        single
+            .summary
+            .iter()
+            .find(|g| g.controller == controller && g.plant[0].1 == delay && g.plant[1].1 == "14")
+            .and_then(|g| g.mean_of("max_violation_rad"))
+            .unwrap()
+    };
+    assert!(
+        violation("pd", "3") > violation("pd", "0"),
+        "{} vs {}",
+        violation("pd", "3"),
+        violation("pd", "0")
+    );
+    let md = std::fs::read_to_string(one.path().join("robustness.md")).unwrap();
+    assert!(
+        md.contains("plant.actuator.delay_ticks \\ plant.sensor.encoder_bits"),
+        "{md}"
+    );
+    let pd = bounds.iter().find(|b| b.controller == "PD").unwrap();
+    for (cells, failure) in &pd.points {
+        // PD knows no limits: at the limit below its target it fails everywhere.
+        assert!(
+            matches!(failure, Some(sweep::Failure::Violation(_))),
+            "{cells:?}: {failure:?}"
+        );
+    }
 }

@@ -193,6 +193,9 @@ pub struct Panel {
     pub zoom: Option<Zoom>,
     /// Legend placement.
     pub legend: LegendPosition,
+    /// Fixed colour range of a heatmap (so that panels side by side share one scale); `None`
+    /// fits the panel's finite values.
+    pub color_range: Option<(f64, f64)>,
 }
 
 impl Panel {
@@ -211,7 +214,14 @@ impl Panel {
             v_lines: Vec::new(),
             zoom: None,
             legend: LegendPosition::Best,
+            color_range: None,
         }
+    }
+
+    /// Fixes a heatmap's colour range (panels side by side then share one scale).
+    pub fn color_range(mut self, range: (f64, f64)) -> Self {
+        self.color_range = Some(range);
+        self
     }
 
     /// A line panel.

@@ -72,7 +72,10 @@ pub(super) fn heatmap_layout(
     sizes: &Sizes,
 ) -> HeatmapLayout {
     let fs = sizes.fs;
-    let range = data_range(values.iter().flatten().copied(), false)
+    let range = panel
+        .color_range
+        .filter(|r| r.0.is_finite() && r.1.is_finite() && r.0 <= r.1)
+        .or_else(|| data_range(values.iter().flatten().copied(), false))
         .map(|r| {
             if r.0 == r.1 {
                 pad_range(r, 0.0, false)

@@ -8,17 +8,100 @@ type AxisList = Vec<(Axis, Vec<f64>)>;
 /// The controller a sweep's axes apply to when neither the file nor the command line names one.
 pub const DEFAULT_TARGET: &str = "mppi";
 
-/// Splits the file's `[axes]` table, `controller.setting = [values]`, into the controller it
-/// names and that controller's table of setting lists (read once the controller's kind is
-/// known, [`axes_of_kind`]).
+/// One plant setting a sweep varies: a key of the scenarios' `[plant]` table by its path
+/// below `plant.` (e.g. `sensor.delay_ticks`), and its values as written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlantAxis {
+    /// The path below `plant.`.
+    pub path: String,
+    /// The values, in the file's order.
+    pub values: Vec<toml::Value>,
+}
+
+impl PlantAxis {
+    /// The CSV column (and plot label): `plant.<path>`.
+    pub fn column(&self) -> String {
+        format!("plant.{}", self.path)
+    }
+
+    /// A value as its CSV cell: a number as Rust prints it, a name as it is.
+    pub fn cell(v: &toml::Value) -> String {
+        match v {
+            toml::Value::String(s) => s.clone(),
+            toml::Value::Float(x) => num(*x),
+            other => other.to_string(),
+        }
+    }
+}
+
+/// Every leaf of the `[axes.plant]` table as a plant axis, in path order.
+///
+/// # Errors
+/// A leaf that is not a non-empty list of distinct values, naming its key.
+fn plant_axes_of(
+    table: &toml::Table,
+    prefix: &str,
+    out: &mut Vec<PlantAxis>,
+) -> Result<(), String> {
+    for (key, value) in table {
+        let path = if prefix.is_empty() {
+            key.clone()
+        } else {
+            format!("{prefix}.{key}")
+        };
+        match value {
+            toml::Value::Table(t) => plant_axes_of(t, &path, out)?,
+            toml::Value::Array(items) => {
+                if items.is_empty() {
+                    return Err(format!(
+                        "axes.plant.{path} is empty: give at least one value"
+                    ));
+                }
+                let cells: HashSet<String> = items.iter().map(PlantAxis::cell).collect();
+                if cells.len() != items.len() {
+                    return Err(format!("axes.plant.{path}: a value is listed twice"));
+                }
+                out.push(PlantAxis {
+                    path,
+                    values: items.clone(),
+                });
+            }
+            other => {
+                return Err(format!(
+                    "axes.plant.{path} must be a list of values, got {other}"
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The axes' tables split: the controller the file names and its table of setting lists
+/// (read once the controller's kind is known, [`axes_of_kind`]), and the plant axes
+/// (`[axes.plant]`, [`PlantAxis`]).
+type SplitAxes = (Option<String>, toml::Table, Vec<PlantAxis>);
+
+/// Splits the file's `[axes]` table: `controller.setting = [values]` for one controller, and
+/// `plant.<path> = [values]` for the scenarios' `[plant]` tables.
 ///
 /// # Errors
 /// A setting given without its controller (the old flat form), or axes for two controllers;
 /// each message names the key.
-fn axes_by_controller(table: toml::Table) -> Result<(Option<String>, toml::Table), String> {
+fn axes_by_controller(table: toml::Table) -> Result<SplitAxes, String> {
     let mut target = None;
     let mut axes = toml::Table::new();
+    let mut plant = Vec::new();
     for (name, value) in table {
+        if name == "plant" {
+            let toml::Value::Table(t) = value else {
+                return Err(format!(
+                    "axes.plant = {value}: plant axes are keys of the [plant] table by path, e.g. \
+                     [axes.plant.sensor] delay_ticks = [0, 1, 2]"
+                ));
+            };
+            plant_axes_of(&t, "", &mut plant)?;
+            continue;
+        }
         let toml::Value::Table(settings) = value else {
             return Err(format!(
                 "axes.{name} = {value}: an axis is a setting by path, controller.setting = [values]: \
@@ -34,7 +117,7 @@ fn axes_by_controller(table: toml::Table) -> Result<(Option<String>, toml::Table
         axes = settings;
         target = Some(name);
     }
-    Ok((target, axes))
+    Ok((target, axes, plant))
 }
 
 /// The axes of `axes.<target>`, each key a sweepable setting of `kind` and each value a list
@@ -103,7 +186,7 @@ pub(super) struct SweepFile {
     pub(super) seeds: Option<Vec<u64>>,
     #[serde(default)]
     pub(super) shorten: bool,
-    /// `controller.setting = [values]`: one table per controller name.
+    /// `controller.setting = [values]` for one controller name, `plant.<path> = [values]`.
     #[serde(default)]
     pub(super) axes: toml::Table,
     #[serde(default)]
@@ -179,15 +262,18 @@ pub enum SweepError {
     },
 }
 
-/// One base scenario of a sweep, shortened if asked.
+/// One scenario of a sweep: a base scenario, shortened if asked, with one combination of the
+/// plant axes' values applied to its `[plant]` table.
 #[derive(Debug, Clone)]
 pub struct SweepScenario {
     /// The file it came from.
     pub path: PathBuf,
-    /// The scenario as run (event moved and duration cut when shortened).
+    /// The scenario as run (event moved and duration cut when shortened, plant axes set).
     pub scenario: Scenario,
     /// Its reference.
     pub reference: Reference,
+    /// The plant axes' values it runs with, as CSV cells ([`Sweep::plant_axes`] order).
+    pub plant_cells: Vec<String>,
 }
 
 /// A checked sweep: its scenarios and axes, ready to expand into a grid.
@@ -199,8 +285,12 @@ pub struct Sweep {
     pub description: String,
     /// Where it was read from ("command line" without a file).
     pub source_name: String,
-    /// The base scenarios.
+    /// The scenarios: every base scenario times every combination of the plant axes (the
+    /// first plant axis slowest), in file order.
     pub scenarios: Vec<SweepScenario>,
+    /// The plant axes (`[axes.plant]`), in path order; empty for a sweep of the ideal or the
+    /// scenarios' own plant.
+    pub plant_axes: Vec<PlantAxis>,
     /// The axes that were given, in the kind's order; the others keep each scenario's value.
     /// A categorical axis's values are indices of [`Axis::value_names`].
     pub axes: Vec<(Axis, Vec<f64>)>,
@@ -385,7 +475,21 @@ impl Sweep {
         }
         let shorten_runs = overrides.shorten.unwrap_or(file.shorten);
 
-        let (file_target, file_axes_table) = axes_by_controller(file.axes).map_err(invalid)?;
+        let (file_target, file_axes_table, plant_axes) =
+            axes_by_controller(file.axes).map_err(invalid)?;
+        let mut plant_combos: Vec<Vec<&toml::Value>> = vec![Vec::new()];
+        for a in &plant_axes {
+            plant_combos = plant_combos
+                .into_iter()
+                .flat_map(|c| {
+                    a.values.iter().map(move |v| {
+                        let mut c = c.clone();
+                        c.push(v);
+                        c
+                    })
+                })
+                .collect();
+        }
         let target = match (&overrides.controller, file_target) {
             (Some(cli), Some(f)) if *cli != f => {
                 return Err(invalid(format!(
@@ -469,11 +573,25 @@ impl Sweep {
                     scenario.controller_names()
                 )));
             }
-            scenarios.push(SweepScenario {
-                path,
-                scenario,
-                reference,
-            });
+            for combo in &plant_combos {
+                let mut variant = scenario.clone();
+                for (a, v) in plant_axes.iter().zip(combo) {
+                    variant
+                        .set(&format!("plant.{}", a.path), (*v).clone())
+                        .map_err(|e| {
+                            invalid(format!(
+                                "axes.plant.{} = {v}: scenario '{}': {e}",
+                                a.path, scenario.name
+                            ))
+                        })?;
+                }
+                scenarios.push(SweepScenario {
+                    path: path.clone(),
+                    scenario: variant,
+                    reference: reference.clone(),
+                    plant_cells: combo.iter().map(|v| PlantAxis::cell(v)).collect(),
+                });
+            }
         }
 
         // The swept controller's kind: its settings are the axes and the settings columns.
@@ -572,6 +690,7 @@ impl Sweep {
             description: file.description,
             source_name: source_name.to_string(),
             scenarios,
+            plant_axes,
             axes,
             target,
             kind,
@@ -693,6 +812,16 @@ impl Sweep {
         self.scenarios
             .iter()
             .any(|sc| sc.scenario.plant.spec().draws_random())
+    }
+
+    /// The CSV columns of this sweep's result file ([`columns`] with its plant axes).
+    pub fn columns(&self) -> Vec<String> {
+        columns(self.kind, &self.plant_columns())
+    }
+
+    /// The plant axes' CSV columns, `plant.<path>`.
+    pub fn plant_columns(&self) -> Vec<String> {
+        self.plant_axes.iter().map(PlantAxis::column).collect()
     }
 
     /// The axes with more than one value (the ones plotted).

@@ -59,7 +59,9 @@ pub(super) fn fmt_value(v: Option<f64>) -> String {
 /// If a figure cannot be rendered or written.
 pub fn write_plots(sweep: &Sweep, groups: &[Group], dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
     let mut written = Vec::new();
-    for (metric, fig) in plot_figures(sweep, groups) {
+    let mut figures = plot_figures(sweep, groups);
+    figures.extend(robustness_figures(sweep, groups));
+    for (metric, fig) in figures {
         let path = dir.join(format!("{metric}.png"));
         crate::report::plot::render_png(&fig, &path)?;
         written.push(path);
@@ -74,7 +76,8 @@ pub fn write_plots(sweep: &Sweep, groups: &[Group], dir: &Path) -> anyhow::Resul
 /// categorical axis (`sampling`) gets a one-row heatmap, a cell per value, instead of a line.
 pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
     let swept = sweep.swept_axes();
-    if swept.is_empty() {
+    // Over a plant grid the figures are the robustness heatmaps ([`robustness_figures`]).
+    if swept.is_empty() || sweep.plant_axes.iter().any(|a| a.values.len() > 1) {
         return Vec::new();
     }
     let (ax, ay) = match sweep.plot_axes {

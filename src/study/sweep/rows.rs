@@ -66,10 +66,12 @@ pub const MEASURED_COLUMNS: [&str; 6] = [
     "threads",
 ];
 
-/// Every column of a sweep CSV whose swept controller is of `kind`, in order: key, the
-/// kind's sweepable settings, metrics, measured.
-pub fn columns(kind: &'static ControllerKind) -> Vec<String> {
+/// Every column of a sweep CSV whose swept controller is of `kind`, in order: key, the plant
+/// axes (`plant.<path>`, none without plant axes), the kind's sweepable settings, metrics,
+/// measured.
+pub fn columns(kind: &'static ControllerKind, plant: &[String]) -> Vec<String> {
     let mut c: Vec<String> = KEY_COLUMNS.iter().map(|s| s.to_string()).collect();
+    c.extend(plant.iter().cloned());
     c.extend(Axis::all(kind).iter().map(|a| a.name().to_string()));
     c.extend(stat_columns().iter().map(|s| s.to_string()));
     c.push("threads".into());
@@ -111,6 +113,7 @@ pub(super) fn point_cells(sweep: &Sweep, grid: &str, total: usize, p: &Point) ->
         num(sc.scenario.duration_s),
         num(sc.reference.event_time()),
     ];
+    c.extend(sc.plant_cells.iter().cloned());
     let settings = p.swept_settings();
     for a in Axis::all(sweep.kind) {
         c.push(match &settings {
@@ -208,7 +211,7 @@ pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), SweepErr
 
 /// Checks rows of a file against the grid and returns them by index.
 pub(super) fn check_existing(
-    kind: &'static ControllerKind,
+    sweep: &Sweep,
     path: &Path,
     header: &[String],
     rows: Vec<Vec<String>>,
@@ -218,7 +221,7 @@ pub(super) fn check_existing(
         path: path.to_path_buf(),
         message,
     };
-    let want = columns(kind);
+    let want = sweep.columns();
     if header != want.as_slice() {
         return Err(mismatch(format!(
             "its columns differ from this sweep's ({} vs {}): it was written by a sweep of another controller kind or by another version; move it away or pass --fresh",
@@ -226,7 +229,7 @@ pub(super) fn check_existing(
             want.len()
         )));
     }
-    let n_key = KEY_COLUMNS.len() + kind.settings.len();
+    let n_key = KEY_COLUMNS.len() + sweep.plant_axes.len() + sweep.kind.settings.len();
     let mut done = BTreeMap::new();
     for row in rows {
         let index: usize = row[2]

@@ -162,10 +162,10 @@ pub fn run(
         .collect();
 
     let csv_path = opts.csv_path();
-    let header = columns(sweep.kind);
+    let header = sweep.columns();
     let mut rows = if csv_path.exists() && !opts.fresh {
         let (h, r) = read_csv(&csv_path)?;
-        check_existing(sweep.kind, &csv_path, &h, r, &keys)?
+        check_existing(sweep, &csv_path, &h, r, &keys)?
     } else {
         BTreeMap::new()
     };
@@ -275,11 +275,27 @@ pub fn run(
     let mut summary = Vec::new();
     if opts.shard.is_none() {
         let all: Vec<Vec<String>> = rows.into_values().collect();
-        summary = summarise(sweep.kind, &all);
+        let plant = sweep.plant_columns();
+        summary = summarise(sweep.kind, &plant, &all);
         let path = opts.out_dir.join("summary.csv");
-        write_summary_csv(sweep.kind, &path, &summary)?;
+        write_summary_csv(sweep.kind, &plant, &path, &summary)?;
         written.push(path);
         written.extend(write_plots(sweep, &summary, &opts.out_dir)?);
+        let bounds = boundaries(sweep, &summary);
+        if !bounds.is_empty() {
+            let path = opts.out_dir.join("robustness.md");
+            let text = format!(
+                "# {}: where each controller fails
+
+{}
+{}",
+                sweep.name,
+                sweep.description,
+                boundaries_markdown(sweep, &bounds)
+            );
+            write_atomic(&path, text.as_bytes())?;
+            written.push(path);
+        }
     }
     Ok(SweepOutcome {
         csv: csv_path,
@@ -302,15 +318,21 @@ pub fn run(
 /// # Errors
 /// [`SweepError::Mismatch`] naming the file and the problem; nothing is written then.
 pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<usize, SweepError> {
-    // The columns of the first file, if they are a sweep file's for some registered kind;
-    // every other file must have the same.
+    // The columns of the first file, if they are a sweep file's for some registered kind
+    // (with the plant axes its header names); every other file must have the same.
     let want: Vec<String> = match inputs.first() {
         Some(path) => {
             let (header, _) = read_csv(path)?;
+            let plant: Vec<String> = header
+                .iter()
+                .skip(KEY_COLUMNS.len())
+                .take_while(|c| c.starts_with("plant."))
+                .cloned()
+                .collect();
             crate::control::registry::kinds()
                 .into_iter()
                 .filter_map(crate::control::registry::lookup)
-                .map(columns)
+                .map(|k| columns(k, &plant))
                 .find(|c| *c == header)
                 .unwrap_or_default()
         }

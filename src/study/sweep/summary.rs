@@ -9,6 +9,9 @@ pub struct Group {
     pub scenario: String,
     /// The controller's name in the scenario.
     pub controller: String,
+    /// The plant axes' columns (`plant.<path>`) and this group's cells in them (none without
+    /// plant axes).
+    pub plant: Vec<(String, String)>,
     /// The names of the settings columns (the swept kind's sweepable settings).
     pub setting_names: Vec<String>,
     /// The setting cells, one per name (empty for a baseline).
@@ -57,18 +60,25 @@ impl Group {
 }
 
 /// Groups rows (in grid order) by everything but the seed and averages every stat column;
-/// `kind` is the swept controller's (its settings are the settings columns).
-pub fn summarise(kind: &'static ControllerKind, rows: &[Vec<String>]) -> Vec<Group> {
-    let header = columns(kind);
+/// `kind` is the swept controller's (its settings are the settings columns), `plant` the
+/// plant axes' columns.
+pub fn summarise(
+    kind: &'static ControllerKind,
+    plant: &[String],
+    rows: &[Vec<String>],
+) -> Vec<Group> {
+    let header = columns(kind, plant);
     let col = |name: &str| header.iter().position(|c| c == name).expect("a column");
     let stats = stat_columns();
     let stat_idx: Vec<usize> = stats.iter().map(|s| col(s)).collect();
-    let settings = KEY_COLUMNS.len()..KEY_COLUMNS.len() + kind.settings.len();
+    let plant_range = KEY_COLUMNS.len()..KEY_COLUMNS.len() + plant.len();
+    let settings = plant_range.end..plant_range.end + kind.settings.len();
     let setting_names: Vec<String> = header[settings.clone()].to_vec();
     let mut order: Vec<Vec<String>> = Vec::new();
     let mut groups: BTreeMap<Vec<String>, Vec<&Vec<String>>> = BTreeMap::new();
     for row in rows {
         let mut key = vec![row[3].clone(), row[4].clone()];
+        key.extend(row[plant_range.clone()].iter().cloned());
         key.extend(row[settings.clone()].iter().cloned());
         if !groups.contains_key(&key) {
             order.push(key.clone());
@@ -103,11 +113,17 @@ pub fn summarise(kind: &'static ControllerKind, rows: &[Vec<String>]) -> Vec<Gro
                     }
                 }
             }
+            let n_plant = plant.len();
             Group {
                 scenario: key[0].clone(),
                 controller: key[1].clone(),
+                plant: plant
+                    .iter()
+                    .cloned()
+                    .zip(key[2..2 + n_plant].iter().cloned())
+                    .collect(),
                 setting_names: setting_names.clone(),
-                settings: key[2..].to_vec(),
+                settings: key[2 + n_plant..].to_vec(),
                 seeds: members.len(),
                 mean,
                 std,
@@ -119,12 +135,14 @@ pub fn summarise(kind: &'static ControllerKind, rows: &[Vec<String>]) -> Vec<Gro
 
 pub(super) fn write_summary_csv(
     kind: &'static ControllerKind,
+    plant: &[String],
     path: &Path,
     groups: &[Group],
 ) -> anyhow::Result<()> {
     write_atomic_with(path, |w| {
         let mut csv = csv::Writer::from_writer(w);
         let mut header = vec!["scenario".to_string(), "controller".to_string()];
+        header.extend(plant.iter().cloned());
         header.extend(Axis::all(kind).iter().map(|a| a.name().to_string()));
         header.push("seeds".into());
         for s in stat_columns() {
@@ -134,6 +152,7 @@ pub(super) fn write_summary_csv(
         csv.write_record(&header)?;
         for g in groups {
             let mut row = vec![g.scenario.clone(), g.controller.clone()];
+            row.extend(g.plant.iter().map(|(_, c)| c.clone()));
             row.extend(g.settings.iter().cloned());
             row.push(g.seeds.to_string());
             for (m, s) in g.mean.iter().zip(&g.std) {

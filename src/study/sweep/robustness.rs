@@ -1,0 +1,297 @@
+//! Robustness: a sweep over plant axes (`[axes.plant]`) answers "at what delay or encoder
+//! resolution does a controller stop respecting the limit or stop settling?". Its figures are
+//! heatmaps over the first two multi-valued plant axes, one panel per scenario and controller
+//! side by side with one colour scale per figure; [`boundaries`] marks every plant point where
+//! a controller fails a bound: a limit violation over [`FAIL_VIOLATION_RAD`] (on any seed), or
+//! no settling to the final value within [`FAIL_SETTLING_S`] of the event (on some seed: a
+//! limit cycle that happens to enter the band in the run's last milliseconds has not
+//! settled).
+
+use super::*;
+use crate::study::figures::controller_label;
+
+/// A limit violation beyond this fails the bound, rad (5 mrad).
+pub const FAIL_VIOLATION_RAD: f64 = 0.005;
+/// Settling to the final value later than this after the event fails the bound, s (the
+/// paper's controllers settle in 0.1-0.22 s).
+pub const FAIL_SETTLING_S: f64 = 1.0;
+
+/// Why a plant point fails, if it does.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Failure {
+    /// The largest violation over the seeds, rad.
+    Violation(f64),
+    /// Some seed does not settle to its final value within [`FAIL_SETTLING_S`].
+    NoSettling,
+}
+
+/// One controller (with one setting) on one base scenario over the plant grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Boundary {
+    /// Base scenario name.
+    pub scenario: String,
+    /// Controller name, with its setting cells for a swept one.
+    pub controller: String,
+    /// Per plant point (cells in [`Sweep::plant_axes`] order): its failure, if any.
+    pub points: Vec<(Vec<String>, Option<Failure>)>,
+}
+
+impl Boundary {
+    /// The failing points.
+    pub fn failing(&self) -> usize {
+        self.points.iter().filter(|(_, f)| f.is_some()).count()
+    }
+}
+
+fn failure(g: &Group) -> Option<Failure> {
+    if let Some(v) = g
+        .max_of("max_violation_rad")
+        .filter(|v| *v > FAIL_VIOLATION_RAD)
+    {
+        return Some(Failure::Violation(v));
+    }
+    if g.max_of("settling_final_s")
+        .is_none_or(|s| s > FAIL_SETTLING_S)
+    {
+        return Some(Failure::NoSettling);
+    }
+    None
+}
+
+/// The distinct (scenario, controller, settings) of the groups, in order.
+fn series(groups: &[Group]) -> Vec<(String, String, Vec<String>)> {
+    let mut out: Vec<(String, String, Vec<String>)> = Vec::new();
+    for g in groups {
+        let key = (g.scenario.clone(), g.controller.clone(), g.settings.clone());
+        if !out.contains(&key) {
+            out.push(key);
+        }
+    }
+    out
+}
+
+fn series_label(sweep: &Sweep, scenario: &str, controller: &str, settings: &[String]) -> String {
+    let specs = sweep
+        .scenarios
+        .iter()
+        .find(|sc| sc.scenario.name == scenario)
+        .map(|sc| sc.scenario.controllers.clone())
+        .unwrap_or_default();
+    let mut label = specs
+        .iter()
+        .find(|c| c.name == controller)
+        .map_or_else(|| controller.to_string(), |c| controller_label(c, &specs));
+    let swept: Vec<String> = sweep
+        .swept_axes()
+        .iter()
+        .filter_map(|(a, _)| {
+            let i = Axis::all(sweep.kind).iter().position(|x| x == a)?;
+            let cell = settings.get(i).filter(|c| !c.is_empty())?;
+            Some(format!("{} = {cell}", a.symbol()))
+        })
+        .collect();
+    if !swept.is_empty() {
+        label.push_str(&format!(" ({})", swept.join(", ")));
+    }
+    label
+}
+
+/// Every controller's failures over the plant grid, per base scenario (empty without plant
+/// axes).
+pub fn boundaries(sweep: &Sweep, groups: &[Group]) -> Vec<Boundary> {
+    if sweep.plant_axes.is_empty() {
+        return Vec::new();
+    }
+    series(groups)
+        .into_iter()
+        .map(|(scenario, controller, settings)| {
+            let points = groups
+                .iter()
+                .filter(|g| {
+                    g.scenario == scenario && g.controller == controller && g.settings == settings
+                })
+                .map(|g| (g.plant.iter().map(|(_, c)| c.clone()).collect(), failure(g)))
+                .collect();
+            Boundary {
+                controller: series_label(sweep, &scenario, &controller, &settings),
+                scenario,
+                points,
+            }
+        })
+        .collect()
+}
+
+/// The boundaries as markdown: per scenario and controller a table over the first two plant
+/// axes (rows: the first, columns: the second) with "ok", the violation in mrad, or "no
+/// settling" in each cell, then how many points fail.
+pub fn boundaries_markdown(sweep: &Sweep, bounds: &[Boundary]) -> String {
+    let mut s = String::new();
+    let axes = &sweep.plant_axes;
+    let multi: Vec<usize> = (0..axes.len())
+        .filter(|&i| axes[i].values.len() > 1)
+        .collect();
+    let (ri, ci) = match multi.as_slice() {
+        [] => return s,
+        [a] => (*a, None),
+        [a, b, ..] => (*a, Some(*b)),
+    };
+    let cell = |f: &Option<Failure>| match f {
+        None => "ok".to_string(),
+        Some(Failure::Violation(v)) => format!("**{:.1} mrad**", v * 1e3),
+        Some(Failure::NoSettling) => "**no settling**".to_string(),
+    };
+    for b in bounds {
+        s.push_str(&format!(
+            "\n**{}, {}**: fails at {} of {} plant points (violation > {} mrad, or no settling \
+             within {} s of the event).\n\n",
+            b.scenario,
+            b.controller,
+            b.failing(),
+            b.points.len(),
+            FAIL_VIOLATION_RAD * 1e3,
+            FAIL_SETTLING_S
+        ));
+        let cols: Vec<String> = match ci {
+            Some(c) => axes[c].values.iter().map(PlantAxis::cell).collect(),
+            None => vec![String::new()],
+        };
+        s.push_str(&format!(
+            "| {} \\ {} | {} |\n|---|{}\n",
+            axes[ri].column(),
+            ci.map_or_else(String::new, |c| axes[c].column()),
+            cols.join(" | "),
+            "---|".repeat(cols.len())
+        ));
+        for rv in &axes[ri].values {
+            let r = PlantAxis::cell(rv);
+            let mut line = format!("| {r} |");
+            for c in &cols {
+                // Every point with these two cells (the other plant axes' values: the worst).
+                let matching: Vec<&Option<Failure>> = b
+                    .points
+                    .iter()
+                    .filter(|(cells, _)| cells[ri] == r && ci.is_none_or(|ci| cells[ci] == *c))
+                    .map(|(_, f)| f)
+                    .collect();
+                let worst = matching
+                    .iter()
+                    .find(|f| matches!(f, Some(Failure::NoSettling)))
+                    .or_else(|| matching.iter().find(|f| f.is_some()))
+                    .or_else(|| matching.first())
+                    .map_or_else(|| "-".to_string(), |f| cell(f));
+                line.push_str(&format!(" {worst} |"));
+            }
+            s.push_str(&line);
+            s.push('\n');
+        }
+    }
+    s
+}
+
+/// One figure per plot metric (`robustness_<metric>`): heatmaps over the first two
+/// multi-valued plant axes (columns: the second, rows: the first; one row if only one axis
+/// has several values), one panel per scenario and controller, every panel of a figure on the
+/// same colour scale. None without a multi-valued plant axis.
+pub fn robustness_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
+    let axes = &sweep.plant_axes;
+    let multi: Vec<usize> = (0..axes.len())
+        .filter(|&i| axes[i].values.len() > 1)
+        .collect();
+    let (ri, ci) = match multi.as_slice() {
+        [] => return Vec::new(),
+        [a] => (None, *a),
+        [a, b, ..] => (Some(*a), *b),
+    };
+    let label_of = |p: &PlantAxis| p.column().trim_start_matches("plant.").to_string();
+    let xs: Vec<String> = axes[ci].values.iter().map(PlantAxis::cell).collect();
+    let ys: Vec<Option<String>> = match ri {
+        Some(r) => axes[r]
+            .values
+            .iter()
+            .map(|v| Some(PlantAxis::cell(v)))
+            .collect(),
+        None => vec![None],
+    };
+    let mut figures = Vec::new();
+    for metric in &sweep.plot_metrics {
+        let (label, scale) = metric_label(metric);
+        let mut grids = Vec::new();
+        let limit_metric = metric.contains("violation") || metric.contains("beyond_limit");
+        for (scenario, controller, settings) in series(groups) {
+            let has_limits = sweep
+                .scenarios
+                .iter()
+                .any(|sc| sc.scenario.name == scenario && sc.scenario.limits.is_some());
+            if limit_metric && !has_limits {
+                // Nothing to violate: no panel of zeros.
+                continue;
+            }
+            let mut grid = Vec::new();
+            for y in &ys {
+                let mut row = Vec::new();
+                for x in &xs {
+                    let v = groups
+                        .iter()
+                        .filter(|g| {
+                            g.scenario == scenario
+                                && g.controller == controller
+                                && g.settings == settings
+                        })
+                        .find(|g| {
+                            g.plant[ci].1 == *x
+                                && ri.zip(y.as_ref()).is_none_or(|(r, y)| g.plant[r].1 == *y)
+                        })
+                        .and_then(|g| g.mean_of(metric))
+                        .map_or(f64::NAN, |v| v * scale);
+                    row.push(v);
+                }
+                grid.push(row);
+            }
+            grids.push((
+                format!(
+                    "{scenario}: {}",
+                    series_label(sweep, &scenario, &controller, &settings)
+                ),
+                grid,
+            ));
+        }
+        let finite = grids
+            .iter()
+            .flat_map(|(_, g)| g.iter().flatten())
+            .copied()
+            .filter(|v| v.is_finite());
+        let range = finite.fold(None, |r: Option<(f64, f64)>, v| {
+            Some(r.map_or((v, v), |(lo, hi)| (lo.min(v), hi.max(v))))
+        });
+        let panels: Vec<Panel> = grids
+            .into_iter()
+            .map(|(title, grid)| {
+                let mut p = Panel::heatmap(
+                    xs.clone(),
+                    ys.iter().map(|y| y.clone().unwrap_or_default()).collect(),
+                    grid,
+                    label.clone(),
+                )
+                .title(title)
+                .x_label(label_of(&axes[ci]))
+                .y_label(ri.map_or_else(String::new, |r| label_of(&axes[r])));
+                if let Some(r) = range {
+                    p = p.color_range(r);
+                }
+                p
+            })
+            .collect();
+        let columns = panels.len().clamp(1, 2);
+        let seeds = match &sweep.seeds {
+            Some(s) if s.len() > 1 => format!(", mean of {} seeds", s.len()),
+            _ => String::new(),
+        };
+        figures.push((
+            format!("robustness_{metric}"),
+            Figure::new(panels)
+                .columns(columns)
+                .title(format!("{label}: {}{seeds}", sweep.name)),
+        ));
+    }
+    figures
+}
