@@ -646,7 +646,7 @@ velocity = ["difference"]
 }
 
 #[test]
-fn plant_axes_make_one_scenario_per_combination_with_its_columns_and_checks() {
+fn variant_axes_make_one_scenario_per_combination_with_its_columns_and_checks() {
     let scenarios = scenario_dir();
     let s = load(&plant_sweep("[0, 3]"), scenarios.path());
     // 2 delays x 2 resolutions (x 1 velocity estimate): 4 scenarios, each with PD and MPPI.
@@ -655,7 +655,7 @@ fn plant_axes_make_one_scenario_per_combination_with_its_columns_and_checks() {
     let cells: Vec<Vec<String>> = s
         .scenarios
         .iter()
-        .map(|sc| sc.plant_cells.clone())
+        .map(|sc| sc.variant_cells.clone())
         .collect();
     assert_eq!(
         cells,
@@ -749,7 +749,9 @@ fn a_plant_sweep_runs_shards_merge_and_its_boundaries_see_the_delay() {
         single
             .summary
             .iter()
-            .find(|g| g.controller == controller && g.plant[0].1 == delay && g.plant[1].1 == "14")
+            .find(|g| {
+                g.controller == controller && g.variant[0].1 == delay && g.variant[1].1 == "14"
+            })
             .and_then(|g| g.mean_of("max_violation_rad"))
             .unwrap()
     };
@@ -772,4 +774,42 @@ fn a_plant_sweep_runs_shards_merge_and_its_boundaries_see_the_delay() {
             "{cells:?}: {failure:?}"
         );
     }
+}
+
+#[test]
+fn the_mapping_is_a_scenario_axis_and_other_scenario_keys_are_refused() {
+    let scenarios = scenario_dir();
+    let text = "name = \"m\"\nscenarios = [\"short_limit\"]\n[axes.scenario]\nmapping = [\"network\", \"exact\"]\n[axes.plant.mechanism]\npayload_kg = [0.0, 0.5]\n";
+    let s = load(text, scenarios.path());
+    let got: Vec<_> = s
+        .scenarios
+        .iter()
+        .map(|sc| {
+            (
+                sc.scenario.mapping,
+                sc.scenario.plant.spec().mechanism.payload_kg,
+            )
+        })
+        .collect();
+    use ankle_mppi::sim::scenario::MappingKind::{Exact, Network};
+    // The plant axes come first (the [axes.plant] table before [axes.scenario]), the first
+    // slowest.
+    assert_eq!(
+        got,
+        [(Network, 0.0), (Exact, 0.0), (Network, 0.5), (Exact, 0.5)]
+    );
+    assert_eq!(
+        s.columns()[8..10],
+        ["plant.mechanism.payload_kg", "mapping"]
+    );
+    refused_in(
+        &text.replace("\"exact\"]", "\"guess\"]"),
+        scenarios.path(),
+        "guess",
+    );
+    refused_in(
+        &text.replace("mapping = [", "duration_s = [1.0]\nmapping = ["),
+        scenarios.path(),
+        "axes.scenario.duration_s",
+    );
 }

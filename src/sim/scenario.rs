@@ -260,14 +260,20 @@ impl Scenario {
     /// Sets one setting by its path: `controller.setting` (a controller's name in this
     /// scenario, then a key of its kind), checked by the controller's kind in the registry,
     /// or `plant.key...` (a key of the `[plant]` table, e.g. `plant.sensor.delay_ticks` or
-    /// `plant.profile`), checked with the whole table: the same checks a scenario file and a
-    /// sweep axis get.
+    /// `plant.profile`), checked with the whole table, or `mapping` (`"network"` or
+    /// `"exact"`): the same checks a scenario file and a sweep axis get.
     ///
     /// # Errors
     /// A path that names no controller (listing them) or a setting the kind refuses.
     pub fn set(&mut self, path: &str, value: toml::Value) -> Result<(), String> {
         if let Some(key) = path.strip_prefix("plant.") {
             return self.plant.set(key, value).map_err(|e| e.to_string());
+        }
+        if path == "mapping" {
+            self.mapping = value.clone().try_into().map_err(|_| {
+                format!("mapping = {value} is not a mapping (one of: network, exact)")
+            })?;
+            return Ok(());
         }
         let Some((name, key)) = path.split_once('.') else {
             return Err(format!(

@@ -8,20 +8,25 @@ type AxisList = Vec<(Axis, Vec<f64>)>;
 /// The controller a sweep's axes apply to when neither the file nor the command line names one.
 pub const DEFAULT_TARGET: &str = "mppi";
 
-/// One plant setting a sweep varies: a key of the scenarios' `[plant]` table by its path
-/// below `plant.` (e.g. `sensor.delay_ticks`), and its values as written.
+/// One setting of the scenarios themselves that a sweep varies, by its path as
+/// [`Scenario::set`] takes it: a key of the `[plant]` table (`plant.sensor.delay_ticks`, from
+/// `[axes.plant.sensor] delay_ticks = [...]`) or the scenario's `mapping` (from
+/// `[axes.scenario] mapping = ["network", "exact"]`), and its values as written.
 #[derive(Debug, Clone, PartialEq)]
-pub struct PlantAxis {
-    /// The path below `plant.`.
+pub struct VariantAxis {
+    /// The path, e.g. `plant.sensor.delay_ticks` or `mapping`.
     pub path: String,
     /// The values, in the file's order.
     pub values: Vec<toml::Value>,
 }
 
-impl PlantAxis {
-    /// The CSV column (and plot label): `plant.<path>`.
+/// The scenario keys (outside `[plant]`) a sweep can vary, under `[axes.scenario]`.
+pub const SCENARIO_AXES: [&str; 1] = ["mapping"];
+
+impl VariantAxis {
+    /// The CSV column (and plot label): the path.
     pub fn column(&self) -> String {
-        format!("plant.{}", self.path)
+        self.path.clone()
     }
 
     /// A value as its CSV cell: a number as Rust prints it, a name as it is.
@@ -38,10 +43,10 @@ impl PlantAxis {
 ///
 /// # Errors
 /// A leaf that is not a non-empty list of distinct values, naming its key.
-fn plant_axes_of(
+fn variant_axes_of(
     table: &toml::Table,
     prefix: &str,
-    out: &mut Vec<PlantAxis>,
+    out: &mut Vec<VariantAxis>,
 ) -> Result<(), String> {
     for (key, value) in table {
         let path = if prefix.is_empty() {
@@ -50,26 +55,24 @@ fn plant_axes_of(
             format!("{prefix}.{key}")
         };
         match value {
-            toml::Value::Table(t) => plant_axes_of(t, &path, out)?,
+            toml::Value::Table(t) => variant_axes_of(t, &path, out)?,
             toml::Value::Array(items) => {
                 if items.is_empty() {
                     return Err(format!(
                         "axes.plant.{path} is empty: give at least one value"
                     ));
                 }
-                let cells: HashSet<String> = items.iter().map(PlantAxis::cell).collect();
+                let cells: HashSet<String> = items.iter().map(VariantAxis::cell).collect();
                 if cells.len() != items.len() {
                     return Err(format!("axes.plant.{path}: a value is listed twice"));
                 }
-                out.push(PlantAxis {
+                out.push(VariantAxis {
                     path,
                     values: items.clone(),
                 });
             }
             other => {
-                return Err(format!(
-                    "axes.plant.{path} must be a list of values, got {other}"
-                ));
+                return Err(format!("axes.{path} must be a list of values, got {other}"));
             }
         }
     }
@@ -78,8 +81,8 @@ fn plant_axes_of(
 
 /// The axes' tables split: the controller the file names and its table of setting lists
 /// (read once the controller's kind is known, [`axes_of_kind`]), and the plant axes
-/// (`[axes.plant]`, [`PlantAxis`]).
-type SplitAxes = (Option<String>, toml::Table, Vec<PlantAxis>);
+/// (`[axes.plant]`, [`VariantAxis`]).
+type SplitAxes = (Option<String>, toml::Table, Vec<VariantAxis>);
 
 /// Splits the file's `[axes]` table: `controller.setting = [values]` for one controller, and
 /// `plant.<path> = [values]` for the scenarios' `[plant]` tables.
@@ -92,14 +95,25 @@ fn axes_by_controller(table: toml::Table) -> Result<SplitAxes, String> {
     let mut axes = toml::Table::new();
     let mut plant = Vec::new();
     for (name, value) in table {
-        if name == "plant" {
+        if name == "plant" || name == "scenario" {
             let toml::Value::Table(t) = value else {
                 return Err(format!(
-                    "axes.plant = {value}: plant axes are keys of the [plant] table by path, e.g. \
-                     [axes.plant.sensor] delay_ticks = [0, 1, 2]"
+                    "axes.{name} = {value}: scenario axes are keys by path, e.g. \
+                     [axes.plant.sensor] delay_ticks = [0, 1, 2] or [axes.scenario] mapping = \
+                     [\"network\", \"exact\"]"
                 ));
             };
-            plant_axes_of(&t, "", &mut plant)?;
+            if name == "scenario" {
+                if let Some(k) = t.keys().find(|k| !SCENARIO_AXES.contains(&k.as_str())) {
+                    return Err(format!(
+                        "axes.scenario.{k}: not a scenario key a sweep can vary (one of: {}; \
+                         the plant's keys go under [axes.plant])",
+                        SCENARIO_AXES.join(", ")
+                    ));
+                }
+            }
+            let prefix = if name == "plant" { "plant" } else { "" };
+            variant_axes_of(&t, prefix, &mut plant)?;
             continue;
         }
         let toml::Value::Table(settings) = value else {
@@ -272,8 +286,8 @@ pub struct SweepScenario {
     pub scenario: Scenario,
     /// Its reference.
     pub reference: Reference,
-    /// The plant axes' values it runs with, as CSV cells ([`Sweep::plant_axes`] order).
-    pub plant_cells: Vec<String>,
+    /// The plant axes' values it runs with, as CSV cells ([`Sweep::variant_axes`] order).
+    pub variant_cells: Vec<String>,
 }
 
 /// A checked sweep: its scenarios and axes, ready to expand into a grid.
@@ -288,9 +302,9 @@ pub struct Sweep {
     /// The scenarios: every base scenario times every combination of the plant axes (the
     /// first plant axis slowest), in file order.
     pub scenarios: Vec<SweepScenario>,
-    /// The plant axes (`[axes.plant]`), in path order; empty for a sweep of the ideal or the
-    /// scenarios' own plant.
-    pub plant_axes: Vec<PlantAxis>,
+    /// The scenario axes (`[axes.plant]`, `[axes.scenario]`), in path order; empty for a
+    /// sweep of the scenarios as written.
+    pub variant_axes: Vec<VariantAxis>,
     /// The axes that were given, in the kind's order; the others keep each scenario's value.
     /// A categorical axis's values are indices of [`Axis::value_names`].
     pub axes: Vec<(Axis, Vec<f64>)>,
@@ -475,10 +489,10 @@ impl Sweep {
         }
         let shorten_runs = overrides.shorten.unwrap_or(file.shorten);
 
-        let (file_target, file_axes_table, plant_axes) =
+        let (file_target, file_axes_table, variant_axes) =
             axes_by_controller(file.axes).map_err(invalid)?;
         let mut plant_combos: Vec<Vec<&toml::Value>> = vec![Vec::new()];
-        for a in &plant_axes {
+        for a in &variant_axes {
             plant_combos = plant_combos
                 .into_iter()
                 .flat_map(|c| {
@@ -575,21 +589,19 @@ impl Sweep {
             }
             for combo in &plant_combos {
                 let mut variant = scenario.clone();
-                for (a, v) in plant_axes.iter().zip(combo) {
-                    variant
-                        .set(&format!("plant.{}", a.path), (*v).clone())
-                        .map_err(|e| {
-                            invalid(format!(
-                                "axes.plant.{} = {v}: scenario '{}': {e}",
-                                a.path, scenario.name
-                            ))
-                        })?;
+                for (a, v) in variant_axes.iter().zip(combo) {
+                    variant.set(&a.path, (*v).clone()).map_err(|e| {
+                        invalid(format!(
+                            "axes.{} = {v}: scenario '{}': {e}",
+                            a.path, scenario.name
+                        ))
+                    })?;
                 }
                 scenarios.push(SweepScenario {
                     path: path.clone(),
                     scenario: variant,
                     reference: reference.clone(),
-                    plant_cells: combo.iter().map(|v| PlantAxis::cell(v)).collect(),
+                    variant_cells: combo.iter().map(|v| VariantAxis::cell(v)).collect(),
                 });
             }
         }
@@ -690,7 +702,7 @@ impl Sweep {
             description: file.description,
             source_name: source_name.to_string(),
             scenarios,
-            plant_axes,
+            variant_axes,
             axes,
             target,
             kind,
@@ -816,12 +828,12 @@ impl Sweep {
 
     /// The CSV columns of this sweep's result file ([`columns`] with its plant axes).
     pub fn columns(&self) -> Vec<String> {
-        columns(self.kind, &self.plant_columns())
+        columns(self.kind, &self.variant_columns())
     }
 
-    /// The plant axes' CSV columns, `plant.<path>`.
-    pub fn plant_columns(&self) -> Vec<String> {
-        self.plant_axes.iter().map(PlantAxis::column).collect()
+    /// The scenario axes' CSV columns, their paths.
+    pub fn variant_columns(&self) -> Vec<String> {
+        self.variant_axes.iter().map(VariantAxis::column).collect()
     }
 
     /// The axes with more than one value (the ones plotted).

@@ -77,7 +77,7 @@ pub fn write_plots(sweep: &Sweep, groups: &[Group], dir: &Path) -> anyhow::Resul
 pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
     let swept = sweep.swept_axes();
     // Over a plant grid the figures are the robustness heatmaps ([`robustness_figures`]).
-    if swept.is_empty() || sweep.plant_axes.iter().any(|a| a.values.len() > 1) {
+    if swept.is_empty() || sweep.variant_axes.iter().any(|a| a.values.len() > 1) {
         return Vec::new();
     }
     let (ax, ay) = match sweep.plot_axes {

@@ -1,7 +1,7 @@
 //! Robustness: a sweep over plant axes (`[axes.plant]`) answers "at what delay or encoder
 //! resolution does a controller stop respecting the limit or stop settling?". Its figures are
 //! heatmaps over the first two multi-valued plant axes, one panel per scenario and controller
-//! side by side with one colour scale per figure; [`boundaries`] marks every plant point where
+//! side by side with one colour scale per scenario; [`boundaries`] marks every plant point where
 //! a controller fails a bound: a limit violation over [`FAIL_VIOLATION_RAD`] (on any seed), or
 //! no settling to the final value within [`FAIL_SETTLING_S`] of the event (on some seed: a
 //! limit cycle that happens to enter the band in the run's last milliseconds has not
@@ -32,7 +32,7 @@ pub struct Boundary {
     pub scenario: String,
     /// Controller name, with its setting cells for a swept one.
     pub controller: String,
-    /// Per plant point (cells in [`Sweep::plant_axes`] order): its failure, if any.
+    /// Per plant point (cells in [`Sweep::variant_axes`] order): its failure, if any.
     pub points: Vec<(Vec<String>, Option<Failure>)>,
 }
 
@@ -58,11 +58,49 @@ fn failure(g: &Group) -> Option<Failure> {
     None
 }
 
-/// The distinct (scenario, controller, settings) of the groups, in order.
-fn series(groups: &[Group]) -> Vec<(String, String, Vec<String>)> {
-    let mut out: Vec<(String, String, Vec<String>)> = Vec::new();
+/// The multi-valued scenario axes: the first two span a table or heatmap, every further one
+/// makes a series (a table, a panel) per value.
+fn multi_valued(sweep: &Sweep) -> Vec<usize> {
+    let axes = &sweep.variant_axes;
+    (0..axes.len())
+        .filter(|&i| axes[i].values.len() > 1)
+        .collect()
+}
+
+/// One table or panel: a scenario, a controller with its settings, and the cells of the
+/// scenario axes beyond the first two multi-valued ones.
+#[derive(Debug, Clone, PartialEq)]
+struct SeriesKey {
+    scenario: String,
+    controller: String,
+    settings: Vec<String>,
+    /// (axis index, cell) of the further axes.
+    others: Vec<(usize, String)>,
+}
+
+impl SeriesKey {
+    fn holds(&self, g: &Group) -> bool {
+        g.scenario == self.scenario
+            && g.controller == self.controller
+            && g.settings == self.settings
+            && self.others.iter().all(|(i, c)| g.variant[*i].1 == *c)
+    }
+}
+
+/// The distinct series of the groups, in order.
+fn series(sweep: &Sweep, groups: &[Group]) -> Vec<SeriesKey> {
+    let further: Vec<usize> = multi_valued(sweep).into_iter().skip(2).collect();
+    let mut out: Vec<SeriesKey> = Vec::new();
     for g in groups {
-        let key = (g.scenario.clone(), g.controller.clone(), g.settings.clone());
+        let key = SeriesKey {
+            scenario: g.scenario.clone(),
+            controller: g.controller.clone(),
+            settings: g.settings.clone(),
+            others: further
+                .iter()
+                .map(|&i| (i, g.variant[i].1.clone()))
+                .collect(),
+        };
         if !out.contains(&key) {
             out.push(key);
         }
@@ -70,16 +108,17 @@ fn series(groups: &[Group]) -> Vec<(String, String, Vec<String>)> {
     out
 }
 
-fn series_label(sweep: &Sweep, scenario: &str, controller: &str, settings: &[String]) -> String {
+fn series_label(sweep: &Sweep, key: &SeriesKey) -> String {
+    let (scenario, controller, settings) = (&key.scenario, &key.controller, &key.settings);
     let specs = sweep
         .scenarios
         .iter()
-        .find(|sc| sc.scenario.name == scenario)
+        .find(|sc| sc.scenario.name == *scenario)
         .map(|sc| sc.scenario.controllers.clone())
         .unwrap_or_default();
     let mut label = specs
         .iter()
-        .find(|c| c.name == controller)
+        .find(|c| c.name == *controller)
         .map_or_else(|| controller.to_string(), |c| controller_label(c, &specs));
     let swept: Vec<String> = sweep
         .swept_axes()
@@ -93,43 +132,49 @@ fn series_label(sweep: &Sweep, scenario: &str, controller: &str, settings: &[Str
     if !swept.is_empty() {
         label.push_str(&format!(" ({})", swept.join(", ")));
     }
+    for (i, cell) in &key.others {
+        let name = sweep.variant_axes[*i].column();
+        label.push_str(&format!(", {} = {cell}", name.trim_start_matches("plant.")));
+    }
     label
 }
 
 /// Every controller's failures over the plant grid, per base scenario (empty without plant
 /// axes).
 pub fn boundaries(sweep: &Sweep, groups: &[Group]) -> Vec<Boundary> {
-    if sweep.plant_axes.is_empty() {
+    if sweep.variant_axes.is_empty() {
         return Vec::new();
     }
-    series(groups)
+    series(sweep, groups)
         .into_iter()
-        .map(|(scenario, controller, settings)| {
+        .map(|key| {
             let points = groups
                 .iter()
-                .filter(|g| {
-                    g.scenario == scenario && g.controller == controller && g.settings == settings
+                .filter(|g| key.holds(g))
+                .map(|g| {
+                    (
+                        g.variant.iter().map(|(_, c)| c.clone()).collect(),
+                        failure(g),
+                    )
                 })
-                .map(|g| (g.plant.iter().map(|(_, c)| c.clone()).collect(), failure(g)))
                 .collect();
             Boundary {
-                controller: series_label(sweep, &scenario, &controller, &settings),
-                scenario,
+                controller: series_label(sweep, &key),
+                scenario: key.scenario,
                 points,
             }
         })
         .collect()
 }
 
-/// The boundaries as markdown: per scenario and controller a table over the first two plant
-/// axes (rows: the first, columns: the second) with "ok", the violation in mrad, or "no
-/// settling" in each cell, then how many points fail.
+/// The boundaries as markdown: per scenario, controller and value of any further axis a
+/// table over the first two multi-valued scenario axes (rows: the first, columns: the
+/// second) with "ok", the violation in mrad, or "no settling" in each cell, after how many
+/// points fail.
 pub fn boundaries_markdown(sweep: &Sweep, bounds: &[Boundary]) -> String {
     let mut s = String::new();
-    let axes = &sweep.plant_axes;
-    let multi: Vec<usize> = (0..axes.len())
-        .filter(|&i| axes[i].values.len() > 1)
-        .collect();
+    let axes = &sweep.variant_axes;
+    let multi = multi_valued(sweep);
     let (ri, ci) = match multi.as_slice() {
         [] => return s,
         [a] => (*a, None),
@@ -152,7 +197,7 @@ pub fn boundaries_markdown(sweep: &Sweep, bounds: &[Boundary]) -> String {
             FAIL_SETTLING_S
         ));
         let cols: Vec<String> = match ci {
-            Some(c) => axes[c].values.iter().map(PlantAxis::cell).collect(),
+            Some(c) => axes[c].values.iter().map(VariantAxis::cell).collect(),
             None => vec![String::new()],
         };
         s.push_str(&format!(
@@ -163,10 +208,10 @@ pub fn boundaries_markdown(sweep: &Sweep, bounds: &[Boundary]) -> String {
             "---|".repeat(cols.len())
         ));
         for rv in &axes[ri].values {
-            let r = PlantAxis::cell(rv);
+            let r = VariantAxis::cell(rv);
             let mut line = format!("| {r} |");
             for c in &cols {
-                // Every point with these two cells (the other plant axes' values: the worst).
+                // The point with these two cells (single-valued axes have one value).
                 let matching: Vec<&Option<Failure>> = b
                     .points
                     .iter()
@@ -189,26 +234,25 @@ pub fn boundaries_markdown(sweep: &Sweep, bounds: &[Boundary]) -> String {
 }
 
 /// One figure per plot metric (`robustness_<metric>`): heatmaps over the first two
-/// multi-valued plant axes (columns: the second, rows: the first; one row if only one axis
-/// has several values), one panel per scenario and controller, every panel of a figure on the
-/// same colour scale. None without a multi-valued plant axis.
+/// multi-valued scenario axes (columns: the second, rows: the first; one row if only one axis
+/// has several values), one panel per scenario, controller and value of any further axis
+/// (e.g. `mapping`), the panels of one scenario on the same colour scale. None without a
+/// multi-valued scenario axis.
 pub fn robustness_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
-    let axes = &sweep.plant_axes;
-    let multi: Vec<usize> = (0..axes.len())
-        .filter(|&i| axes[i].values.len() > 1)
-        .collect();
+    let axes = &sweep.variant_axes;
+    let multi = multi_valued(sweep);
     let (ri, ci) = match multi.as_slice() {
         [] => return Vec::new(),
         [a] => (None, *a),
         [a, b, ..] => (Some(*a), *b),
     };
-    let label_of = |p: &PlantAxis| p.column().trim_start_matches("plant.").to_string();
-    let xs: Vec<String> = axes[ci].values.iter().map(PlantAxis::cell).collect();
+    let label_of = |p: &VariantAxis| p.column().trim_start_matches("plant.").to_string();
+    let xs: Vec<String> = axes[ci].values.iter().map(VariantAxis::cell).collect();
     let ys: Vec<Option<String>> = match ri {
         Some(r) => axes[r]
             .values
             .iter()
-            .map(|v| Some(PlantAxis::cell(v)))
+            .map(|v| Some(VariantAxis::cell(v)))
             .collect(),
         None => vec![None],
     };
@@ -217,11 +261,11 @@ pub fn robustness_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figur
         let (label, scale) = metric_label(metric);
         let mut grids = Vec::new();
         let limit_metric = metric.contains("violation") || metric.contains("beyond_limit");
-        for (scenario, controller, settings) in series(groups) {
+        for key in series(sweep, groups) {
             let has_limits = sweep
                 .scenarios
                 .iter()
-                .any(|sc| sc.scenario.name == scenario && sc.scenario.limits.is_some());
+                .any(|sc| sc.scenario.name == key.scenario && sc.scenario.limits.is_some());
             if limit_metric && !has_limits {
                 // Nothing to violate: no panel of zeros.
                 continue;
@@ -232,14 +276,10 @@ pub fn robustness_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figur
                 for x in &xs {
                     let v = groups
                         .iter()
-                        .filter(|g| {
-                            g.scenario == scenario
-                                && g.controller == controller
-                                && g.settings == settings
-                        })
+                        .filter(|g| key.holds(g))
                         .find(|g| {
-                            g.plant[ci].1 == *x
-                                && ri.zip(y.as_ref()).is_none_or(|(r, y)| g.plant[r].1 == *y)
+                            g.variant[ci].1 == *x
+                                && ri.zip(y.as_ref()).is_none_or(|(r, y)| g.variant[r].1 == *y)
                         })
                         .and_then(|g| g.mean_of(metric))
                         .map_or(f64::NAN, |v| v * scale);
@@ -248,24 +288,28 @@ pub fn robustness_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figur
                 grid.push(row);
             }
             grids.push((
-                format!(
-                    "{scenario}: {}",
-                    series_label(sweep, &scenario, &controller, &settings)
-                ),
+                key.scenario.clone(),
+                format!("{}: {}", key.scenario, series_label(sweep, &key)),
                 grid,
             ));
         }
-        let finite = grids
-            .iter()
-            .flat_map(|(_, g)| g.iter().flatten())
-            .copied()
-            .filter(|v| v.is_finite());
-        let range = finite.fold(None, |r: Option<(f64, f64)>, v| {
-            Some(r.map_or((v, v), |(lo, hi)| (lo.min(v), hi.max(v))))
-        });
+        // One colour scale per scenario: its controllers side by side compare cell by cell.
+        let range_of = |scenario: &str| {
+            grids
+                .iter()
+                .filter(|(s, _, _)| s == scenario)
+                .flat_map(|(_, _, g)| g.iter().flatten())
+                .copied()
+                .filter(|v| v.is_finite())
+                .fold(None, |r: Option<(f64, f64)>, v| {
+                    Some(r.map_or((v, v), |(lo, hi)| (lo.min(v), hi.max(v))))
+                })
+        };
+        let ranges: Vec<Option<(f64, f64)>> = grids.iter().map(|(s, _, _)| range_of(s)).collect();
         let panels: Vec<Panel> = grids
             .into_iter()
-            .map(|(title, grid)| {
+            .zip(ranges)
+            .map(|((_, title, grid), range)| {
                 let mut p = Panel::heatmap(
                     xs.clone(),
                     ys.iter().map(|y| y.clone().unwrap_or_default()).collect(),

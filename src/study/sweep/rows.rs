@@ -113,7 +113,7 @@ pub(super) fn point_cells(sweep: &Sweep, grid: &str, total: usize, p: &Point) ->
         num(sc.scenario.duration_s),
         num(sc.reference.event_time()),
     ];
-    c.extend(sc.plant_cells.iter().cloned());
+    c.extend(sc.variant_cells.iter().cloned());
     let settings = p.swept_settings();
     for a in Axis::all(sweep.kind) {
         c.push(match &settings {
@@ -229,7 +229,7 @@ pub(super) fn check_existing(
             want.len()
         )));
     }
-    let n_key = KEY_COLUMNS.len() + sweep.plant_axes.len() + sweep.kind.settings.len();
+    let n_key = KEY_COLUMNS.len() + sweep.variant_axes.len() + sweep.kind.settings.len();
     let mut done = BTreeMap::new();
     for row in rows {
         let index: usize = row[2]

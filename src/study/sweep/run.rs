@@ -275,7 +275,7 @@ pub fn run(
     let mut summary = Vec::new();
     if opts.shard.is_none() {
         let all: Vec<Vec<String>> = rows.into_values().collect();
-        let plant = sweep.plant_columns();
+        let plant = sweep.variant_columns();
         summary = summarise(sweep.kind, &plant, &all);
         let path = opts.out_dir.join("summary.csv");
         write_summary_csv(sweep.kind, &plant, &path, &summary)?;
@@ -319,21 +319,24 @@ pub fn run(
 /// [`SweepError::Mismatch`] naming the file and the problem; nothing is written then.
 pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<usize, SweepError> {
     // The columns of the first file, if they are a sweep file's for some registered kind
-    // (with the plant axes its header names); every other file must have the same.
+    // (with the scenario axes' columns between the key and the kind's settings); every other
+    // file must have the same.
     let want: Vec<String> = match inputs.first() {
         Some(path) => {
             let (header, _) = read_csv(path)?;
-            let plant: Vec<String> = header
-                .iter()
-                .skip(KEY_COLUMNS.len())
-                .take_while(|c| c.starts_with("plant."))
-                .cloned()
-                .collect();
             crate::control::registry::kinds()
                 .into_iter()
                 .filter_map(crate::control::registry::lookup)
-                .map(|k| columns(k, &plant))
-                .find(|c| *c == header)
+                .find_map(|k| {
+                    let plain = columns(k, &[]);
+                    let tail = &plain[KEY_COLUMNS.len()..];
+                    let n = header.len().checked_sub(plain.len())?;
+                    let axes = header
+                        .get(KEY_COLUMNS.len()..KEY_COLUMNS.len() + n)?
+                        .to_vec();
+                    let want = columns(k, &axes);
+                    (want == header && header.ends_with(tail)).then_some(want)
+                })
                 .unwrap_or_default()
         }
         None => Vec::new(),

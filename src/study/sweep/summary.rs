@@ -9,9 +9,9 @@ pub struct Group {
     pub scenario: String,
     /// The controller's name in the scenario.
     pub controller: String,
-    /// The plant axes' columns (`plant.<path>`) and this group's cells in them (none without
-    /// plant axes).
-    pub plant: Vec<(String, String)>,
+    /// The scenario axes' columns (`plant.<path>`, `mapping`: [`VariantAxis`]) and this
+    /// group's cells in them (none without such axes).
+    pub variant: Vec<(String, String)>,
     /// The names of the settings columns (the swept kind's sweepable settings).
     pub setting_names: Vec<String>,
     /// The setting cells, one per name (empty for a baseline).
@@ -61,7 +61,7 @@ impl Group {
 
 /// Groups rows (in grid order) by everything but the seed and averages every stat column;
 /// `kind` is the swept controller's (its settings are the settings columns), `plant` the
-/// plant axes' columns.
+/// scenario axes' columns ([`Sweep::variant_columns`]).
 pub fn summarise(
     kind: &'static ControllerKind,
     plant: &[String],
@@ -117,7 +117,7 @@ pub fn summarise(
             Group {
                 scenario: key[0].clone(),
                 controller: key[1].clone(),
-                plant: plant
+                variant: plant
                     .iter()
                     .cloned()
                     .zip(key[2..2 + n_plant].iter().cloned())
@@ -152,7 +152,7 @@ pub(super) fn write_summary_csv(
         csv.write_record(&header)?;
         for g in groups {
             let mut row = vec![g.scenario.clone(), g.controller.clone()];
-            row.extend(g.plant.iter().map(|(_, c)| c.clone()));
+            row.extend(g.variant.iter().map(|(_, c)| c.clone()));
             row.extend(g.settings.iter().cloned());
             row.push(g.seeds.to_string());
             for (m, s) in g.mean.iter().zip(&g.std) {
