@@ -103,14 +103,13 @@ fn axes_by_controller(table: toml::Table) -> Result<SplitAxes, String> {
                      [\"network\", \"exact\"]"
                 ));
             };
-            if name == "scenario" {
-                if let Some(k) = t.keys().find(|k| !SCENARIO_AXES.contains(&k.as_str())) {
-                    return Err(format!(
-                        "axes.scenario.{k}: not a scenario key a sweep can vary (one of: {}; \
-                         the plant's keys go under [axes.plant])",
-                        SCENARIO_AXES.join(", ")
-                    ));
-                }
+            let unknown = t.keys().find(|k| !SCENARIO_AXES.contains(&k.as_str()));
+            if let (true, Some(k)) = (name == "scenario", unknown) {
+                return Err(format!(
+                    "axes.scenario.{k}: not a scenario key a sweep can vary (one of: {}; the \
+                     plant's keys go under [axes.plant])",
+                    SCENARIO_AXES.join(", ")
+                ));
             }
             let prefix = if name == "plant" { "plant" } else { "" };
             variant_axes_of(&t, prefix, &mut plant)?;
