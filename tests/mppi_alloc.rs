@@ -183,6 +183,29 @@ fn ticks_do_not_allocate() {
         );
     }
 
+    // The robot's stages (delay lines, quantisation, difference velocity, low-pass, torque
+    // limits, pushes and random torques) allocate nothing per tick either.
+    let text = "[[disturbance.push]]\ntime_s = 0.05\nduration_s = 0.01\ntorque_nm = [1.0, 0.0]\n\
+                [disturbance]\nrandom_torque_nm = 0.2\n";
+    let mut table = ankle_mppi::plant::spec::PlantTable::new(text.parse().unwrap()).unwrap();
+    table
+        .set("profile", toml::Value::String("hardware".into()))
+        .unwrap();
+    table
+        .set("sensor.noise_rad", toml::Value::Float(1e-4))
+        .unwrap();
+    let mut robot =
+        ankle_mppi::plant::robot::Robot::new(table.spec().clone(), 1, 0.001, [45.0, 45.0]).unwrap();
+    robot.reset();
+    let before = allocations();
+    let mut sink = Vector2::zeros();
+    for k in 0..500 {
+        let m = robot.sense(at(Vector2::new(0.001 * k as f64, 0.0)));
+        sink += robot.actuate(m.psi * 100.0, m.psi_dot) + robot.disturbance(k);
+    }
+    assert!(sink.iter().all(|v| v.is_finite()));
+    assert_eq!(allocations() - before, 0, "the robot's stages allocated");
+
     // The counter does see this thread's allocations.
     let before = allocations();
     let v = std::hint::black_box(vec![1u8; 16]);
