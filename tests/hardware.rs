@@ -322,3 +322,25 @@ fn delays_shift_what_the_controller_sees_and_when_the_motors_act() {
     println!("the step's torque reaches the motors at tick {a} (no delay) and {b} (delay {k})");
     assert_eq!(b - a, k);
 }
+
+#[test]
+fn every_reading_is_of_the_state_one_step_before() {
+    // MuJoCo computes sensors at the start of mj_step: a torque applied at the first step shows
+    // in the reading after the second.
+    let mut plant = nominal();
+    plant.reset();
+    let rest = plant.measure();
+    plant.set_torque(Vector2::new(20.0, 20.0));
+    plant.step().unwrap();
+    assert_eq!(
+        plant.measure(),
+        rest,
+        "after one step: the state it started from"
+    );
+    plant.step().unwrap();
+    assert!(
+        plant.measure().psi_dot.abs().min() > 0.1,
+        "{:?}",
+        plant.measure()
+    );
+}

@@ -268,6 +268,12 @@ impl Plant {
     }
 
     /// What the robot measures: motor angles and velocities from the encoder sensors.
+    ///
+    /// MuJoCo computes its sensors in the forward pass at the start of `mj_step`, before it
+    /// integrates: after [`Plant::step`] they describe the state the step started from. Every
+    /// reading (this one and [`Plant::joint_truth`]) is therefore one tick old, and the loop
+    /// has one tick of measurement latency built in, as a sampled drive on a bus has; the
+    /// sensor stage's `delay_ticks` adds to it (`tests/hardware.rs` measures it).
     pub fn measure(&self) -> Measurement {
         let s = self.data.sensordata();
         Measurement {
