@@ -135,6 +135,16 @@ fn ticks_do_not_allocate() {
     controllers.push(Box::new(
         PdController::new(PdSettings::default(), mapping.clone()).unwrap(),
     ));
+    // The PD family built through the registry (clipped, ramped, CBF-filtered reference).
+    for kind in ["pd_clip", "pd_ramp", "pd_cbf"] {
+        let spec = ankle_mppi::control::registry::ControllerSpec::default_of(kind);
+        let ctx = ankle_mppi::control::kind::BuildContext {
+            mapping: mapping.clone(),
+            seed: 1,
+            enforce_deadline: false,
+        };
+        controllers.push(spec.build(&ctx).unwrap());
+    }
     // The committed network, through both batch kernels (stack scratch only).
     for precision in [Precision::F64, Precision::F32] {
         let network: Arc<dyn Mapping> = Arc::new(
@@ -205,6 +215,29 @@ fn ticks_do_not_allocate() {
     }
     assert!(sink.iter().all(|v| v.is_finite()));
     assert_eq!(allocations() - before, 0, "the robot's stages allocated");
+
+    // The linear MPC: its own data are updated in place, but Clarabel's solve allocates once
+    // per call (measured: 1.0 per tick); the bound makes a change that adds more show.
+    {
+        let spec = ankle_mppi::control::registry::ControllerSpec::default_of("mpc");
+        let ctx = ankle_mppi::control::kind::BuildContext {
+            mapping: mapping.clone(),
+            seed: 1,
+            enforce_deadline: false,
+        };
+        let mut mpc = spec.build(&ctx).unwrap();
+        mpc.reset(&at(Vector2::zeros()));
+        // The first tick builds the solver (its matrices, the factorisation's structure).
+        let _ = mpc.tick(&at(Vector2::zeros()), &reference, Some(&limits));
+        let before = allocations();
+        for k in 0..50 {
+            let m = at(states[k % 2]);
+            let _ = mpc.tick(&m, &reference, Some(&limits));
+        }
+        let per_tick = (allocations() - before) as f64 / 50.0;
+        println!("mpc: {per_tick:.1} allocations per tick in the solver's steady state");
+        assert!(per_tick <= 1.0, "{per_tick} allocations per MPC tick");
+    }
 
     // The counter does see this thread's allocations.
     let before = allocations();

@@ -20,8 +20,11 @@
 //! Imports [`crate::types`] and the [`Mapping`](crate::mapping::Mapping) trait, nothing above.
 
 pub mod kind;
+pub mod mpc;
 pub mod mppi;
 pub mod pd;
+pub mod pd_cbf;
+pub mod pd_shaped;
 pub mod pool;
 pub mod registry;
 
@@ -71,6 +74,9 @@ pub enum TickFault {
     /// Every evaluated MPPI rollout had a non-finite cost (it left the mapping's workspace), so
     /// the nominal input sequence was kept unchanged this tick.
     NoFiniteRollout,
+    /// The MPC's QP solver reported no solution (e.g. infeasible hard limits); the tick fell
+    /// back to the clipped-reference PD.
+    SolverFailed,
 }
 
 /// An actuation controller: measured actuator state and a joint reference in, torque out.

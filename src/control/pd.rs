@@ -154,30 +154,9 @@ impl Controller for PdController {
         _limits: Option<&JointLimits>,
     ) -> (Command, TickStatus) {
         let start = Instant::now();
-        let nan = Vector2::repeat(f64::NAN);
-        let (torque, q_estimate, q_dot_estimate, fault) =
-            match self.mapping.joint_and_jacobian(m.psi) {
-                Ok((q, jacobian)) => {
-                    let q_dot = jacobian * m.psi_dot;
-                    let kp = Vector2::from(self.settings.kp);
-                    let kd = Vector2::from(self.settings.kd);
-                    let joint_effort =
-                        kp.component_mul(&(r.q - q)) + kd.component_mul(&(r.q_dot - q_dot));
-                    (jacobian.transpose() * joint_effort, q, q_dot, None)
-                }
-                Err(outside) => (
-                    Vector2::zeros(),
-                    nan,
-                    nan,
-                    Some(TickFault::OutsideWorkspace(outside)),
-                ),
-            };
-        let command = Command {
-            torque,
-            psi_desired: nan,
-            psi_dot_desired: nan,
-            q_estimate,
-            q_dot_estimate,
+        let (command, fault) = match jacobian_pd(self.mapping.as_ref(), &self.settings, m, r) {
+            Ok(law) => (law.command(law.torque), None),
+            Err(outside) => (limp(), Some(TickFault::OutsideWorkspace(outside))),
         };
         let status = TickStatus {
             compute_s: start.elapsed().as_secs_f64(),
@@ -186,6 +165,73 @@ impl Controller for PdController {
             fault,
         };
         (command, status)
+    }
+}
+
+/// Eq. (9) evaluated at one measurement: the torque and what the mapping gave on the way.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PdLaw {
+    /// tau = J^T (Kp (q^d - q) + Kd (q_dot^d - q_dot)), N m.
+    pub torque: Vector2<f64>,
+    /// The joint estimate q = f(psi), rad.
+    pub q: Vector2<f64>,
+    /// q_dot = J psi_dot, rad/s.
+    pub q_dot: Vector2<f64>,
+    /// J = dq/dpsi at the measurement.
+    pub jacobian: nalgebra::Matrix2<f64>,
+}
+
+impl PdLaw {
+    /// The command of a PD-family controller that applies `torque` (no actuator-space
+    /// reference: `psi_desired` NaN).
+    pub fn command(&self, torque: Vector2<f64>) -> Command {
+        let nan = Vector2::repeat(f64::NAN);
+        Command {
+            torque,
+            psi_desired: nan,
+            psi_dot_desired: nan,
+            q_estimate: self.q,
+            q_dot_estimate: self.q_dot,
+        }
+    }
+}
+
+/// Eq. (9): the Jacobian-transpose PD at the measured state towards the reference `r`, the
+/// law every PD-family controller shares (the reference-shaping ones change `r`, the CBF
+/// filter changes the torque after).
+///
+/// # Errors
+/// The mapping's [`crate::mapping::OutsideWorkspace`] when psi has no joint estimate.
+#[inline]
+pub fn jacobian_pd(
+    mapping: &dyn Mapping,
+    gains: &PdSettings,
+    m: &Measurement,
+    r: &JointReference,
+) -> Result<PdLaw, crate::mapping::OutsideWorkspace> {
+    let (q, jacobian) = mapping.joint_and_jacobian(m.psi)?;
+    let q_dot = jacobian * m.psi_dot;
+    let kp = Vector2::from(gains.kp);
+    let kd = Vector2::from(gains.kd);
+    let joint_effort = kp.component_mul(&(r.q - q)) + kd.component_mul(&(r.q_dot - q_dot));
+    Ok(PdLaw {
+        torque: jacobian.transpose() * joint_effort,
+        q,
+        q_dot,
+        jacobian,
+    })
+}
+
+/// The command when the mapping has no estimate: zero torque (the motors go limp rather than
+/// push on a guess) and NaN estimates.
+pub fn limp() -> Command {
+    let nan = Vector2::repeat(f64::NAN);
+    Command {
+        torque: Vector2::zeros(),
+        psi_desired: nan,
+        psi_dot_desired: nan,
+        q_estimate: nan,
+        q_dot_estimate: nan,
     }
 }
 

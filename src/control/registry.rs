@@ -27,10 +27,17 @@
 use std::sync::RwLock;
 
 use crate::control::kind::{BuildContext, ControllerKind};
-use crate::control::{Controller, mppi, pd};
+use crate::control::{Controller, mpc, mppi, pd, pd_cbf, pd_shaped};
 
 /// The kinds built into the crate, in the order `kinds()` lists them.
-pub const BUILTIN: [&ControllerKind; 2] = [&mppi::KIND, &pd::KIND];
+pub const BUILTIN: [&ControllerKind; 6] = [
+    &mppi::KIND,
+    &pd::KIND,
+    &pd_shaped::CLIP_KIND,
+    &pd_shaped::RAMP_KIND,
+    &pd_cbf::KIND,
+    &mpc::KIND,
+];
 
 /// Why a kind could not be registered.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

@@ -1,0 +1,347 @@
+//! The PD baseline behind a control barrier function (CBF) safety filter: the Jacobian-
+//! transpose PD's torque (Eq. 9, aimed at the unclipped reference), changed as little as
+//! possible so that the joint limits stay invariant.
+//!
+//! A joint limit has relative degree 2 in the torque, so the filter uses an exponential CBF
+//! (Nguyen and Sreenath 2016; Ames et al. 2019 for the general form): for
+//! h = q_max - q (and q - q_min) it asks h'' + k1 h' + k0 h >= 0 with k1 = 2p, k0 = p^2, a
+//! critically damped approach to the limit at the rate p. The joint acceleration comes from
+//! the simplest model of the ankle that the controller can know: q'' = J psi'', each motor an
+//! inertia, psi'' = tau / I (the bundled model's effective inertia at a motor is 0.035 kg m^2,
+//! measured from the first-step acceleration under a torque step; the rotor's 0.03 armature
+//! dominates and the motors are decoupled to 2.5%), J the mapping's Jacobian at the measured
+//! psi. Each limit is then one linear constraint on tau:
+//!
+//! upper i: (J B)_i tau <= k0 (q_max_i - q_i) - k1 q_dot_i - d_i,
+//! lower i: -(J B)_i tau <= k0 (q_i - q_min_i) + k1 q_dot_i + d_i,    B = diag(1 / I),
+//!
+//! d the disturbance observer's estimate of the acceleration the model leaves out (gravity
+//! above all: the foot's weight pushes the pitch up with ~0.3 N m, and without d the filter
+//! settles where k0 h balances it, 1.45 mrad beyond the limit at p = 40; with d, see the
+//! tests in `tests/controllers.rs`).
+//!
+//! The QP min |tau - tau_pd|^2 subject to these (up to four) constraints has two variables, so
+//! it is solved in closed form, not by a solver: its optimum is tau_pd, its projection onto
+//! one constraint's line, or the crossing of two; the nearest feasible candidate is the
+//! optimum. No candidate feasible (the constraints contradict, e.g. beyond both limits of a
+//! narrow range): the candidate of least total violation. The torque limits are the plant's,
+//! after the filter. Without limits the filter passes the PD unchanged.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use nalgebra::{Matrix2, Vector2};
+use serde::{Deserialize, Serialize};
+
+use crate::control::kind::{
+    BuildContext, ControllerKind, KindSettings, Setting, SettingValue, check_settings,
+    effective_settings, parse_settings,
+};
+use crate::control::pd::{PdSettings, jacobian_pd, limp};
+use crate::control::{
+    Command, Controller, JointLimits, JointReference, Measurement, TickFault, TickStatus,
+};
+use crate::mapping::Mapping;
+
+/// Settings of `pd_cbf`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CbfPdSettings {
+    /// Joint stiffness Kp (pitch, roll), N m/rad. Default: the PD's.
+    pub kp: [f64; 2],
+    /// Joint damping Kd (pitch, roll), N m s/rad. Default: the PD's.
+    pub kd: [f64; 2],
+    /// The barrier's rate p, 1/s: k1 = 2 p, k0 = p^2. Default 40 (a 25 ms approach, slow
+    /// against the loop's 1-2 ms of latency, fast against the 0.1-0.2 s of a step).
+    pub rate: f64,
+    /// The motors' inertia in the filter's model (left, right), kg m^2. Default 0.035 (the
+    /// bundled model's, see the module docs).
+    pub inertia_kgm2: [f64; 2],
+    /// How far inside each limit the barrier sits, rad. Default 0.
+    pub margin_rad: f64,
+    /// Cut-off of the disturbance observer, Hz; 0 turns it off. The observer low-passes the
+    /// joint acceleration the model does not explain (measured q'' - J B tau of the last
+    /// tick: gravity, the loops, friction) and adds it to the model. Default 20.
+    pub observer_hz: f64,
+}
+
+impl Default for CbfPdSettings {
+    fn default() -> Self {
+        let pd = PdSettings::default();
+        Self {
+            kp: pd.kp,
+            kd: pd.kd,
+            rate: 40.0,
+            inertia_kgm2: [0.035, 0.035],
+            margin_rad: 0.0,
+            observer_hz: 20.0,
+        }
+    }
+}
+
+impl KindSettings for CbfPdSettings {
+    fn check(&self) -> Result<(), String> {
+        PdSettings {
+            kp: self.kp,
+            kd: self.kd,
+        }
+        .validate()
+        .map_err(|e| e.to_string())?;
+        let positive = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!(
+                    "{name} = {v} is invalid: it must be finite and > 0"
+                ))
+            }
+        };
+        positive("rate", self.rate)?;
+        for v in self.inertia_kgm2 {
+            positive("inertia_kgm2", v)?;
+        }
+        if !(self.observer_hz.is_finite() && (0.0..500.0).contains(&self.observer_hz)) {
+            return Err(format!(
+                "observer_hz = {} is invalid: it must be >= 0 and below 500 Hz",
+                self.observer_hz
+            ));
+        }
+        if !(self.margin_rad.is_finite() && self.margin_rad >= 0.0) {
+            return Err(format!(
+                "margin_rad = {} is invalid: it must be finite and >= 0",
+                self.margin_rad
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// `kind = "pd_cbf"`: the PD behind an exponential CBF on the joint limits.
+pub static KIND: ControllerKind = ControllerKind {
+    kind: "pd_cbf",
+    label: "PD + CBF",
+    colour: [44, 160, 44],
+    seeded: false,
+    check: check_settings::<CbfPdSettings>,
+    build: |table, ctx: &BuildContext| {
+        let s: CbfPdSettings = parse_settings(table).map_err(anyhow::Error::msg)?;
+        Ok(Box::new(CbfPd {
+            settings: s,
+            mapping: Arc::clone(&ctx.mapping),
+            observer: None,
+        }))
+    },
+    settings: &[
+        Setting {
+            name: "kp",
+            symbol: "Kp",
+            value: SettingValue::Pair,
+        },
+        Setting {
+            name: "kd",
+            symbol: "Kd",
+            value: SettingValue::Pair,
+        },
+        Setting {
+            name: "rate",
+            symbol: "p",
+            value: SettingValue::Real,
+        },
+        Setting {
+            name: "margin_rad",
+            symbol: "margin",
+            value: SettingValue::Real,
+        },
+    ],
+    effective: effective_settings::<CbfPdSettings>,
+};
+
+/// The filtered PD.
+pub struct CbfPd {
+    settings: CbfPdSettings,
+    mapping: Arc<dyn Mapping>,
+    /// The disturbance observer's state: last q_dot, the model's acceleration for the torque
+    /// sent last tick, and the estimate.
+    observer: Option<Observer>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Observer {
+    q_dot: Vector2<f64>,
+    modelled: Vector2<f64>,
+    estimate: Vector2<f64>,
+}
+
+/// The control period, s (the loop's 1 kHz).
+const DT: f64 = 0.001;
+
+/// The closest point to `tau0` satisfying `g[j] . tau <= c[j]` for the first `n` rows (see the
+/// module docs), and whether it satisfies all of them.
+pub fn filter(
+    tau0: Vector2<f64>,
+    g: &[Vector2<f64>; 4],
+    c: &[f64; 4],
+    n: usize,
+) -> (Vector2<f64>, bool) {
+    let violation =
+        |t: &Vector2<f64>| -> f64 { (0..n).map(|j| (g[j].dot(t) - c[j]).max(0.0)).sum() };
+    // Relative tolerance of the feasibility test (rounding of the projections).
+    let feasible = |t: &Vector2<f64>| {
+        (0..n).all(|j| g[j].dot(t) - c[j] <= 1e-9 * (1.0 + c[j].abs() + g[j].norm() * t.norm()))
+    };
+    let mut best: Option<(f64, Vector2<f64>)> = None;
+    let mut least: (f64, Vector2<f64>) = (violation(&tau0), tau0);
+    let mut consider = |t: Vector2<f64>| {
+        if feasible(&t) {
+            let d = (t - tau0).norm_squared();
+            if best.is_none_or(|(b, _)| d < b) {
+                best = Some((d, t));
+            }
+        } else {
+            let v = violation(&t);
+            if v < least.0 {
+                least = (v, t);
+            }
+        }
+    };
+    consider(tau0);
+    for j in 0..n {
+        let gg = g[j].norm_squared();
+        if gg > 0.0 {
+            let excess = g[j].dot(&tau0) - c[j];
+            consider(tau0 - (excess / gg) * g[j]);
+        }
+    }
+    for j in 0..n {
+        for k in j + 1..n {
+            let m = Matrix2::from_rows(&[g[j].transpose(), g[k].transpose()]);
+            if let Some(inv) = m.try_inverse() {
+                consider(inv * Vector2::new(c[j], c[k]));
+            }
+        }
+    }
+    match best {
+        Some((_, t)) => (t, true),
+        None => (least.1, false),
+    }
+}
+
+impl Controller for CbfPd {
+    fn name(&self) -> &str {
+        "pd_cbf"
+    }
+
+    fn reset(&mut self, _m: &Measurement) {
+        self.observer = None;
+    }
+
+    fn tick(
+        &mut self,
+        m: &Measurement,
+        r: &JointReference,
+        limits: Option<&JointLimits>,
+    ) -> (Command, TickStatus) {
+        let start = Instant::now();
+        let s = &self.settings;
+        let gains = PdSettings { kp: s.kp, kd: s.kd };
+        let (command, fault) = match jacobian_pd(self.mapping.as_ref(), &gains, m, r) {
+            Ok(law) => {
+                let b = Matrix2::from_diagonal(&Vector2::new(
+                    1.0 / s.inertia_kgm2[0],
+                    1.0 / s.inertia_kgm2[1],
+                ));
+                let jb = law.jacobian * b;
+                // The acceleration the model did not explain, low-passed.
+                let d = match (self.observer, s.observer_hz > 0.0) {
+                    (Some(o), true) => {
+                        let alpha = 1.0 - (-2.0 * std::f64::consts::PI * s.observer_hz * DT).exp();
+                        let measured = (law.q_dot - o.q_dot) / DT;
+                        o.estimate + alpha * (measured - o.modelled - o.estimate)
+                    }
+                    _ => Vector2::zeros(),
+                };
+                let torque = match limits {
+                    None => law.torque,
+                    Some(l) => {
+                        let (k1, k0) = (2.0 * s.rate, s.rate * s.rate);
+                        let (lo, hi) = (
+                            l.lower().add_scalar(s.margin_rad),
+                            l.upper().add_scalar(-s.margin_rad),
+                        );
+                        let mut g = [Vector2::zeros(); 4];
+                        let mut c = [0.0; 4];
+                        for i in 0..2 {
+                            let row = jb.row(i).transpose();
+                            g[2 * i] = row;
+                            c[2 * i] = k0 * (hi[i] - law.q[i]) - k1 * law.q_dot[i] - d[i];
+                            g[2 * i + 1] = -row;
+                            c[2 * i + 1] = k0 * (law.q[i] - lo[i]) + k1 * law.q_dot[i] + d[i];
+                        }
+                        filter(law.torque, &g, &c, 4).0
+                    }
+                };
+                self.observer = Some(Observer {
+                    q_dot: law.q_dot,
+                    modelled: jb * torque,
+                    estimate: d,
+                });
+                (law.command(torque), None)
+            }
+            Err(outside) => (limp(), Some(TickFault::OutsideWorkspace(outside))),
+        };
+        let status = TickStatus {
+            compute_s: start.elapsed().as_secs_f64(),
+            timed_out: false,
+            rollouts_evaluated: 0,
+            fault,
+        };
+        (command, status)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_filter_is_the_projection_onto_the_feasible_polygon() {
+        let g = [
+            Vector2::new(1.0, 0.0),
+            Vector2::new(0.0, 1.0),
+            Vector2::new(-1.0, 0.0),
+            Vector2::new(0.0, -1.0),
+        ];
+        let c = [1.0, 1.0, 1.0, 1.0];
+        // Inside: unchanged.
+        assert_eq!(
+            filter(Vector2::new(0.5, -0.2), &g, &c, 4),
+            (Vector2::new(0.5, -0.2), true)
+        );
+        // Beyond one edge: onto it.
+        assert_eq!(
+            filter(Vector2::new(3.0, 0.5), &g, &c, 4),
+            (Vector2::new(1.0, 0.5), true)
+        );
+        // Beyond a corner: the corner.
+        let (t, ok) = filter(Vector2::new(3.0, 2.0), &g, &c, 4);
+        assert!(ok && (t - Vector2::new(1.0, 1.0)).norm() < 1e-12, "{t}");
+        // A slanted constraint: the orthogonal projection.
+        let g2 = [
+            Vector2::new(1.0, 1.0),
+            Vector2::zeros(),
+            Vector2::zeros(),
+            Vector2::zeros(),
+        ];
+        let (t, ok) = filter(Vector2::new(2.0, 0.0), &g2, &[1.0, 0.0, 0.0, 0.0], 1);
+        assert!(ok && (t - Vector2::new(1.5, -0.5)).norm() < 1e-12, "{t}");
+        // Contradicting constraints (x <= -1 and x >= 1): none feasible, least violation.
+        let g3 = [
+            Vector2::new(1.0, 0.0),
+            Vector2::new(-1.0, 0.0),
+            Vector2::zeros(),
+            Vector2::zeros(),
+        ];
+        let (_, ok) = filter(Vector2::new(0.0, 0.0), &g3, &[-1.0, -1.0, 0.0, 0.0], 2);
+        assert!(!ok);
+    }
+}

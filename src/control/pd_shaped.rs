@@ -1,0 +1,350 @@
+//! The PD baseline with the fixes an engineer tries first against joint limits: the same
+//! Jacobian-transpose PD (Eq. 9, [`crate::control::pd`]) towards a shaped reference.
+//!
+//! - `pd_clip`: the reference clipped to the joint limits (less a margin): the PD never aims
+//!   beyond a limit, but its own overshoot still carries it through.
+//! - `pd_ramp`: the clipped reference, then a rate limiter with a speed and an acceleration
+//!   bound (a trapezoid from a step): the PD follows a reference it can track, so it
+//!   overshoots less, at the cost of a slower arrival.
+//!
+//! Without limits (`limits` absent in the scenario) `pd_clip` is the plain PD and `pd_ramp`
+//! a rate-limited PD. Neither draws random numbers; both run in well under a microsecond.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use nalgebra::Vector2;
+use serde::{Deserialize, Serialize};
+
+use crate::control::kind::{
+    BuildContext, ControllerKind, KindSettings, Setting, SettingValue, check_settings,
+    effective_settings, parse_settings,
+};
+use crate::control::pd::{PdSettings, jacobian_pd, limp};
+use crate::control::{
+    Command, Controller, JointLimits, JointReference, Measurement, TickFault, TickStatus,
+};
+use crate::mapping::Mapping;
+
+/// The control period the rate limiter integrates over, s (the loop's 1 kHz).
+const DT: f64 = 0.001;
+
+/// Settings of `pd_clip`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ClipPdSettings {
+    /// Joint stiffness Kp (pitch, roll), N m/rad. Default: the PD's.
+    pub kp: [f64; 2],
+    /// Joint damping Kd (pitch, roll), N m s/rad. Default: the PD's.
+    pub kd: [f64; 2],
+    /// How far inside each limit the reference is clipped, rad. Default 0.
+    pub margin_rad: f64,
+}
+
+impl Default for ClipPdSettings {
+    fn default() -> Self {
+        let pd = PdSettings::default();
+        Self {
+            kp: pd.kp,
+            kd: pd.kd,
+            margin_rad: 0.0,
+        }
+    }
+}
+
+/// Settings of `pd_ramp`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RampPdSettings {
+    /// Joint stiffness Kp (pitch, roll), N m/rad. Default: the PD's.
+    pub kp: [f64; 2],
+    /// Joint damping Kd (pitch, roll), N m s/rad. Default: the PD's.
+    pub kd: [f64; 2],
+    /// How far inside each limit the reference is clipped, rad. Default 0.
+    pub margin_rad: f64,
+    /// Speed bound of the shaped reference, rad/s. Default 4 (a 0.2 rad step in ~0.09 s,
+    /// about the paper's MPPI settling time).
+    pub max_speed_rad_s: f64,
+    /// Acceleration bound of the shaped reference, rad/s^2. Default 100.
+    pub max_accel_rad_s2: f64,
+}
+
+impl Default for RampPdSettings {
+    fn default() -> Self {
+        let pd = PdSettings::default();
+        Self {
+            kp: pd.kp,
+            kd: pd.kd,
+            margin_rad: 0.0,
+            max_speed_rad_s: 4.0,
+            max_accel_rad_s2: 100.0,
+        }
+    }
+}
+
+fn check_common(kp: [f64; 2], kd: [f64; 2], margin: f64) -> Result<(), String> {
+    PdSettings { kp, kd }
+        .validate()
+        .map_err(|e| e.to_string())?;
+    if !(margin.is_finite() && margin >= 0.0) {
+        return Err(format!(
+            "margin_rad = {margin} is invalid: it must be finite and >= 0"
+        ));
+    }
+    Ok(())
+}
+
+impl KindSettings for ClipPdSettings {
+    fn check(&self) -> Result<(), String> {
+        check_common(self.kp, self.kd, self.margin_rad)
+    }
+}
+
+impl KindSettings for RampPdSettings {
+    fn check(&self) -> Result<(), String> {
+        check_common(self.kp, self.kd, self.margin_rad)?;
+        for (name, v) in [
+            ("max_speed_rad_s", self.max_speed_rad_s),
+            ("max_accel_rad_s2", self.max_accel_rad_s2),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!(
+                    "{name} = {v} is invalid: it must be finite and > 0"
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+const KP: Setting = Setting {
+    name: "kp",
+    symbol: "Kp",
+    value: SettingValue::Pair,
+};
+const KD: Setting = Setting {
+    name: "kd",
+    symbol: "Kd",
+    value: SettingValue::Pair,
+};
+const MARGIN: Setting = Setting {
+    name: "margin_rad",
+    symbol: "margin",
+    value: SettingValue::Real,
+};
+
+/// `kind = "pd_clip"`: the PD towards the reference clipped to the limits.
+pub static CLIP_KIND: ControllerKind = ControllerKind {
+    kind: "pd_clip",
+    label: "PD, clipped ref.",
+    colour: [214, 39, 40],
+    seeded: false,
+    check: check_settings::<ClipPdSettings>,
+    build: |table, ctx: &BuildContext| {
+        let s: ClipPdSettings = parse_settings(table).map_err(anyhow::Error::msg)?;
+        Ok(Box::new(ShapedPd::new(
+            "pd_clip",
+            PdSettings { kp: s.kp, kd: s.kd },
+            s.margin_rad,
+            None,
+            Arc::clone(&ctx.mapping),
+        )))
+    },
+    settings: &[KP, KD, MARGIN],
+    effective: effective_settings::<ClipPdSettings>,
+};
+
+/// `kind = "pd_ramp"`: the PD towards the clipped reference through a rate limiter.
+pub static RAMP_KIND: ControllerKind = ControllerKind {
+    kind: "pd_ramp",
+    label: "PD, ramped ref.",
+    colour: [148, 103, 189],
+    seeded: false,
+    check: check_settings::<RampPdSettings>,
+    build: |table, ctx: &BuildContext| {
+        let s: RampPdSettings = parse_settings(table).map_err(anyhow::Error::msg)?;
+        Ok(Box::new(ShapedPd::new(
+            "pd_ramp",
+            PdSettings { kp: s.kp, kd: s.kd },
+            s.margin_rad,
+            Some((s.max_speed_rad_s, s.max_accel_rad_s2)),
+            Arc::clone(&ctx.mapping),
+        )))
+    },
+    settings: &[
+        KP,
+        KD,
+        MARGIN,
+        Setting {
+            name: "max_speed_rad_s",
+            symbol: "v_max",
+            value: SettingValue::Real,
+        },
+        Setting {
+            name: "max_accel_rad_s2",
+            symbol: "a_max",
+            value: SettingValue::Real,
+        },
+    ],
+    effective: effective_settings::<RampPdSettings>,
+};
+
+/// A PD towards a shaped reference.
+pub struct ShapedPd {
+    name: &'static str,
+    gains: PdSettings,
+    margin: f64,
+    /// (speed, acceleration) bounds of the rate limiter; None: clip only.
+    ramp: Option<(f64, f64)>,
+    mapping: Arc<dyn Mapping>,
+    /// The rate limiter's position and velocity (None before the first tick).
+    shaped: Option<(Vector2<f64>, Vector2<f64>)>,
+}
+
+impl ShapedPd {
+    /// A shaped-reference PD (the settings checked by the kind).
+    pub fn new(
+        name: &'static str,
+        gains: PdSettings,
+        margin: f64,
+        ramp: Option<(f64, f64)>,
+        mapping: Arc<dyn Mapping>,
+    ) -> Self {
+        Self {
+            name,
+            gains,
+            margin,
+            ramp,
+            mapping,
+            shaped: None,
+        }
+    }
+
+    /// The reference clipped to the limits less the margin (the middle of a range narrower
+    /// than twice the margin).
+    fn clip(&self, q: Vector2<f64>, limits: Option<&JointLimits>) -> Vector2<f64> {
+        let Some(l) = limits else { return q };
+        let (lo, hi) = (
+            l.lower().add_scalar(self.margin),
+            l.upper().add_scalar(-self.margin),
+        );
+        Vector2::from_fn(|i, _| {
+            if lo[i] > hi[i] {
+                0.5 * (lo[i] + hi[i])
+            } else {
+                q[i].clamp(lo[i], hi[i])
+            }
+        })
+    }
+}
+
+/// One step of a second-order rate limiter towards `goal`: the velocity moves by at most
+/// `a dt` towards the fastest one that can still stop at the goal, sqrt(2 a |e|) capped at
+/// `v` (the trapezoid of a step, exactly at rest on the goal within one tick's rounding).
+fn rate_limit(pos: f64, vel: f64, goal: f64, v: f64, a: f64) -> (f64, f64) {
+    let e = goal - pos;
+    // Braking distance at the stopping speed one tick ahead, so that the limiter lands
+    // instead of circling the goal.
+    let want = e.signum() * v.min((2.0 * a * e.abs()).sqrt()).min(e.abs() / DT);
+    let vel = vel + (want - vel).clamp(-a * DT, a * DT);
+    let pos = pos + vel * DT;
+    (pos, vel)
+}
+
+impl Controller for ShapedPd {
+    fn name(&self) -> &str {
+        self.name
+    }
+
+    fn reset(&mut self, m: &Measurement) {
+        // The shaped reference starts where the joints are, at rest.
+        self.shaped = self
+            .mapping
+            .joint(m.psi)
+            .ok()
+            .map(|q| (q, Vector2::zeros()));
+    }
+
+    fn tick(
+        &mut self,
+        m: &Measurement,
+        r: &JointReference,
+        limits: Option<&JointLimits>,
+    ) -> (Command, TickStatus) {
+        let start = Instant::now();
+        let goal = self.clip(r.q, limits);
+        let clipped: Vector2<bool> = Vector2::from_fn(|i, _| goal[i] != r.q[i]);
+        let shaped = match (self.ramp, self.shaped) {
+            (Some((v, a)), Some((pos, vel))) => {
+                let mut next = (pos, vel);
+                for i in 0..2 {
+                    (next.0[i], next.1[i]) = rate_limit(pos[i], vel[i], goal[i], v, a);
+                }
+                self.shaped = Some(next);
+                JointReference {
+                    q: next.0,
+                    q_dot: next.1,
+                }
+            }
+            _ => JointReference {
+                q: goal,
+                // A clipped joint's reference stands still at the limit.
+                q_dot: Vector2::from_fn(|i, _| if clipped[i] { 0.0 } else { r.q_dot[i] }),
+            },
+        };
+        let (command, fault) = match jacobian_pd(self.mapping.as_ref(), &self.gains, m, &shaped) {
+            Ok(law) => (law.command(law.torque), None),
+            Err(outside) => (limp(), Some(TickFault::OutsideWorkspace(outside))),
+        };
+        let status = TickStatus {
+            compute_s: start.elapsed().as_secs_f64(),
+            timed_out: false,
+            rollouts_evaluated: 0,
+            fault,
+        };
+        (command, status)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_rate_limiter_draws_a_trapezoid_and_lands_on_the_goal() {
+        let (v, a) = (4.0, 100.0);
+        let (mut p, mut vel) = (0.0, 0.0);
+        let mut peak: f64 = 0.0;
+        let mut ticks = 0;
+        while (p - 0.2f64).abs() > 1e-9 || vel != 0.0 {
+            (p, vel) = rate_limit(p, vel, 0.2, v, a);
+            peak = peak.max(vel);
+            ticks += 1;
+            assert!(p <= 0.2 + 1e-12, "never past the goal: {p}");
+            assert!(ticks < 1000, "lands");
+        }
+        // 0.2 rad at 4 rad/s with 100 rad/s^2 ramps: 40 ms up, 10 ms at speed, 40 ms down.
+        assert!((peak - 4.0).abs() < 1e-9, "{peak}");
+        assert!((85..=100).contains(&ticks), "{ticks}");
+    }
+
+    #[test]
+    fn clipping_keeps_the_reference_inside_the_limits_less_the_margin() {
+        let pd = ShapedPd::new(
+            "pd_clip",
+            PdSettings::default(),
+            0.01,
+            None,
+            Arc::new(crate::control::test_support::LinearMapping),
+        );
+        let l = JointLimits::new(Vector2::new(-0.3, -0.3), Vector2::new(0.15, 0.15)).unwrap();
+        assert_eq!(
+            pd.clip(Vector2::new(0.2, -0.5), Some(&l)),
+            Vector2::new(0.14, -0.29)
+        );
+        assert_eq!(
+            pd.clip(Vector2::new(0.2, -0.5), None),
+            Vector2::new(0.2, -0.5)
+        );
+    }
+}
