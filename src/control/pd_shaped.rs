@@ -239,16 +239,19 @@ impl ShapedPd {
 }
 
 /// One step of a second-order rate limiter towards `goal`: the velocity moves by at most
-/// `a dt` towards the fastest one that can still stop at the goal, sqrt(2 a |e|) capped at
-/// `v` (the trapezoid of a step, exactly at rest on the goal within one tick's rounding).
+/// `a dt` towards the fastest one that can still stop at the goal in whole ticks (v^2 / 2a +
+/// v dt / 2 = |e|), capped at `v`: the trapezoid of a step. It never passes the goal: a step
+/// that would lands on it at rest.
 fn rate_limit(pos: f64, vel: f64, goal: f64, v: f64, a: f64) -> (f64, f64) {
     let e = goal - pos;
-    // Braking distance at the stopping speed one tick ahead, so that the limiter lands
-    // instead of circling the goal.
-    let want = e.signum() * v.min((2.0 * a * e.abs()).sqrt()).min(e.abs() / DT);
+    let stop = a * (-0.5 * DT + (0.25 * DT * DT + 2.0 * e.abs() / a).sqrt());
+    let want = e.signum() * v.min(stop);
     let vel = vel + (want - vel).clamp(-a * DT, a * DT);
-    let pos = pos + vel * DT;
-    (pos, vel)
+    let next = pos + vel * DT;
+    if e != 0.0 && (goal - next).signum() != e.signum() {
+        return (goal, 0.0);
+    }
+    (next, vel)
 }
 
 impl Controller for ShapedPd {
@@ -338,10 +341,9 @@ mod tests {
             Arc::new(crate::control::test_support::LinearMapping),
         );
         let l = JointLimits::new(Vector2::new(-0.3, -0.3), Vector2::new(0.15, 0.15)).unwrap();
-        assert_eq!(
-            pd.clip(Vector2::new(0.2, -0.5), Some(&l)),
-            Vector2::new(0.14, -0.29)
-        );
+        let c = pd.clip(Vector2::new(0.2, -0.5), Some(&l));
+        // 1e-15: one subtraction of the margin.
+        assert!((c - Vector2::new(0.14, -0.29)).abs().max() < 1e-15, "{c}");
         assert_eq!(
             pd.clip(Vector2::new(0.2, -0.5), None),
             Vector2::new(0.2, -0.5)
