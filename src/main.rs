@@ -6,11 +6,13 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
+use ankle_mppi::control::kind::BuildContext;
 use ankle_mppi::mapping::dataset::{self, DEFAULT_DATASET, DatasetReport, DatasetSettings};
 use ankle_mppi::mapping::exact::ExactMapping;
 use ankle_mppi::mapping::network::MappingNetwork;
 use ankle_mppi::mapping::train::{self, TrainSettings};
 use ankle_mppi::plant::kinematics::AnkleGeometry;
+use ankle_mppi::plant::spec::PlantTable;
 use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
 use ankle_mppi::sim::episode::Pacing;
 use ankle_mppi::sim::experiment;
@@ -226,7 +228,7 @@ enum Command {
         #[arg(long, default_value = "results/mapping")]
         out: PathBuf,
     },
-    /// Search the PD baseline's gains for the least step IAE (see src/study/tuning.rs).
+    /// Search the PD baseline's gains (or, with --mppi, MPPI's actuator PD gains) for the least step IAE on a plant profile (see src/study/tuning.rs).
     TunePd {
         /// The MJCF model.
         #[arg(long, default_value = DEFAULT_MODEL)]
@@ -237,6 +239,13 @@ enum Command {
         /// The network weights.
         #[arg(long, default_value = experiment::DEFAULT_WEIGHTS)]
         weights: PathBuf,
+        /// The robot the trials run on: a `[plant]` profile (ideal, hardware).
+        #[arg(long, default_value = "ideal")]
+        profile: String,
+        /// Search MPPI's actuator PD gains (kp, kd) instead, the other MPPI settings those of
+        /// this scenario's `mppi` controller.
+        #[arg(long, value_name = "SCENARIO")]
+        mppi: Option<PathBuf>,
     },
     /// Run a scenario: every controller it names on the same plant and reference.
     Run {
@@ -376,18 +385,46 @@ fn run() -> anyhow::Result<()> {
             model,
             mapping,
             weights,
+            profile,
+            mppi,
         } => {
             let mut plant = Plant::load(&model)?;
             let geometry = AnkleGeometry::from_model(plant.model())?;
             let map = experiment::load_mapping(mapping.into(), Some(&weights), &geometry)?;
-            let result = tuning::tune_pd(&mut plant, map)?;
-            print_out(&format!(
-                "best kp {:?} kd {:?}, IAE {:.4e} rad s ({} trials)",
-                result.best.kp,
-                result.best.kd,
-                result.best_iae_rad_s,
-                result.trials.len()
-            ))?;
+            let table = PlantTable::profile(&profile)?;
+            let line = if let Some(file) = mppi {
+                let (sc, _) = Scenario::load(&file)?;
+                let Some(spec) = sc.controllers.iter().find(|c| c.name == "mppi") else {
+                    anyhow::bail!(
+                        "{}: no controller named 'mppi' (its controllers: {})",
+                        file.display(),
+                        sc.controller_names()
+                    );
+                };
+                let ctx = BuildContext {
+                    mapping: map,
+                    seed: sc.seed,
+                    enforce_deadline: false,
+                };
+                let r = tuning::tune_mppi(&mut plant, spec, &ctx, table.spec(), sc.seed)?;
+                format!(
+                    "best MPPI actuator kp {} kd {}, IAE {:.4e} rad s ({} trials)",
+                    r.kp,
+                    r.kd,
+                    r.best_iae_rad_s,
+                    r.trials.len()
+                )
+            } else {
+                let r = tuning::tune_pd(&mut plant, map, table.spec(), 1)?;
+                format!(
+                    "best kp {:?} kd {:?}, IAE {:.4e} rad s ({} trials)",
+                    r.best.kp,
+                    r.best.kd,
+                    r.best_iae_rad_s,
+                    r.trials.len()
+                )
+            };
+            print_out(&line)?;
         }
         Command::Run {
             scenario,

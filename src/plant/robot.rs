@@ -111,6 +111,8 @@ pub struct Robot {
     command_delay: DelayLine<Vector2<f64>>,
     /// Tick counter (for pushes).
     tick: usize,
+    /// Whether the last [`Robot::actuate`] cut the torque at the torque-speed limit.
+    speed_limited: bool,
 }
 
 impl Robot {
@@ -162,6 +164,7 @@ impl Robot {
             velocity: Vector2::zeros(),
             random_torque: Vector2::zeros(),
             tick: 0,
+            speed_limited: false,
         }
         .restarted())
     }
@@ -194,6 +197,7 @@ impl Robot {
         self.random_torque = Vector2::zeros();
         self.command_delay.fill(Vector2::zeros());
         self.tick = 0;
+        self.speed_limited = false;
         // The sensor delay line is filled with the first measurement when it comes.
     }
 
@@ -265,14 +269,23 @@ impl Robot {
             self.command_delay.push(command)
         };
         tau.component_mul_assign(&Vector2::from(a.torque_scale.0));
+        self.speed_limited = false;
         if let Some(w_max) = a.no_load_speed_rad_s {
             for i in 0..2 {
                 let t_max = self.stall_torque[i];
                 let r = omega[i] / w_max;
-                tau[i] = tau[i].clamp(-t_max * (1.0 + r), t_max * (1.0 - r));
+                let limited = tau[i].clamp(-t_max * (1.0 + r), t_max * (1.0 - r));
+                self.speed_limited |= limited != tau[i];
+                tau[i] = limited;
             }
         }
         tau
+    }
+
+    /// Whether the last [`Robot::actuate`] cut a motor's torque at the torque-speed limit (a
+    /// motor at its limit, as much as one at its `ctrlrange`).
+    pub fn speed_limited(&self) -> bool {
+        self.speed_limited
     }
 
     /// The external torque on the ankle's (pitch, roll) hinges at tick `k` (time k dt), N m:
@@ -442,10 +455,16 @@ mod tests {
         // and braking is not limited below the stall torque.
         let t = r.actuate(Vector2::new(40.0, -40.0), Vector2::new(10.0, 10.0));
         assert_eq!(t, Vector2::new(22.5, -40.0));
+        assert!(r.speed_limited(), "the left motor's torque was cut");
         // Beyond the no-load speed the back EMF exceeds the supply: the torque can only brake
         // (45 (1 - 1.25) = -11.25 N m at most); against the motion the command passes.
         let t = r.actuate(Vector2::new(5.0, 5.0), Vector2::new(25.0, -10.0));
         assert_eq!(t, Vector2::new(-11.25, 5.0));
+        assert!(r.speed_limited());
+        // Inside the line nothing is cut, and the flag says so.
+        let t = r.actuate(Vector2::new(5.0, -5.0), Vector2::new(10.0, 10.0));
+        assert_eq!(t, Vector2::new(5.0, -5.0));
+        assert!(!r.speed_limited());
     }
 
     #[test]

@@ -100,7 +100,8 @@ pub fn run_episode(
             q_dot: q_dot_d,
         };
         let (cmd, status) = controller.tick(&m, &r, limits);
-        let applied = plant.set_torque(robot.actuate(cmd.torque, plant.motor_velocity()));
+        let asked = robot.actuate(cmd.torque, plant.motor_velocity());
+        let applied = plant.set_torque(asked);
         if disturbed {
             let tau = robot.disturbance(k);
             plant.set_external_torque(tau);
@@ -118,6 +119,9 @@ pub fn run_episode(
         trace.psi_dot.push(m.psi_dot.into());
         trace.psi_desired.push(cmd.psi_desired.into());
         trace.torque.push(applied.into());
+        trace
+            .saturated
+            .push(robot.speed_limited() || applied != asked);
         trace.compute_s.push(status.compute_s);
         trace.timed_out.push(status.timed_out);
         plant.step()?;

@@ -35,6 +35,9 @@ pub struct Trace {
     pub psi_desired: Vec<[f64; 2]>,
     /// Torques applied after saturation, N m.
     pub torque: Vec<[f64; 2]>,
+    /// Whether a motor's torque was cut at a limit this tick: the plant's saturation (the
+    /// model's `ctrlrange`) or the robot's torque-speed limit.
+    pub saturated: Vec<bool>,
     /// External torque on the ankle's (pitch, roll) hinges, N m: pushes and disturbances
     /// (empty when the plant has none).
     pub external_torque: Vec<[f64; 2]>,
@@ -108,6 +111,7 @@ impl Trace {
             psi_dot: Vec::with_capacity(ticks),
             psi_desired: Vec::with_capacity(ticks),
             torque: Vec::with_capacity(ticks),
+            saturated: Vec::with_capacity(ticks),
             external_torque: Vec::new(),
             compute_s: Vec::with_capacity(ticks),
             timed_out: Vec::with_capacity(ticks),

@@ -1,5 +1,5 @@
 //! The studies the command line runs on top of single experiments: parameter sweeps
-//! ([`sweep`]), the sampling study ([`sampling`]), the PD gain search ([`tuning`]), the tick
+//! ([`sweep`]), the sampling study ([`sampling`]), the gain searches ([`tuning`]), the tick
 //! benchmark ([`bench`](mod@bench)), the model's facts ([`inspect`]), the paper's figures from runs
 //! ([`figures`]) and `reproduce`, which runs them all into `results/` ([`reproduce`]) and sets
 //! the numbers beside the paper's ([`paper`]). [`paths`] says where inputs and results live.

@@ -26,6 +26,7 @@ use crate::mapping::network::MappingNetwork;
 use crate::mapping::report::{self, EstimationErrors, ReportSettings};
 use crate::plant::Plant;
 use crate::plant::kinematics::AnkleGeometry;
+use crate::plant::spec::PlantSpec;
 use crate::report::output::{write_atomic, write_atomic_with, write_json_atomic};
 use crate::sim::episode::Pacing;
 use crate::sim::experiment::{self, ScenarioRun};
@@ -202,7 +203,7 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
     ));
 
     // The PD search, with the network Jacobian as the paper's PD used.
-    let tuning = tuning::tune_pd(&mut plant, Arc::clone(&network))?;
+    let tuning = tuning::tune_pd(&mut plant, Arc::clone(&network), &PlantSpec::default(), 1)?;
     let dir = root.join("pd_tuning");
     /// One row of `trials.csv`: numbers as Rust prints them (gains) or with fixed decimals
     /// (scores), so the same search gives the same bytes.

@@ -1,23 +1,41 @@
-//! Tuning the PD baseline's gains, as the paper did, for the least tracking error.
+//! Tuning the controllers' gains on a given robot, as the paper did for its PD, for the least
+//! tracking error.
 //!
-//! The procedure is a grid search on the 0.2 rad step of Fig. 4 (step at 0.5 s, 1.5 s run),
-//! minimising the integrated absolute error of both joints over the second after the step,
-//! IAE = sum_k integral |q^d_k - q_k| dt (true joint angles from MuJoCo):
+//! **The rule** (both controllers, any `[plant]` profile): every trial is the 0.2 rad step of
+//! Fig. 4 in pitch and roll (step at 0.5 s, 1.5 s run) on the robot of the given
+//! [`PlantSpec`] (its MuJoCo variant and its sensor and actuator stages, built once for the
+//! whole search), scored by the integrated absolute error of both joints over the second
+//! after the step, IAE = sum_k integral |q^d_k - q_k| dt (true joint angles from MuJoCo). A
+//! trial whose torque is cut at a motor limit (the model's `ctrlrange` or, on a robot with
+//! one, the torque-speed limit) for more than 5% of the ticks ([`MAX_SATURATED_FRACTION`]),
+//! or that diverges, is not admissible: a gain that only works by banging the motors against
+//! their limits is not one to keep. The least IAE among the admissible trials wins; ties go
+//! to the first trial in the order below.
+//!
+//! **The PD baseline** ([`tune_pd`]), Kp and Kd per joint (pitch, roll), in three passes:
 //! 1. a common (Kp, Kd) for both joints over [`KP_GRID`] x [`KD_GRID`];
 //! 2. then each joint on its own over the same grid, the other joint held at its best so far.
 //!
-//! Runs whose torque saturates for more than 5% of the ticks are set aside: a gain that only
-//! works by banging the motors against their limits is not a PD controller. The search knows
-//! nothing of MPPI.
+//! **MPPI's actuator PD** ([`tune_mppi`]): the inner loop tau = Kp (psi^d - psi) +
+//! Kd (psi_dot^d - psi_dot) that makes the motors follow MPPI's psi^d. Its gains are one
+//! (Kp, Kd) for both motors ([`MppiSettings`](crate::control::mppi::MppiSettings) `kp`, `kd`),
+//! so the search is the common pass alone, over the same grid; every other MPPI setting is
+//! the given controller's (the `step` scenario's: the paper's N = 200, T = 3, lambda = 0.1).
+//! One MPPI trial is 1500 ticks of ~20 us, so its 120 trials take a few seconds; the PD's 360
+//! take about as long. Neither search knows of the other controller.
 
 use std::sync::Arc;
 
 use serde::Serialize;
 
+use crate::control::Controller;
+use crate::control::kind::BuildContext;
 use crate::control::pd::{PdController, PdSettings};
+use crate::control::registry::ControllerSpec;
 use crate::mapping::Mapping;
 use crate::plant::Plant;
 use crate::plant::robot::Robot;
+use crate::plant::spec::PlantSpec;
 use crate::sim::episode::{Episode, Pacing, run_episode};
 use crate::sim::reference::{Reference, ReferenceSpec};
 
@@ -27,86 +45,171 @@ pub const KP_GRID: [f64; 12] = [
 ];
 /// Damping values searched, N m s/rad.
 pub const KD_GRID: [f64; 10] = [1.0, 2.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, 32.0, 48.0];
+/// The largest fraction of a trial's ticks with a torque at a motor limit that is admissible.
+pub const MAX_SATURATED_FRACTION: f64 = 0.05;
 
 /// One evaluated gain set.
 #[derive(Debug, Clone, Serialize)]
 pub struct TrialResult {
     /// Which pass: "common", "pitch" or "roll".
     pub pass: &'static str,
-    /// Stiffness (pitch, roll), N m/rad.
+    /// Stiffness (pitch, roll) for the PD; MPPI's one actuator stiffness twice. N m/rad.
     pub kp: [f64; 2],
-    /// Damping (pitch, roll), N m s/rad.
+    /// Damping, as `kp`, N m s/rad.
     pub kd: [f64; 2],
     /// IAE over both joints, rad s.
     pub iae_rad_s: f64,
-    /// Fraction of ticks with a saturated torque.
+    /// Fraction of ticks with a torque at a motor limit.
     pub saturated_fraction: f64,
     /// Whether the trial was admissible (finite, not saturating).
     pub admissible: bool,
 }
 
-/// The search's outcome.
+/// The PD search's outcome.
 #[derive(Debug, Clone, Serialize)]
 pub struct TuningResult {
-    /// The best gains.
+    /// The best gains (the defaults if no trial is admissible).
     pub best: PdSettings,
-    /// Its IAE, rad s.
+    /// Its IAE, rad s (infinite if no trial is admissible).
     pub best_iae_rad_s: f64,
     /// Every trial, in order.
     pub trials: Vec<TrialResult>,
 }
 
-fn trial(
-    plant: &mut Plant,
+/// The MPPI actuator-PD search's outcome.
+#[derive(Debug, Clone, Serialize)]
+pub struct MppiTuningResult {
+    /// The best actuator stiffness, N m/rad (the controller's own if no trial is admissible).
+    pub kp: f64,
+    /// The best actuator damping, N m s/rad.
+    pub kd: f64,
+    /// Its IAE, rad s (infinite if no trial is admissible).
+    pub best_iae_rad_s: f64,
+    /// Every trial, in order (pass "common", both entries of `kp` and `kd` the same).
+    pub trials: Vec<TrialResult>,
+}
+
+/// The robot every trial of a search runs on: the plant's MuJoCo variant for the spec (or the
+/// plant itself when the spec edits nothing) and its sensor and actuator stages, built once.
+pub struct TrialRobot<'a> {
+    plant: &'a mut Plant,
+    variant: Option<Plant>,
+    robot: Robot,
+    reference: Reference,
+}
+
+impl<'a> TrialRobot<'a> {
+    /// The robot of `spec` on `plant`, its random draws (if any) seeded by `seed`.
+    ///
+    /// # Errors
+    /// A spec whose variant cannot be built (a geometry that does not assemble).
+    pub fn new(plant: &'a mut Plant, spec: &PlantSpec, seed: u64) -> anyhow::Result<Self> {
+        let variant = plant.variant_for(spec)?;
+        let robot = match &variant {
+            Some(v) => v.robot(spec, seed)?,
+            None => plant.robot(spec, seed)?,
+        };
+        let reference = Reference::new(ReferenceSpec::Step {
+            start: [0.0, 0.0],
+            target: [0.2, 0.2],
+            time_s: 0.5,
+        })?;
+        Ok(Self {
+            plant,
+            variant,
+            robot,
+            reference,
+        })
+    }
+
+    /// One trial of the rule in the module docs: (IAE in rad s, saturated fraction); a
+    /// diverging run scores (infinity, 1).
+    pub fn score(&mut self, controller: &mut dyn Controller) -> (f64, f64) {
+        let plant = match self.variant.as_mut() {
+            Some(v) => v,
+            None => &mut *self.plant,
+        };
+        let episode = Episode {
+            reference: &self.reference,
+            limits: None,
+            duration_s: 1.5,
+            pacing: Pacing::AsFastAsPossible,
+        };
+        let trace = match run_episode(plant, &mut self.robot, controller, "trial", &episode) {
+            Ok(t) => t,
+            Err(_) => return (f64::INFINITY, 1.0),
+        };
+        let dt = plant.timestep();
+        let limit = plant.torque_limit();
+        let mut iae = 0.0;
+        let mut saturated = 0usize;
+        for i in 0..trace.len() {
+            if trace.t[i] >= 0.5 {
+                for k in 0..2 {
+                    iae += (trace.q_desired[i][k] - trace.q_true[i][k]).abs() * dt;
+                }
+            }
+            let at_range = (0..2)
+                .any(|a| trace.torque[i][a] <= limit[a][0] || trace.torque[i][a] >= limit[a][1]);
+            if at_range || trace.saturated[i] {
+                saturated += 1;
+            }
+        }
+        (iae, saturated as f64 / trace.len().max(1) as f64)
+    }
+}
+
+/// Whether a trial's score is admissible under the rule of the module docs.
+pub fn admissible(iae_rad_s: f64, saturated_fraction: f64) -> bool {
+    iae_rad_s.is_finite() && saturated_fraction <= MAX_SATURATED_FRACTION
+}
+
+/// Scores one PD gain set on the trial robot.
+///
+/// # Errors
+/// If the controller cannot be built (invalid gains).
+pub fn score_pd(
+    robot: &mut TrialRobot<'_>,
     mapping: &Arc<dyn Mapping>,
-    reference: &Reference,
     settings: &PdSettings,
 ) -> anyhow::Result<(f64, f64)> {
     let mut pd = PdController::new(settings.clone(), Arc::clone(mapping))?;
-    let episode = Episode {
-        reference,
-        limits: None,
-        duration_s: 1.5,
-        pacing: Pacing::AsFastAsPossible,
-    };
-    let trace = match run_episode(plant, &mut Robot::ideal(), &mut pd, "pd", &episode) {
-        Ok(t) => t,
-        Err(_) => return Ok((f64::INFINITY, 1.0)),
-    };
-    let dt = plant.timestep();
-    let limit = plant.torque_limit();
-    let mut iae = 0.0;
-    let mut saturated = 0usize;
-    for i in 0..trace.len() {
-        if trace.t[i] >= 0.5 {
-            for k in 0..2 {
-                iae += (trace.q_desired[i][k] - trace.q_true[i][k]).abs() * dt;
-            }
-        }
-        if (0..2).any(|a| trace.torque[i][a] <= limit[a][0] || trace.torque[i][a] >= limit[a][1]) {
-            saturated += 1;
-        }
-    }
-    Ok((iae, saturated as f64 / trace.len().max(1) as f64))
+    Ok(robot.score(&mut pd))
 }
 
-/// Runs the search of the module docs.
+/// Runs the PD search of the module docs on the robot of `spec` (seeded by `seed`).
 ///
 /// # Errors
-/// If a controller cannot be built.
-pub fn tune_pd(plant: &mut Plant, mapping: Arc<dyn Mapping>) -> anyhow::Result<TuningResult> {
-    let reference = Reference::new(ReferenceSpec::Step {
-        start: [0.0, 0.0],
-        target: [0.2, 0.2],
-        time_s: 0.5,
-    })?;
+/// If the robot or a controller cannot be built.
+pub fn tune_pd(
+    plant: &mut Plant,
+    mapping: Arc<dyn Mapping>,
+    spec: &PlantSpec,
+    seed: u64,
+) -> anyhow::Result<TuningResult> {
+    tune_pd_over(plant, mapping, spec, seed, &KP_GRID, &KD_GRID)
+}
+
+/// [`tune_pd`] over other grids (a test's smaller one).
+///
+/// # Errors
+/// As for [`tune_pd`].
+pub fn tune_pd_over(
+    plant: &mut Plant,
+    mapping: Arc<dyn Mapping>,
+    spec: &PlantSpec,
+    seed: u64,
+    kp_grid: &[f64],
+    kd_grid: &[f64],
+) -> anyhow::Result<TuningResult> {
+    let mut robot = TrialRobot::new(plant, spec, seed)?;
     let mut trials = Vec::new();
     let mut best = PdSettings::default();
     let mut best_iae = f64::INFINITY;
     for pass in ["common", "pitch", "roll"] {
         let base = best.clone();
-        for &kp in &KP_GRID {
-            for &kd in &KD_GRID {
+        for &kp in kp_grid {
+            for &kd in kd_grid {
                 let mut s = base.clone();
                 match pass {
                     "common" => {
@@ -122,8 +225,8 @@ pub fn tune_pd(plant: &mut Plant, mapping: Arc<dyn Mapping>) -> anyhow::Result<T
                         s.kd[1] = kd;
                     }
                 }
-                let (iae, sat) = trial(plant, &mapping, &reference, &s)?;
-                let admissible = iae.is_finite() && sat <= 0.05;
+                let (iae, sat) = score_pd(&mut robot, &mapping, &s)?;
+                let admissible = admissible(iae, sat);
                 if admissible && iae < best_iae {
                     best_iae = iae;
                     best = s.clone();
@@ -141,6 +244,102 @@ pub fn tune_pd(plant: &mut Plant, mapping: Arc<dyn Mapping>) -> anyhow::Result<T
     }
     Ok(TuningResult {
         best,
+        best_iae_rad_s: best_iae,
+        trials,
+    })
+}
+
+/// The MPPI controller `controller` with its actuator PD gains set to (`kp`, `kd`).
+///
+/// # Errors
+/// If the controller's kind refuses the gains.
+pub fn with_actuator_gains(
+    controller: &ControllerSpec,
+    kp: f64,
+    kd: f64,
+) -> anyhow::Result<ControllerSpec> {
+    let s = controller
+        .with_setting("kp", toml::Value::Float(kp))
+        .and_then(|c| c.with_setting("kd", toml::Value::Float(kd)))
+        .map_err(anyhow::Error::msg)?;
+    Ok(s)
+}
+
+/// Scores one MPPI actuator-PD gain pair on the trial robot: `controller` (an MPPI spec) with
+/// `kp` and `kd` replaced, built with `ctx`.
+///
+/// # Errors
+/// If the controller cannot be built.
+pub fn score_mppi(
+    robot: &mut TrialRobot<'_>,
+    controller: &ControllerSpec,
+    ctx: &BuildContext,
+    kp: f64,
+    kd: f64,
+) -> anyhow::Result<(f64, f64)> {
+    let mut c = with_actuator_gains(controller, kp, kd)?.build(ctx)?;
+    Ok(robot.score(c.as_mut()))
+}
+
+/// Runs the MPPI actuator-PD search of the module docs on the robot of `spec` (seeded by
+/// `seed`): `controller` is the MPPI spec whose other settings stay, `ctx` builds it.
+///
+/// # Errors
+/// If the robot or a controller cannot be built, or `controller` has no `kp` / `kd`.
+pub fn tune_mppi(
+    plant: &mut Plant,
+    controller: &ControllerSpec,
+    ctx: &BuildContext,
+    spec: &PlantSpec,
+    seed: u64,
+) -> anyhow::Result<MppiTuningResult> {
+    tune_mppi_over(plant, controller, ctx, spec, seed, &KP_GRID, &KD_GRID)
+}
+
+/// [`tune_mppi`] over other grids (a test's smaller one).
+///
+/// # Errors
+/// As for [`tune_mppi`].
+pub fn tune_mppi_over(
+    plant: &mut Plant,
+    controller: &ControllerSpec,
+    ctx: &BuildContext,
+    spec: &PlantSpec,
+    seed: u64,
+    kp_grid: &[f64],
+    kd_grid: &[f64],
+) -> anyhow::Result<MppiTuningResult> {
+    let own = (controller.kind.effective)(&controller.settings).map_err(anyhow::Error::msg)?;
+    let gain = |key: &str| {
+        own.get(key)
+            .and_then(toml::Value::as_float)
+            .ok_or_else(|| anyhow::anyhow!("controller '{}' has no `{key}`", controller.name))
+    };
+    let (mut best_kp, mut best_kd) = (gain("kp")?, gain("kd")?);
+    let mut robot = TrialRobot::new(plant, spec, seed)?;
+    let mut trials = Vec::new();
+    let mut best_iae = f64::INFINITY;
+    for &kp in kp_grid {
+        for &kd in kd_grid {
+            let (iae, sat) = score_mppi(&mut robot, controller, ctx, kp, kd)?;
+            let admissible = admissible(iae, sat);
+            if admissible && iae < best_iae {
+                best_iae = iae;
+                (best_kp, best_kd) = (kp, kd);
+            }
+            trials.push(TrialResult {
+                pass: "common",
+                kp: [kp, kp],
+                kd: [kd, kd],
+                iae_rad_s: iae,
+                saturated_fraction: sat,
+                admissible,
+            });
+        }
+    }
+    Ok(MppiTuningResult {
+        kp: best_kp,
+        kd: best_kd,
         best_iae_rad_s: best_iae,
         trials,
     })
