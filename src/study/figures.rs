@@ -148,6 +148,24 @@ pub fn response_figure(run: &ScenarioRun) -> Figure {
                         }
                     }
                 }
+                // A larger overshoot than the band shows (a soft PD on a real robot): widen
+                // that side to its peak, so the inset does not cut it off.
+                let up = after[k] >= before[k];
+                let peak = run
+                    .traces
+                    .iter()
+                    .flat_map(|tr| {
+                        tr.t.iter()
+                            .zip(&tr.q_true)
+                            .filter(|(t, _)| **t >= zoom.0 && **t <= zoom.1)
+                            .map(|(_, q)| q[k])
+                    })
+                    .fold(after[k], |p, q| if up { p.max(q) } else { p.min(q) });
+                if up && peak + 0.03 * size > hi {
+                    hi = peak + 0.03 * size;
+                } else if !up && peak - 0.03 * size < lo {
+                    lo = peak - 0.03 * size;
+                }
                 z = z.y_range((lo, hi));
             }
             panel = panel.zoom(z);

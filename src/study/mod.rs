@@ -1,13 +1,16 @@
 //! The studies the command line runs on top of single experiments: parameter sweeps
 //! ([`sweep`]), the sampling study ([`sampling`]), the gain searches ([`tuning`]), the tick
 //! benchmark ([`bench`](mod@bench)), the model's facts ([`inspect`]), the paper's figures from runs
-//! ([`figures`]) and `reproduce`, which runs them all into `results/` ([`reproduce`]) and sets
-//! the numbers beside the paper's ([`paper`]). [`paths`] says where inputs and results live.
+//! ([`figures`]) and `reproduce`, which runs them all into `results/` ([`reproduce`]), the
+//! paper's experiments again under the hardware profile ([`hardware`]), and sets the numbers
+//! beside the paper's ([`paper`]) and decides its claims ([`claims`]). [`paths`] says where inputs and results live.
 //!
 //! May import everything below it; nothing below imports it.
 
 pub mod bench;
+pub mod claims;
 pub mod figures;
+pub mod hardware;
 pub mod inspect;
 pub mod paper;
 pub mod paths;

@@ -10,7 +10,11 @@
 //!    limit_below.toml`), lambda x N at the limit below the target, and its answer.
 //!    `results/sweep/sampling/`: mirrored pairs vs independent draws over N
 //!    ([`crate::study::sampling`]).
-//! 6. `results/summary.json` and `results/summary.md`: our numbers beside the paper's.
+//! 6. `results/hardware/`: the paper's five scenarios (Figs. 4-7) again under the `hardware`
+//!    plant profile, both controllers' gains searched again on that robot first
+//!    ([`crate::study::hardware`]).
+//! 7. `results/summary.json` and `results/summary.md`: our numbers beside the paper's, ideal and
+//!    hardware side by side, and the paper's claims decided on each ([`crate::study::claims`]).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -32,13 +36,15 @@ use crate::sim::episode::Pacing;
 use crate::sim::experiment::{self, ScenarioRun};
 use crate::sim::metrics::RunMetrics;
 use crate::sim::scenario::Scenario;
+use crate::study::claims::{self, Claim, ScenarioMetrics};
 use crate::study::figures;
+use crate::study::hardware::{self, HardwareSummary};
 use crate::study::inspect;
 use crate::study::paper::{self, VIOLATION_BOUND_RAD};
 use crate::study::paths::{Paths, run_sweep_fresh};
 use crate::study::sampling::{self, SamplingStudy};
 use crate::study::sweep::{self, Axis};
-use crate::study::tuning;
+use crate::study::tuning::{self, TrialResult};
 
 /// The default sweep, relative to the scenarios folder.
 pub const DEFAULT_SWEEP: &str = "sweeps/limit_below.toml";
@@ -50,6 +56,8 @@ pub const SETTLING_TOLERANCE: f64 = 1.25;
 /// time, s (the reproduction issue's bounds; [`paper::VIOLATION_BOUND_RAD`] is the third).
 const SPEEDUP_BOUND: f64 = 10.0;
 const REPRODUCE_BOUND_S: f64 = 60.0;
+/// The whole reproduction's wall time with the hardware part, s (the hardware issue's bound).
+const REPRODUCE_WITH_HARDWARE_BOUND_S: f64 = 120.0;
 
 /// The machine-readable summary.
 #[derive(Debug, Serialize)]
@@ -64,6 +72,12 @@ pub struct Summary {
     pub sweep: Option<SweepAnswer>,
     /// Mirrored pairs vs independent draws over N ([`crate::study::sampling`]).
     pub sampling: Option<SamplingStudy>,
+    /// The paper's scenarios under the hardware profile, with the gains searched there.
+    pub hardware: Option<HardwareSummary>,
+    /// The paper's claims about Figs. 4-7, decided on each profile.
+    pub claims: Vec<Claim>,
+    /// Wall time of everything but the hardware part, s.
+    pub ideal_seconds: f64,
     /// Wall time of the whole reproduction, s.
     pub seconds: f64,
 }
@@ -171,6 +185,14 @@ pub fn default_sweep(paths: &Paths) -> anyhow::Result<Option<SweepAnswer>> {
     }))
 }
 
+/// The paper's five scenarios (Figs. 4-7) of a per-scenario table.
+fn paper_scenarios(all: &ScenarioMetrics) -> ScenarioMetrics {
+    all.iter()
+        .filter(|(name, _)| paper::SCENARIOS.contains(&name.as_str()))
+        .map(|(name, per)| (name.clone(), per.clone()))
+        .collect()
+}
+
 /// Runs everything; `log` gets one line per step.
 ///
 /// # Errors
@@ -205,36 +227,7 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
     // The PD search, with the network Jacobian as the paper's PD used.
     let tuning = tuning::tune_pd(&mut plant, Arc::clone(&network), &PlantSpec::default(), 1)?;
     let dir = root.join("pd_tuning");
-    /// One row of `trials.csv`: numbers as Rust prints them (gains) or with fixed decimals
-    /// (scores), so the same search gives the same bytes.
-    #[derive(Serialize)]
-    struct TrialRow<'a> {
-        pass: &'a str,
-        kp_pitch: String,
-        kp_roll: String,
-        kd_pitch: String,
-        kd_roll: String,
-        iae_rad_s: String,
-        saturated_fraction: String,
-        admissible: bool,
-    }
-    write_atomic_with(&dir.join("trials.csv"), |w| {
-        let mut csv = csv::Writer::from_writer(w);
-        for t in &tuning.trials {
-            csv.serialize(TrialRow {
-                pass: t.pass,
-                kp_pitch: t.kp[0].to_string(),
-                kp_roll: t.kp[1].to_string(),
-                kd_pitch: t.kd[0].to_string(),
-                kd_roll: t.kd[1].to_string(),
-                iae_rad_s: format!("{:.6e}", t.iae_rad_s),
-                saturated_fraction: format!("{:.4}", t.saturated_fraction),
-                admissible: t.admissible,
-            })
-            .map_err(std::io::Error::other)?;
-        }
-        csv.flush()
-    })?;
+    write_pd_trials_csv(&dir.join("trials.csv"), &tuning.trials)?;
     let defaults = PdSettings::default();
     // The defaults' score in the same search (NaN if the grid does not hold them).
     let defaults_iae = tuning
@@ -311,6 +304,15 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         ));
     }
 
+    let ideal_seconds = start.elapsed().as_secs_f64();
+
+    let hw = hardware::run(paths, &network, log)?;
+    let claims = claims::decide(
+        &paper_scenarios(&scenarios),
+        Some(&hw.scenarios),
+        Some(&hw.gains_on_ideal_plant),
+    );
+
     let mut mapping = BTreeMap::new();
     mapping.insert("network".to_string(), net_errors);
     mapping.insert("exact".to_string(), exact_errors);
@@ -320,6 +322,9 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         pd_tuning,
         sweep,
         sampling,
+        hardware: Some(hw),
+        claims,
+        ideal_seconds,
         seconds: start.elapsed().as_secs_f64(),
     };
     write_json_atomic(&root.join("summary.json"), &summary)?;
@@ -329,6 +334,76 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
     )?;
     log("summary -> results/summary.json, results/summary.md");
     Ok(summary)
+}
+
+/// Writes a PD search's `trials.csv`: numbers as Rust prints them (gains) or with fixed
+/// decimals (scores), so the same search gives the same bytes.
+///
+/// # Errors
+/// If the file cannot be written.
+pub fn write_pd_trials_csv(path: &Path, trials: &[TrialResult]) -> anyhow::Result<()> {
+    #[derive(Serialize)]
+    struct TrialRow<'a> {
+        pass: &'a str,
+        kp_pitch: String,
+        kp_roll: String,
+        kd_pitch: String,
+        kd_roll: String,
+        iae_rad_s: String,
+        saturated_fraction: String,
+        admissible: bool,
+    }
+    write_atomic_with(path, |w| {
+        let mut csv = csv::Writer::from_writer(w);
+        for t in trials {
+            csv.serialize(TrialRow {
+                pass: t.pass,
+                kp_pitch: t.kp[0].to_string(),
+                kp_roll: t.kp[1].to_string(),
+                kd_pitch: t.kd[0].to_string(),
+                kd_roll: t.kd[1].to_string(),
+                iae_rad_s: format!("{:.6e}", t.iae_rad_s),
+                saturated_fraction: format!("{:.4}", t.saturated_fraction),
+                admissible: t.admissible,
+            })
+            .map_err(std::io::Error::other)?;
+        }
+        csv.flush()
+    })?;
+    Ok(())
+}
+
+/// Writes the MPPI actuator-gain search's `trials.csv` (one kp and kd for both motors), in
+/// the format of [`write_pd_trials_csv`].
+///
+/// # Errors
+/// If the file cannot be written.
+pub fn write_mppi_trials_csv(path: &Path, trials: &[TrialResult]) -> anyhow::Result<()> {
+    #[derive(Serialize)]
+    struct TrialRow<'a> {
+        pass: &'a str,
+        kp: String,
+        kd: String,
+        iae_rad_s: String,
+        saturated_fraction: String,
+        admissible: bool,
+    }
+    write_atomic_with(path, |w| {
+        let mut csv = csv::Writer::from_writer(w);
+        for t in trials {
+            csv.serialize(TrialRow {
+                pass: t.pass,
+                kp: t.kp[0].to_string(),
+                kd: t.kd[0].to_string(),
+                iae_rad_s: format!("{:.6e}", t.iae_rad_s),
+                saturated_fraction: format!("{:.4}", t.saturated_fraction),
+                admissible: t.admissible,
+            })
+            .map_err(std::io::Error::other)?;
+        }
+        csv.flush()
+    })?;
+    Ok(())
 }
 
 /// Fig. 3 into `dir`: drives the plant, writes `trace.csv`, `estimation.png` (the network's
@@ -450,6 +525,13 @@ pub fn summary_markdown(summary: &Summary, runs: &[ScenarioRun]) -> String {
     }
     s.push_str("\nThe paper's reported values (real robot): step (Fig. 4) MPPI settles 8.0 -> 8.1 s (0.1 s) without much overshoot, PD 0.22 s with 0.06 rad overshoot in pitch; after settling PD has 0.0012 rad steady-state error in roll, MPPI an RMSE of 0.00029 rad. Limits above the target (Fig. 5a-b): PD overshoots ~0.05 rad through the limit, MPPI ~0.01 rad and respects it; settling 0.22 s vs 0.17 s. Limits below the target (Fig. 5c-d): PD crosses the limit, MPPI respects it with vibration (lambda = 1.0). Spline (Fig. 6): roll RMSE 0.0012 (MPPI) and 0.00029 (PD). Sine with limits (Fig. 7): MPPI tracks and respects the limits.\n");
     s.push_str(&targets_markdown(summary));
+    if let Some(hw) = &summary.hardware {
+        s.push_str(&hardware::markdown(
+            hw,
+            &paper_scenarios(&summary.scenarios),
+            &summary.claims,
+        ));
+    }
     s.push_str("\n## Fig. 8: compute time per MPPI tick\n\n");
     s.push_str("| scenario | mean [ms] | median [ms] | p99 [ms] | max [ms] | ticks > 1 ms | timeouts |\n|---|---|---|---|---|---|---|\n");
     s.push_str(&format!(
@@ -559,10 +641,16 @@ fn targets_markdown(summary: &Summary) -> String {
         ));
     }
     rows.push((
-        "the whole `make reproduce` after the build".into(),
+        "`make reproduce` after the build, all but `results/hardware/`".into(),
         format!("under {REPRODUCE_BOUND_S} s"),
+        format!("{:.1} s", summary.ideal_seconds),
+        yes_no(summary.ideal_seconds < REPRODUCE_BOUND_S),
+    ));
+    rows.push((
+        "the whole `make reproduce` after the build, `results/hardware/` included".into(),
+        format!("under {REPRODUCE_WITH_HARDWARE_BOUND_S} s"),
         format!("{:.1} s", summary.seconds),
-        yes_no(summary.seconds < REPRODUCE_BOUND_S),
+        yes_no(summary.seconds < REPRODUCE_WITH_HARDWARE_BOUND_S),
     ));
     let mut s = String::from(
         "\n## Targets\n\n| target | paper / bound | ours | met |\n|---|---|---|---|\n",
@@ -655,7 +743,10 @@ mod tests {
             },
             sweep: None,
             sampling: None,
-            seconds: 20.0,
+            hardware: None,
+            claims: Vec::new(),
+            ideal_seconds: 20.0,
+            seconds: 70.0,
         }
     }
 
@@ -670,7 +761,7 @@ mod tests {
     fn the_targets_table_says_which_bound_is_missed() {
         let met = targets_markdown(&summary(0.00001, 0.001, 0.02));
         assert!(!met.contains("**no**"), "{met}");
-        assert_eq!(met.matches("| yes |").count(), 7, "{met}");
+        assert_eq!(met.matches("| yes |").count(), 8, "{met}");
 
         let missed = targets_markdown(&summary(0.001, 0.006, 0.1));
         assert!(row(&missed, "MPPI roll steady-state").ends_with("| **no** |"));
@@ -682,5 +773,20 @@ mod tests {
         // 0.1 ms is only 6x faster than the paper's 0.617 ms.
         assert!(row(&missed, "MPPI mean tick").ends_with("| **no** |"));
         assert!(row(&missed, "PD crosses").ends_with("| yes |"));
+    }
+
+    #[test]
+    fn the_wall_time_targets_are_the_ideal_part_and_the_whole() {
+        let mut s = summary(0.00001, 0.001, 0.02);
+        s.ideal_seconds = 65.0;
+        s.seconds = 100.0;
+        let t = targets_markdown(&s);
+        assert!(row(&t, "`make reproduce` after the build, all but").ends_with("| **no** |"));
+        assert!(row(&t, "the whole `make reproduce`").ends_with("| yes |"));
+        s.ideal_seconds = 50.0;
+        s.seconds = 130.0;
+        let t = targets_markdown(&s);
+        assert!(row(&t, "`make reproduce` after the build, all but").ends_with("| yes |"));
+        assert!(row(&t, "the whole `make reproduce`").ends_with("| **no** |"));
     }
 }
