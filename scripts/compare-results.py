@@ -2,8 +2,9 @@
 """Compares two results folders (e.g. the committed results/ and a fresh
 `ankle-mppi reproduce --out /tmp/r`) on what a seed decides.
 
-- Every `*/trace.csv` (the scenarios' and the mapping report's) and the PD gain search's
-  `pd_tuning/trials.csv` must be the same bytes.
+- Every `*/trace.csv` (the scenarios' and the mapping report's), the PD gain search's
+  `pd_tuning/trials.csv` and, under `hardware/`, every scenario's `trace.csv` and both gain
+  searches' `trials.csv` must be the same bytes.
 - Every sweep's `sweep.csv` and `summary.csv` must have the same header and the same cells in
   every column that is not measured: the measured compute-time columns (MEASURED below, and
   their `_mean` / `_std` in the summary) and the grid hash (`grid`, a fingerprint of the code's
@@ -61,6 +62,8 @@ def main():
     failures = 0
     traces = sorted(p.relative_to(a) for p in a.glob("*/trace.csv"))
     traces += [p.relative_to(a) for p in a.glob("pd_tuning/trials.csv")]
+    traces += sorted(p.relative_to(a) for p in a.glob("hardware/*/trace.csv"))
+    traces += sorted(p.relative_to(a) for p in a.glob("hardware/*/trials.csv"))
     sweeps = sorted(p.relative_to(a) for p in a.glob("sweep/*/*.csv"))
     if not traces:
         print(f"no */trace.csv under {a}", file=sys.stderr)
