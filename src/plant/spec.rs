@@ -677,6 +677,119 @@ impl PlantSpec {
     pub fn is_ideal(&self) -> bool {
         *self == PlantSpec::default()
     }
+
+    /// Every effect that differs from the ideal plant, in words, for reports (e.g. "14-bit
+    /// encoders, velocity by difference low-passed at 200 Hz, ..."); "the ideal plant" if none.
+    pub fn describe(&self) -> String {
+        let pair = |p: Pair, scale: f64, unit: &str| {
+            if p.0[0] == p.0[1] {
+                format!("{} {unit}", p.0[0] * scale)
+            } else {
+                format!("[{}, {}] {unit}", p.0[0] * scale, p.0[1] * scale)
+            }
+        };
+        let mut out = Vec::new();
+        let (sn, a, m, d) = (
+            &self.sensor,
+            &self.actuator,
+            &self.mechanism,
+            &self.disturbance,
+        );
+        if let Some(b) = sn.encoder_bits {
+            out.push(format!("{b}-bit encoders"));
+        }
+        if sn.calibrate_zero {
+            out.push("encoder zero calibrated with the foot level".into());
+        }
+        if !sn.offset_rad.is_zero() {
+            out.push(format!("zero error {}", pair(sn.offset_rad, 1e3, "mrad")));
+        }
+        if !sn.noise_rad.is_zero() {
+            out.push(format!("angle noise {}", pair(sn.noise_rad, 1e3, "mrad")));
+        }
+        match (sn.velocity, sn.velocity_cutoff_hz) {
+            (VelocityEstimate::Difference, Some(f)) => {
+                out.push(format!("velocity by difference low-passed at {f} Hz"))
+            }
+            (VelocityEstimate::Difference, None) => out.push("velocity by difference".into()),
+            (VelocityEstimate::Exact, Some(f)) => {
+                out.push(format!("velocity low-passed at {f} Hz"))
+            }
+            _ => {}
+        }
+        if !sn.velocity_noise_rad_s.is_zero() && sn.velocity == VelocityEstimate::Exact {
+            out.push(format!(
+                "velocity noise {}",
+                pair(sn.velocity_noise_rad_s, 1.0, "rad/s")
+            ));
+        }
+        if sn.delay_ticks > 0 {
+            out.push(format!(
+                "{} more tick(s) of measurement delay",
+                sn.delay_ticks
+            ));
+        }
+        if a.delay_ticks > 0 {
+            out.push(format!("{} tick(s) of command delay", a.delay_ticks));
+        }
+        if let Some(f) = a.bandwidth_hz {
+            out.push(format!("{f} Hz torque bandwidth"));
+        }
+        if a.torque_scale != Pair::both(1.0) {
+            out.push(format!(
+                "torque constants x{}",
+                pair(a.torque_scale, 1.0, "").trim_end()
+            ));
+        }
+        if let Some(w) = a.no_load_speed_rad_s {
+            out.push(format!("a torque-speed limit (no-load speed {w} rad/s)"));
+        }
+        for (p, what, scale, unit) in [
+            (m.motor_friction_nm, "motor friction", 1.0, "N m"),
+            (m.motor_damping_nms, "extra motor damping", 1.0, "N m s/rad"),
+            (m.motor_armature_kgm2, "extra rotor inertia", 1.0, "kg m^2"),
+            (m.joint_friction_nm, "ankle friction", 1.0, "N m"),
+            (m.joint_damping_nms, "extra ankle damping", 1.0, "N m s/rad"),
+            (m.backlash_rad, "backlash", 1e3, "mrad"),
+        ] {
+            if !p.is_zero() {
+                out.push(format!("{} of {what}", pair(p, scale, unit)));
+            }
+        }
+        if m.payload_kg > 0.0 {
+            out.push(format!("a {} kg payload on the foot", m.payload_kg));
+        }
+        let geo: Vec<String> = m
+            .geometry
+            .entries()
+            .iter()
+            .filter(|(_, p)| !p.is_zero())
+            .map(|(k, p)| {
+                format!(
+                    "{} {}",
+                    k.trim_end_matches("_mm").replace('_', " "),
+                    pair(*p, 1.0, "mm")
+                )
+            })
+            .collect();
+        if !geo.is_empty() {
+            out.push(format!("geometry errors ({})", geo.join(", ")));
+        }
+        if !d.push.is_empty() {
+            out.push(format!("{} push(es)", d.push.len()));
+        }
+        if !d.random_torque_nm.is_zero() {
+            out.push(format!(
+                "a random torque of {}",
+                pair(d.random_torque_nm, 1.0, "N m")
+            ));
+        }
+        if out.is_empty() {
+            "the ideal plant".into()
+        } else {
+            out.join(", ")
+        }
+    }
 }
 
 #[cfg(test)]
@@ -711,6 +824,17 @@ mod tests {
         // Everything else is the profile's.
         assert_eq!(over.spec().sensor.encoder_bits, Some(14));
         assert_eq!(over.spec().mechanism, s.mechanism);
+    }
+
+    #[test]
+    fn the_description_lists_what_differs() {
+        assert_eq!(PlantSpec::default().describe(), "the ideal plant");
+        let d = PlantTable::profile("hardware").unwrap().spec().describe();
+        assert!(d.starts_with("14-bit encoders"), "{d}");
+        assert!(
+            d.contains("1 tick(s) of command delay") && d.contains("2 mrad of backlash"),
+            "{d}"
+        );
     }
 
     #[test]

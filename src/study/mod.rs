@@ -3,7 +3,8 @@
 //! benchmark ([`bench`](mod@bench)), the model's facts ([`inspect`]), the paper's figures from runs
 //! ([`figures`]) and `reproduce`, which runs them all into `results/` ([`reproduce`]), the
 //! paper's experiments again under the hardware profile ([`hardware`]), and sets the numbers
-//! beside the paper's ([`paper`]) and decides its claims ([`claims`]). [`paths`] says where inputs and results live.
+//! beside the paper's ([`paper`]) and decides its claims ([`claims`]), and the robustness and
+//! model-mismatch sweeps over the plant ([`robustness`]). [`paths`] says where inputs and results live.
 //!
 //! May import everything below it; nothing below imports it.
 
@@ -15,6 +16,7 @@ pub mod inspect;
 pub mod paper;
 pub mod paths;
 pub mod reproduce;
+pub mod robustness;
 pub mod sampling;
 pub mod sweep;
 pub mod tuning;

@@ -13,8 +13,12 @@
 //! 6. `results/hardware/`: the paper's five scenarios (Figs. 4-7) again under the `hardware`
 //!    plant profile, both controllers' gains searched again on that robot first
 //!    ([`crate::study::hardware`]).
-//! 7. `results/summary.json` and `results/summary.md`: our numbers beside the paper's, ideal and
-//!    hardware side by side, and the paper's claims decided on each ([`crate::study::claims`]).
+//! 7. `results/sweep/robustness/` and `results/sweep/mismatch/`: command delay x encoder
+//!    resolution, and geometry error x payload with the network and the exact nominal map
+//!    ([`crate::study::robustness`]): where each controller fails a bound.
+//! 8. `results/summary.json` and `results/summary.md`: our numbers beside the paper's, ideal and
+//!    hardware side by side, the paper's claims decided on each ([`crate::study::claims`]), and
+//!    the robustness boundaries.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -42,6 +46,7 @@ use crate::study::hardware::{self, HardwareSummary};
 use crate::study::inspect;
 use crate::study::paper::{self, VIOLATION_BOUND_RAD};
 use crate::study::paths::{Paths, run_sweep_fresh};
+use crate::study::robustness;
 use crate::study::sampling::{self, SamplingStudy};
 use crate::study::sweep::{self, Axis};
 use crate::study::tuning::{self, TrialResult};
@@ -76,6 +81,8 @@ pub struct Summary {
     pub hardware: Option<HardwareSummary>,
     /// The paper's claims about Figs. 4-7, decided on each profile.
     pub claims: Vec<Claim>,
+    /// The robustness and model-mismatch sweeps ([`crate::study::robustness`]).
+    pub robustness: Vec<robustness::Study>,
     /// Wall time of everything but the hardware part, s.
     pub ideal_seconds: f64,
     /// Wall time of the whole reproduction, s.
@@ -313,6 +320,23 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         Some(&hw.gains_on_ideal_plant),
     );
 
+    let robustness = robustness::run(paths)?;
+    for st in &robustness {
+        let failing: Vec<String> = st
+            .records
+            .iter()
+            .map(|r| format!("{} {} {}/{}", r.scenario, r.controller, r.failing, r.points))
+            .collect();
+        log(&format!(
+            "sweep {} -> results/sweep/{}/ ({} runs in {:.1} s): failing points {}",
+            st.file.display(),
+            st.name,
+            st.grid_points,
+            st.seconds,
+            failing.join(", ")
+        ));
+    }
+
     let mut mapping = BTreeMap::new();
     mapping.insert("network".to_string(), net_errors);
     mapping.insert("exact".to_string(), exact_errors);
@@ -324,6 +348,7 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         sampling,
         hardware: Some(hw),
         claims,
+        robustness,
         ideal_seconds,
         seconds: start.elapsed().as_secs_f64(),
     };
@@ -562,6 +587,7 @@ pub fn summary_markdown(summary: &Summary, runs: &[ScenarioRun]) -> String {
     if let Some(st) = &summary.sampling {
         s.push_str(&sampling::markdown(st));
     }
+    s.push_str(&robustness::markdown(&summary.robustness));
     s.push_str(&format!(
         "\nWhole reproduction: {:.1} s.\n",
         summary.seconds
@@ -745,6 +771,7 @@ mod tests {
             sampling: None,
             hardware: None,
             claims: Vec::new(),
+            robustness: Vec::new(),
             ideal_seconds: 20.0,
             seconds: 70.0,
         }

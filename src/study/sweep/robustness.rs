@@ -339,3 +339,54 @@ pub fn robustness_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figur
     }
     figures
 }
+
+/// A metric over the first two multi-valued scenario axes as markdown tables (the mean over
+/// the seeds, in the metric's display unit), one per series of `scenario` (rows: the first
+/// axis, columns: the second, as [`boundaries_markdown`]).
+pub fn metric_markdown(sweep: &Sweep, groups: &[Group], metric: &str, scenario: &str) -> String {
+    let mut s = String::new();
+    let axes = &sweep.variant_axes;
+    let multi = multi_valued(sweep);
+    let (ri, ci) = match multi.as_slice() {
+        [] => return s,
+        [a] => (*a, None),
+        [a, b, ..] => (*a, Some(*b)),
+    };
+    let (label, scale) = metric_label(metric);
+    for key in series(sweep, groups)
+        .into_iter()
+        .filter(|k| k.scenario == scenario)
+    {
+        s.push_str(&format!(
+            "\n*{}, {}: {label}*\n\n",
+            key.scenario,
+            series_label(sweep, &key)
+        ));
+        let cols: Vec<String> = match ci {
+            Some(c) => axes[c].values.iter().map(VariantAxis::cell).collect(),
+            None => vec![String::new()],
+        };
+        s.push_str(&format!(
+            "| {} \\ {} | {} |\n|---|{}\n",
+            axes[ri].column(),
+            ci.map_or_else(String::new, |c| axes[c].column()),
+            cols.join(" | "),
+            "---|".repeat(cols.len())
+        ));
+        for rv in &axes[ri].values {
+            let r = VariantAxis::cell(rv);
+            let mut line = format!("| {r} |");
+            for c in &cols {
+                let v = groups
+                    .iter()
+                    .filter(|g| key.holds(g))
+                    .find(|g| g.variant[ri].1 == r && ci.is_none_or(|ci| g.variant[ci].1 == *c))
+                    .and_then(|g| g.mean_of(metric));
+                line.push_str(&format!(" {} |", fmt_value(v.map(|v| v * scale))));
+            }
+            s.push_str(&line);
+            s.push('\n');
+        }
+    }
+    s
+}

@@ -1,0 +1,150 @@
+//! The robustness and model-mismatch studies of `reproduce`: two sweeps over the scenarios'
+//! own settings, and what they answer.
+//!
+//! - `scenarios/sweeps/robustness.toml` -> `results/sweep/robustness/`: command delay x
+//!   encoder resolution on `step_limit_below` and `step`, MPPI and PD with the gains tuned on
+//!   the ideal plant. The answer: where each controller fails a bound (limit violation over
+//!   5 mrad, or no settling within 1 s), [`crate::study::sweep::boundaries`].
+//! - `scenarios/sweeps/mismatch.toml` -> `results/sweep/mismatch/`: rod length error x
+//!   payload, the committed network against the exact map of the nominal model, zero-
+//!   calibrated encoders. The answer: how the limit violation and the steady-state error grow
+//!   with the model error, per controller and mapping.
+
+use std::path::PathBuf;
+
+use serde::Serialize;
+
+use crate::study::paths::{Paths, run_sweep_fresh};
+use crate::study::sweep::{self, Failure};
+
+/// The sweep files, relative to the scenarios folder.
+pub const ROBUSTNESS_SWEEP: &str = "sweeps/robustness.toml";
+/// See [`ROBUSTNESS_SWEEP`].
+pub const MISMATCH_SWEEP: &str = "sweeps/mismatch.toml";
+
+/// One controller's record over a study's grid.
+#[derive(Debug, Clone, Serialize)]
+pub struct ControllerRecord {
+    /// Base scenario.
+    pub scenario: String,
+    /// Controller (with the value of any further axis, e.g. "PD, mapping = exact").
+    pub controller: String,
+    /// Grid points where it fails a bound.
+    pub failing: usize,
+    /// Grid points.
+    pub points: usize,
+    /// The failing points: the scenario axes' cells and why ("violation 12.3 mrad", "no
+    /// settling").
+    pub failures: Vec<(Vec<String>, String)>,
+}
+
+/// One study's outcome.
+#[derive(Debug, Clone, Serialize)]
+pub struct Study {
+    /// The sweep file.
+    pub file: PathBuf,
+    /// Its name (results folder).
+    pub name: String,
+    /// What it varies.
+    pub description: String,
+    /// Runs.
+    pub grid_points: usize,
+    /// Wall time, s (measured).
+    pub seconds: f64,
+    /// Per scenario and controller.
+    pub records: Vec<ControllerRecord>,
+    /// The markdown for the summary: the boundary tables (and, for the mismatch study, the
+    /// violation and steady-state error tables).
+    #[serde(skip)]
+    pub markdown: String,
+}
+
+fn run_one(paths: &Paths, file: &str, tables: &[(&str, &str)]) -> anyhow::Result<Option<Study>> {
+    let path = paths.scenarios.join(file);
+    if !path.is_file() {
+        return Ok(None);
+    }
+    let (sw, outcome) = run_sweep_fresh(paths, &path)?;
+    let bounds = sweep::boundaries(&sw, &outcome.summary);
+    let mut markdown = sweep::boundaries_markdown(&sw, &bounds);
+    for (metric, scenario) in tables {
+        markdown.push_str(&sweep::metric_markdown(
+            &sw,
+            &outcome.summary,
+            metric,
+            scenario,
+        ));
+    }
+    let records = bounds
+        .iter()
+        .map(|b| ControllerRecord {
+            scenario: b.scenario.clone(),
+            controller: b.controller.clone(),
+            failing: b.failing(),
+            points: b.points.len(),
+            failures: b
+                .points
+                .iter()
+                .filter_map(|(cells, f)| {
+                    let why = match f.as_ref()? {
+                        Failure::Violation(v) => format!("violation {:.1} mrad", v * 1e3),
+                        Failure::NoSettling => "no settling".to_string(),
+                    };
+                    Some((cells.clone(), why))
+                })
+                .collect(),
+        })
+        .collect();
+    Ok(Some(Study {
+        file: path,
+        name: sw.name.clone(),
+        description: sw.description.clone(),
+        grid_points: outcome.grid_points,
+        seconds: outcome.seconds,
+        records,
+        markdown,
+    }))
+}
+
+/// Runs both studies (a missing sweep file is skipped).
+///
+/// # Errors
+/// A bad sweep file, a failed run or write.
+pub fn run(paths: &Paths) -> anyhow::Result<Vec<Study>> {
+    let mut out = Vec::new();
+    out.extend(run_one(paths, ROBUSTNESS_SWEEP, &[])?);
+    out.extend(run_one(
+        paths,
+        MISMATCH_SWEEP,
+        &[
+            ("max_violation_rad", "step_limit_below"),
+            ("steady_state_error_rad", "step"),
+        ],
+    )?);
+    Ok(out)
+}
+
+/// The summary's section: per study what it varies, then its tables.
+pub fn markdown(studies: &[Study]) -> String {
+    let mut s = String::new();
+    if studies.is_empty() {
+        return s;
+    }
+    s.push_str("\n## Robustness and model mismatch (sweeps over the plant)\n\n");
+    s.push_str(&format!(
+        "A controller fails a bound at a grid point when its limit violation exceeds {} mrad \
+         on any seed or it does not settle to its final value within {} s of the event on some \
+         seed (`src/study/sweep/robustness.rs`). Both controllers keep the gains tuned on the \
+         ideal plant. Figures: `results/sweep/<name>/robustness_<metric>.png`.\n",
+        sweep::FAIL_VIOLATION_RAD * 1e3,
+        sweep::FAIL_SETTLING_S
+    ));
+    for st in studies {
+        s.push_str(&format!(
+            "\n### {} ({}; {} runs in {:.1} s)\n",
+            st.name, st.description, st.grid_points, st.seconds
+        ));
+        s.push_str(&st.markdown);
+    }
+    s
+}
