@@ -19,6 +19,7 @@
 //!
 //! Imports [`crate::types`] and the [`Mapping`](crate::mapping::Mapping) trait, nothing above.
 
+pub mod joint_model;
 pub mod kind;
 pub mod mpc;
 pub mod mppi;
@@ -63,6 +64,18 @@ pub struct TickStatus {
     pub rollouts_evaluated: usize,
     /// Something that made this tick's command less than the control law intends, if any.
     pub fault: Option<TickFault>,
+}
+
+impl TickStatus {
+    /// The status of a tick without rollouts or deadline that started at `start`.
+    pub fn direct(start: std::time::Instant, fault: Option<TickFault>) -> Self {
+        Self {
+            compute_s: start.elapsed().as_secs_f64(),
+            timed_out: false,
+            rollouts_evaluated: 0,
+            fault,
+        }
+    }
 }
 
 /// A degraded tick: the command is still finite, but reduced or held.

@@ -36,6 +36,9 @@ use clarabel::solver::{
 use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 
+use crate::control::joint_model::{
+    DEFAULT_INERTIA_KGM2, DT, Observer, input_matrix, observer_cutoff, positive,
+};
 use crate::control::kind::{
     BuildContext, ControllerKind, KindSettings, Setting, SettingValue, check_settings,
     effective_settings, parse_settings,
@@ -45,9 +48,6 @@ use crate::control::{
     Command, Controller, JointLimits, JointReference, Measurement, TickFault, TickStatus,
 };
 use crate::mapping::Mapping;
-
-/// The loop's control period, s.
-const DT: f64 = 0.001;
 
 /// Settings of `mpc`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -86,7 +86,7 @@ impl Default for MpcSettings {
             tracking_weight: 1e5,
             velocity_weight: 50.0,
             control_weight: 1e-2,
-            inertia_kgm2: [0.035, 0.035],
+            inertia_kgm2: DEFAULT_INERTIA_KGM2,
             torque_limit_nm: 45.0,
             observer_hz: 20.0,
             max_iterations: 50,
@@ -103,15 +103,6 @@ impl KindSettings for MpcSettings {
                 self.horizon
             ));
         }
-        let positive = |name: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(format!(
-                    "{name} = {v} is invalid: it must be finite and > 0"
-                ))
-            }
-        };
         positive("step_s", self.step_s)?;
         positive("tracking_weight", self.tracking_weight)?;
         positive("control_weight", self.control_weight)?;
@@ -125,12 +116,7 @@ impl KindSettings for MpcSettings {
                 self.velocity_weight
             ));
         }
-        if !(self.observer_hz.is_finite() && (0.0..500.0).contains(&self.observer_hz)) {
-            return Err(format!(
-                "observer_hz = {} is invalid: it must be >= 0 and below 500 Hz",
-                self.observer_hz
-            ));
-        }
+        observer_cutoff(self.observer_hz)?;
         if self.latency_ticks > 100 {
             return Err(format!(
                 "latency_ticks = {} is invalid: it must be from 0 to 100",
@@ -200,9 +186,8 @@ pub struct Mpc {
     settings: MpcSettings,
     mapping: Arc<dyn Mapping>,
     qp: Qp,
-    /// Disturbance observer: last q_dot, the acceleration the model gave the applied torque,
-    /// the estimate.
-    observer: Option<(Vector2<f64>, Vector2<f64>, Vector2<f64>)>,
+    /// The disturbance observer.
+    observer: Observer,
     /// Scratch: the predicted positions and velocities with zero input, per step.
     free: Vec<(Vector2<f64>, Vector2<f64>)>,
 }
@@ -257,9 +242,9 @@ impl Mpc {
                 solver: None,
             },
             free: vec![(Vector2::zeros(), Vector2::zeros()); h],
+            observer: Observer::new(settings.observer_hz),
             settings,
             mapping,
-            observer: None,
         }
     }
 
@@ -398,7 +383,7 @@ impl Controller for Mpc {
     }
 
     fn reset(&mut self, _m: &Measurement) {
-        self.observer = None;
+        self.observer.reset();
     }
 
     fn tick(
@@ -412,32 +397,17 @@ impl Controller for Mpc {
         let (q, jacobian) = match self.mapping.joint_and_jacobian(m.psi) {
             Ok(x) => x,
             Err(outside) => {
-                let status = TickStatus {
-                    compute_s: start.elapsed().as_secs_f64(),
-                    timed_out: false,
-                    rollouts_evaluated: 0,
-                    fault: Some(TickFault::OutsideWorkspace(outside)),
-                };
-                return (limp(), status);
+                let fault = Some(TickFault::OutsideWorkspace(outside));
+                return (limp(), TickStatus::direct(start, fault));
             }
         };
         let q_dot = jacobian * m.psi_dot;
-        let b = Matrix2::from_diagonal(&Vector2::new(
-            1.0 / s.inertia_kgm2[0],
-            1.0 / s.inertia_kgm2[1],
-        ));
-        let jb = jacobian * b;
-        let d = match (self.observer, s.observer_hz > 0.0) {
-            (Some((last_v, modelled, estimate)), true) => {
-                let alpha = 1.0 - (-2.0 * std::f64::consts::PI * s.observer_hz * DT).exp();
-                estimate + alpha * ((q_dot - last_v) / DT - modelled - estimate)
-            }
-            _ => Vector2::zeros(),
-        };
+        let jb = input_matrix(&jacobian, s.inertia_kgm2);
+        let d = self.observer.estimate(q_dot);
         // Carry the (one tick old) measurement forward over the latency with the torque
         // already sent (the model's acceleration for it, held).
         let (mut q0, mut v0) = (q, q_dot);
-        if let Some((_, modelled, _)) = self.observer {
+        if let Some(modelled) = self.observer.modelled() {
             for _ in 0..s.latency_ticks {
                 let acc = modelled + d;
                 q0 += v0 * DT + acc * (0.5 * DT * DT);
@@ -461,7 +431,7 @@ impl Controller for Mpc {
                 (tau, Some(TickFault::SolverFailed))
             }
         };
-        self.observer = Some((q_dot, jb * torque, d));
+        self.observer.record(q_dot, jb * torque, d);
         let nan = Vector2::repeat(f64::NAN);
         let command = Command {
             torque,
@@ -470,13 +440,7 @@ impl Controller for Mpc {
             q_estimate: q,
             q_dot_estimate: q_dot,
         };
-        let status = TickStatus {
-            compute_s: start.elapsed().as_secs_f64(),
-            timed_out: false,
-            rollouts_evaluated: 0,
-            fault,
-        };
-        (command, status)
+        (command, TickStatus::direct(start, fault))
     }
 }
 

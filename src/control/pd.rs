@@ -158,13 +158,7 @@ impl Controller for PdController {
             Ok(law) => (law.command(law.torque), None),
             Err(outside) => (limp(), Some(TickFault::OutsideWorkspace(outside))),
         };
-        let status = TickStatus {
-            compute_s: start.elapsed().as_secs_f64(),
-            timed_out: false,
-            rollouts_evaluated: 0,
-            fault,
-        };
-        (command, status)
+        (command, TickStatus::direct(start, fault))
     }
 }
 

@@ -6,11 +6,9 @@
 //! (Nguyen and Sreenath 2016; Ames et al. 2019 for the general form): for
 //! h = q_max - q (and q - q_min) it asks h'' + k1 h' + k0 h >= 0 with k1 = 2p, k0 = p^2, a
 //! critically damped approach to the limit at the rate p. The joint acceleration comes from
-//! the simplest model of the ankle that the controller can know: q'' = J psi'', each motor an
-//! inertia, psi'' = tau / I (the bundled model's effective inertia at a motor is 0.035 kg m^2,
-//! measured from the first-step acceleration under a torque step; the rotor's 0.03 armature
-//! dominates and the motors are decoupled to 2.5%), J the mapping's Jacobian at the measured
-//! psi. Each limit is then one linear constraint on tau:
+//! the simplest model of the ankle that the controller can know
+//! ([`crate::control::joint_model`]): q'' = J B tau + d, each motor an inertia, J the mapping's
+//! Jacobian at the measured psi. Each limit is then one linear constraint on tau:
 //!
 //! upper i: (J B)_i tau <= k0 (q_max_i - q_i) - k1 q_dot_i - d_i,
 //! lower i: -(J B)_i tau <= k0 (q_i - q_min_i) + k1 q_dot_i + d_i,    B = diag(1 / I),
@@ -33,6 +31,9 @@ use std::time::Instant;
 use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 
+use crate::control::joint_model::{
+    DEFAULT_INERTIA_KGM2, Observer, input_matrix, observer_cutoff, positive,
+};
 use crate::control::kind::{
     BuildContext, ControllerKind, KindSettings, Setting, SettingValue, check_settings,
     effective_settings, parse_settings,
@@ -72,7 +73,7 @@ impl Default for CbfPdSettings {
             kp: pd.kp,
             kd: pd.kd,
             rate: 40.0,
-            inertia_kgm2: [0.035, 0.035],
+            inertia_kgm2: DEFAULT_INERTIA_KGM2,
             margin_rad: 0.0,
             observer_hz: 20.0,
         }
@@ -87,25 +88,11 @@ impl KindSettings for CbfPdSettings {
         }
         .validate()
         .map_err(|e| e.to_string())?;
-        let positive = |name: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(format!(
-                    "{name} = {v} is invalid: it must be finite and > 0"
-                ))
-            }
-        };
         positive("rate", self.rate)?;
         for v in self.inertia_kgm2 {
             positive("inertia_kgm2", v)?;
         }
-        if !(self.observer_hz.is_finite() && (0.0..500.0).contains(&self.observer_hz)) {
-            return Err(format!(
-                "observer_hz = {} is invalid: it must be >= 0 and below 500 Hz",
-                self.observer_hz
-            ));
-        }
+        observer_cutoff(self.observer_hz)?;
         if !(self.margin_rad.is_finite() && self.margin_rad >= 0.0) {
             return Err(format!(
                 "margin_rad = {} is invalid: it must be finite and >= 0",
@@ -126,9 +113,9 @@ pub static KIND: ControllerKind = ControllerKind {
     build: |table, ctx: &BuildContext| {
         let s: CbfPdSettings = parse_settings(table).map_err(anyhow::Error::msg)?;
         Ok(Box::new(CbfPd {
+            observer: Observer::new(s.observer_hz),
             settings: s,
             mapping: Arc::clone(&ctx.mapping),
-            observer: None,
         }))
     },
     settings: &[
@@ -160,20 +147,9 @@ pub static KIND: ControllerKind = ControllerKind {
 pub struct CbfPd {
     settings: CbfPdSettings,
     mapping: Arc<dyn Mapping>,
-    /// The disturbance observer's state: last q_dot, the model's acceleration for the torque
-    /// sent last tick, and the estimate.
-    observer: Option<Observer>,
+    /// The disturbance observer.
+    observer: Observer,
 }
-
-#[derive(Debug, Clone, Copy)]
-struct Observer {
-    q_dot: Vector2<f64>,
-    modelled: Vector2<f64>,
-    estimate: Vector2<f64>,
-}
-
-/// The control period, s (the loop's 1 kHz).
-const DT: f64 = 0.001;
 
 /// The closest point to `tau0` satisfying `g[j] . tau <= c[j]` for the first `n` rows (see the
 /// module docs), and whether it satisfies all of them.
@@ -232,7 +208,7 @@ impl Controller for CbfPd {
     }
 
     fn reset(&mut self, _m: &Measurement) {
-        self.observer = None;
+        self.observer.reset();
     }
 
     fn tick(
@@ -246,20 +222,8 @@ impl Controller for CbfPd {
         let gains = PdSettings { kp: s.kp, kd: s.kd };
         let (command, fault) = match jacobian_pd(self.mapping.as_ref(), &gains, m, r) {
             Ok(law) => {
-                let b = Matrix2::from_diagonal(&Vector2::new(
-                    1.0 / s.inertia_kgm2[0],
-                    1.0 / s.inertia_kgm2[1],
-                ));
-                let jb = law.jacobian * b;
-                // The acceleration the model did not explain, low-passed.
-                let d = match (self.observer, s.observer_hz > 0.0) {
-                    (Some(o), true) => {
-                        let alpha = 1.0 - (-2.0 * std::f64::consts::PI * s.observer_hz * DT).exp();
-                        let measured = (law.q_dot - o.q_dot) / DT;
-                        o.estimate + alpha * (measured - o.modelled - o.estimate)
-                    }
-                    _ => Vector2::zeros(),
-                };
+                let jb = input_matrix(&law.jacobian, s.inertia_kgm2);
+                let d = self.observer.estimate(law.q_dot);
                 let torque = match limits {
                     None => law.torque,
                     Some(l) => {
@@ -280,22 +244,12 @@ impl Controller for CbfPd {
                         filter(law.torque, &g, &c, 4).0
                     }
                 };
-                self.observer = Some(Observer {
-                    q_dot: law.q_dot,
-                    modelled: jb * torque,
-                    estimate: d,
-                });
+                self.observer.record(law.q_dot, jb * torque, d);
                 (law.command(torque), None)
             }
             Err(outside) => (limp(), Some(TickFault::OutsideWorkspace(outside))),
         };
-        let status = TickStatus {
-            compute_s: start.elapsed().as_secs_f64(),
-            timed_out: false,
-            rollouts_evaluated: 0,
-            fault,
-        };
-        (command, status)
+        (command, TickStatus::direct(start, fault))
     }
 }
 

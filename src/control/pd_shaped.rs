@@ -26,8 +26,7 @@ use crate::control::{
 };
 use crate::mapping::Mapping;
 
-/// The control period the rate limiter integrates over, s (the loop's 1 kHz).
-const DT: f64 = 0.001;
+use crate::control::joint_model::{DT, positive};
 
 /// Settings of `pd_clip`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -103,17 +102,8 @@ impl KindSettings for ClipPdSettings {
 impl KindSettings for RampPdSettings {
     fn check(&self) -> Result<(), String> {
         check_common(self.kp, self.kd, self.margin_rad)?;
-        for (name, v) in [
-            ("max_speed_rad_s", self.max_speed_rad_s),
-            ("max_accel_rad_s2", self.max_accel_rad_s2),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!(
-                    "{name} = {v} is invalid: it must be finite and > 0"
-                ));
-            }
-        }
-        Ok(())
+        positive("max_speed_rad_s", self.max_speed_rad_s)?;
+        positive("max_accel_rad_s2", self.max_accel_rad_s2)
     }
 }
 
@@ -299,13 +289,7 @@ impl Controller for ShapedPd {
             Ok(law) => (law.command(law.torque), None),
             Err(outside) => (limp(), Some(TickFault::OutsideWorkspace(outside))),
         };
-        let status = TickStatus {
-            compute_s: start.elapsed().as_secs_f64(),
-            timed_out: false,
-            rollouts_evaluated: 0,
-            fault,
-        };
-        (command, status)
+        (command, TickStatus::direct(start, fault))
     }
 }
 
