@@ -16,6 +16,7 @@ fn a_tiny_bench_writes_the_report_with_its_keys() {
         paper_seconds: 0.0,
         breakdown_ticks: 5,
         episode_repeats: 1,
+        mpc_horizons: vec![3],
         ..BenchSettings::default()
     };
     let mut lines = 0;
@@ -41,6 +42,8 @@ fn a_tiny_bench_writes_the_report_with_its_keys() {
         "network",
         "mujoco_step_us",
         "episode",
+        "mpc",
+        "mpc_max_horizon_within_budget",
     ] {
         assert!(json.get(key).is_some(), "bench.json lacks {key}");
     }
@@ -48,6 +51,9 @@ fn a_tiny_bench_writes_the_report_with_its_keys() {
     // The largest-N search is capped at the largest N of the grid.
     assert!(json["max_rollouts_t3_within_budget"].as_u64().unwrap() <= 40);
     assert!(dir.path().join("scaling.png").metadata().unwrap().len() > 1000);
+    assert_eq!(report.mpc.len(), 1);
+    assert!(report.mpc[0].tick.median_us > 0.0);
     let table = bench::table(&report);
     assert!(table.contains("median_us") && table.contains(&report.cpu_model));
+    assert!(table.contains("linear MPC"), "{table}");
 }

@@ -133,6 +133,16 @@ pub fn grid_settings(rollouts: usize, horizon: usize, threads: usize) -> MppiSet
 /// Times ticks of `mppi` at the benchmark's inputs: 10 warm-up ticks, then at least
 /// `min_ticks` and at most `max_ticks`, stopping after `seconds` of wall time.
 pub fn time_ticks(mppi: &mut Mppi, min_ticks: usize, max_ticks: usize, seconds: f64) -> TickStats {
+    time_controller_ticks(mppi, min_ticks, max_ticks, seconds)
+}
+
+/// [`time_ticks`] for any controller.
+pub fn time_controller_ticks(
+    mppi: &mut dyn Controller,
+    min_ticks: usize,
+    max_ticks: usize,
+    seconds: f64,
+) -> TickStats {
     let (m, r, limits) = tick_inputs();
     mppi.reset(&m);
     for _ in 0..10 {

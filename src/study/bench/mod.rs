@@ -85,6 +85,9 @@ pub struct BenchSettings {
     pub model: PathBuf,
     /// The scenario of the episode benchmark (the paper's step, Fig. 4).
     pub scenario: PathBuf,
+    /// Horizons (prediction steps of 2 ms) at which the linear MPC's tick is timed. Default
+    /// 5, 10, 15, 20, 30 (10-60 ms).
+    pub mpc_horizons: Vec<usize>,
 }
 
 impl Default for BenchSettings {
@@ -106,6 +109,7 @@ impl Default for BenchSettings {
             weights: PathBuf::from(experiment::DEFAULT_WEIGHTS),
             model: PathBuf::from(crate::plant::DEFAULT_MODEL),
             scenario: PathBuf::from("scenarios/step.toml"),
+            mpc_horizons: vec![5, 10, 15, 20, 30],
         }
     }
 }
@@ -266,6 +270,17 @@ pub struct ThreadCrossover {
     pub crossover_rollouts: Option<usize>,
 }
 
+/// The linear MPC's tick at one horizon (Clarabel, default settings otherwise).
+#[derive(Debug, Clone, Serialize)]
+pub struct MpcPoint {
+    /// Prediction steps H.
+    pub horizon: usize,
+    /// Their length, s.
+    pub step_s: f64,
+    /// The tick.
+    pub tick: TickStats,
+}
+
 /// Everything `ankle-mppi bench` measures (written as `bench.json`).
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchReport {
@@ -303,6 +318,10 @@ pub struct BenchReport {
     pub mujoco_step_us: Option<f64>,
     /// One 10 s episode.
     pub episode: Option<EpisodeTimes>,
+    /// The linear MPC's tick per horizon ([`crate::control::mpc`]), at MPPI's inputs.
+    pub mpc: Vec<MpcPoint>,
+    /// The longest MPC horizon (steps) whose p99 tick fits the budget; 0 if none.
+    pub mpc_max_horizon_within_budget: usize,
     /// Wall time of the whole benchmark, s.
     pub bench_seconds: f64,
 }
@@ -428,6 +447,40 @@ pub fn run(
         paper_setting_over_floor: paper_setting.median_us / paper_setting_floor_us,
     };
 
+    let mut mpc = Vec::new();
+    for &horizon in &settings.mpc_horizons {
+        let s = crate::control::mpc::MpcSettings {
+            horizon,
+            ..Default::default()
+        };
+        let step_s = s.step_s;
+        let mut c = crate::control::mpc::Mpc::new(s, Arc::clone(&mapping));
+        let tick = time_controller_ticks(
+            &mut c,
+            settings.min_ticks,
+            settings.max_ticks,
+            settings.seconds_per_point,
+        );
+        progress(&format!(
+            "linear MPC H {horizon} ({:.0} ms): median {:.1} us, p99 {:.1} us, max {:.1} us",
+            horizon as f64 * step_s * 1e3,
+            tick.median_us,
+            tick.p99_us,
+            tick.max_us
+        ));
+        mpc.push(MpcPoint {
+            horizon,
+            step_s,
+            tick,
+        });
+    }
+    let mpc_max_horizon_within_budget = mpc
+        .iter()
+        .filter(|p| p.tick.p99_us <= settings.budget_s * 1e6)
+        .map(|p| p.horizon)
+        .max()
+        .unwrap_or(0);
+
     let (mujoco_step_us, episode) = if settings.plant {
         let step = mujoco_step_us(&settings.model)?;
         let episode = episode_times(settings, settings.episode_repeats)?;
@@ -458,6 +511,8 @@ pub fn run(
         network: network_times,
         mujoco_step_us,
         episode,
+        mpc,
+        mpc_max_horizon_within_budget,
         bench_seconds: start.elapsed().as_secs_f64(),
     })
 }

@@ -36,6 +36,23 @@ pub fn table(report: &BenchReport) -> String {
     for f in &report.max_rollouts_within_budget {
         s.push_str(&format!(" T {}: {}", f.horizon, f.rollouts));
     }
+    if !report.mpc.is_empty() {
+        s.push_str("\n\nlinear MPC (Clarabel, condensed QP, 2 ms steps):");
+        for p in &report.mpc {
+            s.push_str(&format!(
+                "\n  H {:>2} ({:>2.0} ms): median {:.1} us, p99 {:.1} us, max {:.1} us",
+                p.horizon,
+                p.horizon as f64 * p.step_s * 1e3,
+                p.tick.median_us,
+                p.tick.p99_us,
+                p.tick.max_us
+            ));
+        }
+        s.push_str(&format!(
+            "\n  longest horizon within {:.0} us at p99: H {}",
+            report.budget_us, report.mpc_max_horizon_within_budget
+        ));
+    }
     let b = &report.breakdown;
     s.push_str(&format!(
         "\n\ntick breakdown (N {}, T {}, mean us): sampling {:.2}, rollout {:.2}, mapping {:.2}, cost {:.2}, weighting {:.2}, other {:.2}, total {:.2}\n",
