@@ -453,7 +453,7 @@ fn run() -> anyhow::Result<()> {
                 Pacing::AsFastAsPossible
             };
             let run = experiment::run_scenario(&mut plant, sc, reference, &scenario, pacing)?;
-            let (dir, written) = reproduce::write_scenario_outputs(&out, &run)?;
+            let (dir, written) = ankle_mppi::study::figures::write_scenario_outputs(&out, &run)?;
             print_out(&experiment::metrics_table(&run))?;
             eprintln!("wrote {}/{{{}}}", dir.display(), written.join(","));
         }

@@ -2,7 +2,7 @@
 //! Fig. 3 (mapping estimates). Paper colours: desired black dashed, joint limits red dashed,
 //! MPPI blue, PD orange; a zoom inset on the event.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use crate::control::kind::ControllerKind;
 use crate::control::registry::ControllerSpec;
@@ -11,7 +11,7 @@ use crate::report::plot::{
     Figure, GREEN, GREY, InsetCorner, LineStyle, PURPLE, Panel, PlotError, RGBColor, RefLine,
     Series, Zoom, render_png,
 };
-use crate::sim::experiment::ScenarioRun;
+use crate::sim::experiment::{self, ScenarioRun};
 use crate::sim::reference::ReferenceSpec;
 
 const JOINTS: [&str; 2] = ["pitch", "roll"];
@@ -459,6 +459,30 @@ pub fn save_mechanism(plant: &crate::plant::Plant, path: &Path) -> anyhow::Resul
     let fig = mechanism_figure(&geometry, &boxes)?;
     save(&fig, path)?;
     Ok(())
+}
+
+/// Writes a scenario's trace, timing, metrics and figures into `<root>/<name>/`; returns the
+/// folder and the names of the files written. Fig. 8 (`compute_time.png`) shows the
+/// scenario's first controller (MPPI in the paper's).
+///
+/// # Errors
+/// If a file cannot be written.
+pub fn write_scenario_outputs(
+    root: &Path,
+    run: &ScenarioRun,
+) -> anyhow::Result<(PathBuf, Vec<&'static str>)> {
+    let dir = experiment::results_dir(root, &run.scenario);
+    experiment::write_trace_csv(&dir.join("trace.csv"), run)?;
+    experiment::write_timing_csv(&dir.join("timing.csv"), run)?;
+    experiment::write_metrics_json(&dir.join("metrics.json"), run)?;
+    save(&response_figure(run), &dir.join("response.png"))?;
+    let mut written = vec!["trace.csv", "timing.csv", "metrics.json", "response.png"];
+    let first = run.traces.first().map(|t| t.controller.as_str());
+    if let Some(fig) = first.and_then(|c| timing_figure(run, c)) {
+        save(&fig, &dir.join("compute_time.png"))?;
+        written.push("compute_time.png");
+    }
+    Ok((dir, written))
 }
 
 #[cfg(test)]

@@ -32,9 +32,10 @@ use crate::sim::episode::Pacing;
 use crate::sim::experiment;
 use crate::sim::scenario::Scenario;
 use crate::study::claims::{self, Claim, ScenarioMetrics, Verdict};
+use crate::study::figures::write_scenario_outputs;
 use crate::study::paper;
 use crate::study::paths::Paths;
-use crate::study::reproduce::{write_mppi_trials_csv, write_pd_trials_csv, write_scenario_outputs};
+use crate::study::tuning::write_trials_csv;
 use crate::study::tuning::{self, TrialResult, TrialRobot};
 
 /// The profile the part runs under.
@@ -244,7 +245,7 @@ pub fn run(
         Score::of(tuning::score_pd(&mut robot, pd_mapping, &ideal_pd)?)
     };
     let dir = root.join("pd_tuning");
-    write_pd_trials_csv(&dir.join("trials.csv"), &pd.trials)?;
+    write_trials_csv(&dir.join("trials.csv"), &pd.trials, true)?;
     let pd_gains = PdGains {
         best: pd.best.clone(),
         best_iae_rad_s: pd.best_iae_rad_s,
@@ -293,7 +294,7 @@ pub fn run(
         )?)
     };
     let dir = root.join("mppi_tuning");
-    write_mppi_trials_csv(&dir.join("trials.csv"), &mppi.trials)?;
+    write_trials_csv(&dir.join("trials.csv"), &mppi.trials, false)?;
     let mppi_gains = MppiGains {
         kp: mppi.kp,
         kd: mppi.kd,

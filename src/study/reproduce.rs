@@ -35,7 +35,7 @@ use crate::mapping::report::{self, EstimationErrors, ReportSettings};
 use crate::plant::Plant;
 use crate::plant::kinematics::AnkleGeometry;
 use crate::plant::spec::PlantSpec;
-use crate::report::output::{write_atomic, write_atomic_with, write_json_atomic};
+use crate::report::output::{write_atomic, write_json_atomic};
 use crate::sim::episode::Pacing;
 use crate::sim::experiment::{self, ScenarioRun};
 use crate::sim::metrics::RunMetrics;
@@ -49,7 +49,7 @@ use crate::study::paths::{Paths, run_sweep_fresh};
 use crate::study::robustness;
 use crate::study::sampling::{self, SamplingStudy};
 use crate::study::sweep::{self, Axis};
-use crate::study::tuning::{self, TrialResult};
+use crate::study::tuning;
 
 /// The default sweep, relative to the scenarios folder.
 pub const DEFAULT_SWEEP: &str = "sweeps/limit_below.toml";
@@ -234,7 +234,7 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
     // The PD search, with the network Jacobian as the paper's PD used.
     let tuning = tuning::tune_pd(&mut plant, Arc::clone(&network), &PlantSpec::default(), 1)?;
     let dir = root.join("pd_tuning");
-    write_pd_trials_csv(&dir.join("trials.csv"), &tuning.trials)?;
+    tuning::write_trials_csv(&dir.join("trials.csv"), &tuning.trials, true)?;
     let defaults = PdSettings::default();
     // The defaults' score in the same search (NaN if the grid does not hold them).
     let defaults_iae = tuning
@@ -275,7 +275,7 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
             file,
             Pacing::AsFastAsPossible,
         )?;
-        write_scenario_outputs(root, &run)?;
+        figures::write_scenario_outputs(root, &run)?;
         let mut per = BTreeMap::new();
         for (t, m) in run.traces.iter().zip(&run.metrics) {
             per.insert(t.controller.clone(), m.clone());
@@ -361,76 +361,6 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
     Ok(summary)
 }
 
-/// Writes a PD search's `trials.csv`: numbers as Rust prints them (gains) or with fixed
-/// decimals (scores), so the same search gives the same bytes.
-///
-/// # Errors
-/// If the file cannot be written.
-pub fn write_pd_trials_csv(path: &Path, trials: &[TrialResult]) -> anyhow::Result<()> {
-    #[derive(Serialize)]
-    struct TrialRow<'a> {
-        pass: &'a str,
-        kp_pitch: String,
-        kp_roll: String,
-        kd_pitch: String,
-        kd_roll: String,
-        iae_rad_s: String,
-        saturated_fraction: String,
-        admissible: bool,
-    }
-    write_atomic_with(path, |w| {
-        let mut csv = csv::Writer::from_writer(w);
-        for t in trials {
-            csv.serialize(TrialRow {
-                pass: t.pass,
-                kp_pitch: t.kp[0].to_string(),
-                kp_roll: t.kp[1].to_string(),
-                kd_pitch: t.kd[0].to_string(),
-                kd_roll: t.kd[1].to_string(),
-                iae_rad_s: format!("{:.6e}", t.iae_rad_s),
-                saturated_fraction: format!("{:.4}", t.saturated_fraction),
-                admissible: t.admissible,
-            })
-            .map_err(std::io::Error::other)?;
-        }
-        csv.flush()
-    })?;
-    Ok(())
-}
-
-/// Writes the MPPI actuator-gain search's `trials.csv` (one kp and kd for both motors), in
-/// the format of [`write_pd_trials_csv`].
-///
-/// # Errors
-/// If the file cannot be written.
-pub fn write_mppi_trials_csv(path: &Path, trials: &[TrialResult]) -> anyhow::Result<()> {
-    #[derive(Serialize)]
-    struct TrialRow<'a> {
-        pass: &'a str,
-        kp: String,
-        kd: String,
-        iae_rad_s: String,
-        saturated_fraction: String,
-        admissible: bool,
-    }
-    write_atomic_with(path, |w| {
-        let mut csv = csv::Writer::from_writer(w);
-        for t in trials {
-            csv.serialize(TrialRow {
-                pass: t.pass,
-                kp: t.kp[0].to_string(),
-                kd: t.kd[0].to_string(),
-                iae_rad_s: format!("{:.6e}", t.iae_rad_s),
-                saturated_fraction: format!("{:.4}", t.saturated_fraction),
-                admissible: t.admissible,
-            })
-            .map_err(std::io::Error::other)?;
-        }
-        csv.flush()
-    })?;
-    Ok(())
-}
-
 /// Fig. 3 into `dir`: drives the plant, writes `trace.csv`, `estimation.png` (the network's
 /// estimates) and `summary.json` (network errors at the top level, the exact map's and the
 /// paper's beside them). Returns the (network, exact) errors.
@@ -469,30 +399,6 @@ pub fn write_mapping_report(
         }),
     )?;
     Ok((net, exact))
-}
-
-/// Writes a scenario's trace, timing, metrics and figures into `<root>/<name>/`.
-///
-/// # Errors
-/// If a file cannot be written.
-/// The folder and the names of the files written. Fig. 8 (`compute_time.png`) shows the
-/// scenario's first controller (MPPI in the paper's).
-pub fn write_scenario_outputs(
-    root: &Path,
-    run: &ScenarioRun,
-) -> anyhow::Result<(PathBuf, Vec<&'static str>)> {
-    let dir = experiment::results_dir(root, &run.scenario);
-    experiment::write_trace_csv(&dir.join("trace.csv"), run)?;
-    experiment::write_timing_csv(&dir.join("timing.csv"), run)?;
-    experiment::write_metrics_json(&dir.join("metrics.json"), run)?;
-    figures::save(&figures::response_figure(run), &dir.join("response.png"))?;
-    let mut written = vec!["trace.csv", "timing.csv", "metrics.json", "response.png"];
-    let first = run.traces.first().map(|t| t.controller.as_str());
-    if let Some(fig) = first.and_then(|c| figures::timing_figure(run, c)) {
-        figures::save(&fig, &dir.join("compute_time.png"))?;
-        written.push("compute_time.png");
-    }
-    Ok((dir, written))
 }
 
 fn ms(v: f64) -> String {

@@ -24,6 +24,7 @@
 //! One MPPI trial is 1500 ticks of ~20 us, so its 120 trials take a few seconds; the PD's 360
 //! take about as long. Neither search knows of the other controller.
 
+use std::path::Path;
 use std::sync::Arc;
 
 use serde::Serialize;
@@ -36,6 +37,7 @@ use crate::mapping::Mapping;
 use crate::plant::Plant;
 use crate::plant::robot::Robot;
 use crate::plant::spec::PlantSpec;
+use crate::report::output::write_atomic_with;
 use crate::sim::episode::{Episode, Pacing, run_episode};
 use crate::sim::reference::{Reference, ReferenceSpec};
 
@@ -343,4 +345,43 @@ pub fn tune_mppi_over(
         best_iae_rad_s: best_iae,
         trials,
     })
+}
+
+/// Writes a gain search's `trials.csv`: numbers as Rust prints them (gains) or with fixed
+/// decimals (scores), so the same search gives the same bytes. `per_joint`: the PD's
+/// (`kp_pitch`, `kp_roll`, `kd_pitch`, `kd_roll`), else one `kp`, `kd` (MPPI's actuator PD,
+/// the same for both motors).
+///
+/// # Errors
+/// If the file cannot be written.
+pub fn write_trials_csv(
+    path: &Path,
+    trials: &[TrialResult],
+    per_joint: bool,
+) -> anyhow::Result<()> {
+    write_atomic_with(path, |w| {
+        let mut csv = csv::Writer::from_writer(w);
+        let mut header = vec!["pass"];
+        header.extend(if per_joint {
+            &["kp_pitch", "kp_roll", "kd_pitch", "kd_roll"][..]
+        } else {
+            &["kp", "kd"][..]
+        });
+        header.extend(["iae_rad_s", "saturated_fraction", "admissible"]);
+        csv.write_record(&header)?;
+        for t in trials {
+            let mut row = vec![t.pass.to_string()];
+            if per_joint {
+                row.extend([t.kp[0], t.kp[1], t.kd[0], t.kd[1]].map(|v| v.to_string()));
+            } else {
+                row.extend([t.kp[0], t.kd[0]].map(|v| v.to_string()));
+            }
+            row.push(format!("{:.6e}", t.iae_rad_s));
+            row.push(format!("{:.4}", t.saturated_fraction));
+            row.push(t.admissible.to_string());
+            csv.write_record(&row)?;
+        }
+        csv.flush()
+    })?;
+    Ok(())
 }
