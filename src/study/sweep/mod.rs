@@ -30,6 +30,13 @@
 //! other controllers are the baselines: each runs once (once per seed if it draws random
 //! numbers) beside the swept one.
 //!
+//! The scenarios' own settings can be axes too ([`VariantAxis`]): keys of the `[plant]` table
+//! by path (`[axes.plant.sensor] encoder_bits = [10, 12, 14]`) and the mapping
+//! (`[axes.scenario] mapping = ["network", "exact"]`). Each base scenario then runs once per
+//! combination of their values (the first slowest), every controller of it at each; the rows
+//! get a column per such axis, and the figures and `robustness.md` show where each controller
+//! fails a bound ([`boundaries`], [`robustness_figures`]).
+//!
 //! MPPI's axes are `temperature`, `rollouts`, `horizon`, `exploration_variance`,
 //! `control_weight` (both actuators), `tracking_weight`, `limit_penalty`, `kp` and `kd`, and
 //! the categorical `sampling` (`"antithetic"` pairs or `"independent"` draws); PD's are `kp`
