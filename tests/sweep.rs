@@ -353,7 +353,11 @@ fn a_sampling_sweep_writes_names_compares_the_schemes_and_shards_and_resumes() {
     let (header, rows) = sweep::read_csv(&single.csv).unwrap();
     let col = |name: &str| header.iter().position(|c| c == name).unwrap();
     let (sampling, seed) = (col("sampling"), col("seed"));
-    assert_eq!(col("sampling"), col("kd") + 1, "the last setting column");
+    assert_eq!(
+        col("sampling"),
+        col("ess_target") + 1,
+        "the last setting column"
+    );
     let cells: Vec<(&str, &str)> = rows
         .iter()
         .map(|r| (r[sampling].as_str(), r[seed].as_str()))

@@ -4,7 +4,7 @@
 //! ([`figures`]) and `reproduce`, which runs them all into `results/` ([`reproduce`]), the
 //! paper's experiments again under the hardware profile ([`hardware`]), and sets the numbers
 //! beside the paper's ([`paper`]) and decides its claims ([`claims`]), and the robustness and
-//! model-mismatch sweeps over the plant ([`robustness`]). [`paths`] says where inputs and results live.
+//! model-mismatch sweeps over the plant ([`robustness`]), MPPI's variants ([`variants`]). [`paths`] says where inputs and results live.
 //!
 //! May import everything below it; nothing below imports it.
 
@@ -20,3 +20,4 @@ pub mod robustness;
 pub mod sampling;
 pub mod sweep;
 pub mod tuning;
+pub mod variants;

@@ -13,7 +13,9 @@
 //! 6. `results/hardware/`: the paper's five scenarios (Figs. 4-7) again under the `hardware`
 //!    plant profile, both controllers' gains searched again on that robot first
 //!    ([`crate::study::hardware`]).
-//! 7. `results/sweep/robustness/` and `results/sweep/mismatch/`: command delay x encoder
+//! 7. `results/sweep/mppi_variants/`: smooth exploration x adaptive temperature
+//!    ([`crate::study::variants`]).
+//!    `results/sweep/robustness/` and `results/sweep/mismatch/`: command delay x encoder
 //!    resolution, and geometry error x payload with the network and the exact nominal map
 //!    ([`crate::study::robustness`]): where each controller fails a bound.
 //! 8. `results/summary.json` and `results/summary.md`: our numbers beside the paper's, ideal and
@@ -46,10 +48,10 @@ use crate::study::hardware::{self, HardwareSummary};
 use crate::study::inspect;
 use crate::study::paper::{self, VIOLATION_BOUND_RAD};
 use crate::study::paths::{Paths, run_sweep_fresh};
-use crate::study::robustness;
 use crate::study::sampling::{self, SamplingStudy};
 use crate::study::sweep::{self, Axis};
 use crate::study::tuning;
+use crate::study::{robustness, variants};
 
 /// The default sweep, relative to the scenarios folder.
 pub const DEFAULT_SWEEP: &str = "sweeps/limit_below.toml";
@@ -83,6 +85,8 @@ pub struct Summary {
     pub claims: Vec<Claim>,
     /// The robustness and model-mismatch sweeps ([`crate::study::robustness`]).
     pub robustness: Vec<robustness::Study>,
+    /// MPPI's variants ([`crate::study::variants`]).
+    pub variants: Option<variants::VariantsStudy>,
     /// Wall time of everything but the hardware part, s.
     pub ideal_seconds: f64,
     /// Wall time of the whole reproduction, s.
@@ -320,6 +324,15 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         Some(&hw.gains_on_ideal_plant),
     );
 
+    let variants = variants::run(paths)?;
+    if let Some(v) = &variants {
+        log(&format!(
+            "sweep {} -> results/sweep/mppi_variants/ ({} runs in {:.1} s)",
+            v.file.display(),
+            v.grid_points,
+            v.seconds
+        ));
+    }
     let robustness = robustness::run(paths)?;
     for st in &robustness {
         let failing: Vec<String> = st
@@ -349,6 +362,7 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         hardware: Some(hw),
         claims,
         robustness,
+        variants,
         ideal_seconds,
         seconds: start.elapsed().as_secs_f64(),
     };
@@ -492,6 +506,9 @@ pub fn summary_markdown(summary: &Summary, runs: &[ScenarioRun]) -> String {
     }
     if let Some(st) = &summary.sampling {
         s.push_str(&sampling::markdown(st));
+    }
+    if let Some(v) = &summary.variants {
+        s.push_str(&variants::markdown(v));
     }
     s.push_str(&robustness::markdown(&summary.robustness));
     s.push_str(&format!(
@@ -678,6 +695,7 @@ mod tests {
             hardware: None,
             claims: Vec::new(),
             robustness: Vec::new(),
+            variants: None,
             ideal_seconds: 20.0,
             seconds: 70.0,
         }

@@ -60,6 +60,9 @@ pub struct Mppi {
     pub(super) psi_desired: Option<Vector2<f64>>,
     /// Rollouts the last tick's update used (the valid prefix of costs and weights).
     pub(super) used: usize,
+    /// The temperature in use: `settings.temperature`, or the adaptive one
+    /// ([`MppiSettings::ess_target`]).
+    pub(super) temperature: f64,
 }
 
 impl Mppi {
@@ -75,6 +78,7 @@ impl Mppi {
         };
         Ok(Self {
             ticks: 0,
+            temperature: settings.temperature,
             cache: Cache::new(settings.rollouts, settings.horizon),
             pool: (threads > 1).then(|| WorkerPool::new(threads - 1)),
             profiling: false,
@@ -194,6 +198,7 @@ impl Controller for Mppi {
         self.cache.weights.fill(0.0);
         self.psi_desired = Some(m.psi);
         self.used = 0;
+        self.temperature = self.settings.temperature;
     }
 
     /// One iteration of Algorithm 1 (see the module docs). A tick before any reset first
@@ -304,11 +309,15 @@ impl Controller for Mppi {
 
         // Step 5, Eq. (4), over the evaluated (and, with pairs, paired) rollouts only.
         let c = &mut self.cache;
-        let finite = path_integral_weights(
-            &c.costs[..used],
-            self.settings.temperature,
-            &mut c.weights[..used],
-        );
+        let finite =
+            path_integral_weights(&c.costs[..used], self.temperature, &mut c.weights[..used]);
+        if self.settings.ess_target > 0.0 && finite > 0 {
+            // ESS of the normalised weights, as a fraction of the rollouts used.
+            let ess = 1.0 / c.weights[..used].iter().map(|w| w * w).sum::<f64>();
+            let step =
+                self.settings.temperature_rate * (self.settings.ess_target - ess / used as f64);
+            self.temperature = (self.temperature * step.exp()).clamp(1e-4, 1e4);
+        }
         if finite > 0 {
             // Rollout by rollout, so that the 2T sums (each in rollout order) are independent
             // chains the CPU overlaps; h outside n made one chain of 2NT dependent additions.

@@ -58,7 +58,7 @@ pub const SAMPLING_NAMES: [&str; 2] = ["antithetic", "independent"];
 
 /// MPPI's sweepable settings, in grid order (`sampling` last, so the two schemes of a setting
 /// sit in adjacent rows).
-pub static SETTINGS: [Setting; 10] = [
+pub static SETTINGS: [Setting; 12] = [
     Setting {
         name: "temperature",
         symbol: "lambda",
@@ -102,6 +102,16 @@ pub static SETTINGS: [Setting; 10] = [
     Setting {
         name: "kd",
         symbol: "actuator kd",
+        value: SettingValue::Real,
+    },
+    Setting {
+        name: "noise_correlation",
+        symbol: "rho",
+        value: SettingValue::Real,
+    },
+    Setting {
+        name: "ess_target",
+        symbol: "ESS/N",
         value: SettingValue::Real,
     },
     Setting {

@@ -234,14 +234,31 @@ pub(super) fn evaluate_rollouts(
         }
         let scale = if mirror { -sigma } else { sigma };
         let mut rng = noise::rollout_stream(inputs.noise_key, if antithetic { n / 2 } else { n });
-        for (l, r) in out.perturbation_left[steps.clone()]
+        let rho = s.noise_correlation;
+        let innovation = (1.0 - rho * rho).sqrt();
+        let (mut last_left, mut last_right) = (0.0, 0.0);
+        for (h, (l, r)) in out.perturbation_left[steps.clone()]
             .iter_mut()
             .zip(&mut out.perturbation_right[steps])
+            .enumerate()
         {
             let draw_left: f64 = StandardNormal.sample(&mut rng);
             let draw_right: f64 = StandardNormal.sample(&mut rng);
-            *l = scale * draw_left;
-            *r = scale * draw_right;
+            if rho == 0.0 {
+                *l = scale * draw_left;
+                *r = scale * draw_right;
+            } else {
+                // AR(1) across the horizon, stationary from the first step.
+                let (a, b) = if h == 0 {
+                    (0.0, 1.0)
+                } else {
+                    (rho, innovation)
+                };
+                last_left = a * last_left + b * draw_left;
+                last_right = a * last_right + b * draw_right;
+                *l = scale * last_left;
+                *r = scale * last_right;
+            }
         }
     }
     laps.lap(|p| &mut p.sampling_s);

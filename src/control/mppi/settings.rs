@@ -111,6 +111,19 @@ pub struct MppiSettings {
     /// penalty of Eq. (6) holds. A step's reference has no velocity, so steps are unchanged,
     /// bit for bit. Where the mapping gives no invertible Jacobian, u_ref is zero.
     pub velocity_feedforward: bool,
+    /// Smooth (low-frequency) exploration: the correlation rho of each rollout's perturbation
+    /// from one horizon step to the next, du_h = rho du_{h-1} + sqrt(1 - rho^2) e_h with white
+    /// e_h of variance nu (an AR(1) colouring: every du_h keeps variance nu, consecutive steps
+    /// move together). In [0, 1); default 0, white noise as in Algorithm 1, bit for bit.
+    pub noise_correlation: f64,
+    /// Adaptive temperature: the effective sample size of the weights, ESS = 1 / sum w_n^2,
+    /// that lambda is steered to, as a fraction of the rollouts used. Each tick
+    /// log lambda += `temperature_rate` (`ess_target` - ESS / N): too few rollouts carry the
+    /// update, lambda rises. It starts at `temperature` on every reset and stays within
+    /// [1e-4, 1e4]. In (0, 1]; 0 (the default) keeps lambda fixed.
+    pub ess_target: f64,
+    /// Gain of the adaptive temperature's log-lambda step per tick. Default 0.1.
+    pub temperature_rate: f64,
 }
 
 /// How MPPI draws its N perturbation sequences. Either way each sequence is Gaussian with
@@ -176,6 +189,9 @@ impl Default for MppiSettings {
             parallel_min_rollouts: 2000,
             sampling: Sampling::Antithetic,
             velocity_feedforward: false,
+            noise_correlation: 0.0,
+            ess_target: 0.0,
+            temperature_rate: 0.1,
         }
     }
 }
@@ -273,6 +289,19 @@ impl MppiSettings {
             self.deadline_s,
             "> 0 (inf disables it)",
         )?;
+        check(
+            (0.0..1.0).contains(&self.noise_correlation),
+            "noise_correlation",
+            self.noise_correlation,
+            "in [0, 1)",
+        )?;
+        check(
+            (0.0..=1.0).contains(&self.ess_target),
+            "ess_target",
+            self.ess_target,
+            "in [0, 1] (0: fixed temperature)",
+        )?;
+        non_negative_finite("temperature_rate", self.temperature_rate)?;
         if let Some(lead) = self.max_position_lead {
             check(
                 lead > 0.0 && !lead.is_nan(),

@@ -665,3 +665,82 @@ fn a_tick_too_large_for_memory_is_refused_before_anything_is_allocated() {
     };
     assert!(at_bound.validate().is_ok());
 }
+
+#[test]
+fn smooth_exploration_correlates_consecutive_steps_and_keeps_the_variance() {
+    let rho = 0.8;
+    let s = MppiSettings {
+        horizon: 5,
+        rollouts: 400,
+        noise_correlation: rho,
+        ..settings()
+    };
+    let mut mppi = Mppi::new(s, Arc::new(LinearMapping)).unwrap();
+    mppi.reset(&at(Vector2::zeros()));
+    let (mut sq, mut cross, mut n, mut pairs) = (0.0, 0.0, 0usize, 0usize);
+    for _ in 0..10 {
+        mppi.tick(
+            &at(Vector2::zeros()),
+            &reference(Vector2::new(0.1, 0.0)),
+            None,
+        );
+        let c = &mppi.cache;
+        for du in [&c.perturbation_left, &c.perturbation_right] {
+            for seq in du.chunks_exact(5) {
+                for h in 0..5 {
+                    sq += seq[h] * seq[h];
+                    n += 1;
+                    if h > 0 {
+                        cross += seq[h] * seq[h - 1];
+                        pairs += 1;
+                    }
+                }
+            }
+        }
+    }
+    let (variance, lag1) = (sq / n as f64, cross / pairs as f64 / 9.0);
+    // 20,000 draws (half mirrored): the variance within a few percent of nu = 9, the lag-1
+    // correlation within a few hundredths of rho.
+    assert!((variance / 9.0 - 1.0).abs() < 0.06, "variance {variance}");
+    assert!((lag1 - rho).abs() < 0.04, "lag-1 correlation {lag1}");
+}
+
+#[test]
+fn the_adaptive_temperature_steers_the_effective_sample_size_to_its_target() {
+    for target in [0.05, 0.3] {
+        let s = MppiSettings {
+            ess_target: target,
+            temperature_rate: 0.2,
+            ..settings()
+        };
+        let mut mppi = Mppi::new(s, Arc::new(LinearMapping)).unwrap();
+        mppi.reset(&at(Vector2::zeros()));
+        let mut last = Vec::new();
+        for k in 0..400 {
+            mppi.tick(
+                &at(Vector2::zeros()),
+                &reference(Vector2::new(0.1, 0.05)),
+                None,
+            );
+            if k >= 300 {
+                let w = &mppi.cache.weights[..mppi.used];
+                last.push(1.0 / w.iter().map(|w| w * w).sum::<f64>() / w.len() as f64);
+            }
+        }
+        let mean = last.iter().sum::<f64>() / last.len() as f64;
+        assert!(
+            (mean / target - 1.0).abs() < 0.25,
+            "target {target}: ESS/N {mean}"
+        );
+        assert!(mppi.temperature != 0.1, "lambda moved");
+    }
+    // Off (the default): lambda stays the setting's.
+    let mut mppi = Mppi::new(settings(), Arc::new(LinearMapping)).unwrap();
+    mppi.reset(&at(Vector2::zeros()));
+    mppi.tick(
+        &at(Vector2::zeros()),
+        &reference(Vector2::new(0.1, 0.0)),
+        None,
+    );
+    assert_eq!(mppi.temperature, 0.1);
+}

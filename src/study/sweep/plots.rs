@@ -155,7 +155,12 @@ pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
             format!(" {}", u.trim_end_matches(']'))
         });
         let mut panels = Vec::new();
+        let limit_metric = metric.contains("violation") || metric.contains("beyond_limit");
         for sc in &sweep.scenarios {
+            if limit_metric && sc.scenario.limits.is_none() {
+                // Nothing to violate: no panel of zeros.
+                continue;
+            }
             let name = &sc.scenario.name;
             let baseline = sc
                 .scenario

@@ -191,13 +191,16 @@ fn every_sweepable_setting_is_a_setting_of_its_kind_and_its_cell_reads_the_defau
         let defaults = (kind.effective)(&toml::Table::new()).unwrap();
         for a in Axis::all(kind) {
             let c = crate::control::registry::ControllerSpec::default_of(kind.kind);
+            // 1 is a valid value of most settings; fractions in [0, 1) take 0.5.
             let v = a.toml_value(if a.is_categorical() { 0.0 } else { 1.0 });
             c.with_setting(a.name(), v)
+                .or_else(|_| c.with_setting(a.name(), a.toml_value(0.5)))
                 .unwrap_or_else(|e| panic!("{}: {e}", a.name()));
             assert!(!a.cell(&defaults).is_empty(), "{kind:?}.{}", a.name());
         }
     }
-    // The committed sweep columns: MPPI's defaults as before the registry held them.
+    // The sweep columns: MPPI's defaults as before the registry held them, then the variants'
+    // (white noise, fixed lambda).
     let d = (crate::control::mppi::KIND.effective)(&toml::Table::new()).unwrap();
     let cells: Vec<String> = Axis::all(&crate::control::mppi::KIND)
         .iter()
@@ -215,6 +218,8 @@ fn every_sweepable_setting_is_a_setting_of_its_kind_and_its_cell_reads_the_defau
             "1000000",
             "2000",
             "20",
+            "0",
+            "0",
             "antithetic"
         ]
     );
