@@ -285,6 +285,10 @@ pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
                 }
             }
         }
+        if panels.is_empty() {
+            // A limit metric of scenarios without limits.
+            continue;
+        }
         let columns = panels.len().clamp(1, 3);
         let fig = Figure::new(panels)
             .columns(columns)

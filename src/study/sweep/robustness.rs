@@ -325,6 +325,9 @@ pub fn robustness_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figur
                 p
             })
             .collect();
+        if panels.is_empty() {
+            continue;
+        }
         let columns = panels.len().clamp(1, 2);
         let seeds = match &sweep.seeds {
             Some(s) if s.len() > 1 => format!(", mean of {} seeds", s.len()),
