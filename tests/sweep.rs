@@ -108,6 +108,7 @@ fn refused(text: &str, needle: &str) {
 const GOOD: &str = r#"
 name = "ok"
 scenarios = ["step_limit_below"]
+controllers = ["mppi", "pd"]
 [axes.mppi]
 temperature = [0.1, 1.0]
 rollouts = [50, 200]
@@ -234,8 +235,8 @@ fn command_line_flags_make_or_override_a_sweep() {
     };
     let s = Sweep::load(None, &overrides, &root().join("scenarios")).unwrap();
     assert_eq!(s.name, "quick");
-    // Per scenario: PD, then 3 horizons x 2 seeds.
-    assert_eq!(s.points().len(), 2 * (1 + 3 * 2));
+    // Per scenario: the five baselines (PD, the PD family, the MPC), then 3 horizons x 2 seeds.
+    assert_eq!(s.points().len(), 2 * (5 + 3 * 2));
     let bad = SweepOverrides {
         axes: vec![(sweep::Axis::mppi("rollouts"), vec![-3.0])],
         ..overrides
@@ -556,7 +557,7 @@ fn the_swept_controller_is_one_every_scenario_has_and_the_file_and_flags_agree_o
     let msg = err("", &typo);
     assert!(msg.contains("has no controller named 'mpi'"), "{msg}");
     // PD's own gains are sweepable by path; MPPI is then the baseline, once per seed.
-    let pd = "name = \"p\"\nscenarios = [\"step\"]\nseeds = [1, 2]\n[axes.pd]\nkp = [100, 200]\n";
+    let pd = "name = \"p\"\nscenarios = [\"step\"]\nseeds = [1, 2]\ncontrollers = [\"mppi\", \"pd\"]\n[axes.pd]\nkp = [100, 200]\n";
     let s = load(pd, &SweepOverrides::default()).unwrap();
     let points: Vec<(String, Option<u64>, bool)> = s
         .points()

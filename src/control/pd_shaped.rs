@@ -127,7 +127,7 @@ const MARGIN: Setting = Setting {
 pub static CLIP_KIND: ControllerKind = ControllerKind {
     kind: "pd_clip",
     label: "PD, clipped ref.",
-    colour: [214, 39, 40],
+    colour: [23, 190, 207],
     seeded: false,
     check: check_settings::<ClipPdSettings>,
     build: |table, ctx: &BuildContext| {

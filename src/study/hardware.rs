@@ -202,8 +202,18 @@ pub fn hardware_scenario(
             toml::Value::String(PROFILE.into()),
         )?;
     }
-    set(&mut scenario, "pd.kp", pair(pd.kp))?;
-    set(&mut scenario, "pd.kd", pair(pd.kd))?;
+    // The PD's searched gains go to every controller of the PD family (the clipped, ramped
+    // and CBF-filtered PD share its law, so they share its gains).
+    let pd_family: Vec<String> = scenario
+        .controllers
+        .iter()
+        .filter(|c| matches!(c.kind.kind, "pd" | "pd_clip" | "pd_ramp" | "pd_cbf"))
+        .map(|c| c.name.clone())
+        .collect();
+    for c in &pd_family {
+        set(&mut scenario, &format!("{c}.kp"), pair(pd.kp))?;
+        set(&mut scenario, &format!("{c}.kd"), pair(pd.kd))?;
+    }
     set(&mut scenario, "mppi.kp", toml::Value::Float(mppi[0]))?;
     set(&mut scenario, "mppi.kd", toml::Value::Float(mppi[1]))?;
     scenario.description = if on_hardware {
@@ -386,7 +396,7 @@ pub fn markdown(hw: &HardwareSummary, ideal: &ScenarioMetrics, claims: &[Claim])
             .map_or_else(|e| e.to_string(), |t| t.spec().describe()),
         hw.seconds
     ));
-    s.push_str("### Gains\n\nGains tuned on the ideal plant are not the ones an engineer would keep on this robot, so both controllers are searched again on it, by the one rule of `src/study/tuning.rs`: the 0.2 rad step, the least IAE over the second after it, trials with a torque at a motor limit (`ctrlrange` or the torque-speed limit) on more than 5% of the ticks excluded. The PD: a common (Kp, Kd) over the grid, then each joint. MPPI: its actuator PD (one Kp, Kd for both motors, the common pass over the same grid), every other setting the `step` scenario's. The searched gains are then set in every hardware scenario (`pd.kp`, `pd.kd`, `mppi.kp`, `mppi.kd`); MPPI's temperature stays each scenario's own. Trials: `results/hardware/pd_tuning/trials.csv`, `results/hardware/mppi_tuning/trials.csv`.\n\n");
+    s.push_str("### Gains\n\nGains tuned on the ideal plant are not the ones an engineer would keep on this robot, so both controllers are searched again on it, by the one rule of `src/study/tuning.rs`: the 0.2 rad step, the least IAE over the second after it, trials with a torque at a motor limit (`ctrlrange` or the torque-speed limit) on more than 5% of the ticks excluded. The PD: a common (Kp, Kd) over the grid, then each joint. MPPI: its actuator PD (one Kp, Kd for both motors, the common pass over the same grid), every other setting the `step` scenario's. The searched gains are then set in every hardware scenario (`pd.kp`, `pd.kd` for the PD and the PD family built on its law: `pd_clip`, `pd_ramp`, `pd_cbf`; `mppi.kp`, `mppi.kd`); MPPI's temperature stays each scenario's own, the MPC keeps its weights. Trials: `results/hardware/pd_tuning/trials.csv`, `results/hardware/mppi_tuning/trials.csv`.\n\n");
     s.push_str("| controller | gains used on the ideal plant | their score on the hardware robot | gains searched on the hardware robot | their score | admissible trials | largest admissible Kp, Kd (common pass) |\n|---|---|---|---|---|---|---|\n");
     let p = &hw.pd_tuning;
     s.push_str(&format!(

@@ -4,12 +4,13 @@
 //! ([`figures`]) and `reproduce`, which runs them all into `results/` ([`reproduce`]), the
 //! paper's experiments again under the hardware profile ([`hardware`]), and sets the numbers
 //! beside the paper's ([`paper`]) and decides its claims ([`claims`]), and the robustness and
-//! model-mismatch sweeps over the plant ([`robustness`]), MPPI's variants ([`variants`]). [`paths`] says where inputs and results live.
+//! model-mismatch sweeps over the plant ([`robustness`]), MPPI's variants ([`variants`]), and every controller side by side ([`comparison`]). [`paths`] says where inputs and results live.
 //!
 //! May import everything below it; nothing below imports it.
 
 pub mod bench;
 pub mod claims;
+pub mod comparison;
 pub mod figures;
 pub mod hardware;
 pub mod inspect;

@@ -51,7 +51,7 @@ use crate::study::paths::{Paths, run_sweep_fresh};
 use crate::study::sampling::{self, SamplingStudy};
 use crate::study::sweep::{self, Axis};
 use crate::study::tuning;
-use crate::study::{robustness, variants};
+use crate::study::{comparison, robustness, variants};
 
 /// The default sweep, relative to the scenarios folder.
 pub const DEFAULT_SWEEP: &str = "sweeps/limit_below.toml";
@@ -87,6 +87,9 @@ pub struct Summary {
     pub robustness: Vec<robustness::Study>,
     /// MPPI's variants ([`crate::study::variants`]).
     pub variants: Option<variants::VariantsStudy>,
+    /// Every controller of the paper's scenarios side by side, ideal and hardware
+    /// ([`crate::study::comparison`]).
+    pub comparison: Vec<comparison::ComparisonRow>,
     /// Wall time of everything but the hardware part, s.
     pub ideal_seconds: f64,
     /// Wall time of the whole reproduction, s.
@@ -324,6 +327,13 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         Some(&hw.gains_on_ideal_plant),
     );
 
+    let order: Vec<String> = runs
+        .iter()
+        .find(|r| r.scenario.name == "step")
+        .map(|r| r.traces.iter().map(|t| t.controller.clone()).collect())
+        .unwrap_or_default();
+    let comparison = comparison::rows(&paper_scenarios(&scenarios), Some(&hw.scenarios), &order);
+
     let variants = variants::run(paths)?;
     if let Some(v) = &variants {
         log(&format!(
@@ -360,6 +370,7 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         sweep,
         sampling,
         hardware: Some(hw),
+        comparison,
         claims,
         robustness,
         variants,
@@ -476,6 +487,9 @@ pub fn summary_markdown(summary: &Summary, runs: &[ScenarioRun]) -> String {
             &paper_scenarios(&summary.scenarios),
             &summary.claims,
         ));
+    }
+    if !summary.comparison.is_empty() {
+        s.push_str(&comparison::markdown(&summary.comparison));
     }
     s.push_str("\n## Fig. 8: compute time per MPPI tick\n\n");
     s.push_str("| scenario | mean [ms] | median [ms] | p99 [ms] | max [ms] | ticks > 1 ms | timeouts |\n|---|---|---|---|---|---|---|\n");
@@ -696,6 +710,7 @@ mod tests {
             claims: Vec::new(),
             robustness: Vec::new(),
             variants: None,
+            comparison: Vec::new(),
             ideal_seconds: 20.0,
             seconds: 70.0,
         }

@@ -204,6 +204,9 @@ pub(super) struct SweepFile {
     pub(super) axes: toml::Table,
     #[serde(default)]
     pub(super) plot: PlotFile,
+    /// Which of the scenarios' controllers run (by name; default: all of them).
+    #[serde(default)]
+    pub(super) controllers: Option<Vec<String>>,
 }
 
 /// What the command line adds to (or puts in place of) a sweep file: each given field replaces
@@ -469,6 +472,7 @@ impl Sweep {
                 shorten: false,
                 axes: toml::Table::new(),
                 plot: PlotFile::default(),
+                controllers: None,
             }
         } else {
             toml::from_str(text).map_err(|e| SweepError::Parse {
@@ -557,6 +561,27 @@ impl Sweep {
             } else {
                 reference
             };
+            let has_target = scenario.controllers.iter().any(|c| c.name == target);
+            if let Some(keep) = &file.controllers {
+                // (A scenario without the swept controller is refused below, naming it.)
+                if has_target && !keep.contains(&target) {
+                    return Err(invalid(format!(
+                        "controllers = {keep:?} leaves out '{target}', the controller the axes vary"
+                    )));
+                }
+                if let Some(missing) = keep
+                    .iter()
+                    .find(|k| !scenario.controllers.iter().any(|c| &c.name == *k))
+                {
+                    return Err(invalid(format!(
+                        "controllers: scenario '{}' has no controller named '{missing}' (its \
+                         controllers: {})",
+                        scenario.name,
+                        scenario.controller_names()
+                    )));
+                }
+                scenario.controllers.retain(|c| keep.contains(&c.name));
+            }
             if scenario.enforce_deadline {
                 return Err(invalid(format!(
                     "scenario '{}' sets enforce_deadline = true, but a sweep never enforces the \

@@ -9,6 +9,7 @@
 //! scenarios = ["step_limit_below"]   # names under scenarios/, or paths to .toml files
 //! seeds = [1, 2, 3]                  # optional: each scenario's own seed by default
 //! shorten = true                     # optional: event at 0.5 s instead of 8 s (see below)
+//! controllers = ["mppi", "pd"]       # optional: which of the scenarios' controllers run
 //!
 //! [axes.mppi]                        # the controller (by name) and its settings; lists
 //! temperature = [0.1, 0.3, 1.0]      # lambda

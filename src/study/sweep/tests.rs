@@ -101,11 +101,36 @@ fn the_grid_runs_pd_first_then_the_last_axis_fastest_and_seeds_innermost() {
 name = "g"
 scenarios = ["step"]
 seeds = [7, 8]
+controllers = ["mppi", "pd"]
 [axes.mppi]
 temperature = [0.1, 1.0]
 rollouts = [10, 20]
 "#;
     let s = Sweep::parse(text, "g.toml", &SweepOverrides::default(), &dir).unwrap();
+    // Without `controllers` every baseline of the scenario runs: the PD family and the MPC too.
+    let all = Sweep::parse(
+        &text.replace("controllers = [\"mppi\", \"pd\"]\n", ""),
+        "g.toml",
+        &SweepOverrides::default(),
+        &dir,
+    )
+    .unwrap();
+    assert_eq!(all.points().len(), s.points().len() + 4);
+    // A selection without the swept controller, or with a name the scenario lacks, is refused.
+    for (bad, needle) in [
+        ("[\"pd\"]", "leaves out 'mppi'"),
+        ("[\"mppi\", \"lqr\"]", "no controller named 'lqr'"),
+    ] {
+        let err = Sweep::parse(
+            &text.replace("[\"mppi\", \"pd\"]", bad),
+            "g.toml",
+            &SweepOverrides::default(),
+            &dir,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains(needle), "{err}");
+    }
     let key: Vec<String> = s
         .points()
         .iter()

@@ -1,0 +1,257 @@
+//! The comparison a controls reviewer asks for: every controller of the paper's five
+//! scenarios (MPPI, the PD, the clipped and ramped PD, the CBF-filtered PD, linear MPC) side
+//! by side, on the ideal plant and under the hardware profile, and who wins where, decided
+//! from the numbers.
+
+use serde::Serialize;
+
+use crate::sim::metrics::RunMetrics;
+use crate::study::claims::ScenarioMetrics;
+use crate::study::paper;
+
+/// A controller "holds" a limit when its largest violation stays below this, rad (the
+/// robustness studies' bound).
+pub const HOLDS_RAD: f64 = 0.005;
+
+/// One controller on one scenario and profile.
+#[derive(Debug, Clone, Serialize)]
+pub struct ComparisonRow {
+    /// Scenario.
+    pub scenario: String,
+    /// "ideal" or "hardware".
+    pub profile: &'static str,
+    /// Controller name.
+    pub controller: String,
+    /// Settling time (2% band, both joints), s; None: never.
+    pub settling_s: Option<f64>,
+    /// Overshoot, rad.
+    pub overshoot_rad: Option<f64>,
+    /// Steady-state error against the target (RMS over the last second), rad.
+    pub steady_state_rad: f64,
+    /// RMSE against the reference clipped to the limits, rad.
+    pub rmse_feasible_rad: f64,
+    /// Largest violation, rad.
+    pub max_violation_rad: f64,
+    /// Tick compute time, mean and p99, ms (measured).
+    pub tick_ms_mean: f64,
+    /// See `tick_ms_mean`.
+    pub tick_ms_p99: f64,
+}
+
+fn row(scenario: &str, profile: &'static str, controller: &str, m: &RunMetrics) -> ComparisonRow {
+    ComparisonRow {
+        scenario: scenario.to_string(),
+        profile,
+        controller: controller.to_string(),
+        settling_s: m.settling_time_s,
+        overshoot_rad: m.overshoot_rad,
+        steady_state_rad: m.steady_state_error_rad,
+        rmse_feasible_rad: m.rmse_feasible_rad,
+        max_violation_rad: m.max_violation_rad,
+        tick_ms_mean: m.compute_ms_mean,
+        tick_ms_p99: m.compute_ms_p99,
+    }
+}
+
+/// Every row: per paper scenario, the ideal plant's controllers in the scenario's order, then
+/// the hardware profile's.
+pub fn rows(
+    ideal: &ScenarioMetrics,
+    hardware: Option<&ScenarioMetrics>,
+    order: &[String],
+) -> Vec<ComparisonRow> {
+    let mut out = Vec::new();
+    for scenario in paper::SCENARIOS {
+        for (profile, metrics) in [("ideal", Some(ideal)), ("hardware", hardware)] {
+            let Some(per) = metrics.and_then(|m| m.get(scenario)) else {
+                continue;
+            };
+            for c in order.iter().filter(|c| per.contains_key(*c)) {
+                out.push(row(scenario, profile, c, &per[c]));
+            }
+        }
+    }
+    out
+}
+
+fn mrad(v: f64) -> String {
+    format!("{:.2}", v * 1e3)
+}
+
+fn settle(v: Option<f64>) -> String {
+    v.map_or_else(|| "never".to_string(), |s| format!("{:.0}", s * 1e3))
+}
+
+/// The best row by `key` (smaller is better; None is worst), with its value.
+fn best<'a>(
+    rows: &[&'a ComparisonRow],
+    key: impl Fn(&ComparisonRow) -> Option<f64>,
+) -> Option<(&'a ComparisonRow, f64)> {
+    rows.iter()
+        .filter_map(|r| key(r).map(|v| (*r, v)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+}
+
+/// The summary's section: a table per scenario (ideal and hardware rows), then a paragraph
+/// per profile saying who wins where.
+pub fn markdown(rows: &[ComparisonRow]) -> String {
+    let mut s = String::from("\n## Comparison: MPPI against the baselines a reviewer asks for\n\n");
+    s.push_str(
+        "Every controller of the paper's five scenarios on the same plant and reference: the \
+         PD (Eq. 9, knows no limits), the PD towards the clipped reference (`pd_clip`), \
+         towards a rate-limited one (`pd_ramp`), the PD behind a CBF filter (`pd_cbf`), and \
+         linear MPC solved by Clarabel every tick (`mpc`, 20 ms horizon in 5 steps). Under the \
+         hardware profile the PD family gets the PD's searched gains and MPPI its searched \
+         actuator gains; the MPC keeps its weights. Settling: 2% band, both joints; steady state \
+         against the target (beyond a limit it cannot be reached); RMSE against the reference \
+         clipped to the limits; ticks measured on this machine.\n",
+    );
+    for scenario in paper::SCENARIOS {
+        let these: Vec<&ComparisonRow> = rows.iter().filter(|r| r.scenario == scenario).collect();
+        if these.is_empty() {
+            continue;
+        }
+        s.push_str(&format!(
+            "\n**{scenario}**\n\n| profile | controller | settling [ms] | overshoot [mrad] | steady state [mrad] | RMSE vs clipped ref. [mrad] | max violation [mrad] | tick mean / p99 [us] |\n|---|---|---|---|---|---|---|---|\n"
+        ));
+        for r in &these {
+            s.push_str(&format!(
+                "| {} | {} | {} | {} | {} | {} | {} | {:.1} / {:.1} |\n",
+                r.profile,
+                r.controller,
+                settle(r.settling_s),
+                r.overshoot_rad.map_or_else(|| "-".to_string(), mrad),
+                mrad(r.steady_state_rad),
+                mrad(r.rmse_feasible_rad),
+                mrad(r.max_violation_rad),
+                r.tick_ms_mean * 1e3,
+                r.tick_ms_p99 * 1e3
+            ));
+        }
+    }
+    s.push_str("\n**Who wins where** (from the tables above):\n\n");
+    for profile in ["ideal", "hardware"] {
+        let mut lines = Vec::new();
+        for scenario in paper::SCENARIOS {
+            let these: Vec<&ComparisonRow> = rows
+                .iter()
+                .filter(|r| r.scenario == scenario && r.profile == profile)
+                .collect();
+            if these.is_empty() {
+                continue;
+            }
+            let limited = these.iter().any(|r| r.max_violation_rad > 0.0)
+                || scenario.contains("limit")
+                || scenario == "sine";
+            let mut parts = Vec::new();
+            if limited {
+                let holding: Vec<&ComparisonRow> = these
+                    .iter()
+                    .copied()
+                    .filter(|r| r.max_violation_rad < HOLDS_RAD)
+                    .collect();
+                let names: Vec<String> = holding
+                    .iter()
+                    .map(|r| format!("{} ({} mrad)", r.controller, mrad(r.max_violation_rad)))
+                    .collect();
+                parts.push(if names.is_empty() {
+                    format!(
+                        "no controller holds the limits within {} mrad",
+                        mrad(HOLDS_RAD)
+                    )
+                } else {
+                    format!(
+                        "within {} mrad of the limits: {}",
+                        mrad(HOLDS_RAD),
+                        names.join(", ")
+                    )
+                });
+                if let Some((r, v)) = best(&holding, |r| Some(r.rmse_feasible_rad)) {
+                    parts.push(format!(
+                        "of those, {} tracks the clipped reference best ({} mrad RMSE)",
+                        r.controller,
+                        mrad(v)
+                    ));
+                }
+            } else {
+                if let Some((r, v)) = best(&these, |r| r.settling_s) {
+                    parts.push(format!(
+                        "{} settles first ({:.0} ms)",
+                        r.controller,
+                        v * 1e3
+                    ));
+                }
+                if let Some((r, v)) = best(&these, |r| r.overshoot_rad) {
+                    parts.push(format!(
+                        "{} overshoots least ({} mrad)",
+                        r.controller,
+                        mrad(v)
+                    ));
+                }
+                if let Some((r, v)) = best(&these, |r| Some(r.steady_state_rad)) {
+                    parts.push(format!(
+                        "{} holds the target best ({} mrad)",
+                        r.controller,
+                        mrad(v)
+                    ));
+                }
+            }
+            lines.push(format!("{scenario}: {}", parts.join("; ")));
+        }
+        if !lines.is_empty() {
+            s.push_str(&format!("- *{profile}*: {}.\n", lines.join(". ")));
+        }
+    }
+    let ticks: Vec<&ComparisonRow> = rows.iter().filter(|r| r.profile == "ideal").collect();
+    if let Some((r, v)) = best(&ticks, |r| Some(-r.tick_ms_p99)) {
+        s.push_str(&format!(
+            "- *tick*: the most expensive is {} ({:.0} us at p99, {}), against the 0.85 ms budget.\n",
+            r.controller,
+            -v * 1e3,
+            r.scenario
+        ));
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn r(c: &str, scenario: &str, settle: f64, violation: f64, rmse: f64) -> ComparisonRow {
+        ComparisonRow {
+            scenario: scenario.into(),
+            profile: "ideal",
+            controller: c.into(),
+            settling_s: Some(settle),
+            overshoot_rad: Some(settle / 10.0),
+            steady_state_rad: 0.001,
+            rmse_feasible_rad: rmse,
+            max_violation_rad: violation,
+            tick_ms_mean: 0.01,
+            tick_ms_p99: 0.02,
+        }
+    }
+
+    #[test]
+    fn the_winners_are_read_from_the_numbers() {
+        let rows = vec![
+            r("a", "step", 0.05, 0.0, 0.01),
+            r("b", "step", 0.03, 0.0, 0.01),
+            r("a", "step_limit_below", 0.05, 0.0004, 0.02),
+            r("b", "step_limit_below", 0.03, 0.02, 0.001),
+            r("c", "step_limit_below", 0.03, 0.001, 0.01),
+        ];
+        let md = markdown(&rows);
+        assert!(md.contains("step: b settles first (30 ms)"), "{md}");
+        // b crosses the limit by 20 mrad: not among those that hold it, however well it tracks.
+        assert!(
+            md.contains("within 5.00 mrad of the limits: a (0.40 mrad), c (1.00 mrad)"),
+            "{md}"
+        );
+        assert!(
+            md.contains("of those, c tracks the clipped reference best (10.00 mrad RMSE)"),
+            "{md}"
+        );
+    }
+}
