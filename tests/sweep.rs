@@ -356,7 +356,7 @@ fn a_sampling_sweep_writes_names_compares_the_schemes_and_shards_and_resumes() {
     let (sampling, seed) = (col("sampling"), col("seed"));
     assert_eq!(
         col("sampling"),
-        col("ess_target") + 1,
+        col("rollout_origin") + 1,
         "the last setting column"
     );
     let cells: Vec<(&str, &str)> = rows

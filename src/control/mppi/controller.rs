@@ -250,6 +250,7 @@ impl Controller for Mppi {
             lower,
             upper,
             noise_key: noise::tick_key(self.settings.seed, self.ticks),
+            temperature: self.temperature,
         };
         self.ticks += 1;
         self.phases = TickPhases::default();
@@ -359,6 +360,11 @@ impl Controller for Mppi {
         // velocity plan (a ramp, a sine) carries on past the horizon instead of being pulled
         // to zero at every shift.
         c.nominal.copy_within(1.., 0);
+        if self.settings.shift == Shift::Zero
+            && let Some(last) = c.nominal.last_mut()
+        {
+            *last = Vector2::zeros();
+        }
 
         let mut fault = (finite == 0).then_some(TickFault::NoFiniteRollout);
         let (q_estimate, q_dot_estimate) = match self.mapping.joint_and_jacobian(m.psi) {

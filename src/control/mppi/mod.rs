@@ -27,7 +27,11 @@
 //! 6. Output psi_dot^d = u_0, psi^d <- psi^d + u_0 dt, and the actuator PD
 //!    tau = Kp (psi^d - psi) + Kd (psi_dot^d - psi_dot), psi^d starting at the measured psi
 //!    on reset; then shift u one step for the next tick's warm start, u_h <- u_{h+1} with the
-//!    last element repeated.
+//!    last element repeated (or zero, [`MppiSettings::shift`]).
+//!
+//! Each departure from the literal Algorithm 1 is a setting (`rollout_origin`, `sampling`,
+//! `shift`, `control_cost`), and `preset = "paper_literal"` sets all four to the literal
+//! reading ([`PRESETS`]).
 //!
 //! Rollouts are evaluated in chunks (sample, roll out, batch-map, cost), and the wall clock is
 //! checked between chunks: past the deadline (the paper's 0.85 ms timeout) the tick stops and
@@ -46,7 +50,7 @@ mod tests;
 
 pub use controller::Mppi;
 pub use rollout::TickPhases;
-pub use settings::{MppiError, MppiSettings, RolloutOrigin, Sampling};
+pub use settings::{ControlCost, MppiError, MppiSettings, RolloutOrigin, Sampling, Shift};
 
 use crate::control::kind::{
     BuildContext, ControllerKind, KindSettings, Setting, SettingValue, check_settings,
@@ -55,10 +59,48 @@ use crate::control::kind::{
 
 /// The names of the sampling schemes ([`Sampling`]), as scenario files write them.
 pub const SAMPLING_NAMES: [&str; 2] = ["antithetic", "independent"];
+/// The names of the warm starts ([`Shift`]).
+pub const SHIFT_NAMES: [&str; 2] = ["repeat", "zero"];
+/// The names of the control-cost forms ([`ControlCost`]).
+pub const CONTROL_COST_NAMES: [&str; 2] = ["eq3", "information"];
+/// The names of the rollout origins ([`RolloutOrigin`]).
+pub const ORIGIN_NAMES: [&str; 2] = ["desired", "measured"];
+
+/// The presets an MPPI table may name (`preset = "..."`): each a set of settings the table's
+/// own keys then override.
+///
+/// `paper_literal`: Algorithm 1 as the paper and the reference implementations write it:
+/// rollouts from the measured psi, independent draws, the zero-fill shift and the
+/// information-theoretic control cost (offline the deadline is off, as for every MPPI).
+pub const PRESETS: [(&str, &str); 1] = [(
+    "paper_literal",
+    "rollout_origin = \"measured\"\nsampling = \"independent\"\nshift = \"zero\"\ncontrol_cost = \"information\"\n",
+)];
+
+/// The table with its `preset` (if any) expanded: the preset's settings, then the table's.
+///
+/// # Errors
+/// An unknown preset, naming the valid ones.
+pub fn with_preset(table: &toml::Table) -> Result<toml::Table, String> {
+    let mut own = table.clone();
+    let Some(preset) = own.remove("preset") else {
+        return Ok(own);
+    };
+    let names: Vec<&str> = PRESETS.iter().map(|(n, _)| *n).collect();
+    let Some((_, text)) = PRESETS.iter().find(|(n, _)| preset.as_str() == Some(n)) else {
+        return Err(format!(
+            "preset = {preset} is not an MPPI preset (one of: {})",
+            names.join(", ")
+        ));
+    };
+    let mut base: toml::Table = text.parse().expect("a valid preset");
+    base.extend(own);
+    Ok(base)
+}
 
 /// MPPI's sweepable settings, in grid order (`sampling` last, so the two schemes of a setting
 /// sit in adjacent rows).
-pub static SETTINGS: [Setting; 12] = [
+pub static SETTINGS: [Setting; 15] = [
     Setting {
         name: "temperature",
         symbol: "lambda",
@@ -115,6 +157,21 @@ pub static SETTINGS: [Setting; 12] = [
         value: SettingValue::Real,
     },
     Setting {
+        name: "shift",
+        symbol: "shift",
+        value: SettingValue::Choice(&SHIFT_NAMES),
+    },
+    Setting {
+        name: "control_cost",
+        symbol: "cost",
+        value: SettingValue::Choice(&CONTROL_COST_NAMES),
+    },
+    Setting {
+        name: "rollout_origin",
+        symbol: "origin",
+        value: SettingValue::Choice(&ORIGIN_NAMES),
+    },
+    Setting {
         name: "sampling",
         symbol: "sampling",
         value: SettingValue::Choice(&SAMPLING_NAMES),
@@ -135,9 +192,10 @@ pub static KIND: ControllerKind = ControllerKind {
     label: "MPPI",
     colour: [31, 119, 180],
     seeded: true,
-    check: check_settings::<MppiSettings>,
+    check: |table| check_settings::<MppiSettings>(&with_preset(table)?),
     build: |table, ctx: &BuildContext| {
-        let mut s: MppiSettings = parse_settings(table).map_err(anyhow::Error::msg)?;
+        let table = with_preset(table).map_err(anyhow::Error::msg)?;
+        let mut s: MppiSettings = parse_settings(&table).map_err(anyhow::Error::msg)?;
         s.seed = ctx.seed;
         if !ctx.enforce_deadline {
             s.deadline_s = f64::INFINITY;
@@ -145,5 +203,5 @@ pub static KIND: ControllerKind = ControllerKind {
         Ok(Box::new(Mppi::new(s, std::sync::Arc::clone(&ctx.mapping))?))
     },
     settings: &SETTINGS,
-    effective: effective_settings::<MppiSettings>,
+    effective: |table| effective_settings::<MppiSettings>(&with_preset(table)?),
 };

@@ -9,6 +9,7 @@ use rand_distr::{Distribution, StandardNormal};
 use crate::mapping::Mapping;
 use crate::math::noise;
 
+use super::settings::ControlCost;
 use super::settings::{MppiSettings, Sampling};
 
 /// Every buffer a tick needs, allocated once. Rollout-step arrays are indexed n * T + h
@@ -149,6 +150,8 @@ pub(super) struct TickInputs<'a> {
     pub(super) lower: [f64; 2],
     pub(super) upper: [f64; 2],
     pub(super) noise_key: u64,
+    /// The temperature in use (the information-theoretic control cost scales with it).
+    pub(super) temperature: f64,
 }
 
 /// Where a tick's time went, in seconds (recorded only when profiling is on, on one thread).
@@ -293,8 +296,19 @@ pub(super) fn evaluate_rollouts(
     // Branch-free so that it vectorises: a NaN joint state (outside the mapping's workspace,
     // where no assembly exists) makes the sum NaN, and the rollout then gets S_n = +inf and no
     // weight at all, worse than any limit violation.
-    let [r_left, r_right] = s.control_weight;
-    let perturbation_factor = 0.5 * (1.0 - 1.0 / s.exploration_variance);
+    let information = s.control_cost == ControlCost::Information;
+    // Eq. (3) with R, or lambda u^T Sigma^-1 du: then only the cross term, with weight
+    // lambda / nu in place of R.
+    let [r_left, r_right] = if information {
+        [inputs.temperature / s.exploration_variance; 2]
+    } else {
+        s.control_weight
+    };
+    let (perturbation_factor, own_factor) = if information {
+        (0.0, 0.0)
+    } else {
+        (0.5 * (1.0 - 1.0 / s.exploration_variance), 0.5)
+    };
     let (lower, upper) = (inputs.lower, inputs.upper);
     for ((((cost, pitch), roll), du_left), du_right) in out
         .costs
@@ -318,11 +332,11 @@ pub(super) fn evaluate_rollouts(
                 + r_left
                     * (perturbation_factor * du_left * du_left
                         + u[0] * du_left
-                        + 0.5 * u[0] * u[0])
+                        + own_factor * u[0] * u[0])
                 + r_right
                     * (perturbation_factor * du_right * du_right
                         + u[1] * du_right
-                        + 0.5 * u[1] * u[1]);
+                        + own_factor * u[1] * u[1]);
         }
         *cost = if total.is_finite() {
             total

@@ -124,6 +124,37 @@ pub struct MppiSettings {
     pub ess_target: f64,
     /// Gain of the adaptive temperature's log-lambda step per tick. Default 0.1.
     pub temperature_rate: f64,
+    /// The warm start: after each tick u_h <- u_{h+1}, and the last element `"repeat"`s
+    /// (the default: a velocity plan carries on past the horizon) or becomes zero
+    /// (`"zero"`: Williams et al.'s and pytorch_mppi's shift).
+    pub shift: Shift,
+    /// The control cost of a rollout: `"eq3"`, the paper's Eq. (3) as printed with R (the
+    /// default), or `"information"`, the information-theoretic form of Williams et al. that
+    /// pytorch_mppi and MPPI-Generic use, lambda u^T Sigma^-1 du (only the cross term; R is
+    /// then not used).
+    pub control_cost: ControlCost,
+}
+
+/// The warm start's last element ([`MppiSettings::shift`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Shift {
+    /// Repeat the last element (ours).
+    #[default]
+    Repeat,
+    /// Set it to zero (Williams et al., pytorch_mppi).
+    Zero,
+}
+
+/// The control cost ([`MppiSettings::control_cost`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControlCost {
+    /// Eq. (3) as printed: (1 - 1/nu)/2 du^T R du + u^T R du + 1/2 u^T R u.
+    #[default]
+    Eq3,
+    /// lambda u^T Sigma^-1 du, Sigma = nu I.
+    Information,
 }
 
 /// How MPPI draws its N perturbation sequences. Either way each sequence is Gaussian with
@@ -192,6 +223,8 @@ impl Default for MppiSettings {
             noise_correlation: 0.0,
             ess_target: 0.0,
             temperature_rate: 0.1,
+            shift: Shift::Repeat,
+            control_cost: ControlCost::Eq3,
         }
     }
 }

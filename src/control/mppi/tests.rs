@@ -744,3 +744,112 @@ fn the_adaptive_temperature_steers_the_effective_sample_size_to_its_target() {
     );
     assert_eq!(mppi.temperature, 0.1);
 }
+
+#[test]
+fn the_paper_literal_preset_sets_the_four_choices_and_a_table_overrides_it() {
+    let table: toml::Table = "preset = \"paper_literal\"\nshift = \"repeat\"\ntemperature = 1.0\n"
+        .parse()
+        .unwrap();
+    let expanded = super::with_preset(&table).unwrap();
+    let s: MppiSettings = crate::control::kind::parse_settings(&expanded).unwrap();
+    assert_eq!(s.rollout_origin, RolloutOrigin::Measured);
+    assert_eq!(s.sampling, Sampling::Independent);
+    assert_eq!(s.control_cost, ControlCost::Information);
+    assert_eq!(s.shift, Shift::Repeat, "the table's own key wins");
+    assert_eq!(s.temperature, 1.0);
+    let bad: toml::Table = "preset = \"williams\"".parse().unwrap();
+    let err = (super::KIND.check)(&bad).unwrap_err();
+    assert!(
+        err.contains("williams") && err.contains("paper_literal"),
+        "{err}"
+    );
+}
+
+#[test]
+fn the_zero_shift_empties_the_last_step_and_the_information_cost_is_lambda_u_sigma_inv_du() {
+    for shift in [Shift::Repeat, Shift::Zero] {
+        let s = MppiSettings {
+            shift,
+            ..settings()
+        };
+        let mut mppi = Mppi::new(s, Arc::new(LinearMapping)).unwrap();
+        mppi.reset(&at(Vector2::zeros()));
+        mppi.tick(
+            &at(Vector2::zeros()),
+            &reference(Vector2::new(0.1, 0.0)),
+            None,
+        );
+        let c = &mppi.cache.nominal;
+        let h = c.len();
+        match shift {
+            Shift::Zero => assert_eq!(c[h - 1], Vector2::zeros()),
+            Shift::Repeat => assert_eq!(c[h - 1], c[h - 2]),
+        }
+    }
+    // The information form: with the nominal u and the draws fixed, two rollouts' costs
+    // differ from Eq. (3)'s by exactly the terms that form leaves out.
+    let base = MppiSettings {
+        sampling: Sampling::Independent,
+        ..settings()
+    };
+    let costs = |cost: ControlCost| {
+        let mut mppi = Mppi::new(
+            MppiSettings {
+                control_cost: cost,
+                ..base.clone()
+            },
+            Arc::new(LinearMapping),
+        )
+        .unwrap();
+        mppi.reset(&at(Vector2::zeros()));
+        // A fixed non-zero nominal sequence, the same for both forms (the tick's costs are
+        // computed on it before the update).
+        let nominal = vec![
+            Vector2::new(0.3, -0.2),
+            Vector2::new(0.1, 0.4),
+            Vector2::new(-0.2, 0.1),
+        ];
+        mppi.cache.nominal.copy_from_slice(&nominal);
+        mppi.tick(
+            &at(Vector2::zeros()),
+            &reference(Vector2::new(0.1, 0.0)),
+            None,
+        );
+        (
+            nominal,
+            mppi.cache.costs.clone(),
+            mppi.cache.perturbation_left.clone(),
+            mppi.cache.perturbation_right.clone(),
+        )
+    };
+    let (u, eq3, dl, dr) = costs(ControlCost::Eq3);
+    let (u2, info, dl2, dr2) = costs(ControlCost::Information);
+    assert_eq!(
+        (u.clone(), dl.clone(), dr.clone()),
+        (u2, dl2, dr2),
+        "same nominal and draws"
+    );
+    let (t, nu, r) = (
+        base.temperature,
+        base.exploration_variance,
+        base.control_weight[0],
+    );
+    for n in 0..8 {
+        let mut expected = eq3[n];
+        for h in 0..base.horizon {
+            let (a, b) = (dl[n * base.horizon + h], dr[n * base.horizon + h]);
+            let eq3_control = r
+                * (0.5 * (1.0 - 1.0 / nu) * (a * a + b * b)
+                    + u[h][0] * a
+                    + u[h][1] * b
+                    + 0.5 * (u[h][0] * u[h][0] + u[h][1] * u[h][1]));
+            let information = t / nu * (u[h][0] * a + u[h][1] * b);
+            expected += information - eq3_control;
+        }
+        assert!(
+            (info[n] - expected).abs() < 1e-9 * (1.0 + expected.abs()),
+            "{n}: {} vs {expected}",
+            info[n]
+        );
+    }
+}

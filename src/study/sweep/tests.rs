@@ -245,6 +245,9 @@ fn every_sweepable_setting_is_a_setting_of_its_kind_and_its_cell_reads_the_defau
             "20",
             "0",
             "0",
+            "repeat",
+            "eq3",
+            "desired",
             "antithetic"
         ]
     );
