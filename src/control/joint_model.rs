@@ -34,7 +34,7 @@ impl Observer {
     /// An observer with cut-off `hz` (0 turns it off: the estimate stays zero).
     pub fn new(hz: f64) -> Self {
         let alpha = if hz > 0.0 {
-            1.0 - (-2.0 * std::f64::consts::PI * hz * DT).exp()
+            crate::math::filter::lowpass_coefficient(hz, DT)
         } else {
             0.0
         };

@@ -62,7 +62,7 @@ pub enum SettingValue {
 }
 
 /// One sweepable setting of a kind.
-#[derive(Debug)]
+#[derive(Debug, PartialEq)]
 pub struct Setting {
     /// Its key in the kind's settings table (the field name).
     pub name: &'static str,

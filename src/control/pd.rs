@@ -96,20 +96,29 @@ pub static KIND: ControllerKind = ControllerKind {
         let s: PdSettings = parse_settings(table).map_err(anyhow::Error::msg)?;
         Ok(Box::new(PdController::new(s, Arc::clone(&ctx.mapping))?))
     },
-    settings: &[
-        Setting {
-            name: "kp",
-            symbol: "Kp",
-            value: SettingValue::Pair,
-        },
-        Setting {
-            name: "kd",
-            symbol: "Kd",
-            value: SettingValue::Pair,
-        },
-    ],
+    settings: &[KP, KD],
     effective: effective_settings::<PdSettings>,
 };
+
+/// The PD's joint stiffness as a sweepable setting (shared by every kind built on its law).
+pub const KP: Setting = Setting {
+    name: "kp",
+    symbol: "Kp",
+    value: SettingValue::Pair,
+};
+/// The PD's joint damping as a sweepable setting.
+pub const KD: Setting = Setting {
+    name: "kd",
+    symbol: "Kd",
+    value: SettingValue::Pair,
+};
+
+/// Whether a kind is built on the PD's law, with its joint gains (`kp`, `kd` pairs) among its
+/// settings: the PD and the clipped, ramped and CBF-filtered PDs. Gains searched for the PD
+/// apply to all of them.
+pub fn has_pd_gains(kind: &ControllerKind) -> bool {
+    kind.settings.contains(&KP) && kind.settings.contains(&KD)
+}
 
 /// The Jacobian-transpose PD controller, Eq. (9). Stateless between ticks.
 pub struct PdController {

@@ -38,7 +38,7 @@ use crate::control::kind::{
     BuildContext, ControllerKind, KindSettings, Setting, SettingValue, check_settings,
     effective_settings, parse_settings,
 };
-use crate::control::pd::{PdSettings, jacobian_pd, limp};
+use crate::control::pd::{KD, KP, PdSettings, jacobian_pd, limp};
 use crate::control::{
     Command, Controller, JointLimits, JointReference, Measurement, TickFault, TickStatus,
 };
@@ -119,16 +119,8 @@ pub static KIND: ControllerKind = ControllerKind {
         }))
     },
     settings: &[
-        Setting {
-            name: "kp",
-            symbol: "Kp",
-            value: SettingValue::Pair,
-        },
-        Setting {
-            name: "kd",
-            symbol: "Kd",
-            value: SettingValue::Pair,
-        },
+        KP,
+        KD,
         Setting {
             name: "rate",
             symbol: "p",

@@ -20,7 +20,7 @@ use crate::control::kind::{
     BuildContext, ControllerKind, KindSettings, Setting, SettingValue, check_settings,
     effective_settings, parse_settings,
 };
-use crate::control::pd::{PdSettings, jacobian_pd, limp};
+use crate::control::pd::{KD, KP, PdSettings, jacobian_pd, limp};
 use crate::control::{
     Command, Controller, JointLimits, JointReference, Measurement, TickFault, TickStatus,
 };
@@ -107,16 +107,6 @@ impl KindSettings for RampPdSettings {
     }
 }
 
-const KP: Setting = Setting {
-    name: "kp",
-    symbol: "Kp",
-    value: SettingValue::Pair,
-};
-const KD: Setting = Setting {
-    name: "kd",
-    symbol: "Kd",
-    value: SettingValue::Pair,
-};
 const MARGIN: Setting = Setting {
     name: "margin_rad",
     symbol: "margin",

@@ -1,7 +1,8 @@
 //! Numerics that no subsystem owns: counter-keyed random streams (MPPI's perturbations, the
 //! robot's sensor noise), a clamped cubic spline (the references and the mapping report's
-//! trajectories) and sample statistics. Imports nothing of ours.
+//! trajectories), sample statistics and the first-order low-pass coefficient. Imports nothing of ours.
 
+pub mod filter;
 pub mod noise;
 pub mod spline;
 pub mod stats;

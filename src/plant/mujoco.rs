@@ -122,7 +122,7 @@ pub struct Plant {
     path: PathBuf,
     source: ModelSource,
     /// The start pose when it is not qpos0 (a variant with geometry errors).
-    pub(super) initial_qpos: Option<Vec<f64>>,
+    initial_qpos: Option<Vec<f64>>,
 }
 
 impl std::fmt::Debug for Plant {
@@ -193,6 +193,13 @@ impl Plant {
     /// Where the model came from.
     pub fn source(&self) -> &ModelSource {
         &self.source
+    }
+
+    /// The motor angles at the start pose (qpos0, or a variant's assembled pose): what the
+    /// encoders read after [`Plant::reset`] (a hinge's `jointpos` sensor is its qpos).
+    pub fn start_motor_angles(&self) -> Vector2<f64> {
+        let q = self.initial_qpos.as_deref().unwrap_or(self.model().qpos0());
+        Vector2::new(q[self.idx.motor_qpos[0]], q[self.idx.motor_qpos[1]])
     }
 
     pub(super) fn set_initial_qpos(&mut self, qpos: Vec<f64>) {

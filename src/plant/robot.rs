@@ -33,6 +33,7 @@
 use nalgebra::Vector2;
 use rand_distr::{Distribution, StandardNormal};
 
+use crate::math::filter::lowpass_coefficient;
 use crate::math::noise::{SplitMix64, mix};
 use crate::plant::spec::{PlantSpec, PlantSpecError, VelocityEstimate};
 use crate::types::Measurement;
@@ -73,11 +74,6 @@ impl<T: Copy> DelayLine<T> {
         self.next = (self.next + 1) % n;
         out
     }
-}
-
-/// First-order low-pass coefficient for cut-off `hz` at step `dt`: y += a (x - y).
-fn lowpass_coefficient(hz: f64, dt: f64) -> f64 {
-    1.0 - (-2.0 * std::f64::consts::PI * hz * dt).exp()
 }
 
 /// The robot's stages, ready to run an episode.
@@ -141,6 +137,7 @@ impl Robot {
             .sensor
             .velocity_cutoff_hz
             .map_or(1.0, |hz| lowpass_coefficient(hz, dt));
+        // The AR(1) pole of the same low-pass, exp(-2 pi f dt).
         let disturbance_ar =
             (-2.0 * std::f64::consts::PI * spec.disturbance.random_cutoff_hz * dt).exp();
         let zero = Measurement {

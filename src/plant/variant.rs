@@ -66,27 +66,20 @@ impl Plant {
     /// The robot's sensor and actuator stages and disturbances for `spec`, at this plant's
     /// timestep, the torque-speed limit's stall torque being each motor's upper limit.
     ///
-    /// # Errors
-    /// [`PlantSpecError`] from the spec's check.
     /// With `calibrate_zero` the encoders read zero where this plant's motors stand at its
     /// start pose (the foot level).
+    ///
+    /// # Errors
+    /// [`PlantSpecError`] from the spec's check.
     pub fn robot(&self, spec: &PlantSpec, seed: u64) -> Result<Robot, PlantSpecError> {
         let limit = self.torque_limit();
-        let mut start = Plant::from_compiled(
-            self.model_arc(),
-            self.path().to_path_buf(),
-            self.source().clone(),
-        )
-        .expect("the same model");
-        start.initial_qpos = self.initial_qpos.clone();
-        start.reset();
         Ok(Robot::new(
             spec.clone(),
             seed,
             self.timestep(),
             [limit[0][1], limit[1][1]],
         )?
-        .with_zero_at(start.measure().psi))
+        .with_zero_at(self.start_motor_angles()))
     }
 
     /// The plant as the `[plant]` table's mechanism and torque bandwidth make it: the same

@@ -22,6 +22,8 @@ pub struct ComparisonRow {
     pub profile: &'static str,
     /// Controller name.
     pub controller: String,
+    /// Whether the scenario has joint limits.
+    pub limited: bool,
     /// Settling time (2% band, both joints), s; None: never.
     pub settling_s: Option<f64>,
     /// Overshoot, rad.
@@ -38,11 +40,18 @@ pub struct ComparisonRow {
     pub tick_ms_p99: f64,
 }
 
-fn row(scenario: &str, profile: &'static str, controller: &str, m: &RunMetrics) -> ComparisonRow {
+fn row(
+    scenario: &str,
+    profile: &'static str,
+    controller: &str,
+    limited: bool,
+    m: &RunMetrics,
+) -> ComparisonRow {
     ComparisonRow {
         scenario: scenario.to_string(),
         profile,
         controller: controller.to_string(),
+        limited,
         settling_s: m.settling_time_s,
         overshoot_rad: m.overshoot_rad,
         steady_state_rad: m.steady_state_error_rad,
@@ -53,12 +62,13 @@ fn row(scenario: &str, profile: &'static str, controller: &str, m: &RunMetrics) 
     }
 }
 
-/// Every row: per paper scenario, the ideal plant's controllers in the scenario's order, then
-/// the hardware profile's.
+/// Every row: per paper scenario, the ideal plant's controllers in `order`, then the hardware
+/// profile's; `limited` names the scenarios with joint limits.
 pub fn rows(
     ideal: &ScenarioMetrics,
     hardware: Option<&ScenarioMetrics>,
     order: &[String],
+    limited: &[String],
 ) -> Vec<ComparisonRow> {
     let mut out = Vec::new();
     for scenario in paper::SCENARIOS {
@@ -67,7 +77,8 @@ pub fn rows(
                 continue;
             };
             for c in order.iter().filter(|c| per.contains_key(*c)) {
-                out.push(row(scenario, profile, c, &per[c]));
+                let has_limits = limited.iter().any(|l| l == scenario);
+                out.push(row(scenario, profile, c, has_limits, &per[c]));
             }
         }
     }
@@ -140,11 +151,8 @@ pub fn markdown(rows: &[ComparisonRow]) -> String {
             if these.is_empty() {
                 continue;
             }
-            let limited = these.iter().any(|r| r.max_violation_rad > 0.0)
-                || scenario.contains("limit")
-                || scenario == "sine";
             let mut parts = Vec::new();
-            if limited {
+            if these.iter().any(|r| r.limited) {
                 let holding: Vec<&ComparisonRow> = these
                     .iter()
                     .copied()
@@ -223,6 +231,7 @@ mod tests {
             scenario: scenario.into(),
             profile: "ideal",
             controller: c.into(),
+            limited: scenario.contains("limit"),
             settling_s: Some(settle),
             overshoot_rad: Some(settle / 10.0),
             steady_state_rad: 0.001,

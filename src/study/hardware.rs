@@ -207,7 +207,7 @@ pub fn hardware_scenario(
     let pd_family: Vec<String> = scenario
         .controllers
         .iter()
-        .filter(|c| matches!(c.kind.kind, "pd" | "pd_clip" | "pd_ramp" | "pd_cbf"))
+        .filter(|c| crate::control::pd::has_pd_gains(c.kind))
         .map(|c| c.name.clone())
         .collect();
     for c in &pd_family {

@@ -332,7 +332,17 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         .find(|r| r.scenario.name == "step")
         .map(|r| r.traces.iter().map(|t| t.controller.clone()).collect())
         .unwrap_or_default();
-    let comparison = comparison::rows(&paper_scenarios(&scenarios), Some(&hw.scenarios), &order);
+    let limited: Vec<String> = runs
+        .iter()
+        .filter(|r| r.scenario.limits.is_some())
+        .map(|r| r.scenario.name.clone())
+        .collect();
+    let comparison = comparison::rows(
+        &paper_scenarios(&scenarios),
+        Some(&hw.scenarios),
+        &order,
+        &limited,
+    );
 
     let variants = variants::run(paths)?;
     if let Some(v) = &variants {

@@ -39,6 +39,12 @@ pub fn metric_label(metric: &str) -> (String, f64) {
     }
 }
 
+/// Whether a metric measures the limits (a violation, the time beyond them): a scenario
+/// without limits gets no panel of zeros for it.
+pub(super) fn is_limit_metric(metric: &str) -> bool {
+    metric.contains("violation") || metric.contains("beyond_limit")
+}
+
 /// A value for a title, three significant digits.
 pub(super) fn fmt_value(v: Option<f64>) -> String {
     match v {
@@ -155,7 +161,7 @@ pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
             format!(" {}", u.trim_end_matches(']'))
         });
         let mut panels = Vec::new();
-        let limit_metric = metric.contains("violation") || metric.contains("beyond_limit");
+        let limit_metric = is_limit_metric(metric);
         for sc in &sweep.scenarios {
             if limit_metric && sc.scenario.limits.is_none() {
                 // Nothing to violate: no panel of zeros.

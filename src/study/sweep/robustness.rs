@@ -260,7 +260,7 @@ pub fn robustness_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figur
     for metric in &sweep.plot_metrics {
         let (label, scale) = metric_label(metric);
         let mut grids = Vec::new();
-        let limit_metric = metric.contains("violation") || metric.contains("beyond_limit");
+        let limit_metric = is_limit_metric(metric);
         for key in series(sweep, groups) {
             let has_limits = sweep
                 .scenarios
