@@ -12,7 +12,7 @@ use ankle_mppi::mapping::exact::ExactMapping;
 use ankle_mppi::mapping::network::MappingNetwork;
 use ankle_mppi::mapping::train::{self, TrainSettings};
 use ankle_mppi::plant::kinematics::AnkleGeometry;
-use ankle_mppi::plant::spec::PlantTable;
+use ankle_mppi::plant::table::PlantTable;
 use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
 use ankle_mppi::sim::episode::Pacing;
 use ankle_mppi::sim::experiment;

@@ -3,8 +3,8 @@
 //! from the compiled model ([`kinematics`]: the closed-form inverse map, its Jacobian, Newton's
 //! forward map), and the robot interface between the plant and the controller ([`robot`]:
 //! the sensor and actuator stages a real robot puts between mechanism and control law, and
-//! the disturbances), the scenario's `[plant]` table that configures them ([`spec`], with the
-//! `ideal` and `hardware` profiles), and the MuJoCo model variant that puts the mechanism's
+//! the disturbances), the scenario's `[plant]` table that configures them ([`spec`]: its keys;
+//! [`table`]: the table as written, the `ideal` and `hardware` profiles), and the MuJoCo model variant that puts the mechanism's
 //! effects into the model (`variant`: [`Plant::variant`]).
 //!
 //! The plant reports what a real robot measures (motor angles and velocities) apart from the
@@ -15,6 +15,7 @@ pub mod kinematics;
 pub mod mujoco;
 pub mod robot;
 pub mod spec;
+pub mod table;
 mod variant;
 
 pub use mujoco::{DEFAULT_MODEL, JointState, LOOPS, ModelSource, Plant, PlantError};

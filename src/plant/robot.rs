@@ -322,7 +322,7 @@ impl Robot {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plant::spec::PlantTable;
+    use crate::plant::table::PlantTable;
 
     fn m(psi: [f64; 2]) -> Measurement {
         Measurement {

@@ -45,7 +45,7 @@ use serde::Deserialize;
 use crate::control::JointLimits;
 use crate::control::registry::ControllerSpec;
 use crate::plant::kinematics::AnkleGeometry;
-use crate::plant::spec::PlantTable;
+use crate::plant::table::PlantTable;
 use crate::sim::reference::{Reference, ReferenceError, ReferenceSpec};
 
 /// Which actuator-joint mapping the controllers use.

@@ -26,7 +26,7 @@ use crate::control::registry::ControllerSpec;
 use crate::mapping::Mapping;
 use crate::plant::Plant;
 use crate::plant::kinematics::AnkleGeometry;
-use crate::plant::spec::PlantTable;
+use crate::plant::table::PlantTable;
 use crate::report::output::write_json_atomic;
 use crate::sim::episode::Pacing;
 use crate::sim::experiment;
@@ -392,7 +392,7 @@ pub fn markdown(hw: &HardwareSummary, ideal: &ScenarioMetrics, claims: &[Claim])
     s.push_str(&format!(
         "The paper's five scenarios again, on the robot as the `{}` profile makes it (`assets/profiles/hardware.toml`: {}; and, as on every plant here, one tick of measurement latency). Files: `results/{DIR}/<scenario>/`, the same as the ideal runs'. The controllers' mapping stays the nominal model's network. Wall time of this part: {:.1} s.\n\n",
         hw.profile,
-        crate::plant::spec::PlantTable::profile(&hw.profile)
+        crate::plant::table::PlantTable::profile(&hw.profile)
             .map_or_else(|e| e.to_string(), |t| t.spec().describe()),
         hw.seconds
     ));

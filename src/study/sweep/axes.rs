@@ -1,6 +1,7 @@
-//! The settings a sweep can vary (its axes), as the swept controller's kind lists them
+//! The settings a sweep can vary (its axes): the swept controller's, as its kind lists them
 //! ([`ControllerKind::settings`]): names, symbols, value parsing and labels, the TOML value
-//! a point's settings table gets, and a setting's CSV cell.
+//! a point's settings table gets, and a setting's CSV cell; and the scenarios' own settings
+//! ([`VariantAxis`]: `[plant]` keys and the mapping).
 
 use super::*;
 use crate::control::kind::{Setting, SettingValue};
@@ -210,4 +211,75 @@ pub(super) fn num(v: f64) -> String {
 
 pub(super) fn opt_num(v: Option<f64>) -> String {
     v.map_or_else(String::new, num)
+}
+
+/// One setting of the scenarios themselves that a sweep varies, by its path as
+/// [`Scenario::set`] takes it: a key of the `[plant]` table (`plant.sensor.delay_ticks`, from
+/// `[axes.plant.sensor] delay_ticks = [...]`) or the scenario's `mapping` (from
+/// `[axes.scenario] mapping = ["network", "exact"]`), and its values as written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VariantAxis {
+    /// The path, e.g. `plant.sensor.delay_ticks` or `mapping`.
+    pub path: String,
+    /// The values, in the file's order.
+    pub values: Vec<toml::Value>,
+}
+
+/// The scenario keys (outside `[plant]`) a sweep can vary, under `[axes.scenario]`.
+pub const SCENARIO_AXES: [&str; 1] = ["mapping"];
+
+impl VariantAxis {
+    /// The CSV column (and plot label): the path.
+    pub fn column(&self) -> String {
+        self.path.clone()
+    }
+
+    /// A value as its CSV cell: a number as Rust prints it, a name as it is.
+    pub fn cell(v: &toml::Value) -> String {
+        match v {
+            toml::Value::String(s) => s.clone(),
+            toml::Value::Float(x) => num(*x),
+            other => other.to_string(),
+        }
+    }
+}
+
+/// Every leaf of the `[axes.plant]` table as a plant axis, in path order.
+///
+/// # Errors
+/// A leaf that is not a non-empty list of distinct values, naming its key.
+pub(super) fn variant_axes_of(
+    table: &toml::Table,
+    prefix: &str,
+    out: &mut Vec<VariantAxis>,
+) -> Result<(), String> {
+    for (key, value) in table {
+        let path = if prefix.is_empty() {
+            key.clone()
+        } else {
+            format!("{prefix}.{key}")
+        };
+        match value {
+            toml::Value::Table(t) => variant_axes_of(t, &path, out)?,
+            toml::Value::Array(items) => {
+                if items.is_empty() {
+                    return Err(format!(
+                        "axes.plant.{path} is empty: give at least one value"
+                    ));
+                }
+                let cells: HashSet<String> = items.iter().map(VariantAxis::cell).collect();
+                if cells.len() != items.len() {
+                    return Err(format!("axes.plant.{path}: a value is listed twice"));
+                }
+                out.push(VariantAxis {
+                    path,
+                    values: items.clone(),
+                });
+            }
+            other => {
+                return Err(format!("axes.{path} must be a list of values, got {other}"));
+            }
+        }
+    }
+    Ok(())
 }
