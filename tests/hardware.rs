@@ -345,3 +345,92 @@ fn every_reading_is_of_the_state_one_step_before() {
         plant.measure()
     );
 }
+
+#[test]
+fn a_fresh_reading_sees_the_step_just_taken_and_changes_no_dynamics() {
+    // Stepping in MuJoCo's two halves (mj_step2, then mj_step1 on the new state) reads the
+    // state the next step starts from: the torque of the first step shows at once.
+    let mut plant = nominal();
+    plant.reset();
+    let rest = plant.measure();
+    plant.set_torque(Vector2::new(20.0, 20.0));
+    plant.step_fresh().unwrap();
+    assert!(
+        plant.measure().psi_dot.abs().min() > 0.1,
+        "after one step: already moving, {:?} (rest {rest:?})",
+        plant.measure()
+    );
+    // The same torques give the same states bit for bit either way: only the reading's time
+    // differs, by exactly one tick.
+    let torque = |k: usize| {
+        let t = k as f64 * 1e-3;
+        Vector2::new(8.0 * (13.0 * t).sin(), -6.0 * (7.0 * t).cos())
+    };
+    let mut whole = nominal();
+    let mut halves = nominal();
+    whole.reset();
+    halves.reset();
+    let (mut late, mut fresh) = (Vec::new(), Vec::new());
+    for k in 0..500 {
+        whole.set_torque(torque(k));
+        halves.set_torque(torque(k));
+        whole.step().unwrap();
+        halves.step_fresh().unwrap();
+        late.push((whole.measure(), whole.joint_truth().q));
+        fresh.push((halves.measure(), halves.joint_truth().q));
+    }
+    for k in 1..500 {
+        assert_eq!(late[k], fresh[k - 1], "tick {k}");
+    }
+    assert!(
+        fresh[499].1.abs().max() > 0.01,
+        "the foot moved: {:?}",
+        fresh[499].1
+    );
+}
+
+#[test]
+fn the_fresh_sensor_key_takes_the_tick_of_latency_out_of_the_loop() {
+    let reference = Reference::new(ReferenceSpec::Step {
+        start: [0.0, 0.0],
+        target: [0.05, 0.05],
+        time_s: 0.05,
+    })
+    .unwrap();
+    let episode = Episode {
+        reference: &reference,
+        limits: None,
+        duration_s: 0.2,
+        pacing: Pacing::AsFastAsPossible,
+    };
+    let run = |text: &str| {
+        let s = spec(text);
+        let mut plant = nominal();
+        let mut robot = plant.robot(&s, 1).unwrap();
+        let mapping = ankle_mppi::sim::experiment::load_mapping(
+            ankle_mppi::sim::scenario::MappingKind::Exact,
+            None,
+            &AnkleGeometry::from_model(plant.model()).unwrap(),
+        )
+        .unwrap();
+        let mut pd =
+            ankle_mppi::control::pd::PdController::new(Default::default(), mapping).unwrap();
+        run_episode(&mut plant, &mut robot, &mut pd, "pd", &episode).unwrap()
+    };
+    let late = run("");
+    let fresh = run("[sensor]\nfresh = true\n");
+    // The step's first torque (tick 50) moves the motors: the fresh reading shows it at tick
+    // 51, the late one at tick 52.
+    let first_seen = |tr: &ankle_mppi::sim::trace::Trace| {
+        (1..tr.len())
+            .find(|&i| (tr.psi_dot[i][0] - tr.psi_dot[i - 1][0]).abs() > 0.1)
+            .unwrap()
+    };
+    assert_eq!(first_seen(&fresh), 51);
+    assert_eq!(first_seen(&late), 52);
+    assert!(
+        spec("[sensor]\nfresh = true\n")
+            .describe()
+            .contains("no built-in tick")
+    );
+}

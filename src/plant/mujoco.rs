@@ -326,6 +326,26 @@ impl Plant {
         Ok(())
     }
 
+    /// Advances the simulation by one timestep in MuJoCo's two halves: `mj_step2` (actuation,
+    /// acceleration, constraints, integration) on the state whose first half ran before,
+    /// then `mj_step1` (positions, velocities, their sensors) on the new state, so that
+    /// [`Plant::measure`] then reads the state the next step starts from, with no latency.
+    /// The state evolves exactly as under [`Plant::step`] (`mj_step` = `mj_step1` +
+    /// `mj_step2`); a run must use one of the two throughout, from [`Plant::reset`], which
+    /// runs the whole forward pass.
+    ///
+    /// # Errors
+    /// [`PlantError::Diverged`] if the state becomes non-finite.
+    pub fn step_fresh(&mut self) -> Result<(), PlantError> {
+        self.data.step2();
+        self.data.step1();
+        let m = self.measure();
+        if !(m.psi.iter().chain(m.psi_dot.iter()).all(|v| v.is_finite())) {
+            return Err(PlantError::Diverged { time: self.time() });
+        }
+        Ok(())
+    }
+
     /// The loop-closure error: the largest gap (m) between a rod end and its foot ball point,
     /// from the equality rows of the constraint solver (`efc_pos`) at the last step.
     pub fn loop_closure_error(&self) -> f64 {

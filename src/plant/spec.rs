@@ -122,10 +122,19 @@ pub struct SensorSpec {
     /// Cut-off of a first-order low-pass on the velocity estimate, Hz (below half the control
     /// rate); absent: none. Drives use 100-1000 Hz.
     pub velocity_cutoff_hz: Option<f64>,
-    /// Age of the measurement, ticks (0-100). A 1 kHz EtherCAT bus delivers the drive's
-    /// reading one cycle late.
+    /// Age of the measurement, ticks (0-100), on top of the built-in tick (see `fresh`). A
+    /// 1 kHz EtherCAT bus delivers the drive's reading one cycle late.
     #[serde(default)]
     pub delay_ticks: i64,
+    /// Read the encoders at the state the coming step starts from: the plant steps in MuJoCo's
+    /// two halves, `mj_step1` (positions, velocities, sensors) before the controller and
+    /// `mj_step2` (forces, integration) after it, so the measurement has no latency at all.
+    /// Default false: one `mj_step` per tick, whose sensors describe the state that step
+    /// started from, so every reading is one tick old (a sampled drive's latency). The
+    /// dynamics are the same either way (`tests/hardware.rs`); only when the controller reads
+    /// them differs. The paper's literal MPPI needs it (README, "Choices the paper leaves open").
+    #[serde(default)]
+    pub fresh: bool,
 }
 
 /// `[plant.actuator]`: from the controller's torque to the torque at the motor. Applied in
@@ -554,7 +563,10 @@ impl PlantSpec {
 
     /// Whether the sensor stage changes what the controller sees.
     pub fn sensor_is_active(&self) -> bool {
-        self.sensor != SensorSpec::default()
+        let mut sensor = self.sensor.clone();
+        // The reading's timing alone changes no value between the truth and the reading.
+        sensor.fresh = false;
+        sensor != SensorSpec::default()
     }
 
     /// Whether the MuJoCo model must be edited (mechanism effects or the torque bandwidth).
@@ -611,6 +623,9 @@ impl PlantSpec {
                 "velocity noise {}",
                 pair(sn.velocity_noise_rad_s, 1.0, "rad/s")
             ));
+        }
+        if sn.fresh {
+            out.push("encoders read before the step (no built-in tick of latency)".into());
         }
         if sn.delay_ticks > 0 {
             out.push(format!(

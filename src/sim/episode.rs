@@ -67,6 +67,7 @@ pub fn run_episode(
     let ticks = (duration_s / dt).round() as usize;
     let mut trace = Trace::with_capacity(name, ticks);
     let disturbed = robot.spec().disturbance.is_active();
+    let fresh = robot.spec().sensor.fresh;
     if disturbed {
         trace.external_torque.reserve(ticks);
     }
@@ -124,7 +125,11 @@ pub fn run_episode(
             .push(robot.speed_limited() || applied != asked);
         trace.compute_s.push(status.compute_s);
         trace.timed_out.push(status.timed_out);
-        plant.step()?;
+        if fresh {
+            plant.step_fresh()?;
+        } else {
+            plant.step()?;
+        }
         if realtime {
             ends.push(due.elapsed().as_secs_f64());
         }
