@@ -14,6 +14,7 @@ pub mod comparison;
 pub mod figures;
 pub mod hardware;
 pub mod inspect;
+pub mod literal;
 pub mod paper;
 pub mod paths;
 pub mod reproduce;

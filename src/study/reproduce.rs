@@ -14,7 +14,9 @@
 //!    plant profile, both controllers' gains searched again on that robot first
 //!    ([`crate::study::hardware`]).
 //! 7. `results/sweep/mppi_variants/`: smooth exploration x adaptive temperature
-//!    ([`crate::study::variants`]).
+//!    ([`crate::study::variants`]). `results/sweep/literal/`: the paper's literal MPPI and
+//!    each of our departures, with and without the plant's tick of latency
+//!    ([`crate::study::literal`]).
 //!    `results/sweep/robustness/` and `results/sweep/mismatch/`: command delay x encoder
 //!    resolution, and geometry error x payload with the network and the exact nominal map
 //!    ([`crate::study::robustness`]): where each controller fails a bound.
@@ -51,7 +53,7 @@ use crate::study::paths::{Paths, run_sweep_fresh};
 use crate::study::sampling::{self, SamplingStudy};
 use crate::study::sweep::{self, Axis};
 use crate::study::tuning;
-use crate::study::{comparison, robustness, variants};
+use crate::study::{comparison, literal, robustness, variants};
 
 /// The default sweep, relative to the scenarios folder.
 pub const DEFAULT_SWEEP: &str = "sweeps/limit_below.toml";
@@ -87,6 +89,9 @@ pub struct Summary {
     pub robustness: Vec<robustness::Study>,
     /// MPPI's variants ([`crate::study::variants`]).
     pub variants: Option<variants::VariantsStudy>,
+    /// The literal MPPI beside ours, with and without the tick of latency
+    /// ([`crate::study::literal`]).
+    pub literal: Option<literal::LiteralStudy>,
     /// Every controller of the paper's scenarios side by side, ideal and hardware
     /// ([`crate::study::comparison`]).
     pub comparison: Vec<comparison::ComparisonRow>,
@@ -353,6 +358,15 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
             v.seconds
         ));
     }
+    let literal = literal::run(paths)?;
+    if let Some(l) = &literal {
+        log(&format!(
+            "sweep {} -> results/sweep/literal/ ({} runs in {:.1} s)",
+            l.file.display(),
+            l.grid_points,
+            l.seconds
+        ));
+    }
     let robustness = robustness::run(paths)?;
     for st in &robustness {
         let failing: Vec<String> = st
@@ -384,6 +398,7 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         claims,
         robustness,
         variants,
+        literal,
         ideal_seconds,
         seconds: start.elapsed().as_secs_f64(),
     };
@@ -533,6 +548,9 @@ pub fn summary_markdown(summary: &Summary, runs: &[ScenarioRun]) -> String {
     }
     if let Some(v) = &summary.variants {
         s.push_str(&variants::markdown(v));
+    }
+    if let Some(l) = &summary.literal {
+        s.push_str(&literal::markdown(l));
     }
     s.push_str(&robustness::markdown(&summary.robustness));
     s.push_str(&format!(
@@ -720,6 +738,7 @@ mod tests {
             claims: Vec::new(),
             robustness: Vec::new(),
             variants: None,
+            literal: None,
             comparison: Vec::new(),
             ideal_seconds: 20.0,
             seconds: 70.0,

@@ -72,11 +72,16 @@ pub struct MppiSettings {
     /// Where each tick's rollouts start (psi_0 of Algorithm 1): `"measured"`, the measured
     /// actuator angles as in the paper, or `"desired"`, the integrated command psi^d, whose
     /// dynamics Eq. (5) describes exactly (the actuator PD's lag then stays out of the model).
-    /// Default "desired": on the MuJoCo ankle, rollouts from the measured psi (which lags
-    /// psi^d) keep pushing psi^d after the foot arrives; with R = 0.05 that ran 50 mrad through
-    /// a joint limit and, for smaller R, wound psi^d away until the motors saturated. The cost
-    /// is still evaluated on q(psi) through the mapping, and psi^d is re-anchored on the
-    /// measurement at every reset.
+    /// Default "desired". The measured cause (`tests/literal.rs`, `results/sweep/literal/`):
+    /// from the measured psi MPPI closes its loop around the plant's tick of measurement
+    /// latency. With R = 0.06 that ran 50 mrad through the limit below (past the limit every
+    /// rollout pays the same flat penalty, so the tracking cost takes the foot to the target),
+    /// and with the information-form cost it oscillates by 0.2-0.35 rad. On a plant read
+    /// without latency (`plant.sensor.fresh`) the measured origin holds the limit. With the
+    /// repeated last element ([`Shift::Repeat`]) and a small control cost it winds psi^d up on
+    /// either plant. From psi^d both the latency and the actuator PD's lag stay outside MPPI's
+    /// loop. The cost is still evaluated on q(psi) through the mapping, and psi^d is re-anchored
+    /// on the measurement at every reset.
     pub rollout_origin: RolloutOrigin,
     /// Seed of the perturbations ([`crate::math::noise`]: one SplitMix64 stream per rollout and
     /// tick, keyed by the seed and the ticks since [`Controller::reset`](crate::control::Controller::reset)). Default 0.
@@ -126,7 +131,11 @@ pub struct MppiSettings {
     pub temperature_rate: f64,
     /// The warm start: after each tick u_h <- u_{h+1}, and the last element `"repeat"`s
     /// (the default: a velocity plan carries on past the horizon) or becomes zero
-    /// (`"zero"`: Williams et al.'s and pytorch_mppi's shift).
+    /// (`"zero"`: Williams et al.'s and pytorch_mppi's shift). From the measured psi with a
+    /// small control cost (R = lambda / nu = 0.011) the repeated element winds psi^d up
+    /// (0.4-0.76 rad of steady error on the ankle, seeds 1-5): the carried-on tail makes the
+    /// nominal sequence a second integrator beside psi^d. The zero fill forgets an update
+    /// after T ticks. From psi^d the two are equivalent.
     pub shift: Shift,
     /// The control cost of a rollout: `"eq3"`, the paper's Eq. (3) as printed with R (the
     /// default), or `"information"`, the information-theoretic form of Williams et al. that
@@ -171,7 +180,9 @@ pub enum ControlCost {
 /// part, the cost's slope along du, moves u. Measured on the MuJoCo ankle (0.2 rad step,
 /// lambda 0.1, R 0.06, network mapping, seeds 1-5, `scenarios/sweeps/sampling.toml`): roll
 /// error after settling 0.013 mrad RMS with pairs at N = 200 to 3000, against 1.2 mrad
-/// independent at N = 200 and 0.31 mrad at N = 3000 (the paper reports 0.29 mrad). At
+/// independent at N = 200 and 0.31 mrad at N = 3000 (the paper reports 0.29 mrad). The
+/// information-form cost ([`ControlCost::Information`]) has no even term: its independent
+/// draws jitter 0.24-0.29 mrad, the paper's number (`results/sweep/literal/`). At
 /// lambda = 0.1 pairs need enough of them: at N = 50 and 100 the foot still wanders by 2 and
 /// 0.9 mrad, as the weights are then so selective that a few pairs decide the update; from
 /// lambda = 0.3 on, N = 50 holds the rest as well (0.012 mrad; seeds 1-2).

@@ -112,8 +112,9 @@ fn axes_of_kind(
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct PlotFile {
-    #[serde(default)]
-    pub(super) metrics: Vec<String>,
+    /// The metrics to plot; absent: [`DEFAULT_PLOT_METRICS`]; `[]`: no figures (a sweep whose
+    /// answer is a table).
+    pub(super) metrics: Option<Vec<String>>,
     pub(super) axes: Option<Vec<String>>,
 }
 
@@ -616,11 +617,7 @@ impl Sweep {
         let plot_metrics = overrides
             .plot_metrics
             .clone()
-            .or(if file.plot.metrics.is_empty() {
-                None
-            } else {
-                Some(file.plot.metrics)
-            })
+            .or(file.plot.metrics)
             .unwrap_or_else(|| DEFAULT_PLOT_METRICS.iter().map(|s| s.to_string()).collect());
         let stats = stat_columns();
         for m in &plot_metrics {

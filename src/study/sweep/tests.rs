@@ -252,3 +252,23 @@ fn every_sweepable_setting_is_a_setting_of_its_kind_and_its_cell_reads_the_defau
         ]
     );
 }
+
+#[test]
+fn plot_metrics_absent_are_the_defaults_and_an_empty_list_plots_nothing() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let text = "name = \"p\"\nscenarios = [\"step\"]\n[axes.mppi]\ntemperature = [0.1, 1.0]\n";
+    let parse = |t: &str| Sweep::parse(t, "p.toml", &SweepOverrides::default(), &dir).unwrap();
+    assert_eq!(
+        parse(text).plot_metrics,
+        DEFAULT_PLOT_METRICS.map(String::from).to_vec()
+    );
+    assert!(
+        parse(&format!("{text}[plot]\nmetrics = []\n"))
+            .plot_metrics
+            .is_empty()
+    );
+    assert_eq!(
+        parse(&format!("{text}[plot]\nmetrics = [\"rmse_rad\"]\n")).plot_metrics,
+        ["rmse_rad"]
+    );
+}
