@@ -42,14 +42,25 @@ def measured(column):
 
 
 def compare_csv(a, b):
+    """Same cells in every column that is not measured; a file may hold its measured columns
+    itself (an older sweep's) or beside it in `*.timing.csv`."""
     ra, rb = list(csv.reader(open(a))), list(csv.reader(open(b)))
-    if not ra or not rb or ra[0] != rb[0]:
+    if not ra or not rb:
+        return "empty"
+    keep_a = [i for i, h in enumerate(ra[0]) if not measured(h)]
+    keep_b = [i for i, h in enumerate(rb[0]) if not measured(h)]
+    header = [ra[0][i] for i in keep_a]
+    if header != [rb[0][i] for i in keep_b]:
         return "header differs"
     if len(ra) != len(rb):
         return f"{len(ra) - 1} vs {len(rb) - 1} rows"
-    header = ra[0]
     bad = sorted(
-        {h for x, y in zip(ra[1:], rb[1:]) for h, u, v in zip(header, x, y) if u != v and not measured(h)}
+        {
+            h
+            for x, y in zip(ra[1:], rb[1:])
+            for h, u, v in zip(header, [x[i] for i in keep_a], [y[i] for i in keep_b])
+            if u != v
+        }
     )
     return f"columns differ: {', '.join(bad)}" if bad else None
 
@@ -64,7 +75,9 @@ def main():
     traces += [p.relative_to(a) for p in a.glob("pd_tuning/trials.csv")]
     traces += sorted(p.relative_to(a) for p in a.glob("hardware/*/trace.csv"))
     traces += sorted(p.relative_to(a) for p in a.glob("hardware/*/trials.csv"))
-    sweeps = sorted(p.relative_to(a) for p in a.glob("sweep/*/*.csv"))
+    sweeps = sorted(
+        p.relative_to(a) for p in a.glob("sweep/*/*.csv") if not p.name.endswith(".timing.csv")
+    )
     if not traces:
         print(f"no */trace.csv under {a}", file=sys.stderr)
         return 2

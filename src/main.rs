@@ -292,9 +292,14 @@ enum Command {
         /// The folder of scenario files.
         #[arg(long, default_value = "scenarios")]
         scenarios: PathBuf,
-        /// The results root.
+        /// The results root (with --check: the committed results to compare with).
         #[arg(long, default_value = "results")]
         out: PathBuf,
+        /// Regenerate into a temporary folder and compare every deterministic file with the
+        /// one under --out, byte for byte (measured files are listed, not compared); exit 1 on
+        /// any difference. --out is not written.
+        #[arg(long)]
+        check: bool,
     },
     /// Run a grid of one controller's settings (MPPI's by default; the scenarios' other
     /// controllers, e.g. PD, run beside it) over scenarios, in parallel; resumes an interrupted
@@ -475,15 +480,45 @@ fn run() -> anyhow::Result<()> {
             weights,
             scenarios,
             out,
+            check,
         } => {
-            let paths = Paths {
-                model,
-                weights,
-                scenarios,
-                results: out,
-            };
-            let summary = reproduce::reproduce(&paths, &mut |line| eprintln!("{line}"))?;
-            eprintln!("done in {:.1} s", summary.seconds);
+            if check {
+                anyhow::ensure!(
+                    out.is_dir(),
+                    "--check compares with the committed results, but {} is not a folder",
+                    out.display()
+                );
+                let fresh =
+                    std::env::temp_dir().join(format!("ankle-mppi-check-{}", std::process::id()));
+                let _ = std::fs::remove_dir_all(&fresh);
+                let paths = Paths {
+                    model,
+                    weights,
+                    scenarios,
+                    results: fresh.clone(),
+                };
+                reproduce::reproduce(&paths, &mut |line| eprintln!("{line}"))?;
+                let checks = ankle_mppi::study::check::compare_folders(&out, &fresh)?;
+                print_out(&ankle_mppi::study::check::report(&checks))?;
+                if checks.iter().any(|c| c.state.is_difference()) {
+                    anyhow::bail!(
+                        "the new results differ from {} (the new ones are kept in {})",
+                        out.display(),
+                        fresh.display()
+                    );
+                }
+                let _ = std::fs::remove_dir_all(&fresh);
+                eprintln!("every deterministic file of {} reproduced", out.display());
+            } else {
+                let paths = Paths {
+                    model,
+                    weights,
+                    scenarios,
+                    results: out,
+                };
+                let summary = reproduce::reproduce(&paths, &mut |line| eprintln!("{line}"))?;
+                eprintln!("done in {:.1} s", summary.seconds);
+            }
         }
         Command::Sweep(args) => {
             let SweepArgs {

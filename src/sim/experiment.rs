@@ -12,7 +12,7 @@ use crate::mapping::exact::ExactMapping;
 use crate::mapping::network::{MPPI_BATCH_PRECISION, MappingNetwork};
 use crate::plant::Plant;
 use crate::plant::kinematics::AnkleGeometry;
-use crate::report::output::write_json_atomic;
+use crate::report::measured::write_json_split;
 use crate::report::series::{Column, write_time_series};
 use crate::sim::episode::{Episode, Pacing, run_episode};
 use crate::sim::metrics::{RunMetrics, evaluate};
@@ -215,7 +215,9 @@ pub fn write_timing_csv(path: &Path, run: &ScenarioRun) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Writes the metrics of every controller as `metrics.json`.
+/// Writes the metrics of every controller as `metrics.json`, the measured ones (compute
+/// times, ticks over budget, a real-time run's pacing) beside it as `timing.json`
+/// ([`crate::report::measured`]).
 ///
 /// # Errors
 /// If the file cannot be written.
@@ -240,7 +242,7 @@ pub fn write_metrics_json(path: &Path, run: &ScenarioRun) -> anyhow::Result<()> 
                 .collect(),
         ),
     };
-    write_json_atomic(path, &file)?;
+    write_json_split(path, &path.with_file_name("timing.json"), &file)?;
     Ok(())
 }
 

@@ -123,11 +123,11 @@ pub fn markdown(rows: &[ComparisonRow]) -> String {
             continue;
         }
         s.push_str(&format!(
-            "\n**{scenario}**\n\n| profile | controller | settling [ms] | overshoot [mrad] | steady state [mrad] | RMSE vs clipped ref. [mrad] | max violation [mrad] | tick mean / p99 [us] |\n|---|---|---|---|---|---|---|---|\n"
+            "\n**{scenario}**\n\n| profile | controller | settling [ms] | overshoot [mrad] | steady state [mrad] | RMSE vs clipped ref. [mrad] | max violation [mrad] |\n|---|---|---|---|---|---|---|\n"
         ));
         for r in &these {
             s.push_str(&format!(
-                "| {} | {} | {} | {} | {} | {} | {} | {:.1} / {:.1} |\n",
+                "| {} | {} | {} | {} | {} | {} | {} |\n",
                 r.profile,
                 r.controller,
                 settle(r.settling_s),
@@ -135,8 +135,6 @@ pub fn markdown(rows: &[ComparisonRow]) -> String {
                 mrad(r.steady_state_rad),
                 mrad(r.rmse_feasible_rad),
                 mrad(r.max_violation_rad),
-                r.tick_ms_mean * 1e3,
-                r.tick_ms_p99 * 1e3
             ));
         }
     }
@@ -210,10 +208,29 @@ pub fn markdown(rows: &[ComparisonRow]) -> String {
             s.push_str(&format!("- *{profile}*: {}.\n", lines.join(". ")));
         }
     }
+    s
+}
+
+/// The measured part of the comparison, for `timing.md`: every controller's tick time per
+/// scenario and profile, and the most expensive against the budget.
+pub fn timing_markdown(rows: &[ComparisonRow]) -> String {
+    let mut s = String::from(
+        "\n## Every controller's tick\n\n| scenario | profile | controller | tick mean [us] | tick p99 [us] |\n|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        s.push_str(&format!(
+            "| {} | {} | {} | {:.1} | {:.1} |\n",
+            r.scenario,
+            r.profile,
+            r.controller,
+            r.tick_ms_mean * 1e3,
+            r.tick_ms_p99 * 1e3
+        ));
+    }
     let ticks: Vec<&ComparisonRow> = rows.iter().filter(|r| r.profile == "ideal").collect();
     if let Some((r, v)) = best(&ticks, |r| Some(-r.tick_ms_p99)) {
         s.push_str(&format!(
-            "- *tick*: the most expensive is {} ({:.0} us at p99, {}), against the 0.85 ms budget.\n",
+            "\nThe most expensive is {} ({:.0} us at p99, {}), against the 0.85 ms budget.\n",
             r.controller,
             -v * 1e3,
             r.scenario

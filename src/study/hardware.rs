@@ -390,11 +390,10 @@ fn score_text(s: &Score) -> String {
 pub fn markdown(hw: &HardwareSummary, ideal: &ScenarioMetrics, claims: &[Claim]) -> String {
     let mut s = String::from("\n## Figs. 4-7 under the hardware profile\n\n");
     s.push_str(&format!(
-        "The paper's five scenarios again, on the robot as the `{}` profile makes it (`assets/profiles/hardware.toml`: {}; and, as on every plant here, one tick of measurement latency). Files: `results/{DIR}/<scenario>/`, the same as the ideal runs'. The controllers' mapping stays the nominal model's network. Wall time of this part: {:.1} s.\n\n",
+        "The paper's five scenarios again, on the robot as the `{}` profile makes it (`assets/profiles/hardware.toml`: {}; and, as on every plant here, one tick of measurement latency). Files: `results/{DIR}/<scenario>/`, the same as the ideal runs'. The controllers' mapping stays the nominal model's network.\n\n",
         hw.profile,
         crate::plant::table::PlantTable::profile(&hw.profile)
             .map_or_else(|e| e.to_string(), |t| t.spec().describe()),
-        hw.seconds
     ));
     s.push_str("### Gains\n\nGains tuned on the ideal plant are not the ones an engineer would keep on this robot, so both controllers are searched again on it, by the one rule of `src/study/tuning.rs`: the 0.2 rad step, the least IAE over the second after it, trials with a torque at a motor limit (`ctrlrange` or the torque-speed limit) on more than 5% of the ticks excluded. The PD: a common (Kp, Kd) over the grid, then each joint. MPPI: its actuator PD (one Kp, Kd for both motors, the common pass over the same grid), every other setting the `step` scenario's. The searched gains are then set in every hardware scenario (`pd.kp`, `pd.kd` for the PD and the PD family built on its law: `pd_clip`, `pd_ramp`, `pd_cbf`; `mppi.kp`, `mppi.kd`); MPPI's temperature stays each scenario's own, the MPC keeps its weights. Trials: `results/hardware/pd_tuning/trials.csv`, `results/hardware/mppi_tuning/trials.csv`.\n\n");
     s.push_str("| controller | gains used on the ideal plant | their score on the hardware robot | gains searched on the hardware robot | their score | admissible trials | largest admissible Kp, Kd (common pass) |\n|---|---|---|---|---|---|---|\n");

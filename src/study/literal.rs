@@ -215,7 +215,7 @@ pub fn markdown(st: &LiteralStudy) -> String {
     };
     let mut s = format!(
         "\n## The literal MPPI (`preset = \"paper_literal\"`) beside ours\n\n\
-         `{}` ({} runs in {:.1} s, events at 0.5 s, ranges over seeds 1-5): Algorithm 1 as \
+         `{}` ({} runs, events at 0.5 s, ranges over seeds 1-5): Algorithm 1 as \
          the paper, Williams et al. and pytorch_mppi write it (rollouts from the measured psi, \
          independent draws, the warm start's last element zero, the control cost \
          lambda u^T Sigma^-1 du) against our defaults (rollouts from psi^d, mirrored pairs, the \
@@ -227,7 +227,6 @@ pub fn markdown(st: &LiteralStudy) -> String {
          |---|---|---|---|---|---|---|\n",
         st.file.display(),
         st.grid_points,
-        st.seconds
     );
     for (name, choices) in [("ours", &DEFAULTS), ("paper_literal", &LITERAL)] {
         for fresh in [false, true] {

@@ -9,6 +9,7 @@
 //! May import everything below it; nothing below imports it.
 
 pub mod bench;
+pub mod check;
 pub mod claims;
 pub mod comparison;
 pub mod figures;
@@ -21,5 +22,6 @@ pub mod reproduce;
 pub mod robustness;
 pub mod sampling;
 pub mod sweep;
+pub mod timing;
 pub mod tuning;
 pub mod variants;

@@ -141,8 +141,8 @@ pub fn markdown(studies: &[Study]) -> String {
     ));
     for st in studies {
         s.push_str(&format!(
-            "\n### {} ({}; {} runs in {:.1} s)\n",
-            st.name, st.description, st.grid_points, st.seconds
+            "\n### {} ({}; {} runs)\n",
+            st.name, st.description, st.grid_points
         ));
         s.push_str(&st.markdown);
     }

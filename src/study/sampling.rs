@@ -215,17 +215,15 @@ pub fn figure(study: &SamplingStudy) -> Figure {
 /// The summary's section.
 pub fn markdown(study: &SamplingStudy) -> String {
     let mut s = format!(
-        "\n## Sampling: mirrored pairs vs independent draws\n\n`{}` ({} runs, {:.1} s on {} threads; shortened runs, {:.0} s after each step; deadline off). Roll steady-state error: RMS over the last second of `step` (the paper's MPPI: 0.29 mrad). Violation: largest distance beyond the limit in `step_limit_below` (bound 5 mrad). Mean +/- standard deviation and worst over the seeds. Figure: `results/sweep/sampling/steady_state_vs_rollouts.png`.\n\n",
+        "\n## Sampling: mirrored pairs vs independent draws\n\n`{}` ({} runs; shortened runs, {:.0} s after each step; deadline off). Roll steady-state error: RMS over the last second of `step` (the paper's MPPI: 0.29 mrad). Violation: largest distance beyond the limit in `step_limit_below` (bound 5 mrad). Mean +/- standard deviation and worst over the seeds. Figure: `results/sweep/sampling/steady_state_vs_rollouts.png`.\n\n",
         study.file.display(),
         study.grid_points,
-        study.seconds,
-        study.threads,
         study.after_event_s
     );
-    s.push_str("| sampling | N | seeds | roll steady-state [mrad] | worst seed [mrad] | slowest settling [ms] | violation mean [mrad] | worst violation [mrad] | tick mean [ms] |\n|---|---|---|---|---|---|---|---|---|\n");
+    s.push_str("| sampling | N | seeds | roll steady-state [mrad] | worst seed [mrad] | slowest settling [ms] | violation mean [mrad] | worst violation [mrad] |\n|---|---|---|---|---|---|---|---|\n");
     for r in &study.rows {
         s.push_str(&format!(
-            "| {} | {} | {} | {:.3} +/- {:.3} | {:.3} | {} | {:.2} | {:.2} | {:.4} |\n",
+            "| {} | {} | {} | {:.3} +/- {:.3} | {:.3} | {} | {:.2} | {:.2} |\n",
             r.sampling,
             r.rollouts,
             r.seeds,
@@ -236,7 +234,6 @@ pub fn markdown(study: &SamplingStudy) -> String {
                 .map_or_else(|| "never".to_string(), |t| format!("{:.0}", t * 1e3)),
             r.violation_mean_rad * 1e3,
             r.violation_max_rad * 1e3,
-            r.compute_ms_mean
         ));
     }
     s

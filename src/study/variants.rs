@@ -92,7 +92,7 @@ pub fn markdown(st: &VariantsStudy) -> String {
     let ms = |v: Option<f64>| v.map_or_else(|| "never".to_string(), |v| format!("{:.0}", v * 1e3));
     let mut s = format!(
         "\n## MPPI's variants: smooth exploration and an adaptive temperature\n\n\
-         `{}` ({} runs in {:.1} s; means over the seeds, violation the largest): rho correlates \
+         `{}` ({} runs; means over the seeds, violation the largest): rho correlates \
          each rollout's perturbation from one horizon step to the next (AR(1), variance nu kept); \
          an ESS target steers lambda each tick so that the weights' effective sample size is that \
          fraction of N, starting from the scenario's lambda. rho 0 with a fixed lambda is the \
@@ -101,7 +101,6 @@ pub fn markdown(st: &VariantsStudy) -> String {
          |---|---|---|---|---|---|---|\n",
         st.file.display(),
         st.grid_points,
-        st.seconds
     );
     for r in &st.rows {
         s.push_str(&format!(

@@ -166,27 +166,45 @@ pub(super) fn cost(sweep: &Sweep, p: &Point) -> f64 {
     }
 }
 
+/// The file that holds a sweep CSV's measured columns ([`MEASURED_COLUMNS`], the last
+/// columns of a row), keyed by the grid index: `sweep.csv` -> `sweep.timing.csv`. The CSV
+/// itself then holds only what the seeds decide, the same bytes on every run.
+pub fn timing_path(path: &Path) -> PathBuf {
+    path.with_extension("timing.csv")
+}
+
+/// Writes rows of [`Sweep::columns`] (whose last columns are the measured ones) as two files:
+/// `path` without the measured columns and [`timing_path`] with the index and those.
 pub(super) fn write_csv(
     path: &Path,
     header: &[String],
     rows: &BTreeMap<usize, Vec<String>>,
 ) -> anyhow::Result<()> {
+    let split = header.len() - MEASURED_COLUMNS.len();
+    anyhow::ensure!(
+        header[split..] == MEASURED_COLUMNS,
+        "a sweep row ends with the measured columns"
+    );
+    write_atomic_with(&timing_path(path), |w| {
+        let mut csv = csv::Writer::from_writer(w);
+        csv.write_record(std::iter::once("index").chain(MEASURED_COLUMNS))?;
+        for row in rows.values() {
+            csv.write_record(std::iter::once(&row[2]).chain(&row[split..]))?;
+        }
+        csv.flush()
+    })?;
     write_atomic_with(path, |w| {
         let mut csv = csv::Writer::from_writer(w);
-        csv.write_record(header)?;
+        csv.write_record(&header[..split])?;
         for row in rows.values() {
-            csv.write_record(row)?;
+            csv.write_record(&row[..split])?;
         }
         csv.flush()
     })?;
     Ok(())
 }
 
-/// Reads a sweep CSV: its header and rows.
-///
-/// # Errors
-/// [`SweepError::Io`] or [`SweepError::Csv`].
-pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), SweepError> {
+fn read_records(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), SweepError> {
     let csv_err = |e: csv::Error| SweepError::Csv {
         path: path.to_path_buf(),
         message: e.to_string(),
@@ -205,6 +223,49 @@ pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), SweepErr
     let mut rows = Vec::new();
     for record in reader.records() {
         rows.push(record.map_err(csv_err)?.iter().map(String::from).collect());
+    }
+    Ok((header, rows))
+}
+
+/// Reads a sweep CSV: its header and rows, whole: the measured columns joined back from its
+/// [`timing_path`] by the grid index (empty cells for rows it lacks, or without that file).
+/// A file that holds its measured columns itself (an older sweep's) is read as it is.
+///
+/// # Errors
+/// [`SweepError::Io`] or [`SweepError::Csv`], also for a timing file of other columns or
+/// with an index that is not a number.
+pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), SweepError> {
+    let (mut header, mut rows) = read_records(path)?;
+    let m = MEASURED_COLUMNS.len();
+    if header.len() >= m && header[header.len() - m..] == MEASURED_COLUMNS {
+        return Ok((header, rows));
+    }
+    let timing = timing_path(path);
+    let mut measured: BTreeMap<String, Vec<String>> = BTreeMap::new();
+    if timing.is_file() {
+        let (h, r) = read_records(&timing)?;
+        if h.len() != m + 1 || h[0] != "index" || h[1..] != MEASURED_COLUMNS {
+            return Err(SweepError::Csv {
+                path: timing,
+                message: format!(
+                    "expected the columns index, {}",
+                    MEASURED_COLUMNS.join(", ")
+                ),
+            });
+        }
+        for mut row in r {
+            let cells = row.split_off(1);
+            measured.insert(row.remove(0), cells);
+        }
+    }
+    header.extend(MEASURED_COLUMNS.iter().map(|c| c.to_string()));
+    for row in &mut rows {
+        let cells = row
+            .get(2)
+            .and_then(|index| measured.get(index))
+            .cloned()
+            .unwrap_or_else(|| vec![String::new(); m]);
+        row.extend(cells);
     }
     Ok((header, rows))
 }

@@ -133,36 +133,47 @@ pub fn summarise(
         .collect()
 }
 
+/// Writes the summary over seeds: `path` with the means and spreads of every metric the
+/// seeds decide, and its [`timing_path`] with the same keys and the measured columns' means
+/// and spreads.
 pub(super) fn write_summary_csv(
     kind: &'static ControllerKind,
     plant: &[String],
     path: &Path,
     groups: &[Group],
 ) -> anyhow::Result<()> {
-    write_atomic_with(path, |w| {
-        let mut csv = csv::Writer::from_writer(w);
-        let mut header = vec!["scenario".to_string(), "controller".to_string()];
-        header.extend(plant.iter().cloned());
-        header.extend(Axis::all(kind).iter().map(|a| a.name().to_string()));
-        header.push("seeds".into());
-        for s in stat_columns() {
-            header.push(format!("{s}_mean"));
-            header.push(format!("{s}_std"));
-        }
-        csv.write_record(&header)?;
-        for g in groups {
-            let mut row = vec![g.scenario.clone(), g.controller.clone()];
-            row.extend(g.variant.iter().map(|(_, c)| c.clone()));
-            row.extend(g.settings.iter().cloned());
-            row.push(g.seeds.to_string());
-            for (m, s) in g.mean.iter().zip(&g.std) {
-                row.push(opt_num(*m));
-                row.push(opt_num(*s));
+    let stats = stat_columns();
+    // The measured stat columns close the list (MEASURED_COLUMNS less `threads`).
+    let split = stats.len() - (MEASURED_COLUMNS.len() - 1);
+    let mut keys = vec!["scenario".to_string(), "controller".to_string()];
+    keys.extend(plant.iter().cloned());
+    keys.extend(Axis::all(kind).iter().map(|a| a.name().to_string()));
+    keys.push("seeds".into());
+    let write = |target: &Path, columns: std::ops::Range<usize>| {
+        write_atomic_with(target, |w| {
+            let mut csv = csv::Writer::from_writer(w);
+            let mut header = keys.clone();
+            for s in &stats[columns.clone()] {
+                header.push(format!("{s}_mean"));
+                header.push(format!("{s}_std"));
             }
-            csv.write_record(&row)?;
-        }
-        csv.flush()
-    })?;
+            csv.write_record(&header)?;
+            for g in groups {
+                let mut row = vec![g.scenario.clone(), g.controller.clone()];
+                row.extend(g.variant.iter().map(|(_, c)| c.clone()));
+                row.extend(g.settings.iter().cloned());
+                row.push(g.seeds.to_string());
+                for (m, s) in g.mean[columns.clone()].iter().zip(&g.std[columns.clone()]) {
+                    row.push(opt_num(*m));
+                    row.push(opt_num(*s));
+                }
+                csv.write_record(&row)?;
+            }
+            csv.flush()
+        })
+    };
+    write(path, 0..split)?;
+    write(&timing_path(path), split..stats.len())?;
     Ok(())
 }
 
