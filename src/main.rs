@@ -146,7 +146,8 @@ struct SweepArgs {
     /// Start again instead of resuming an existing result file.
     #[arg(long)]
     fresh: bool,
-    /// Output folder (default results/sweep/<name>).
+    /// Output folder (default runs/sweep/<name>; the committed results/sweep/ is written by
+    /// `reproduce`, or when named here).
     #[arg(long)]
     out: Option<PathBuf>,
     /// The folder that scenario names refer to.
@@ -249,13 +250,15 @@ enum Command {
     },
     /// Run a scenario: every controller it names on the same plant and reference.
     Run {
-        /// The scenario file (scenarios/*.toml).
+        /// A scenario file, or the name of a committed scenario (`step`: scenarios/step.toml
+        /// here if it exists, else the copy compiled into the binary).
         scenario: PathBuf,
-        /// The MJCF model.
+        /// The MJCF model (default: the bundled one, from any folder).
         #[arg(long, default_value = DEFAULT_MODEL)]
         model: PathBuf,
-        /// Results root: files go to <out>/<scenario name>/.
-        #[arg(long, default_value = "results")]
+        /// Results root: files go to <out>/<scenario name>/. The default, runs/, keeps a run
+        /// away from the committed results/, which only `reproduce` writes.
+        #[arg(long, default_value = "runs")]
         out: PathBuf,
         /// Use this mapping instead of the scenario's.
         #[arg(long, value_enum)]
@@ -440,7 +443,7 @@ fn run() -> anyhow::Result<()> {
             set,
             realtime,
         } => {
-            let (mut sc, reference) = Scenario::load(&scenario)?;
+            let (mut sc, reference, scenario) = ankle_mppi::sim::bundled::load_scenario(&scenario)?;
             if let Some(m) = mapping {
                 sc.mapping = m.into();
             }

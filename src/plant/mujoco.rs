@@ -16,6 +16,9 @@ use crate::types::Measurement;
 
 /// The bundled model, relative to the package root.
 pub const DEFAULT_MODEL: &str = "assets/ankle_fourbar.xml";
+/// The bundled model's MJCF, compiled into the binary: [`Plant::load`] of [`DEFAULT_MODEL`]
+/// uses it where no such file exists (a binary run outside a checkout).
+pub const BUNDLED_MODEL_XML: &str = include_str!("../../assets/ankle_fourbar.xml");
 
 /// Errors in loading or driving the plant.
 #[derive(Debug, thiserror::Error)]
@@ -136,7 +139,8 @@ impl std::fmt::Debug for Plant {
 
 impl Plant {
     /// Loads a model file and checks that it has every joint, actuator, sensor and equality
-    /// the ankle needs.
+    /// the ankle needs. [`DEFAULT_MODEL`] where no such file exists (the binary run from
+    /// another folder) is the bundled model compiled into the binary ([`BUNDLED_MODEL_XML`]).
     ///
     /// # Errors
     /// [`PlantError::Io`] for a missing file, [`PlantError::Load`] for a file MuJoCo refuses,
@@ -144,6 +148,16 @@ impl Plant {
     /// objects.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, PlantError> {
         let path = path.as_ref().to_path_buf();
+        if path == Path::new(DEFAULT_MODEL) && !path.exists() {
+            // Outside a checkout: the copy compiled into the binary, under the same name.
+            let model =
+                MjModel::from_xml_string(BUNDLED_MODEL_XML).map_err(|e| PlantError::Load {
+                    path: path.clone(),
+                    message: e.to_string(),
+                })?;
+            let source = ModelSource::Xml(BUNDLED_MODEL_XML.to_string());
+            return Self::from_compiled(Arc::new(model), path, source);
+        }
         // Check readability first: MuJoCo's message for a missing file is less clear.
         std::fs::metadata(&path).map_err(|source| PlantError::Io {
             path: path.clone(),

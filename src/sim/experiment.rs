@@ -21,7 +21,7 @@ use crate::sim::scenario::{MappingKind, Scenario};
 use crate::sim::trace::{RealtimeReport, Trace};
 
 /// Where the trained network lives by default.
-pub const DEFAULT_WEIGHTS: &str = "assets/mapping_nn.json";
+pub use crate::mapping::network::DEFAULT_WEIGHTS;
 
 /// One scenario's runs, one per controller.
 #[derive(Debug, Clone)]

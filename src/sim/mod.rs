@@ -6,6 +6,7 @@
 //! Imports [`crate::types`], [`crate::plant`], [`crate::mapping`], [`crate::control`] and
 //! [`crate::report`].
 
+pub mod bundled;
 pub mod episode;
 pub mod experiment;
 pub mod metrics;

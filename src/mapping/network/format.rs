@@ -12,6 +12,11 @@ use super::{MAX_WIDTH, MappingNetwork};
 
 /// The only activation implemented: the paper's ReLU (Eq. 7).
 pub const ACTIVATION: &str = "relu";
+/// The committed weights file, relative to a checkout.
+pub const DEFAULT_WEIGHTS: &str = "assets/mapping_nn.json";
+/// The committed weights, compiled into the binary: [`MappingNetwork::load`] of
+/// [`DEFAULT_WEIGHTS`] uses them where no such file exists.
+pub const BUNDLED_WEIGHTS_JSON: &str = include_str!("../../../assets/mapping_nn.json");
 
 /// Why a weights file or a [`NetworkWeights`] value was refused.
 #[derive(Debug, thiserror::Error)]
@@ -147,13 +152,18 @@ pub struct NetworkWeights {
 }
 
 impl MappingNetwork {
-    /// Reads and checks a weights file.
+    /// Reads and checks a weights file. [`DEFAULT_WEIGHTS`] where no such file exists (the
+    /// binary run from another folder) is the committed network compiled into the binary.
     ///
     /// # Errors
     /// [`NetworkError::Io`] if the file cannot be read, otherwise as
     /// [`MappingNetwork::from_json_str`].
     pub fn load(path: impl AsRef<Path>) -> Result<Self, NetworkError> {
         let path = path.as_ref();
+        if path == Path::new(DEFAULT_WEIGHTS) && !path.exists() {
+            // Outside a checkout: the copy compiled into the binary.
+            return Self::parse(BUNDLED_WEIGHTS_JSON, format!("{DEFAULT_WEIGHTS} (bundled)"));
+        }
         let text = fs::read_to_string(path).map_err(|source| NetworkError::Io {
             path: path.to_path_buf(),
             source,

@@ -104,7 +104,10 @@ use nalgebra::{Matrix2, Vector2};
 
 use crate::mapping::{Mapping, OutsideWorkspace};
 
-pub use format::{ACTIVATION, LayerWeights, Metadata, NetworkError, NetworkWeights, SampleCounts};
+pub use format::{
+    ACTIVATION, BUNDLED_WEIGHTS_JSON, DEFAULT_WEIGHTS, LayerWeights, Metadata, NetworkError,
+    NetworkWeights, SampleCounts,
+};
 pub(crate) use kernels::madd;
 pub use kernels::{BLOCK, BLOCK_F32, MAX_WIDTH};
 

@@ -365,15 +365,32 @@ impl Sweep {
         overrides: &SweepOverrides,
         scenarios_dir: &Path,
     ) -> Result<Sweep, SweepError> {
-        let (text, source_name) = match file {
-            Some(path) => (
+        let bundled = file
+            .filter(|p| !p.is_file() && crate::sim::bundled::is_name(p))
+            .and_then(|p| {
+                let local = scenarios_dir.join("sweeps").join(p).with_extension("toml");
+                if local.is_file() {
+                    return std::fs::read_to_string(&local)
+                        .ok()
+                        .map(|t| (t, local.display().to_string()));
+                }
+                crate::sim::bundled::sweep(&p.display().to_string()).map(|t| {
+                    (
+                        t.to_string(),
+                        format!("scenarios/sweeps/{}.toml (bundled)", p.display()),
+                    )
+                })
+            });
+        let (text, source_name) = match (bundled, file) {
+            (Some(found), _) => found,
+            (None, Some(path)) => (
                 std::fs::read_to_string(path).map_err(|source| SweepError::Io {
                     path: path.to_path_buf(),
                     source,
                 })?,
                 path.display().to_string(),
             ),
-            None => (String::new(), "command line".to_string()),
+            (None, None) => (String::new(), "command line".to_string()),
         };
         Self::parse(&text, &source_name, overrides, scenarios_dir)
     }
@@ -472,14 +489,23 @@ impl Sweep {
         let mut names = HashSet::new();
         let mut kind: Option<&'static ControllerKind> = None;
         for entry in &entries {
-            let path = scenario_path(entry, scenarios_dir);
-            if !path.is_file() {
+            let mut path = scenario_path(entry, scenarios_dir);
+            let bundled = crate::sim::bundled::scenario(entry)
+                .filter(|_| !path.is_file() && crate::sim::bundled::is_name(Path::new(entry)));
+            if !path.is_file() && bundled.is_none() {
                 return Err(invalid(format!(
-                    "unknown scenario '{entry}': no file {}",
+                    "unknown scenario '{entry}': no file {} and no bundled scenario of that name",
                     path.display()
                 )));
             }
-            let (mut scenario, reference) = Scenario::load(&path)?;
+            let (mut scenario, reference) = match bundled {
+                // Outside a checkout: the committed scenario compiled into the binary.
+                Some(text) => {
+                    path = PathBuf::from(format!("scenarios/{entry}.toml (bundled)"));
+                    Scenario::parse(text, &path)?
+                }
+                None => Scenario::load(&path)?,
+            };
             if !names.insert(scenario.name.clone()) {
                 return Err(invalid(format!(
                     "scenario '{}' is listed twice",

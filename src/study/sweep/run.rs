@@ -20,12 +20,13 @@ pub struct RunOptions {
 }
 
 impl RunOptions {
-    /// Defaults: the shipped model and weights, `results/sweep/<name>/`, every core, resume.
+    /// Defaults: the shipped model and weights, `runs/sweep/<name>/` (the committed
+    /// `results/sweep/` is `reproduce`'s), every core, resume.
     pub fn new(name: &str) -> Self {
         Self {
             model: PathBuf::from(crate::plant::DEFAULT_MODEL),
             weights: PathBuf::from(DEFAULT_WEIGHTS),
-            out_dir: Path::new("results/sweep").join(name),
+            out_dir: Path::new("runs/sweep").join(name),
             shard: None,
             jobs: 0,
             fresh: false,

@@ -1,0 +1,180 @@
+//! The committed scenario and sweep files, compiled into the binary, so that a scenario's
+//! name works from any folder (`ankle-mppi run step`) and an installed binary needs no
+//! checkout. A file on disk always comes first: a path as given, then
+//! `scenarios/<name>.toml` under the working directory; the bundled copy only where neither
+//! exists. A test keeps this list equal to `scenarios/`.
+
+use std::path::{Path, PathBuf};
+
+use crate::sim::reference::Reference;
+use crate::sim::scenario::{Scenario, ScenarioError};
+
+/// Every `scenarios/*.toml`: (name, text).
+pub const SCENARIOS: [(&str, &str); 9] = [
+    ("sine", include_str!("../../scenarios/sine.toml")),
+    (
+        "sine_feedforward",
+        include_str!("../../scenarios/sine_feedforward.toml"),
+    ),
+    ("spline", include_str!("../../scenarios/spline.toml")),
+    (
+        "spline_feedforward",
+        include_str!("../../scenarios/spline_feedforward.toml"),
+    ),
+    ("step", include_str!("../../scenarios/step.toml")),
+    (
+        "step_independent",
+        include_str!("../../scenarios/step_independent.toml"),
+    ),
+    (
+        "step_limit_above",
+        include_str!("../../scenarios/step_limit_above.toml"),
+    ),
+    (
+        "step_limit_below",
+        include_str!("../../scenarios/step_limit_below.toml"),
+    ),
+    (
+        "step_n3000",
+        include_str!("../../scenarios/step_n3000.toml"),
+    ),
+];
+
+/// Every `scenarios/sweeps/*.toml`: (name, text).
+pub const SWEEPS: [(&str, &str); 6] = [
+    (
+        "limit_below",
+        include_str!("../../scenarios/sweeps/limit_below.toml"),
+    ),
+    (
+        "literal",
+        include_str!("../../scenarios/sweeps/literal.toml"),
+    ),
+    (
+        "mismatch",
+        include_str!("../../scenarios/sweeps/mismatch.toml"),
+    ),
+    (
+        "mppi_variants",
+        include_str!("../../scenarios/sweeps/mppi_variants.toml"),
+    ),
+    (
+        "robustness",
+        include_str!("../../scenarios/sweeps/robustness.toml"),
+    ),
+    (
+        "sampling",
+        include_str!("../../scenarios/sweeps/sampling.toml"),
+    ),
+];
+
+/// The bundled scenario called `name`.
+pub fn scenario(name: &str) -> Option<&'static str> {
+    SCENARIOS.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
+}
+
+/// The bundled sweep file called `name`.
+pub fn sweep(name: &str) -> Option<&'static str> {
+    SWEEPS.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
+}
+
+/// Whether `entry` is a bare name (no `.toml`, no folder), which may name a bundled file.
+pub fn is_name(entry: &Path) -> bool {
+    entry.extension().is_none() && entry.components().count() == 1
+}
+
+/// Where a scenario argument points: the file itself if it exists; for a bare name,
+/// `scenarios/<name>.toml` under the working directory if it exists, else the bundled
+/// scenario of that name. Returns the scenario, its reference, and the path that names it in
+/// messages and outputs (`scenarios/<name>.toml (bundled)` for a bundled one).
+///
+/// # Errors
+/// [`ScenarioError::Io`] naming the path when there is no such file and, for a bare name, no
+/// such bundled scenario (the message lists them); otherwise as [`Scenario::parse`].
+pub fn load_scenario(entry: &Path) -> Result<(Scenario, Reference, PathBuf), ScenarioError> {
+    if entry.is_file() || !is_name(entry) {
+        let (s, r) = Scenario::load(entry)?;
+        return Ok((s, r, entry.to_path_buf()));
+    }
+    let name = entry.display().to_string();
+    let local = Path::new("scenarios").join(format!("{name}.toml"));
+    if local.is_file() {
+        let (s, r) = Scenario::load(&local)?;
+        return Ok((s, r, local));
+    }
+    match scenario(&name) {
+        Some(text) => {
+            let label = PathBuf::from(format!("scenarios/{name}.toml (bundled)"));
+            let (s, r) = Scenario::parse(text, &label)?;
+            Ok((s, r, label))
+        }
+        None => Err(ScenarioError::Io {
+            path: entry.to_path_buf(),
+            source: std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                format!(
+                    "no such file, no scenarios/{name}.toml here, and no bundled scenario of that name (bundled: {})",
+                    SCENARIOS.map(|(n, _)| n).join(", ")
+                ),
+            ),
+        }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn on_disk(dir: &str) -> Vec<(String, String)> {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join(dir);
+        let mut files: Vec<(String, String)> = std::fs::read_dir(&root)
+            .unwrap()
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .map(|p| {
+                (
+                    p.file_stem().unwrap().to_string_lossy().into_owned(),
+                    std::fs::read_to_string(&p).unwrap(),
+                )
+            })
+            .collect();
+        files.sort();
+        files
+    }
+
+    #[test]
+    fn the_bundle_is_every_committed_scenario_and_sweep_file() {
+        let bundled = |list: &[(&str, &str)]| -> Vec<(String, String)> {
+            list.iter()
+                .map(|(n, t)| (n.to_string(), t.to_string()))
+                .collect()
+        };
+        assert_eq!(
+            bundled(&SCENARIOS),
+            on_disk("scenarios"),
+            "scenarios/*.toml"
+        );
+        assert_eq!(
+            bundled(&SWEEPS),
+            on_disk("scenarios/sweeps"),
+            "scenarios/sweeps/*.toml"
+        );
+        for (name, text) in SCENARIOS {
+            Scenario::parse(text, Path::new(name)).unwrap();
+        }
+    }
+
+    #[test]
+    fn a_bare_name_resolves_and_an_unknown_one_lists_the_bundle() {
+        assert!(is_name(Path::new("step")));
+        assert!(!is_name(Path::new("step.toml")) && !is_name(Path::new("a/step")));
+        let (s, _, _) = load_scenario(Path::new("step_limit_below")).unwrap();
+        assert_eq!(s.name, "step_limit_below");
+        let err = anyhow::Error::from(load_scenario(Path::new("no_such_scenario")).unwrap_err());
+        let text = format!("{err:#}");
+        assert!(
+            text.contains("no_such_scenario") && text.contains("bundled: sine"),
+            "{text}"
+        );
+    }
+}

@@ -1,0 +1,77 @@
+//! The binary as a newcomer runs it: from a folder that holds nothing but a scenario file
+//! (as after `cargo install --path .`), by a committed scenario's name, and the errors that
+//! name what is wrong.
+
+use std::path::Path;
+use std::process::Command;
+
+fn ankle_mppi(dir: &Path, args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_ankle-mppi"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the binary runs")
+}
+
+const MINE: &str = r#"
+name = "mine"
+duration_s = 0.6
+seed = 3
+mapping = "network"
+
+[reference]
+kind = "step"
+start = [0.0, 0.0]
+target = [0.1, 0.05]
+time_s = 0.2
+
+[[controller]]
+kind = "mppi"
+
+[[controller]]
+kind = "pd"
+"#;
+
+#[test]
+fn a_scenario_runs_from_a_folder_that_holds_only_that_file() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("mine.toml"), MINE).unwrap();
+    let out = ankle_mppi(dir.path(), &["run", "mine.toml"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    // The bundled model and weights, and runs/ (never results/) by default.
+    let trace = dir.path().join("runs/mine/trace.csv");
+    let text = std::fs::read_to_string(&trace).unwrap();
+    assert_eq!(text.lines().count(), 601, "a header and 600 ticks");
+    assert!(!dir.path().join("results").exists());
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("mppi") && stdout.contains("pd"), "{stdout}");
+}
+
+#[test]
+fn a_committed_scenario_runs_by_name_and_an_unknown_name_lists_the_bundled_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = ankle_mppi(dir.path(), &["run", "step_independent", "--out", "here"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(dir.path().join("here/step_independent/trace.csv").is_file());
+    let out = ankle_mppi(dir.path(), &["run", "stpe"]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("stpe")
+            && stderr.contains("bundled: sine")
+            && stderr.contains("step_limit_below"),
+        "{stderr}"
+    );
+    // `inspect` reads the bundled model from anywhere.
+    let out = ankle_mppi(dir.path(), &["inspect", "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
