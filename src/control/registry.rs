@@ -87,6 +87,10 @@ pub fn kinds() -> Vec<&'static str> {
     BUILTIN.iter().chain(extra.iter()).map(|k| k.kind).collect()
 }
 
+/// The keys every `[[controller]]` table may have whatever its kind: read and removed by
+/// [`ControllerSpec::from_table`] before the kind checks the rest (its settings).
+pub const COMMON_KEYS: [&str; 2] = ["kind", "name"];
+
 /// One controller of a scenario: its name, its kind and its (checked) settings table.
 #[derive(Debug, Clone)]
 pub struct ControllerSpec {
@@ -218,6 +222,22 @@ mod tests {
         let err = ControllerSpec::from_table(table("kind = 'mppi'\nrollouts = 0")).unwrap_err();
         assert!(err.contains("rollouts"), "{err}");
         assert!(ControllerSpec::from_table(table("name = 'x'")).is_err());
+    }
+
+    #[test]
+    fn the_common_keys_are_taken_before_the_kind_sees_the_table() {
+        // Every common key set (to "pd", a valid kind and name): the PD, which knows none of
+        // them, accepts the table, so each was consumed before the kind saw it.
+        let mut t = table("kp = [1.0, 2.0]");
+        for key in COMMON_KEYS {
+            t.insert(key.into(), toml::Value::String("pd".into()));
+        }
+        let s = ControllerSpec::from_table(t).unwrap();
+        assert_eq!((s.name.as_str(), s.kind.kind), ("pd", "pd"));
+        assert_eq!(s.settings.keys().collect::<Vec<_>>(), ["kp"]);
+        // Any other key reaches the kind, which refuses what it does not know.
+        let err = ControllerSpec::from_table(table("kind = 'pd'\nlabel = 'x'")).unwrap_err();
+        assert!(err.contains("label"), "{err}");
     }
 
     #[test]

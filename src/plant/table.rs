@@ -5,6 +5,10 @@
 
 use crate::plant::spec::{PlantSpec, PlantSpecError};
 
+/// The one key of `[plant]` read before the table is resolved (so not a field of
+/// [`PlantSpec`]): the profile the table's own keys override.
+pub const PROFILE_KEY: &str = "profile";
+
 /// The built-in profiles: name and table text.
 pub const PROFILES: [(&str, &str); 2] = [
     ("ideal", ""),
@@ -38,7 +42,7 @@ impl PlantTable {
     /// [`PlantSpecError::UnknownProfile`].
     pub fn profile(name: &str) -> Result<Self, PlantSpecError> {
         let mut t = toml::Table::new();
-        t.insert("profile".into(), toml::Value::String(name.into()));
+        t.insert(PROFILE_KEY.into(), toml::Value::String(name.into()));
         Self::new(t)
     }
 
@@ -55,7 +59,7 @@ impl PlantTable {
     /// The profile named (`ideal` when none).
     pub fn profile_name(&self) -> &str {
         self.table
-            .get("profile")
+            .get(PROFILE_KEY)
             .and_then(|v| v.as_str())
             .unwrap_or("ideal")
     }
@@ -97,7 +101,7 @@ fn merge(base: &mut toml::Table, over: &toml::Table) {
 
 fn resolve(table: &toml::Table) -> Result<PlantSpec, PlantSpecError> {
     let mut own = table.clone();
-    let mut base = match own.remove("profile") {
+    let mut base = match own.remove(PROFILE_KEY) {
         None => toml::Table::new(),
         Some(toml::Value::String(name)) => {
             let Some((_, text)) = PROFILES.iter().find(|(n, _)| *n == name) else {

@@ -66,6 +66,10 @@ pub const CONTROL_COST_NAMES: [&str; 2] = ["eq3", "information"];
 /// The names of the rollout origins ([`RolloutOrigin`]).
 pub const ORIGIN_NAMES: [&str; 2] = ["desired", "measured"];
 
+/// The key of an MPPI table that names a preset ([`PRESETS`]); read, and removed, before the
+/// table is parsed into [`MppiSettings`], so it is not one of its fields.
+pub const PRESET_KEY: &str = "preset";
+
 /// The presets an MPPI table may name (`preset = "..."`): each a set of settings the table's
 /// own keys then override.
 ///
@@ -83,7 +87,7 @@ pub const PRESETS: [(&str, &str); 1] = [(
 /// An unknown preset, naming the valid ones.
 pub fn with_preset(table: &toml::Table) -> Result<toml::Table, String> {
     let mut own = table.clone();
-    let Some(preset) = own.remove("preset") else {
+    let Some(preset) = own.remove(PRESET_KEY) else {
         return Ok(own);
     };
     let names: Vec<&str> = PRESETS.iter().map(|(n, _)| *n).collect();
