@@ -1,7 +1,8 @@
 //! One simulated experiment: the joint reference ([`reference`](mod@reference)), the scenario file that names
 //! it with the limits, mapping and controllers ([`scenario`]), the 1 kHz closed loop
-//! ([`episode`]) and what it logs ([`trace`]), the closed-loop metrics ([`metrics`]), and the
-//! run of every controller of a scenario with its output files ([`experiment`]).
+//! ([`episode`]) and what it logs ([`trace`]), the closed-loop metrics ([`metrics`]), the run
+//! of every controller of a scenario with its output files ([`experiment`]), and commented
+//! scenario files to start from ([`template`]).
 //!
 //! Imports [`crate::types`], [`crate::plant`], [`crate::mapping`], [`crate::control`] and
 //! [`crate::report`].
@@ -11,4 +12,5 @@ pub mod experiment;
 pub mod metrics;
 pub mod reference;
 pub mod scenario;
+pub mod template;
 pub mod trace;

@@ -1,0 +1,592 @@
+//! Commented scenario files to start from: [`template`] writes one for a reference kind
+//! (`step`, `spline` or `sine`) with the paper's values, MPPI and the PD, and every other key
+//! of the format commented out at its default with its unit (`docs/scenarios.md` is the full
+//! reference). The defaults are read from the settings structs, so a template cannot fall
+//! behind them.
+
+use std::fmt::Write;
+
+use crate::control::mppi::{
+    CONTROL_COST_NAMES, ORIGIN_NAMES, PRESET_KEY, PRESETS, SAMPLING_NAMES, SHIFT_NAMES,
+};
+use crate::control::registry;
+use crate::plant::spec::PlantSpec;
+use crate::plant::table::{PROFILE_KEY, PROFILES};
+
+/// The reference kinds a template can be written for, as `[reference] kind` names them.
+pub const KINDS: [&str; 3] = ["step", "spline", "sine"];
+
+/// The column the comments of the key lines start at.
+const COMMENT_COLUMN: usize = 36;
+
+/// A commented scenario file for the reference `kind` ("step", "spline" or "sine"): the paper's
+/// experiment of that kind (Figs. 4, 6 and 7) with MPPI and the PD, every optional key written
+/// as a `# key = value` line at its default (an example value where the default is none) with
+/// its unit and range. It parses as it is, and with every such line uncommented.
+///
+/// # Errors
+/// An unknown kind, naming the valid ones.
+///
+/// ```
+/// let text = ankle_mppi::sim::template::template("sine").unwrap();
+/// assert!(text.contains("kind = \"sine\""));
+/// assert!(ankle_mppi::sim::template::template("ramp").unwrap_err().contains("step, spline, sine"));
+/// ```
+pub fn template(kind: &str) -> Result<String, String> {
+    let paper = match kind {
+        "step" => Paper {
+            figure: "Fig. 4",
+            what: "a 0.2 rad step in pitch and roll at t = 8 s",
+            duration_s: 10.0,
+            temperature: 0.1,
+            limits: false,
+        },
+        "spline" => Paper {
+            figure: "Fig. 6",
+            what: "a cubic-spline move from 0 to 0.2 rad in pitch and roll, 8.0 to 8.5 s",
+            duration_s: 10.0,
+            temperature: 0.1,
+            limits: false,
+        },
+        "sine" => Paper {
+            figure: "Fig. 7",
+            what: "0.25 rad, 0.5 Hz sines from t = 8 s, clipped by limits at +/-0.15 rad",
+            duration_s: 12.0,
+            temperature: 1.0,
+            limits: true,
+        },
+        _ => {
+            return Err(format!(
+                "unknown scenario kind '{kind}' (one of: {})",
+                KINDS.join(", ")
+            ));
+        }
+    };
+    let mut out = String::new();
+    header(&mut out, kind, &paper);
+    top_level(&mut out, kind, &paper);
+    reference(&mut out, kind);
+    limits(&mut out, kind, &paper);
+    controllers(&mut out, &paper);
+    plant(&mut out);
+    Ok(out)
+}
+
+/// What differs between the paper's three experiments.
+struct Paper {
+    figure: &'static str,
+    what: &'static str,
+    duration_s: f64,
+    temperature: f64,
+    limits: bool,
+}
+
+/// A real number as TOML writes it (always with a point or an exponent, `inf` for infinity).
+fn real(x: f64) -> String {
+    format!("{x:?}")
+}
+
+/// A choice as TOML writes it: the name quoted.
+fn quoted(name: &str) -> String {
+    format!("\"{name}\"")
+}
+
+/// One key line: `key = value` (commented out unless `on`), then its comment.
+fn key(out: &mut String, on: bool, key: &str, value: &str, note: &str) {
+    let code = format!("{}{key} = {value}", if on { "" } else { "# " });
+    let pad = COMMENT_COLUMN.saturating_sub(code.len()).max(1);
+    writeln!(out, "{code}{:pad$}# {note}", "").expect("writing to a String");
+}
+
+/// A table header, commented out unless `on`, with an optional comment.
+fn table(out: &mut String, on: bool, name: &str, note: &str) {
+    let code = format!("{}{name}", if on { "" } else { "# " });
+    if note.is_empty() {
+        writeln!(out, "\n{code}").expect("writing to a String");
+    } else {
+        let pad = COMMENT_COLUMN.saturating_sub(code.len()).max(1);
+        writeln!(out, "\n{code}{:pad$}# {note}", "").expect("writing to a String");
+    }
+}
+
+/// Lines of prose.
+fn prose(out: &mut String, lines: &[&str]) {
+    for line in lines {
+        writeln!(out, "# {line}").expect("writing to a String");
+    }
+}
+
+fn header(out: &mut String, kind: &str, paper: &Paper) {
+    writeln!(
+        out,
+        "# A `{kind}` scenario: {} (the paper's {}).",
+        paper.what, paper.figure
+    )
+    .expect("writing to a String");
+    prose(
+        out,
+        &[
+            "Run it with `ankle-mppi run FILE`; docs/scenarios.md lists every key of the format.",
+            "A line `# key = value` is an optional key at its default (or, where the default is",
+            "none, an example value): remove the `# ` to set it. Pairs are (pitch, roll) for the",
+            "joints and (left, right) for the motors; in [plant] one number may stand for both.",
+        ],
+    );
+    out.push('\n');
+}
+
+fn top_level(out: &mut String, kind: &str, paper: &Paper) {
+    key(
+        out,
+        true,
+        "name",
+        &quoted(&format!("my_{kind}")),
+        "required: letters, digits, '_', '-'; results/<name>/",
+    );
+    key(
+        out,
+        true,
+        "description",
+        &quoted(paper.what),
+        "one line for people; default \"\"",
+    );
+    key(
+        out,
+        true,
+        "duration_s",
+        &real(paper.duration_s),
+        "s, required, > 0: simulated time per controller",
+    );
+    key(
+        out,
+        true,
+        "seed",
+        "1",
+        "required, whole number >= 0: seeds every random draw",
+    );
+    key(
+        out,
+        true,
+        "mapping",
+        "\"network\"",
+        "default \"network\" (the paper's), or \"exact\"",
+    );
+    key(
+        out,
+        false,
+        "weights",
+        "\"assets/mapping_nn.json\"",
+        "path (from the working directory) of the network",
+    );
+    key(
+        out,
+        false,
+        "enforce_deadline",
+        "false",
+        "true: MPPI's deadline_s binds offline too",
+    );
+}
+
+fn reference(out: &mut String, kind: &str) {
+    table(out, true, "[reference]", "the joint reference q^d(t)");
+    key(
+        out,
+        true,
+        "kind",
+        &quoted(kind),
+        &format!("required: {}", KINDS.join(", ")),
+    );
+    match kind {
+        "step" => {
+            key(
+                out,
+                true,
+                "start",
+                "[0.0, 0.0]",
+                "rad, required: before the step",
+            );
+            key(
+                out,
+                true,
+                "target",
+                "[0.2, 0.2]",
+                "rad, required: from the step on",
+            );
+            key(
+                out,
+                true,
+                "time_s",
+                "8.0",
+                "s, required: when the step happens",
+            );
+        }
+        "spline" => {
+            key(
+                out,
+                true,
+                "knots_s",
+                "[8.0, 8.5]",
+                "s, required: >= 2 knot times, strictly increasing",
+            );
+            key(
+                out,
+                true,
+                "pitch",
+                "[0.0, 0.2]",
+                "rad, required: pitch at the knots (zero slope at the ends)",
+            );
+            key(
+                out,
+                true,
+                "roll",
+                "[0.0, 0.2]",
+                "rad, required: roll at the knots",
+            );
+        }
+        _ => {
+            key(
+                out,
+                true,
+                "offset",
+                "[0.0, 0.0]",
+                "rad, required: centre, held before start_s",
+            );
+            key(out, true, "amplitude", "[0.25, 0.25]", "rad, required");
+            key(
+                out,
+                true,
+                "frequency_hz",
+                "[0.5, 0.5]",
+                "Hz, required, >= 0",
+            );
+            key(
+                out,
+                true,
+                "start_s",
+                "8.0",
+                "s, required: when the sine starts",
+            );
+        }
+    }
+}
+
+fn limits(out: &mut String, kind: &str, paper: &Paper) {
+    let on = paper.limits;
+    table(
+        out,
+        on,
+        "[limits]",
+        "optional: joint limits, rad (none by default)",
+    );
+    if kind == "step" {
+        prose(
+            out,
+            &["With these the step is the paper's Fig. 5c-d (which uses temperature = 1.0)."],
+        );
+    }
+    let (lower, upper) = if on {
+        ("[-0.15, -0.15]", "[0.15, 0.15]")
+    } else {
+        ("[-0.3, -0.3]", "[0.15, 0.15]")
+    };
+    key(
+        out,
+        on,
+        "lower",
+        lower,
+        "rad (pitch, roll), required in [limits]",
+    );
+    key(out, on, "upper", upper, "rad (pitch, roll), > lower");
+}
+
+/// One settings line: `key` at its default from `defaults` (or `example` where the default is
+/// none), commented out.
+fn setting(out: &mut String, defaults: &toml::Table, k: &str, example: Option<&str>, note: &str) {
+    let value = match (defaults.get(k), example) {
+        (Some(v), _) => v.to_string(),
+        (None, Some(e)) => e.to_string(),
+        (None, None) => panic!("the template's key `{k}` has no default and no example"),
+    };
+    key(out, false, k, &value, note);
+}
+
+/// The settings `kind` takes when its table gives none, as a table.
+fn defaults_of(kind: &str) -> toml::Table {
+    let kind = registry::lookup(kind).expect("a built-in kind");
+    (kind.effective)(&toml::Table::new()).expect("the defaults are valid")
+}
+
+fn controllers(out: &mut String, paper: &Paper) {
+    out.push('\n');
+    prose(
+        out,
+        &[
+            "The controllers, run one after the other on the same plant, one table each. Kinds:",
+            &registry::kinds().join(", "),
+            "(docs/scenarios.md gives every kind's settings). A kind may run twice under two names.",
+        ],
+    );
+    let m = defaults_of("mppi");
+    table(
+        out,
+        true,
+        "[[controller]]",
+        "the paper's MPPI (MppiSettings)",
+    );
+    key(out, true, "kind", "\"mppi\"", "required");
+    key(
+        out,
+        false,
+        "name",
+        "\"mppi\"",
+        "default: the kind; unique; letters, digits, '_'",
+    );
+    let preset_names: Vec<&str> = PRESETS.iter().map(|(n, _)| *n).collect();
+    key(
+        out,
+        false,
+        PRESET_KEY,
+        &quoted(preset_names[0]),
+        "Algorithm 1 read literally; own keys override",
+    );
+    key(
+        out,
+        true,
+        "temperature",
+        &real(paper.temperature),
+        &format!(
+            "lambda, > 0; default {}; the paper: 0.1, 1.0 at limits",
+            m["temperature"]
+        ),
+    );
+    let choice = |names: &[&str], k: &str| {
+        let default = m[k].as_str().expect("a name").to_string();
+        let rest: Vec<String> = names
+            .iter()
+            .filter(|n| **n != default)
+            .map(|n| quoted(n))
+            .collect();
+        format!("or {}", rest.join(", "))
+    };
+    let rows: [(&str, Option<&str>, String); 22] = [
+        ("rollouts", None, "N per tick, >= 1".into()),
+        ("horizon", None, "T, steps, >= 1".into()),
+        ("dt", None, "s, > 0: rollout step".into()),
+        ("exploration_variance", None, "nu, rad^2/s^2, > 0".into()),
+        ("tracking_weight", None, "1/rad^2, >= 0".into()),
+        ("limit_penalty", None, "P per step outside, >= 0".into()),
+        (
+            "control_weight",
+            None,
+            "R, s^2/rad^2 (left, right), >= 0".into(),
+        ),
+        ("kp", None, "actuator PD, N m/rad, >= 0".into()),
+        ("kd", None, "actuator PD, N m s/rad, >= 0".into()),
+        (
+            "deadline_s",
+            None,
+            "s, > 0, inf: none; binds only when enforced".into(),
+        ),
+        (
+            "chunk_rollouts",
+            None,
+            "rollouts between deadline checks".into(),
+        ),
+        (
+            "max_position_lead",
+            Some("0.05"),
+            "rad, > 0; default none (no anti-windup)".into(),
+        ),
+        (
+            "rollout_origin",
+            None,
+            choice(&ORIGIN_NAMES, "rollout_origin"),
+        ),
+        (
+            "threads",
+            None,
+            "0: every CPU; the commands do not change".into(),
+        ),
+        (
+            "parallel_min_rollouts",
+            None,
+            "fewest rollouts that use the threads".into(),
+        ),
+        ("sampling", None, choice(&SAMPLING_NAMES, "sampling")),
+        (
+            "velocity_feedforward",
+            None,
+            "true: follow a moving reference without lag".into(),
+        ),
+        (
+            "noise_correlation",
+            None,
+            "rho in [0, 1): smooth exploration".into(),
+        ),
+        (
+            "ess_target",
+            None,
+            "ESS/N in [0, 1]; 0: fixed lambda".into(),
+        ),
+        (
+            "temperature_rate",
+            None,
+            "adaptive lambda's gain per tick, >= 0".into(),
+        ),
+        ("shift", None, choice(&SHIFT_NAMES, "shift")),
+        (
+            "control_cost",
+            None,
+            choice(&CONTROL_COST_NAMES, "control_cost"),
+        ),
+    ];
+    for (k, example, note) in &rows {
+        setting(out, &m, k, *example, note);
+    }
+
+    let pd = defaults_of("pd");
+    table(
+        out,
+        true,
+        "[[controller]]",
+        "the paper's PD baseline (PdSettings)",
+    );
+    key(out, true, "kind", "\"pd\"", "required");
+    key(out, false, "name", "\"pd\"", "default: the kind");
+    setting(out, &pd, "kp", None, "N m/rad (pitch, roll), >= 0");
+    setting(out, &pd, "kd", None, "N m s/rad (pitch, roll), >= 0");
+}
+
+fn plant(out: &mut String) {
+    let p = toml::Table::try_from(PlantSpec::default()).expect("the ideal plant as a table");
+    let sub = |k: &str| p[k].as_table().expect("a table").clone();
+    let profiles: Vec<&str> = PROFILES.iter().map(|(n, _)| *n).collect();
+    out.push('\n');
+    prose(
+        out,
+        &[
+            "Optional: the robot as it really is. Without [plant] the plant is ideal; a profile",
+            "sets many keys at once and the keys below override it one by one.",
+        ],
+    );
+    table(out, false, "[plant]", "");
+    key(
+        out,
+        false,
+        PROFILE_KEY,
+        &quoted(profiles[profiles.len() - 1]),
+        &format!(
+            "default \"{}\"; one of: {}",
+            profiles[0],
+            profiles.join(", ")
+        ),
+    );
+
+    let s = sub("sensor");
+    table(out, false, "[plant.sensor]", "the encoders, per motor");
+    for (k, example, note) in [
+        (
+            "encoder_bits",
+            Some("14"),
+            "1-32; default none (a continuous reading)",
+        ),
+        ("calibrate_zero", None, "zero set with the foot level"),
+        ("offset_rad", None, "rad, within +/-0.5"),
+        ("noise_rad", None, "rad, 0-0.1: angle noise (std)"),
+        (
+            "velocity_noise_rad_s",
+            None,
+            "rad/s, 0-100; with velocity \"exact\"",
+        ),
+        (
+            "velocity",
+            None,
+            "or \"difference\" (of the measured angle)",
+        ),
+        (
+            "velocity_cutoff_hz",
+            Some("200.0"),
+            "Hz, (0, 500); default none (no low-pass)",
+        ),
+        ("delay_ticks", None, "ticks, 0-100: extra age"),
+        ("fresh", None, "true: no built-in tick of latency"),
+    ] {
+        setting(out, &s, k, example, note);
+    }
+
+    let a = sub("actuator");
+    table(out, false, "[plant.actuator]", "the torque, per motor");
+    for (k, example, note) in [
+        ("delay_ticks", None, "ticks, 0-100: command delay"),
+        (
+            "bandwidth_hz",
+            Some("300.0"),
+            "Hz, > 0; default none (instantaneous)",
+        ),
+        ("torque_scale", None, "(0, 10]: torque-constant error"),
+        (
+            "no_load_speed_rad_s",
+            Some("25.0"),
+            "rad/s, > 0; default none (no speed limit)",
+        ),
+    ] {
+        setting(out, &a, k, example, note);
+    }
+
+    let m = sub("mechanism");
+    table(out, false, "[plant.mechanism]", "in the MuJoCo model");
+    for (k, note) in [
+        ("motor_friction_nm", "N m (left, right), 0-45"),
+        ("motor_damping_nms", "N m s/rad, 0-100: extra"),
+        ("motor_armature_kgm2", "kg m^2, 0-10: extra rotor inertia"),
+        ("joint_friction_nm", "N m (pitch, roll), 0-45"),
+        ("joint_damping_nms", "N m s/rad, 0-100: extra"),
+        ("backlash_rad", "rad, 0-0.2: play motor-crank"),
+        ("payload_kg", "kg, 0-50: extra mass on the foot"),
+        ("payload_pos_m", "m, foot frame, each within +/-1"),
+    ] {
+        setting(out, &m, k, None, note);
+    }
+    let g = m["geometry"].as_table().expect("a table").clone();
+    table(
+        out,
+        false,
+        "[plant.mechanism.geometry]",
+        "errors, mm (left, right), within +/-20",
+    );
+    for k in g.keys() {
+        setting(out, &g, k, None, "mm");
+    }
+
+    let d = sub("disturbance");
+    table(out, false, "[plant.disturbance]", "torques on the foot");
+    setting(
+        out,
+        &d,
+        "random_torque_nm",
+        None,
+        "N m (pitch, roll), 0-100: std",
+    );
+    setting(
+        out,
+        &d,
+        "random_cutoff_hz",
+        None,
+        "Hz, (0, 500): its low-pass",
+    );
+    table(
+        out,
+        false,
+        "[[plant.disturbance.push]]",
+        "one table per push; none by default",
+    );
+    key(out, false, "time_s", "9.0", "s, required, >= 0: start");
+    key(out, false, "duration_s", "0.05", "s, required, > 0");
+    key(
+        out,
+        false,
+        "torque_nm",
+        "[2.0, 0.0]",
+        "N m (pitch, roll), required, within +/-200",
+    );
+}
