@@ -284,6 +284,13 @@ enum Command {
         #[arg(long, default_value_t = 2)]
         threads: usize,
     },
+    /// Print a commented scenario file to start from: every key with its unit and default,
+    /// the paper's values (docs/scenarios.md is the reference of every key).
+    NewScenario {
+        /// The reference: step, spline or sine.
+        #[arg(long, default_value = "step")]
+        kind: String,
+    },
     /// Regenerate everything in results/: Figs. 3-8, the PD search, the summary.
     Reproduce {
         /// The MJCF model.
@@ -477,6 +484,10 @@ fn run() -> anyhow::Result<()> {
                 "wrote {}/{{bench.json,bench.txt,scaling.png}}",
                 out.display()
             );
+        }
+        Command::NewScenario { kind } => {
+            let text = ankle_mppi::sim::template::template(&kind).map_err(anyhow::Error::msg)?;
+            print_out(&text)?;
         }
         Command::Reproduce {
             model,

@@ -75,3 +75,22 @@ fn a_committed_scenario_runs_by_name_and_an_unknown_name_lists_the_bundled_ones(
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+#[test]
+fn new_scenario_prints_a_template_that_runs_as_it_is() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = ankle_mppi(dir.path(), &["new-scenario", "--kind", "spline"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("kind = \"spline\""), "{text}");
+    let (scenario, _) =
+        ankle_mppi::sim::scenario::Scenario::parse(&text, Path::new("t.toml")).unwrap();
+    assert!(scenario.controllers.len() >= 2);
+    let out = ankle_mppi(dir.path(), &["new-scenario", "--kind", "ramp"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("one of: step, spline, sine"));
+}

@@ -43,6 +43,8 @@
 //! thread count changes a command.
 
 mod controller;
+#[cfg(test)]
+mod reference_tests;
 mod rollout;
 mod settings;
 #[cfg(test)]
