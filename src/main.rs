@@ -110,8 +110,13 @@ struct SweepArgs {
     /// (default: the file's, else "mppi").
     #[arg(long)]
     controller: Option<String>,
-    /// Temperatures lambda.
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    /// Temperatures (the paper's lambda; `--lambda` too).
+    #[arg(
+        long = "temperature",
+        visible_alias = "lambda",
+        value_delimiter = ',',
+        allow_negative_numbers = true
+    )]
     lambda: Option<Vec<f64>>,
     /// Rollouts N.
     #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
@@ -119,9 +124,20 @@ struct SweepArgs {
     /// Horizons T.
     #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     horizon: Option<Vec<f64>>,
-    /// Exploration variances nu.
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    /// Exploration variances (the paper's nu; `--nu` too).
+    #[arg(
+        long = "exploration-variance",
+        visible_alias = "nu",
+        value_delimiter = ',',
+        allow_negative_numbers = true
+    )]
     nu: Option<Vec<f64>>,
+    /// Any axis by its path, as the file's `[axes]` table writes it, with its values as a
+    /// TOML list (brackets optional): `--set mppi.control_weight=0.05,0.08`,
+    /// `--set plant.sensor.delay_ticks=0,1,2`, `--set "mppi.kp=[1000,1000],[2000,2000]"`;
+    /// repeatable.
+    #[arg(long = "set", value_name = "PATH=VALUES", value_parser = parse_axis)]
+    set: Vec<(String, toml::Value)>,
     /// Perturbation schemes: antithetic (mirrored pairs), independent, or both.
     #[arg(long, value_delimiter = ',', value_parser = sampling_parser())]
     sampling: Option<Vec<f64>>,
@@ -555,6 +571,7 @@ fn run() -> anyhow::Result<()> {
                 scenarios,
                 model,
                 weights,
+                set,
             } = *args;
             let axes = [
                 (Axis::mppi("temperature"), lambda),
@@ -574,6 +591,7 @@ fn run() -> anyhow::Result<()> {
                 seeds,
                 shorten: shorten.then_some(true),
                 plot_metrics: metrics,
+                set,
             };
             if file.is_none() && overrides.scenarios.is_none() {
                 anyhow::bail!("give a sweep file or --scenario");
@@ -607,6 +625,9 @@ fn run() -> anyhow::Result<()> {
             );
             for w in &outcome.written {
                 eprintln!("wrote {}", w.display());
+            }
+            if !outcome.summary.is_empty() {
+                print_out(&sweep::best_settings_text(&sweep, &outcome.summary))?;
             }
         }
         Command::SweepMerge { shards, out } => {
@@ -671,5 +692,71 @@ fn parse_setting(text: &str) -> Result<(String, toml::Value), String> {
     match (table.remove("v"), table.is_empty()) {
         (Some(v), true) => Ok((path.to_string(), v)),
         _ => Err(format!("'{value}' is not one TOML value")),
+    }
+}
+
+/// `--set PATH=VALUES` of a sweep: the values as a TOML list, its brackets optional; bare
+/// words (names such as `independent`) are strings.
+fn parse_axis(text: &str) -> Result<(String, toml::Value), String> {
+    let (path, values) = text.split_once('=').ok_or_else(|| {
+        format!("'{text}' must be PATH=VALUES, e.g. mppi.control_weight=0.05,0.08")
+    })?;
+    let (path, values) = (path.trim(), values.trim());
+    let list = if values.starts_with('[') && values.ends_with(']') && !values.starts_with("[[") {
+        // One bracketed list, unless it is a list of pairs written `[a,b],[c,d]`.
+        let inner = &values[1..values.len() - 1];
+        if inner.contains('[') {
+            format!("[{values}]")
+        } else {
+            values.to_string()
+        }
+    } else {
+        format!("[{values}]")
+    };
+    // Quote bare words so that `sampling=antithetic,independent` reads as names.
+    let quoted: String = list
+        .split(',')
+        .map(|item| {
+            let t = item.trim().trim_start_matches('[').trim_end_matches(']');
+            let bare = !t.is_empty()
+                && t.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+                && t.starts_with(|c: char| c.is_ascii_alphabetic())
+                && !matches!(t, "true" | "false" | "inf" | "nan");
+            if bare {
+                item.replacen(t, &format!("\"{t}\""), 1)
+            } else {
+                item.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(",");
+    let mut table = toml::from_str::<toml::Table>(&format!("v = {quoted}"))
+        .map_err(|e| format!("'{values}' is not a list of TOML values: {}", e.message()))?;
+    match table.remove("v") {
+        Some(v @ toml::Value::Array(_)) if table.is_empty() => Ok((path.to_string(), v)),
+        _ => Err(format!("'{values}' is not a list of TOML values")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_axis;
+
+    #[test]
+    fn sweep_set_values_read_as_lists() {
+        let v = |text: &str| parse_axis(text).unwrap().1.to_string();
+        assert_eq!(v("mppi.control_weight=0.05,0.08"), "[0.05, 0.08]");
+        assert_eq!(v("mppi.control_weight=[0.05,0.08]"), "[0.05, 0.08]");
+        assert_eq!(
+            v("mppi.kp=[1000,1000],[2000,2000]"),
+            "[[1000, 1000], [2000, 2000]]"
+        );
+        assert_eq!(
+            v("mppi.sampling=antithetic,independent"),
+            "[\"antithetic\", \"independent\"]"
+        );
+        assert_eq!(v("plant.sensor.fresh=false,true"), "[false, true]");
+        assert!(parse_axis("mppi.kp").is_err());
+        assert!(parse_axis("mppi.kp=[1,").is_err());
     }
 }

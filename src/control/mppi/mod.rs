@@ -83,12 +83,32 @@ pub const PRESETS: [(&str, &str); 1] = [(
     "rollout_origin = \"measured\"\nsampling = \"independent\"\nshift = \"zero\"\ncontrol_cost = \"information\"\n",
 )];
 
-/// The table with its `preset` (if any) expanded: the preset's settings, then the table's.
+/// The paper's symbols that an MPPI table may write for a setting: (symbol, setting).
+/// `lambda = 1.0` is `temperature = 1.0`; giving both is refused. Files, flags, CSV columns
+/// and figure labels otherwise use the setting's name.
+pub const ALIASES: [(&str, &str); 3] = [
+    ("lambda", "temperature"),
+    ("nu", "exploration_variance"),
+    ("R", "control_weight"),
+];
+
+/// The table with the paper's symbols renamed to the settings' names ([`ALIASES`]) and its
+/// `preset` (if any) expanded: the preset's settings, then the table's.
 ///
 /// # Errors
-/// An unknown preset, naming the valid ones.
+/// An unknown preset, naming the valid ones; a setting given under both its names.
 pub fn with_preset(table: &toml::Table) -> Result<toml::Table, String> {
     let mut own = table.clone();
+    for (symbol, name) in ALIASES {
+        if let Some(v) = own.remove(symbol) {
+            if own.contains_key(name) {
+                return Err(format!(
+                    "`{symbol}` and `{name}` are the same setting: give one of them"
+                ));
+            }
+            own.insert(name.to_string(), v);
+        }
+    }
     let Some(preset) = own.remove(PRESET_KEY) else {
         return Ok(own);
     };

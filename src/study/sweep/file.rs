@@ -77,7 +77,16 @@ fn axes_of_kind(
     let mut axes = Vec::new();
     for (key, value) in table {
         let path = format!("axes.{target}.{key}");
-        let axis = Axis::named(kind, &key).ok_or_else(|| {
+        // The paper's symbols (`lambda` for temperature) as a scenario's MPPI table takes them.
+        let name = if std::ptr::eq(kind, &crate::control::mppi::KIND) {
+            crate::control::mppi::ALIASES
+                .iter()
+                .find(|(symbol, _)| *symbol == key)
+                .map_or(key.as_str(), |(_, name)| *name)
+        } else {
+            key.as_str()
+        };
+        let axis = Axis::named(kind, name).ok_or_else(|| {
             let names: Vec<&str> = kind.settings.iter().map(|s| s.name).collect();
             format!(
                 "{path}: '{key}' is not a sweepable setting of kind '{}' (one of: {})",
@@ -158,6 +167,35 @@ pub struct SweepOverrides {
     pub shorten: Option<bool>,
     /// Metrics to plot.
     pub plot_metrics: Option<Vec<String>>,
+    /// Axes by path, as the file's `[axes]` table writes them (`mppi.control_weight`,
+    /// `plant.sensor.delay_ticks`, `scenario.mapping`), each a TOML array of values; each
+    /// replaces the file's list for that axis.
+    pub set: Vec<(String, toml::Value)>,
+}
+
+/// Puts the `--set` axes into a sweep file's `[axes]` table: `a.b.c` becomes `[axes.a]`
+/// `"b.c" = [...]`.
+fn set_axes(axes: &mut toml::Table, set: &[(String, toml::Value)]) -> Result<(), String> {
+    for (path, values) in set {
+        let Some((table, key)) = path.split_once('.') else {
+            return Err(format!(
+                "--set {path}: an axis is controller.setting, plant.<key> or scenario.mapping"
+            ));
+        };
+        if !values.is_array() {
+            return Err(format!(
+                "--set {path}: the values must be a list, e.g. 0.05,0.08"
+            ));
+        }
+        let entry = axes
+            .entry(table.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let Some(t) = entry.as_table_mut() else {
+            return Err(format!("--set {path}: axes.{table} is not a table"));
+        };
+        t.insert(key.to_string(), values.clone());
+    }
+    Ok(())
 }
 
 /// Errors of a sweep: its file, its grid, resuming or merging result files.
@@ -410,7 +448,7 @@ impl Sweep {
             source_name: source_name.to_string(),
             message,
         };
-        let file: SweepFile = if text.trim().is_empty() {
+        let mut file: SweepFile = if text.trim().is_empty() {
             SweepFile {
                 name: "quick".into(),
                 description: "from the command line".into(),
@@ -438,6 +476,7 @@ impl Sweep {
             )));
         }
         let shorten_runs = overrides.shorten.unwrap_or(file.shorten);
+        set_axes(&mut file.axes, &overrides.set).map_err(invalid)?;
 
         let (file_target, file_axes_table, variant_axes) =
             axes_by_controller(file.axes).map_err(invalid)?;

@@ -45,12 +45,14 @@ pub(super) fn is_limit_metric(metric: &str) -> bool {
     metric.contains("violation") || metric.contains("beyond_limit")
 }
 
-/// A value for a title, three significant digits.
+/// A value for a title, three significant digits; below 1e-3 (in the figure's unit, mrad or
+/// ms: below what the data resolve) it is 0, not noise such as "2.08e-11".
 pub(super) fn fmt_value(v: Option<f64>) -> String {
     match v {
         None => "none".into(),
         Some(v) if v == 0.0 || !v.is_finite() => format!("{v}"),
-        Some(v) if !(1e-3..1e5).contains(&v.abs()) => format!("{v:.2e}"),
+        Some(v) if v.abs() < 1e-3 => "0".into(),
+        Some(v) if v.abs() >= 1e5 => format!("{v:.2e}"),
         Some(v) => {
             let decimals = (2 - v.abs().log10().floor() as i32).max(0) as usize;
             format!("{v:.decimals$}")

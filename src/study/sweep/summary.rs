@@ -242,3 +242,63 @@ pub fn least_vibration(
         settling_bound_s: bound,
     })
 }
+
+/// What a sweep prints when it ends: per scenario and plotted metric, the swept controller's
+/// best setting (least mean over the seeds) and every baseline's value beside it.
+pub fn best_settings_text(sweep: &Sweep, groups: &[Group]) -> String {
+    let mut s = String::new();
+    for sc in &sweep.scenarios {
+        let name = &sc.scenario.name;
+        s.push_str(&format!("{name}:\n"));
+        for metric in &sweep.plot_metrics {
+            let (label, scale) = metric_label(metric);
+            let value = |g: &Group| g.mean_of(metric);
+            let show = |v: f64| {
+                let v = v * scale;
+                // Below display precision is 0, not noise like 2.08e-11.
+                match v.abs() {
+                    a if a < 5e-4 => "0".to_string(),
+                    a if a >= 10.0 => format!("{v:.1}"),
+                    a if a >= 1.0 => format!("{v:.2}"),
+                    _ => format!("{v:.3}"),
+                }
+            };
+            let best = groups
+                .iter()
+                .filter(|g| g.scenario == *name && g.controller == sweep.target)
+                .filter_map(|g| value(g).map(|v| (g, v)))
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            let Some((g, v)) = best else {
+                s.push_str(&format!(
+                    "  {label}: no {} setting has a value\n",
+                    sweep.target
+                ));
+                continue;
+            };
+            let mut settings: Vec<String> = g
+                .variant
+                .iter()
+                .map(|(k, c)| format!("{k} = {c}"))
+                .collect();
+            settings.extend(
+                Axis::all(sweep.kind)
+                    .iter()
+                    .zip(&g.settings)
+                    .filter(|(a, _)| sweep.axes.iter().any(|(b, _)| b == *a))
+                    .map(|(a, cell)| format!("{} = {cell}", a.name())),
+            );
+            let mut line = format!("  {label}: best {} ({})", show(v), settings.join(", "));
+            for b in groups.iter().filter(|b| {
+                b.scenario == *name && b.controller != sweep.target && b.variant == g.variant
+            }) {
+                match value(b) {
+                    Some(v) => line.push_str(&format!("; {} {}", b.controller, show(v))),
+                    None => line.push_str(&format!("; {} -", b.controller)),
+                }
+            }
+            s.push_str(&line);
+            s.push('\n');
+        }
+    }
+    s
+}

@@ -272,3 +272,52 @@ fn plot_metrics_absent_are_the_defaults_and_an_empty_list_plots_nothing() {
         ["rmse_rad"]
     );
 }
+
+#[test]
+fn titles_print_zero_below_display_precision() {
+    assert_eq!(fmt_value(Some(2.08e-11)), "0");
+    assert_eq!(fmt_value(Some(0.0123)), "0.0123");
+    assert_eq!(fmt_value(Some(12.34)), "12.3");
+    assert_eq!(fmt_value(Some(2.5e6)), "2.50e6");
+}
+
+#[test]
+fn a_sweep_ends_with_the_best_setting_per_metric_and_the_baselines_beside_it() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let text = "name = \"b\"\nscenarios = [\"step\"]\ncontrollers = [\"mppi\", \"pd\"]\n\
+                [axes.mppi]\ntemperature = [0.1, 1.0]\n[plot]\nmetrics = [\"vibration_rad\"]\n";
+    let s = Sweep::parse(text, "b.toml", &SweepOverrides::default(), &dir).unwrap();
+    let stats = stat_columns();
+    let at = stats.iter().position(|c| *c == "vibration_rad").unwrap();
+    let group = |controller: &str, temperature: &str, vibration: f64| {
+        let mut mean = vec![None; stats.len()];
+        mean[at] = Some(vibration);
+        let mut settings: Vec<String> = Axis::all(s.kind).iter().map(|_| "x".into()).collect();
+        settings[0] = temperature.into();
+        Group {
+            scenario: "step".into(),
+            controller: controller.into(),
+            variant: Vec::new(),
+            setting_names: Vec::new(),
+            settings: if controller == "pd" {
+                Vec::new()
+            } else {
+                settings
+            },
+            seeds: 1,
+            mean: mean.clone(),
+            std: mean.clone(),
+            max: mean,
+        }
+    };
+    let groups = [
+        group("mppi", "0.1", 2e-3),
+        group("mppi", "1", 0.5e-3),
+        group("pd", "", 3e-14),
+    ];
+    let out = best_settings_text(&s, &groups);
+    assert!(
+        out.contains("vibration, high-pass RMS [mrad]: best 0.500 (temperature = 1); pd 0"),
+        "{out}"
+    );
+}
