@@ -251,37 +251,60 @@ pub fn results_dir(root: &Path, scenario: &Scenario) -> PathBuf {
     root.join(&scenario.name)
 }
 
-fn opt(v: Option<f64>, scale: f64) -> String {
-    v.map_or_else(|| "-".to_string(), |x| format!("{:.4}", x * scale))
+fn opt(v: Option<f64>, scale: f64, decimals: usize) -> String {
+    v.map_or_else(
+        || "never".to_string(),
+        |x| format!("{:.decimals$}", x * scale),
+    )
 }
 
-/// A plain-text table of the run's main metrics, for the terminal.
+/// A plain-text table of the run's main metrics, for the terminal, with units. With limits
+/// the steady-state error is against the reference clipped to them (the target beyond a
+/// limit is not reachable by a controller that respects it).
 pub fn metrics_table(run: &ScenarioRun) -> String {
+    let limits = run.scenario.limits.as_ref();
+    let ss = if limits.is_some() {
+        "ss vs clip"
+    } else {
+        "ss err"
+    };
     let mut s = format!(
-        "{}: {}\n{:<8} {:>10} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9} {:>11} {:>8}\n",
+        "{}: {}\n{:<10} {:>9} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>11} {:>8}\n{:<10} {:>9} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>11} {:>8}\n",
         run.scenario.name,
         run.scenario.description,
-        "ctrl",
-        "settle_s",
+        "controller",
+        "settle",
         "overshoot",
-        "ss_err",
+        ss,
         "rmse",
         "violation",
-        "tick_mean",
-        "tick_p99",
-        "tick_max",
+        "tick mean",
+        "tick p99",
+        "tick max",
         "over_budget",
-        "timeouts"
+        "timeouts",
+        "",
+        "[ms]",
+        "[mrad]",
+        "[mrad]",
+        "[mrad]",
+        "[mrad]",
+        "[us]",
+        "[us]",
+        "[us]",
+        "[ticks]",
+        "[ticks]"
     );
     for (t, m) in run.traces.iter().zip(&run.metrics) {
+        let steady = crate::sim::metrics::steady_state_error_feasible(t, limits);
         s.push_str(&format!(
-            "{:<8} {:>10} {:>10} {:>10.5} {:>10.5} {:>10.5} {:>7.1}us {:>7.1}us {:>7.1}us {:>11} {:>8}\n",
+            "{:<10} {:>9} {:>10} {:>10.3} {:>10.3} {:>10.3} {:>10.1} {:>10.1} {:>10.1} {:>11} {:>8}\n",
             t.controller,
-            opt(m.settling_time_s, 1.0),
-            opt(m.overshoot_rad, 1.0),
-            m.steady_state_error_rad,
-            m.rmse_rad,
-            m.max_violation_rad,
+            opt(m.settling_time_s, 1e3, 1),
+            opt(m.overshoot_rad, 1e3, 3),
+            steady * 1e3,
+            m.rmse_rad * 1e3,
+            m.max_violation_rad * 1e3,
             m.compute_ms_mean * 1e3,
             m.compute_ms_p99 * 1e3,
             m.compute_ms_max * 1e3,

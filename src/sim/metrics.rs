@@ -170,6 +170,25 @@ fn max_opt(a: Option<f64>, b: Option<f64>, either_none_is_none: bool) -> Option<
     }
 }
 
+/// RMS error over the last [`STEADY_WINDOW_S`] against the reference clipped to the limits
+/// (the best a controller that respects them can hold), the larger of the two joints, rad.
+/// Without limits it is the steady-state error.
+pub fn steady_state_error_feasible(trace: &Trace, limits: Option<&JointLimits>) -> f64 {
+    let t = &trace.t;
+    let end = t.last().copied().unwrap_or(0.0);
+    (0..2)
+        .map(|k| {
+            rms((0..t.len())
+                .filter(|&i| t[i] >= end - STEADY_WINDOW_S)
+                .map(|i| {
+                    let d = trace.q_desired[i][k];
+                    let d = limits.map_or(d, |l| d.clamp(l.lower()[k], l.upper()[k]));
+                    trace.q_true[i][k] - d
+                }))
+        })
+        .fold(0.0, f64::max)
+}
+
 /// Computes every metric of a run.
 pub fn evaluate(trace: &Trace, reference: &Reference, limits: Option<&JointLimits>) -> RunMetrics {
     let pitch = joint_metrics(trace, 0, reference, limits);

@@ -8,8 +8,8 @@ use crate::control::kind::ControllerKind;
 use crate::control::registry::ControllerSpec;
 use crate::mapping::report::MappingTrace;
 use crate::report::plot::{
-    Figure, GREEN, GREY, InsetCorner, LineStyle, PURPLE, Panel, PlotError, RGBColor, RefLine,
-    Series, Zoom, render_png,
+    Figure, GREEN, GREY, LineStyle, PURPLE, Panel, PlotError, RGBColor, RefLine, Series, Zoom,
+    render_png,
 };
 use crate::sim::experiment::{self, ScenarioRun};
 use crate::sim::reference::ReferenceSpec;
@@ -133,8 +133,16 @@ pub fn response_figure(run: &ScenarioRun) -> Figure {
                 panel = panel.h_line(RefLine::new(lo, label, LineStyle::JOINT_LIMIT));
             }
         }
-        if let Some(zoom) = zoom {
-            let mut z = Zoom::new(zoom).corner(InsetCorner::LowerRight);
+        // No inset on a joint that does not step (its zoom would show nothing new, and a
+        // panel of jitter has no empty corner to put it in).
+        let still = run
+            .reference
+            .step_values()
+            .is_some_and(|(before, after)| after[k] == before[k]);
+        if let Some(zoom) = zoom.filter(|_| !still) {
+            // The corner that covers the least data (the legend and the zoomed region kept
+            // clear): a fixed one hid the roll trace of a pitch-only step.
+            let mut z = Zoom::new(zoom);
             // Zoom in y too, on the arrival: +/-12% of the step around the final value, and
             // any limit near it, so overshoot and limit respect can be read.
             if let Some((before, after)) = run.reference.step_values() {
@@ -476,7 +484,13 @@ pub fn write_scenario_outputs(
     experiment::write_timing_csv(&dir.join("timing.csv"), run)?;
     experiment::write_metrics_json(&dir.join("metrics.json"), run)?;
     save(&response_figure(run), &dir.join("response.png"))?;
-    let mut written = vec!["trace.csv", "timing.csv", "metrics.json", "response.png"];
+    let mut written = vec![
+        "trace.csv",
+        "timing.csv",
+        "metrics.json",
+        "timing.json",
+        "response.png",
+    ];
     let first = run.traces.first().map(|t| t.controller.as_str());
     if let Some(fig) = first.and_then(|c| timing_figure(run, c)) {
         save(&fig, &dir.join("compute_time.png"))?;

@@ -228,11 +228,12 @@ impl std::fmt::Display for ModelFacts {
             "torque limits  left [{:+.1}, {:+.1}] N m, right [{:+.1}, {:+.1}] N m",
             t[0][0], t[0][1], t[1][0], t[1][1]
         )?;
-        write!(f, "masses        ")?;
-        for (name, m) in &self.masses_kg {
-            write!(f, " {name} {m:.3} kg,")?;
-        }
-        writeln!(f)?;
+        let masses: Vec<String> = self
+            .masses_kg
+            .iter()
+            .map(|(name, m)| format!("{name} {m:.3} kg"))
+            .collect();
+        writeln!(f, "masses         {}", masses.join(", "))?;
         for l in &self.legs {
             writeln!(
                 f,

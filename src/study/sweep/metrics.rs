@@ -38,7 +38,8 @@ pub fn sweep_metrics(
     let half = ((VIBRATION_WINDOW_S / dt / 2.0).round() as usize).max(1);
     let event = reference.event_time();
     let step = reference.step_values();
-    let (mut vibration, mut velocity, mut feasible) = (0.0_f64, 0.0_f64, 0.0_f64);
+    let (mut vibration, mut velocity) = (0.0_f64, 0.0_f64);
+    let feasible = crate::sim::metrics::steady_state_error_feasible(trace, limits);
     // Settling over the stepping joints: the larger time, None if a joint never settles.
     let (mut stepped, mut never, mut settle) = (false, false, 0.0_f64);
     for k in 0..2 {
@@ -53,11 +54,6 @@ pub fn sweep_metrics(
         };
         vibration = vibration.max(rms(steady.iter().map(|&i| deviation(i))));
         velocity = velocity.max(rms(steady.iter().map(|&i| trace.q_dot_true[i][k])));
-        feasible = feasible.max(rms(steady.iter().map(|&i| {
-            let d = trace.q_desired[i][k];
-            let d = limits.map_or(d, |l| d.clamp(l.lower()[k], l.upper()[k]));
-            q[i] - d
-        })));
         if let Some((before, target)) = step {
             let size = target[k] - before[k];
             if size != 0.0 && !steady.is_empty() {
