@@ -239,6 +239,7 @@ pub fn run(
 ) -> anyhow::Result<HardwareSummary> {
     let start = Instant::now();
     let root = paths.results.join(DIR);
+    let r = root.display();
     let table = PlantTable::profile(PROFILE)?;
     let spec = table.spec();
     let mut plant = Plant::load(&paths.model)?;
@@ -268,7 +269,7 @@ pub fn run(
     };
     write_json_atomic(&dir.join("best.json"), &pd_gains)?;
     log(&format!(
-        "hardware PD search -> results/{DIR}/pd_tuning/ (best kp {:?} kd {:?}, IAE {:.3e}; ideal gains IAE {:.3e}, saturated {:.1}%)",
+        "hardware PD search -> {r}/pd_tuning/ (best kp {:?} kd {:?}, IAE {:.3e}; ideal gains IAE {:.3e}, saturated {:.1}%)",
         pd.best.kp,
         pd.best.kd,
         pd.best_iae_rad_s,
@@ -323,7 +324,7 @@ pub fn run(
     };
     write_json_atomic(&dir.join("best.json"), &mppi_gains)?;
     log(&format!(
-        "hardware MPPI actuator-gain search -> results/{DIR}/mppi_tuning/ (best kp {} kd {}, IAE {:.3e}; ideal gains IAE {:.3e}, saturated {:.1}%)",
+        "hardware MPPI actuator-gain search -> {r}/mppi_tuning/ (best kp {} kd {}, IAE {:.3e}; ideal gains IAE {:.3e}, saturated {:.1}%)",
         mppi.kp,
         mppi.kd,
         mppi.best_iae_rad_s,
@@ -356,7 +357,7 @@ pub fn run(
             if on_hardware {
                 write_scenario_outputs(&root, &run)?;
                 scenarios.insert(name.to_string(), per);
-                log(&format!("{name} (hardware) -> results/{DIR}/{name}/"));
+                log(&format!("{name} (hardware) -> {r}/{name}/"));
             } else {
                 gains_on_ideal_plant.insert(name.to_string(), per);
             }

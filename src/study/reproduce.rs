@@ -220,12 +220,13 @@ fn paper_scenarios(all: &ScenarioMetrics) -> ScenarioMetrics {
 pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Summary> {
     let start = Instant::now();
     let root = &paths.results;
+    let r = root.display();
 
     let plant = Plant::load(&paths.model)?;
     figures::save_mechanism(&plant, &root.join("mechanism.png"))?;
     let facts = inspect::inspect(plant)?;
     write_json_atomic(&root.join("model.json"), &facts)?;
-    log("model facts -> results/model.json, results/mechanism.png");
+    log(&format!("model facts -> {r}/model.json, {r}/mechanism.png"));
 
     let mut plant = Plant::load(&paths.model)?;
     let geometry = AnkleGeometry::from_model(plant.model())?;
@@ -240,7 +241,7 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         &root.join("mapping"),
     )?;
     log(&format!(
-        "Fig. 3 -> results/mapping/ (network position RMSE {:.5} rad, velocity RMSE {:.4} rad/s)",
+        "Fig. 3 -> {r}/mapping/ (network position RMSE {:.5} rad, velocity RMSE {:.4} rad/s)",
         net_errors.pos_rmse_rad, net_errors.vel_rmse_rad_s
     ));
 
@@ -263,7 +264,7 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
     };
     write_json_atomic(&dir.join("best.json"), &pd_tuning)?;
     log(&format!(
-        "PD search -> results/pd_tuning/ (best kp {:?} kd {:?}, IAE {:.3e}; defaults IAE {:.3e})",
+        "PD search -> {r}/pd_tuning/ (best kp {:?} kd {:?}, IAE {:.3e}; defaults IAE {:.3e})",
         tuning.best.kp, tuning.best.kd, tuning.best_iae_rad_s, defaults_iae
     ));
 
@@ -294,7 +295,7 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
             per.insert(t.controller.clone(), m.clone());
         }
         log(&format!(
-            "{} -> results/{}/",
+            "{} -> {r}/{}/",
             run.scenario.name, run.scenario.name
         ));
         scenarios.insert(run.scenario.name.clone(), per);
@@ -305,7 +306,7 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
     if let Some(a) = &sweep {
         let v = |x: Option<f64>| x.map_or_else(|| "-".to_string(), |v| format!("{v}"));
         log(&format!(
-            "sweep {} -> results/sweep/limit_below/ ({} runs in {:.1} s): least vibration at lambda {}, N {}",
+            "sweep {} -> {r}/sweep/limit_below/ ({} runs in {:.1} s): least vibration at lambda {}, N {}",
             a.file.display(),
             a.grid_points,
             a.seconds,
@@ -317,7 +318,7 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
     let sampling = sampling::run(paths)?;
     if let Some(st) = &sampling {
         log(&format!(
-            "sweep {} -> results/sweep/sampling/ ({} runs in {:.1} s)",
+            "sweep {} -> {r}/sweep/sampling/ ({} runs in {:.1} s)",
             st.file.display(),
             st.grid_points,
             st.seconds
@@ -353,7 +354,7 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
     let variants = variants::run(paths)?;
     if let Some(v) = &variants {
         log(&format!(
-            "sweep {} -> results/sweep/mppi_variants/ ({} runs in {:.1} s)",
+            "sweep {} -> {r}/sweep/mppi_variants/ ({} runs in {:.1} s)",
             v.file.display(),
             v.grid_points,
             v.seconds
@@ -362,7 +363,7 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
     let literal = literal::run(paths)?;
     if let Some(l) = &literal {
         log(&format!(
-            "sweep {} -> results/sweep/literal/ ({} runs in {:.1} s)",
+            "sweep {} -> {r}/sweep/literal/ ({} runs in {:.1} s)",
             l.file.display(),
             l.grid_points,
             l.seconds
@@ -376,7 +377,7 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
             .map(|r| format!("{} {} {}/{}", r.scenario, r.controller, r.failing, r.points))
             .collect();
         log(&format!(
-            "sweep {} -> results/sweep/{}/ ({} runs in {:.1} s): failing points {}",
+            "sweep {} -> {r}/sweep/{}/ ({} runs in {:.1} s): failing points {}",
             st.file.display(),
             st.name,
             st.grid_points,
@@ -416,7 +417,9 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         &root.join("timing.md"),
         crate::study::timing::timing_markdown(&summary).as_bytes(),
     )?;
-    log("summary -> results/summary.{json,md}; measured: results/timing.{json,md}");
+    log(&format!(
+        "summary -> {r}/summary.{{json,md}}; measured: {r}/timing.{{json,md}}"
+    ));
     Ok(summary)
 }
 
