@@ -274,34 +274,37 @@ fn a_payload_adds_its_gravity_torque_to_what_the_motors_hold() {
     assert!(joint[1].abs() < 0.01 * expect);
 }
 
-#[test]
-fn delays_shift_what_the_controller_sees_and_when_the_motors_act() {
+/// The PD (exact map) through a 0.05 rad step at `at` s on the plant and robot of `text`, for
+/// `duration` s.
+fn pd_step(text: &str, at: f64, duration: f64) -> ankle_mppi::sim::trace::Trace {
     let reference = Reference::new(ReferenceSpec::Step {
         start: [0.0, 0.0],
         target: [0.05, 0.05],
-        time_s: 0.1,
+        time_s: at,
     })
     .unwrap();
     let episode = Episode {
         reference: &reference,
         limits: None,
-        duration_s: 0.4,
+        duration_s: duration,
         pacing: Pacing::AsFastAsPossible,
     };
-    let run = |text: &str| {
-        let s = spec(text);
-        let mut plant = nominal();
-        let mut robot = plant.robot(&s, 1).unwrap();
-        let mapping = ankle_mppi::sim::experiment::load_mapping(
-            ankle_mppi::sim::scenario::MappingKind::Exact,
-            None,
-            &AnkleGeometry::from_model(plant.model()).unwrap(),
-        )
-        .unwrap();
-        let mut pd =
-            ankle_mppi::control::pd::PdController::new(Default::default(), mapping).unwrap();
-        run_episode(&mut plant, &mut robot, &mut pd, "pd", &episode).unwrap()
-    };
+    let s = spec(text);
+    let mut plant = nominal();
+    let mut robot = plant.robot(&s, 1).unwrap();
+    let mapping = ankle_mppi::sim::experiment::load_mapping(
+        ankle_mppi::sim::scenario::MappingKind::Exact,
+        None,
+        &AnkleGeometry::from_model(plant.model()).unwrap(),
+    )
+    .unwrap();
+    let mut pd = ankle_mppi::control::pd::PdController::new(Default::default(), mapping).unwrap();
+    run_episode(&mut plant, &mut robot, &mut pd, "pd", &episode).unwrap()
+}
+
+#[test]
+fn delays_shift_what_the_controller_sees_and_when_the_motors_act() {
+    let run = |text: &str| pd_step(text, 0.1, 0.4);
     let k = 3;
     let seen = run(&format!("[sensor]\ndelay_ticks = {k}\n"));
     // The controller sees the encoders k ticks late (the first reading held before that).
@@ -391,32 +394,7 @@ fn a_fresh_reading_sees_the_step_just_taken_and_changes_no_dynamics() {
 
 #[test]
 fn the_fresh_sensor_key_takes_the_tick_of_latency_out_of_the_loop() {
-    let reference = Reference::new(ReferenceSpec::Step {
-        start: [0.0, 0.0],
-        target: [0.05, 0.05],
-        time_s: 0.05,
-    })
-    .unwrap();
-    let episode = Episode {
-        reference: &reference,
-        limits: None,
-        duration_s: 0.2,
-        pacing: Pacing::AsFastAsPossible,
-    };
-    let run = |text: &str| {
-        let s = spec(text);
-        let mut plant = nominal();
-        let mut robot = plant.robot(&s, 1).unwrap();
-        let mapping = ankle_mppi::sim::experiment::load_mapping(
-            ankle_mppi::sim::scenario::MappingKind::Exact,
-            None,
-            &AnkleGeometry::from_model(plant.model()).unwrap(),
-        )
-        .unwrap();
-        let mut pd =
-            ankle_mppi::control::pd::PdController::new(Default::default(), mapping).unwrap();
-        run_episode(&mut plant, &mut robot, &mut pd, "pd", &episode).unwrap()
-    };
+    let run = |text: &str| pd_step(text, 0.05, 0.2);
     let late = run("");
     let fresh = run("[sensor]\nfresh = true\n");
     // The step's first torque (tick 50) moves the motors: the fresh reading shows it at tick

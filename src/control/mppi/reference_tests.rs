@@ -5,34 +5,14 @@ use std::sync::Arc;
 
 use nalgebra::Vector2;
 
-use crate::control::{Controller, JointLimits, JointReference, Measurement};
+use crate::control::{Controller, JointLimits};
 use crate::mapping::Mapping;
 
 use super::controller::*;
 use super::settings::*;
 use crate::control::test_support::NonlinearMapping;
 
-/// Paper settings without the deadline.
-fn settings() -> MppiSettings {
-    MppiSettings {
-        deadline_s: f64::INFINITY,
-        ..MppiSettings::default()
-    }
-}
-
-fn at(psi: Vector2<f64>) -> Measurement {
-    Measurement {
-        psi,
-        psi_dot: Vector2::zeros(),
-    }
-}
-
-fn reference(q: Vector2<f64>) -> JointReference {
-    JointReference {
-        q,
-        q_dot: Vector2::zeros(),
-    }
-}
+use super::tests::{at, reference, settings};
 
 /// One MPPI update as pytorch_mppi 0.9 (UM-ARM-Lab, `MPPI._command` and
 /// `_compute_total_cost_batch`) computes it, written out on its own: the K x T noise array

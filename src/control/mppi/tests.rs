@@ -11,21 +11,21 @@ use crate::control::test_support::{DoubleIntegrator, LinearMapping, NonlinearMap
 
 /// Paper settings without the deadline: the test machine is shared, and a timed-out tick
 /// would make these runs depend on load.
-fn settings() -> MppiSettings {
+pub(super) fn settings() -> MppiSettings {
     MppiSettings {
         deadline_s: f64::INFINITY,
         ..MppiSettings::default()
     }
 }
 
-fn at(psi: Vector2<f64>) -> Measurement {
+pub(super) fn at(psi: Vector2<f64>) -> Measurement {
     Measurement {
         psi,
         psi_dot: Vector2::zeros(),
     }
 }
 
-fn reference(q: Vector2<f64>) -> JointReference {
+pub(super) fn reference(q: Vector2<f64>) -> JointReference {
     JointReference {
         q,
         q_dot: Vector2::zeros(),
