@@ -21,6 +21,7 @@ pub mod paths;
 pub mod reproduce;
 pub mod robustness;
 pub mod sampling;
+pub mod summary;
 pub mod sweep;
 pub mod timing;
 pub mod tuning;

@@ -3,8 +3,90 @@
 //! every controller), the speed and wall-time targets, and the wall time of each study,
 //! with the machine they were measured on.
 
+use crate::sim::metrics::RunMetrics;
 use crate::study::comparison;
-use crate::study::reproduce::{Summary, fig8_markdown, measured_targets_markdown};
+use crate::study::paper;
+use crate::study::summary::{Summary, table};
+
+/// How much faster than the paper's tick ours must be, and the whole reproduction's wall
+/// time, s (the reproduction issue's bounds; [`paper::VIOLATION_BOUND_RAD`] is the third).
+const SPEEDUP_BOUND: f64 = 10.0;
+const REPRODUCE_BOUND_S: f64 = 60.0;
+/// The whole reproduction's wall time with the hardware part, s (the hardware issue's bound).
+const REPRODUCE_WITH_HARDWARE_BOUND_S: f64 = 120.0;
+
+fn ms(v: f64) -> String {
+    format!("{v:.4}")
+}
+
+/// The measured targets (tick speed, the reproduction's wall time), for `timing.md`.
+pub fn measured_targets_markdown(summary: &Summary) -> String {
+    let yes_no = |ok: bool| if ok { "yes" } else { "**no**" };
+    let mut rows: Vec<(String, String, String, &str)> = Vec::new();
+    let paper_runs: Vec<&RunMetrics> = paper::SCENARIOS
+        .iter()
+        .filter_map(|name| summary.scenarios.get(*name).and_then(|per| per.get("mppi")))
+        .collect();
+    if !paper_runs.is_empty() {
+        let slowest = paper_runs
+            .iter()
+            .map(|m| m.compute_ms_mean)
+            .fold(0.0, f64::max);
+        rows.push((
+            format!(
+                "MPPI mean tick, N = 200, T = 3 (slowest of the {} paper scenarios)",
+                paper_runs.len()
+            ),
+            format!(
+                "{} ms; ours at least {SPEEDUP_BOUND}x faster",
+                paper::TICK_MEAN_MS
+            ),
+            format!(
+                "{slowest:.4} ms ({:.0}x faster)",
+                paper::TICK_MEAN_MS / slowest
+            ),
+            yes_no(slowest * SPEEDUP_BOUND <= paper::TICK_MEAN_MS),
+        ));
+    }
+    rows.push((
+        "`make reproduce` after the build, all but `results/hardware/`".into(),
+        format!("under {REPRODUCE_BOUND_S} s"),
+        format!("{:.1} s", summary.ideal_seconds),
+        yes_no(summary.ideal_seconds < REPRODUCE_BOUND_S),
+    ));
+    rows.push((
+        "the whole `make reproduce` after the build, `results/hardware/` included".into(),
+        format!("under {REPRODUCE_WITH_HARDWARE_BOUND_S} s"),
+        format!("{:.1} s", summary.seconds),
+        yes_no(summary.seconds < REPRODUCE_WITH_HARDWARE_BOUND_S),
+    ));
+    table("Measured targets", rows)
+}
+
+/// Fig. 8's table: MPPI's compute time per tick in every scenario, for `timing.md`.
+pub fn fig8_markdown(summary: &Summary) -> String {
+    let mut s = String::new();
+    s.push_str("\n## Fig. 8: compute time per MPPI tick\n\n");
+    s.push_str("| scenario | mean [ms] | median [ms] | p99 [ms] | max [ms] | ticks > 1 ms | timeouts |\n|---|---|---|---|---|---|---|\n");
+    s.push_str(&format!(
+        "| paper (PC, N = 200, T = 3) | {} | | | > 1 occasionally | some | 0.85 ms timeout used |\n",
+        paper::TICK_MEAN_MS
+    ));
+    for (name, per) in &summary.scenarios {
+        if let Some(m) = per.get("mppi") {
+            s.push_str(&format!(
+                "| {name} | {} | {} | {} | {} | {} | {} |\n",
+                ms(m.compute_ms_mean),
+                ms(m.compute_ms_median),
+                ms(m.compute_ms_p99),
+                ms(m.compute_ms_max),
+                m.ticks_over_1ms,
+                m.timeouts
+            ));
+        }
+    }
+    s
+}
 
 /// The machine, in a line: CPU model (Linux) and the CPUs this process may use.
 pub fn machine() -> String {
@@ -138,4 +220,34 @@ pub fn timing_markdown(summary: &Summary) -> String {
 
 fn tick(v: Option<f64>) -> String {
     v.map_or_else(|| "-".into(), |v| format!("{v:.4}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::study::summary::test_support::{row, summary};
+
+    #[test]
+    fn the_measured_targets_say_which_bound_is_missed() {
+        let measured = measured_targets_markdown(&summary(0.00001, 0.001, 0.02));
+        assert_eq!(measured.matches("| yes |").count(), 3, "{measured}");
+        // 0.1 ms is only 6x faster than the paper's 0.617 ms.
+        let slow = measured_targets_markdown(&summary(0.001, 0.006, 0.1));
+        assert!(row(&slow, "MPPI mean tick").ends_with("| **no** |"));
+    }
+
+    #[test]
+    fn the_wall_time_targets_are_the_ideal_part_and_the_whole() {
+        let mut s = summary(0.00001, 0.001, 0.02);
+        s.ideal_seconds = 65.0;
+        s.seconds = 100.0;
+        let t = measured_targets_markdown(&s);
+        assert!(row(&t, "`make reproduce` after the build, all but").ends_with("| **no** |"));
+        assert!(row(&t, "the whole `make reproduce`").ends_with("| yes |"));
+        s.ideal_seconds = 50.0;
+        s.seconds = 130.0;
+        let t = measured_targets_markdown(&s);
+        assert!(row(&t, "`make reproduce` after the build, all but").ends_with("| yes |"));
+        assert!(row(&t, "the whole `make reproduce`").ends_with("| **no** |"));
+    }
 }
