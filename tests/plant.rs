@@ -142,3 +142,64 @@ fn torques_are_saturated_at_the_model_limits() {
     let applied = plant.set_torque(Vector2::new(1000.0, f64::NAN));
     assert_eq!(applied, Vector2::new(plant.torque_limit()[0][1], 0.0));
 }
+
+#[test]
+fn a_diverging_simulation_stops_with_the_tick_the_time_and_the_cause() {
+    use ankle_mppi::sim::episode::{Episode, Pacing, run_episode};
+    use ankle_mppi::sim::reference::{Reference, ReferenceSpec};
+    let xml = ankle_mppi::plant::BUNDLED_MODEL_XML;
+    let reference = Reference::new(ReferenceSpec::Step {
+        start: [0.0, 0.0],
+        target: [0.1, 0.1],
+        time_s: 0.0,
+    })
+    .unwrap();
+    // A timestep 100 times too large, and a gear that makes the motors 10^5 times too strong:
+    // MuJoCo would reset the state and go on; the run must stop instead.
+    for (edited, what) in [
+        (
+            xml.replace("timestep=\"0.001\"", "timestep=\"0.1\""),
+            "timestep",
+        ),
+        (xml.replace("gear=\"1\"", "gear=\"100000\""), "gear"),
+    ] {
+        assert_ne!(edited, xml, "{what}: the edit applies");
+        let mut plant = Plant::from_xml_str(&edited).unwrap();
+        let episode = Episode {
+            reference: &reference,
+            limits: None,
+            duration_s: 2.0,
+            pacing: Pacing::AsFastAsPossible,
+        };
+        let mapping = ankle_mppi::sim::experiment::load_mapping(
+            ankle_mppi::sim::scenario::MappingKind::Exact,
+            None,
+            &ankle_mppi::plant::kinematics::AnkleGeometry::from_model(plant.model()).unwrap(),
+        )
+        .unwrap();
+        let mut pd =
+            ankle_mppi::control::pd::PdController::new(Default::default(), mapping).unwrap();
+        let err = run_episode(
+            &mut plant,
+            &mut ankle_mppi::plant::robot::Robot::ideal(),
+            &mut pd,
+            "pd",
+            &episode,
+        )
+        .unwrap_err();
+        let text = err.to_string();
+        println!("{what}: {text}");
+        assert!(matches!(err, PlantError::Diverged { .. }), "{what}: {text}");
+        assert!(
+            text.contains("diverged at tick") && text.contains("t = "),
+            "{text}"
+        );
+    }
+    // The bundled model runs clean: the checks do not fire on a valid run.
+    let mut plant = Plant::from_xml_str(xml).unwrap();
+    plant.reset();
+    for _ in 0..2000 {
+        plant.set_torque(nalgebra::Vector2::new(1.0, -1.0));
+        plant.step().unwrap();
+    }
+}

@@ -18,5 +18,8 @@ pub mod spec;
 pub mod table;
 mod variant;
 
-pub use mujoco::{DEFAULT_MODEL, JointState, LOOPS, ModelSource, Plant, PlantError};
+pub use mujoco::{
+    BUNDLED_MODEL_XML, DEFAULT_MODEL, JointState, LOOPS, MAX_LOOP_GAP_M, ModelSource, Plant,
+    PlantError, RANGE_MARGIN_RAD,
+};
 pub use variant::play_joint;

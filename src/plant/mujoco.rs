@@ -16,6 +16,14 @@ use crate::types::Measurement;
 
 /// The bundled model, relative to the package root.
 pub const DEFAULT_MODEL: &str = "assets/ankle_fourbar.xml";
+/// The largest loop-closure gap (rod end to foot ball) a valid state may have, m: the runs
+/// here stay under 0.011 mm; a gap of a millimetre means the constraint solver has lost the
+/// mechanism.
+pub const MAX_LOOP_GAP_M: f64 = 1e-3;
+/// How far past its range (`range` of the model's ankle joints) a joint may be before the
+/// state is taken as diverged, rad. The soft limits let a joint press a little beyond.
+pub const RANGE_MARGIN_RAD: f64 = 0.2;
+
 /// The bundled model's MJCF, compiled into the binary: [`Plant::load`] of [`DEFAULT_MODEL`]
 /// uses it where no such file exists (a binary run outside a checkout).
 pub const BUNDLED_MODEL_XML: &str = include_str!("../../assets/ankle_fourbar.xml");
@@ -72,11 +80,18 @@ pub enum PlantError {
     /// The model's kinematics cannot be read (a loop open at qpos0, a missing site).
     #[error(transparent)]
     Kinematics(#[from] crate::plant::kinematics::KinematicsError),
-    /// The simulation produced NaN or infinite values (MuJoCo's warnings, or a diverged step).
-    #[error("the simulation diverged at t = {time:.3} s (non-finite state)")]
+    /// The simulation left the states a valid run can have: MuJoCo's instability warnings
+    /// (bad qpos, qvel or qacc: MuJoCo then resets the state and goes on, so without this
+    /// check a diverged run would look normal), a non-finite state, a joint far outside its
+    /// range, or a loop-closure gap over [`MAX_LOOP_GAP_M`].
+    #[error("the simulation diverged at tick {tick} (t = {time:.3} s): {cause}")]
     Diverged {
+        /// Steps since the reset.
+        tick: u64,
         /// Simulated time in seconds.
         time: f64,
+        /// What was found.
+        cause: String,
     },
 }
 
@@ -126,6 +141,8 @@ pub struct Plant {
     source: ModelSource,
     /// The start pose when it is not qpos0 (a variant with geometry errors).
     initial_qpos: Option<Vec<f64>>,
+    /// The ankle joints' ranges (pitch, roll), rad; unbounded for a joint without limits.
+    joint_range: [[f64; 2]; 2],
 }
 
 impl std::fmt::Debug for Plant {
@@ -193,6 +210,14 @@ impl Plant {
         let torque_limit = [ctrl[idx.actuators[0]], ctrl[idx.actuators[1]]];
         let mut data = MjData::new(Arc::clone(&model));
         data.forward();
+        let mut joint_range = [[f64::NEG_INFINITY, f64::INFINITY]; 2];
+        for (i, joint) in names::JOINTS.iter().enumerate() {
+            if let Some(j) = model.name_to_id(MjtObjBase::mjOBJ_JOINT, joint)
+                && model.jnt_limited()[j]
+            {
+                joint_range[i] = model.jnt_range()[j];
+            }
+        }
         Ok(Self {
             model,
             data,
@@ -201,6 +226,7 @@ impl Plant {
             path,
             source,
             initial_qpos: None,
+            joint_range,
         })
     }
 
@@ -330,14 +356,10 @@ impl Plant {
     /// Advances the simulation by one timestep.
     ///
     /// # Errors
-    /// [`PlantError::Diverged`] if the state becomes non-finite.
+    /// [`PlantError::Diverged`] if the state is no longer a valid one ([`Plant::check_state`]).
     pub fn step(&mut self) -> Result<(), PlantError> {
         self.data.step();
-        let m = self.measure();
-        if !(m.psi.iter().chain(m.psi_dot.iter()).all(|v| v.is_finite())) {
-            return Err(PlantError::Diverged { time: self.time() });
-        }
-        Ok(())
+        self.check_state()
     }
 
     /// Advances the simulation by one timestep in MuJoCo's two halves: `mj_step2` (actuation,
@@ -349,13 +371,68 @@ impl Plant {
     /// runs the whole forward pass.
     ///
     /// # Errors
-    /// [`PlantError::Diverged`] if the state becomes non-finite.
+    /// [`PlantError::Diverged`] if the state is no longer a valid one ([`Plant::check_state`]).
     pub fn step_fresh(&mut self) -> Result<(), PlantError> {
         self.data.step2();
         self.data.step1();
-        let m = self.measure();
-        if !(m.psi.iter().chain(m.psi_dot.iter()).all(|v| v.is_finite())) {
-            return Err(PlantError::Diverged { time: self.time() });
+        self.check_state()
+    }
+
+    /// Checks the state after a step: MuJoCo's bad-qpos, bad-qvel and bad-qacc warnings since
+    /// the last reset, a non-finite position or velocity, an ankle joint more than
+    /// [`RANGE_MARGIN_RAD`] outside its range, a loop-closure gap over [`MAX_LOOP_GAP_M`].
+    ///
+    /// # Errors
+    /// [`PlantError::Diverged`] naming the time and the first check that failed.
+    pub fn check_state(&self) -> Result<(), PlantError> {
+        let fail = |cause: String| {
+            Err(PlantError::Diverged {
+                tick: (self.time() / self.timestep()).round() as u64,
+                time: self.time(),
+                cause,
+            })
+        };
+        let warnings = self.data.warning();
+        for (kind, what) in [
+            (MjtWarning::mjWARN_BADQPOS, "bad qpos"),
+            (MjtWarning::mjWARN_BADQVEL, "bad qvel"),
+            (MjtWarning::mjWARN_BADQACC, "bad qacc"),
+        ] {
+            let stat = &warnings[kind as usize];
+            if stat.number > 0 {
+                return fail(format!(
+                    "MuJoCo's {what} warning (the simulation is unstable: a timestep too large \
+                     or forces too strong; MuJoCo reset the state), {} time(s)",
+                    stat.number
+                ));
+            }
+        }
+        if !self
+            .data
+            .qpos()
+            .iter()
+            .chain(self.data.qvel())
+            .all(|v| v.is_finite())
+        {
+            return fail("a non-finite position or velocity".into());
+        }
+        let qpos = self.data.qpos();
+        for (i, joint) in names::JOINTS.iter().enumerate() {
+            let q = qpos[self.idx.joint_qpos[i]];
+            let [lo, hi] = self.joint_range[i];
+            if q < lo - RANGE_MARGIN_RAD || q > hi + RANGE_MARGIN_RAD {
+                return fail(format!(
+                    "the {joint} joint is at {q:.3} rad, outside its range [{lo}, {hi}] rad"
+                ));
+            }
+        }
+        let gap = self.loop_closure_error();
+        if gap > MAX_LOOP_GAP_M {
+            return fail(format!(
+                "the loop-closure gap is {:.2} mm (a valid state keeps it under {} mm)",
+                gap * 1e3,
+                MAX_LOOP_GAP_M * 1e3
+            ));
         }
         Ok(())
     }

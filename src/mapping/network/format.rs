@@ -12,6 +12,10 @@ use super::{MAX_WIDTH, MappingNetwork};
 
 /// The only activation implemented: the paper's ReLU (Eq. 7).
 pub const ACTIVATION: &str = "relu";
+/// The largest joint estimate a usable network gives inside its training range, rad: the
+/// ankle moves less than 1 rad, and a toy network of the tests reaches a few hundred, so
+/// 10^4 rad can only be an overflow or corrupt weights.
+pub const MAX_ESTIMATE_RAD: f64 = 1e4;
 /// The committed weights file, relative to a checkout.
 pub const DEFAULT_WEIGHTS: &str = "assets/mapping_nn.json";
 /// The committed weights, compiled into the binary: [`MappingNetwork::load`] of
@@ -71,6 +75,19 @@ pub enum NetworkError {
     NonFinite {
         /// The number, e.g. `layers[0].bias[5]`.
         field: String,
+    },
+    /// The network's estimates are not usable: non-finite, or absurd (beyond
+    /// [`MAX_ESTIMATE_RAD`]) somewhere in the range of its training inputs (weights so large
+    /// that they overflow, for one).
+    #[error(
+        "the network's estimate at psi = ({}, {}) rad is ({}, {}) rad: not a joint angle (weights that overflow or are corrupt?)",
+        psi[0], psi[1], q[0], q[1]
+    )]
+    Unusable {
+        /// The actuator angles probed, rad.
+        psi: [f64; 2],
+        /// The estimate found, rad.
+        q: [f64; 2],
     },
     /// A normalisation standard deviation is zero or negative.
     #[error("{field} = {value} must be > 0")]

@@ -105,8 +105,8 @@ use nalgebra::{Matrix2, Vector2};
 use crate::mapping::{Mapping, OutsideWorkspace};
 
 pub use format::{
-    ACTIVATION, BUNDLED_WEIGHTS_JSON, DEFAULT_WEIGHTS, LayerWeights, Metadata, NetworkError,
-    NetworkWeights, SampleCounts,
+    ACTIVATION, BUNDLED_WEIGHTS_JSON, DEFAULT_WEIGHTS, LayerWeights, MAX_ESTIMATE_RAD, Metadata,
+    NetworkError, NetworkWeights, SampleCounts,
 };
 pub(crate) use kernels::madd;
 pub use kernels::{BLOCK, BLOCK_F32, MAX_WIDTH};
@@ -157,12 +157,40 @@ impl MappingNetwork {
     pub fn new(weights: NetworkWeights) -> Result<Self, NetworkError> {
         validate(&weights)?;
         let layers = fold(&weights);
-        Ok(Self {
+        let network = Self {
             weights,
             layers,
             kernel: Kernel::detect(),
             batch_precision: Precision::default(),
-        })
+        };
+        network.probe()?;
+        Ok(network)
+    }
+
+    /// Evaluates the network on a 7 x 7 grid over its inputs' normalisation (the mean +/- 3
+    /// standard deviations, where its training data lie): every estimate must be finite and
+    /// within [`MAX_ESTIMATE_RAD`].
+    fn probe(&self) -> Result<(), NetworkError> {
+        let (mean, std) = (&self.weights.input_mean, &self.weights.input_std);
+        for a in -3..=3 {
+            for b in -3..=3 {
+                let psi = Vector2::new(
+                    mean[0] + f64::from(a) * std[0],
+                    mean[1] + f64::from(b) * std[1],
+                );
+                let q = self.forward(psi);
+                if !q
+                    .iter()
+                    .all(|v| v.is_finite() && v.abs() <= MAX_ESTIMATE_RAD)
+                {
+                    return Err(NetworkError::Unusable {
+                        psi: psi.into(),
+                        q: q.into(),
+                    });
+                }
+            }
+        }
+        Ok(())
     }
 
     /// The weights as loaded (un-folded), e.g. to read the metadata.
@@ -456,5 +484,21 @@ mod tests {
         let (q, jacobian) = net.forward_with_jacobian(Vector2::new(f64::NAN, 0.0));
         assert!(q.iter().all(|v| v.is_nan()), "{q:?}");
         let _ = jacobian;
+    }
+
+    #[test]
+    fn weights_that_overflow_are_refused_at_load() {
+        let committed: NetworkWeights =
+            serde_json::from_str(super::format::BUNDLED_WEIGHTS_JSON).unwrap();
+        assert!(MappingNetwork::new(committed.clone()).is_ok());
+        let mut huge = committed;
+        for layer in &mut huge.layers {
+            for w in layer.weight.iter_mut().flatten() {
+                *w *= 1e200;
+            }
+        }
+        let err = MappingNetwork::new(huge).unwrap_err();
+        assert!(matches!(err, NetworkError::Unusable { .. }), "{err}");
+        assert!(err.to_string().contains("not a joint angle"), "{err}");
     }
 }
