@@ -171,3 +171,53 @@ fn an_unreachable_target_is_refused() {
         .to_string();
     assert!(err.contains("unreachable") && err.contains("roll"), "{err}");
 }
+
+#[test]
+fn sizes_and_meaningless_runs_are_refused_before_anything_runs() {
+    // A run too short to measure, or one that would hold gigabytes of trace.
+    refused_with(
+        &STEP.replace("duration_s = 1.0", "duration_s = 1e-9"),
+        "duration_s = 0.000000001 is out of range: it must be 0.1 to 600 s",
+    );
+    refused_with(
+        &STEP.replace("duration_s = 1.0", "duration_s = 1e9"),
+        "duration_s = 1000000000 is out of range",
+    );
+    // A reference event after the end of the run.
+    refused_with(
+        &STEP.replace("time_s = 0.3", "time_s = 5.0"),
+        "the reference's event at t = 5 s is not inside the run (duration_s = 1 s)",
+    );
+    // A thread pool no machine has.
+    refused_with(&with_mppi("threads = 100000"), "threads");
+    // A sine above half the control rate, refused against the plant's timestep.
+    let sine = r#"
+name = "s"
+duration_s = 1.0
+seed = 1
+[reference]
+kind = "sine"
+offset = [0.0, 0.0]
+amplitude = [0.05, 0.05]
+frequency_hz = [600.0, 1.0]
+start_s = 0.2
+[[controller]]
+kind = "pd"
+"#;
+    let (scenario, reference) = Scenario::parse(sine, Path::new("s.toml")).unwrap();
+    let err = scenario
+        .check_rate(&reference, 0.001, Path::new("s.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("600 Hz is not below half the control rate (500 Hz"),
+        "{err}"
+    );
+    let slow = sine.replace("600.0", "2.0");
+    let (scenario, reference) = Scenario::parse(&slow, Path::new("s.toml")).unwrap();
+    assert!(
+        scenario
+            .check_rate(&reference, 0.001, Path::new("s.toml"))
+            .is_ok()
+    );
+}

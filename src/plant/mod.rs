@@ -19,7 +19,7 @@ pub mod table;
 mod variant;
 
 pub use mujoco::{
-    BUNDLED_MODEL_XML, DEFAULT_MODEL, JointState, LOOPS, MAX_LOOP_GAP_M, ModelSource, Plant,
-    PlantError, RANGE_MARGIN_RAD,
+    BUNDLED_MODEL_XML, DEFAULT_MODEL, JointState, LOOPS, MAX_JOINT_RAD, MAX_LOOP_GAP_M,
+    ModelSource, Plant, PlantError,
 };
 pub use variant::play_joint;

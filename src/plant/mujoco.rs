@@ -16,13 +16,17 @@ use crate::types::Measurement;
 
 /// The bundled model, relative to the package root.
 pub const DEFAULT_MODEL: &str = "assets/ankle_fourbar.xml";
-/// The largest loop-closure gap (rod end to foot ball) a valid state may have, m: the runs
-/// here stay under 0.011 mm; a gap of a millimetre means the constraint solver has lost the
-/// mechanism.
-pub const MAX_LOOP_GAP_M: f64 = 1e-3;
-/// How far past its range (`range` of the model's ankle joints) a joint may be before the
-/// state is taken as diverged, rad. The soft limits let a joint press a little beyond.
-pub const RANGE_MARGIN_RAD: f64 = 0.2;
+/// The largest loop-closure gap (rod end to foot ball) a valid state may have, m. The
+/// committed runs stay under 0.03 mm; a wound-up controller that holds both motors at their
+/// limits with a joint pressed far into its soft stop strains the loops to 1.03 mm at most
+/// (`results/sweep/literal/`); the diverging runs of `tests/plant.rs` open them by 70-130 mm.
+/// At 10 mm the constraint solver has lost the mechanism.
+pub const MAX_LOOP_GAP_M: f64 = 1e-2;
+/// The largest ankle angle a valid state may have, rad: half a turn. The joints' soft limits
+/// let a controller that winds up press a joint almost a radian past its range (the literal
+/// MPPI does, `results/sweep/literal/`), so the bound is where the mechanism would have come
+/// apart, not the range.
+pub const MAX_JOINT_RAD: f64 = std::f64::consts::PI;
 
 /// The bundled model's MJCF, compiled into the binary: [`Plant::load`] of [`DEFAULT_MODEL`]
 /// uses it where no such file exists (a binary run outside a checkout).
@@ -82,8 +86,8 @@ pub enum PlantError {
     Kinematics(#[from] crate::plant::kinematics::KinematicsError),
     /// The simulation left the states a valid run can have: MuJoCo's instability warnings
     /// (bad qpos, qvel or qacc: MuJoCo then resets the state and goes on, so without this
-    /// check a diverged run would look normal), a non-finite state, a joint far outside its
-    /// range, or a loop-closure gap over [`MAX_LOOP_GAP_M`].
+    /// check a diverged run would look normal), a non-finite state, a joint beyond
+    /// [`MAX_JOINT_RAD`], or a loop-closure gap over [`MAX_LOOP_GAP_M`].
     #[error("the simulation diverged at tick {tick} (t = {time:.3} s): {cause}")]
     Diverged {
         /// Steps since the reset.
@@ -141,8 +145,6 @@ pub struct Plant {
     source: ModelSource,
     /// The start pose when it is not qpos0 (a variant with geometry errors).
     initial_qpos: Option<Vec<f64>>,
-    /// The ankle joints' ranges (pitch, roll), rad; unbounded for a joint without limits.
-    joint_range: [[f64; 2]; 2],
 }
 
 impl std::fmt::Debug for Plant {
@@ -210,14 +212,6 @@ impl Plant {
         let torque_limit = [ctrl[idx.actuators[0]], ctrl[idx.actuators[1]]];
         let mut data = MjData::new(Arc::clone(&model));
         data.forward();
-        let mut joint_range = [[f64::NEG_INFINITY, f64::INFINITY]; 2];
-        for (i, joint) in names::JOINTS.iter().enumerate() {
-            if let Some(j) = model.name_to_id(MjtObjBase::mjOBJ_JOINT, joint)
-                && model.jnt_limited()[j]
-            {
-                joint_range[i] = model.jnt_range()[j];
-            }
-        }
         Ok(Self {
             model,
             data,
@@ -226,7 +220,6 @@ impl Plant {
             path,
             source,
             initial_qpos: None,
-            joint_range,
         })
     }
 
@@ -379,8 +372,8 @@ impl Plant {
     }
 
     /// Checks the state after a step: MuJoCo's bad-qpos, bad-qvel and bad-qacc warnings since
-    /// the last reset, a non-finite position or velocity, an ankle joint more than
-    /// [`RANGE_MARGIN_RAD`] outside its range, a loop-closure gap over [`MAX_LOOP_GAP_M`].
+    /// the last reset, a non-finite position or velocity, an ankle joint beyond
+    /// [`MAX_JOINT_RAD`] (the loop-closure gap: [`Plant::check_loop_gap`]).
     ///
     /// # Errors
     /// [`PlantError::Diverged`] naming the time and the first check that failed.
@@ -419,22 +412,37 @@ impl Plant {
         let qpos = self.data.qpos();
         for (i, joint) in names::JOINTS.iter().enumerate() {
             let q = qpos[self.idx.joint_qpos[i]];
-            let [lo, hi] = self.joint_range[i];
-            if q < lo - RANGE_MARGIN_RAD || q > hi + RANGE_MARGIN_RAD {
+            if q.abs() > MAX_JOINT_RAD {
                 return fail(format!(
-                    "the {joint} joint is at {q:.3} rad, outside its range [{lo}, {hi}] rad"
+                    "the {joint} joint is at {q:.3} rad, more than half a turn: the mechanism \
+                     has come apart"
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// Checks the loop-closure gap of the last step against [`MAX_LOOP_GAP_M`]. Separate from
+    /// [`Plant::check_state`] because a pose set by hand ([`Plant::set_pose`]) may open the
+    /// loops for the solver to close; an episode, which starts assembled, checks it every
+    /// tick.
+    ///
+    /// # Errors
+    /// [`PlantError::Diverged`] naming the gap.
+    pub fn check_loop_gap(&self) -> Result<f64, PlantError> {
         let gap = self.loop_closure_error();
         if gap > MAX_LOOP_GAP_M {
-            return fail(format!(
-                "the loop-closure gap is {:.2} mm (a valid state keeps it under {} mm)",
-                gap * 1e3,
-                MAX_LOOP_GAP_M * 1e3
-            ));
+            return Err(PlantError::Diverged {
+                tick: (self.time() / self.timestep()).round() as u64,
+                time: self.time(),
+                cause: format!(
+                    "the loop-closure gap is {:.2} mm (a valid state keeps it under {} mm)",
+                    gap * 1e3,
+                    MAX_LOOP_GAP_M * 1e3
+                ),
+            });
         }
-        Ok(())
+        Ok(gap)
     }
 
     /// The loop-closure error: the largest gap (m) between a rod end and its foot ball point,

@@ -133,7 +133,7 @@ pub fn run_episode(
         if realtime {
             ends.push(due.elapsed().as_secs_f64());
         }
-        trace.loop_closure_error_m = trace.loop_closure_error_m.max(plant.loop_closure_error());
+        trace.loop_closure_error_m = trace.loop_closure_error_m.max(plant.check_loop_gap()?);
     }
     if realtime {
         let timeouts = trace.timed_out.iter().filter(|&&t| t).count();

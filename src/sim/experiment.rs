@@ -106,6 +106,7 @@ pub fn run_scenario(
 ) -> anyhow::Result<ScenarioRun> {
     let geometry = AnkleGeometry::from_model(plant.model())?;
     scenario.check_reachable(&reference, &geometry, scenario_path)?;
+    scenario.check_rate(&reference, plant.timestep(), scenario_path)?;
     let mapping = load_mapping(scenario.mapping, scenario.weights.as_deref(), &geometry)?;
     let deadline_enforced = scenario.enforce_deadline || pacing == Pacing::RealTime;
     let ctx = BuildContext {

@@ -48,6 +48,13 @@ use crate::plant::kinematics::AnkleGeometry;
 use crate::plant::table::PlantTable;
 use crate::sim::reference::{Reference, ReferenceError, ReferenceSpec};
 
+/// The shortest run a scenario may ask for, s: 100 ticks at 1 kHz.
+pub const MIN_DURATION_S: f64 = 0.1;
+/// The longest, s: ten minutes of simulated time.
+pub const MAX_DURATION_S: f64 = 600.0;
+/// The trace's memory per tick and controller, bytes (about 30 numbers).
+const TRACE_BYTES_PER_TICK: f64 = 240.0;
+
 /// Which actuator-joint mapping the controllers use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -240,14 +247,27 @@ impl Scenario {
                 scenario.name
             )));
         }
-        if !(scenario.duration_s.is_finite() && scenario.duration_s > 0.0) {
+        if !(scenario.duration_s.is_finite()
+            && (MIN_DURATION_S..=MAX_DURATION_S).contains(&scenario.duration_s))
+        {
             return Err(invalid(format!(
-                "duration_s must be positive, got {}",
-                scenario.duration_s
+                "duration_s = {} is out of range: it must be {MIN_DURATION_S} to {MAX_DURATION_S} s \
+                 (shorter leaves no window for the metrics; longer keeps {:.0} MB of trace per \
+                 controller in memory at 1 kHz)",
+                scenario.duration_s,
+                MAX_DURATION_S * 1000.0 * TRACE_BYTES_PER_TICK / 1e6
             )));
         }
         let reference = Reference::new(scenario.reference.clone())
             .map_err(|e: ReferenceError| invalid(e.to_string()))?;
+        let event = reference.event_time();
+        if event >= scenario.duration_s {
+            return Err(invalid(format!(
+                "the reference's event at t = {event} s is not inside the run (duration_s = {} s): \
+                 nothing would happen in it",
+                scenario.duration_s
+            )));
+        }
         Ok((scenario, reference))
     }
 
@@ -289,6 +309,34 @@ impl Scenario {
             ));
         };
         *c = c.with_setting(key, value)?;
+        Ok(())
+    }
+
+    /// Checks that the reference can be followed at the control rate: a sine below half of it
+    /// (the Nyquist frequency; `dt` is the plant's timestep).
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] naming the frequency and the bound.
+    pub fn check_rate(
+        &self,
+        reference: &Reference,
+        dt: f64,
+        path: &Path,
+    ) -> Result<(), ScenarioError> {
+        if let crate::sim::reference::ReferenceSpec::Sine { frequency_hz, .. } = reference.spec() {
+            let nyquist = 0.5 / dt;
+            if let Some(f) = frequency_hz.iter().find(|f| **f >= nyquist) {
+                return Err(ScenarioError::Invalid {
+                    path: path.to_path_buf(),
+                    message: format!(
+                        "the sine's frequency {f} Hz is not below half the control rate \
+                         ({nyquist} Hz at a {} ms timestep): sampled at that rate it is another \
+                         signal",
+                        dt * 1e3
+                    ),
+                });
+            }
+        }
         Ok(())
     }
 

@@ -281,6 +281,8 @@ fn non_negative_finite(field: &'static str, x: f64) -> Result<(), MppiError> {
 }
 
 /// The most rollout steps N * T a tick may have: its buffers (eight f64 arrays of N T) stay
+/// The most threads a controller may start (a pool of 100,000 would exhaust the process).
+pub const MAX_THREADS: usize = 256;
 /// under 256 MB, and a tick then takes about half a second, far past any real-time use.
 pub const MAX_ROLLOUT_STEPS: usize = 4_000_000;
 
@@ -310,6 +312,12 @@ impl MppiSettings {
             self.rollouts as f64,
             "such that rollouts * horizon <= 4,000,000 (the tick's buffers would pass 256 MB; \
              the paper's tick has 600 rollout steps, the largest that fits 0.85 ms here ~18,000)",
+        )?;
+        check(
+            self.threads <= MAX_THREADS,
+            "threads",
+            self.threads as f64,
+            "at most 256 (0 takes every CPU the process may use)",
         )?;
         check(
             self.chunk_rollouts > 0,

@@ -141,6 +141,8 @@ pub fn run(
     for sc in &sweep.scenarios {
         sc.scenario
             .check_reachable(&sc.reference, &geometry, &sc.path)?;
+        sc.scenario
+            .check_rate(&sc.reference, probe.timestep(), &sc.path)?;
         let weights = sc.scenario.weights.as_deref().unwrap_or(&opts.weights);
         mappings.push(experiment::load_mapping(
             sc.scenario.mapping,
