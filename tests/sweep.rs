@@ -818,3 +818,32 @@ fn the_mapping_is_a_scenario_axis_and_other_scenario_keys_are_refused() {
         "axes.scenario.duration_s",
     );
 }
+
+#[test]
+fn a_second_sweep_into_the_same_folder_is_refused_while_the_first_runs() {
+    let scenarios = scenario_dir();
+    let s = load(&sweep_text("[0.3]"), scenarios.path());
+    let out = tempfile::tempdir().unwrap();
+    // Another live process (pid 1 always runs) writes there.
+    std::fs::write(out.path().join(ankle_mppi::report::lock::LOCK_FILE), "1\n").unwrap();
+    let err = sweep::run(&s, &options(out.path(), None, 1), &mut |_| {}).unwrap_err();
+    let text = format!("{err:#}");
+    assert!(
+        text.contains("another ankle-mppi process (pid 1)"),
+        "{text}"
+    );
+    assert!(!out.path().join("sweep.csv").exists(), "nothing written");
+    // Once it is gone (a dead pid), the lock is taken over and the sweep runs.
+    std::fs::write(
+        out.path().join(ankle_mppi::report::lock::LOCK_FILE),
+        "4194305\n",
+    )
+    .unwrap();
+    sweep::run(&s, &options(out.path(), None, 1), &mut |_| {}).unwrap();
+    assert!(out.path().join("sweep.csv").exists());
+    assert!(
+        !out.path()
+            .join(ankle_mppi::report::lock::LOCK_FILE)
+            .exists()
+    );
+}

@@ -2,6 +2,8 @@
 //! file), the one writer of CSV files with a time axis ([`series`]) and the PNG figure
 //! renderer ([`plot`]). Imports nothing of ours.
 
+pub mod folder;
+pub mod lock;
 pub mod measured;
 pub mod output;
 pub mod plot;

@@ -469,34 +469,38 @@ pub fn save_mechanism(plant: &crate::plant::Plant, path: &Path) -> anyhow::Resul
     Ok(())
 }
 
-/// Writes a scenario's trace, timing, metrics and figures into `<root>/<name>/`; returns the
-/// folder and the names of the files written. Fig. 8 (`compute_time.png`) shows the
-/// scenario's first controller (MPPI in the paper's).
+/// Writes a scenario's trace, timing, metrics and figures into `<root>/<name>/`, as a whole
+/// ([`crate::report::folder::replace_folder`]: a failure leaves the earlier folder as it was,
+/// and a second writer of the folder is refused); returns the folder and the names of the
+/// files written. Fig. 8 (`compute_time.png`) shows the scenario's first controller (MPPI in
+/// the paper's).
 ///
 /// # Errors
-/// If a file cannot be written.
+/// If a file cannot be written, the folder is locked by another process, or it is not a
+/// run's results folder.
 pub fn write_scenario_outputs(
     root: &Path,
     run: &ScenarioRun,
 ) -> anyhow::Result<(PathBuf, Vec<&'static str>)> {
-    let dir = experiment::results_dir(root, &run.scenario);
-    experiment::write_trace_csv(&dir.join("trace.csv"), run)?;
-    experiment::write_timing_csv(&dir.join("timing.csv"), run)?;
-    experiment::write_metrics_json(&dir.join("metrics.json"), run)?;
-    save(&response_figure(run), &dir.join("response.png"))?;
-    let mut written = vec![
-        "trace.csv",
-        "timing.csv",
-        "metrics.json",
-        "timing.json",
-        "response.png",
-    ];
-    let first = run.traces.first().map(|t| t.controller.as_str());
-    if let Some(fig) = first.and_then(|c| timing_figure(run, c)) {
-        save(&fig, &dir.join("compute_time.png"))?;
-        written.push("compute_time.png");
-    }
-    Ok((dir, written))
+    crate::report::folder::replace_folder(root, &run.scenario.name, |dir| {
+        experiment::write_trace_csv(&dir.join("trace.csv"), run)?;
+        experiment::write_timing_csv(&dir.join("timing.csv"), run)?;
+        experiment::write_metrics_json(&dir.join("metrics.json"), run)?;
+        save(&response_figure(run), &dir.join("response.png"))?;
+        let mut written = vec![
+            "trace.csv",
+            "timing.csv",
+            "metrics.json",
+            "timing.json",
+            "response.png",
+        ];
+        let first = run.traces.first().map(|t| t.controller.as_str());
+        if let Some(fig) = first.and_then(|c| timing_figure(run, c)) {
+            save(&fig, &dir.join("compute_time.png"))?;
+            written.push("compute_time.png");
+        }
+        Ok(written)
+    })
 }
 
 #[cfg(test)]

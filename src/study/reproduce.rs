@@ -98,6 +98,8 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
     let start = Instant::now();
     let root = &paths.results;
     let r = root.display();
+    // One reproduction per results folder at a time.
+    let _lock = crate::report::lock::DirLock::acquire(root)?;
 
     let plant = Plant::load(&paths.model)?;
     figures::save_mechanism(&plant, &root.join("mechanism.png"))?;

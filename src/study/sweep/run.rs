@@ -135,6 +135,8 @@ pub fn run(
     progress: &mut dyn FnMut(&SweepProgress),
 ) -> anyhow::Result<SweepOutcome> {
     let start = Instant::now();
+    // One sweep per folder: a second one into the same --out would replace this one's grid.
+    let _lock = crate::report::lock::DirLock::acquire(&opts.out_dir)?;
     let probe = Plant::load(&opts.model)?;
     let geometry = AnkleGeometry::from_model(probe.model())?;
     let mut mappings = Vec::new();
