@@ -847,3 +847,62 @@ fn a_second_sweep_into_the_same_folder_is_refused_while_the_first_runs() {
             .exists()
     );
 }
+
+#[test]
+fn a_row_edited_by_hand_is_refused_when_merging_and_resuming() {
+    let scenarios = scenario_dir();
+    let s = load(&sweep_text("[0.3, 1.0]"), scenarios.path());
+    let dir = tempfile::tempdir().unwrap();
+    let shard = sweep::run(
+        &s,
+        &options(dir.path(), Some(Shard { k: 1, m: 1 }), 2),
+        &mut |_| {},
+    )
+    .unwrap()
+    .csv;
+    let text = std::fs::read_to_string(&shard).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let edit = |column: &str, f: &dyn Fn(&str) -> String| {
+        let at = header.iter().position(|h| *h == column).unwrap();
+        let mut lines: Vec<String> = text.lines().map(String::from).collect();
+        // The last row is an MPPI point (the PD baseline runs first).
+        let last = lines.len() - 1;
+        let mut cells: Vec<String> = lines[last].split(',').map(String::from).collect();
+        cells[at] = f(&cells[at]);
+        lines[last] = cells.join(",");
+        let path = dir.path().join(format!("edited-{column}.csv"));
+        std::fs::write(&path, lines.join("\n") + "\n").unwrap();
+        path
+    };
+    // A setting changed (rollouts 50 -> 75) and a metric multiplied by 10.
+    for path in [
+        edit("rollouts", &|_| "75".into()),
+        edit("rmse_rad", &|v| {
+            format!("{}", v.parse::<f64>().unwrap() * 10.0)
+        }),
+    ] {
+        let err =
+            sweep::merge(std::slice::from_ref(&path), &dir.path().join("merged.csv")).unwrap_err();
+        assert!(
+            err.to_string().contains("does not match its check"),
+            "{err}"
+        );
+    }
+    // Resuming from an edited file is refused the same way.
+    let out = tempfile::tempdir().unwrap();
+    std::fs::copy(
+        edit("rmse_rad", &|v| format!("{v}1")),
+        out.path().join("sweep.csv"),
+    )
+    .unwrap();
+    let err = sweep::run(&s, &options(out.path(), None, 1), &mut |_| {}).unwrap_err();
+    assert!(
+        format!("{err:#}").contains("does not match its check"),
+        "{err:#}"
+    );
+    // The untouched shard merges.
+    assert_eq!(
+        sweep::merge(&[shard], &dir.path().join("merged.csv")).unwrap(),
+        s.points().len()
+    );
+}

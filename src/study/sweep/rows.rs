@@ -73,9 +73,46 @@ pub fn columns(kind: &'static ControllerKind, plant: &[String]) -> Vec<String> {
     let mut c: Vec<String> = KEY_COLUMNS.iter().map(|s| s.to_string()).collect();
     c.extend(plant.iter().cloned());
     c.extend(Axis::all(kind).iter().map(|a| a.name().to_string()));
-    c.extend(stat_columns().iter().map(|s| s.to_string()));
+    let stats = stat_columns();
+    let measured = stats.len() - (MEASURED_COLUMNS.len() - 1);
+    c.extend(stats[..measured].iter().map(|s| s.to_string()));
+    c.push(CHECK_COLUMN.into());
+    c.extend(stats[measured..].iter().map(|s| s.to_string()));
     c.push("threads".into());
     c
+}
+
+/// The column after a row's deterministic cells that holds their checksum ([`row_check`]):
+/// a row edited after it was written (a setting, a metric) no longer matches it, and resuming
+/// or merging refuses it.
+pub const CHECK_COLUMN: &str = "check";
+
+/// The checksum of a row's deterministic cells: 64-bit FNV-1a over the cells, each ended by
+/// a unit separator, as 16 hex digits.
+pub fn row_check(cells: &[String]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for cell in cells {
+        for b in cell.bytes().chain(std::iter::once(0x1f)) {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    format!("{h:016x}")
+}
+
+/// A row of key and result cells (measured last) with its [`CHECK_COLUMN`] put in before
+/// the measured cells.
+pub(super) fn with_check(mut row: Vec<String>) -> Vec<String> {
+    let at = row.len() - MEASURED_COLUMNS.len();
+    let check = row_check(&row[..at]);
+    row.insert(at, check);
+    row
+}
+
+/// Whether a whole row (as [`read_csv`] gives it) still matches its check.
+pub(super) fn check_holds(row: &[String]) -> bool {
+    let at = row.len().saturating_sub(MEASURED_COLUMNS.len() + 1);
+    row.len() > MEASURED_COLUMNS.len() && row_check(&row[..at]) == row[at]
 }
 
 /// The numeric result columns (metrics and compute time), which the summary averages.
@@ -296,6 +333,11 @@ pub(super) fn check_existing(
         let index: usize = row[2]
             .parse()
             .map_err(|_| mismatch(format!("index '{}' is not a number", row[2])))?;
+        if !check_holds(&row) {
+            return Err(mismatch(format!(
+                "row {index} does not match its check: a cell was changed after the sweep wrote it; move the file away or pass --fresh"
+            )));
+        }
         let Some(key) = expected.get(&index) else {
             return Err(mismatch(format!(
                 "row with index {index} is not a point of this sweep (grid {} of {} points in the file, {} here): another grid; move it away or pass --fresh",

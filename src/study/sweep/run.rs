@@ -235,7 +235,7 @@ pub fn run(
                     let p = pending[i];
                     let mut row = keys[&p.index].clone();
                     row.extend(cells);
-                    rows.insert(p.index, row);
+                    rows.insert(p.index, with_check(row));
                     state.done += 1;
                     state.work_done += costs[&p.index];
                     if last_write.elapsed() >= Duration::from_secs(1) || state.done == state.total {
@@ -385,6 +385,11 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<usize, SweepError> {
             let index: usize = row[2]
                 .parse()
                 .map_err(|_| mismatch(format!("index '{}' is not a number", row[2])))?;
+            if !check_holds(&row) {
+                return Err(mismatch(format!(
+                    "row {index} does not match its check: a cell (a setting or a result) was changed after the sweep wrote it"
+                )));
+            }
             match &first {
                 None => first = Some((path.clone(), row[0].clone(), points)),
                 Some((p0, g0, n0)) => {
