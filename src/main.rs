@@ -162,6 +162,10 @@ struct SweepArgs {
     /// Start again instead of resuming an existing result file.
     #[arg(long)]
     fresh: bool,
+    /// Run a grid of more than 10,000 runs or an hour of estimated work (refused otherwise,
+    /// with the estimate).
+    #[arg(long)]
+    yes: bool,
     /// Output folder (default runs/sweep/<name>; the committed results/sweep/ is written by
     /// `reproduce`, or when named here).
     #[arg(long)]
@@ -572,6 +576,7 @@ fn run() -> anyhow::Result<()> {
                 model,
                 weights,
                 set,
+                yes,
             } = *args;
             let axes = [
                 (Axis::mppi("temperature"), lambda),
@@ -603,6 +608,7 @@ fn run() -> anyhow::Result<()> {
             opts.shard = shard;
             opts.jobs = jobs;
             opts.fresh = fresh;
+            opts.yes = yes;
             if let Some(out) = out {
                 opts.out_dir = out;
             }

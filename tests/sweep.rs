@@ -906,3 +906,41 @@ fn a_row_edited_by_hand_is_refused_when_merging_and_resuming() {
         s.points().len()
     );
 }
+
+#[test]
+fn a_huge_grid_is_refused_with_its_size_and_a_large_one_needs_yes() {
+    let scenarios = scenario_dir();
+    let list = |n: usize, f: &dyn Fn(usize) -> String| (0..n).map(f).collect::<Vec<_>>().join(", ");
+    let huge = sweep_file(&format!(
+        "temperature = [{}]\nrollouts = [{}]\nhorizon = [{}]\n",
+        list(101, &|i| format!("{}", 0.01 * (i + 1) as f64)),
+        list(100, &|i| format!("{}", i + 10)),
+        list(100, &|i| format!("{}", i + 1)),
+    ));
+    let err = Sweep::parse(
+        &huge,
+        "t.toml",
+        &SweepOverrides::default(),
+        scenarios.path(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("this grid is 2020000 runs") && err.contains("1000000"),
+        "{err}"
+    );
+    let large = sweep_file(&format!(
+        "temperature = [{}]\nrollouts = [{}]\n",
+        list(101, &|i| format!("{}", 0.01 * (i + 1) as f64)),
+        list(100, &|i| format!("{}", i + 10)),
+    ));
+    let s = load(&large, scenarios.path());
+    let out = tempfile::tempdir().unwrap();
+    let err = sweep::run(&s, &options(out.path(), None, 2), &mut |_| {}).unwrap_err();
+    let text = format!("{err:#}");
+    assert!(
+        text.contains("runs, about") && text.contains("pass --yes"),
+        "{text}"
+    );
+    assert!(!out.path().join("sweep.csv").exists());
+}

@@ -7,6 +7,13 @@ type AxisList = Vec<(Axis, Vec<f64>)>;
 
 /// The controller a sweep's axes apply to when neither the file nor the command line names one.
 pub const DEFAULT_TARGET: &str = "mppi";
+/// The most grid points a sweep may hold (its rows and points are built in memory).
+pub const MAX_GRID_POINTS: usize = 1_000_000;
+/// Above this many runs, or [`LONG_SWEEP_S`] of estimated work, a sweep runs only when asked
+/// (`--yes`, [`crate::study::sweep::RunOptions::yes`]).
+pub const LARGE_GRID_POINTS: usize = 10_000;
+/// The estimated wall time above which a sweep runs only when asked, s.
+pub const LONG_SWEEP_S: f64 = 3600.0;
 
 /// The axes' tables split: the controller the file names and its table of setting lists
 /// (read once the controller's kind is known, [`axes_of_kind`]), and the plant axes
@@ -726,6 +733,23 @@ impl Sweep {
             plot_metrics,
             plot_axes,
         };
+        // The grid's size before it is built: a million points already take gigabytes.
+        let combos: usize = sweep
+            .axes
+            .iter()
+            .map(|(_, v)| v.len())
+            .try_fold(1usize, |n, k| n.checked_mul(k))
+            .unwrap_or(usize::MAX);
+        let seeds = sweep.seeds.as_ref().map_or(1, Vec::len);
+        let upper = combos
+            .saturating_mul(seeds)
+            .saturating_mul(sweep.scenarios.len());
+        if upper > MAX_GRID_POINTS {
+            return Err(invalid(format!(
+                "this grid is {upper} runs (axes x seeds x scenarios), more than the \
+                 {MAX_GRID_POINTS} a sweep may hold: split it into several sweeps or shards"
+            )));
+        }
         sweep.try_points().map_err(invalid)?;
         Ok(sweep)
     }

@@ -17,6 +17,9 @@ pub struct RunOptions {
     pub jobs: usize,
     /// Ignore (and overwrite) an existing result file instead of resuming it.
     pub fresh: bool,
+    /// Run a grid over [`LARGE_GRID_POINTS`] runs or [`LONG_SWEEP_S`] of estimated work
+    /// (without it such a sweep is refused, with the estimate).
+    pub yes: bool,
 }
 
 impl RunOptions {
@@ -30,6 +33,7 @@ impl RunOptions {
             shard: None,
             jobs: 0,
             fresh: false,
+            yes: false,
         }
     }
 
@@ -192,6 +196,15 @@ pub fn run(
     }
     .min(pending.len().max(1));
 
+    // Per tick ~4 us of plant and mapping plus ~0.09 us per rollout step (`cost`).
+    let estimate_s = work_total * 1e-6 / threads as f64;
+    if !opts.yes && (pending.len() > LARGE_GRID_POINTS || estimate_s > LONG_SWEEP_S) {
+        anyhow::bail!(
+            "this grid is {} runs, about {} on {threads} threads; pass --yes to run it",
+            pending.len(),
+            duration_words(estimate_s)
+        );
+    }
     let mut state = SweepProgress {
         done: 0,
         total: pending.len(),
@@ -446,4 +459,14 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<usize, SweepError> {
         message: format!("{e:#}"),
     })?;
     Ok(rows.len())
+}
+
+/// A duration in the largest unit that keeps it readable ("about 3 hours").
+pub fn duration_words(seconds: f64) -> String {
+    match seconds {
+        s if s < 120.0 => format!("{s:.0} s"),
+        s if s < 7200.0 => format!("{:.0} minutes", s / 60.0),
+        s if s < 172_800.0 => format!("{:.0} hours", s / 3600.0),
+        s => format!("{:.0} days", s / 86_400.0),
+    }
 }
