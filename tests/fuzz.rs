@@ -157,7 +157,7 @@ fn mutated_scenarios_are_refused_or_run_without_panic_or_nan() {
         "{CASES} mutated scenarios: {refused} refused, {ran} ran, {failed_cleanly} stopped with an error"
     );
     assert!(
-        refused > 100 && ran > 100,
+        refused > 300 && ran > 200,
         "the mutations exercise both paths"
     );
 }
