@@ -944,3 +944,34 @@ fn a_huge_grid_is_refused_with_its_size_and_a_large_one_needs_yes() {
     );
     assert!(!out.path().join("sweep.csv").exists());
 }
+
+#[test]
+fn a_point_whose_simulation_diverges_is_recorded_as_such_and_the_sweep_goes_on() {
+    let scenarios = scenario_dir();
+    let s = load(&sweep_text("[0.3]"), scenarios.path());
+    let dir = tempfile::tempdir().unwrap();
+    // A model whose timestep is 100 times too large: every point diverges.
+    let bad = dir.path().join("bad.xml");
+    std::fs::write(
+        &bad,
+        ankle_mppi::plant::BUNDLED_MODEL_XML.replace("timestep=\"0.001\"", "timestep=\"0.1\""),
+    )
+    .unwrap();
+    let mut o = options(&dir.path().join("out"), None, 1);
+    o.model = bad;
+    let outcome = sweep::run(&s, &o, &mut |_| {}).unwrap();
+    assert_eq!(outcome.ran, s.points().len());
+    let (header, rows) = sweep::read_csv(&outcome.csv).unwrap();
+    let status = header.iter().position(|h| h == "status").unwrap();
+    let rmse = header.iter().position(|h| h == "rmse_rad").unwrap();
+    for row in &rows {
+        assert!(row[status].starts_with("diverged: "), "{}", row[status]);
+        assert!(row[status].contains("tick"), "{}", row[status]);
+        assert_eq!(row[rmse], "", "no number for a run that gave no result");
+    }
+    // A good model: every status is ok.
+    let good = sweep::run(&s, &options(&dir.path().join("good"), None, 1), &mut |_| {}).unwrap();
+    let (header, rows) = sweep::read_csv(&good.csv).unwrap();
+    let status = header.iter().position(|h| h == "status").unwrap();
+    assert!(rows.iter().all(|r| r[status] == "ok"));
+}

@@ -76,11 +76,16 @@ pub fn columns(kind: &'static ControllerKind, plant: &[String]) -> Vec<String> {
     let stats = stat_columns();
     let measured = stats.len() - (MEASURED_COLUMNS.len() - 1);
     c.extend(stats[..measured].iter().map(|s| s.to_string()));
+    c.push(STATUS_COLUMN.into());
     c.push(CHECK_COLUMN.into());
     c.extend(stats[measured..].iter().map(|s| s.to_string()));
     c.push("threads".into());
     c
 }
+
+/// The column that says whether a run gave a result: `ok`, or why not (`diverged: ...`, the
+/// simulation left the valid states; its metric cells are then empty, not numbers).
+pub const STATUS_COLUMN: &str = "status";
 
 /// The column after a row's deterministic cells that holds their checksum ([`row_check`]):
 /// a row edited after it was written (a setting, a metric) no longer matches it, and resuming
@@ -180,6 +185,7 @@ pub(super) fn result_cells(m: &RunMetrics, x: &SweepMetrics, threads: usize) -> 
         num(x.steady_state_error_feasible_rad),
         num(x.vibration_rad),
         num(x.velocity_rms_rad_s),
+        "ok".into(),
         num(m.compute_ms_mean),
         num(m.compute_ms_median),
         num(m.compute_ms_p99),
@@ -187,6 +193,20 @@ pub(super) fn result_cells(m: &RunMetrics, x: &SweepMetrics, threads: usize) -> 
         m.ticks_over_1ms.to_string(),
         threads.to_string(),
     ]);
+    c
+}
+
+/// The result cells of a run that gave no result: every metric and measured cell empty, the
+/// status the reason.
+pub(super) fn failed_cells(reason: String, threads: usize) -> Vec<String> {
+    let metrics = RUN_METRICS.len() + JOINT_COLUMNS.len() + EXTRA_METRICS.len();
+    let mut c = vec![String::new(); metrics];
+    c.push(reason);
+    c.extend(std::iter::repeat_n(
+        String::new(),
+        MEASURED_COLUMNS.len() - 1,
+    ));
+    c.push(threads.to_string());
     c
 }
 

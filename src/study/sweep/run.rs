@@ -232,8 +232,20 @@ pub fn run(
                 while !stop.load(Ordering::Relaxed) {
                     let i = next.fetch_add(1, Ordering::Relaxed);
                     let Some(p) = pending.get(i) else { break };
-                    let result = run_point(&mut plant, sweep, &mappings[p.scenario], p)
-                        .map(|(m, x)| result_cells(&m, &x, threads));
+                    let result = match run_point(&mut plant, sweep, &mappings[p.scenario], p) {
+                        Ok((m, x)) => Ok(result_cells(&m, &x, threads)),
+                        // A point whose simulation diverges is a finding, not a failure of
+                        // the sweep: recorded as such, with no numbers.
+                        Err(e)
+                            if matches!(
+                                e.downcast_ref::<PlantError>(),
+                                Some(PlantError::Diverged { .. })
+                            ) =>
+                        {
+                            Ok(failed_cells(format!("diverged: {e}"), threads))
+                        }
+                        Err(e) => Err(e),
+                    };
                     if tx.send((i, result)).is_err() {
                         break;
                     }
