@@ -180,31 +180,6 @@ pub struct SweepOverrides {
     pub set: Vec<(String, toml::Value)>,
 }
 
-/// Puts the `--set` axes into a sweep file's `[axes]` table: `a.b.c` becomes `[axes.a]`
-/// `"b.c" = [...]`.
-fn set_axes(axes: &mut toml::Table, set: &[(String, toml::Value)]) -> Result<(), String> {
-    for (path, values) in set {
-        let Some((table, key)) = path.split_once('.') else {
-            return Err(format!(
-                "--set {path}: an axis is controller.setting, plant.<key> or scenario.mapping"
-            ));
-        };
-        if !values.is_array() {
-            return Err(format!(
-                "--set {path}: the values must be a list, e.g. 0.05,0.08"
-            ));
-        }
-        let entry = axes
-            .entry(table.to_string())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        let Some(t) = entry.as_table_mut() else {
-            return Err(format!("--set {path}: axes.{table} is not a table"));
-        };
-        t.insert(key.to_string(), values.clone());
-    }
-    Ok(())
-}
-
 /// Errors of a sweep: its file, its grid, resuming or merging result files.
 #[derive(Debug, thiserror::Error)]
 pub enum SweepError {
