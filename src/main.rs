@@ -659,6 +659,7 @@ fn print_out(text: &str) -> anyhow::Result<()> {
 }
 
 fn main() -> ExitCode {
+    ankle_mppi::sim::interrupt::install();
     match run() {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

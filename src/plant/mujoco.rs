@@ -84,6 +84,12 @@ pub enum PlantError {
     /// The model's kinematics cannot be read (a loop open at qpos0, a missing site).
     #[error(transparent)]
     Kinematics(#[from] crate::plant::kinematics::KinematicsError),
+    /// The run was stopped by SIGINT or SIGTERM ([`crate::sim::interrupt`]).
+    #[error("interrupted by a signal at t = {time:.3} s")]
+    Interrupted {
+        /// Simulated time in seconds.
+        time: f64,
+    },
     /// The simulation left the states a valid run can have: MuJoCo's instability warnings
     /// (bad qpos, qvel or qacc: MuJoCo then resets the state and goes on, so without this
     /// check a diverged run would look normal), a non-finite state, a joint beyond

@@ -89,6 +89,9 @@ pub fn run_episode(
             lateness.push((now - due).as_secs_f64());
         }
         let t = k as f64 * dt;
+        if crate::sim::interrupt::interrupted() {
+            return Err(PlantError::Interrupted { time: t });
+        }
         let truth_psi = plant.measure();
         let m = robot.sense(truth_psi);
         if k == 0 {

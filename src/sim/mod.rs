@@ -10,6 +10,7 @@
 pub mod bundled;
 pub mod episode;
 pub mod experiment;
+pub mod interrupt;
 pub mod metrics;
 pub mod reference;
 pub mod scenario;
