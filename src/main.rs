@@ -1,6 +1,6 @@
 //! The `ankle-mppi` command line: parses arguments and calls the library.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
@@ -470,7 +470,8 @@ fn run() -> anyhow::Result<()> {
             set,
             realtime,
         } => {
-            let (mut sc, reference, scenario) = ankle_mppi::sim::bundled::load_scenario(&scenario)?;
+            let (mut sc, reference, scenario) =
+                ankle_mppi::sim::bundled::load_scenario(&scenario, Path::new("scenarios"))?;
             if let Some(m) = mapping {
                 sc.mapping = m.into();
             }
@@ -516,22 +517,26 @@ fn run() -> anyhow::Result<()> {
             out,
             check,
         } => {
+            anyhow::ensure!(
+                !check || out.is_dir(),
+                "--check compares with the committed results, but {} is not a folder",
+                out.display()
+            );
+            // With --check the reproduction goes to a temporary folder, compared with --out.
+            let fresh =
+                std::env::temp_dir().join(format!("ankle-mppi-check-{}", std::process::id()));
+            let results = if check { fresh.clone() } else { out.clone() };
             if check {
-                anyhow::ensure!(
-                    out.is_dir(),
-                    "--check compares with the committed results, but {} is not a folder",
-                    out.display()
-                );
-                let fresh =
-                    std::env::temp_dir().join(format!("ankle-mppi-check-{}", std::process::id()));
                 let _ = std::fs::remove_dir_all(&fresh);
-                let paths = Paths {
-                    model,
-                    weights,
-                    scenarios,
-                    results: fresh.clone(),
-                };
-                reproduce::reproduce(&paths, &mut |line| eprintln!("{line}"))?;
+            }
+            let paths = Paths {
+                model,
+                weights,
+                scenarios,
+                results,
+            };
+            let summary = reproduce::reproduce(&paths, &mut |line| eprintln!("{line}"))?;
+            if check {
                 let checks = ankle_mppi::study::check::compare_folders(&out, &fresh)?;
                 print_out(&ankle_mppi::study::check::report(&checks))?;
                 if checks.iter().any(|c| c.state.is_difference()) {
@@ -544,13 +549,6 @@ fn run() -> anyhow::Result<()> {
                 let _ = std::fs::remove_dir_all(&fresh);
                 eprintln!("every deterministic file of {} reproduced", out.display());
             } else {
-                let paths = Paths {
-                    model,
-                    weights,
-                    scenarios,
-                    results: out,
-                };
-                let summary = reproduce::reproduce(&paths, &mut |line| eprintln!("{line}"))?;
                 eprintln!("done in {:.1} s", summary.seconds);
             }
         }

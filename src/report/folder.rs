@@ -11,11 +11,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
-use super::lock::DirLock;
-
-fn pid_alive(pid: u32) -> bool {
-    !Path::new("/proc/self").exists() || Path::new(&format!("/proc/{pid}")).exists()
-}
+use super::lock::{DirLock, alive};
 
 /// Removes `.<name>.staging-<pid>` and `.<name>.old-<pid>` folders beside `dir` whose
 /// process is gone.
@@ -32,7 +28,7 @@ fn remove_stale(parent: &Path, name: &str) {
         });
         if let Some(pid) = pid
             && pid != std::process::id()
-            && !pid_alive(pid)
+            && !alive(pid)
         {
             let _ = std::fs::remove_dir_all(entry.path());
         }

@@ -49,7 +49,9 @@ pub struct DirLock {
     owner: bool,
 }
 
-fn alive(pid: u32) -> bool {
+/// Whether process `pid` runs (from `/proc`; without `/proc`, every process counts as
+/// running, so nothing is taken over by mistake).
+pub(super) fn alive(pid: u32) -> bool {
     !Path::new("/proc/self").exists() || Path::new(&format!("/proc/{pid}")).exists()
 }
 

@@ -84,20 +84,23 @@ pub fn is_name(entry: &Path) -> bool {
 }
 
 /// Where a scenario argument points: the file itself if it exists; for a bare name,
-/// `scenarios/<name>.toml` under the working directory if it exists, else the bundled
-/// scenario of that name. Returns the scenario, its reference, and the path that names it in
+/// `<dir>/<name>.toml` if it exists (`run`: `scenarios/` under the working directory; a
+/// sweep: its scenarios folder), else the bundled scenario of that name. Returns the scenario, its reference, and the path that names it in
 /// messages and outputs (`scenarios/<name>.toml (bundled)` for a bundled one).
 ///
 /// # Errors
 /// [`ScenarioError::Io`] naming the path when there is no such file and, for a bare name, no
 /// such bundled scenario (the message lists them); otherwise as [`Scenario::parse`].
-pub fn load_scenario(entry: &Path) -> Result<(Scenario, Reference, PathBuf), ScenarioError> {
+pub fn load_scenario(
+    entry: &Path,
+    dir: &Path,
+) -> Result<(Scenario, Reference, PathBuf), ScenarioError> {
     if entry.is_file() || !is_name(entry) {
         let (s, r) = Scenario::load(entry)?;
         return Ok((s, r, entry.to_path_buf()));
     }
     let name = entry.display().to_string();
-    let local = Path::new("scenarios").join(format!("{name}.toml"));
+    let local = dir.join(format!("{name}.toml"));
     if local.is_file() {
         let (s, r) = Scenario::load(&local)?;
         return Ok((s, r, local));
@@ -113,7 +116,8 @@ pub fn load_scenario(entry: &Path) -> Result<(Scenario, Reference, PathBuf), Sce
             source: std::io::Error::new(
                 std::io::ErrorKind::NotFound,
                 format!(
-                    "no such file, no scenarios/{name}.toml here, and no bundled scenario of that name (bundled: {})",
+                    "no such file, no {}, and no bundled scenario of that name (bundled: {})",
+                    local.display(),
                     SCENARIOS.map(|(n, _)| n).join(", ")
                 ),
             ),
@@ -168,9 +172,12 @@ mod tests {
     fn a_bare_name_resolves_and_an_unknown_one_lists_the_bundle() {
         assert!(is_name(Path::new("step")));
         assert!(!is_name(Path::new("step.toml")) && !is_name(Path::new("a/step")));
-        let (s, _, _) = load_scenario(Path::new("step_limit_below")).unwrap();
+        let (s, _, _) =
+            load_scenario(Path::new("step_limit_below"), Path::new("scenarios")).unwrap();
         assert_eq!(s.name, "step_limit_below");
-        let err = anyhow::Error::from(load_scenario(Path::new("no_such_scenario")).unwrap_err());
+        let err = anyhow::Error::from(
+            load_scenario(Path::new("no_such_scenario"), Path::new("scenarios")).unwrap_err(),
+        );
         let text = format!("{err:#}");
         assert!(
             text.contains("no_such_scenario") && text.contains("bundled: sine"),

@@ -510,22 +510,20 @@ impl Sweep {
         let mut names = HashSet::new();
         let mut kind: Option<&'static ControllerKind> = None;
         for entry in &entries {
-            let mut path = scenario_path(entry, scenarios_dir);
-            let bundled = crate::sim::bundled::scenario(entry)
-                .filter(|_| !path.is_file() && crate::sim::bundled::is_name(Path::new(entry)));
-            if !path.is_file() && bundled.is_none() {
-                return Err(invalid(format!(
-                    "unknown scenario '{entry}': no file {} and no bundled scenario of that name",
-                    path.display()
-                )));
-            }
-            let (mut scenario, reference) = match bundled {
-                // Outside a checkout: the committed scenario compiled into the binary.
-                Some(text) => {
-                    path = PathBuf::from(format!("scenarios/{entry}.toml (bundled)"));
-                    Scenario::parse(text, &path)?
+            // A path, `<scenarios>/<name>.toml`, or (outside a checkout) the bundled copy.
+            let (mut scenario, reference, path) = match crate::sim::bundled::load_scenario(
+                Path::new(entry),
+                scenarios_dir,
+            ) {
+                Err(ScenarioError::Io { source, .. })
+                    if source.kind() == std::io::ErrorKind::NotFound =>
+                {
+                    return Err(invalid(format!(
+                        "unknown scenario '{entry}': no file {} and no bundled scenario of that name",
+                        scenario_path(entry, scenarios_dir).display()
+                    )));
                 }
-                None => Scenario::load(&path)?,
+                found => found?,
             };
             if !names.insert(scenario.name.clone()) {
                 return Err(invalid(format!(

@@ -174,11 +174,8 @@ pub fn boundaries(sweep: &Sweep, groups: &[Group]) -> Vec<Boundary> {
 pub fn boundaries_markdown(sweep: &Sweep, bounds: &[Boundary]) -> String {
     let mut s = String::new();
     let axes = &sweep.variant_axes;
-    let multi = multi_valued(sweep);
-    let (ri, ci) = match multi.as_slice() {
-        [] => return s,
-        [a] => (*a, None),
-        [a, b, ..] => (*a, Some(*b)),
+    let Some((ri, ci)) = table_axes(sweep) else {
+        return s;
     };
     let cell = |f: &Option<Failure>| match f {
         None => "ok".to_string(),
@@ -196,17 +193,7 @@ pub fn boundaries_markdown(sweep: &Sweep, bounds: &[Boundary]) -> String {
             FAIL_VIOLATION_RAD * 1e3,
             FAIL_SETTLING_S
         ));
-        let cols: Vec<String> = match ci {
-            Some(c) => axes[c].values.iter().map(VariantAxis::cell).collect(),
-            None => vec![String::new()],
-        };
-        s.push_str(&format!(
-            "| {} \\ {} | {} |\n|---|{}\n",
-            axes[ri].column(),
-            ci.map_or_else(String::new, |c| axes[c].column()),
-            cols.join(" | "),
-            "---|".repeat(cols.len())
-        ));
+        let cols = table_head(&mut s, axes, ri, ci);
         for rv in &axes[ri].values {
             let r = VariantAxis::cell(rv);
             let mut line = format!("| {r} |");
@@ -343,17 +330,41 @@ pub fn robustness_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figur
     figures
 }
 
+/// The rows' and the columns' axes of a markdown table over the scenario axes: the first two
+/// multi-valued ones (None without any).
+fn table_axes(sweep: &Sweep) -> Option<(usize, Option<usize>)> {
+    match multi_valued(sweep).as_slice() {
+        [] => None,
+        [a] => Some((*a, None)),
+        [a, b, ..] => Some((*a, Some(*b))),
+    }
+}
+
+/// Writes a table's header (rows' axis \ columns' axis, then the column cells) and returns
+/// the column cells (one empty cell without a columns' axis).
+fn table_head(s: &mut String, axes: &[VariantAxis], ri: usize, ci: Option<usize>) -> Vec<String> {
+    let cols: Vec<String> = match ci {
+        Some(c) => axes[c].values.iter().map(VariantAxis::cell).collect(),
+        None => vec![String::new()],
+    };
+    s.push_str(&format!(
+        "| {} \\ {} | {} |\n|---|{}\n",
+        axes[ri].column(),
+        ci.map_or_else(String::new, |c| axes[c].column()),
+        cols.join(" | "),
+        "---|".repeat(cols.len())
+    ));
+    cols
+}
+
 /// A metric over the first two multi-valued scenario axes as markdown tables (the mean over
 /// the seeds, in the metric's display unit), one per series of `scenario` (rows: the first
 /// axis, columns: the second, as [`boundaries_markdown`]).
 pub fn metric_markdown(sweep: &Sweep, groups: &[Group], metric: &str, scenario: &str) -> String {
     let mut s = String::new();
     let axes = &sweep.variant_axes;
-    let multi = multi_valued(sweep);
-    let (ri, ci) = match multi.as_slice() {
-        [] => return s,
-        [a] => (*a, None),
-        [a, b, ..] => (*a, Some(*b)),
+    let Some((ri, ci)) = table_axes(sweep) else {
+        return s;
     };
     let (label, scale) = metric_label(metric);
     for key in series(sweep, groups)
@@ -365,17 +376,7 @@ pub fn metric_markdown(sweep: &Sweep, groups: &[Group], metric: &str, scenario: 
             key.scenario,
             series_label(sweep, &key)
         ));
-        let cols: Vec<String> = match ci {
-            Some(c) => axes[c].values.iter().map(VariantAxis::cell).collect(),
-            None => vec![String::new()],
-        };
-        s.push_str(&format!(
-            "| {} \\ {} | {} |\n|---|{}\n",
-            axes[ri].column(),
-            ci.map_or_else(String::new, |c| axes[c].column()),
-            cols.join(" | "),
-            "---|".repeat(cols.len())
-        ));
+        let cols = table_head(&mut s, axes, ri, ci);
         for rv in &axes[ri].values {
             let r = VariantAxis::cell(rv);
             let mut line = format!("| {r} |");

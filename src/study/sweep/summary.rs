@@ -253,16 +253,8 @@ pub fn best_settings_text(sweep: &Sweep, groups: &[Group]) -> String {
         for metric in &sweep.plot_metrics {
             let (label, scale) = metric_label(metric);
             let value = |g: &Group| g.mean_of(metric);
-            let show = |v: f64| {
-                let v = v * scale;
-                // Below display precision is 0, not noise like 2.08e-11.
-                match v.abs() {
-                    a if a < 5e-4 => "0".to_string(),
-                    a if a >= 10.0 => format!("{v:.1}"),
-                    a if a >= 1.0 => format!("{v:.2}"),
-                    _ => format!("{v:.3}"),
-                }
-            };
+            // The figures' rule: three significant digits, 0 below display precision.
+            let show = |v: f64| fmt_value(Some(v * scale));
             let best = groups
                 .iter()
                 .filter(|g| g.scenario == *name && g.controller == sweep.target)
