@@ -293,6 +293,16 @@ enum Command {
         /// Pace the loop on the wall clock at the plant's rate (1 kHz).
         #[arg(long)]
         realtime: bool,
+        /// With --realtime: pin the loop to this CPU (sched_setaffinity).
+        #[arg(long, value_name = "CPU", requires = "realtime")]
+        pin_cpu: Option<usize>,
+        /// With --realtime: run the loop under SCHED_FIFO at this priority (1-99); refused by
+        /// the OS without CAP_SYS_NICE, and then the run goes on at normal priority.
+        #[arg(long, value_name = "PRIORITY", requires = "realtime")]
+        fifo: Option<i32>,
+        /// With --realtime: lock the process's memory in RAM (mlockall).
+        #[arg(long, requires = "realtime")]
+        mlock: bool,
     },
     /// Time the MPPI tick (paper setting and an N x T grid), the network, a MuJoCo step and a
     /// 10 s episode; print a table, write <out>/bench.json and <out>/scaling.png.
@@ -469,7 +479,16 @@ fn run() -> anyhow::Result<()> {
             seed,
             set,
             realtime,
+            pin_cpu,
+            fifo,
+            mlock,
         } => {
+            let os = ankle_mppi::sim::os::RealtimeRequest {
+                cpu: pin_cpu,
+                fifo,
+                lock_memory: mlock,
+            };
+            os.check().map_err(anyhow::Error::msg)?;
             let (mut sc, reference, scenario) =
                 ankle_mppi::sim::bundled::load_scenario(&scenario, Path::new("scenarios"))?;
             if let Some(m) = mapping {
@@ -488,6 +507,9 @@ fn run() -> anyhow::Result<()> {
             } else {
                 Pacing::AsFastAsPossible
             };
+            for note in os.apply() {
+                eprintln!("real time: {note}");
+            }
             let run = experiment::run_scenario(&mut plant, sc, reference, &scenario, pacing)?;
             let (dir, written) = ankle_mppi::study::figures::write_scenario_outputs(&out, &run)?;
             print_out(&experiment::metrics_table(&run))?;

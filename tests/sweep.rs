@@ -969,8 +969,12 @@ fn a_point_whose_simulation_diverges_is_recorded_as_such_and_the_sweep_goes_on()
         assert!(row[status].contains("tick"), "{}", row[status]);
         assert_eq!(row[rmse], "", "no number for a run that gave no result");
     }
+    // The summary over seeds counts them, so a robustness table says "diverged".
+    assert!(!outcome.summary.is_empty());
+    assert!(outcome.summary.iter().all(|g| g.diverged == g.seeds));
     // A good model: every status is ok.
     let good = sweep::run(&s, &options(&dir.path().join("good"), None, 1), &mut |_| {}).unwrap();
+    assert!(good.summary.iter().all(|g| g.diverged == 0));
     let (header, rows) = sweep::read_csv(&good.csv).unwrap();
     let status = header.iter().position(|h| h == "status").unwrap();
     assert!(rows.iter().all(|r| r[status] == "ok"));

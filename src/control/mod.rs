@@ -14,11 +14,13 @@
 //! | [`mppi`] | the MPPI actuation controller (Algorithm 1, Eqs. 3-6) |
 //! | [`pd`] | the Jacobian-transpose PD baseline (Eq. 9) |
 //! | [`pool`] | the persistent worker pool MPPI's rollouts run on |
+//! | [`guard`] | the fallback when the reading is lost, every registry-built controller behind it |
 //! | [`kind`] | what a controller kind provides: check its settings, build it |
 //! | [`registry`] | every controller kind a scenario may name: check its settings, build it |
 //!
 //! Imports [`crate::types`] and the [`Mapping`](crate::mapping::Mapping) trait, nothing above.
 
+pub mod guard;
 pub mod joint_model;
 pub mod kind;
 pub mod mpc;
@@ -90,6 +92,11 @@ pub enum TickFault {
     /// The MPC's QP solver reported no solution (e.g. infeasible hard limits); the tick fell
     /// back to the clipped-reference PD.
     SolverFailed,
+    /// A motor's reading was lost (not finite): the tick ran on its last good angle with zero
+    /// velocity ([`guard`]).
+    ReadingHeld,
+    /// A motor's reading was lost before any good one: zero torque ([`guard`]).
+    ReadingLost,
 }
 
 /// An actuation controller: measured actuator state and a joint reference in, torque out.
@@ -109,6 +116,18 @@ pub trait Controller: Send {
         r: &JointReference,
         limits: Option<&JointLimits>,
     ) -> (Command, TickStatus);
+
+    /// One control tick on a held reading: a motor's reading was lost and `m` holds its last
+    /// good angle with zero velocity ([`guard`]). By default the control law runs on it as on
+    /// any reading; a controller with a better fallback overrides this (MPPI holds its plan).
+    fn tick_held(
+        &mut self,
+        m: &Measurement,
+        r: &JointReference,
+        limits: Option<&JointLimits>,
+    ) -> (Command, TickStatus) {
+        self.tick(m, r, limits)
+    }
 }
 
 /// Toy mappings shared by the controllers' unit tests.

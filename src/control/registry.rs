@@ -187,12 +187,18 @@ impl ControllerSpec {
         })
     }
 
-    /// Builds the controller.
+    /// Builds the controller, behind the reading guard ([`crate::control::guard`]: its
+    /// fallback when a reading is lost).
     ///
     /// # Errors
     /// The kind's own error.
     pub fn build(&self, ctx: &BuildContext) -> anyhow::Result<Box<dyn Controller>> {
-        (self.kind.build)(&self.settings, ctx)
+        Ok(Box::new(crate::control::guard::Guarded::new((self
+            .kind
+            .build)(
+            &self.settings,
+            ctx,
+        )?)))
     }
 }
 

@@ -8,6 +8,7 @@
 //! | module | owns |
 //! |---|---|
 //! | [`exact`] | the exact map behind the trait (ground truth) |
+//! | [`faulty`] | a mapping that fails on command (the `mapping_fail` fault) |
 //! | [`network`] | the 2-32-16-2 network: its file format, batch kernels (f64 and f32) and the trait |
 //! | [`dataset`] | the training set sampled from the exact map |
 //! | [`train`] | the seeded Adam training of the network |
@@ -18,6 +19,7 @@
 
 pub mod dataset;
 pub mod exact;
+pub mod faulty;
 pub mod network;
 pub mod report;
 pub mod train;

@@ -3,7 +3,7 @@
 //! from the compiled model ([`kinematics`]: the closed-form inverse map, its Jacobian, Newton's
 //! forward map), and the robot interface between the plant and the controller ([`robot`]:
 //! the sensor and actuator stages a real robot puts between mechanism and control law, and
-//! the disturbances), the scenario's `[plant]` table that configures them ([`spec`]: its keys;
+//! the disturbances; [`faults`]: the faults a scenario injects through it), the scenario's `[plant]` table that configures them ([`spec`]: its keys;
 //! [`table`]: the table as written, the `ideal` and `hardware` profiles), and the MuJoCo model variant that puts the mechanism's
 //! effects into the model (`variant`: [`Plant::variant`]).
 //!
@@ -11,6 +11,7 @@
 //! ground truth that only the evaluation reads (the passive joints, the loop-closure gap).
 //! Imports only [`crate::types`] and [`crate::math`].
 
+pub mod faults;
 pub mod kinematics;
 pub mod mujoco;
 pub mod robot;

@@ -103,6 +103,25 @@ pub enum PlantError {
         /// What was found.
         cause: String,
     },
+    /// A controller returned a torque that is not finite; the loop stops before it reaches the
+    /// motors (a controller's bug: every registry-built controller has a fallback,
+    /// [`crate::control::guard`]).
+    #[error(
+        "controller '{controller}' returned a non-finite torque ({left}, {right}) N m at tick \
+         {tick} (t = {time:.3} s); nothing non-finite is sent to the motors"
+    )]
+    NonFiniteCommand {
+        /// The controller's name.
+        controller: String,
+        /// Ticks since the reset.
+        tick: u64,
+        /// Simulated time in seconds.
+        time: f64,
+        /// The torque asked of the left motor.
+        left: f64,
+        /// Of the right.
+        right: f64,
+    },
 }
 
 /// The passive joints' true state (evaluation only).

@@ -35,6 +35,7 @@ use rand_distr::{Distribution, StandardNormal};
 
 use crate::math::filter::lowpass_coefficient;
 use crate::math::noise::{SplitMix64, mix};
+use crate::plant::faults::Faults;
 use crate::plant::spec::{PlantSpec, PlantSpecError, VelocityEstimate};
 use crate::types::Measurement;
 
@@ -109,6 +110,8 @@ pub struct Robot {
     tick: usize,
     /// Whether the last [`Robot::actuate`] cut the torque at the torque-speed limit.
     speed_limited: bool,
+    /// The scenario's faults ([`crate::plant::faults`]); none by default.
+    faults: Faults,
 }
 
 impl Robot {
@@ -162,6 +165,7 @@ impl Robot {
             random_torque: Vector2::zeros(),
             tick: 0,
             speed_limited: false,
+            faults: Faults::default(),
         }
         .restarted())
     }
@@ -173,6 +177,18 @@ impl Robot {
             self.zero = Some(level);
         }
         self
+    }
+
+    /// With the scenario's faults, injected from the next episode on.
+    pub fn with_faults(mut self, faults: Faults) -> Self {
+        self.faults = faults;
+        self.faults.reset();
+        self
+    }
+
+    /// The faults.
+    pub fn faults(&self) -> &Faults {
+        &self.faults
     }
 
     fn restarted(mut self) -> Self {
@@ -195,6 +211,7 @@ impl Robot {
         self.command_delay.fill(Vector2::zeros());
         self.tick = 0;
         self.speed_limited = false;
+        self.faults.reset();
         // The sensor delay line is filled with the first measurement when it comes.
     }
 
@@ -202,6 +219,13 @@ impl Robot {
     /// read (the true motor angles and velocities).
     #[inline]
     pub fn sense(&mut self, truth: Measurement) -> Measurement {
+        let faulty = !self.faults.is_empty();
+        let truth = if faulty {
+            self.faults.begin_tick(self.tick);
+            self.faults.raw_reading(truth)
+        } else {
+            truth
+        };
         let s = &self.spec.sensor;
         let mut psi = match self.zero {
             Some(z) => truth.psi - z,
@@ -242,7 +266,10 @@ impl Robot {
             }
             vel = self.velocity;
         }
-        let m = Measurement { psi, psi_dot: vel };
+        let mut m = Measurement { psi, psi_dot: vel };
+        if faulty {
+            m = self.faults.reading(m);
+        }
         self.tick += 1;
         if self.spec.sensor.delay_ticks == 0 {
             return m;
@@ -276,7 +303,11 @@ impl Robot {
                 tau[i] = limited;
             }
         }
-        tau
+        if self.faults.is_empty() {
+            tau
+        } else {
+            self.faults.torque(tau)
+        }
     }
 
     /// Whether the last [`Robot::actuate`] cut a motor's torque at the torque-speed limit (a

@@ -68,9 +68,48 @@ pub const SWEEPS: [(&str, &str); 6] = [
     ),
 ];
 
-/// The bundled scenario called `name`.
-pub fn scenario(name: &str) -> Option<&'static str> {
-    SCENARIOS.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
+/// Every `scenarios/faults/*.toml`: (name, text).
+pub const FAULTS: [(&str, &str); 7] = [
+    (
+        "encoder_dropout",
+        include_str!("../../scenarios/faults/encoder_dropout.toml"),
+    ),
+    (
+        "encoder_freeze",
+        include_str!("../../scenarios/faults/encoder_freeze.toml"),
+    ),
+    (
+        "encoder_jump",
+        include_str!("../../scenarios/faults/encoder_jump.toml"),
+    ),
+    (
+        "mapping_fail",
+        include_str!("../../scenarios/faults/mapping_fail.toml"),
+    ),
+    (
+        "torque_half",
+        include_str!("../../scenarios/faults/torque_half.toml"),
+    ),
+    (
+        "torque_loss",
+        include_str!("../../scenarios/faults/torque_loss.toml"),
+    ),
+    (
+        "torque_spike",
+        include_str!("../../scenarios/faults/torque_spike.toml"),
+    ),
+];
+
+/// The bundled scenario called `name` (of `scenarios/`, then of `scenarios/faults/`), with
+/// the path it stands for.
+pub fn scenario(name: &str) -> Option<(&'static str, String)> {
+    if let Some((_, t)) = SCENARIOS.iter().find(|(n, _)| *n == name) {
+        return Some((t, format!("scenarios/{name}.toml")));
+    }
+    FAULTS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, t)| (*t, format!("scenarios/faults/{name}.toml")))
 }
 
 /// The bundled sweep file called `name`.
@@ -84,8 +123,9 @@ pub fn is_name(entry: &Path) -> bool {
 }
 
 /// Where a scenario argument points: the file itself if it exists; for a bare name,
-/// `<dir>/<name>.toml` if it exists (`run`: `scenarios/` under the working directory; a
-/// sweep: its scenarios folder), else the bundled scenario of that name. Returns the scenario, its reference, and the path that names it in
+/// `<dir>/<name>.toml` or `<dir>/faults/<name>.toml` if it exists (`run`: `scenarios/` under
+/// the working directory; a sweep: its scenarios folder), else the bundled scenario of that
+/// name. Returns the scenario, its reference, and the path that names it in
 /// messages and outputs (`scenarios/<name>.toml (bundled)` for a bundled one).
 ///
 /// # Errors
@@ -101,13 +141,18 @@ pub fn load_scenario(
     }
     let name = entry.display().to_string();
     let local = dir.join(format!("{name}.toml"));
-    if local.is_file() {
-        let (s, r) = Scenario::load(&local)?;
-        return Ok((s, r, local));
+    for file in [
+        local.clone(),
+        dir.join("faults").join(format!("{name}.toml")),
+    ] {
+        if file.is_file() {
+            let (s, r) = Scenario::load(&file)?;
+            return Ok((s, r, file));
+        }
     }
     match scenario(&name) {
-        Some(text) => {
-            let label = PathBuf::from(format!("scenarios/{name}.toml (bundled)"));
+        Some((text, path)) => {
+            let label = PathBuf::from(format!("{path} (bundled)"));
             let (s, r) = Scenario::parse(text, &label)?;
             Ok((s, r, label))
         }
@@ -116,9 +161,11 @@ pub fn load_scenario(
             source: std::io::Error::new(
                 std::io::ErrorKind::NotFound,
                 format!(
-                    "no such file, no {}, and no bundled scenario of that name (bundled: {})",
+                    "no such file, no {}, and no bundled scenario of that name (bundled: {}; \
+                     faults: {})",
                     local.display(),
-                    SCENARIOS.map(|(n, _)| n).join(", ")
+                    SCENARIOS.map(|(n, _)| n).join(", "),
+                    FAULTS.map(|(n, _)| n).join(", ")
                 ),
             ),
         }),
@@ -163,7 +210,12 @@ mod tests {
             on_disk("scenarios/sweeps"),
             "scenarios/sweeps/*.toml"
         );
-        for (name, text) in SCENARIOS {
+        assert_eq!(
+            bundled(&FAULTS),
+            on_disk("scenarios/faults"),
+            "scenarios/faults/*.toml"
+        );
+        for (name, text) in SCENARIOS.iter().chain(&FAULTS) {
             Scenario::parse(text, Path::new(name)).unwrap();
         }
     }

@@ -47,7 +47,8 @@ pub struct Episode<'a> {
 /// loop is back on its schedule) and the trace carries a [`RealtimeReport`].
 ///
 /// # Errors
-/// [`PlantError`] if the simulation diverges.
+/// [`PlantError`] if the simulation diverges, a signal stops the run, or the controller
+/// returns a torque that is not finite (nothing non-finite reaches the plant).
 pub fn run_episode(
     plant: &mut Plant,
     robot: &mut Robot,
@@ -104,6 +105,15 @@ pub fn run_episode(
             q_dot: q_dot_d,
         };
         let (cmd, status) = controller.tick(&m, &r, limits);
+        if !(cmd.torque[0].is_finite() && cmd.torque[1].is_finite()) {
+            return Err(PlantError::NonFiniteCommand {
+                controller: name.to_string(),
+                tick: k as u64,
+                time: t,
+                left: cmd.torque[0],
+                right: cmd.torque[1],
+            });
+        }
         let asked = robot.actuate(cmd.torque, plant.motor_velocity());
         let applied = plant.set_torque(asked);
         if disturbed {
@@ -128,6 +138,7 @@ pub fn run_episode(
             .push(robot.speed_limited() || applied != asked);
         trace.compute_s.push(status.compute_s);
         trace.timed_out.push(status.timed_out);
+        trace.fallback_ticks += usize::from(status.fault.is_some());
         if fresh {
             plant.step_fresh()?;
         } else {

@@ -9,12 +9,15 @@ use serde::Serialize;
 use crate::control::kind::BuildContext;
 use crate::mapping::Mapping;
 use crate::mapping::exact::ExactMapping;
+use crate::mapping::faulty::FaultyMapping;
 use crate::mapping::network::{MPPI_BATCH_PRECISION, MappingNetwork};
 use crate::plant::Plant;
+use crate::plant::faults::{FaultSpec, Faults, MappingSwitch};
 use crate::plant::kinematics::AnkleGeometry;
 use crate::report::measured::write_json_split;
 use crate::report::series::{Column, write_time_series};
 use crate::sim::episode::{Episode, Pacing, run_episode};
+use crate::sim::fault_metrics::evaluate_faults;
 use crate::sim::metrics::{RunMetrics, evaluate};
 use crate::sim::reference::Reference;
 use crate::sim::scenario::{MappingKind, Scenario};
@@ -93,6 +96,25 @@ pub fn load_mapping(
     })
 }
 
+/// A scenario's faults, armed: the robot's [`Faults`] at tick `dt`, and the mapping the
+/// controllers get (with a `mapping_fail` fault, `mapping` behind a [`FaultyMapping`] whose
+/// switch the faults set; otherwise `mapping` itself). One pair per run: the switch is the
+/// run's own.
+pub fn arm_faults(
+    mapping: &Arc<dyn Mapping>,
+    faults: &[FaultSpec],
+    dt: f64,
+) -> (Arc<dyn Mapping>, Faults) {
+    if Faults::needs_switch(faults) {
+        let switch = MappingSwitch::default();
+        let faulty: Arc<dyn Mapping> =
+            Arc::new(FaultyMapping::new(Arc::clone(mapping), Arc::clone(&switch)));
+        (faulty, Faults::new(faults, dt, Some(switch)))
+    } else {
+        (Arc::clone(mapping), Faults::new(faults, dt, None))
+    }
+}
+
 /// Runs every controller of the scenario on the plant.
 ///
 /// # Errors
@@ -108,6 +130,7 @@ pub fn run_scenario(
     scenario.check_reachable(&reference, &geometry, scenario_path)?;
     scenario.check_rate(&reference, plant.timestep(), scenario_path)?;
     let mapping = load_mapping(scenario.mapping, scenario.weights.as_deref(), &geometry)?;
+    let (mapping, faults) = arm_faults(&mapping, &scenario.faults, plant.timestep());
     let deadline_enforced = scenario.enforce_deadline || pacing == Pacing::RealTime;
     let ctx = BuildContext {
         mapping,
@@ -122,7 +145,7 @@ pub fn run_scenario(
         Some(v) => v,
         None => plant,
     };
-    let mut robot = plant.robot(spec, scenario.seed)?;
+    let mut robot = plant.robot(spec, scenario.seed)?.with_faults(faults);
     let episode = Episode {
         reference: &reference,
         limits: scenario.limits.as_ref(),
@@ -132,7 +155,17 @@ pub fn run_scenario(
     for spec in &scenario.controllers {
         let mut controller = spec.build(&ctx)?;
         let trace = run_episode(plant, &mut robot, controller.as_mut(), &spec.name, &episode)?;
-        metrics.push(evaluate(&trace, &reference, scenario.limits.as_ref()));
+        let mut m = evaluate(&trace, &reference, scenario.limits.as_ref());
+        if !scenario.faults.is_empty() {
+            m.faults = evaluate_faults(
+                &trace,
+                &scenario.faults,
+                &reference,
+                scenario.limits.as_ref(),
+                trace.fallback_ticks,
+            );
+        }
+        metrics.push(m);
         traces.push(trace);
     }
     Ok(ScenarioRun {
@@ -171,8 +204,9 @@ pub fn write_trace_csv(path: &Path, run: &ScenarioRun) -> anyhow::Result<()> {
             columns.push(Column::pair(format!("{c}_roll_{signal}"), 6, data, 1));
         }
         let mut actuator = vec![("rad", &tr.psi), ("desired_rad", &tr.psi_desired)];
-        if run.scenario.plant.spec().sensor_is_active() {
-            // With sensor effects `psi` is what the controller saw; the truth goes beside it.
+        if run.scenario.plant.spec().sensor_is_active() || !run.scenario.faults.is_empty() {
+            // With sensor effects or faults `psi` is what the controller saw; the truth goes
+            // beside it.
             actuator.push(("true_rad", &tr.psi_true));
         }
         for (signal, data) in actuator {
@@ -311,6 +345,44 @@ pub fn metrics_table(run: &ScenarioRun) -> String {
             m.compute_ms_max * 1e3,
             m.ticks_over_budget,
             m.timeouts
+        ));
+    }
+    if let Some(f) = run.metrics.iter().find_map(|m| m.faults.as_ref()) {
+        s.push_str(&format!(
+            "faults: {}\n{:<10} {:>10} {:>10} {:>10} {:>10} {:>10}\n{:<10} {:>10} {:>10} {:>10} {:>10} {:>10}\n",
+            f.faults.join("; "),
+            "controller",
+            "viol. pre",
+            "viol. post",
+            "deviation",
+            "recovery",
+            "fallback",
+            "",
+            "[mrad]",
+            "[mrad]",
+            "[mrad]",
+            "[ms]",
+            "[ticks]"
+        ));
+        for (t, m) in run.traces.iter().zip(&run.metrics) {
+            if let Some(f) = &m.faults {
+                s.push_str(&format!(
+                    "{:<10} {:>10.3} {:>10.3} {:>10.3} {:>10} {:>10}\n",
+                    t.controller,
+                    f.violation_before_rad * 1e3,
+                    f.violation_after_rad * 1e3,
+                    f.max_deviation_rad * 1e3,
+                    opt(f.recovery_s, 1e3, 1),
+                    f.fallback_ticks
+                ));
+            }
+        }
+        s.push_str(&format!(
+            "viol. pre/post: the largest limit violation before / from the fault's start; \
+             deviation: from the pose held in the {:.0} ms before it; recovery: from the fault's \
+             end until back within {:.1} mrad of that pose for good\n",
+            crate::sim::fault_metrics::PRE_FAULT_WINDOW_S * 1e3,
+            f.band_rad * 1e3
         ));
     }
     if !run.deadline_enforced {

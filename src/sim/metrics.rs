@@ -90,6 +90,9 @@ pub struct RunMetrics {
     pub pitch: JointMetrics,
     /// Per joint.
     pub roll: JointMetrics,
+    /// What the scenario's faults did ([`crate::sim::fault_metrics`]); absent without faults.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub faults: Option<crate::sim::fault_metrics::FaultMetrics>,
 }
 
 fn joint_metrics(
@@ -244,6 +247,7 @@ pub fn evaluate(trace: &Trace, reference: &Reference, limits: Option<&JointLimit
         loop_closure_error_m: trace.loop_closure_error_m,
         pitch,
         roll,
+        faults: None,
     }
 }
 

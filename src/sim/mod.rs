@@ -1,6 +1,6 @@
 //! One simulated experiment: the joint reference ([`reference`](mod@reference)), the scenario file that names
 //! it with the limits, mapping and controllers ([`scenario`]), the 1 kHz closed loop
-//! ([`episode`]) and what it logs ([`trace`]), the closed-loop metrics ([`metrics`]), the run
+//! ([`episode`]) and what it logs ([`trace`]), the closed-loop metrics ([`metrics`]) and what faults did ([`fault_metrics`]), the run
 //! of every controller of a scenario with its output files ([`experiment`]), and commented
 //! scenario files to start from ([`template`]).
 //!
@@ -10,8 +10,10 @@
 pub mod bundled;
 pub mod episode;
 pub mod experiment;
+pub mod fault_metrics;
 pub mod interrupt;
 pub mod metrics;
+pub mod os;
 pub mod reference;
 pub mod scenario;
 pub mod template;

@@ -33,6 +33,12 @@
 //! profile = "hardware"         # "ideal" (default) or "hardware", then any key overridden:
 //! [plant.sensor]
 //! delay_ticks = 2
+//!
+//! [[faults]]                   # optional, one table per fault (crate::plant::faults)
+//! kind = "encoder_dropout"
+//! motor = "left"
+//! start_s = 1.5
+//! duration_s = 0.05
 //! ```
 //!
 //! Unknown keys and bad values are refused with a message that names the key.
@@ -44,6 +50,7 @@ use serde::Deserialize;
 
 use crate::control::JointLimits;
 use crate::control::registry::ControllerSpec;
+use crate::plant::faults::FaultSpec;
 use crate::plant::kinematics::AnkleGeometry;
 use crate::plant::table::PlantTable;
 use crate::sim::reference::{Reference, ReferenceError, ReferenceSpec};
@@ -95,6 +102,8 @@ pub struct Scenario {
     /// The robot as it really is (`[plant]`: a profile, sensor, actuator, mechanism and
     /// disturbance effects, [`crate::plant::spec`]); the ideal plant by default.
     pub plant: PlantTable,
+    /// The faults injected (`[[faults]]`, [`crate::plant::faults`]); none by default.
+    pub faults: Vec<FaultSpec>,
 }
 
 /// The file's shape. The old `controllers = [...]` list with `[mppi]` / `[pd]` tables is read
@@ -120,6 +129,8 @@ struct ScenarioFile {
     enforce_deadline: bool,
     #[serde(default)]
     plant: toml::Table,
+    #[serde(default)]
+    faults: Vec<toml::Table>,
     controllers: Option<toml::Value>,
     mppi: Option<toml::Value>,
     pd: Option<toml::Value>,
@@ -223,6 +234,19 @@ impl Scenario {
             }
         }
         let plant = PlantTable::new(file.plant).map_err(|e| invalid(e.to_string()))?;
+        let mut faults = Vec::new();
+        for (i, table) in file.faults.into_iter().enumerate() {
+            // The range check against the run needs a valid duration: that check comes below.
+            let run = if file.duration_s.is_finite() {
+                file.duration_s
+            } else {
+                MAX_DURATION_S
+            };
+            faults.push(
+                FaultSpec::from_table(table, run)
+                    .map_err(|e| invalid(format!("[[faults]] {}: {e}", i + 1)))?,
+            );
+        }
         let scenario = Scenario {
             name: file.name,
             description: file.description,
@@ -235,6 +259,7 @@ impl Scenario {
             limits: file.limits,
             enforce_deadline: file.enforce_deadline,
             plant,
+            faults,
         };
         if scenario.name.is_empty()
             || !scenario

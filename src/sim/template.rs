@@ -69,6 +69,7 @@ pub fn template(kind: &str) -> Result<String, String> {
     limits(&mut out, kind, &paper);
     controllers(&mut out, &paper);
     plant(&mut out);
+    faults(&mut out);
     Ok(out)
 }
 
@@ -588,5 +589,40 @@ fn plant(out: &mut String) {
         "torque_nm",
         "[2.0, 0.0]",
         "N m (pitch, roll), required, within +/-200",
+    );
+}
+
+/// `[[faults]]`: one example fault, the other kinds in prose (their keys differ).
+fn faults(out: &mut String) {
+    table(
+        out,
+        false,
+        "[[faults]]",
+        "one table per fault; none by default (src/plant/faults.rs)",
+    );
+    prose(
+        out,
+        &[
+            "kind: encoder_freeze | encoder_dropout | encoder_jump (size_rad) | torque_loss |",
+            "  torque_scale (scale, 0-10) | torque_spike (torque_nm) | mapping_fail (no motor;",
+            "  duration_s 0.001 by default). Each controller's fallback: src/control/guard.rs.",
+        ],
+    );
+    key(out, false, "kind", "\"encoder_jump\"", "what goes wrong");
+    key(
+        out,
+        false,
+        "motor",
+        "\"left\"",
+        "left | right | both (default)",
+    );
+    key(out, false, "start_s", "9.0", "s, required, inside the run");
+    key(out, false, "duration_s", "0.05", "s, required, > 0");
+    key(
+        out,
+        false,
+        "size_rad",
+        "0.02",
+        "rad, encoder_jump only, within +/-1",
     );
 }

@@ -47,6 +47,9 @@ pub struct Trace {
     pub timed_out: Vec<bool>,
     /// Largest loop-closure error of the plant during the run, m.
     pub loop_closure_error_m: f64,
+    /// Ticks whose command was a fallback ([`crate::control::TickStatus::fault`] set: a held
+    /// or lost reading, a mapping that could not evaluate, no finite rollout, a failed solve).
+    pub fallback_ticks: usize,
     /// What a real-time deployment saw ([`Pacing::RealTime`](crate::sim::episode::Pacing::RealTime) only).
     pub realtime: Option<RealtimeReport>,
 }
@@ -116,6 +119,7 @@ impl Trace {
             compute_s: Vec::with_capacity(ticks),
             timed_out: Vec::with_capacity(ticks),
             loop_closure_error_m: 0.0,
+            fallback_ticks: 0,
             realtime: None,
         }
     }

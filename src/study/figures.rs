@@ -72,7 +72,14 @@ fn windows(run: &ScenarioRun) -> ((f64, f64), Option<(f64, f64)>) {
     let end = run.scenario.duration_s;
     let event = run.reference.event_time();
     let view = ((event - 1.0).max(0.0), end);
-    // Steps: the first 0.5 s after the step. Splines: the arrival at the final value.
+    // A fault scenario: the view is the fault, from 0.3 s before it to 0.7 s after its end,
+    // and needs no inset. Steps: the first 0.5 s after the step. Splines: the arrival at the
+    // final value.
+    let faults = &run.scenario.faults;
+    if let Some(start) = faults.iter().map(|f| f.start_s).reduce(f64::min) {
+        let last = faults.iter().map(|f| f.end_s()).fold(start, f64::max);
+        return (((start - 0.3).max(0.0), (last + 0.7).min(end)), None);
+    }
     let zoom = match run.reference.spec() {
         ReferenceSpec::Sine { .. } => None,
         ReferenceSpec::Step { .. } => Some((event - 0.05, event + 0.45)),
@@ -110,6 +117,12 @@ pub fn response_figure(run: &ScenarioRun) -> Figure {
             .x_label("time [s]")
             .y_label(format!("{joint} [rad]"))
             .x_range(view);
+        for (i, f) in run.scenario.faults.iter().enumerate() {
+            let label = if i == 0 { "fault start / end" } else { "" };
+            panel = panel
+                .v_line(RefLine::new(f.start_s, label, LineStyle::FAULT))
+                .v_line(RefLine::new(f.end_s(), "", LineStyle::FAULT));
+        }
         if let Some(l) = &run.scenario.limits {
             // Only the limits that matter in view: a far-away bound would squash the plot.
             let (lo, hi) = (l.lower()[k], l.upper()[k]);

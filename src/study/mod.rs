@@ -4,7 +4,7 @@
 //! ([`figures`]) and `reproduce`, which runs them all into `results/` ([`reproduce`]), the
 //! paper's experiments again under the hardware profile ([`hardware`]), and sets the numbers
 //! beside the paper's ([`paper`]) and decides its claims ([`claims`]), and the robustness and
-//! model-mismatch sweeps over the plant ([`robustness`]), MPPI's variants ([`variants`]), and every controller side by side ([`comparison`]). [`paths`] says where inputs and results live.
+//! model-mismatch sweeps over the plant ([`robustness`]), MPPI's variants ([`variants`]), every controller side by side ([`comparison`]), and the fault scenarios ([`faults`]). [`paths`] says where inputs and results live.
 //!
 //! May import everything below it; nothing below imports it.
 
@@ -12,6 +12,7 @@ pub mod bench;
 pub mod check;
 pub mod claims;
 pub mod comparison;
+pub mod faults;
 pub mod figures;
 pub mod hardware;
 pub mod inspect;

@@ -20,7 +20,9 @@
 //!    `results/sweep/robustness/` and `results/sweep/mismatch/`: command delay x encoder
 //!    resolution, and geometry error x payload with the network and the exact nominal map
 //!    ([`crate::study::robustness`]): where each controller fails a bound.
-//! 8. `results/summary.json` and `results/summary.md`: our numbers beside the paper's, ideal and
+//! 8. `results/faults/`: every `scenarios/faults/*.toml`, a fault injected on a settled foot
+//!    at the limit ([`crate::study::faults`]).
+//! 9. `results/summary.json` and `results/summary.md`: our numbers beside the paper's, ideal and
 //!    hardware side by side, the paper's claims decided on each ([`crate::study::claims`]), and
 //!    the robustness boundaries.
 
@@ -265,6 +267,8 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         ));
     }
 
+    let faults = crate::study::faults::run(paths, log)?;
+
     let mut mapping = BTreeMap::new();
     mapping.insert("network".to_string(), net_errors);
     mapping.insert("exact".to_string(), exact_errors);
@@ -276,6 +280,7 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         sampling,
         hardware: Some(hw),
         comparison,
+        faults,
         claims,
         robustness,
         variants,

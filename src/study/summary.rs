@@ -45,6 +45,9 @@ pub struct Summary {
     /// Every controller of the paper's scenarios side by side, ideal and hardware
     /// ([`crate::study::comparison`]).
     pub comparison: Vec<comparison::ComparisonRow>,
+    /// What each fault of `scenarios/faults/` did to each controller
+    /// ([`crate::study::faults`]).
+    pub faults: Option<crate::study::faults::FaultStudy>,
     /// Wall time of everything but the hardware part, s.
     pub ideal_seconds: f64,
     /// Wall time of the whole reproduction, s.
@@ -195,6 +198,9 @@ pub fn summary_markdown(summary: &Summary, runs: &[ScenarioRun]) -> String {
     }
     if !summary.comparison.is_empty() {
         s.push_str(&comparison::markdown(&summary.comparison));
+    }
+    if let Some(f) = &summary.faults {
+        s.push_str(&crate::study::faults::markdown(f));
     }
     let t = &summary.pd_tuning;
     s.push_str(&format!(
@@ -367,6 +373,7 @@ pub(crate) mod test_support {
             variants: None,
             literal: None,
             comparison: Vec::new(),
+            faults: None,
             ideal_seconds: 20.0,
             seconds: 70.0,
         }

@@ -391,4 +391,35 @@ impl Controller for Mppi {
         };
         (command, status)
     }
+
+    /// On a held reading ([`crate::control::guard`]) MPPI does not optimise from a stale
+    /// state: psi^d and the nominal sequence are held, and the actuator PD pulls toward the
+    /// held psi^d from the held reading, tau = Kp (psi^d - psi) - Kd psi_dot (the lost motor's
+    /// velocity is zero). The tick still counts, so the draws stay keyed by time.
+    fn tick_held(
+        &mut self,
+        m: &Measurement,
+        r: &JointReference,
+        limits: Option<&JointLimits>,
+    ) -> (Command, TickStatus) {
+        let start = Instant::now();
+        let Some(psi_desired) = self.psi_desired else {
+            return self.tick(m, r, limits);
+        };
+        self.ticks += 1;
+        let torque = self.settings.kp * (psi_desired - m.psi) - self.settings.kd * m.psi_dot;
+        let nan = Vector2::repeat(f64::NAN);
+        let (q_estimate, q_dot_estimate) = self
+            .mapping
+            .joint_and_jacobian(m.psi)
+            .map_or((nan, nan), |(q, jacobian)| (q, jacobian * m.psi_dot));
+        let command = Command {
+            torque,
+            psi_desired,
+            psi_dot_desired: Vector2::zeros(),
+            q_estimate,
+            q_dot_estimate,
+        };
+        (command, TickStatus::direct(start, None))
+    }
 }

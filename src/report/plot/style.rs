@@ -53,6 +53,8 @@ impl LineStyle {
     pub const DESIRED: Self = Self::dashed(BLACK, 2);
     /// A joint limit: red dashed.
     pub const JOINT_LIMIT: Self = Self::dashed(LIMIT_RED, 2);
+    /// The start and end of an injected fault: grey dashed.
+    pub const FAULT: Self = Self::dashed(GREY, 2);
     /// Ground truth (Fig. 3): solid black, drawn wider so the estimate on top stays visible.
     pub const TRUTH: Self = Self::solid(BLACK, 3);
     /// An estimate compared with the truth (Fig. 3): dashed blue.

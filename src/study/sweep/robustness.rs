@@ -23,6 +23,8 @@ pub enum Failure {
     Violation(f64),
     /// Some seed does not settle to its final value within [`FAIL_SETTLING_S`].
     NoSettling,
+    /// Some seed's simulation diverged: this many of the point's runs.
+    Diverged(usize),
 }
 
 /// One controller (with one setting) on one base scenario over the plant grid.
@@ -44,6 +46,9 @@ impl Boundary {
 }
 
 fn failure(g: &Group) -> Option<Failure> {
+    if g.diverged > 0 {
+        return Some(Failure::Diverged(g.diverged));
+    }
     if let Some(v) = g
         .max_of("max_violation_rad")
         .filter(|v| *v > FAIL_VIOLATION_RAD)
@@ -181,10 +186,11 @@ pub fn boundaries_markdown(sweep: &Sweep, bounds: &[Boundary]) -> String {
         None => "ok".to_string(),
         Some(Failure::Violation(v)) => format!("**{:.1} mrad**", v * 1e3),
         Some(Failure::NoSettling) => "**no settling**".to_string(),
+        Some(Failure::Diverged(n)) => format!("**diverged** ({n})"),
     };
     for b in bounds {
         s.push_str(&format!(
-            "\n**{}, {}**: fails at {} of {} plant points (violation > {} mrad, or no settling \
+            "\n**{}, {}**: fails at {} of {} plant points (violation > {} mrad, diverged, or no settling \
              within {} s of the event).\n\n",
             b.scenario,
             b.controller,
@@ -207,7 +213,12 @@ pub fn boundaries_markdown(sweep: &Sweep, bounds: &[Boundary]) -> String {
                     .collect();
                 let worst = matching
                     .iter()
-                    .find(|f| matches!(f, Some(Failure::NoSettling)))
+                    .find(|f| matches!(f, Some(Failure::Diverged(_))))
+                    .or_else(|| {
+                        matching
+                            .iter()
+                            .find(|f| matches!(f, Some(Failure::NoSettling)))
+                    })
                     .or_else(|| matching.iter().find(|f| f.is_some()))
                     .or_else(|| matching.first())
                     .map_or_else(|| "-".to_string(), |f| cell(f));

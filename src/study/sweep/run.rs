@@ -91,9 +91,10 @@ pub(super) fn run_point(
 ) -> anyhow::Result<(RunMetrics, SweepMetrics)> {
     let sc = &sweep.scenarios[p.scenario];
     let scenario = &sc.scenario;
+    let (mapping, faults) = experiment::arm_faults(mapping, &scenario.faults, plant.timestep());
     // Offline: the deadline is off, so a loaded machine computes the same rollouts.
     let ctx = BuildContext {
-        mapping: Arc::clone(mapping),
+        mapping,
         seed: p.seed.unwrap_or(scenario.seed),
         enforce_deadline: false,
     };
@@ -104,7 +105,7 @@ pub(super) fn run_point(
         Some(v) => v,
         None => plant,
     };
-    let mut robot = plant.robot(spec, ctx.seed)?;
+    let mut robot = plant.robot(spec, ctx.seed)?.with_faults(faults);
     let episode = Episode {
         reference: &sc.reference,
         limits: scenario.limits.as_ref(),

@@ -18,6 +18,8 @@ pub struct Group {
     pub settings: Vec<String>,
     /// Seeds averaged.
     pub seeds: usize,
+    /// Of them, runs whose simulation diverged (a `status` of `diverged: ...`, no numbers).
+    pub diverged: usize,
     /// Per [`stat_columns`]: mean over the seeds (None if any seed has no value, e.g. never
     /// settles).
     pub mean: Vec<Option<f64>>,
@@ -71,6 +73,7 @@ pub fn summarise(
     let col = |name: &str| header.iter().position(|c| c == name).expect("a column");
     let stats = stat_columns();
     let stat_idx: Vec<usize> = stats.iter().map(|s| col(s)).collect();
+    let status = col(STATUS_COLUMN);
     let plant_range = KEY_COLUMNS.len()..KEY_COLUMNS.len() + plant.len();
     let settings = plant_range.end..plant_range.end + kind.settings.len();
     let setting_names: Vec<String> = header[settings.clone()].to_vec();
@@ -125,6 +128,10 @@ pub fn summarise(
                 setting_names: setting_names.clone(),
                 settings: key[2 + n_plant..].to_vec(),
                 seeds: members.len(),
+                diverged: members
+                    .iter()
+                    .filter(|r| r[status].starts_with("diverged"))
+                    .count(),
                 mean,
                 std,
                 max,

@@ -305,6 +305,7 @@ fn a_sweep_ends_with_the_best_setting_per_metric_and_the_baselines_beside_it() {
                 settings
             },
             seeds: 1,
+            diverged: 0,
             mean: mean.clone(),
             std: mean.clone(),
             max: mean,
