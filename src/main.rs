@@ -303,6 +303,11 @@ enum Command {
         /// With --realtime: lock the process's memory in RAM (mlockall).
         #[arg(long, requires = "realtime")]
         mlock: bool,
+        /// With --realtime: sleep on each slot's absolute start (clock_nanosleep) until 50 us
+        /// before it, then spin, instead of spinning the whole wait; on by itself under a
+        /// granted --fifo, whose spinning thread the kernel throttles.
+        #[arg(long, requires = "realtime")]
+        sleep: bool,
     },
     /// Time the MPPI tick (paper setting and an N x T grid), the network, a MuJoCo step and a
     /// 10 s episode; print a table, write <out>/bench.json and <out>/scaling.png.
@@ -482,6 +487,7 @@ fn run() -> anyhow::Result<()> {
             pin_cpu,
             fifo,
             mlock,
+            sleep,
         } => {
             let os = ankle_mppi::sim::os::RealtimeRequest {
                 cpu: pin_cpu,
@@ -502,14 +508,15 @@ fn run() -> anyhow::Result<()> {
                     .map_err(|e| anyhow::anyhow!("--set {e}"))?;
             }
             let mut plant = Plant::load(&model)?;
-            let pacing = if realtime {
-                Pacing::RealTime
-            } else {
-                Pacing::AsFastAsPossible
-            };
-            for note in os.apply() {
+            let applied = os.apply();
+            for note in &applied.notes {
                 eprintln!("real time: {note}");
             }
+            let pacing = match (realtime, sleep || applied.fifo) {
+                (false, _) => Pacing::AsFastAsPossible,
+                (true, false) => Pacing::RealTime,
+                (true, true) => Pacing::RealTimeSleeping,
+            };
             let run = experiment::run_scenario(&mut plant, sc, reference, &scenario, pacing)?;
             let (dir, written) = ankle_mppi::study::figures::write_scenario_outputs(&out, &run)?;
             print_out(&experiment::metrics_table(&run))?;

@@ -94,3 +94,38 @@ fn new_scenario_prints_a_template_that_runs_as_it_is() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("one of: step, spline, sine"));
 }
+
+#[test]
+fn real_time_requests_no_machine_can_grant_are_refused_before_the_run_and_a_fault_scenario_runs_by_name()
+ {
+    let dir = tempfile::tempdir().unwrap();
+    for (args, needle) in [
+        (
+            vec!["run", "step", "--realtime", "--pin-cpu", "4096"],
+            "--pin-cpu 4096: this machine has CPUs 0 to",
+        ),
+        (
+            vec!["run", "step", "--realtime", "--fifo", "120"],
+            "1 (lowest) to 99",
+        ),
+        (vec!["run", "step", "--fifo", "80"], "--realtime"),
+    ] {
+        let out = ankle_mppi(dir.path(), &args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?}");
+        assert!(stderr.contains(needle), "{args:?}: {stderr}");
+        assert!(!dir.path().join("runs").exists(), "{args:?}: nothing ran");
+    }
+    // The fault scenarios are bundled too, by name, and print what the fault did.
+    let out = ankle_mppi(dir.path(), &["run", "mapping_fail"]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("faults: mapping_fail, 1.500-1.501 s") && stdout.contains("recovery"),
+        "{stdout}"
+    );
+}

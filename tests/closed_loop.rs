@@ -185,3 +185,32 @@ fn the_controllers_never_see_the_true_joint_state() {
         .count();
     assert!(differs > trace.len() / 2);
 }
+
+#[test]
+fn a_paced_loop_keeps_the_wall_clock_and_changes_no_command() {
+    let (mut plant, mapping) = setup();
+    let reference = step();
+    let pd = || PdController::new(PdSettings::default(), Arc::clone(&mapping)).unwrap();
+    let (offline, _) = run(&mut plant, &mut pd(), &reference, None, 0.4);
+    assert!(offline.realtime.is_none());
+    for pacing in [Pacing::RealTime, Pacing::RealTimeSleeping] {
+        let episode = Episode {
+            reference: &reference,
+            limits: None,
+            duration_s: 0.4,
+            pacing,
+        };
+        let start = std::time::Instant::now();
+        let paced =
+            run_episode(&mut plant, &mut Robot::ideal(), &mut pd(), "pd", &episode).unwrap();
+        let wall = start.elapsed().as_secs_f64();
+        // Tick 399 starts 399 ms after tick 0, however the loop waits.
+        assert!(wall >= 0.399, "{pacing:?}: {wall} s");
+        let report = paced.realtime.expect("a paced run reports its pacing");
+        assert_eq!(report.ticks, 400, "{pacing:?}");
+        assert!(report.jitter_us_mean >= 0.0 && report.jitter_us_max.is_finite());
+        // The wall clock decides when a tick runs, never what it commands.
+        assert_eq!(paced.torque, offline.torque, "{pacing:?}");
+        assert_eq!(paced.q_true, offline.q_true, "{pacing:?}");
+    }
+}

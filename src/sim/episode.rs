@@ -21,8 +21,57 @@ pub enum Pacing {
     #[default]
     AsFastAsPossible,
     /// On the wall clock: each tick starts one timestep after the last (a real-time
-    /// deployment's view; the simulator steps in the same loop).
+    /// deployment's view; the simulator steps in the same loop). The loop waits for each
+    /// slot by spinning on its absolute start time.
     RealTime,
+    /// On the wall clock as [`Pacing::RealTime`], but the loop sleeps on each slot's absolute
+    /// start (`clock_nanosleep` with `TIMER_ABSTIME`) until [`SPIN_MARGIN_S`] before it and
+    /// spins only the rest: the wait for a `SCHED_FIFO` thread, which the kernel throttles
+    /// when it spins (`sched_rt_runtime_us`: 950 ms of every second by default).
+    RealTimeSleeping,
+}
+
+/// How long before its slot a sleeping wait ([`Pacing::RealTimeSleeping`]) wakes to spin, s.
+pub const SPIN_MARGIN_S: f64 = 50e-6;
+
+impl Pacing {
+    /// Whether the loop runs on the wall clock.
+    pub fn is_realtime(self) -> bool {
+        self != Self::AsFastAsPossible
+    }
+}
+
+/// CLOCK_MONOTONIC now, the clock [`Instant`] reads on Linux.
+fn monotonic_now() -> libc::timespec {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: a valid timespec to write to.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    ts
+}
+
+/// Sleeps until `origin + offset_s` on CLOCK_MONOTONIC (an absolute deadline: no drift).
+fn sleep_until(origin: libc::timespec, offset_s: f64) {
+    if offset_s <= 0.0 {
+        return;
+    }
+    let ns = origin.tv_nsec + (offset_s * 1e9) as libc::c_long;
+    let target = libc::timespec {
+        tv_sec: origin.tv_sec + ns / 1_000_000_000,
+        tv_nsec: ns % 1_000_000_000,
+    };
+    // SAFETY: valid timespecs; an interrupted sleep (EINTR) returns early, and the spin after
+    // it covers the rest.
+    unsafe {
+        libc::clock_nanosleep(
+            libc::CLOCK_MONOTONIC,
+            libc::TIMER_ABSTIME,
+            &target,
+            std::ptr::null_mut(),
+        );
+    }
 }
 
 /// What an episode asks of the loop: the reference to track, the limits to respect, how long
@@ -72,16 +121,21 @@ pub fn run_episode(
     if disturbed {
         trace.external_torque.reserve(ticks);
     }
-    let realtime = pacing == Pacing::RealTime;
+    let realtime = pacing.is_realtime();
+    let sleeping = pacing == Pacing::RealTimeSleeping;
     let (mut lateness, mut ends) = if realtime {
         (Vec::with_capacity(ticks), Vec::with_capacity(ticks))
     } else {
         (Vec::new(), Vec::new())
     };
     let start = Instant::now();
+    let origin = monotonic_now();
     for k in 0..ticks {
         let due = start + Duration::from_secs_f64(k as f64 * dt);
         if realtime {
+            if sleeping {
+                sleep_until(origin, k as f64 * dt - SPIN_MARGIN_S);
+            }
             let mut now = Instant::now();
             while now < due {
                 std::hint::spin_loop();

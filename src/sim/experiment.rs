@@ -131,7 +131,7 @@ pub fn run_scenario(
     scenario.check_rate(&reference, plant.timestep(), scenario_path)?;
     let mapping = load_mapping(scenario.mapping, scenario.weights.as_deref(), &geometry)?;
     let (mapping, faults) = arm_faults(&mapping, &scenario.faults, plant.timestep());
-    let deadline_enforced = scenario.enforce_deadline || pacing == Pacing::RealTime;
+    let deadline_enforced = scenario.enforce_deadline || pacing.is_realtime();
     let ctx = BuildContext {
         mapping,
         seed: scenario.seed,

@@ -51,9 +51,10 @@ impl RealtimeRequest {
         Ok(())
     }
 
-    /// Applies the request to the calling thread; returns one note per item, granted or not.
-    pub fn apply(&self) -> Vec<String> {
+    /// Applies the request to the calling thread: one note per item, granted or not.
+    pub fn apply(&self) -> Applied {
         let mut notes = Vec::new();
+        let mut fifo = false;
         if let Some(cpu) = self.cpu {
             // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET writes inside it.
             let rc = unsafe {
@@ -76,6 +77,7 @@ impl RealtimeRequest {
             };
             // SAFETY: a valid sched_param for the calling thread (pid 0).
             let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
+            fifo = rc == 0;
             notes.push(if rc == 0 {
                 format!("SCHED_FIFO at priority {priority}")
             } else {
@@ -99,8 +101,17 @@ impl RealtimeRequest {
                 )
             });
         }
-        notes
+        Applied { notes, fifo }
     }
+}
+
+/// What [`RealtimeRequest::apply`] got.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Applied {
+    /// One line per item asked: granted, or refused and why.
+    pub notes: Vec<String>,
+    /// Whether the loop now runs under `SCHED_FIFO`.
+    pub fifo: bool,
 }
 
 #[cfg(test)]
@@ -135,6 +146,7 @@ mod tests {
         })
         .join()
         .unwrap();
-        assert_eq!(notes, ["pinned to CPU 0"]);
+        assert_eq!(notes.notes, ["pinned to CPU 0"]);
+        assert!(!notes.fifo);
     }
 }
