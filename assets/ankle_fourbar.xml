@@ -58,20 +58,48 @@
     <flag contact="disable"/>
   </option>
 
+  <!-- Looks only (`ankle-mppi render`): none of the visual, asset or material settings, nor
+       the geoms marked visual-only below, changes the dynamics. Visual-only geoms collide
+       with nothing (the default class) and weigh nothing (mass 0; every body's mass and
+       inertia come from the geoms with explicit masses, as before), and the committed traces
+       stay byte-identical. offwidth/offheight bound the size of a rendered panel. -->
   <visual>
-    <global azimuth="140" elevation="-15"/>
-    <headlight ambient="0.4 0.4 0.4"/>
+    <global azimuth="-50" elevation="-12" offwidth="1920" offheight="1080"/>
+    <headlight ambient="0.35 0.35 0.35" diffuse="0.45 0.45 0.45" specular="0.1 0.1 0.1"/>
+    <quality shadowsize="1024"/>
+    <rgba haze="0.92 0.94 0.97 1"/>
   </visual>
+
+  <asset>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.97 0.98 1" rgb2="0.82 0.86 0.92"
+             width="64" height="64"/>
+    <texture name="floor" type="2d" builtin="checker" rgb1="0.86 0.87 0.89"
+             rgb2="0.78 0.79 0.82" width="256" height="256"/>
+    <material name="floor" texture="floor" texrepeat="8 8"/>
+    <material name="stand" rgba="0.42 0.44 0.48 1" specular="0.3" shininess="0.4"/>
+    <material name="shank" rgba="0.72 0.73 0.76 1" specular="0.6" shininess="0.6"/>
+    <material name="housing" rgba="0.18 0.19 0.22 1" specular="0.4" shininess="0.5"/>
+    <material name="crank" rgba="0.93 0.50 0.08 1" specular="0.5" shininess="0.5"/>
+    <material name="rod" rgba="0.10 0.62 0.55 1" specular="0.6" shininess="0.7"/>
+    <material name="bracket" rgba="0.62 0.64 0.68 1" specular="0.5" shininess="0.5"/>
+    <material name="foot" rgba="0.20 0.42 0.82 1" specular="0.3" shininess="0.3"/>
+    <material name="tread" rgba="0.12 0.13 0.16 1" specular="0.1"/>
+    <material name="marker" rgba="0.1 0.9 0.2 1" emission="1" specular="0"/>
+  </asset>
 
   <default>
     <geom contype="0" conaffinity="0"/>
     <default class="crank">
-      <geom type="capsule" size="0.008" rgba="0.85 0.45 0.1 1"/>
+      <geom type="capsule" size="0.008" material="crank"/>
       <joint type="hinge" axis="0 1 0" armature="0.03" damping="0.05"/>
     </default>
     <default class="rod">
-      <geom type="capsule" size="0.005" rgba="0.2 0.2 0.2 1"/>
+      <geom type="capsule" size="0.005" material="rod"/>
       <joint type="ball" armature="0.0001" damping="0.001"/>
+    </default>
+    <!-- Looks only: no collision (above), no mass. -->
+    <default class="visual">
+      <geom mass="0"/>
     </default>
     <default class="loop">
       <equality solref="0.002 1" solimp="0.9999 0.9999 0.001"/>
@@ -79,14 +107,28 @@
   </default>
 
   <worldbody>
-    <light pos="0.3 -0.5 0.8" dir="-0.3 0.5 -0.8"/>
+    <light name="key" pos="-0.4 0.6 1.0" dir="0.4 -0.6 -1.0" diffuse="0.55 0.55 0.55"
+           castshadow="true"/>
+    <light name="fill" pos="0.6 -0.4 0.5" dir="-0.6 0.4 -0.5" diffuse="0.2 0.2 0.22"
+           castshadow="false"/>
+    <!-- The test stand, looks only: floor, base, post and the clamp that holds the shank. -->
+    <geom name="floor" class="visual" type="plane" pos="0 0 -0.16" size="0.6 0.6 0.01"
+          material="floor"/>
+    <geom name="stand_base" class="visual" type="box" pos="0.04 -0.24 -0.15" size="0.14 0.05 0.01"
+          material="stand"/>
+    <geom name="stand_post" class="visual" type="capsule" fromto="0.04 -0.24 -0.14 0.04 -0.24 0.36"
+          size="0.015" material="stand"/>
+    <geom name="stand_arm" class="visual" type="capsule" fromto="0.04 -0.24 0.36 0 0 0.36"
+          size="0.012" material="stand"/>
+    <geom name="stand_clamp" class="visual" type="cylinder" fromto="0 0 0.30 0 0 0.37"
+          size="0.026" material="stand"/>
     <body name="shank" pos="0 0 0">
       <geom name="shank_tube" type="capsule" fromto="0 0 0.03 0 0 0.32" size="0.02"
-            mass="2.0" rgba="0.6 0.6 0.65 1"/>
+            mass="2.0" material="shank"/>
       <geom name="motor_housing_left" type="cylinder" pos="0.008 0.030 0.184"
-            zaxis="0 1 0" size="0.03 0.012" mass="0.5" rgba="0.3 0.3 0.35 1"/>
+            zaxis="0 1 0" size="0.03 0.012" mass="0.5" material="housing"/>
       <geom name="motor_housing_right" type="cylinder" pos="0.008 -0.030 0.124"
-            zaxis="0 1 0" size="0.03 0.012" mass="0.5" rgba="0.3 0.3 0.35 1"/>
+            zaxis="0 1 0" size="0.03 0.012" mass="0.5" material="housing"/>
 
       <body name="crank_left" pos="0.008 0.030 0.184">
         <joint name="motor_left" class="crank"/>
@@ -114,9 +156,15 @@
         <joint name="ankle_pitch" type="hinge" axis="0 1 0" range="-0.87 0.52" damping="0.02"/>
         <joint name="ankle_roll" type="hinge" axis="1 0 0" range="-0.35 0.35" damping="0.02"/>
         <geom name="ankle_bracket" type="box" pos="-0.015 0 -0.02" size="0.03 0.04 0.02"
-              mass="0.2" rgba="0.6 0.6 0.65 1"/>
+              mass="0.2" material="bracket"/>
         <geom name="sole" type="box" pos="0.035 0 -0.055" size="0.11 0.05 0.015" mass="0.8"
-              rgba="0.25 0.45 0.8 1"/>
+              material="foot"/>
+        <!-- Looks only: a rubber tread under the sole and a marker on the toe (the renderer's
+             tests find it in the picture where the exact kinematics put it). -->
+        <geom name="tread" class="visual" type="box" pos="0.035 0 -0.0735" size="0.108 0.048 0.0035"
+              material="tread"/>
+        <geom name="toe_marker" class="visual" type="sphere" pos="0.125 0 -0.032" size="0.008"
+              material="marker"/>
         <site name="foot_ball_left" pos="-0.035 0.030 0" size="0.006"/>
         <site name="foot_ball_right" pos="-0.035 -0.030 0" size="0.006"/>
       </body>
