@@ -16,7 +16,7 @@
 //! | [`mapping`] | the actuator-to-joint mapping: trait, exact map, network, training, Fig. 3 |
 //! | [`control`] | the controller interface, MPPI (Algorithm 1), the PD baseline (Eq. 9) |
 //! | [`sim`] | reference, scenario file, the 1 kHz episode loop, trace, metrics, experiment |
-//! | [`study`] | sweeps, sampling study, PD tuning, bench, inspect, figures, `reproduce` |
+//! | [`study`] | sweeps, sampling study, PD tuning, bench, inspect, figures, rendered clips, `reproduce` |
 //!
 //! Conventions everywhere: actuator vectors are ordered (left, right), joint vectors
 //! (pitch, roll), all angles in radians.

@@ -4,7 +4,7 @@
 //! ([`figures`]) and `reproduce`, which runs them all into `results/` ([`reproduce`]), the
 //! paper's experiments again under the hardware profile ([`hardware`]), and sets the numbers
 //! beside the paper's ([`paper`]) and decides its claims ([`claims`]), and the robustness and
-//! model-mismatch sweeps over the plant ([`robustness`]), MPPI's variants ([`variants`]), and every controller side by side ([`comparison`]). [`paths`] says where inputs and results live.
+//! model-mismatch sweeps over the plant ([`robustness`]), MPPI's variants ([`variants`]), and every controller side by side ([`comparison`]), and MuJoCo-rendered clips of a run ([`render`]). [`paths`] says where inputs and results live.
 //!
 //! May import everything below it; nothing below imports it.
 
@@ -18,6 +18,7 @@ pub mod inspect;
 pub mod literal;
 pub mod paper;
 pub mod paths;
+pub mod render;
 pub mod reproduce;
 pub mod robustness;
 pub mod sampling;

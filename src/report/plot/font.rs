@@ -67,3 +67,13 @@ pub(super) fn font_metrics() -> Result<FontMetrics, PlotError> {
 pub(super) fn font_desc(size: f64) -> FontDesc<'static> {
     FontDesc::new(FontFamily::Name(FONT_NAME), size, FontStyle::Normal)
 }
+
+/// The embedded font at `size` (the glyph-height scale), registered on first use, for text
+/// drawn outside a [`super::Figure`] (the labels of a rendered clip, `crate::render`).
+///
+/// # Errors
+/// [`PlotError::Font`] if the embedded font cannot be registered.
+pub fn embedded_font(size: f64) -> Result<FontDesc<'static>, PlotError> {
+    font_metrics()?;
+    Ok(font_desc(size))
+}
