@@ -57,12 +57,13 @@ pub struct FileCheck {
 /// Whether a results file holds measurements (compute or wall time) rather than what the
 /// seeds decide: `timing.csv`, `timing.json`, `timing.md`, `*.timing.csv` (a sweep's measured
 /// columns), `compute_time.png` (Fig. 8) and `compute_ms_*.png` (a sweep's compute-time
-/// heatmaps).
+/// heatmaps). Also `clip.gif` (`crate::study::render`): its pixels come from the machine's
+/// OpenGL driver, which differ between drivers, and a machine without EGL does not draw it.
 pub fn is_measured(path: &Path) -> bool {
     let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
     matches!(
         name,
-        "timing.csv" | "timing.json" | "timing.md" | "compute_time.png"
+        "timing.csv" | "timing.json" | "timing.md" | "compute_time.png" | "clip.gif"
     ) || name.ends_with(".timing.csv")
         || (name.starts_with("compute_ms_") && name.ends_with(".png"))
 }

@@ -181,6 +181,9 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         runs.push(run);
     }
 
+    // The clip of the paper's main claim (skipped, with the reason, where nothing renders).
+    crate::study::render::reproduce_clip(&paths.scenarios, &paths.model, root, log)?;
+
     let sweep = default_sweep(paths)?;
     if let Some(a) = &sweep {
         let v = |x: Option<f64>| x.map_or_else(|| "-".to_string(), |v| format!("{v}"));
