@@ -127,6 +127,8 @@ pub struct ClipReport {
 
 /// A request checked against its inputs: everything is known to fit before drawing starts.
 #[derive(Debug)]
+// Without the `render` feature nothing draws from it.
+#[cfg_attr(not(feature = "render"), allow(dead_code))]
 pub struct Prepared {
     request: ClipRequest,
     plant: Plant,
