@@ -7,8 +7,9 @@
   searches' `trials.csv` must be the same bytes.
 - Every sweep's `sweep.csv` and `summary.csv` must have the same header and the same cells in
   every column that is not measured: the measured compute-time columns (MEASURED below, and
-  their `_mean` / `_std` in the summary) and the grid hash (`grid`, a fingerprint of the code's
-  description of the grid) may differ.
+  their `_mean` / `_std` in the summary), the grid hash (`grid`, a fingerprint of the code's
+  description of the grid) and the row's checksum over its cells, the grid hash among them
+  (`check`), may differ.
 
 Prints one line per file and exits 1 if anything else differs, 2 on a missing file.
 
@@ -29,8 +30,8 @@ MEASURED = [
     "threads",
 ]
 # Not a result: the hash of the grid's description, which changes when the code's
-# representation of a grid does.
-FINGERPRINT = ["grid"]
+# representation of a grid does, and the row checksum, which covers it.
+FINGERPRINT = ["grid", "check"]
 
 
 def measured(column):

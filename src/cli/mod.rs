@@ -1,0 +1,3 @@
+//! The larger commands' arguments and handlers, beside `main.rs`.
+
+pub mod render;
