@@ -12,35 +12,16 @@
 //!   0 if it is back when the fault ends, `None` if it never is.
 
 use nalgebra::Vector2;
-use serde::Serialize;
 
 use crate::control::JointLimits;
 use crate::plant::faults::FaultSpec;
+pub use crate::sim::metrics::FaultMetrics;
 use crate::sim::metrics::{MIN_SETTLING_BAND_RAD, SETTLING_BAND};
 use crate::sim::reference::Reference;
 use crate::sim::trace::Trace;
 
 /// The window before a fault whose mean pose the foot is asked to return to, s.
 pub const PRE_FAULT_WINDOW_S: f64 = 0.1;
-
-/// What the faults did to one controller's run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct FaultMetrics {
-    /// The faults, in words.
-    pub faults: Vec<String>,
-    /// Largest limit violation from the reference's event to the first fault's start, rad.
-    pub violation_before_rad: f64,
-    /// Largest limit violation from the first fault's start to the end, rad.
-    pub violation_after_rad: f64,
-    /// Largest distance from the pre-fault pose from the fault's start on, rad.
-    pub max_deviation_rad: f64,
-    /// The band of the recovery, rad.
-    pub band_rad: f64,
-    /// From the last fault's end until back within the band for good, s (None: never).
-    pub recovery_s: Option<f64>,
-    /// Ticks the controller ran a fallback (a held or lost reading, a mapping that failed).
-    pub fallback_ticks: usize,
-}
 
 /// The largest distance of `q` beyond `limits` (0 inside or without limits).
 fn violation(q: Vector2<f64>, limits: Option<&JointLimits>) -> f64 {

@@ -51,6 +51,25 @@ pub struct JointMetrics {
     pub time_beyond_limit_s: f64,
 }
 
+/// What the faults did to one controller's run ([`crate::sim::fault_metrics`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FaultMetrics {
+    /// The faults, in words.
+    pub faults: Vec<String>,
+    /// Largest limit violation from the reference's event to the first fault's start, rad.
+    pub violation_before_rad: f64,
+    /// Largest limit violation from the first fault's start to the end, rad.
+    pub violation_after_rad: f64,
+    /// Largest distance from the pre-fault pose from the fault's start on, rad.
+    pub max_deviation_rad: f64,
+    /// The band of the recovery, rad.
+    pub band_rad: f64,
+    /// From the last fault's end until back within the band for good, s (None: never).
+    pub recovery_s: Option<f64>,
+    /// Ticks the controller ran a fallback (a held or lost reading, a mapping that failed).
+    pub fallback_ticks: usize,
+}
+
 /// Metrics of one controller on one scenario.
 #[derive(Debug, Clone, Default, Serialize, PartialEq)]
 pub struct RunMetrics {
@@ -92,7 +111,7 @@ pub struct RunMetrics {
     pub roll: JointMetrics,
     /// What the scenario's faults did ([`crate::sim::fault_metrics`]); absent without faults.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub faults: Option<crate::sim::fault_metrics::FaultMetrics>,
+    pub faults: Option<FaultMetrics>,
 }
 
 fn joint_metrics(
