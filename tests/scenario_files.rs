@@ -220,4 +220,20 @@ kind = "pd"
             .check_rate(&reference, 0.001, Path::new("s.toml"))
             .is_ok()
     );
+    // Limits that exclude the pose the foot starts from: refused, naming the joint.
+    let boxed = format!("{slow}[limits]\nlower = [-0.3, 0.05]\nupper = [0.3, 0.3]\n");
+    let (scenario, _) = Scenario::parse(&boxed, Path::new("s.toml")).unwrap();
+    let err = scenario
+        .check_start(nalgebra::Vector2::zeros(), Path::new("s.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("the limits exclude the start pose: the foot starts at roll = 0.0000 rad"),
+        "{err}"
+    );
+    assert!(
+        scenario
+            .check_start(nalgebra::Vector2::new(0.0, 0.1), Path::new("s.toml"))
+            .is_ok()
+    );
 }

@@ -129,6 +129,8 @@ pub fn run_scenario(
     let geometry = AnkleGeometry::from_model(plant.model())?;
     scenario.check_reachable(&reference, &geometry, scenario_path)?;
     scenario.check_rate(&reference, plant.timestep(), scenario_path)?;
+    plant.reset();
+    scenario.check_start(plant.joint_truth().q, scenario_path)?;
     let mapping = load_mapping(scenario.mapping, scenario.weights.as_deref(), &geometry)?;
     let (mapping, faults) = arm_faults(&mapping, &scenario.faults, plant.timestep());
     let deadline_enforced = scenario.enforce_deadline || pacing.is_realtime();

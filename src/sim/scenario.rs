@@ -365,6 +365,32 @@ impl Scenario {
         Ok(())
     }
 
+    /// Checks that the joint limits hold the pose the foot starts from (`start`, the plant's
+    /// (pitch, roll) at rest before the run): limits that exclude it would have every
+    /// limit-aware controller start in violation, and the violation metrics count it.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] naming the joint, the start and the limit.
+    pub fn check_start(&self, start: Vector2<f64>, path: &Path) -> Result<(), ScenarioError> {
+        let Some(l) = &self.limits else {
+            return Ok(());
+        };
+        for (k, joint) in ["pitch", "roll"].into_iter().enumerate() {
+            let (lo, hi) = (l.lower()[k], l.upper()[k]);
+            if start[k] < lo || start[k] > hi {
+                return Err(ScenarioError::Invalid {
+                    path: path.to_path_buf(),
+                    message: format!(
+                        "the limits exclude the start pose: the foot starts at {joint} = \
+                         {:.4} rad, outside [{lo}, {hi}] rad; move the limit past the start",
+                        start[k]
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// Checks that the reference stays inside the ankle's joint range (and so can be reached),
     /// sampled every 10 ms of the run.
     ///

@@ -142,7 +142,9 @@ pub fn run(
     let start = Instant::now();
     // One sweep per folder: a second one into the same --out would replace this one's grid.
     let _lock = crate::report::lock::DirLock::acquire(&opts.out_dir)?;
-    let probe = Plant::load(&opts.model)?;
+    let mut probe = Plant::load(&opts.model)?;
+    probe.reset();
+    let start_pose = probe.joint_truth().q;
     let geometry = AnkleGeometry::from_model(probe.model())?;
     let mut mappings = Vec::new();
     for sc in &sweep.scenarios {
@@ -150,6 +152,7 @@ pub fn run(
             .check_reachable(&sc.reference, &geometry, &sc.path)?;
         sc.scenario
             .check_rate(&sc.reference, probe.timestep(), &sc.path)?;
+        sc.scenario.check_start(start_pose, &sc.path)?;
         let weights = sc.scenario.weights.as_deref().unwrap_or(&opts.weights);
         mappings.push(experiment::load_mapping(
             sc.scenario.mapping,
