@@ -83,6 +83,20 @@ fn batch(c: &mut Criterion) {
         });
     }
     group.finish();
+    // The rollouts' batch: f32, the fused kernel on AVX-512 or AVX2.
+    let mut group = c.benchmark_group("forward_batch_f32");
+    for n in [600, 60_000] {
+        let (left, right) = inputs(n);
+        let (mut pitch, mut roll) = (vec![0.0; n], vec![0.0; n]);
+        group.throughput(Throughput::Elements(n as u64));
+        group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
+            b.iter(|| {
+                net.forward_batch_f32(black_box(&left), black_box(&right), &mut pitch, &mut roll);
+                black_box((&pitch, &roll));
+            })
+        });
+    }
+    group.finish();
 }
 
 criterion_group! {

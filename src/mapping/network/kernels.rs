@@ -34,7 +34,7 @@ pub(super) const LANES: usize = 8;
 #[derive(Debug, Clone)]
 pub(crate) struct DenseLayer {
     pub(super) inputs: usize,
-    outputs: usize,
+    pub(super) outputs: usize,
     /// Row-major `outputs x inputs`, for the batch path (one weight broadcast over points).
     weight: Vec<f64>,
     /// The transpose in panels of [`LANES`] units, for the single-point path (vectorised
@@ -45,9 +45,12 @@ pub(crate) struct DenseLayer {
     /// `bias` padded with zeros to whole panels.
     pub(super) bias_padded: Vec<f64>,
     /// `weight` rounded to f32, for the f32 batch path ([`Precision::F32`]).
-    weight_f32: Vec<f32>,
+    pub(super) weight_f32: Vec<f32>,
     /// `bias` rounded to f32.
-    bias_f32: Vec<f32>,
+    pub(super) bias_f32: Vec<f32>,
+    /// `weight_f32` transposed, `inputs x outputs` (one input's weights to every unit side
+    /// by side), for the fused kernel ([`super::fused`]).
+    pub(super) weight_f32_t: Vec<f32>,
     pub(super) relu: bool,
 }
 
@@ -79,12 +82,20 @@ impl MappingNetwork {
                 batch_avx512(layers, left, right, pitch, roll)
             },
             #[cfg(target_arch = "x86_64")]
+            (Kernel::Avx512, Precision::F32) if super::fused::fits(layers) => unsafe {
+                super::fused::batch_avx512(layers, left, right, pitch, roll)
+            },
+            #[cfg(target_arch = "x86_64")]
             (Kernel::Avx512, Precision::F32) => unsafe {
                 batch_avx512_f32(layers, left, right, pitch, roll)
             },
             #[cfg(target_arch = "x86_64")]
             (Kernel::Avx2Fma, Precision::F64) => unsafe {
                 batch_avx2(layers, left, right, pitch, roll)
+            },
+            #[cfg(target_arch = "x86_64")]
+            (Kernel::Avx2Fma, Precision::F32) if super::fused::fits(layers) => unsafe {
+                super::fused::batch_avx2(layers, left, right, pitch, roll)
             },
             #[cfg(target_arch = "x86_64")]
             (Kernel::Avx2Fma, Precision::F32) => unsafe {
@@ -136,6 +147,7 @@ pub(super) fn fold(w: &NetworkWeights) -> Vec<DenseLayer> {
             bias_padded: Vec::new(),
             weight_f32: Vec::new(),
             bias_f32: Vec::new(),
+            weight_f32_t: Vec::new(),
             relu: l + 1 < count,
         })
         .collect();
@@ -175,6 +187,9 @@ pub(super) fn fold(w: &NetworkWeights) -> Vec<DenseLayer> {
         // f32 rounding.
         layer.weight_f32 = layer.weight.iter().map(|&w| w as f32).collect();
         layer.bias_f32 = layer.bias.iter().map(|&b| b as f32).collect();
+        layer.weight_f32_t = (0..layer.inputs * layer.outputs)
+            .map(|e| layer.weight_f32[(e % layer.outputs) * layer.inputs + e / layer.outputs])
+            .collect();
     }
     layers
 }
@@ -321,7 +336,7 @@ fn batch_avx512(
 // unit); see `BLOCK_F32` for why not more. The scratch is half the size of the f64 one.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn batch_avx2_f32(
+pub(super) fn batch_avx2_f32(
     layers: &[DenseLayer],
     left: &[f64],
     right: &[f64],
@@ -333,7 +348,7 @@ fn batch_avx2_f32(
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma")]
-fn batch_avx512_f32(
+pub(super) fn batch_avx512_f32(
     layers: &[DenseLayer],
     left: &[f64],
     right: &[f64],

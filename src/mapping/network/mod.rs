@@ -97,6 +97,7 @@
 //! All three are private; what they define for users is re-exported here.
 
 mod format;
+mod fused;
 mod kernels;
 mod single;
 
