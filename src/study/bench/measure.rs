@@ -48,6 +48,102 @@ pub(super) fn flops_per_rollout_step(architecture: &[usize]) -> (f64, f64) {
     (network + other, network)
 }
 
+/// One phase of the paper tick against its own floor: its arithmetic at the core's peak rate
+/// in the precision it runs in.
+#[derive(Debug, Clone, Serialize)]
+pub struct PhaseFloor {
+    /// The phase ("sampling", "rollout", "mapping", "cost", "weighting").
+    pub phase: &'static str,
+    /// What its floor counts.
+    pub counts: String,
+    /// Operations in one tick.
+    pub operations: f64,
+    /// "f64", "f32" or "u64" (the lanes the floor assumes).
+    pub precision: &'static str,
+    /// The floor, us.
+    pub floor_us: f64,
+    /// The measured mean, us (phase clocks on).
+    pub measured_us: f64,
+    /// Measured over floor.
+    pub ratio: f64,
+}
+
+/// Each phase of a tick of N rollouts x T steps against its floor on a core of `clock_mhz`
+/// with `lanes` f64 lanes (f32: twice as many) and two FMA units: an operation per lane per
+/// unit per cycle, a fused multiply-add counted as two. Sampling draws `normals` standard
+/// normals: its floor is one SplitMix64 word each (an add, two multiplies, three shift-xors:
+/// 9 integer operations) at the same lane rate, since the ziggurat's table step is not
+/// arithmetic. Weighting: per rollout an exponential (about 20 operations as a polynomial),
+/// the normalisation (2) and the weighted update of 2 T inputs (4 T).
+pub(super) fn phase_floors(
+    b: &Breakdown,
+    architecture: &[usize],
+    normals: usize,
+    clock_mhz: f64,
+    lanes: usize,
+) -> Vec<PhaseFloor> {
+    let steps = (b.rollouts * b.horizon) as f64;
+    let (_, network) = flops_per_rollout_step(architecture);
+    let rate = |precision: &str| {
+        let lanes = match precision {
+            "f32" => 2 * lanes,
+            _ => lanes,
+        } as f64;
+        clock_mhz * 1e6 * 2.0 * lanes
+    };
+    let rows: [(&str, String, f64, &str, f64); 5] = [
+        (
+            "sampling",
+            format!("{normals} normals x 9 integer operations"),
+            normals as f64 * 9.0,
+            "u64",
+            b.sampling_us,
+        ),
+        (
+            "rollout",
+            "N T steps x 4".into(),
+            steps * 4.0,
+            "f64",
+            b.rollout_us,
+        ),
+        (
+            "mapping",
+            format!("N T points x {network:.0}"),
+            steps * network,
+            "f32",
+            b.mapping_us,
+        ),
+        (
+            "cost",
+            "N T steps x 23".into(),
+            steps * 23.0,
+            "f64",
+            b.cost_us,
+        ),
+        (
+            "weighting",
+            "N x (22 + 4 T)".into(),
+            b.rollouts as f64 * (22.0 + 4.0 * b.horizon as f64),
+            "f64",
+            b.weighting_us,
+        ),
+    ];
+    rows.into_iter()
+        .map(|(phase, counts, operations, precision, measured_us)| {
+            let floor_us = operations / rate(precision) * 1e6;
+            PhaseFloor {
+                phase,
+                counts,
+                operations,
+                precision,
+                floor_us,
+                measured_us,
+                ratio: measured_us / floor_us,
+            }
+        })
+        .collect()
+}
+
 /// The largest N in `lo..=hi` with `p99_s(N) <= budget_s`, assuming `p99_s` grows with N:
 /// doubling from `lo` until the budget is exceeded, then bisecting to within 2% (or 1
 /// rollout). Returns 0 if `lo` itself does not fit.

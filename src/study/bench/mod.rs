@@ -167,6 +167,8 @@ pub struct GridPoint {
 pub struct BudgetFit {
     /// Horizon T.
     pub horizon: usize,
+    /// Threads evaluating the rollouts.
+    pub threads: usize,
     /// Largest N whose p99 tick is within the budget (0 if not even the smallest tried).
     pub rollouts: usize,
     /// That N's p99 tick time, us.
@@ -197,7 +199,7 @@ pub struct Breakdown {
 }
 
 /// The hardware floor: what the arithmetic of a tick would take at the core's peak rate.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Serialize)]
 pub struct HardwareFloor {
     /// Floating-point operations per rollout step (network, rollout, cost; a fused
     /// multiply-add counts 2).
@@ -211,10 +213,18 @@ pub struct HardwareFloor {
     pub clock_mhz: f64,
     /// Double-precision lanes of the widest vector unit used (8 for AVX-512, 4 for AVX2).
     pub vector_lanes: usize,
-    /// The floor at the paper's setting (N = 200, T = 3), us.
+    /// The floor at the paper's setting (N = 200, T = 3), us, every operation in f64.
     pub paper_setting_floor_us: f64,
     /// The measured median over the floor at the paper's setting.
     pub paper_setting_over_floor: f64,
+    /// Peak single-precision rate, GFLOP/s (twice the lanes).
+    pub peak_gflops_f32: f64,
+    /// The floor as the tick computes: the network in f32, the rest in f64, us.
+    pub paper_setting_floor_f32_us: f64,
+    /// The measured median over that floor.
+    pub paper_setting_over_floor_f32: f64,
+    /// Each phase against its own floor.
+    pub phases: Vec<PhaseFloor>,
 }
 
 /// One network inference.
@@ -344,6 +354,7 @@ pub fn run(
         network_times.single_ns, network_times.batch_600_ns_per_point
     ));
     let (flops, network_flops) = flops_per_rollout_step(network.architecture());
+    let architecture = network.architecture().to_vec();
     let mapping: Arc<dyn Mapping> = Arc::new(network);
 
     let paper = MppiSettings::default();
@@ -379,31 +390,38 @@ pub fn run(
     }
 
     let mut fits = Vec::new();
-    for &horizon in &settings.horizons {
-        let hi = settings.rollouts.iter().copied().max().unwrap_or(1);
-        let mut p99 = std::collections::BTreeMap::new();
-        let search = BenchSettings {
-            seconds_per_point: settings.seconds_per_search_point,
-            ..settings.clone()
-        };
-        let rollouts = largest_within_budget(settings.budget_s, 10, hi, |n| {
-            let stats = tick_stats_for(&mapping, grid_settings(n, horizon, 1), &search);
-            p99.insert(n, stats.p99_us);
-            stats.p99_us * 1e-6
-        });
-        fits.push(BudgetFit {
-            horizon,
-            rollouts,
-            p99_us: p99.get(&rollouts).copied().unwrap_or(f64::NAN),
-        });
-        progress(&format!(
-            "T {horizon}: largest N within {:.0} us at p99: {rollouts}",
-            settings.budget_s * 1e6
-        ));
+    let mut thread_counts = vec![1];
+    if settings.threads > 1 {
+        thread_counts.push(settings.threads);
+    }
+    for &threads in &thread_counts {
+        for &horizon in &settings.horizons {
+            let hi = settings.rollouts.iter().copied().max().unwrap_or(1);
+            let mut p99 = std::collections::BTreeMap::new();
+            let search = BenchSettings {
+                seconds_per_point: settings.seconds_per_search_point,
+                ..settings.clone()
+            };
+            let rollouts = largest_within_budget(settings.budget_s, 10, hi, |n| {
+                let stats = tick_stats_for(&mapping, grid_settings(n, horizon, threads), &search);
+                p99.insert(n, stats.p99_us);
+                stats.p99_us * 1e-6
+            });
+            fits.push(BudgetFit {
+                horizon,
+                threads,
+                rollouts,
+                p99_us: p99.get(&rollouts).copied().unwrap_or(f64::NAN),
+            });
+            progress(&format!(
+                "T {horizon}, {threads} thread(s): largest N within {:.0} us at p99: {rollouts}",
+                settings.budget_s * 1e6
+            ));
+        }
     }
     let max_rollouts_t3_within_budget = fits
         .iter()
-        .find(|f| f.horizon == 3)
+        .find(|f| f.horizon == 3 && f.threads == 1)
         .map_or(0, |f| f.rollouts);
 
     let mut thread_points = Vec::new();
@@ -437,6 +455,15 @@ pub fn run(
         .unwrap_or(f64::NAN);
     let peak_gflops = clock_mhz * 1e-3 * 2.0 * vector_lanes as f64 * 2.0;
     let paper_setting_floor_us = flops * 600.0 / (peak_gflops * 1e9) * 1e6;
+    let paper_setting_floor_f32_us =
+        (network_flops / (2.0 * peak_gflops) + (flops - network_flops) / peak_gflops) * 600.0 / 1e9
+            * 1e6;
+    // Mirrored pairs draw one normal per input of every other rollout.
+    let normals = match paper.sampling {
+        crate::control::mppi::Sampling::Antithetic => paper.rollouts.div_ceil(2),
+        _ => paper.rollouts,
+    } * paper.horizon
+        * 2;
     let hardware_floor = HardwareFloor {
         flops_per_rollout_step: flops,
         network_flops_per_point: network_flops,
@@ -445,6 +472,10 @@ pub fn run(
         vector_lanes,
         paper_setting_floor_us,
         paper_setting_over_floor: paper_setting.median_us / paper_setting_floor_us,
+        peak_gflops_f32: 2.0 * peak_gflops,
+        paper_setting_floor_f32_us,
+        paper_setting_over_floor_f32: paper_setting.median_us / paper_setting_floor_f32_us,
+        phases: phase_floors(&breakdown, &architecture, normals, clock_mhz, vector_lanes),
     };
 
     let mut mpc = Vec::new();
@@ -573,6 +604,34 @@ mod tests {
         assert!((t.p99_us - 100.0).abs() < 1e-9);
         assert!((t.max_us - 101.0).abs() < 1e-9);
         assert_eq!(t.timeouts, 2);
+    }
+
+    #[test]
+    fn each_phase_is_held_against_its_own_floor() {
+        let b = Breakdown {
+            rollouts: 200,
+            horizon: 3,
+            sampling_us: 3.0,
+            rollout_us: 1.0,
+            mapping_us: 8.0,
+            cost_us: 3.0,
+            weighting_us: 2.0,
+            other_us: 0.5,
+            total_us: 17.5,
+        };
+        // 1000 MHz, 8 f64 lanes, 2 FMA units: 16e9 f64 and 32e9 f32 operations a second.
+        let f = phase_floors(&b, &[2, 32, 16, 2], 600, 1000.0, 8);
+        let get = |name: &str| f.iter().find(|p| p.phase == name).unwrap();
+        let mapping = get("mapping");
+        assert_eq!(mapping.precision, "f32");
+        // 600 points x 1264 operations / 32e9 per s.
+        assert!((mapping.floor_us - 600.0 * 1264.0 / 32e9 * 1e6).abs() < 1e-12);
+        assert!((mapping.ratio - 8.0 / mapping.floor_us).abs() < 1e-12);
+        let rollout = get("rollout");
+        assert!((rollout.floor_us - 600.0 * 4.0 / 16e9 * 1e6).abs() < 1e-12);
+        assert!((get("sampling").operations - 5400.0).abs() < 1e-12);
+        assert!((get("weighting").operations - 200.0 * 34.0).abs() < 1e-12);
+        assert_eq!(f.len(), 5);
     }
 
     #[test]

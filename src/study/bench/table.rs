@@ -29,12 +29,25 @@ pub fn table(report: &BenchReport) -> String {
             g.rollout_steps_per_s
         ));
     }
-    s.push_str(&format!(
-        "\nlargest N within {:.0} us at p99 (1 thread):",
-        report.budget_us
-    ));
-    for f in &report.max_rollouts_within_budget {
-        s.push_str(&format!(" T {}: {}", f.horizon, f.rollouts));
+    let mut counts: Vec<usize> = report
+        .max_rollouts_within_budget
+        .iter()
+        .map(|f| f.threads)
+        .collect();
+    counts.dedup();
+    for threads in counts {
+        s.push_str(&format!(
+            "\nlargest N within {:.0} us at p99 ({threads} thread{}):",
+            report.budget_us,
+            if threads == 1 { "" } else { "s" }
+        ));
+        for f in report
+            .max_rollouts_within_budget
+            .iter()
+            .filter(|f| f.threads == threads)
+        {
+            s.push_str(&format!(" T {}: {}", f.horizon, f.rollouts));
+        }
     }
     if !report.mpc.is_empty() {
         s.push_str("\n\nlinear MPC (Clarabel, condensed QP, 2 ms steps):");
@@ -77,6 +90,16 @@ pub fn table(report: &BenchReport) -> String {
         f.paper_setting_floor_us,
         f.paper_setting_over_floor
     ));
+    s.push_str(&format!(
+        "f32 floor (the network in f32 at {:.1} GFLOP/s, the rest in f64) = {:.2} us; measured median is {:.1}x that\nphase      floor of                                   floor [us]  measured [us]  ratio\n",
+        f.peak_gflops_f32, f.paper_setting_floor_f32_us, f.paper_setting_over_floor_f32
+    ));
+    for p in &f.phases {
+        s.push_str(&format!(
+            "{:<10} {:<36} ({}) {:>10.2} {:>14.2} {:>6.1}\n",
+            p.phase, p.counts, p.precision, p.floor_us, p.measured_us, p.ratio
+        ));
+    }
     let t = &report.threads;
     s.push_str(&format!(
         "threads (T {}): N, 1-thread median us, {}-thread median us:",
