@@ -69,8 +69,8 @@ pub struct PhaseFloor {
 }
 
 /// Each phase of a tick of N rollouts x T steps against its floor on a core of `clock_mhz`
-/// with `lanes` f64 lanes (f32: twice as many) and two FMA units: an operation per lane per
-/// unit per cycle, a fused multiply-add counted as two. Sampling draws `normals` standard
+/// with `lanes` f64 lanes (f32: twice as many) and two FMA units: a fused multiply-add (two
+/// floating-point operations) per lane per unit per cycle, as the tick's whole floor counts. Sampling draws `normals` standard
 /// normals: its floor is one SplitMix64 word each (an add, two multiplies, three shift-xors:
 /// 9 integer operations) at the same lane rate, since the ziggurat's table step is not
 /// arithmetic. Weighting: per rollout an exponential (about 20 operations as a polynomial),
@@ -84,12 +84,14 @@ pub(super) fn phase_floors(
 ) -> Vec<PhaseFloor> {
     let steps = (b.rollouts * b.horizon) as f64;
     let (_, network) = flops_per_rollout_step(architecture);
+    // Two units, each a lane-wide operation a cycle; a floating-point FMA is two operations.
     let rate = |precision: &str| {
-        let lanes = match precision {
-            "f32" => 2 * lanes,
-            _ => lanes,
-        } as f64;
-        clock_mhz * 1e6 * 2.0 * lanes
+        let (lanes, per_op) = match precision {
+            "f32" => (2 * lanes, 2.0),
+            "f64" => (lanes, 2.0),
+            _ => (lanes, 1.0),
+        };
+        clock_mhz * 1e6 * 2.0 * lanes as f64 * per_op
     };
     let rows: [(&str, String, f64, &str, f64); 5] = [
         (

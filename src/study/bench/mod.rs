@@ -619,17 +619,20 @@ mod tests {
             other_us: 0.5,
             total_us: 17.5,
         };
-        // 1000 MHz, 8 f64 lanes, 2 FMA units: 16e9 f64 and 32e9 f32 operations a second.
+        // 1000 MHz, 8 f64 lanes, 2 FMA units: 32e9 f64 and 64e9 f32 operations a second
+        // (an FMA is two), 16e9 integer ones.
         let f = phase_floors(&b, &[2, 32, 16, 2], 600, 1000.0, 8);
         let get = |name: &str| f.iter().find(|p| p.phase == name).unwrap();
         let mapping = get("mapping");
         assert_eq!(mapping.precision, "f32");
-        // 600 points x 1264 operations / 32e9 per s.
-        assert!((mapping.floor_us - 600.0 * 1264.0 / 32e9 * 1e6).abs() < 1e-12);
+        // 600 points x 1264 operations / 64e9 per s.
+        assert!((mapping.floor_us - 600.0 * 1264.0 / 64e9 * 1e6).abs() < 1e-12);
         assert!((mapping.ratio - 8.0 / mapping.floor_us).abs() < 1e-12);
         let rollout = get("rollout");
-        assert!((rollout.floor_us - 600.0 * 4.0 / 16e9 * 1e6).abs() < 1e-12);
-        assert!((get("sampling").operations - 5400.0).abs() < 1e-12);
+        assert!((rollout.floor_us - 600.0 * 4.0 / 32e9 * 1e6).abs() < 1e-12);
+        let sampling = get("sampling");
+        assert!((sampling.operations - 5400.0).abs() < 1e-12);
+        assert!((sampling.floor_us - 5400.0 / 16e9 * 1e6).abs() < 1e-12);
         assert!((get("weighting").operations - 200.0 * 34.0).abs() < 1e-12);
         assert_eq!(f.len(), 5);
     }
