@@ -15,6 +15,7 @@ fn a_tiny_bench_writes_the_report_with_its_keys() {
         paper_min_ticks: 5,
         paper_seconds: 0.0,
         breakdown_ticks: 5,
+        paced_ticks: 5,
         episode_repeats: 1,
         mpc_horizons: vec![3],
         ..BenchSettings::default()
@@ -56,4 +57,28 @@ fn a_tiny_bench_writes_the_report_with_its_keys() {
     let table = bench::table(&report);
     assert!(table.contains("median_us") && table.contains(&report.cpu_model));
     assert!(table.contains("linear MPC"), "{table}");
+    // The floors: f32 beside f64, each phase against its own; the paced thread comparison;
+    // the budget search on one and two threads.
+    assert!(
+        table.contains("f32 floor") && table.contains("mapping"),
+        "{table}"
+    );
+    let f = &json["hardware_floor"];
+    assert_eq!(f["phases"].as_array().unwrap().len(), 5);
+    assert!(
+        f["paper_setting_floor_f32_us"].as_f64().unwrap()
+            < f["paper_setting_floor_us"].as_f64().unwrap()
+    );
+    assert_eq!(report.threads.paced_points.len(), 2);
+    assert!(table.contains("paced at 1 kHz"), "{table}");
+    let threads: Vec<u64> = json["max_rollouts_within_budget"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["threads"].as_u64().unwrap())
+        .collect();
+    assert!(
+        threads.contains(&1) && threads.contains(&(settings.threads as u64)),
+        "{threads:?}"
+    );
 }

@@ -261,6 +261,33 @@ pub fn time_controller_ticks(
     TickStats::from_seconds(&mut samples, timeouts)
 }
 
+/// Times `ticks` ticks of `mppi` in a loop paced at `period_s` (each tick starts at its slot
+/// on the wall clock, the loop spinning in between, as `run --realtime` does): what a
+/// deployment sees, where a worker thread parks between ticks and must be woken, unlike in
+/// back-to-back ticks.
+pub fn time_paced_ticks(mppi: &mut dyn Controller, ticks: usize, period_s: f64) -> TickStats {
+    let (m, r, limits) = tick_inputs();
+    mppi.reset(&m);
+    for _ in 0..10 {
+        std::hint::black_box(mppi.tick(&m, &r, Some(&limits)));
+    }
+    let mut samples = Vec::with_capacity(ticks);
+    let mut timeouts = 0;
+    let start = Instant::now();
+    for k in 1..=ticks {
+        let due = start + std::time::Duration::from_secs_f64(k as f64 * period_s);
+        while Instant::now() < due {
+            std::hint::spin_loop();
+        }
+        let t0 = Instant::now();
+        let (command, status) = mppi.tick(&m, &r, Some(&limits));
+        samples.push(t0.elapsed().as_secs_f64());
+        std::hint::black_box(command);
+        timeouts += usize::from(status.timed_out);
+    }
+    TickStats::from_seconds(&mut samples, timeouts)
+}
+
 pub(super) fn tick_stats_for(
     mapping: &Arc<dyn Mapping>,
     settings: MppiSettings,

@@ -70,6 +70,8 @@ pub struct BenchSettings {
     pub paper_seconds: f64,
     /// Ticks of the time breakdown. Default 2000.
     pub breakdown_ticks: usize,
+    /// Ticks per point of the paced-loop thread comparison. Default 300.
+    pub paced_ticks: usize,
     /// Repeats of the 10 s episode. Default 5.
     pub episode_repeats: usize,
     /// The budget of the largest-N search, seconds. Default 0.85 ms.
@@ -102,6 +104,7 @@ impl Default for BenchSettings {
             paper_min_ticks: 2000,
             paper_seconds: 1.0,
             breakdown_ticks: 2000,
+            paced_ticks: 300,
             episode_repeats: 5,
             budget_s: BUDGET_S,
             threads: 2,
@@ -278,6 +281,11 @@ pub struct ThreadCrossover {
     /// The smallest N from which the threaded tick is faster at every larger N measured;
     /// `None` if it never is.
     pub crossover_rollouts: Option<usize>,
+    /// The same comparison in a loop paced at 1 kHz ([`time_paced_ticks`]): the worker parks
+    /// between ticks and is woken each time.
+    pub paced_points: Vec<ThreadPoint>,
+    /// The paced loop's crossover.
+    pub paced_crossover_rollouts: Option<usize>,
 }
 
 /// The linear MPC's tick at one horizon (Clarabel, default settings otherwise).
@@ -438,11 +446,27 @@ pub fn run(
             threads_median_us: many.median_us,
         });
     }
+    // In the paced loop: N up to what one thread fits in a 1 ms slot, 300 ticks each.
+    let mut paced_points = Vec::new();
+    for &rollouts in settings.rollouts.iter().filter(|&&n| n <= 10_000) {
+        let stats = |threads: usize| {
+            let mut mppi = Mppi::new(grid_settings(rollouts, 3, threads), Arc::clone(&mapping))
+                .expect("valid benchmark settings");
+            time_paced_ticks(&mut mppi, settings.paced_ticks, 1e-3).median_us
+        };
+        paced_points.push(ThreadPoint {
+            rollouts,
+            one_thread_median_us: stats(1),
+            threads_median_us: stats(settings.threads),
+        });
+    }
     let threads = ThreadCrossover {
         threads: settings.threads,
         horizon: 3,
         crossover_rollouts: crossover(&thread_points),
         points: thread_points,
+        paced_crossover_rollouts: crossover(&paced_points),
+        paced_points,
     };
     progress(&format!(
         "{} threads pay from N = {:?}",
