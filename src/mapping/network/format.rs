@@ -8,10 +8,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::{MAX_WIDTH, MappingNetwork};
-
-/// The only activation implemented: the paper's ReLU (Eq. 7).
-pub const ACTIVATION: &str = "relu";
+use super::{Activation, MAX_WIDTH, MappingNetwork};
 /// The largest joint estimate a usable network gives inside its training range, rad: the
 /// ankle moves less than 1 rad, and a toy network of the tests reaches a few hundred, so
 /// 10^4 rad can only be an overflow or corrupt weights.
@@ -97,12 +94,6 @@ pub enum NetworkError {
         /// The value found.
         value: f64,
     },
-    /// `activation` is not "relu".
-    #[error("unknown activation {activation:?} (only \"relu\" is implemented)")]
-    UnknownActivation {
-        /// The activation named in the file.
-        activation: String,
-    },
 }
 
 /// One dense layer as stored in the file: `weight[j][i]` multiplies input i of unit j.
@@ -152,8 +143,10 @@ pub struct Metadata {
 pub struct NetworkWeights {
     /// Layer widths from input to output, `[2, hidden..., 2]`.
     pub architecture: Vec<usize>,
-    /// Hidden-layer activation; must be "relu".
-    pub activation: String,
+    /// Hidden-layer activation, `"relu"` (the paper's) or `"tanh"`; a file without the key
+    /// (the format before tanh existed) holds ReLU.
+    #[serde(default)]
+    pub activation: Activation,
     /// Mean of (left, right) over the training inputs, rad.
     pub input_mean: Vec<f64>,
     /// Standard deviation of (left, right) over the training inputs, rad.
@@ -162,7 +155,7 @@ pub struct NetworkWeights {
     pub output_mean: Vec<f64>,
     /// Standard deviation of (pitch, roll) over the training targets, rad.
     pub output_std: Vec<f64>,
-    /// Dense layers, input side first; all but the last are followed by ReLU.
+    /// Dense layers, input side first; all but the last are followed by `activation`.
     pub layers: Vec<LayerWeights>,
     /// Provenance.
     pub metadata: Metadata,
@@ -245,11 +238,6 @@ impl MappingNetwork {
 }
 
 pub(super) fn validate(w: &NetworkWeights) -> Result<(), NetworkError> {
-    if w.activation != ACTIVATION {
-        return Err(NetworkError::UnknownActivation {
-            activation: w.activation.clone(),
-        });
-    }
     let arch = &w.architecture;
     let bad_arch = |reason: &str| NetworkError::Architecture {
         architecture: arch.clone(),
@@ -526,12 +514,43 @@ mod tests {
     }
 
     #[test]
-    fn unknown_activation_is_refused() {
-        let error = build_error(|w| w.activation = "tanh".to_owned());
-        assert!(error.to_string().contains("tanh"), "{error}");
+    fn unknown_activation_is_a_parse_error_naming_it() {
+        let mut value = json_of(&random_weights(&[2, 4, 2], 8));
+        value["activation"] = "sigmoid".into();
+        let error = parse_error(&value);
+        assert!(matches!(error, NetworkError::Parse { .. }), "{error:?}");
+        let message = error.to_string();
         assert!(
-            matches!(error, NetworkError::UnknownActivation { activation } if activation == "tanh")
+            message.contains("sigmoid") && message.contains("tanh"),
+            "{message}"
         );
+    }
+
+    #[test]
+    fn a_file_without_activation_loads_as_relu_bit_for_bit() {
+        // The committed network with its "activation" key removed: the same network.
+        let committed = MappingNetwork::from_json_str(BUNDLED_WEIGHTS_JSON).unwrap();
+        assert_eq!(committed.weights().activation, Activation::Relu);
+        let mut value: serde_json::Value = serde_json::from_str(BUNDLED_WEIGHTS_JSON).unwrap();
+        assert!(
+            value
+                .as_object_mut()
+                .unwrap()
+                .remove("activation")
+                .is_some()
+        );
+        let old = MappingNetwork::from_json_str(&value.to_string()).unwrap();
+        assert_eq!(old.weights(), committed.weights());
+        for psi in random_points(200, 21) {
+            let (a, b) = (
+                old.forward_with_jacobian(psi),
+                committed.forward_with_jacobian(psi),
+            );
+            assert_eq!(a.0.map(f64::to_bits), b.0.map(f64::to_bits));
+            assert_eq!(a.1.map(f64::to_bits), b.1.map(f64::to_bits));
+        }
+        // Writing it back gives the committed text: the key is always written.
+        assert_eq!(committed.to_json_string(), BUNDLED_WEIGHTS_JSON);
     }
 
     #[test]

@@ -10,6 +10,7 @@ use std::mem::MaybeUninit;
 #[cfg(test)]
 use nalgebra::Vector2;
 
+use super::activation::{LayerActivation, Tanh};
 use super::{MappingNetwork, NetworkWeights, Precision};
 
 /// The widest layer a network may have; the batch and single-point scratch buffers are sized
@@ -48,7 +49,8 @@ pub(crate) struct DenseLayer {
     weight_f32: Vec<f32>,
     /// `bias` rounded to f32.
     bias_f32: Vec<f32>,
-    pub(super) relu: bool,
+    /// What the layer applies to its sums (ReLU or tanh hidden, linear output).
+    pub(super) activation: LayerActivation,
 }
 
 impl MappingNetwork {
@@ -111,10 +113,14 @@ impl MappingNetwork {
                     layer.bias[j] + row.iter().zip(&h).map(|(w, x)| w * x).sum::<f64>()
                 })
                 .collect();
-            if layer.relu {
+            if layer.activation == LayerActivation::Relu {
                 pattern.extend(z.iter().map(|&v| v > 0.0));
             }
-            h = z.into_iter().map(relu).collect();
+            h = match layer.activation {
+                LayerActivation::Linear => z,
+                LayerActivation::Relu => z.into_iter().map(relu).collect(),
+                LayerActivation::Tanh => z.into_iter().map(f64::tanh).collect(),
+            };
         }
         pattern
     }
@@ -136,7 +142,11 @@ pub(super) fn fold(w: &NetworkWeights) -> Vec<DenseLayer> {
             bias_padded: Vec::new(),
             weight_f32: Vec::new(),
             bias_f32: Vec::new(),
-            relu: l + 1 < count,
+            activation: if l + 1 < count {
+                LayerActivation::hidden(w.activation)
+            } else {
+                LayerActivation::Linear
+            },
         })
         .collect();
 
@@ -228,7 +238,7 @@ pub(super) fn relu<T: Real>(z: T) -> T {
 /// The float type a batch kernel computes in: f64 (bit-identical to the single-point path)
 /// or f32 ([`Precision::F32`]). Inputs and outputs are f64 either way.
 pub(crate) trait Real:
-    Copy + PartialOrd + std::ops::Mul<Output = Self> + std::ops::Add<Output = Self>
+    Copy + Tanh + PartialOrd + std::ops::Mul<Output = Self> + std::ops::Add<Output = Self>
 {
     const ZERO: Self;
     fn from_f64(x: f64) -> Self;
@@ -448,7 +458,11 @@ fn units<const FUSED: bool, const U: usize, const B: usize, T: Real>(
         }
     }
     for (o, a) in out.iter_mut().zip(acc) {
-        let a = if layer.relu { a.map(relu) } else { a };
+        let a = match layer.activation {
+            LayerActivation::Linear => a,
+            LayerActivation::Relu => a.map(relu),
+            LayerActivation::Tanh => a.map(|z| z.tanh_k::<FUSED>()),
+        };
         for p in 0..B {
             o[p].write(a[p]);
         }

@@ -1,5 +1,6 @@
-//! The actuator-to-joint mapping network of the paper's Sec. III-B: a ReLU multilayer
-//! perceptron q = f(psi), with the analytic input-output Jacobian of Sec. IV-A (Eqs. 7-8).
+//! The actuator-to-joint mapping network of the paper's Sec. III-B: a ReLU (or tanh)
+//! multilayer perceptron q = f(psi), with the analytic input-output Jacobian of Sec. IV-A
+//! (Eqs. 7-8).
 //!
 //! # Equations
 //!
@@ -9,21 +10,22 @@
 //! ```text
 //! x   = (psi - input_mean) / input_std                      (elementwise)
 //! h_0 = x
-//! z_l = W_l h_{l-1} + b_l,   h_l = relu(z_l)                l = 1 .. L-1   (Eq. 7)
+//! z_l = W_l h_{l-1} + b_l,   h_l = sigma(z_l)               l = 1 .. L-1   (Eq. 7)
 //! y   = W_L h_{L-1} + b_L                                   (linear output layer)
 //! q   = y * output_std + output_mean                        (elementwise)
 //! ```
 //!
-//! The Jacobian J = dq/dpsi follows by the chain rule (Eq. 8, d relu(z)/dz in {0, 1},
-//! dz/dx = W):
+//! with sigma the file's `activation`: the paper's `relu(z) = max(z, 0)` or the smooth
+//! `tanh(z)` (see `activation` for why tanh and how it is computed). The Jacobian
+//! J = dq/dpsi follows by the chain rule (Eq. 8, dz/dx = W):
 //!
 //! ```text
 //! J = diag(output_std) W_L D_{L-1} W_{L-1} ... D_1 W_1 diag(1 / input_std),
-//! D_l = diag([z_l > 0])
+//! D_l = diag([z_l > 0])  (ReLU),   D_l = diag(1 - h_l^2)  (tanh)
 //! ```
 //!
-//! with rows (pitch, roll) and columns (left, right). At z = 0 the derivative is taken as 0,
-//! as PyTorch does.
+//! with rows (pitch, roll) and columns (left, right). At z = 0 the ReLU derivative is taken as
+//! 0, as PyTorch does; the tanh Jacobian is continuous.
 //!
 //! The normalisation is folded into the first and last layers when a network is built
 //! (`W_1' = W_1 diag(1/input_std)`, `b_1' = b_1 - W_1' input_mean`, likewise for the output),
@@ -90,12 +92,14 @@
 //!
 //! | module | owns |
 //! |---|---|
+//! | `activation` | [`Activation`] and the vectorisable tanh |
 //! | `format` | the weights file: its types, reading, writing and checking, [`NetworkError`] |
 //! | `kernels` | the folded layers, the batch kernels (f64, f32), the run-time dispatch |
 //! | `single` | the single-point kernel, with the Jacobian |
 //!
-//! All three are private; what they define for users is re-exported here.
+//! All four are private; what they define for users is re-exported here.
 
+mod activation;
 mod format;
 mod kernels;
 mod single;
@@ -104,9 +108,11 @@ use nalgebra::{Matrix2, Vector2};
 
 use crate::mapping::{Mapping, OutsideWorkspace};
 
+pub use activation::Activation;
+pub(crate) use activation::Tanh;
 pub use format::{
-    ACTIVATION, BUNDLED_WEIGHTS_JSON, DEFAULT_WEIGHTS, LayerWeights, MAX_ESTIMATE_RAD, Metadata,
-    NetworkError, NetworkWeights, SampleCounts,
+    BUNDLED_WEIGHTS_JSON, DEFAULT_WEIGHTS, LayerWeights, MAX_ESTIMATE_RAD, Metadata, NetworkError,
+    NetworkWeights, SampleCounts,
 };
 pub(crate) use kernels::madd;
 pub use kernels::{BLOCK, BLOCK_F32, MAX_WIDTH};
@@ -218,6 +224,11 @@ impl MappingNetwork {
     /// Layer widths, `[2, hidden..., 2]`.
     pub fn architecture(&self) -> &[usize] {
         &self.weights.architecture
+    }
+
+    /// The hidden layers' activation.
+    pub fn activation(&self) -> Activation {
+        self.weights.activation
     }
 
     /// Joint angles q = (pitch, roll) of actuator angles psi = (left, right), rad.
@@ -337,7 +348,7 @@ mod tests {
             .collect();
         NetworkWeights {
             architecture: architecture.to_vec(),
-            activation: "relu".to_owned(),
+            activation: Activation::Relu,
             input_mean: vec![-0.1, -0.12],
             input_std: vec![0.43, 0.41],
             output_mean: vec![-0.17, 0.01],

@@ -9,6 +9,7 @@ use std::mem::MaybeUninit;
 use nalgebra::{Matrix2, Vector2};
 
 use super::MappingNetwork;
+use super::activation::{LayerActivation, Tanh};
 use super::kernels::{DenseLayer, Kernel, LANES, MAX_WIDTH, madd, relu};
 
 impl MappingNetwork {
@@ -126,13 +127,27 @@ fn panel_group<const FUSED: bool, const JACOBIAN: bool, const P: usize>(
     }
     for p in 0..P {
         let (h, tl, tr) = (&mut z[p], &mut zl[p], &mut zr[p]);
-        if layer.relu {
-            for k in 0..LANES {
-                let on = h[k] > 0.0;
-                h[k] = relu(h[k]);
-                if JACOBIAN {
-                    tl[k] = if on { tl[k] } else { 0.0 };
-                    tr[k] = if on { tr[k] } else { 0.0 };
+        match layer.activation {
+            LayerActivation::Linear => {}
+            LayerActivation::Relu => {
+                for k in 0..LANES {
+                    let on = h[k] > 0.0;
+                    h[k] = relu(h[k]);
+                    if JACOBIAN {
+                        tl[k] = if on { tl[k] } else { 0.0 };
+                        tr[k] = if on { tr[k] } else { 0.0 };
+                    }
+                }
+            }
+            LayerActivation::Tanh => {
+                for k in 0..LANES {
+                    h[k] = h[k].tanh_k::<FUSED>();
+                    if JACOBIAN {
+                        // d tanh(z)/dz = 1 - tanh(z)^2, from the value just computed.
+                        let slope = 1.0 - h[k] * h[k];
+                        tl[k] *= slope;
+                        tr[k] *= slope;
+                    }
                 }
             }
         }

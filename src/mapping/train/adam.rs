@@ -10,7 +10,7 @@ use rand_pcg::Pcg64;
 use super::backprop::{Shape, Workspace, forward, loss_and_gradient};
 use super::data::{Dataset, Scaling};
 use super::{LearningRateSchedule, StopReason, TrainError, TrainProgress, TrainSettings};
-use crate::mapping::network::{ACTIVATION, LayerWeights, Metadata, NetworkWeights};
+use crate::mapping::network::{Activation, LayerWeights, Metadata, NetworkWeights};
 
 /// Fraction of `max_epochs` during which dead units are revived; the rest converges
 /// undisturbed.
@@ -131,7 +131,10 @@ impl Trainer<'_> {
                 best.copy_from_slice(&params);
                 best_epoch = epoch;
             }
-            if s.revive_dead_units && epoch <= revive_until {
+            if s.revive_dead_units
+                && self.shape.activation == Activation::Relu
+                && epoch <= revive_until
+            {
                 revived += self.revive(&mut params, &active, [&mut adam_m, &mut adam_v]);
             }
             progress(TrainProgress {
@@ -254,7 +257,7 @@ impl Trainer<'_> {
         let s = self.scaling;
         NetworkWeights {
             architecture: shape.widths.clone(),
-            activation: ACTIVATION.to_owned(),
+            activation: shape.activation,
             input_mean: s.input_mean.to_vec(),
             input_std: s.input_std.to_vec(),
             output_mean: s.output_mean.to_vec(),
@@ -275,7 +278,10 @@ fn hidden_of(shape: &Shape, params: &[f64], x: [f64; 2], l: usize) -> Vec<f64> {
                 let row = &params[shape.weight_at[m] + j * inputs..][..inputs];
                 let z = params[shape.bias_at[m] + j]
                     + row.iter().zip(&h).map(|(w, v)| w * v).sum::<f64>();
-                z.max(0.0)
+                match shape.activation {
+                    Activation::Relu => z.max(0.0),
+                    Activation::Tanh => z.tanh(),
+                }
             })
             .collect();
     }

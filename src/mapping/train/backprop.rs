@@ -6,7 +6,7 @@ use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::Pcg64;
 
 use super::data::Dataset;
-use crate::mapping::network::madd;
+use crate::mapping::network::{Activation, Tanh, madd};
 
 /// Points per vector chunk in the training kernels; batch buffers are padded to a multiple.
 const CHUNK: usize = 16;
@@ -16,13 +16,15 @@ const CHUNK: usize = 16;
 #[derive(Debug, Clone)]
 pub(super) struct Shape {
     pub(super) widths: Vec<usize>,
+    /// The hidden layers' activation.
+    pub(super) activation: Activation,
     pub(super) weight_at: Vec<usize>,
     pub(super) bias_at: Vec<usize>,
     pub(super) len: usize,
 }
 
 impl Shape {
-    pub(super) fn new(widths: &[usize]) -> Self {
+    pub(super) fn new(widths: &[usize], activation: Activation) -> Self {
         let (mut weight_at, mut bias_at, mut len) = (Vec::new(), Vec::new(), 0);
         for pair in widths.windows(2) {
             weight_at.push(len);
@@ -32,6 +34,7 @@ impl Shape {
         }
         Self {
             widths: widths.to_vec(),
+            activation,
             weight_at,
             bias_at,
             len,
@@ -42,11 +45,21 @@ impl Shape {
         self.widths.len() - 1
     }
 
+    /// `W ~ N(0, gain / fan_in)`, biases 0: He's gain 2 for ReLU layers (half the units are
+    /// off), 1 for tanh layers (slope 1 at 0) and the linear output layer.
     pub(super) fn he_initialisation(&self, rng: &mut Pcg64) -> Vec<f64> {
         let mut params = vec![0.0; self.len];
+        let hidden_gain = match self.activation {
+            Activation::Relu => 2.0,
+            Activation::Tanh => 1.0,
+        };
         for l in 0..self.layers() {
             let (inputs, outputs) = (self.widths[l], self.widths[l + 1]);
-            let gain = if l + 1 < self.layers() { 2.0 } else { 1.0 };
+            let gain = if l + 1 < self.layers() {
+                hidden_gain
+            } else {
+                1.0
+            };
             let scale = (gain / inputs as f64).sqrt();
             for w in &mut params[self.weight_at[l]..self.weight_at[l] + inputs * outputs] {
                 let unit: f64 = StandardNormal.sample(rng);
@@ -107,7 +120,7 @@ pub(super) fn forward<const FUSED: bool>(shape: &Shape, params: &[f64], ws: &mut
         let (inputs, outputs) = (shape.widths[l], shape.widths[l + 1]);
         let w = &params[shape.weight_at[l]..shape.weight_at[l] + inputs * outputs];
         let b = &params[shape.bias_at[l]..shape.bias_at[l] + outputs];
-        let relu = l + 1 < shape.layers();
+        let hidden = (l + 1 < shape.layers()).then_some(shape.activation);
         let (before, after) = ws.h.split_at_mut(l + 1);
         let (input, output) = (&before[l], &mut after[0]);
         for c in (0..cols).step_by(CHUNK) {
@@ -120,8 +133,10 @@ pub(super) fn forward<const FUSED: bool>(shape: &Shape, params: &[f64], ws: &mut
                         acc[k] = madd::<FUSED, f64>(wji, x[k], acc[k]);
                     }
                 }
-                if relu {
-                    acc = acc.map(|z| if z < 0.0 { 0.0 } else { z });
+                match hidden {
+                    Some(Activation::Relu) => acc = acc.map(|z| if z < 0.0 { 0.0 } else { z }),
+                    Some(Activation::Tanh) => acc = acc.map(|z| z.tanh_k::<FUSED>()),
+                    None => {}
                 }
                 output[j * cols + c..j * cols + c + CHUNK].copy_from_slice(&acc);
             }
@@ -175,7 +190,8 @@ pub(super) fn loss_and_gradient<const FUSED: bool>(
         if l == 0 {
             break; // No delta is needed for the inputs.
         }
-        // delta_{l-1} = (W_l^T delta_l) * [h_{l-1} > 0].
+        // delta_{l-1} = (W_l^T delta_l) * sigma'(z_{l-1}): [h_{l-1} > 0] for ReLU,
+        // 1 - h_{l-1}^2 for tanh.
         let w = &params[w_at..w_at + inputs * outputs];
         let below = &mut delta_below[l];
         for c in (0..cols).step_by(CHUNK) {
@@ -189,8 +205,18 @@ pub(super) fn loss_and_gradient<const FUSED: bool>(
                     }
                 }
                 let h = &input[i * cols + c..i * cols + c + CHUNK];
-                for k in 0..CHUNK {
-                    below[i * cols + c + k] = if h[k] > 0.0 { acc[k] } else { 0.0 };
+                let out = &mut below[i * cols + c..i * cols + c + CHUNK];
+                match shape.activation {
+                    Activation::Relu => {
+                        for k in 0..CHUNK {
+                            out[k] = if h[k] > 0.0 { acc[k] } else { 0.0 };
+                        }
+                    }
+                    Activation::Tanh => {
+                        for k in 0..CHUNK {
+                            out[k] = acc[k] * (1.0 - h[k] * h[k]);
+                        }
+                    }
                 }
             }
         }
@@ -231,11 +257,17 @@ mod tests {
 
     #[test]
     fn gradient_matches_finite_differences() {
+        for activation in [Activation::Relu, Activation::Tanh] {
+            gradient_matches_finite_differences_with(activation);
+        }
+    }
+
+    fn gradient_matches_finite_differences_with(activation: Activation) {
         let samples = random_samples(40, 1);
         let indices: Vec<usize> = (0..40).collect();
         let scaling = Scaling::of(&samples, &indices).unwrap();
         let set = Dataset::new(&samples, &indices, &scaling);
-        let shape = Shape::new(&[2, 7, 5, 2]);
+        let shape = Shape::new(&[2, 7, 5, 2], activation);
         let mut rng = Pcg64::seed_from_u64(2);
         let mut params = shape.he_initialisation(&mut rng);
         for b in 0..shape.layers() {
@@ -265,7 +297,7 @@ mod tests {
             // a ReLU kink crossed within +-step would show as a large outlier.
             assert!(
                 (numeric - grad[k]).abs() < 1e-7 * (1.0 + grad[k].abs()),
-                "parameter {k}: analytic {} numeric {numeric}",
+                "{activation:?} parameter {k}: analytic {} numeric {numeric}",
                 grad[k]
             );
         }

@@ -13,13 +13,13 @@
 //!
 //! # Gradient (hand-written backpropagation)
 //!
-//! With `h_0 = x`, `z_l = W_l h_{l-1} + b_l`, `h_l = relu(z_l)` and the linear output
-//! `y = z_L`:
+//! With `h_0 = x`, `z_l = W_l h_{l-1} + b_l`, `h_l = sigma(z_l)` (ReLU or tanh,
+//! [`TrainSettings::activation`]) and the linear output `y = z_L`:
 //!
 //! ```text
 //! delta_L     = (y - t) / |B|
 //! dL/dW_l     = delta_l h_{l-1}^T,      dL/db_l = sum_p delta_l
-//! delta_{l-1} = (W_l^T delta_l) * [z_{l-1} > 0]
+//! delta_{l-1} = (W_l^T delta_l) * sigma'(z_{l-1})    ([z > 0] for ReLU, 1 - h^2 for tanh)
 //! ```
 //!
 //! # Optimiser
@@ -41,7 +41,8 @@
 //! on a ReLU network the curvature model keeps breaking at the kinks.
 //!
 //! Weights start from He initialisation, `W ~ N(0, 2 / fan_in)` for ReLU layers and
-//! `N(0, 1 / fan_in)` for the linear output layer, biases 0. Every random draw (split,
+//! `N(0, 1 / fan_in)` for tanh layers and the linear output layer, biases 0. Dead-unit
+//! revival applies to ReLU only: a tanh unit's gradient never vanishes for all samples. Every random draw (split,
 //! initialisation, batch order) comes from one PCG-64 generator seeded with
 //! [`TrainSettings::seed`], and every sum runs in a fixed order, so the same seed and data give
 //! bit-identical weights on one machine (see [`crate::mapping::network`] on FMA across machines).
@@ -244,7 +245,7 @@ pub fn train(
     let mut architecture = vec![2];
     architecture.extend(&settings.hidden);
     architecture.push(2);
-    let shape = Shape::new(&architecture);
+    let shape = Shape::new(&architecture, settings.activation);
     let params = shape.he_initialisation(&mut rng);
 
     let mut trainer = Trainer {

@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::TrainError;
-use crate::mapping::network::MAX_WIDTH;
+use crate::mapping::network::{Activation, MAX_WIDTH};
 
 /// How the Adam step size decays from [`TrainSettings::learning_rate`] to
 /// [`TrainSettings::final_learning_rate`] over `max_epochs` (per mini-batch step, with `s` the
@@ -26,6 +26,8 @@ pub enum LearningRateSchedule {
 pub struct TrainSettings {
     /// Hidden layer widths. Default `[32, 16]`, the paper's (Sec. III-B).
     pub hidden: Vec<usize>,
+    /// Hidden-layer activation. Default [`Activation::Relu`], the paper's.
+    pub activation: Activation,
     /// Most epochs (passes over the training split). Default 1000.
     pub max_epochs: usize,
     /// Samples per Adam step. Default 64.
@@ -55,6 +57,7 @@ impl Default for TrainSettings {
     fn default() -> Self {
         Self {
             hidden: vec![32, 16],
+            activation: Activation::Relu,
             max_epochs: 1000,
             batch_size: 64,
             learning_rate: 3e-3,
