@@ -24,6 +24,7 @@ use ankle_mppi::study::sweep::{self, Axis, Shard, Sweep, SweepOverrides};
 use ankle_mppi::study::tuning;
 
 mod cli;
+use cli::mapping_study::{MappingStudyArgs, mapping_study};
 use cli::render::{RenderArgs, render_clip};
 
 /// The mapping named on the command line.
@@ -357,6 +358,9 @@ enum Command {
     /// side, labelled with its name, the time and the joint angles, the joint limits as red
     /// wedges (needs the `render` feature, on by default, and libEGL at run time).
     Render(Box<RenderArgs>),
+    /// The mapping study: networks of several sizes and activations, trained alike, measured
+    /// for accuracy, Jacobian error, closed loop and speed (writes results/mapping_study/).
+    MappingStudy(Box<MappingStudyArgs>),
     /// Join the shard files of a sweep into one result file (refuses mismatched grids).
     SweepMerge {
         /// The shard files (shard-K-of-M.csv).
@@ -671,6 +675,7 @@ fn run() -> anyhow::Result<()> {
             }
         }
         Command::Render(args) => render_clip(*args)?,
+        Command::MappingStudy(args) => mapping_study(*args)?,
         Command::SweepMerge { shards, out } => {
             let n = sweep::merge(&shards, &out)?;
             eprintln!(

@@ -17,6 +17,7 @@ pub mod figures;
 pub mod hardware;
 pub mod inspect;
 pub mod literal;
+pub mod mapping_study;
 pub mod paper;
 pub mod paths;
 pub mod render;

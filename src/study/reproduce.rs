@@ -272,6 +272,13 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
 
     let faults = crate::study::faults::run(paths, log)?;
 
+    let (mapping_study, _) = crate::study::mapping_study::run(
+        paths,
+        &crate::study::mapping_study::StudyOptions::default(),
+        log,
+    )?;
+    log(&format!("mapping study -> {r}/mapping_study/"));
+
     let mut mapping = BTreeMap::new();
     mapping.insert("network".to_string(), net_errors);
     mapping.insert("exact".to_string(), exact_errors);
@@ -284,6 +291,7 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         hardware: Some(hw),
         comparison,
         faults,
+        mapping_study: Some(mapping_study),
         claims,
         robustness,
         variants,

@@ -48,6 +48,8 @@ pub struct Summary {
     /// What each fault of `scenarios/faults/` did to each controller
     /// ([`crate::study::faults`]).
     pub faults: Option<crate::study::faults::FaultStudy>,
+    /// The mapping networks' accuracy against cost ([`crate::study::mapping_study`]).
+    pub mapping_study: Option<crate::study::mapping_study::MappingStudy>,
     /// Wall time of everything but the hardware part, s.
     pub ideal_seconds: f64,
     /// Wall time of the whole reproduction, s.
@@ -198,6 +200,9 @@ pub fn summary_markdown(summary: &Summary, runs: &[ScenarioRun]) -> String {
     }
     if !summary.comparison.is_empty() {
         s.push_str(&comparison::markdown(&summary.comparison));
+    }
+    if let Some(m) = &summary.mapping_study {
+        s.push_str(&crate::study::mapping_study::markdown(m));
     }
     if let Some(f) = &summary.faults {
         s.push_str(&crate::study::faults::markdown(f));
@@ -374,6 +379,7 @@ pub(crate) mod test_support {
             literal: None,
             comparison: Vec::new(),
             faults: None,
+            mapping_study: None,
             ideal_seconds: 20.0,
             seconds: 70.0,
         }

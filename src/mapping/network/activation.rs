@@ -122,13 +122,8 @@ impl Tanh for f64 {
         const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5 * 2^52
         const LN2_HI: f64 = 0.693_147_180_369_123_8; // 32 significant bits of ln 2
         const LN2_LO: f64 = 1.908_214_929_270_587_7e-10; // ln 2 - LN2_HI
-        let z = if self > CLAMP {
-            CLAMP
-        } else if self < -CLAMP {
-            -CLAMP
-        } else {
-            self
-        };
+        // `clamp` passes NaN on.
+        let z = self.clamp(-CLAMP, CLAMP);
         let x = z + z;
         let shifted = madd::<FUSED, f64>(x, std::f64::consts::LOG2_E, MAGIC);
         let n = shifted - MAGIC;
@@ -152,13 +147,8 @@ impl Tanh for f32 {
         const MAGIC: f32 = 12_582_912.0; // 1.5 * 2^23
         const LN2_HI: f32 = 0.693_145_75; // 16 significant bits of ln 2
         const LN2_LO: f32 = 1.428_606_8e-6; // ln 2 - LN2_HI
-        let z = if self > CLAMP {
-            CLAMP
-        } else if self < -CLAMP {
-            -CLAMP
-        } else {
-            self
-        };
+        // `clamp` passes NaN on.
+        let z = self.clamp(-CLAMP, CLAMP);
         let x = z + z;
         let shifted = madd::<FUSED, f32>(x, std::f32::consts::LOG2_E, MAGIC);
         let n = shifted - MAGIC;
@@ -184,7 +174,7 @@ mod tests {
 
     fn tanh_network(architecture: &[usize], seed: u64) -> MappingNetwork {
         let mut w = random_weights(architecture, seed);
-        w.activation = Activation::Tanh;
+        w.activation = "tanh".to_owned();
         MappingNetwork::new(w).unwrap()
     }
 

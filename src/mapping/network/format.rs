@@ -9,6 +9,9 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::{Activation, MAX_WIDTH, MappingNetwork};
+
+/// The paper's activation (Eq. 7), what a file without the `activation` key holds.
+pub const ACTIVATION: &str = "relu";
 /// The largest joint estimate a usable network gives inside its training range, rad: the
 /// ankle moves less than 1 rad, and a toy network of the tests reaches a few hundred, so
 /// 10^4 rad can only be an overflow or corrupt weights.
@@ -94,6 +97,12 @@ pub enum NetworkError {
         /// The value found.
         value: f64,
     },
+    /// `activation` is not one of [`Activation::ALL`].
+    #[error("unknown activation {activation:?} (known: \"relu\", \"tanh\")")]
+    UnknownActivation {
+        /// The activation named in the file.
+        activation: String,
+    },
 }
 
 /// One dense layer as stored in the file: `weight[j][i]` multiplies input i of unit j.
@@ -143,10 +152,10 @@ pub struct Metadata {
 pub struct NetworkWeights {
     /// Layer widths from input to output, `[2, hidden..., 2]`.
     pub architecture: Vec<usize>,
-    /// Hidden-layer activation, `"relu"` (the paper's) or `"tanh"`; a file without the key
-    /// (the format before tanh existed) holds ReLU.
-    #[serde(default)]
-    pub activation: Activation,
+    /// Hidden-layer activation, `"relu"` (the paper's) or `"tanh"` ([`Activation::name`]); a
+    /// file without the key holds [`ACTIVATION`], ReLU.
+    #[serde(default = "default_activation")]
+    pub activation: String,
     /// Mean of (left, right) over the training inputs, rad.
     pub input_mean: Vec<f64>,
     /// Standard deviation of (left, right) over the training inputs, rad.
@@ -237,7 +246,19 @@ impl MappingNetwork {
     }
 }
 
+fn default_activation() -> String {
+    ACTIVATION.to_owned()
+}
+
+/// The activation `w` names; [`NetworkError::UnknownActivation`] if none.
+pub(super) fn activation_of(w: &NetworkWeights) -> Result<Activation, NetworkError> {
+    Activation::from_name(&w.activation).ok_or_else(|| NetworkError::UnknownActivation {
+        activation: w.activation.clone(),
+    })
+}
+
 pub(super) fn validate(w: &NetworkWeights) -> Result<(), NetworkError> {
+    activation_of(w)?;
     let arch = &w.architecture;
     let bad_arch = |reason: &str| NetworkError::Architecture {
         architecture: arch.clone(),
@@ -514,11 +535,11 @@ mod tests {
     }
 
     #[test]
-    fn unknown_activation_is_a_parse_error_naming_it() {
-        let mut value = json_of(&random_weights(&[2, 4, 2], 8));
-        value["activation"] = "sigmoid".into();
-        let error = parse_error(&value);
-        assert!(matches!(error, NetworkError::Parse { .. }), "{error:?}");
+    fn unknown_activation_is_refused() {
+        let error = build_error(|w| w.activation = "sigmoid".to_owned());
+        assert!(
+            matches!(&error, NetworkError::UnknownActivation { activation } if activation == "sigmoid")
+        );
         let message = error.to_string();
         assert!(
             message.contains("sigmoid") && message.contains("tanh"),
@@ -530,7 +551,7 @@ mod tests {
     fn a_file_without_activation_loads_as_relu_bit_for_bit() {
         // The committed network with its "activation" key removed: the same network.
         let committed = MappingNetwork::from_json_str(BUNDLED_WEIGHTS_JSON).unwrap();
-        assert_eq!(committed.weights().activation, Activation::Relu);
+        assert_eq!(committed.activation(), Activation::Relu);
         let mut value: serde_json::Value = serde_json::from_str(BUNDLED_WEIGHTS_JSON).unwrap();
         assert!(
             value

@@ -143,7 +143,9 @@ pub(super) fn fold(w: &NetworkWeights) -> Vec<DenseLayer> {
             weight_f32: Vec::new(),
             bias_f32: Vec::new(),
             activation: if l + 1 < count {
-                LayerActivation::hidden(w.activation)
+                LayerActivation::hidden(
+                    super::format::activation_of(w).expect("validated before folding"),
+                )
             } else {
                 LayerActivation::Linear
             },
@@ -461,7 +463,14 @@ fn units<const FUSED: bool, const U: usize, const B: usize, T: Real>(
         let a = match layer.activation {
             LayerActivation::Linear => a,
             LayerActivation::Relu => a.map(relu),
-            LayerActivation::Tanh => a.map(|z| z.tanh_k::<FUSED>()),
+            LayerActivation::Tanh => {
+                // A plain loop: `map` with this body is not vectorised.
+                let mut a = a;
+                for z in &mut a {
+                    *z = z.tanh_k::<FUSED>();
+                }
+                a
+            }
         };
         for p in 0..B {
             o[p].write(a[p]);

@@ -111,8 +111,8 @@ use crate::mapping::{Mapping, OutsideWorkspace};
 pub use activation::Activation;
 pub(crate) use activation::Tanh;
 pub use format::{
-    BUNDLED_WEIGHTS_JSON, DEFAULT_WEIGHTS, LayerWeights, MAX_ESTIMATE_RAD, Metadata, NetworkError,
-    NetworkWeights, SampleCounts,
+    ACTIVATION, BUNDLED_WEIGHTS_JSON, DEFAULT_WEIGHTS, LayerWeights, MAX_ESTIMATE_RAD, Metadata,
+    NetworkError, NetworkWeights, SampleCounts,
 };
 pub(crate) use kernels::madd;
 pub use kernels::{BLOCK, BLOCK_F32, MAX_WIDTH};
@@ -228,7 +228,7 @@ impl MappingNetwork {
 
     /// The hidden layers' activation.
     pub fn activation(&self) -> Activation {
-        self.weights.activation
+        format::activation_of(&self.weights).expect("validated at construction")
     }
 
     /// Joint angles q = (pitch, roll) of actuator angles psi = (left, right), rad.
@@ -348,7 +348,7 @@ mod tests {
             .collect();
         NetworkWeights {
             architecture: architecture.to_vec(),
-            activation: Activation::Relu,
+            activation: "relu".to_owned(),
             input_mean: vec![-0.1, -0.12],
             input_std: vec![0.43, 0.41],
             output_mean: vec![-0.17, 0.01],

@@ -257,7 +257,7 @@ impl Trainer<'_> {
         let s = self.scaling;
         NetworkWeights {
             architecture: shape.widths.clone(),
-            activation: shape.activation,
+            activation: shape.activation.name().to_owned(),
             input_mean: s.input_mean.to_vec(),
             input_std: s.input_std.to_vec(),
             output_mean: s.output_mean.to_vec(),

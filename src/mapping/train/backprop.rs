@@ -135,7 +135,12 @@ pub(super) fn forward<const FUSED: bool>(shape: &Shape, params: &[f64], ws: &mut
                 }
                 match hidden {
                     Some(Activation::Relu) => acc = acc.map(|z| if z < 0.0 { 0.0 } else { z }),
-                    Some(Activation::Tanh) => acc = acc.map(|z| z.tanh_k::<FUSED>()),
+                    Some(Activation::Tanh) => {
+                        // A plain loop: `map` with this body is not vectorised.
+                        for z in &mut acc {
+                            *z = z.tanh_k::<FUSED>();
+                        }
+                    }
                     None => {}
                 }
                 output[j * cols + c..j * cols + c + CHUNK].copy_from_slice(&acc);
