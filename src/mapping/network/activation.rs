@@ -27,12 +27,24 @@
 //! absolute error against `f64::tanh` is below 1e-15 (f32: 4e-7, a few units of f32 rounding;
 //! the tests check both on a dense grid); near 0 it is absolute, not relative, which is what
 //! matters for a unit whose output feeds weights of order 1. NaN passes through (the clamps
-//! compare, and r stays NaN). Every multiply-add goes through [`madd`], so the single-point and
-//! batch paths, which both call it, agree bit for bit.
+//! compare, and r stays NaN). Every multiply-add is fused exactly when the kernels' `madd` is
+//! (the same `FUSED` switch), so the single-point and batch paths, which both call it, agree
+//! bit for bit.
+
+/// `a * b + c`, fused when `FUSED`: the kernels' `madd` for f64, kept here so this module
+/// imports nothing from the kernels (which import it).
+#[inline(always)]
+fn madd64<const FUSED: bool>(a: f64, b: f64, c: f64) -> f64 {
+    if FUSED { a.mul_add(b, c) } else { a * b + c }
+}
+
+/// As `madd64`, in f32.
+#[inline(always)]
+fn madd32<const FUSED: bool>(a: f32, b: f32, c: f32) -> f32 {
+    if FUSED { a.mul_add(b, c) } else { a * b + c }
+}
 
 use serde::{Deserialize, Serialize};
-
-use super::kernels::madd;
 
 /// The activation of a network's hidden layers (the `activation` key of the weights file).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
@@ -125,12 +137,12 @@ impl Tanh for f64 {
         // `clamp` passes NaN on.
         let z = self.clamp(-CLAMP, CLAMP);
         let x = z + z;
-        let shifted = madd::<FUSED, f64>(x, std::f64::consts::LOG2_E, MAGIC);
+        let shifted = madd64::<FUSED>(x, std::f64::consts::LOG2_E, MAGIC);
         let n = shifted - MAGIC;
-        let r = madd::<FUSED, f64>(-n, LN2_LO, madd::<FUSED, f64>(-n, LN2_HI, x));
+        let r = madd64::<FUSED>(-n, LN2_LO, madd64::<FUSED>(-n, LN2_HI, x));
         let mut p = INV_FACTORIAL[12];
         for &c in INV_FACTORIAL[..12].iter().rev() {
-            p = madd::<FUSED, f64>(p, r, c);
+            p = madd64::<FUSED>(p, r, c);
         }
         // The low bits of `shifted` hold n (|n| <= 58): 2^n from the exponent field.
         let k = shifted.to_bits().wrapping_sub(MAGIC.to_bits());
@@ -150,12 +162,12 @@ impl Tanh for f32 {
         // `clamp` passes NaN on.
         let z = self.clamp(-CLAMP, CLAMP);
         let x = z + z;
-        let shifted = madd::<FUSED, f32>(x, std::f32::consts::LOG2_E, MAGIC);
+        let shifted = madd32::<FUSED>(x, std::f32::consts::LOG2_E, MAGIC);
         let n = shifted - MAGIC;
-        let r = madd::<FUSED, f32>(-n, LN2_LO, madd::<FUSED, f32>(-n, LN2_HI, x));
+        let r = madd32::<FUSED>(-n, LN2_LO, madd32::<FUSED>(-n, LN2_HI, x));
         let mut p = INV_FACTORIAL[7] as f32;
         for &c in INV_FACTORIAL[..7].iter().rev() {
-            p = madd::<FUSED, f32>(p, r, c as f32);
+            p = madd32::<FUSED>(p, r, c as f32);
         }
         let k = shifted.to_bits().wrapping_sub(MAGIC.to_bits());
         let two_n = f32::from_bits(k.wrapping_add(127).wrapping_shl(23));

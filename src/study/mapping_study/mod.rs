@@ -19,7 +19,7 @@
 //!   time (single point, with the Jacobian, 600-point batches) and the MPPI tick at N 200,
 //!   T 3, one thread ([`measure`]).
 //!
-//! Whether the paper's network is at the knee is decided by the rule of [`knee`], on the
+//! Whether the paper's network is at the knee is decided by the rule of [`mod@knee`], on the
 //! Fig. 3 position RMSE against the multiply-adds (deterministic: the verdict in
 //! `summary.md`) and against the measured tick (in the study's `timing.md`).
 //!
