@@ -8,9 +8,9 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::{MAX_WIDTH, MappingNetwork};
+use super::{Activation, MAX_WIDTH, MappingNetwork};
 
-/// The only activation implemented: the paper's ReLU (Eq. 7).
+/// The paper's activation (Eq. 7), what a file without the `activation` key holds.
 pub const ACTIVATION: &str = "relu";
 /// The largest joint estimate a usable network gives inside its training range, rad: the
 /// ankle moves less than 1 rad, and a toy network of the tests reaches a few hundred, so
@@ -97,8 +97,8 @@ pub enum NetworkError {
         /// The value found.
         value: f64,
     },
-    /// `activation` is not "relu".
-    #[error("unknown activation {activation:?} (only \"relu\" is implemented)")]
+    /// `activation` is not one of [`Activation::ALL`].
+    #[error("unknown activation {activation:?} (known: \"relu\", \"tanh\")")]
     UnknownActivation {
         /// The activation named in the file.
         activation: String,
@@ -152,7 +152,9 @@ pub struct Metadata {
 pub struct NetworkWeights {
     /// Layer widths from input to output, `[2, hidden..., 2]`.
     pub architecture: Vec<usize>,
-    /// Hidden-layer activation; must be "relu".
+    /// Hidden-layer activation, `"relu"` (the paper's) or `"tanh"` ([`Activation::name`]); a
+    /// file without the key holds [`ACTIVATION`], ReLU.
+    #[serde(default = "default_activation")]
     pub activation: String,
     /// Mean of (left, right) over the training inputs, rad.
     pub input_mean: Vec<f64>,
@@ -162,7 +164,7 @@ pub struct NetworkWeights {
     pub output_mean: Vec<f64>,
     /// Standard deviation of (pitch, roll) over the training targets, rad.
     pub output_std: Vec<f64>,
-    /// Dense layers, input side first; all but the last are followed by ReLU.
+    /// Dense layers, input side first; all but the last are followed by `activation`.
     pub layers: Vec<LayerWeights>,
     /// Provenance.
     pub metadata: Metadata,
@@ -244,12 +246,19 @@ impl MappingNetwork {
     }
 }
 
+fn default_activation() -> String {
+    ACTIVATION.to_owned()
+}
+
+/// The activation `w` names; [`NetworkError::UnknownActivation`] if none.
+pub(super) fn activation_of(w: &NetworkWeights) -> Result<Activation, NetworkError> {
+    Activation::from_name(&w.activation).ok_or_else(|| NetworkError::UnknownActivation {
+        activation: w.activation.clone(),
+    })
+}
+
 pub(super) fn validate(w: &NetworkWeights) -> Result<(), NetworkError> {
-    if w.activation != ACTIVATION {
-        return Err(NetworkError::UnknownActivation {
-            activation: w.activation.clone(),
-        });
-    }
+    activation_of(w)?;
     let arch = &w.architecture;
     let bad_arch = |reason: &str| NetworkError::Architecture {
         architecture: arch.clone(),
@@ -527,11 +536,42 @@ mod tests {
 
     #[test]
     fn unknown_activation_is_refused() {
-        let error = build_error(|w| w.activation = "tanh".to_owned());
-        assert!(error.to_string().contains("tanh"), "{error}");
+        let error = build_error(|w| w.activation = "sigmoid".to_owned());
         assert!(
-            matches!(error, NetworkError::UnknownActivation { activation } if activation == "tanh")
+            matches!(&error, NetworkError::UnknownActivation { activation } if activation == "sigmoid")
         );
+        let message = error.to_string();
+        assert!(
+            message.contains("sigmoid") && message.contains("tanh"),
+            "{message}"
+        );
+    }
+
+    #[test]
+    fn a_file_without_activation_loads_as_relu_bit_for_bit() {
+        // The committed network with its "activation" key removed: the same network.
+        let committed = MappingNetwork::from_json_str(BUNDLED_WEIGHTS_JSON).unwrap();
+        assert_eq!(committed.activation(), Activation::Relu);
+        let mut value: serde_json::Value = serde_json::from_str(BUNDLED_WEIGHTS_JSON).unwrap();
+        assert!(
+            value
+                .as_object_mut()
+                .unwrap()
+                .remove("activation")
+                .is_some()
+        );
+        let old = MappingNetwork::from_json_str(&value.to_string()).unwrap();
+        assert_eq!(old.weights(), committed.weights());
+        for psi in random_points(200, 21) {
+            let (a, b) = (
+                old.forward_with_jacobian(psi),
+                committed.forward_with_jacobian(psi),
+            );
+            assert_eq!(a.0.map(f64::to_bits), b.0.map(f64::to_bits));
+            assert_eq!(a.1.map(f64::to_bits), b.1.map(f64::to_bits));
+        }
+        // Writing it back gives the committed text: the key is always written.
+        assert_eq!(committed.to_json_string(), BUNDLED_WEIGHTS_JSON);
     }
 
     #[test]

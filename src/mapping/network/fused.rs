@@ -26,9 +26,10 @@ use super::kernels::DenseLayer;
 /// Whether the fused kernel serves `layers`: three layers 2 -> H1 -> H2 -> 2, ReLU on both
 /// hidden layers and none on the output.
 pub(super) fn fits(layers: &[DenseLayer]) -> bool {
+    use super::activation::LayerActivation::{Linear, Relu};
     matches!(layers, [a, b, c]
         if a.inputs == 2 && a.outputs == b.inputs && b.outputs == c.inputs && c.outputs == 2
-            && a.relu && b.relu && !c.relu)
+            && a.activation == Relu && b.activation == Relu && c.activation == Linear)
 }
 
 /// One chunk of `W` second-layer units (from unit `c0`) for one block: every first-layer unit
@@ -279,5 +280,9 @@ mod tests {
         assert!(!fits(&fold(&random_weights(&[2, 16, 2], 1))));
         assert!(!fits(&fold(&random_weights(&[2, 16, 8, 8, 2], 1))));
         assert!(fits(&fold(&random_weights(&[2, 16, 8, 2], 1))));
+        // A tanh network goes through the layered kernel, never this ReLU one.
+        let mut tanh = random_weights(&[2, 16, 8, 2], 1);
+        tanh.activation = "tanh".into();
+        assert!(!fits(&fold(&tanh)));
     }
 }

@@ -10,6 +10,7 @@ use std::mem::MaybeUninit;
 #[cfg(test)]
 use nalgebra::Vector2;
 
+use super::activation::{LayerActivation, Tanh};
 use super::{MappingNetwork, NetworkWeights, Precision};
 
 /// The widest layer a network may have; the batch and single-point scratch buffers are sized
@@ -51,7 +52,8 @@ pub(crate) struct DenseLayer {
     /// `weight_f32` transposed, `inputs x outputs` (one input's weights to every unit side
     /// by side), for the fused kernel ([`super::fused`]).
     pub(super) weight_f32_t: Vec<f32>,
-    pub(super) relu: bool,
+    /// What the layer applies to its sums (ReLU or tanh hidden, linear output).
+    pub(super) activation: LayerActivation,
 }
 
 impl MappingNetwork {
@@ -122,10 +124,14 @@ impl MappingNetwork {
                     layer.bias[j] + row.iter().zip(&h).map(|(w, x)| w * x).sum::<f64>()
                 })
                 .collect();
-            if layer.relu {
+            if layer.activation == LayerActivation::Relu {
                 pattern.extend(z.iter().map(|&v| v > 0.0));
             }
-            h = z.into_iter().map(relu).collect();
+            h = match layer.activation {
+                LayerActivation::Linear => z,
+                LayerActivation::Relu => z.into_iter().map(relu).collect(),
+                LayerActivation::Tanh => z.into_iter().map(f64::tanh).collect(),
+            };
         }
         pattern
     }
@@ -148,7 +154,13 @@ pub(super) fn fold(w: &NetworkWeights) -> Vec<DenseLayer> {
             weight_f32: Vec::new(),
             bias_f32: Vec::new(),
             weight_f32_t: Vec::new(),
-            relu: l + 1 < count,
+            activation: if l + 1 < count {
+                LayerActivation::hidden(
+                    super::format::activation_of(w).expect("validated before folding"),
+                )
+            } else {
+                LayerActivation::Linear
+            },
         })
         .collect();
 
@@ -243,7 +255,7 @@ pub(super) fn relu<T: Real>(z: T) -> T {
 /// The float type a batch kernel computes in: f64 (bit-identical to the single-point path)
 /// or f32 ([`Precision::F32`]). Inputs and outputs are f64 either way.
 pub(crate) trait Real:
-    Copy + PartialOrd + std::ops::Mul<Output = Self> + std::ops::Add<Output = Self>
+    Copy + Tanh + PartialOrd + std::ops::Mul<Output = Self> + std::ops::Add<Output = Self>
 {
     const ZERO: Self;
     fn from_f64(x: f64) -> Self;
@@ -463,7 +475,18 @@ fn units<const FUSED: bool, const U: usize, const B: usize, T: Real>(
         }
     }
     for (o, a) in out.iter_mut().zip(acc) {
-        let a = if layer.relu { a.map(relu) } else { a };
+        let a = match layer.activation {
+            LayerActivation::Linear => a,
+            LayerActivation::Relu => a.map(relu),
+            LayerActivation::Tanh => {
+                // A plain loop: `map` with this body is not vectorised.
+                let mut a = a;
+                for z in &mut a {
+                    *z = z.tanh_k::<FUSED>();
+                }
+                a
+            }
+        };
         for p in 0..B {
             o[p].write(a[p]);
         }
