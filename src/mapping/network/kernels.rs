@@ -10,8 +10,10 @@ use std::mem::MaybeUninit;
 #[cfg(test)]
 use nalgebra::Vector2;
 
+#[cfg(test)]
+use super::Precision;
 use super::activation::{LayerActivation, Tanh};
-use super::{MappingNetwork, NetworkWeights, Precision};
+use super::{MappingNetwork, NetworkWeights};
 
 /// The widest layer a network may have; the batch and single-point scratch buffers are sized
 /// for it, so it bounds the stack use (2 x `MAX_WIDTH` x [`BLOCK`] f64 for a batch call).
@@ -45,7 +47,7 @@ pub(crate) struct DenseLayer {
     bias: Vec<f64>,
     /// `bias` padded with zeros to whole panels.
     pub(super) bias_padded: Vec<f64>,
-    /// `weight` rounded to f32, for the f32 batch path ([`Precision::F32`]).
+    /// `weight` rounded to f32, for the f32 batch path ([`super::Precision::F32`]).
     pub(super) weight_f32: Vec<f32>,
     /// `bias` rounded to f32.
     pub(super) bias_f32: Vec<f32>,
@@ -57,61 +59,6 @@ pub(crate) struct DenseLayer {
 }
 
 impl MappingNetwork {
-    /// The batch kernel of this CPU in `precision`; `caller` names the public method in the
-    /// length check's panic.
-    pub(super) fn batch_in(
-        &self,
-        precision: Precision,
-        caller: &str,
-        left: &[f64],
-        right: &[f64],
-        pitch: &mut [f64],
-        roll: &mut [f64],
-    ) {
-        let n = left.len();
-        assert!(
-            right.len() == n && pitch.len() == n && roll.len() == n,
-            "{caller}: slice lengths differ (left {n}, right {}, pitch {}, roll {})",
-            right.len(),
-            pitch.len(),
-            roll.len()
-        );
-        let layers = &self.layers;
-        match (self.kernel, precision) {
-            // SAFETY: `Kernel::detect` chose these only where the CPU has the features.
-            #[cfg(target_arch = "x86_64")]
-            (Kernel::Avx512, Precision::F64) => unsafe {
-                batch_avx512(layers, left, right, pitch, roll)
-            },
-            #[cfg(target_arch = "x86_64")]
-            (Kernel::Avx512, Precision::F32) if super::fused::fits(layers) => unsafe {
-                super::fused::batch_avx512(layers, left, right, pitch, roll)
-            },
-            #[cfg(target_arch = "x86_64")]
-            (Kernel::Avx512, Precision::F32) => unsafe {
-                batch_avx512_f32(layers, left, right, pitch, roll)
-            },
-            #[cfg(target_arch = "x86_64")]
-            (Kernel::Avx2Fma, Precision::F64) => unsafe {
-                batch_avx2(layers, left, right, pitch, roll)
-            },
-            #[cfg(target_arch = "x86_64")]
-            (Kernel::Avx2Fma, Precision::F32) if super::fused::fits(layers) => unsafe {
-                super::fused::batch_avx2(layers, left, right, pitch, roll)
-            },
-            #[cfg(target_arch = "x86_64")]
-            (Kernel::Avx2Fma, Precision::F32) => unsafe {
-                batch_avx2_f32(layers, left, right, pitch, roll)
-            },
-            (Kernel::Portable, Precision::F64) => {
-                batch::<false, 2, BLOCK, f64>(layers, left, right, pitch, roll);
-            }
-            (Kernel::Portable, Precision::F32) => {
-                batch::<false, 2, BLOCK_F32, f32>(layers, left, right, pitch, roll);
-            }
-        }
-    }
-
     /// Signs of every hidden pre-activation (z > 0), to find ReLU kinks in tests.
     #[cfg(test)]
     pub(super) fn activation_pattern(&self, psi: Vector2<f64>) -> Vec<bool> {
@@ -253,7 +200,7 @@ pub(super) fn relu<T: Real>(z: T) -> T {
 }
 
 /// The float type a batch kernel computes in: f64 (bit-identical to the single-point path)
-/// or f32 ([`Precision::F32`]). Inputs and outputs are f64 either way.
+/// or f32 ([`super::Precision::F32`]). Inputs and outputs are f64 either way.
 pub(crate) trait Real:
     Copy + Tanh + PartialOrd + std::ops::Mul<Output = Self> + std::ops::Add<Output = Self>
 {
@@ -320,7 +267,7 @@ impl Real for f32 {
 // with room for the loads.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn batch_avx2(
+pub(super) fn batch_avx2(
     layers: &[DenseLayer],
     left: &[f64],
     right: &[f64],
@@ -334,7 +281,7 @@ fn batch_avx2(
 // with 512-bit vectors; there are 32 registers.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma")]
-fn batch_avx512(
+pub(super) fn batch_avx512(
     layers: &[DenseLayer],
     left: &[f64],
     right: &[f64],
@@ -371,7 +318,7 @@ pub(super) fn batch_avx512_f32(
 }
 
 #[inline(always)]
-fn batch<const FUSED: bool, const UNITS: usize, const B: usize, T: Real>(
+pub(super) fn batch<const FUSED: bool, const UNITS: usize, const B: usize, T: Real>(
     layers: &[DenseLayer],
     left: &[f64],
     right: &[f64],

@@ -100,6 +100,7 @@
 //! All four are private; what they define for users is re-exported here.
 
 mod activation;
+mod dispatch;
 mod format;
 mod fused;
 mod kernels;
