@@ -518,6 +518,23 @@ fn run() -> anyhow::Result<()> {
                 sc.set(&path, value)
                     .map_err(|e| anyhow::anyhow!("--set {e}"))?;
             }
+            // Pinning and FIFO are for the loop's thread; MPPI's worker threads, spawned when
+            // the controllers are built, would inherit them and wait on the loop's own CPU.
+            if (os.cpu.is_some() || os.fifo.is_some())
+                && let Some(c) = sc.controllers.iter().find(|c| {
+                    c.kind.kind == "mppi"
+                        && c.settings
+                            .get("threads")
+                            .is_some_and(|t| t.as_integer() != Some(1))
+                })
+            {
+                anyhow::bail!(
+                    "--pin-cpu and --fifo apply to the loop's thread, and controller '{}' has \
+                     worker threads (threads = {}) that would inherit them; use threads = 1",
+                    c.name,
+                    c.settings["threads"]
+                );
+            }
             let mut plant = Plant::load(&model)?;
             let applied = os.apply();
             for note in &applied.notes {

@@ -109,6 +109,18 @@ fn real_time_requests_no_machine_can_grant_are_refused_before_the_run_and_a_faul
             "1 (lowest) to 99",
         ),
         (vec!["run", "step", "--fifo", "80"], "--realtime"),
+        (
+            vec![
+                "run",
+                "step",
+                "--realtime",
+                "--pin-cpu",
+                "0",
+                "--set",
+                "mppi.threads=2",
+            ],
+            "worker threads (threads = 2) that would inherit them",
+        ),
     ] {
         let out = ankle_mppi(dir.path(), &args);
         let stderr = String::from_utf8_lossy(&out.stderr);

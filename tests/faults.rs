@@ -121,14 +121,24 @@ fn a_freeze_holds_the_reading_a_jump_offsets_it_and_torque_faults_act_on_the_app
     let freeze = run("encoder_freeze", false);
     let w = window(&freeze);
     for tr in &freeze.traces {
+        // Every tick of the window reads the encoder's last value before it.
         for k in w.clone() {
             assert_eq!(
-                tr.psi[k][0], tr.psi[w.start][0],
+                tr.psi[k][0],
+                tr.psi_true[w.start - 1][0],
                 "{} tick {k}",
                 tr.controller
             );
         }
-        assert_eq!(tr.psi[w.start][0], tr.psi_true[w.start][0]);
+        assert_ne!(
+            tr.psi_true[w.end - 1][0],
+            tr.psi_true[w.start - 1][0],
+            "it moved"
+        );
+        assert_eq!(
+            tr.psi[w.end][0], tr.psi_true[w.end][0],
+            "and reads again after"
+        );
     }
     let jump = run("encoder_jump", false);
     let w = window(&jump);
@@ -167,6 +177,7 @@ fn a_freeze_holds_the_reading_a_jump_offsets_it_and_torque_faults_act_on_the_app
 #[test]
 fn a_mapping_that_fails_for_one_tick_is_one_fallback_tick() {
     let r = run("mapping_fail", false);
+    let clean = run("mapping_fail", true);
     for (tr, m) in r.traces.iter().zip(&r.metrics) {
         let f = m.faults.as_ref().unwrap();
         assert!(
@@ -174,7 +185,6 @@ fn a_mapping_that_fails_for_one_tick_is_one_fallback_tick() {
             "{}: the failure was seen ({f:?})",
             tr.controller
         );
-        let clean = run("mapping_fail", true);
         let c = clean
             .metrics
             .iter()

@@ -12,7 +12,7 @@
 //!
 //! | kind | what happens on the faulty motor(s) | its key |
 //! |---|---|---|
-//! | `encoder_freeze` | the encoder stops: angle and velocity read their last value before the fault (the drive's velocity difference then reads 0) | |
+//! | `encoder_freeze` | the encoder stops: angle and velocity read their value of the tick before the fault (the drive's velocity difference then reads 0) | |
 //! | `encoder_dropout` | the reading is lost: the controller is shown NaN for that motor's angle and velocity | |
 //! | `encoder_jump` | the angle reads `size_rad` off (a miscount, a glitch); the stages after it (count, difference) see it | `size_rad` |
 //! | `torque_loss` | the motor applies no torque (a tripped drive) | |
@@ -23,8 +23,9 @@
 //! Encoder freeze and jump act on the raw reading, before the sensor stage; a dropout acts on
 //! what the sensor stage hands the controller (its filters keep running on the encoder), so
 //! a dropout of the *reading* never poisons a filter with NaN. The torque faults act after the
-//! actuator stage, before the plant's saturation. A fault is active on the ticks whose time
-//! lies in `[start_s, start_s + duration_s)`, with half a tick of tolerance, as a push is.
+//! actuator stage, before the plant's saturation. A fault is active from the tick nearest
+//! `start_s` to the one nearest `start_s + duration_s` (excluded), at least one tick; it starts
+//! at [`MIN_START_S`] at the earliest.
 //!
 //! What each controller does about a fault is the controller's: see
 //! [`crate::control::guard`]. Nothing here allocates per tick.
@@ -37,6 +38,9 @@ use serde::Serialize;
 
 use crate::types::Measurement;
 
+/// The earliest a fault may start, s: after the first tick at 1 kHz, so that every controller
+/// starts from a real reading.
+pub const MIN_START_S: f64 = 0.001;
 /// Largest encoder jump accepted, rad (beyond it the encoder reads another revolution).
 pub const MAX_JUMP_RAD: f64 = 1.0;
 /// Largest torque scale accepted.
@@ -221,10 +225,16 @@ impl FaultSpec {
             (FaultKind::MappingFail, None) => 0.001,
             (_, None) => return Err("no `duration_s` (how long the fault lasts, s)".into()),
         };
-        if !(start_s.is_finite() && start_s >= 0.0 && start_s < run_duration_s) {
+        if !(start_s.is_finite() && start_s < run_duration_s) {
             return Err(format!(
                 "start_s = {start_s} is not inside the run (0 to {run_duration_s} s): the fault \
                  would never happen"
+            ));
+        }
+        if start_s < MIN_START_S {
+            return Err(format!(
+                "start_s = {start_s} is before {MIN_START_S} s: the controllers start from the \
+                 first reading, which a fault must not replace"
             ));
         }
         if !(duration_s.is_finite() && duration_s > 0.0) {
@@ -241,11 +251,14 @@ impl FaultSpec {
         })
     }
 
-    /// Whether the fault is active at time `t` (s), `dt` the tick.
+    /// Whether the fault is active on tick `k` of a run at tick `dt` (s): the ticks from the
+    /// one nearest `start_s` to the one nearest its end, at least one, so that a fault
+    /// shorter than a tick still happens.
     #[inline]
-    pub fn active_at(&self, t: f64, dt: f64) -> bool {
-        let eps = 0.5 * dt;
-        t >= self.start_s - eps && t < self.start_s + self.duration_s - eps
+    pub fn active_on(&self, k: usize, dt: f64) -> bool {
+        let first = (self.start_s / dt).round() as usize;
+        let last = ((self.end_s() / dt).round() as usize).max(first + 1);
+        (first..last).contains(&k)
     }
 
     /// When it ends, s.
@@ -290,6 +303,8 @@ pub struct Faults {
     held: Vec<Option<Measurement>>,
     /// The switch of the controllers' faulty mapping, when a fault needs it.
     switch: Option<MappingSwitch>,
+    /// The encoders' raw reading of the last tick (what a freeze holds).
+    last_raw: Option<Measurement>,
     dt: f64,
 }
 
@@ -309,6 +324,7 @@ impl Faults {
             active: vec![false; specs.len()],
             held: vec![None; specs.len()],
             switch,
+            last_raw: None,
             dt,
         }
     }
@@ -332,6 +348,7 @@ impl Faults {
     pub fn reset(&mut self) {
         self.active.fill(false);
         self.held.fill(None);
+        self.last_raw = None;
         if let Some(s) = &self.switch {
             s.store(false, Ordering::Relaxed);
         }
@@ -340,10 +357,9 @@ impl Faults {
     /// Marks the faults active at tick `k` and sets the mapping's switch.
     #[inline]
     pub fn begin_tick(&mut self, k: usize) {
-        let t = k as f64 * self.dt;
         let mut mapping_fails = false;
         for (i, s) in self.specs.iter().enumerate() {
-            let on = s.active_at(t, self.dt);
+            let on = s.active_on(k, self.dt);
             if !on {
                 self.held[i] = None;
             }
@@ -363,6 +379,8 @@ impl Faults {
     /// The encoders' raw reading after a freeze or a jump.
     #[inline]
     pub fn raw_reading(&mut self, truth: Measurement) -> Measurement {
+        // A freeze holds the encoder's last reading before it: the previous tick's.
+        let previous = self.last_raw.replace(truth).unwrap_or(truth);
         let mut m = truth;
         for (i, s) in self.specs.iter().enumerate() {
             if !self.active[i] {
@@ -370,7 +388,7 @@ impl Faults {
             }
             match s.kind {
                 FaultKind::EncoderFreeze => {
-                    let held = *self.held[i].get_or_insert(truth);
+                    let held = *self.held[i].get_or_insert(previous);
                     for j in 0..2 {
                         if s.motors[j] {
                             m.psi[j] = held.psi[j];
@@ -477,7 +495,11 @@ mod tests {
             ),
             (
                 "kind = 'torque_loss'\nstart_s = -1\nduration_s = 0.1",
-                "not inside the run",
+                "before 0.001 s",
+            ),
+            (
+                "kind = 'torque_loss'\nstart_s = 0\nduration_s = 0.1",
+                "before 0.001 s: the controllers start from the first reading",
             ),
             (
                 "kind = 'torque_loss'\nstart_s = 1\nduration_s = 0",
@@ -544,10 +566,11 @@ mod tests {
             let tau = f.torque(Vector2::new(2.0, 4.0));
             seen.push((raw, shown, tau, switch.load(Ordering::Relaxed)));
         }
-        // The freeze holds the left reading of tick 2 on ticks 2-4, then lets go.
+        // The freeze holds the left reading of tick 1, the last before it, on ticks 2-4, then
+        // lets go.
         for k in 2..5 {
-            assert_eq!(seen[k].0.psi[0], 2.0, "tick {k}");
-            assert_eq!(seen[k].0.psi_dot[0], 20.0);
+            assert_eq!(seen[k].0.psi[0], 1.0, "tick {k}");
+            assert_eq!(seen[k].0.psi_dot[0], 10.0);
             assert_eq!(seen[k].0.psi[1], -(k as f64), "the right motor reads on");
         }
         assert_eq!(seen[5].0.psi[0], 5.0);
@@ -571,15 +594,21 @@ mod tests {
     #[test]
     fn loss_and_spike_set_and_add() {
         let loss =
-            spec("kind = 'torque_loss'\nmotor = 'right'\nstart_s = 0\nduration_s = 1").unwrap();
+            spec("kind = 'torque_loss'\nmotor = 'right'\nstart_s = 0.001\nduration_s = 1").unwrap();
         let spike = spec(
-            "kind = 'torque_spike'\nmotor = 'left'\nstart_s = 0\nduration_s = 1\ntorque_nm = -30",
+            "kind = 'torque_spike'\nmotor = 'left'\nstart_s = 0.001\nduration_s = 1\ntorque_nm = -30",
         )
         .unwrap();
-        let jump =
-            spec("kind = 'encoder_jump'\nstart_s = 0\nduration_s = 1\nsize_rad = 0.25").unwrap();
+        let jump = spec("kind = 'encoder_jump'\nstart_s = 0.001\nduration_s = 1\nsize_rad = 0.25")
+            .unwrap();
         let mut f = Faults::new(&[loss, spike, jump], 0.001, None);
         f.begin_tick(0);
+        assert_eq!(
+            f.torque(Vector2::new(5.0, 5.0)),
+            Vector2::new(5.0, 5.0),
+            "not yet"
+        );
+        f.begin_tick(1);
         assert_eq!(f.torque(Vector2::new(5.0, 5.0)), Vector2::new(-25.0, 0.0));
         let raw = f.raw_reading(m(0.5, 1.0));
         assert_eq!(raw.psi, Vector2::new(0.75, 1.25));

@@ -380,7 +380,7 @@ pub fn metrics_table(run: &ScenarioRun) -> String {
             }
         }
         s.push_str(&format!(
-            "viol. pre/post: the largest limit violation before / from the fault's start; \
+            "viol. pre/post: the largest limit violation in the 100 ms before / from the fault's start; \
              deviation: from the pose held in the {:.0} ms before it; recovery: from the fault's \
              end until back within {:.1} mrad of that pose for good\n",
             crate::sim::fault_metrics::PRE_FAULT_WINDOW_S * 1e3,

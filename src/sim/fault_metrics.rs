@@ -2,8 +2,9 @@
 //! (evaluation only), from the first fault's start.
 //!
 //! - **limit violation**: the largest distance beyond a joint limit from the fault's start
-//!   to the end of the run, beside the same before it (from the reference's event), so that
-//!   a controller that was already beyond the limit is told apart from one the fault pushed;
+//!   to the end of the run, beside the same in the [`PRE_FAULT_WINDOW_S`] before it (where the
+//!   foot is settled: the step's own transient is not counted), so that a controller that was
+//!   already beyond the limit is told apart from one the fault pushed;
 //! - **deviation**: the largest distance, over both joints, from the pose the foot held in
 //!   the [`PRE_FAULT_WINDOW_S`] before the fault (its mean);
 //! - **recovery**: the time from the fault's end until the foot is back within the
@@ -61,7 +62,6 @@ pub fn evaluate_faults(
         .map(|&i| Vector2::from(q[i]))
         .sum::<Vector2<f64>>()
         / pre.len() as f64;
-    let event = reference.event_time();
     let band = reference
         .step_values()
         .map_or(MIN_SETTLING_BAND_RAD, |(a, b)| {
@@ -73,7 +73,7 @@ pub fn evaluate_faults(
         let qi = Vector2::from(q[i]);
         let v = violation(qi, limits);
         if t[i] < start {
-            if t[i] >= event {
+            if t[i] >= start - PRE_FAULT_WINDOW_S {
                 before = before.max(v);
             }
             continue;

@@ -56,7 +56,8 @@ pub struct JointMetrics {
 pub struct FaultMetrics {
     /// The faults, in words.
     pub faults: Vec<String>,
-    /// Largest limit violation from the reference's event to the first fault's start, rad.
+    /// Largest limit violation in the [`crate::sim::fault_metrics::PRE_FAULT_WINDOW_S`] before
+    /// the first fault's start, rad.
     pub violation_before_rad: f64,
     /// Largest limit violation from the first fault's start to the end, rad.
     pub violation_after_rad: f64,

@@ -1,7 +1,9 @@
 //! What `run --realtime` may ask of the operating system for its loop: a CPU of its own
 //! (`--pin-cpu`, `sched_setaffinity`), the real-time FIFO scheduler (`--fifo`,
 //! `sched_setscheduler` with `SCHED_FIFO`) and memory that is never paged out (`--mlock`,
-//! `mlockall`). Each applies to the thread that runs the loop.
+//! `mlockall`). Pinning and FIFO apply to the thread that runs the loop (threads it spawns
+//! later inherit them, which is why `run` refuses them for an MPPI with worker threads);
+//! `mlockall` locks the whole process.
 //!
 //! A request the OS refuses is not an error: the run goes on without it and the note says what
 //! was refused and what would grant it (`SCHED_FIFO` needs the `CAP_SYS_NICE` capability or an

@@ -113,7 +113,7 @@ pub fn markdown(study: &FaultStudy) -> String {
          fault 1 s later on a settled foot (`src/plant/faults.rs` lists the faults, \
          `src/control/guard.rs` each controller's fallback: a lost reading turns its motor's \
          torque off and the controller runs on the last good one). Columns: the largest limit \
-         violation before the fault and from its start on; inside: that violation under {:.0} \
+         violation in the 100 ms before the fault (the foot settled) and from its start on; inside: that violation under {:.0} \
          mrad (\"was beyond\": the controller was beyond the limit before the fault); deviation: \
          the largest distance from the pose held in the 100 ms before the fault; recovery: from \
          the fault's end until back within the settling band of that pose for good; fallback: \

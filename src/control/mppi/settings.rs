@@ -91,11 +91,12 @@ pub struct MppiSettings {
     /// spawned once, in [`Mppi::new`](super::Mppi::new), and used only for ticks with at least
     /// `parallel_min_rollouts` rollouts. The commands do not depend on it.
     pub threads: usize,
-    /// Fewest rollouts N for which a tick uses the worker threads. Default 2000, a
-    /// conservative choice: `ankle-mppi bench` times back-to-back ticks, where a spinning
-    /// worker made two threads faster from N = 50 on the 2-CPU bench machine, but in a 1 kHz
-    /// loop an idle worker parks after ~20-50 us and each tick must wake it, and a shared
-    /// second CPU may not be free; from N = 2000 (~240 us per tick) that costs little.
+    /// Fewest rollouts N for which a tick uses the worker threads. Default 2000. Measured by
+    /// `ankle-mppi bench` on the 2-CPU bench machine: back to back, where the worker spins
+    /// between ticks, two threads are faster from N = 200-500; in a loop paced at 1 kHz the
+    /// worker parks between ticks and waking it costs about 50 us, so two threads pay only
+    /// from N = 5000 there (at N = 2000: 151 us on one thread, 171 us on two). With
+    /// `threads` > 1 in a paced loop, set this to 5000.
     pub parallel_min_rollouts: usize,
     /// How the N perturbation sequences are drawn: `"antithetic"` pairs (the default) or
     /// `"independent"` draws. See [`Sampling`].
