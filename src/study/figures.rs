@@ -123,6 +123,26 @@ pub fn response_figure(run: &ScenarioRun) -> Figure {
                 .v_line(RefLine::new(f.start_s, label, LineStyle::FAULT))
                 .v_line(RefLine::new(f.end_s(), "", LineStyle::FAULT));
         }
+        if !run.scenario.faults.is_empty() {
+            // Room above the data for the legend of six controllers: a fault scenario's
+            // traces run flat across the whole view, so no corner of the data is free.
+            let (lo, hi) = run
+                .traces
+                .iter()
+                .flat_map(|tr| {
+                    tr.t.iter()
+                        .zip(tr.q_true.iter().zip(&tr.q_desired))
+                        .filter(|(t, _)| **t >= view.0 && **t <= view.1)
+                        .flat_map(|(_, (q, d))| [q[k], d[k]])
+                })
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                    (lo.min(v), hi.max(v))
+                });
+            if lo.is_finite() && hi.is_finite() {
+                let span = (hi - lo).max(0.01);
+                panel = panel.y_range((lo - 0.05 * span, hi + 1.4 * span));
+            }
+        }
         if let Some(l) = &run.scenario.limits {
             // Only the limits that matter in view: a far-away bound would squash the plot.
             let (lo, hi) = (l.lower()[k], l.upper()[k]);
