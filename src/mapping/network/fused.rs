@@ -38,7 +38,8 @@ pub(super) fn fits(layers: &[DenseLayer]) -> bool {
 /// over the register type: the AVX-512 and AVX2 builds are the same code.
 macro_rules! fused_kernel {
     ($name:ident, $chunk:ident, $lanes:expr, $units:expr, $reg:ty, $features:literal,
-     $set1:ident, $zero:ident, $fmadd:ident, $loadu:ident, $storeu:ident, $relu:ident) => {
+     $set1:ident, $zero:ident, $fmadd:ident, $loadu:ident, $storeu:ident, $relu:ident,
+     $load_f64:ident, $store_f64:ident) => {
         #[cfg(target_arch = "x86_64")]
         #[inline]
         #[target_feature(enable = $features)]
@@ -97,15 +98,23 @@ macro_rules! fused_kernel {
             let mut start = 0;
             while start < n {
                 let real = (n - start).min(L);
-                // The block's inputs, rounded to f32 as `x as f32` does; a partial block
-                // padded with zeros.
-                let (mut xl, mut xr) = ([0.0f32; L], [0.0f32; L]);
-                for p in 0..real {
-                    xl[p] = left[start + p] as f32;
-                    xr[p] = right[start + p] as f32;
-                }
-                // SAFETY: each array holds the L floats a register loads.
-                let (x0, x1) = unsafe { ($loadu(xl.as_ptr()), $loadu(xr.as_ptr())) };
+                // The block's inputs, rounded to f32 as `x as f32` does (the same conversion
+                // instruction, vectorised for a whole block); a partial block padded with
+                // zeros.
+                let (x0, x1) = if real == L {
+                    (
+                        $load_f64(&left[start..start + L]),
+                        $load_f64(&right[start..start + L]),
+                    )
+                } else {
+                    let (mut xl, mut xr) = ([0.0f32; L], [0.0f32; L]);
+                    for p in 0..real {
+                        xl[p] = left[start + p] as f32;
+                        xr[p] = right[start + p] as f32;
+                    }
+                    // SAFETY: each array holds the L floats a register loads.
+                    unsafe { ($loadu(xl.as_ptr()), $loadu(xr.as_ptr())) }
+                };
                 let mut out = [$set1(l3.bias_f32[0]), $set1(l3.bias_f32[1])];
                 let mut c0 = 0;
                 // Whole chunks, then what is left in halving steps (units in order either way).
@@ -121,15 +130,20 @@ macro_rules! fused_kernel {
                     $chunk::<1>(x0, x1, l1, l2, l3, c0, &mut out);
                     c0 += 1;
                 }
-                let (mut o0, mut o1) = ([0.0f32; L], [0.0f32; L]);
-                // SAFETY: each array has room for the L floats a register stores.
-                unsafe {
-                    $storeu(o0.as_mut_ptr(), out[0]);
-                    $storeu(o1.as_mut_ptr(), out[1]);
-                }
-                for p in 0..real {
-                    pitch[start + p] = f64::from(o0[p]);
-                    roll[start + p] = f64::from(o1[p]);
+                if real == L {
+                    $store_f64(out[0], &mut pitch[start..start + L]);
+                    $store_f64(out[1], &mut roll[start..start + L]);
+                } else {
+                    let (mut o0, mut o1) = ([0.0f32; L], [0.0f32; L]);
+                    // SAFETY: each array has room for the L floats a register stores.
+                    unsafe {
+                        $storeu(o0.as_mut_ptr(), out[0]);
+                        $storeu(o1.as_mut_ptr(), out[1]);
+                    }
+                    for p in 0..real {
+                        pitch[start + p] = f64::from(o0[p]);
+                        roll[start + p] = f64::from(o1[p]);
+                    }
                 }
                 start += L;
             }
@@ -155,6 +169,74 @@ fn relu256(z: __m256) -> __m256 {
     _mm256_blendv_ps(z, _mm256_setzero_ps(), negative)
 }
 
+/// 16 f64 as 16 f32 (`as f32`, vectorised).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx512f")]
+fn load16(src: &[f64]) -> __m512 {
+    assert!(src.len() >= 16);
+    // SAFETY: 16 f64 are there (asserted).
+    let (a, b) = unsafe {
+        (
+            _mm512_loadu_pd(src.as_ptr()),
+            _mm512_loadu_pd(src.as_ptr().add(8)),
+        )
+    };
+    let (lo, hi) = (_mm512_cvtpd_ps(a), _mm512_cvtpd_ps(b));
+    _mm512_castpd_ps(_mm512_insertf64x4::<1>(
+        _mm512_castps_pd(_mm512_castps256_ps512(lo)),
+        _mm256_castps_pd(hi),
+    ))
+}
+
+/// 16 f32 into 16 f64 (exact).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx512f")]
+fn store16(v: __m512, dst: &mut [f64]) {
+    assert!(dst.len() >= 16);
+    let lo = _mm512_cvtps_pd(_mm512_castps512_ps256(v));
+    let hi = _mm512_cvtps_pd(_mm256_castpd_ps(_mm512_extractf64x4_pd::<1>(
+        _mm512_castps_pd(v),
+    )));
+    // SAFETY: room for 16 f64 (asserted).
+    unsafe {
+        _mm512_storeu_pd(dst.as_mut_ptr(), lo);
+        _mm512_storeu_pd(dst.as_mut_ptr().add(8), hi);
+    }
+}
+
+/// 8 f64 as 8 f32 (`as f32`, vectorised).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx")]
+fn load8(src: &[f64]) -> __m256 {
+    assert!(src.len() >= 8);
+    // SAFETY: 8 f64 are there (asserted).
+    let (a, b) = unsafe {
+        (
+            _mm256_loadu_pd(src.as_ptr()),
+            _mm256_loadu_pd(src.as_ptr().add(4)),
+        )
+    };
+    _mm256_set_m128(_mm256_cvtpd_ps(b), _mm256_cvtpd_ps(a))
+}
+
+/// 8 f32 into 8 f64 (exact).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx")]
+fn store8(v: __m256, dst: &mut [f64]) {
+    assert!(dst.len() >= 8);
+    let lo = _mm256_cvtps_pd(_mm256_castps256_ps128(v));
+    let hi = _mm256_cvtps_pd(_mm256_extractf128_ps::<1>(v));
+    // SAFETY: room for 8 f64 (asserted).
+    unsafe {
+        _mm256_storeu_pd(dst.as_mut_ptr(), lo);
+        _mm256_storeu_pd(dst.as_mut_ptr().add(4), hi);
+    }
+}
+
 // AVX-512: 16 points a block, 16 units a chunk (16 of the 32 registers accumulate; 32
 // spilled, measured).
 fused_kernel!(
@@ -169,7 +251,9 @@ fused_kernel!(
     _mm512_fmadd_ps,
     _mm512_loadu_ps,
     _mm512_storeu_ps,
-    relu512
+    relu512,
+    load16,
+    store16
 );
 
 // AVX2: 8 points a block, 8 units a chunk (of the 16 registers).
@@ -185,7 +269,9 @@ fused_kernel!(
     _mm256_fmadd_ps,
     _mm256_loadu_ps,
     _mm256_storeu_ps,
-    relu256
+    relu256,
+    load8,
+    store8
 );
 
 #[cfg(all(test, target_arch = "x86_64"))]
