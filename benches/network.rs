@@ -68,35 +68,37 @@ fn single(c: &mut Criterion) {
     });
 }
 
+/// A batch method of the network: left, right in; pitch, roll out.
+type BatchFn = fn(&MappingNetwork, &[f64], &[f64], &mut [f64], &mut [f64]);
+
 fn batch(c: &mut Criterion) {
     let net = paper_network();
-    let mut group = c.benchmark_group("forward_batch");
-    for n in [600, 60_000] {
-        let (left, right) = inputs(n);
-        let (mut pitch, mut roll) = (vec![0.0; n], vec![0.0; n]);
-        group.throughput(Throughput::Elements(n as u64));
-        group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
-            b.iter(|| {
-                net.forward_batch(black_box(&left), black_box(&right), &mut pitch, &mut roll);
-                black_box((&pitch, &roll));
-            })
-        });
+    // f64, and the rollouts' f32 (the fused kernel on AVX-512 or AVX2).
+    let methods: [(&str, BatchFn); 2] = [
+        ("forward_batch", MappingNetwork::forward_batch),
+        ("forward_batch_f32", MappingNetwork::forward_batch_f32),
+    ];
+    for (name, method) in methods {
+        let mut group = c.benchmark_group(name);
+        for n in [600, 60_000] {
+            let (left, right) = inputs(n);
+            let (mut pitch, mut roll) = (vec![0.0; n], vec![0.0; n]);
+            group.throughput(Throughput::Elements(n as u64));
+            group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
+                b.iter(|| {
+                    method(
+                        &net,
+                        black_box(&left),
+                        black_box(&right),
+                        &mut pitch,
+                        &mut roll,
+                    );
+                    black_box((&pitch, &roll));
+                })
+            });
+        }
+        group.finish();
     }
-    group.finish();
-    // The rollouts' batch: f32, the fused kernel on AVX-512 or AVX2.
-    let mut group = c.benchmark_group("forward_batch_f32");
-    for n in [600, 60_000] {
-        let (left, right) = inputs(n);
-        let (mut pitch, mut roll) = (vec![0.0; n], vec![0.0; n]);
-        group.throughput(Throughput::Elements(n as u64));
-        group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
-            b.iter(|| {
-                net.forward_batch_f32(black_box(&left), black_box(&right), &mut pitch, &mut roll);
-                black_box((&pitch, &roll));
-            })
-        });
-    }
-    group.finish();
 }
 
 criterion_group! {

@@ -56,11 +56,7 @@ pub fn run(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Option<Fa
     if !dir.is_dir() {
         return Ok(None);
     }
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    files.sort();
+    let files = crate::study::paths::toml_files(&dir)?;
     let mut plant = crate::plant::Plant::load(&paths.model)?;
     let root = paths.results.join(DIR);
     let mut records = Vec::new();

@@ -18,6 +18,19 @@ pub struct Paths {
     pub results: PathBuf,
 }
 
+/// The `*.toml` files directly in `dir`, in name order (the scenarios a study runs).
+///
+/// # Errors
+/// If `dir` cannot be read.
+pub fn toml_files(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    Ok(files)
+}
+
 /// Runs the sweep file `file` from scratch into `<results>/sweep/<name>/`, with the model and
 /// weights of `paths`.
 ///

@@ -27,7 +27,7 @@
 //!    the robustness boundaries.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -150,11 +150,7 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
     ));
 
     // Figs. 4-8.
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&paths.scenarios)?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    files.sort();
+    let files = crate::study::paths::toml_files(&paths.scenarios)?;
     let mut scenarios = BTreeMap::new();
     let mut runs = Vec::new();
     for file in &files {

@@ -241,17 +241,29 @@ pub fn time_controller_ticks(
     max_ticks: usize,
     seconds: f64,
 ) -> TickStats {
+    // The clock starts after the warm-up, at the first call.
+    let mut start = None;
+    sample_ticks(mppi, max_ticks, |n| {
+        let start = *start.get_or_insert_with(Instant::now);
+        n < max_ticks && (n < min_ticks || start.elapsed().as_secs_f64() < seconds)
+    })
+}
+
+/// Times ticks of `mppi` at the benchmark's inputs after 10 warm-up ticks, as long as
+/// `next(ticks timed so far)` says; `next` may also wait (a paced loop).
+fn sample_ticks(
+    mppi: &mut dyn Controller,
+    capacity: usize,
+    mut next: impl FnMut(usize) -> bool,
+) -> TickStats {
     let (m, r, limits) = tick_inputs();
     mppi.reset(&m);
     for _ in 0..10 {
         std::hint::black_box(mppi.tick(&m, &r, Some(&limits)));
     }
-    let mut samples = Vec::with_capacity(max_ticks);
+    let mut samples = Vec::with_capacity(capacity);
     let mut timeouts = 0;
-    let start = Instant::now();
-    while samples.len() < max_ticks
-        && (samples.len() < min_ticks || start.elapsed().as_secs_f64() < seconds)
-    {
+    while next(samples.len()) {
         let t0 = Instant::now();
         let (command, status) = mppi.tick(&m, &r, Some(&limits));
         samples.push(t0.elapsed().as_secs_f64());
@@ -266,26 +278,18 @@ pub fn time_controller_ticks(
 /// deployment sees, where a worker thread parks between ticks and must be woken, unlike in
 /// back-to-back ticks.
 pub fn time_paced_ticks(mppi: &mut dyn Controller, ticks: usize, period_s: f64) -> TickStats {
-    let (m, r, limits) = tick_inputs();
-    mppi.reset(&m);
-    for _ in 0..10 {
-        std::hint::black_box(mppi.tick(&m, &r, Some(&limits)));
-    }
-    let mut samples = Vec::with_capacity(ticks);
-    let mut timeouts = 0;
-    let start = Instant::now();
-    for k in 1..=ticks {
-        let due = start + std::time::Duration::from_secs_f64(k as f64 * period_s);
+    let mut start = None;
+    sample_ticks(mppi, ticks, |n| {
+        let start = *start.get_or_insert_with(Instant::now);
+        if n >= ticks {
+            return false;
+        }
+        let due = start + std::time::Duration::from_secs_f64((n + 1) as f64 * period_s);
         while Instant::now() < due {
             std::hint::spin_loop();
         }
-        let t0 = Instant::now();
-        let (command, status) = mppi.tick(&m, &r, Some(&limits));
-        samples.push(t0.elapsed().as_secs_f64());
-        std::hint::black_box(command);
-        timeouts += usize::from(status.timed_out);
-    }
-    TickStats::from_seconds(&mut samples, timeouts)
+        true
+    })
 }
 
 pub(super) fn tick_stats_for(
@@ -344,9 +348,10 @@ pub(super) fn breakdown(
     }
 }
 
-/// Median over `repeats` of the mean time per call of `f` run `calls` times, ns.
-pub(super) fn per_call_ns(repeats: usize, calls: usize, mut f: impl FnMut()) -> f64 {
-    let mut samples: Vec<f64> = (0..repeats)
+/// Median over `repeats` (at least one) of the mean time per call of `f` run `calls` times,
+/// ns.
+pub fn per_call_ns(repeats: usize, calls: usize, mut f: impl FnMut()) -> f64 {
+    let mut samples: Vec<f64> = (0..repeats.max(1))
         .map(|_| {
             let t0 = Instant::now();
             for _ in 0..calls {

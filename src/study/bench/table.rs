@@ -101,38 +101,30 @@ pub fn table(report: &BenchReport) -> String {
         ));
     }
     let t = &report.threads;
-    s.push_str(&format!(
-        "threads (T {}): N, 1-thread median us, {}-thread median us:",
-        t.horizon, t.threads
-    ));
-    for p in &t.points {
+    for (what, points, crossover) in [
+        ("", &t.points, t.crossover_rollouts),
+        (
+            "paced at 1 kHz, ",
+            &t.paced_points,
+            t.paced_crossover_rollouts,
+        ),
+    ] {
         s.push_str(&format!(
-            " {}: {:.0}/{:.0}",
-            p.rollouts, p.one_thread_median_us, p.threads_median_us
+            "{what}threads (T {}): N, 1-thread median us, {}-thread median us:",
+            t.horizon, t.threads
+        ));
+        for p in points {
+            s.push_str(&format!(
+                " {}: {:.0}/{:.0}",
+                p.rollouts, p.one_thread_median_us, p.threads_median_us
+            ));
+        }
+        s.push_str(&format!(
+            "\n{what}{} threads pay from N = {}\n",
+            t.threads,
+            crossover.map_or_else(|| "never (in the grid)".to_string(), |n| n.to_string())
         ));
     }
-    s.push_str(&format!(
-        "\n{} threads pay from N = {}\n",
-        t.threads,
-        t.crossover_rollouts
-            .map_or_else(|| "never (in the grid)".to_string(), |n| n.to_string())
-    ));
-    s.push_str(&format!(
-        "paced at 1 kHz (T {}): N, 1-thread median us, {}-thread median us:",
-        t.horizon, t.threads
-    ));
-    for p in &t.paced_points {
-        s.push_str(&format!(
-            " {}: {:.0}/{:.0}",
-            p.rollouts, p.one_thread_median_us, p.threads_median_us
-        ));
-    }
-    s.push_str(&format!(
-        "\npaced, {} threads pay from N = {}\n",
-        t.threads,
-        t.paced_crossover_rollouts
-            .map_or_else(|| "never (in the grid)".to_string(), |n| n.to_string())
-    ));
     let n = &report.network;
     s.push_str(&format!(
         "network: single {:.1} ns, with Jacobian {:.1} ns, batch 600 {:.2} ns/point, batch 60,000 {:.2} ns/point\n",

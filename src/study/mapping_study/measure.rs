@@ -5,7 +5,6 @@
 
 use std::hint::black_box;
 use std::sync::Arc;
-use std::time::Instant;
 
 use nalgebra::Vector2;
 use serde::Serialize;
@@ -13,8 +12,7 @@ use serde::Serialize;
 use crate::control::mppi::Mppi;
 use crate::mapping::Mapping;
 use crate::mapping::network::MappingNetwork;
-use crate::math::stats::quantile;
-use crate::study::bench::{grid_settings, time_ticks};
+use crate::study::bench::{grid_settings, per_call_ns, time_ticks};
 
 /// The paper's MPPI setting the tick is timed at: N rollouts, horizon T, one thread.
 pub const PAPER_TICK: (usize, usize, usize) = (200, 3, 1);
@@ -61,21 +59,6 @@ pub struct NetworkTiming {
     pub tick_median_us: f64,
     /// The same, 99th percentile, us.
     pub tick_p99_us: f64,
-}
-
-/// Median over `repeats` of the mean time per call of `f` run `calls` times, ns.
-fn per_call_ns(repeats: usize, calls: usize, mut f: impl FnMut()) -> f64 {
-    let mut samples: Vec<f64> = (0..repeats.max(1))
-        .map(|_| {
-            let t0 = Instant::now();
-            for _ in 0..calls {
-                f();
-            }
-            t0.elapsed().as_secs_f64() / calls as f64 * 1e9
-        })
-        .collect();
-    samples.sort_by(f64::total_cmp);
-    quantile(&samples, 0.5)
 }
 
 /// Times `network` (loaded with the MPPI batch precision) as the module docs say.
