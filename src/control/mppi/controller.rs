@@ -16,6 +16,7 @@ use crate::math::noise;
 
 use super::rollout::*;
 use super::settings::*;
+use super::weights::path_integral_weights;
 
 /// The MPPI actuation controller (Algorithm 1).
 ///
@@ -151,39 +152,6 @@ impl Mppi {
     }
 }
 
-/// Eq. (4)'s weights: w_n = exp(-(S_n - S_min)/lambda) / sum_m exp(-(S_m - S_min)/lambda).
-///
-/// Non-finite costs (NaN or inf) get weight 0. Subtracting S_min, the smallest finite cost,
-/// makes the best rollout's term exactly 1, so the sum is >= 1 and the division is safe for
-/// any costs, even ~1e12 or all carrying the same 1e6 limit penalty. Returns the number of
-/// rollouts with a finite cost; if it is 0, all weights are 0.
-pub(super) fn path_integral_weights(costs: &[f64], temperature: f64, weights: &mut [f64]) -> usize {
-    let min = costs
-        .iter()
-        .copied()
-        .filter(|s| s.is_finite())
-        .fold(f64::INFINITY, f64::min);
-    if !min.is_finite() {
-        weights.fill(0.0);
-        return 0;
-    }
-    let mut finite = 0;
-    let mut sum = 0.0;
-    for (w, &s) in weights.iter_mut().zip(costs) {
-        *w = if s.is_finite() {
-            finite += 1;
-            (-(s - min) / temperature).exp()
-        } else {
-            0.0
-        };
-        sum += *w;
-    }
-    for w in weights.iter_mut() {
-        *w /= sum;
-    }
-    finite
-}
-
 impl Controller for Mppi {
     fn name(&self) -> &str {
         "mppi"
@@ -239,18 +207,20 @@ impl Controller for Mppi {
             *target = r.q + reference_velocity * ((h + 1) as f64 * self.settings.dt);
             *centred = c.nominal[h] - input_offset;
         }
+        let control = ControlTerms::new(&self.settings, self.temperature);
+        c.pattern
+            .fill(&c.targets, &c.centred, control.r, control.own);
         let ptrs = CachePtrs::new(&mut self.cache, rollouts, horizon);
         let inputs = TickInputs {
             settings: &self.settings,
             mapping: self.mapping.as_ref(),
             nominal: &self.cache.nominal,
             origin,
-            targets: &self.cache.targets,
-            centred: &self.cache.centred,
+            pattern: &self.cache.pattern,
+            control,
             lower,
             upper,
             noise_key: noise::tick_key(self.settings.seed, self.ticks),
-            temperature: self.temperature,
         };
         self.ticks += 1;
         self.phases = TickPhases::default();

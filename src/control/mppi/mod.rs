@@ -49,6 +49,7 @@ mod rollout;
 mod settings;
 #[cfg(test)]
 mod tests;
+mod weights;
 
 pub use controller::Mppi;
 pub use rollout::TickPhases;

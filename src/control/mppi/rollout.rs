@@ -3,6 +3,7 @@
 
 use std::time::Instant;
 
+use multiversion::multiversion;
 use nalgebra::Vector2;
 use rand_distr::{Distribution, StandardNormal};
 
@@ -25,6 +26,8 @@ pub(super) struct Cache {
     /// Mapped joint states q_{n,h+1} = f(psi_{n,h+1}), rad (N*T each).
     pub(super) pitch: Vec<f64>,
     pub(super) roll: Vec<f64>,
+    /// The cost of each rollout step (N*T).
+    pub(super) step_costs: Vec<f64>,
     /// Cumulative costs S_n (N); +inf for a non-finite cost.
     pub(super) costs: Vec<f64>,
     /// Normalised weights w_n (N).
@@ -37,6 +40,8 @@ pub(super) struct Cache {
     /// u_h - u_ref, the input the control terms of Eq. (3) see (u_ref = 0 without the
     /// velocity feedforward), rad/s (T).
     pub(super) centred: Vec<Vector2<f64>>,
+    /// `targets` and `centred` laid out for [`PATTERN_ROLLOUTS`] rollouts end to end.
+    pub(super) pattern: StepPattern,
     /// The update sum_n w_n du_{n,h} of u, left and right, rad/s (T each).
     pub(super) step_left: Vec<f64>,
     pub(super) step_right: Vec<f64>,
@@ -52,13 +57,94 @@ impl Cache {
             state_right: vec![0.0; steps],
             pitch: vec![0.0; steps],
             roll: vec![0.0; steps],
+            step_costs: vec![0.0; steps],
             costs: vec![f64::INFINITY; rollouts],
             weights: vec![0.0; rollouts],
             nominal: vec![Vector2::zeros(); horizon],
             targets: vec![Vector2::zeros(); horizon],
             centred: vec![Vector2::zeros(); horizon],
+            pattern: StepPattern::new(horizon),
             step_left: vec![0.0; horizon],
             step_right: vec![0.0; horizon],
+        }
+    }
+}
+
+/// Rollouts per block of the cost's flat loop.
+pub(super) const PATTERN_ROLLOUTS: usize = 16;
+
+/// What step j of a block of [`PATTERN_ROLLOUTS`] rollouts laid end to end (rollout-major,
+/// so h = j mod T) compares with, so that the cost of Eqs. (3) and (6) is one flat loop over
+/// the steps, which vectorises, instead of a loop over h inside a loop over rollouts.
+#[derive(Debug, Clone)]
+pub(super) struct StepPattern {
+    /// q^d of step h, pitch and roll, rad.
+    pub(super) target_pitch: Vec<f64>,
+    pub(super) target_roll: Vec<f64>,
+    /// u_h as the control cost sees it, left and right, rad/s.
+    pub(super) input_left: Vec<f64>,
+    pub(super) input_right: Vec<f64>,
+    /// The control cost's own term of step h, 0.5 R u_h^2 summed over both actuators.
+    pub(super) own: Vec<f64>,
+}
+
+impl StepPattern {
+    fn new(horizon: usize) -> Self {
+        let zeros = || vec![0.0; PATTERN_ROLLOUTS * horizon];
+        Self {
+            target_pitch: zeros(),
+            target_roll: zeros(),
+            input_left: zeros(),
+            input_right: zeros(),
+            own: zeros(),
+        }
+    }
+
+    /// Lays out the targets and inputs of the T steps, with the control weights `r` and the
+    /// own-term factor of [`ControlTerms`].
+    pub(super) fn fill(
+        &mut self,
+        targets: &[Vector2<f64>],
+        centred: &[Vector2<f64>],
+        r: [f64; 2],
+        own_factor: f64,
+    ) {
+        let horizon = targets.len();
+        for j in 0..self.own.len() {
+            let (target, u) = (targets[j % horizon], centred[j % horizon]);
+            self.target_pitch[j] = target[0];
+            self.target_roll[j] = target[1];
+            self.input_left[j] = u[0];
+            self.input_right[j] = u[1];
+            self.own[j] = r[0] * (own_factor * u[0] * u[0]) + r[1] * (own_factor * u[1] * u[1]);
+        }
+    }
+}
+
+/// The control terms of Eq. (3) on (u_h, du_{n,h}), per actuator
+/// r (perturbation * du^2 + u du + own * u^2): with R, or under the information-theoretic
+/// cost lambda u^T Sigma^-1 du only the cross term, with weight lambda / nu in place of R.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct ControlTerms {
+    pub(super) r: [f64; 2],
+    pub(super) perturbation: f64,
+    pub(super) own: f64,
+}
+
+impl ControlTerms {
+    pub(super) fn new(s: &MppiSettings, temperature: f64) -> Self {
+        if s.control_cost == ControlCost::Information {
+            Self {
+                r: [temperature / s.exploration_variance; 2],
+                perturbation: 0.0,
+                own: 0.0,
+            }
+        } else {
+            Self {
+                r: s.control_weight,
+                perturbation: 0.5 * (1.0 - 1.0 / s.exploration_variance),
+                own: 0.5,
+            }
         }
     }
 }
@@ -73,6 +159,7 @@ pub(super) struct CachePtrs {
     pub(super) state_right: *mut f64,
     pub(super) pitch: *mut f64,
     pub(super) roll: *mut f64,
+    pub(super) step_costs: *mut f64,
     pub(super) costs: *mut f64,
     pub(super) rollouts: usize,
     pub(super) horizon: usize,
@@ -93,6 +180,7 @@ impl CachePtrs {
             state_right: c.state_right.as_mut_ptr(),
             pitch: c.pitch.as_mut_ptr(),
             roll: c.roll.as_mut_ptr(),
+            step_costs: c.step_costs.as_mut_ptr(),
             costs: c.costs.as_mut_ptr(),
             rollouts,
             horizon,
@@ -118,6 +206,7 @@ impl CachePtrs {
                 state_right: step(self.state_right),
                 pitch: step(self.pitch),
                 roll: step(self.roll),
+                step_costs: step(self.step_costs),
                 costs: std::slice::from_raw_parts_mut(self.costs.add(first), last - first),
             }
         }
@@ -133,6 +222,7 @@ pub(super) struct RolloutSlices<'a> {
     pub(super) state_right: &'a mut [f64],
     pub(super) pitch: &'a mut [f64],
     pub(super) roll: &'a mut [f64],
+    pub(super) step_costs: &'a mut [f64],
     pub(super) costs: &'a mut [f64],
 }
 
@@ -142,16 +232,14 @@ pub(super) struct TickInputs<'a> {
     pub(super) mapping: &'a dyn Mapping,
     pub(super) nominal: &'a [Vector2<f64>],
     pub(super) origin: Vector2<f64>,
-    /// q^d for rollout step h ([`Cache::targets`]).
-    pub(super) targets: &'a [Vector2<f64>],
-    /// u_h as the control cost sees it ([`Cache::centred`]).
-    pub(super) centred: &'a [Vector2<f64>],
+    /// q^d and u_h of each step ([`Cache::pattern`]).
+    pub(super) pattern: &'a StepPattern,
+    /// The control terms' weights of this tick.
+    pub(super) control: ControlTerms,
     /// The joint limits, or +-inf without limits (a NaN joint state is outside either way).
     pub(super) lower: [f64; 2],
     pub(super) upper: [f64; 2],
     pub(super) noise_key: u64,
-    /// The temperature in use (the information-theoretic control cost scales with it).
-    pub(super) temperature: f64,
 }
 
 /// Where a tick's time went, in seconds (recorded only when profiling is on, on one thread).
@@ -207,7 +295,7 @@ impl<'a> Laps<'a> {
 /// into S_n.
 pub(super) fn evaluate_rollouts(
     inputs: &TickInputs<'_>,
-    out: RolloutSlices<'_>,
+    mut out: RolloutSlices<'_>,
     laps: &mut Laps<'_>,
 ) {
     let s = inputs.settings;
@@ -292,52 +380,18 @@ pub(super) fn evaluate_rollouts(
         .joint_batch(out.state_left, out.state_right, out.pitch, out.roll);
     laps.lap(|p| &mut p.mapping_s);
 
-    // Step 4: Eq. (6) on q_{n,h+1} plus the control terms of Eq. (3) on (u_h, du_{n,h}).
-    // Branch-free so that it vectorises: a NaN joint state (outside the mapping's workspace,
-    // where no assembly exists) makes the sum NaN, and the rollout then gets S_n = +inf and no
-    // weight at all, worse than any limit violation.
-    let information = s.control_cost == ControlCost::Information;
-    // Eq. (3) with R, or lambda u^T Sigma^-1 du: then only the cross term, with weight
-    // lambda / nu in place of R.
-    let [r_left, r_right] = if information {
-        [inputs.temperature / s.exploration_variance; 2]
-    } else {
-        s.control_weight
-    };
-    let (perturbation_factor, own_factor) = if information {
-        (0.0, 0.0)
-    } else {
-        (0.5 * (1.0 - 1.0 / s.exploration_variance), 0.5)
-    };
-    let (lower, upper) = (inputs.lower, inputs.upper);
-    for ((((cost, pitch), roll), du_left), du_right) in out
+    // Step 4: Eq. (6) on q_{n,h+1} plus the control terms of Eq. (3) on (u_h, du_{n,h}), step
+    // by step in one flat loop per block of rollouts, then summed over each rollout's steps in
+    // the order h = 0, 1, ... Branch-free so that it vectorises: a NaN joint state (outside
+    // the mapping's workspace, where no assembly exists) makes the sum NaN, and the rollout
+    // then gets S_n = +inf and no weight at all, worse than any limit violation.
+    step_costs(inputs, &mut out);
+    for (cost, steps) in out
         .costs
         .iter_mut()
-        .zip(out.pitch.chunks_exact(horizon))
-        .zip(out.roll.chunks_exact(horizon))
-        .zip(out.perturbation_left.chunks_exact(horizon))
-        .zip(out.perturbation_right.chunks_exact(horizon))
+        .zip(out.step_costs.chunks_exact(horizon))
     {
-        let mut total = 0.0;
-        for h in 0..horizon {
-            let (pitch, roll) = (pitch[h], roll[h]);
-            let target = inputs.targets[h];
-            let (e_pitch, e_roll) = (target[0] - pitch, target[1] - roll);
-            let inside =
-                pitch >= lower[0] && pitch <= upper[0] && roll >= lower[1] && roll <= upper[1];
-            let u = inputs.centred[h];
-            let (du_left, du_right) = (du_left[h], du_right[h]);
-            total += s.tracking_weight * (e_pitch * e_pitch + e_roll * e_roll)
-                + if inside { 0.0 } else { s.limit_penalty }
-                + r_left
-                    * (perturbation_factor * du_left * du_left
-                        + u[0] * du_left
-                        + own_factor * u[0] * u[0])
-                + r_right
-                    * (perturbation_factor * du_right * du_right
-                        + u[1] * du_right
-                        + own_factor * u[1] * u[1]);
-        }
+        let total = steps.iter().fold(0.0, |sum, c| sum + c);
         *cost = if total.is_finite() {
             total
         } else {
@@ -345,4 +399,53 @@ pub(super) fn evaluate_rollouts(
         };
     }
     laps.lap(|p| &mut p.cost_s);
+}
+
+/// The cost of every step of a range of rollouts (its joint states and perturbations) into
+/// `costs`.
+#[multiversion(targets("x86_64+avx512f+avx512dq+avx512vl", "x86_64+avx2+fma"))]
+fn step_costs(inputs: &TickInputs<'_>, out: &mut RolloutSlices<'_>) {
+    step_costs_flat(inputs, out)
+}
+
+#[inline(always)]
+fn step_costs_flat(inputs: &TickInputs<'_>, out: &mut RolloutSlices<'_>) {
+    let s = inputs.settings;
+    let block = PATTERN_ROLLOUTS * s.horizon;
+    let p = inputs.pattern;
+    let ControlTerms {
+        r: [r_left, r_right],
+        perturbation,
+        ..
+    } = inputs.control;
+    let (tracking, penalty) = (s.tracking_weight, s.limit_penalty);
+    let ([lower_pitch, lower_roll], [upper_pitch, upper_roll]) = (inputs.lower, inputs.upper);
+    for ((((costs, pitch), roll), du_left), du_right) in out
+        .step_costs
+        .chunks_mut(block)
+        .zip(out.pitch.chunks(block))
+        .zip(out.roll.chunks(block))
+        .zip(out.perturbation_left.chunks(block))
+        .zip(out.perturbation_right.chunks(block))
+    {
+        let n = costs.len();
+        let (pitch, roll, du_left, du_right) =
+            (&pitch[..n], &roll[..n], &du_left[..n], &du_right[..n]);
+        let (target_pitch, target_roll) = (&p.target_pitch[..n], &p.target_roll[..n]);
+        let (input_left, input_right, own) = (&p.input_left[..n], &p.input_right[..n], &p.own[..n]);
+        for j in 0..n {
+            let (e_pitch, e_roll) = (target_pitch[j] - pitch[j], target_roll[j] - roll[j]);
+            // `&`, not `&&`: no branches in the loop.
+            let inside = (pitch[j] >= lower_pitch)
+                & (pitch[j] <= upper_pitch)
+                & (roll[j] >= lower_roll)
+                & (roll[j] <= upper_roll);
+            let (dl, dr) = (du_left[j], du_right[j]);
+            costs[j] = tracking * (e_pitch * e_pitch + e_roll * e_roll)
+                + if inside { 0.0 } else { penalty }
+                + r_left * (perturbation * dl * dl + input_left[j] * dl)
+                + r_right * (perturbation * dr * dr + input_right[j] * dr)
+                + own[j];
+        }
+    }
 }

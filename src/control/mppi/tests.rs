@@ -7,6 +7,7 @@ use crate::mapping::Mapping;
 
 use super::controller::*;
 use super::settings::*;
+use super::weights::path_integral_weights;
 use crate::control::test_support::{DoubleIntegrator, LinearMapping, NonlinearMapping, WORKSPACE};
 
 /// Paper settings without the deadline: the test machine is shared, and a timed-out tick
