@@ -151,22 +151,23 @@ macro_rules! fused_kernel {
     };
 }
 
-/// `z < 0 ? 0 : z`, lane by lane (the scalar `relu`: NaN passes, -0 stays).
+/// `z < 0 ? 0 : z`, lane by lane (the scalar `relu`: NaN passes, -0 stays), in one
+/// instruction: `vmaxps` returns its second operand, here z, when either is NaN and when both
+/// are zeros of either sign, so max(0, z) is that ReLU exactly (a compare and a blend were
+/// three instructions on the ports the multiply-adds need).
 #[cfg(target_arch = "x86_64")]
 #[inline]
 #[target_feature(enable = "avx512f")]
 fn relu512(z: __m512) -> __m512 {
-    let negative = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(z, _mm512_setzero_ps());
-    _mm512_mask_blend_ps(negative, z, _mm512_setzero_ps())
+    _mm512_max_ps(_mm512_setzero_ps(), z)
 }
 
-/// `z < 0 ? 0 : z`, lane by lane, on AVX.
+/// `z < 0 ? 0 : z`, lane by lane, on AVX (`vmaxps` as above).
 #[cfg(target_arch = "x86_64")]
 #[inline]
 #[target_feature(enable = "avx")]
 fn relu256(z: __m256) -> __m256 {
-    let negative = _mm256_cmp_ps::<_CMP_LT_OQ>(z, _mm256_setzero_ps());
-    _mm256_blendv_ps(z, _mm256_setzero_ps(), negative)
+    _mm256_max_ps(_mm256_setzero_ps(), z)
 }
 
 /// 16 f64 as 16 f32 (`as f32`, vectorised).
