@@ -1,8 +1,10 @@
 //! Numerics that no subsystem owns: counter-keyed random streams (MPPI's perturbations, the
-//! robot's sensor noise), a clamped cubic spline (the references and the mapping report's
-//! trajectories), sample statistics and the first-order low-pass coefficient. Imports nothing of ours.
+//! robot's sensor noise), a vectorised counter-based standard-normal generator (Box-Muller), a
+//! clamped cubic spline (the references and the mapping report's trajectories), sample
+//! statistics and the first-order low-pass coefficient. Imports nothing of ours.
 
 pub mod filter;
 pub mod noise;
+pub mod normal;
 pub mod spline;
 pub mod stats;

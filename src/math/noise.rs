@@ -14,7 +14,7 @@ use std::convert::Infallible;
 use rand::TryRng;
 
 /// The golden-ratio increment of SplitMix64.
-const GAMMA: u64 = 0x9E37_79B9_7F4A_7C15;
+pub const GAMMA: u64 = 0x9E37_79B9_7F4A_7C15;
 
 /// The SplitMix64 output function (a bijection of u64 with good avalanche).
 #[inline(always)]
