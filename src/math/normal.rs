@@ -115,15 +115,15 @@ fn kernel_sin(x: f64) -> f64 {
     x + z * x * (S[0] + z * r)
 }
 
-/// cos x for |x| <= pi/4 (fdlibm's __kernel_cos with no tail).
+/// cos x for |x| <= pi/4 (fdlibm's __kernel_cos with no tail, in the short form it uses
+/// below 0.3: the compensated 1 - x^2/2 of its larger arguments costs three operations and,
+/// on 4e6 arguments up to pi/4, gains nothing over the 1 ulp measured without it).
 #[inline(always)]
 fn kernel_cos(x: f64) -> f64 {
     let z = x * x;
     let w = z * z;
     let r = z * (C[0] + z * (C[1] + z * C[2])) + w * w * (C[3] + z * (C[4] + z * C[5]));
-    let hz = 0.5 * z;
-    let w = 1.0 - hz;
-    w + (((1.0 - w) - hz) + z * r)
+    1.0 - (0.5 * z - z * r)
 }
 
 /// theta = 2 pi u for u = (w >> 12) 2^-52 as n pi/2 + phi, n = round(4 u) (halves up):
