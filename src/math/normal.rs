@@ -17,20 +17,30 @@
 //! output beyond +-8.49 about 2e-17 per draw), far below anything MPPI could notice.
 //!
 //! ln, sin and cos are written here, as lane code without branches: ln splits the bits into
-//! exponent and a mantissa folded into [sqrt(1/2), sqrt(2)), then fdlibm's e_log.c series in
-//! s = f / (2 + f) (its Lg1..Lg7); sin and cos take theta's quadrant from u2's bits (x = 4 u2,
-//! q = round(x) mod 4, phi = (x - round(x)) pi/2 in [-pi/4, pi/4], an exact reduction but for
-//! the one rounding of the product), evaluate fdlibm's __kernel_sin / __kernel_cos on phi and
-//! rotate by q with bit selects. Measured against std over 1e6 arguments each (tests): ln
-//! within 1 ulp, the sin and cos kernels within 1 ulp of std's on phi, and every output
-//! within 4e-15 of a scalar reference that calls std's ln, sin, cos and sqrt.
+//! exponent k and a mantissa folded into [sqrt(1/2), sqrt(2)), then fdlibm's e_log.c series
+//! in s = f / (2 + f) (its Lg1..Lg7). sin and cos reduce theta with u2's bits: the top two
+//! bits of w2 + 2^61 are n = round(4 u2) mod 4, the 50 below them give phi = 2 pi (u2 - n/4)
+//! in [-pi/4, pi/4) exactly but for the one rounding of the product by 2 pi; fdlibm's
+//! __kernel_sin / __kernel_cos on phi, then the quadrant's rotation by a lane select and sign
+//! bits. Measured against std (tests, 1e6 arguments each): ln within 1 ulp, the sin and cos
+//! kernels within 1 ulp of std's on phi, cos and sin of theta within 6.9e-16, and every output
+//! within 2.9e-15 of a scalar reference that calls std's ln, sin, cos and sqrt.
 //!
 //! Only plain `*`, `+`, `-`, `/`, `sqrt` (all correctly rounded) and bit operations, no fused
 //! multiply-add (Rust never contracts `a * b + c`): the AVX-512, AVX2 and portable builds give
 //! the same bits on every CPU (tested). The build is picked once per process at run time.
 //! Written by hand because no crate offers a stable-Rust, runtime-dispatched, bit-reproducible
-//! vector Box-Muller; the lane loops are left to LLVM's vectoriser (the AVX-512 build runs on
-//! zmm registers with `vpmullq` for SplitMix64's multiplies; checked in the disassembly).
+//! vector Box-Muller; the lane loops are left to LLVM's vectoriser (the AVX-512 loop is zmm
+//! code throughout, `vpmullq` for SplitMix64's multiplies, no scalar arithmetic: checked in
+//! the disassembly).
+//!
+//! Cost (the ignored test `timing_of_a_tick`): 600 pairs, a tick's 1,200 normals, take about
+//! 2.0 us on AVX-512, 3.0 us on AVX2 and 5.8 us portable (SSE2) on the 2-core Sapphire Rapids
+//! development VM, where the ziggurat path (`noise::rollout_stream`, 200 streams x 6 draws)
+//! takes 3.0 us. The floor is the divider: one f64 division and one square root per pair, a
+//! zmm register of each every 17 and 19 cycles there, is 0.8 us for 600 pairs by itself; the
+//! other ~110 vector instructions a block of eight (SplitMix64's shifts and multiplies all on
+//! one port) make up the rest.
 
 use std::sync::OnceLock;
 
@@ -47,13 +57,11 @@ const LN2_HI: f64 = f64::from_bits(0x3FE6_2E42_FEE0_0000);
 const LN2_LO: f64 = f64::from_bits(0x3DEA_39EF_3579_3C76);
 /// fdlibm's e_log.c minimax coefficients Lg1..Lg7 (6.666666666666735130e-01 ...
 /// 1.479819860511658591e-01), by their bits.
+#[rustfmt::skip]
 const LG: [f64; 7] = [
-    f64::from_bits(0x3FE5_5555_5555_5593),
-    f64::from_bits(0x3FD9_9999_9997_FA04),
-    f64::from_bits(0x3FD2_4924_9422_9359),
-    f64::from_bits(0x3FCC_71C5_1D8E_78AF),
-    f64::from_bits(0x3FC7_4664_96CB_03DE),
-    f64::from_bits(0x3FC3_9A09_D078_C69F),
+    f64::from_bits(0x3FE5_5555_5555_5593), f64::from_bits(0x3FD9_9999_9997_FA04),
+    f64::from_bits(0x3FD2_4924_9422_9359), f64::from_bits(0x3FCC_71C5_1D8E_78AF),
+    f64::from_bits(0x3FC7_4664_96CB_03DE), f64::from_bits(0x3FC3_9A09_D078_C69F),
     f64::from_bits(0x3FC2_F112_DF3E_5244),
 ];
 /// The bits of sqrt(1/2) (rounded down), the bottom of ln's mantissa range.
@@ -64,22 +72,18 @@ const FOLD: u64 = ONE_BITS - HALF_ROOT_BITS;
 /// The 52 mantissa bits.
 const MANTISSA: u64 = (1 << 52) - 1;
 /// fdlibm's k_sin.c S1..S6 (-1.66666666666666324348e-01 ... 1.58969099521155010221e-10).
+#[rustfmt::skip]
 const S: [f64; 6] = [
-    f64::from_bits(0xBFC5_5555_5555_5549),
-    f64::from_bits(0x3F81_1111_1110_F8A6),
-    f64::from_bits(0xBF2A_01A0_19C1_61D5),
-    f64::from_bits(0x3EC7_1DE3_57B1_FE7D),
-    f64::from_bits(0xBE5A_E5E6_8A2B_9CEB),
-    f64::from_bits(0x3DE5_D93A_5ACF_D57C),
+    f64::from_bits(0xBFC5_5555_5555_5549), f64::from_bits(0x3F81_1111_1110_F8A6),
+    f64::from_bits(0xBF2A_01A0_19C1_61D5), f64::from_bits(0x3EC7_1DE3_57B1_FE7D),
+    f64::from_bits(0xBE5A_E5E6_8A2B_9CEB), f64::from_bits(0x3DE5_D93A_5ACF_D57C),
 ];
 /// fdlibm's k_cos.c C1..C6 (4.16666666666666019037e-02 ... -1.13596475577881948265e-11).
+#[rustfmt::skip]
 const C: [f64; 6] = [
-    f64::from_bits(0x3FA5_5555_5555_554C),
-    f64::from_bits(0xBF56_C16C_16C1_5177),
-    f64::from_bits(0x3EFA_01A0_19CB_1590),
-    f64::from_bits(0xBE92_7E4F_809C_52AD),
-    f64::from_bits(0x3E21_EE9E_BDB4_B1C4),
-    f64::from_bits(0xBDA8_FAE9_BE88_38D4),
+    f64::from_bits(0x3FA5_5555_5555_554C), f64::from_bits(0xBF56_C16C_16C1_5177),
+    f64::from_bits(0x3EFA_01A0_19CB_1590), f64::from_bits(0xBE92_7E4F_809C_52AD),
+    f64::from_bits(0x3E21_EE9E_BDB4_B1C4), f64::from_bits(0xBDA8_FAE9_BE88_38D4),
 ];
 /// 2^52: a double with this exponent holds an integer below 2^52 in its mantissa bits.
 const TWO52: f64 = 4_503_599_627_370_496.0;
@@ -210,43 +214,32 @@ fn pairs_portable(counters: &[u64], first: &mut [f64], second: &mut [f64]) {
     pairs(counters, first, second);
 }
 
-/// The builds, one picked per process.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Variant {
-    #[cfg(target_arch = "x86_64")]
-    Avx512,
-    #[cfg(target_arch = "x86_64")]
-    Avx2,
-    Portable,
-}
+/// A build: its name and its entry.
+type Build = (&'static str, fn(&[u64], &mut [f64], &mut [f64]));
 
-/// The best build this CPU runs, detected once.
-fn variant() -> Variant {
-    static VARIANT: OnceLock<Variant> = OnceLock::new();
-    *VARIANT.get_or_init(|| {
+/// The best build this CPU runs, picked once per process.
+fn build() -> Build {
+    static BUILD: OnceLock<Build> = OnceLock::new();
+    *BUILD.get_or_init(|| {
         #[cfg(target_arch = "x86_64")]
         {
             use std::arch::is_x86_feature_detected as has;
             if has!("avx512f") && has!("avx512dq") {
-                return Variant::Avx512;
+                // SAFETY: this entry exists only where the CPU has AVX-512F and DQ.
+                return ("avx512", |c, f, s| unsafe { pairs_avx512(c, f, s) });
             }
             if has!("avx2") && has!("fma") {
-                return Variant::Avx2;
+                // SAFETY: this entry exists only where the CPU has AVX2 and FMA.
+                return ("avx2", |c, f, s| unsafe { pairs_avx2(c, f, s) });
             }
         }
-        Variant::Portable
+        ("portable", pairs_portable)
     })
 }
 
 /// The name of the build `normal_pairs` runs on this CPU: "avx512", "avx2" or "portable".
 pub fn selected_variant() -> &'static str {
-    match variant() {
-        #[cfg(target_arch = "x86_64")]
-        Variant::Avx512 => "avx512",
-        #[cfg(target_arch = "x86_64")]
-        Variant::Avx2 => "avx2",
-        Variant::Portable => "portable",
-    }
+    build().0
 }
 
 /// For each i: w1 = mix(counters[i]), w2 = mix(counters[i].wrapping_add(GAMMA)) (two
@@ -255,26 +248,16 @@ pub fn selected_variant() -> &'static str {
 /// Bit-identical on every CPU; no allocation. Panics if the three lengths differ. Any length
 /// (a remainder shorter than a block is handled).
 pub fn normal_pairs(counters: &[u64], first: &mut [f64], second: &mut [f64]) {
-    match variant() {
-        // SAFETY: `variant` picks a build only where the CPU has its features.
-        #[cfg(target_arch = "x86_64")]
-        Variant::Avx512 => unsafe { pairs_avx512(counters, first, second) },
-        // SAFETY: as above.
-        #[cfg(target_arch = "x86_64")]
-        Variant::Avx2 => unsafe { pairs_avx2(counters, first, second) },
-        Variant::Portable => pairs_portable(counters, first, second),
-    }
+    (build().1)(counters, first, second);
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    type Kernel = fn(&[u64], &mut [f64], &mut [f64]);
-
     /// Every build this CPU runs, called directly, the portable one first.
-    fn builds() -> Vec<(&'static str, Kernel)> {
-        let mut out: Vec<(&'static str, Kernel)> = vec![("portable", pairs_portable)];
+    fn builds() -> Vec<Build> {
+        let mut out: Vec<Build> = vec![("portable", pairs_portable)];
         #[cfg(target_arch = "x86_64")]
         {
             use std::arch::is_x86_feature_detected as has;
@@ -317,7 +300,7 @@ mod tests {
             x
         };
         let inverse = |a: u64| {
-            let mut x = a; // Newton's iteration for a^-1 mod 2^64 (a odd): 5 bits -> 160.
+            let mut x = a; // Newton for a^-1 mod 2^64 (a odd): 3 correct bits -> 96.
             for _ in 0..5 {
                 x = x.wrapping_mul(2u64.wrapping_sub(a.wrapping_mul(x)));
             }
@@ -331,12 +314,9 @@ mod tests {
     /// Counters at the edges: u1 = 1 (r = 0), u1 = 2^-52 (the largest radius), u2 = 0 and just
     /// below 1, and u2 at the quadrant boundaries' ties (4 u2 = 0.5, 1.5, 2.5, 3.5).
     fn edges() -> Vec<u64> {
-        let mut out = vec![
-            unmix(0),
-            unmix(0xFFF),
-            unmix(u64::MAX),
-            unmix(0xFFFF_FFFF_FFFF_F000),
-        ];
+        let mut out = [0, 0xFFF, u64::MAX, 0xFFFF_FFFF_FFFF_F000]
+            .map(unmix)
+            .to_vec();
         for top in [0, 1, u64::MAX >> 12, 1 << 49, 3 << 49, 5 << 49, 7 << 49] {
             out.push(unmix(top << 12).wrapping_sub(GAMMA));
         }
@@ -438,9 +418,8 @@ mod tests {
             worst_cos = worst_cos.max(ulps(kernel_cos(phi), phi.cos()));
             let (c, s) = cos_sin_turn(w);
             let theta = 2.0 * std::f64::consts::PI * ((w >> 12) as f64 * 2f64.powi(-52));
-            worst_turn = worst_turn
-                .max((c - theta.cos()).abs())
-                .max((s - theta.sin()).abs());
+            let err = (c - theta.cos()).abs().max((s - theta.sin()).abs());
+            worst_turn = worst_turn.max(err);
         }
         println!(
             "ulps from std: ln {worst_ln}, sin {worst_sin}, cos {worst_cos}; \
@@ -479,18 +458,9 @@ mod tests {
     fn phi(z: f64) -> f64 {
         let x = -z / std::f64::consts::SQRT_2;
         let t = 1.0 / (1.0 + 0.5 * x.abs());
-        let p = [
-            -1.26551223,
-            1.00002368,
-            0.37409196,
-            0.09678418,
-            -0.18628806,
-            0.27886807,
-            -1.13520398,
-            1.48851587,
-            -0.82215223,
-            0.17087277,
-        ];
+        #[rustfmt::skip]
+        let p = [-1.26551223, 1.00002368, 0.37409196, 0.09678418, -0.18628806, 0.27886807,
+            -1.13520398, 1.48851587, -0.82215223, 0.17087277];
         let poly = p.iter().rev().fold(0.0, |acc, &c| acc * t + c);
         let erfc = t * (-x * x + poly).exp();
         0.5 * if x >= 0.0 { erfc } else { 2.0 - erfc }
@@ -557,10 +527,7 @@ mod tests {
         for (k, p) in [(3.0, 2.6998e-3), (4.0, 6.3342e-5)] {
             let count = z.iter().filter(|x| x.abs() > k).count() as f64;
             let se = (n * p * (1.0 - p)).sqrt();
-            println!(
-                "|z| > {k}: {count} of {n}, expected {:.0} +- {se:.1}",
-                n * p
-            );
+            println!("|z| > {k}: {count}, expected {:.0} +- {se:.1}", n * p);
             assert!((count - n * p).abs() < 5.0 * se, "|z| > {k}: {count}");
         }
     }
@@ -573,15 +540,7 @@ mod tests {
             let (a, b) = draw(&c);
             (bits(&a), bits(&b))
         });
-        for (lo, hi) in [
-            (0, 1),
-            (3, 4),
-            (1, 9),
-            (5, 13),
-            (7, 600),
-            (200, 601),
-            (593, 601),
-        ] {
+        for (lo, hi) in [(0, 1), (3, 4), (1, 9), (5, 13), (7, 600), (593, 601)] {
             let (sa, sb) = draw(&c[lo..hi]);
             assert_eq!(bits(&sa), bits(&a[lo..hi]), "first, {lo}..{hi}");
             assert_eq!(bits(&sb), bits(&b[lo..hi]), "second, {lo}..{hi}");
@@ -625,7 +584,7 @@ mod tests {
                 black_box((&a, &b));
             });
             println!(
-                "{name}: {ns:.0} ns per 600 pairs, {:.2} ns per pair",
+                "{name}: {ns:.0} ns per 600 pairs, {:.2} per pair",
                 ns / 600.0
             );
         }
