@@ -37,10 +37,10 @@
 //! Cost (the ignored test `timing_of_a_tick`): 600 pairs, a tick's 1,200 normals, take about
 //! 2.0 us on AVX-512, 3.0 us on AVX2 and 5.8 us portable (SSE2) on the 2-core Sapphire Rapids
 //! development VM, where the ziggurat path (`noise::rollout_stream`, 200 streams x 6 draws)
-//! takes 3.0 us. The floor is the divider: one f64 division and one square root per pair, a
-//! zmm register of each every 17 and 19 cycles there, is 0.8 us for 600 pairs by itself; the
-//! other ~110 vector instructions a block of eight (SplitMix64's shifts and multiplies all on
-//! one port) make up the rest.
+//! takes 3.0 us (the fastest of several runs each; the host is shared). One f64 division and
+//! one square root per pair keep the divider busy 17 + 19 cycles per zmm register there, 0.8
+//! us for 600 pairs by themselves; the loop's other ~100 zmm instructions per eight pairs
+//! (SplitMix64's shifts and `vpmullq` all on one port) make up the rest.
 
 use std::sync::OnceLock;
 
