@@ -59,15 +59,25 @@ macro_rules! fused_kernel {
             for (k, a) in acc.iter_mut().enumerate() {
                 *a = $set1(l2.bias_f32[c0 + k]);
             }
-            for j in 0..h1 {
-                let z = $fmadd($set1(w1[2 * j]), x0, $set1(b1[j]));
-                let h = $relu($fmadd($set1(w1[2 * j + 1]), x1, z));
+            // Lengths checked once, so that the unit loop carries no bounds checks (they
+            // were a third of its instructions, on the ports the multiply-adds need).
+            assert!(
+                w1.len() == 2 * h1
+                    && b1.len() == h1
+                    && l2.weight_f32_t.len() == h1 * h2
+                    && c0 + W <= h2
+            );
+            for ((w, &b), w2) in w1
+                .chunks_exact(2)
+                .zip(b1.iter())
+                .zip(l2.weight_f32_t.chunks_exact(h2))
+            {
+                let z = $fmadd($set1(w[0]), x0, $set1(b));
+                let h = $relu($fmadd($set1(w[1]), x1, z));
                 // Unit j's weights into units c0..c0 + W, side by side.
-                let w: &[f32; W] = l2.weight_f32_t[j * h2 + c0..j * h2 + c0 + W]
-                    .try_into()
-                    .expect("W weights");
+                let w2: &[f32; W] = w2[c0..c0 + W].try_into().expect("W weights");
                 for k in 0..W {
-                    acc[k] = $fmadd($set1(w[k]), h, acc[k]);
+                    acc[k] = $fmadd($set1(w2[k]), h, acc[k]);
                 }
             }
             let w3 = &l3.weight_f32;
