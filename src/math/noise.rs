@@ -1,13 +1,18 @@
-//! MPPI's seeded Gaussian perturbations: one random stream per rollout and tick.
+//! Seeded, counter-keyed random streams: MPPI's perturbations and the robot's sensor noise.
 //!
-//! Rollout n of tick k draws its perturbations from a SplitMix64 generator started at
-//! `mix(mix(mix(seed) ^ k) ^ n)` (Steele, Lea and Flood's 64-bit mixer), turned into standard
-//! normals by `rand_distr`'s ziggurat. A rollout's draws thus depend only on (seed, tick,
+//! Rollout n of tick k draws from the SplitMix64 stream (Steele, Lea and Flood's 64-bit mixer)
+//! that starts at `mix(mix(mix(seed) ^ k) ^ n)`. SplitMix64 is itself counter-based (word i of
+//! a stream is `mix(start + (i + 1) gamma)`), so MPPI's pair h of standard normals is a pure
+//! function of ([`stream_start`], h) through [`pair_counter`], computed in lanes by
+//! [`super::normal`]'s Box-Muller. A rollout's draws thus depend only on (seed, tick,
 //! rollout), not on the order the rollouts are evaluated in: chunks and worker threads give
-//! the same commands bit for bit. SplitMix64 passes BigCrush, is one add and two multiplies per
-//! 64-bit word, and needs no state beyond one `u64`, so starting a stream per rollout is free.
-//! (It replaced one PCG64 stream per controller: with the ziggurat, 1,200 draws fell from
-//! about 3.8 us to about 2 us on the bench machine, and the streams can be split over threads.)
+//! the same commands bit for bit. SplitMix64 passes BigCrush and needs no state beyond one
+//! `u64`, so starting a stream per rollout is free. (The perturbations were drawn by
+//! `rand_distr`'s scalar ziggurat from [`rollout_stream`] until the vectorised generator
+//! replaced it: the paper's tick draws 600 normals, 100 mirrored pairs' streams x 3 steps x 2
+//! actuators, about 3 us with the copies to the mirrors, now about 1 us as 300 Box-Muller
+//! pairs. The robot's sensor noise still uses the
+//! generator with the ziggurat.)
 
 use std::convert::Infallible;
 
@@ -71,17 +76,30 @@ pub fn tick_key(seed: u64, tick: u64) -> u64 {
     mix(mix(seed) ^ tick.wrapping_mul(GAMMA))
 }
 
-/// The stream of rollout `rollout` in the tick with key `key`.
+/// The starting state of stream `stream` in the tick with key `key` (a rollout's, or a
+/// mirrored pair's).
+#[inline(always)]
+pub fn stream_start(key: u64, stream: usize) -> u64 {
+    mix(key ^ (stream as u64).wrapping_mul(GAMMA))
+}
+
+/// The stream of rollout `rollout` in the tick with key `key`, as a generator.
 #[inline(always)]
 pub fn rollout_stream(key: u64, rollout: usize) -> SplitMix64 {
-    SplitMix64::new(mix(key ^ (rollout as u64).wrapping_mul(GAMMA)))
+    SplitMix64::new(stream_start(key, rollout))
+}
+
+/// The counter of normal pair `pair` of the stream that starts at `start`: its words 2 pair
+/// and 2 pair + 1 are `mix(counter)` and `mix(counter + GAMMA)` ([`super::normal`]).
+#[inline(always)]
+pub fn pair_counter(start: u64, pair: usize) -> u64 {
+    start.wrapping_add((2 * pair as u64 + 1).wrapping_mul(GAMMA))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use rand::Rng;
-    use rand_distr::{Distribution, StandardNormal};
 
     #[test]
     fn splitmix_matches_the_reference_output() {
@@ -105,26 +123,18 @@ mod tests {
     }
 
     #[test]
-    fn normals_have_unit_moments_across_streams() {
-        // 200 rollouts x 6 draws x 100 ticks, as MPPI draws them.
-        let (mut sum, mut sum_sq, mut count) = (0.0, 0.0, 0.0);
-        for tick in 0..100 {
-            let key = tick_key(7, tick);
-            for n in 0..200 {
-                let mut g = rollout_stream(key, n);
-                for _ in 0..6 {
-                    let x: f64 = StandardNormal.sample(&mut g);
-                    sum += x;
-                    sum_sq += x * x;
-                    count += 1.0;
-                }
-            }
+    fn pair_counters_are_the_streams_words() {
+        // Pair h of a stream is its words 2h and 2h + 1: the generator's own sequence.
+        let start = stream_start(tick_key(7, 3), 11);
+        let mut g = SplitMix64::new(start);
+        for h in 0..4 {
+            let c = pair_counter(start, h);
+            assert_eq!(g.next_u64(), mix(c));
+            assert_eq!(g.next_u64(), mix(c.wrapping_add(GAMMA)));
         }
-        let mean = sum / count;
-        let variance = sum_sq / count - mean * mean;
-        // 120,000 draws: the standard error of the mean is 0.003, of the variance 0.004;
-        // 5 standard errors.
-        assert!(mean.abs() < 0.015, "mean {mean}");
-        assert!((variance - 1.0).abs() < 0.02, "variance {variance}");
+        assert_eq!(
+            rollout_stream(tick_key(7, 3), 11).next_u64(),
+            mix(pair_counter(start, 0))
+        );
     }
 }

@@ -5,10 +5,10 @@ use std::time::Instant;
 
 use multiversion::multiversion;
 use nalgebra::Vector2;
-use rand_distr::{Distribution, StandardNormal};
 
 use crate::mapping::Mapping;
 use crate::math::noise;
+use crate::math::normal::normal_pairs;
 
 use super::settings::ControlCost;
 use super::settings::{MppiSettings, Sampling};
@@ -20,6 +20,11 @@ pub(super) struct Cache {
     /// Perturbations dpsi_dot_{n,h} of the left and right actuator velocity, rad/s (N*T each).
     pub(super) perturbation_left: Vec<f64>,
     pub(super) perturbation_right: Vec<f64>,
+    /// Scratch of step 1: the counters of the pairs of standard normals drawn, and the pairs
+    /// (N*T each; a range's drawing rollouts use a prefix of its part).
+    pub(super) counters: Vec<u64>,
+    pub(super) normals_first: Vec<f64>,
+    pub(super) normals_second: Vec<f64>,
     /// Rollout states psi_{n,h+1}, rad (N*T each).
     pub(super) state_left: Vec<f64>,
     pub(super) state_right: Vec<f64>,
@@ -53,6 +58,9 @@ impl Cache {
         Self {
             perturbation_left: vec![0.0; steps],
             perturbation_right: vec![0.0; steps],
+            counters: vec![0; steps],
+            normals_first: vec![0.0; steps],
+            normals_second: vec![0.0; steps],
             state_left: vec![0.0; steps],
             state_right: vec![0.0; steps],
             pitch: vec![0.0; steps],
@@ -155,6 +163,9 @@ impl ControlTerms {
 pub(super) struct CachePtrs {
     pub(super) perturbation_left: *mut f64,
     pub(super) perturbation_right: *mut f64,
+    pub(super) counters: *mut u64,
+    pub(super) normals_first: *mut f64,
+    pub(super) normals_second: *mut f64,
     pub(super) state_left: *mut f64,
     pub(super) state_right: *mut f64,
     pub(super) pitch: *mut f64,
@@ -176,6 +187,9 @@ impl CachePtrs {
         Self {
             perturbation_left: c.perturbation_left.as_mut_ptr(),
             perturbation_right: c.perturbation_right.as_mut_ptr(),
+            counters: c.counters.as_mut_ptr(),
+            normals_first: c.normals_first.as_mut_ptr(),
+            normals_second: c.normals_second.as_mut_ptr(),
             state_left: c.state_left.as_mut_ptr(),
             state_right: c.state_right.as_mut_ptr(),
             pitch: c.pitch.as_mut_ptr(),
@@ -202,6 +216,9 @@ impl CachePtrs {
                 first,
                 perturbation_left: step(self.perturbation_left),
                 perturbation_right: step(self.perturbation_right),
+                counters: std::slice::from_raw_parts_mut(self.counters.add(start), len),
+                normals_first: step(self.normals_first),
+                normals_second: step(self.normals_second),
                 state_left: step(self.state_left),
                 state_right: step(self.state_right),
                 pitch: step(self.pitch),
@@ -218,6 +235,9 @@ pub(super) struct RolloutSlices<'a> {
     pub(super) first: usize,
     pub(super) perturbation_left: &'a mut [f64],
     pub(super) perturbation_right: &'a mut [f64],
+    pub(super) counters: &'a mut [u64],
+    pub(super) normals_first: &'a mut [f64],
+    pub(super) normals_second: &'a mut [f64],
     pub(super) state_left: &'a mut [f64],
     pub(super) state_right: &'a mut [f64],
     pub(super) pitch: &'a mut [f64],
@@ -303,53 +323,75 @@ pub(super) fn evaluate_rollouts(
     let count = out.costs.len();
     let sigma = s.exploration_variance.sqrt();
 
-    // Step 1. Under mirrored pairs rollout n draws from stream n / 2, and an odd n negates
-    // its partner's draws: copied when the partner is in this range, drawn again otherwise.
+    // Step 1. Rollout n draws its T pairs (left, right) of standard normals from stream n
+    // ([`noise::pair_counter`], [`normal_pairs`]). Under mirrored pairs it uses stream n / 2,
+    // and an odd n is its partner's draw negated: copied when the partner is in this range,
+    // drawn again (and negated) when the range starts with it. The drawing rollouts' counters
+    // go in one batch through the vectorised generator, each row of draws is filtered along
+    // the horizon (with a noise correlation), then written out scaled by +-sigma.
     let antithetic = s.sampling == Sampling::Antithetic;
-    for j in 0..count {
-        let n = out.first + j;
-        let mirror = antithetic && n % 2 == 1;
-        let steps = j * horizon..(j + 1) * horizon;
-        if mirror && j > 0 {
-            out.perturbation_left
-                .copy_within(steps.start - horizon..steps.start, steps.start);
-            out.perturbation_right
-                .copy_within(steps.start - horizon..steps.start, steps.start);
-            for du in out.perturbation_left[steps.clone()]
-                .iter_mut()
-                .chain(&mut out.perturbation_right[steps])
-            {
-                *du = -*du;
-            }
-            continue;
+    let starts_with_mirror = antithetic && out.first % 2 == 1;
+    let drawn = if antithetic {
+        (count + usize::from(starts_with_mirror)).div_ceil(2)
+    } else {
+        count
+    };
+    let pairs = drawn * horizon;
+    for (d, counters) in out.counters[..pairs].chunks_exact_mut(horizon).enumerate() {
+        let stream = if antithetic {
+            (out.first + usize::from(starts_with_mirror)) / 2 + d - usize::from(starts_with_mirror)
+        } else {
+            out.first + d
+        };
+        let start = noise::stream_start(inputs.noise_key, stream);
+        for (h, c) in counters.iter_mut().enumerate() {
+            *c = noise::pair_counter(start, h);
         }
-        let scale = if mirror { -sigma } else { sigma };
-        let mut rng = noise::rollout_stream(inputs.noise_key, if antithetic { n / 2 } else { n });
-        let rho = s.noise_correlation;
+    }
+    let (z_left, z_right) = (
+        &mut out.normals_first[..pairs],
+        &mut out.normals_second[..pairs],
+    );
+    normal_pairs(&out.counters[..pairs], z_left, z_right);
+    let rho = s.noise_correlation;
+    if rho != 0.0 {
+        // AR(1) across the horizon, stationary from the first step.
         let innovation = (1.0 - rho * rho).sqrt();
-        let (mut last_left, mut last_right) = (0.0, 0.0);
-        for (h, (l, r)) in out.perturbation_left[steps.clone()]
-            .iter_mut()
-            .zip(&mut out.perturbation_right[steps])
-            .enumerate()
+        for z in z_left
+            .chunks_exact_mut(horizon)
+            .chain(z_right.chunks_exact_mut(horizon))
         {
-            let draw_left: f64 = StandardNormal.sample(&mut rng);
-            let draw_right: f64 = StandardNormal.sample(&mut rng);
-            if rho == 0.0 {
-                *l = scale * draw_left;
-                *r = scale * draw_right;
-            } else {
-                // AR(1) across the horizon, stationary from the first step.
-                let (a, b) = if h == 0 {
-                    (0.0, 1.0)
-                } else {
-                    (rho, innovation)
-                };
-                last_left = a * last_left + b * draw_left;
-                last_right = a * last_right + b * draw_right;
-                *l = scale * last_left;
-                *r = scale * last_right;
+            for h in 1..horizon {
+                z[h] = rho * z[h - 1] + innovation * z[h];
             }
+        }
+    }
+    let scaled = |row: &mut [f64], scale: f64, z: &[f64]| {
+        for (du, &z) in row.iter_mut().zip(z) {
+            *du = scale * z;
+        }
+    };
+    let mut rows = out
+        .perturbation_left
+        .chunks_exact_mut(horizon)
+        .zip(out.perturbation_right.chunks_exact_mut(horizon));
+    let mut draws = z_left
+        .chunks_exact(horizon)
+        .zip(z_right.chunks_exact(horizon));
+    if starts_with_mirror && let (Some((left, right)), Some((zl, zr))) = (rows.next(), draws.next())
+    {
+        scaled(left, -sigma, zl);
+        scaled(right, -sigma, zr);
+    }
+    for (zl, zr) in draws {
+        let Some((left, right)) = rows.next() else {
+            break;
+        };
+        scaled(left, sigma, zl);
+        scaled(right, sigma, zr);
+        if antithetic && let Some((left, right)) = rows.next() {
+            scaled(left, -sigma, zl);
+            scaled(right, -sigma, zr);
         }
     }
     laps.lap(|p| &mut p.sampling_s);
