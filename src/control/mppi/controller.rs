@@ -209,12 +209,11 @@ impl Controller for Mppi {
         }
         let control = ControlTerms::new(&self.settings, self.temperature);
         c.pattern
-            .fill(&c.targets, &c.centred, control.r, control.own);
+            .fill(&c.targets, &c.centred, &c.nominal, control.r, control.own);
         let ptrs = CachePtrs::new(&mut self.cache, rollouts, horizon);
         let inputs = TickInputs {
             settings: &self.settings,
             mapping: self.mapping.as_ref(),
-            nominal: &self.cache.nominal,
             origin,
             pattern: &self.cache.pattern,
             control,

@@ -89,6 +89,9 @@ pub(super) struct StepPattern {
     /// q^d of step h, pitch and roll, rad.
     pub(super) target_pitch: Vec<f64>,
     pub(super) target_roll: Vec<f64>,
+    /// u_h, left and right, rad/s (Eq. 5).
+    pub(super) nominal_left: Vec<f64>,
+    pub(super) nominal_right: Vec<f64>,
     /// u_h as the control cost sees it, left and right, rad/s.
     pub(super) input_left: Vec<f64>,
     pub(super) input_right: Vec<f64>,
@@ -102,26 +105,32 @@ impl StepPattern {
         Self {
             target_pitch: zeros(),
             target_roll: zeros(),
+            nominal_left: zeros(),
+            nominal_right: zeros(),
             input_left: zeros(),
             input_right: zeros(),
             own: zeros(),
         }
     }
 
-    /// Lays out the targets and inputs of the T steps, with the control weights `r` and the
-    /// own-term factor of [`ControlTerms`].
+    /// Lays out the targets, nominal and centred inputs of the T steps, with the control
+    /// weights `r` and the own-term factor of [`ControlTerms`].
     pub(super) fn fill(
         &mut self,
         targets: &[Vector2<f64>],
         centred: &[Vector2<f64>],
+        nominal: &[Vector2<f64>],
         r: [f64; 2],
         own_factor: f64,
     ) {
         let horizon = targets.len();
         for j in 0..self.own.len() {
-            let (target, u) = (targets[j % horizon], centred[j % horizon]);
+            let h = j % horizon;
+            let (target, u) = (targets[h], centred[h]);
             self.target_pitch[j] = target[0];
             self.target_roll[j] = target[1];
+            self.nominal_left[j] = nominal[h][0];
+            self.nominal_right[j] = nominal[h][1];
             self.input_left[j] = u[0];
             self.input_right[j] = u[1];
             self.own[j] = r[0] * (own_factor * u[0] * u[0]) + r[1] * (own_factor * u[1] * u[1]);
@@ -250,7 +259,6 @@ pub(super) struct RolloutSlices<'a> {
 pub(super) struct TickInputs<'a> {
     pub(super) settings: &'a MppiSettings,
     pub(super) mapping: &'a dyn Mapping,
-    pub(super) nominal: &'a [Vector2<f64>],
     pub(super) origin: Vector2<f64>,
     /// q^d and u_h of each step ([`Cache::pattern`]).
     pub(super) pattern: &'a StepPattern,
@@ -396,22 +404,21 @@ pub(super) fn evaluate_rollouts(
     }
     laps.lap(|p| &mut p.sampling_s);
 
-    // Eq. (5).
-    let dt = s.dt;
-    for (((du_left, du_right), state_left), state_right) in out
-        .perturbation_left
-        .chunks_exact(horizon)
-        .zip(out.perturbation_right.chunks_exact(horizon))
-        .zip(out.state_left.chunks_exact_mut(horizon))
+    // Eq. (5), psi_{n,h+1} = psi_{n,h} + (u_h + du_{n,h}) dt: the increments in one flat loop
+    // per block of rollouts (it vectorises), then summed along each rollout from psi_0 in the
+    // order h = 0, 1, ...
+    increments(inputs, &mut out);
+    for (left, right) in out
+        .state_left
+        .chunks_exact_mut(horizon)
         .zip(out.state_right.chunks_exact_mut(horizon))
     {
-        let [mut left, mut right] = [inputs.origin[0], inputs.origin[1]];
-        for h in 0..horizon {
-            let u = inputs.nominal[h];
-            left += (u[0] + du_left[h]) * dt;
-            right += (u[1] + du_right[h]) * dt;
-            state_left[h] = left;
-            state_right[h] = right;
+        let [mut psi_left, mut psi_right] = [inputs.origin[0], inputs.origin[1]];
+        for (l, r) in left.iter_mut().zip(right.iter_mut()) {
+            psi_left += *l;
+            psi_right += *r;
+            *l = psi_left;
+            *r = psi_right;
         }
     }
     laps.lap(|p| &mut p.rollout_s);
@@ -441,6 +448,33 @@ pub(super) fn evaluate_rollouts(
         };
     }
     laps.lap(|p| &mut p.cost_s);
+}
+
+/// (u_h + du_{n,h}) dt of every step of a range of rollouts into its state arrays.
+#[multiversion(targets("x86_64+avx512f+avx512dq+avx512vl", "x86_64+avx2+fma"))]
+fn increments(inputs: &TickInputs<'_>, out: &mut RolloutSlices<'_>) {
+    increments_flat(inputs, out)
+}
+
+#[inline(always)]
+fn increments_flat(inputs: &TickInputs<'_>, out: &mut RolloutSlices<'_>) {
+    let block = PATTERN_ROLLOUTS * inputs.settings.horizon;
+    let (p, dt) = (inputs.pattern, inputs.settings.dt);
+    for (((left, right), du_left), du_right) in out
+        .state_left
+        .chunks_mut(block)
+        .zip(out.state_right.chunks_mut(block))
+        .zip(out.perturbation_left.chunks(block))
+        .zip(out.perturbation_right.chunks(block))
+    {
+        let n = left.len();
+        let (right, du_left, du_right) = (&mut right[..n], &du_left[..n], &du_right[..n]);
+        let (u_left, u_right) = (&p.nominal_left[..n], &p.nominal_right[..n]);
+        for j in 0..n {
+            left[j] = (u_left[j] + du_left[j]) * dt;
+            right[j] = (u_right[j] + du_right[j]) * dt;
+        }
+    }
 }
 
 /// The cost of every step of a range of rollouts (its joint states and perturbations) into
