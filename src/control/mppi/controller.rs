@@ -289,23 +289,9 @@ impl Controller for Mppi {
             self.temperature = (self.temperature * step.exp()).clamp(1e-4, 1e4);
         }
         if finite > 0 {
-            // Rollout by rollout, so that the 2T sums (each in rollout order) are independent
-            // chains the CPU overlaps; h outside n made one chain of 2NT dependent additions.
-            let (step_left, step_right) = (&mut c.step_left, &mut c.step_right);
-            step_left.fill(0.0);
-            step_right.fill(0.0);
-            for ((&w, du_left), du_right) in c.weights[..used]
-                .iter()
-                .zip(c.perturbation_left.chunks_exact(horizon))
-                .zip(c.perturbation_right.chunks_exact(horizon))
-            {
-                for h in 0..horizon {
-                    step_left[h] += w * du_left[h];
-                    step_right[h] += w * du_right[h];
-                }
-            }
+            with_horizon!(horizon, T => weighted_update::<T>(c, used));
             for (h, u) in c.nominal.iter_mut().enumerate() {
-                *u += Vector2::new(step_left[h], step_right[h]);
+                *u += Vector2::new(c.step_left[h], c.step_right[h]);
             }
         }
         if let Some(t0) = weighting_start
@@ -390,5 +376,26 @@ impl Controller for Mppi {
             q_dot_estimate,
         };
         (command, TickStatus::direct(start, None))
+    }
+}
+
+/// The update sum_n w_n du_{n,h} of u over the first `used` rollouts into
+/// [`Cache::step_left`] and [`Cache::step_right`], for the horizon `T` (0: read at run time).
+/// Rollout by rollout, so that the 2T sums (each in rollout order) are independent chains the
+/// CPU overlaps; h outside n made one chain of 2NT dependent additions.
+fn weighted_update<const T: usize>(c: &mut Cache, used: usize) {
+    let horizon = if T == 0 { c.step_left.len() } else { T };
+    let (step_left, step_right) = (&mut c.step_left[..horizon], &mut c.step_right[..horizon]);
+    step_left.fill(0.0);
+    step_right.fill(0.0);
+    for ((&w, du_left), du_right) in c.weights[..used]
+        .iter()
+        .zip(c.perturbation_left.chunks_exact(horizon))
+        .zip(c.perturbation_right.chunks_exact(horizon))
+    {
+        for h in 0..horizon {
+            step_left[h] += w * du_left[h];
+            step_right[h] += w * du_right[h];
+        }
     }
 }

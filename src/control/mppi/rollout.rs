@@ -124,16 +124,17 @@ impl StepPattern {
         own_factor: f64,
     ) {
         let horizon = targets.len();
-        for j in 0..self.own.len() {
-            let h = j % horizon;
-            let (target, u) = (targets[h], centred[h]);
-            self.target_pitch[j] = target[0];
-            self.target_roll[j] = target[1];
-            self.nominal_left[j] = nominal[h][0];
-            self.nominal_right[j] = nominal[h][1];
-            self.input_left[j] = u[0];
-            self.input_right[j] = u[1];
-            self.own[j] = r[0] * (own_factor * u[0] * u[0]) + r[1] * (own_factor * u[1] * u[1]);
+        for (h, ((target, u), nominal)) in targets.iter().zip(centred).zip(nominal).enumerate() {
+            let own = r[0] * (own_factor * u[0] * u[0]) + r[1] * (own_factor * u[1] * u[1]);
+            for j in (h..self.own.len()).step_by(horizon) {
+                self.target_pitch[j] = target[0];
+                self.target_roll[j] = target[1];
+                self.nominal_left[j] = nominal[0];
+                self.nominal_right[j] = nominal[1];
+                self.input_left[j] = u[0];
+                self.input_right[j] = u[1];
+                self.own[j] = own;
+            }
         }
     }
 }
@@ -321,13 +322,66 @@ impl<'a> Laps<'a> {
 /// Steps 1-4 for one range of rollouts: sample their perturbations (each rollout from its own
 /// stream, or mirroring its pair's), roll them out by Eq. (5), map them in one batch and sum their costs (Eqs. 3 and 6)
 /// into S_n.
+/// Calls `$call` with the const `$t` equal to `$horizon` for the horizons the studies use (1 to
+/// 5, 10 and 20), and 0 (read the horizon at run time) for any other: with the horizon a
+/// constant, the loops along one rollout's T steps unroll instead of running as short loops.
+macro_rules! with_horizon {
+    ($horizon:expr, $t:ident => $call:expr) => {
+        match $horizon {
+            1 => {
+                const $t: usize = 1;
+                $call
+            }
+            2 => {
+                const $t: usize = 2;
+                $call
+            }
+            3 => {
+                const $t: usize = 3;
+                $call
+            }
+            4 => {
+                const $t: usize = 4;
+                $call
+            }
+            5 => {
+                const $t: usize = 5;
+                $call
+            }
+            10 => {
+                const $t: usize = 10;
+                $call
+            }
+            20 => {
+                const $t: usize = 20;
+                $call
+            }
+            _ => {
+                const $t: usize = 0;
+                $call
+            }
+        }
+    };
+}
+pub(super) use with_horizon;
+
+/// Steps 1-4 for one range of rollouts (see [`evaluate_rollouts_for`]).
 pub(super) fn evaluate_rollouts(
+    inputs: &TickInputs<'_>,
+    out: RolloutSlices<'_>,
+    laps: &mut Laps<'_>,
+) {
+    with_horizon!(inputs.settings.horizon, T => evaluate_rollouts_for::<T>(inputs, out, laps))
+}
+
+/// [`evaluate_rollouts`] for the horizon `T` (0: the settings' horizon).
+fn evaluate_rollouts_for<const T: usize>(
     inputs: &TickInputs<'_>,
     mut out: RolloutSlices<'_>,
     laps: &mut Laps<'_>,
 ) {
     let s = inputs.settings;
-    let horizon = s.horizon;
+    let horizon = if T == 0 { s.horizon } else { T };
     let count = out.costs.len();
     let sigma = s.exploration_variance.sqrt();
 

@@ -63,7 +63,8 @@ pub struct MppiSettings {
     /// chunk is always evaluated, so every tick improves u. `inf` disables it. Default 0.00085.
     pub deadline_s: f64,
     /// Rollouts per chunk: how many are rolled out, batch-mapped and costed between two
-    /// deadline checks. Default 32 (the deadline overshoots by at most one chunk's time).
+    /// deadline checks. Default 64 (the deadline overshoots by at most one chunk's time, about
+    /// 3 us at the paper setting; 32 read the clock twice as often, 0.1 us a tick).
     pub chunk_rollouts: usize,
     /// Anti-windup bound on |psi^d - psi| per actuator, in radians: psi^d is clamped to within
     /// it of the measured psi after integration, so a blocked or saturated motor does not wind
@@ -224,7 +225,7 @@ impl Default for MppiSettings {
             kp: 2000.0,
             kd: 20.0,
             deadline_s: 0.00085,
-            chunk_rollouts: 32,
+            chunk_rollouts: 64,
             max_position_lead: None,
             rollout_origin: RolloutOrigin::Desired,
             seed: 0,
