@@ -276,7 +276,8 @@ mod tests {
             q: Vector2::new(0.1, 0.0),
             q_dot: Vector2::zeros(),
         };
-        for (enforce, timed_out, evaluated) in [(true, true, 32), (false, false, 200)] {
+        let chunk = crate::control::mppi::MppiSettings::default().chunk_rollouts;
+        for (enforce, timed_out, evaluated) in [(true, true, chunk), (false, false, 200)] {
             let ctx = BuildContext {
                 mapping: Arc::new(LinearMapping),
                 seed: 1,

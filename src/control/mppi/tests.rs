@@ -586,6 +586,8 @@ fn zero_deadline_times_out_with_a_finite_command() {
         deadline_s: 1e-12,
         ..settings()
     };
+    let chunk = s.chunk_rollouts;
+    assert!(chunk < s.rollouts, "more than one chunk");
     let mut mppi = Mppi::new(s, Arc::new(LinearMapping)).unwrap();
     mppi.reset(&at(Vector2::zeros()));
     let (c, status) = mppi.tick(
@@ -595,10 +597,10 @@ fn zero_deadline_times_out_with_a_finite_command() {
     );
     assert!(status.timed_out);
     assert_eq!(
-        status.rollouts_evaluated, 32,
+        status.rollouts_evaluated, chunk,
         "one chunk, then the deadline"
     );
-    assert_eq!(mppi.last_weights().len(), 32);
+    assert_eq!(mppi.last_weights().len(), chunk);
     assert!(
         c.torque
             .iter()
