@@ -58,7 +58,8 @@ pub struct PhaseFloor {
     pub counts: String,
     /// Operations in one tick.
     pub operations: f64,
-    /// "f64", "f32" or "u64" (the lanes the floor assumes).
+    /// "f64", "f32" or "u64" (the lanes the floor assumes; "u64": one operation per lane, no
+    /// multiply-add).
     pub precision: &'static str,
     /// The floor, us.
     pub floor_us: f64,
@@ -69,12 +70,20 @@ pub struct PhaseFloor {
 }
 
 /// Each phase of a tick of N rollouts x T steps against its floor on a core of `clock_mhz`
-/// with `lanes` f64 lanes (f32: twice as many) and two FMA units: a fused multiply-add (two
-/// floating-point operations) per lane per unit per cycle, as the tick's whole floor counts. Sampling draws `normals` standard
-/// normals: its floor is one SplitMix64 word each (an add, two multiplies, three shift-xors:
-/// 9 integer operations) at the same lane rate, since the ziggurat's table step is not
-/// arithmetic. Weighting: per rollout an exponential (about 20 operations as a polynomial),
-/// the normalisation (2) and the weighted update of 2 T inputs (4 T).
+/// with `lanes` f64 lanes (f32: twice as many) and two vector units: a fused multiply-add (two
+/// floating-point operations) per lane per unit per cycle, as the tick's whole floor counts,
+/// and one operation per lane per unit per cycle for the phases without multiply-adds.
+/// Sampling draws `normals` standard normals in pairs: its floor is the Box-Muller generator's
+/// [`PAIR_OPERATIONS`] per pair (`math::normal`, which uses no FMA). Weighting: per rollout an
+/// exponential and its reduction ([`crate::math::exp`], 13 Horner steps: about 41
+/// operations), and the weighted update of 2 T inputs (4 T).
+/// Lane operations of one Box-Muller pair in `math::normal`: its AVX-512 loop's vector
+/// instructions per register of eight pairs (103 of 106, counted in the disassembly: two
+/// SplitMix64 words, ln, sqrt, the quarter-turn sine and cosine, the selects), each worth one
+/// lane operation per pair. The divider's share (a division and a square root, 36 cycles per
+/// register) overlaps them.
+pub(super) const PAIR_OPERATIONS: f64 = 103.0;
+
 pub(super) fn phase_floors(
     b: &Breakdown,
     architecture: &[usize],
@@ -96,8 +105,8 @@ pub(super) fn phase_floors(
     let rows: [(&str, String, f64, &str, f64); 5] = [
         (
             "sampling",
-            format!("{normals} normals x 9 integer operations"),
-            normals as f64 * 9.0,
+            format!("{} pairs x {PAIR_OPERATIONS:.0} operations", normals / 2),
+            (normals / 2) as f64 * PAIR_OPERATIONS,
             "u64",
             b.sampling_us,
         ),
@@ -124,8 +133,8 @@ pub(super) fn phase_floors(
         ),
         (
             "weighting",
-            "N x (22 + 4 T)".into(),
-            b.rollouts as f64 * (22.0 + 4.0 * b.horizon as f64),
+            "N x (41 + 4 T)".into(),
+            b.rollouts as f64 * (41.0 + 4.0 * b.horizon as f64),
             "f64",
             b.weighting_us,
         ),

@@ -655,9 +655,10 @@ mod tests {
         let rollout = get("rollout");
         assert!((rollout.floor_us - 600.0 * 4.0 / 32e9 * 1e6).abs() < 1e-12);
         let sampling = get("sampling");
-        assert!((sampling.operations - 5400.0).abs() < 1e-12);
-        assert!((sampling.floor_us - 5400.0 / 16e9 * 1e6).abs() < 1e-12);
-        assert!((get("weighting").operations - 200.0 * 34.0).abs() < 1e-12);
+        // 300 pairs x 103 lane operations.
+        assert!((sampling.operations - 300.0 * 103.0).abs() < 1e-12);
+        assert!((sampling.floor_us - 300.0 * 103.0 / 16e9 * 1e6).abs() < 1e-12);
+        assert!((get("weighting").operations - 200.0 * 53.0).abs() < 1e-12);
         assert_eq!(f.len(), 5);
     }
 
