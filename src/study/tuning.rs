@@ -21,8 +21,10 @@
 //! (Kp, Kd) for both motors ([`MppiSettings`](crate::control::mppi::MppiSettings) `kp`, `kd`),
 //! so the search is the common pass alone, over the same grid; every other MPPI setting is
 //! the given controller's (the `step` scenario's: the paper's N = 200, T = 3, lambda = 0.1).
-//! One MPPI trial is 1500 ticks of ~20 us, so its 120 trials take a few seconds; the PD's 360
-//! take about as long. Neither search knows of the other controller.
+//! MPPI draws random numbers, so each of its trials is the mean over [`MPPI_TRIAL_SEEDS`]
+//! seeds (the PD's are deterministic). One MPPI run is 1500 ticks of ~10 us, so its 120 x 3
+//! runs take several seconds; the PD's 360 take about as long. Neither search knows of the
+//! other controller.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -279,9 +281,28 @@ pub fn score_mppi(
     kp: f64,
     kd: f64,
 ) -> anyhow::Result<(f64, f64)> {
-    let mut c = with_actuator_gains(controller, kp, kd)?.build(ctx)?;
-    Ok(robot.score(c.as_mut()))
+    let spec = with_actuator_gains(controller, kp, kd)?;
+    let (mut iae, mut saturated) = (0.0, 0.0f64);
+    for k in 0..MPPI_TRIAL_SEEDS {
+        let ctx = BuildContext {
+            seed: ctx.seed.wrapping_add(k),
+            ..ctx.clone()
+        };
+        let mut c = spec.build(&ctx)?;
+        let (trial_iae, trial_saturated) = robot.score(c.as_mut());
+        iae += trial_iae / MPPI_TRIAL_SEEDS as f64;
+        saturated = saturated.max(trial_saturated);
+    }
+    Ok((iae, saturated))
 }
+
+/// MPPI seeds per trial of the actuator-gain search (the scenario's seed and the next ones):
+/// a trial is scored by its mean IAE over them and the largest saturated fraction. MPPI's
+/// draws make one run's IAE a random variable, and the best gain sets on the hardware profile
+/// lie within 1-4% of each other, less than one seed's spread: scored on one seed, the winner
+/// flipped from Kp 750, Kd 8 to Kp 300, Kd 4 when the perturbation generator changed (every
+/// draw moved), and the two overshoot and cross a limit quite differently.
+pub const MPPI_TRIAL_SEEDS: u64 = 3;
 
 /// Runs the MPPI actuator-PD search of the module docs on the robot of `spec` (seeded by
 /// `seed`): `controller` is the MPPI spec whose other settings stay, `ctx` builds it.
