@@ -16,10 +16,11 @@
 
 /// The 1.5 * 2^52 shift: adding it rounds a double below 2^51 to the nearest integer.
 const SHIFT: f64 = 6_755_399_441_055_744.0;
-/// ln 2 in two parts (fdlibm's): the high part has 21 trailing zero bits, so k * LN2_HI is
-/// exact for |k| < 2^21.
-const LN2_HI: f64 = 6.931_471_803_691_238_164_9e-1;
-const LN2_LO: f64 = 1.908_214_929_270_587_700_0e-10;
+/// ln 2 in two parts by their bits (fdlibm's 6.93147180369123816490e-01 and
+/// 1.90821492927058770002e-10): the high part ends in 21 zero bits, so k * LN2_HI is exact
+/// for |k| < 2^21.
+const LN2_HI: f64 = f64::from_bits(0x3FE6_2E42_FEE0_0000);
+const LN2_LO: f64 = f64::from_bits(0x3DEA_39EF_3579_3C76);
 /// Below this e^x is under the smallest normal double's 2^-1021 scale; the result is 0.
 const LOWEST: f64 = -708.0;
 

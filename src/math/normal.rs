@@ -242,9 +242,9 @@ pub fn selected_variant() -> &'static str {
     build().0
 }
 
-/// For each i: w1 = mix(counters[i]), w2 = mix(counters[i].wrapping_add(GAMMA)) (two
+/// For each i: `w1 = mix(counters[i])`, `w2 = mix(counters[i].wrapping_add(GAMMA))` (two
 /// SplitMix64 outputs), u1 in (0, 1] and u2 in [0, 1) from the top 52 bits of each,
-/// r = sqrt(-2 ln u1), theta = 2 pi u2, first[i] = r cos theta, second[i] = r sin theta.
+/// r = sqrt(-2 ln u1), theta = 2 pi u2, `first[i] = r cos theta`, `second[i] = r sin theta`.
 /// Bit-identical on every CPU; no allocation. Panics if the three lengths differ. Any length
 /// (a remainder shorter than a block is handled).
 pub fn normal_pairs(counters: &[u64], first: &mut [f64], second: &mut [f64]) {
