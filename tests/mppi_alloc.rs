@@ -119,6 +119,16 @@ fn ticks_do_not_allocate() {
             deadline_s: f64::INFINITY,
             ..MppiSettings::default()
         },
+        // A horizon read at run time (not one of the unrolled ones), smooth exploration (the
+        // AR(1) filter of the draws) and chunks of an odd size (ranges that start with a
+        // mirrored rollout, drawn again).
+        MppiSettings {
+            horizon: 7,
+            noise_correlation: 0.5,
+            chunk_rollouts: 7,
+            deadline_s: f64::INFINITY,
+            ..MppiSettings::default()
+        },
         // The worker pool: built in `new`, only woken per tick.
         MppiSettings {
             rollouts: 1000,
