@@ -236,7 +236,9 @@ impl Controller for Mppi {
             let next = AtomicUsize::new(0);
             pool.run(&|_| {
                 loop {
-                    if next.load(Ordering::Relaxed) > 0 && start.elapsed().as_secs_f64() > deadline
+                    if next.load(Ordering::Relaxed) > 0
+                        && deadline.is_finite()
+                        && start.elapsed().as_secs_f64() > deadline
                     {
                         break;
                     }
@@ -260,7 +262,11 @@ impl Controller for Mppi {
                 let out = unsafe { ptrs.rollouts(evaluated, last) };
                 evaluate_rollouts(&inputs, out, &mut laps);
                 evaluated = last;
-                if evaluated < rollouts && start.elapsed().as_secs_f64() > deadline {
+                // No clock read without a deadline (offline runs): the answer is known.
+                if evaluated < rollouts
+                    && deadline.is_finite()
+                    && start.elapsed().as_secs_f64() > deadline
+                {
                     break;
                 }
             }

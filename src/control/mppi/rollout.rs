@@ -79,7 +79,7 @@ impl Cache {
 }
 
 /// Rollouts per block of the cost's flat loop.
-pub(super) const PATTERN_ROLLOUTS: usize = 16;
+pub(super) const PATTERN_ROLLOUTS: usize = 8;
 
 /// What step j of a block of [`PATTERN_ROLLOUTS`] rollouts laid end to end (rollout-major,
 /// so h = j mod T) compares with, so that the cost of Eqs. (3) and (6) is one flat loop over

@@ -63,8 +63,9 @@ pub struct MppiSettings {
     /// chunk is always evaluated, so every tick improves u. `inf` disables it. Default 0.00085.
     pub deadline_s: f64,
     /// Rollouts per chunk: how many are rolled out, batch-mapped and costed between two
-    /// deadline checks. Default 64 (the deadline overshoots by at most one chunk's time, about
-    /// 3 us at the paper setting; 32 read the clock twice as often, 0.1 us a tick).
+    /// deadline checks. Default 128 (the deadline overshoots by at most one chunk's time, about
+    /// 6 us at the paper setting; a chunk's arrays, about 30 KB at T = 3, stay in L1; 32 and 64
+    /// cost 0.1-0.3 us a tick more in clock reads and loop set-up).
     pub chunk_rollouts: usize,
     /// Anti-windup bound on |psi^d - psi| per actuator, in radians: psi^d is clamped to within
     /// it of the measured psi after integration, so a blocked or saturated motor does not wind
@@ -225,7 +226,7 @@ impl Default for MppiSettings {
             kp: 2000.0,
             kd: 20.0,
             deadline_s: 0.00085,
-            chunk_rollouts: 64,
+            chunk_rollouts: 128,
             max_position_lead: None,
             rollout_origin: RolloutOrigin::Desired,
             seed: 0,
