@@ -7,7 +7,8 @@
 //!   T = 3, its 0.85 ms deadline), and over a grid of N and T with the deadline off, so that
 //!   every rollout is evaluated: median, p99 and largest tick time, rollout-steps per second;
 //! - for each T, the largest N whose p99 tick fits the 0.85 ms budget (a doubling then
-//!   bisecting search, [`largest_within_budget`]);
+//!   bisecting search, [`largest_within_budget`]; a point over the budget is measured twice
+//!   and its lower p99 kept, so that one burst of preemption does not end the search);
 //! - where the time of a tick goes (sampling, rollout, mapping, cost, weighting) and the
 //!   hardware floor: floating-point operations per rollout step times N x T over the core's
 //!   peak rate;
@@ -410,10 +411,19 @@ pub fn run(
                 seconds_per_point: settings.seconds_per_search_point,
                 ..settings.clone()
             };
+            // A point over the budget is measured once more and the lower p99 kept: on a
+            // shared machine one burst of preemption inside a point's 0.5 s otherwise ends the
+            // bisection below N that fit on every other measurement (the grid's p99 at N =
+            // 10,000, T = 3 was 0.61-0.64 ms in three runs while the search stopped at 7,600).
             let rollouts = largest_within_budget(settings.budget_s, 10, hi, |n| {
-                let stats = tick_stats_for(&mapping, grid_settings(n, horizon, threads), &search);
-                p99.insert(n, stats.p99_us);
-                stats.p99_us * 1e-6
+                let measure =
+                    || tick_stats_for(&mapping, grid_settings(n, horizon, threads), &search).p99_us;
+                let mut p99_us = measure();
+                if p99_us * 1e-6 > settings.budget_s {
+                    p99_us = p99_us.min(measure());
+                }
+                p99.insert(n, p99_us);
+                p99_us * 1e-6
             });
             fits.push(BudgetFit {
                 horizon,
@@ -468,10 +478,10 @@ pub fn run(
         paced_crossover_rollouts: crossover(&paced_points),
         paced_points,
     };
-    progress(&format!(
-        "{} threads pay from N = {:?}",
-        settings.threads, threads.crossover_rollouts
-    ));
+    progress(&match threads.crossover_rollouts {
+        Some(n) => format!("{} threads pay from N = {n}", settings.threads),
+        None => format!("{} threads never pay on the grid", settings.threads),
+    });
 
     let vector_lanes = vector_lanes();
     let clock_mhz = cpuinfo_field("cpu MHz")
