@@ -21,7 +21,9 @@ const SHIFT: f64 = 6_755_399_441_055_744.0;
 /// for |k| < 2^21.
 const LN2_HI: f64 = f64::from_bits(0x3FE6_2E42_FEE0_0000);
 const LN2_LO: f64 = f64::from_bits(0x3DEA_39EF_3579_3C76);
-/// Below this e^x is under the smallest normal double's 2^-1021 scale; the result is 0.
+/// Below this the result is 0: the clamp keeps k = round(x / ln 2) >= -1021, so that 2^k is
+/// built from a normal exponent field (e^-708 is 3.3e-308, still normal; a weight that small
+/// beside the best rollout's 1 is nothing).
 const LOWEST: f64 = -708.0;
 
 /// 1 / n! for n = 13 down to 2.

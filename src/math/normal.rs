@@ -34,7 +34,8 @@
 //! code throughout, `vpmullq` for SplitMix64's multiplies, no scalar arithmetic: checked in
 //! the disassembly).
 //!
-//! Cost (the ignored test `timing_of_a_tick`): 600 pairs, a tick's 1,200 normals, take about
+//! Cost (the ignored test `timing_of_a_tick`): 600 pairs, the 1,200 normals of a tick of
+//! independent draws (mirrored pairs, the default, draw 300), take about
 //! 2.0 us on AVX-512, 3.0 us on AVX2 and 5.8 us portable (SSE2) on the 2-core Sapphire Rapids
 //! development VM, where the ziggurat path (`noise::rollout_stream`, 200 streams x 6 draws)
 //! takes 3.0 us (the fastest of several runs each; the host is shared). One f64 division and
@@ -204,7 +205,7 @@ fn pairs_avx512(counters: &[u64], first: &mut [f64], second: &mut [f64]) {
 
 /// The AVX2 build.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
+#[target_feature(enable = "avx2")]
 fn pairs_avx2(counters: &[u64], first: &mut [f64], second: &mut [f64]) {
     pairs(counters, first, second);
 }
@@ -228,8 +229,8 @@ fn build() -> Build {
                 // SAFETY: this entry exists only where the CPU has AVX-512F and DQ.
                 return ("avx512", |c, f, s| unsafe { pairs_avx512(c, f, s) });
             }
-            if has!("avx2") && has!("fma") {
-                // SAFETY: this entry exists only where the CPU has AVX2 and FMA.
+            if has!("avx2") {
+                // SAFETY: this entry exists only where the CPU has AVX2.
                 return ("avx2", |c, f, s| unsafe { pairs_avx2(c, f, s) });
             }
         }
@@ -261,8 +262,8 @@ mod tests {
         #[cfg(target_arch = "x86_64")]
         {
             use std::arch::is_x86_feature_detected as has;
-            if has!("avx2") && has!("fma") {
-                // SAFETY: listed only where the CPU has AVX2 and FMA.
+            if has!("avx2") {
+                // SAFETY: listed only where the CPU has AVX2.
                 out.push(("avx2", |c, f, s| unsafe { pairs_avx2(c, f, s) }));
             }
             if has!("avx512f") && has!("avx512dq") {
@@ -567,8 +568,8 @@ mod tests {
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// A tick's 1,200 normals: `cargo test --release --lib math::normal -- --ignored
-    /// --nocapture`.
+    /// The 1,200 normals of a tick of independent draws:
+    /// `cargo test --release --lib math::normal -- --ignored --nocapture`.
     #[test]
     #[ignore = "timing"]
     fn timing_of_a_tick() {

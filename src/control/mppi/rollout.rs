@@ -319,9 +319,6 @@ impl<'a> Laps<'a> {
     }
 }
 
-/// Steps 1-4 for one range of rollouts: sample their perturbations (each rollout from its own
-/// stream, or mirroring its pair's), roll them out by Eq. (5), map them in one batch and sum their costs (Eqs. 3 and 6)
-/// into S_n.
 /// Calls `$call` with the const `$t` equal to `$horizon` for the horizons the studies use (1 to
 /// 5, 10 and 20), and 0 (read the horizon at run time) for any other: with the horizon a
 /// constant, the loops along one rollout's T steps unroll instead of running as short loops.
@@ -365,7 +362,9 @@ macro_rules! with_horizon {
 }
 pub(super) use with_horizon;
 
-/// Steps 1-4 for one range of rollouts (see [`evaluate_rollouts_for`]).
+/// Steps 1-4 for one range of rollouts: sample their perturbations (each rollout from its own
+/// stream, or mirroring its pair's), roll them out by Eq. (5), map them in one batch and sum
+/// their costs (Eqs. 3 and 6) into S_n; compiled for the horizon at hand ([`with_horizon`]).
 pub(super) fn evaluate_rollouts(
     inputs: &TickInputs<'_>,
     out: RolloutSlices<'_>,
@@ -374,7 +373,7 @@ pub(super) fn evaluate_rollouts(
     with_horizon!(inputs.settings.horizon, T => evaluate_rollouts_for::<T>(inputs, out, laps))
 }
 
-/// [`evaluate_rollouts`] for the horizon `T` (0: the settings' horizon).
+/// [`evaluate_rollouts`] for the horizon `T` (0: the settings' horizon, read at run time).
 fn evaluate_rollouts_for<const T: usize>(
     inputs: &TickInputs<'_>,
     mut out: RolloutSlices<'_>,
@@ -383,6 +382,9 @@ fn evaluate_rollouts_for<const T: usize>(
     let s = inputs.settings;
     let horizon = if T == 0 { s.horizon } else { T };
     let count = out.costs.len();
+    if count == 0 {
+        return;
+    }
     let sigma = s.exploration_variance.sqrt();
 
     // Step 1. Rollout n draws its T pairs (left, right) of standard normals from stream n

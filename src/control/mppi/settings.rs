@@ -283,10 +283,11 @@ fn non_negative_finite(field: &'static str, x: f64) -> Result<(), MppiError> {
     check(x.is_finite() && x >= 0.0, field, x, "finite and >= 0")
 }
 
-/// The most rollout steps N * T a tick may have: its buffers (eight f64 arrays of N T) stay
 /// The most threads a controller may start (a pool of 100,000 would exhaust the process).
 pub const MAX_THREADS: usize = 256;
-/// under 256 MB, and a tick then takes about half a second, far past any real-time use.
+/// The most rollout steps N * T a tick may have: its buffers (ten 8-byte arrays of N T:
+/// perturbations, counters, normals, states, joint states, step costs) stay under 320 MB, and
+/// a tick then takes about a tenth of a second, far past any real-time use.
 pub const MAX_ROLLOUT_STEPS: usize = 4_000_000;
 
 impl MppiSettings {
@@ -313,8 +314,8 @@ impl MppiSettings {
                 .is_some_and(|n| n <= MAX_ROLLOUT_STEPS),
             "rollouts",
             self.rollouts as f64,
-            "such that rollouts * horizon <= 4,000,000 (the tick's buffers would pass 256 MB; \
-             the paper's tick has 600 rollout steps, the largest that fits 0.85 ms here ~18,000)",
+            "such that rollouts * horizon <= 4,000,000 (the tick's buffers would pass 320 MB; \
+             the paper's tick has 600 rollout steps, the largest that fits 0.85 ms here ~40,000)",
         )?;
         check(
             self.threads <= MAX_THREADS,

@@ -563,6 +563,26 @@ fn same_seed_same_commands_bit_for_bit() {
     let b = independent(32, 1);
     assert_ne!(a[..50], b[..], "the sampling scheme matters");
     assert_eq!(b, independent(7, 3), "independent draws too");
+    // A horizon read at run time (not one of the unrolled ones) with smooth exploration:
+    // chunks of 7 start at odd rollouts, whose mirrors are drawn again after the filter.
+    let smooth = |chunk_rollouts, threads| {
+        step_commands(MppiSettings {
+            chunk_rollouts,
+            threads,
+            parallel_min_rollouts: 1,
+            horizon: 7,
+            noise_correlation: 0.5,
+            ..settings()
+        })
+    };
+    let c = smooth(128, 1);
+    assert_ne!(a[..50], c[..], "the horizon and the filter matter");
+    assert_eq!(
+        c,
+        smooth(7, 1),
+        "a run-time horizon with the filter: chunks"
+    );
+    assert_eq!(c, smooth(7, 3), "and threads");
     let mut other = Mppi::new(
         MppiSettings {
             seed: 1,

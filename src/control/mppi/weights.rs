@@ -150,6 +150,9 @@ mod tests {
 
     #[test]
     fn the_dispatched_build_gives_the_plain_builds_bits() {
+        // `multiversion` does not expose its clones: the build this CPU picks (AVX-512 on the
+        // development VM) is held against the plain inline body; the AVX2 clone is the same
+        // source, and without FMA its IEEE operations give the same bits.
         let c = costs(201);
         let (mut fast, mut portable) = (vec![0.0; 201], vec![0.0; 201]);
         let min = finite_min(&c);

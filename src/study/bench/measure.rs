@@ -69,6 +69,13 @@ pub struct PhaseFloor {
     pub ratio: f64,
 }
 
+/// Lane operations of one Box-Muller pair in `math::normal`: its AVX-512 loop's vector
+/// instructions per register of eight pairs (103 of 106, counted in the disassembly: two
+/// SplitMix64 words, ln, sqrt, the quarter-turn sine and cosine, the selects), each worth one
+/// lane operation per pair. The divider's share (a division and a square root, 36 cycles per
+/// register) overlaps them.
+pub(super) const PAIR_OPERATIONS: f64 = 103.0;
+
 /// Each phase of a tick of N rollouts x T steps against its floor on a core of `clock_mhz`
 /// with `lanes` f64 lanes (f32: twice as many) and two vector units: a fused multiply-add (two
 /// floating-point operations) per lane per unit per cycle, as the tick's whole floor counts,
@@ -77,13 +84,6 @@ pub struct PhaseFloor {
 /// [`PAIR_OPERATIONS`] per pair (`math::normal`, which uses no FMA). Weighting: per rollout an
 /// exponential and its reduction ([`crate::math::exp`], 13 Horner steps: about 41
 /// operations), and the weighted update of 2 T inputs (4 T).
-/// Lane operations of one Box-Muller pair in `math::normal`: its AVX-512 loop's vector
-/// instructions per register of eight pairs (103 of 106, counted in the disassembly: two
-/// SplitMix64 words, ln, sqrt, the quarter-turn sine and cosine, the selects), each worth one
-/// lane operation per pair. The divider's share (a division and a square root, 36 cycles per
-/// register) overlaps them.
-pub(super) const PAIR_OPERATIONS: f64 = 103.0;
-
 pub(super) fn phase_floors(
     b: &Breakdown,
     architecture: &[usize],
