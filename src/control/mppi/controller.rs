@@ -203,13 +203,15 @@ impl Controller for Mppi {
             (Vector2::zeros(), Vector2::zeros())
         };
         let c = &mut self.cache;
-        for (h, (target, centred)) in c.targets.iter_mut().zip(&mut c.centred).enumerate() {
-            *target = r.q + reference_velocity * ((h + 1) as f64 * self.settings.dt);
-            *centred = c.nominal[h] - input_offset;
-        }
         let control = ControlTerms::new(&self.settings, self.temperature);
-        c.pattern
-            .fill(&c.targets, &c.centred, &c.nominal, control.r, control.own);
+        c.pattern.fill(
+            &c.nominal,
+            r.q,
+            reference_velocity,
+            input_offset,
+            self.settings.dt,
+            &control,
+        );
         let ptrs = CachePtrs::new(&mut self.cache, rollouts, horizon);
         let inputs = TickInputs {
             settings: &self.settings,

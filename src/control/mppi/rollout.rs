@@ -39,13 +39,7 @@ pub(super) struct Cache {
     pub(super) weights: Vec<f64>,
     /// Nominal input sequence u_h = psi_dot^d_h, rad/s (T).
     pub(super) nominal: Vec<Vector2<f64>>,
-    /// The joint target of rollout step h, q^d + q_dot^d (h + 1) dt with the velocity
-    /// feedforward's preview (q_dot^d taken as zero without it), rad (T).
-    pub(super) targets: Vec<Vector2<f64>>,
-    /// u_h - u_ref, the input the control terms of Eq. (3) see (u_ref = 0 without the
-    /// velocity feedforward), rad/s (T).
-    pub(super) centred: Vec<Vector2<f64>>,
-    /// `targets` and `centred` laid out for [`PATTERN_ROLLOUTS`] rollouts end to end.
+    /// What each step compares with, laid out for [`PATTERN_ROLLOUTS`] rollouts end to end.
     pub(super) pattern: StepPattern,
     /// The update sum_n w_n du_{n,h} of u, left and right, rad/s (T each).
     pub(super) step_left: Vec<f64>,
@@ -69,8 +63,6 @@ impl Cache {
             costs: vec![f64::INFINITY; rollouts],
             weights: vec![0.0; rollouts],
             nominal: vec![Vector2::zeros(); horizon],
-            targets: vec![Vector2::zeros(); horizon],
-            centred: vec![Vector2::zeros(); horizon],
             pattern: StepPattern::new(horizon),
             step_left: vec![0.0; horizon],
             step_right: vec![0.0; horizon],
@@ -113,18 +105,24 @@ impl StepPattern {
         }
     }
 
-    /// Lays out the targets, nominal and centred inputs of the T steps, with the control
-    /// weights `r` and the own-term factor of [`ControlTerms`].
+    /// Lays out the T steps of the nominal sequence `nominal` (u_h): the joint target
+    /// q^d + q_dot^d (h + 1) dt (`reference_velocity` q_dot^d is the velocity feedforward's
+    /// preview, zero without it), u_h itself (Eq. 5) and u_h - u_ref, the input the control
+    /// terms of Eq. (3) see (`input_offset` u_ref, zero without the feedforward), with their
+    /// own term under `control`.
     pub(super) fn fill(
         &mut self,
-        targets: &[Vector2<f64>],
-        centred: &[Vector2<f64>],
         nominal: &[Vector2<f64>],
-        r: [f64; 2],
-        own_factor: f64,
+        q: Vector2<f64>,
+        reference_velocity: Vector2<f64>,
+        input_offset: Vector2<f64>,
+        dt: f64,
+        control: &ControlTerms,
     ) {
-        let horizon = targets.len();
-        for (h, ((target, u), nominal)) in targets.iter().zip(centred).zip(nominal).enumerate() {
+        let (horizon, r, own_factor) = (nominal.len(), control.r, control.own);
+        for (h, nominal) in nominal.iter().enumerate() {
+            let target = q + reference_velocity * ((h + 1) as f64 * dt);
+            let u = nominal - input_offset;
             let own = r[0] * (own_factor * u[0] * u[0]) + r[1] * (own_factor * u[1] * u[1]);
             for j in (h..self.own.len()).step_by(horizon) {
                 self.target_pitch[j] = target[0];
