@@ -15,12 +15,14 @@
 //! SIMD).
 
 /// The 1.5 * 2^52 shift: adding it rounds a double below 2^51 to the nearest integer.
-const SHIFT: f64 = 6_755_399_441_055_744.0;
+pub const SHIFT: f64 = 6_755_399_441_055_744.0;
 /// ln 2 in two parts by their bits (fdlibm's 6.93147180369123816490e-01 and
 /// 1.90821492927058770002e-10): the high part ends in 21 zero bits, so k * LN2_HI is exact
-/// for |k| < 2^21.
-const LN2_HI: f64 = f64::from_bits(0x3FE6_2E42_FEE0_0000);
-const LN2_LO: f64 = f64::from_bits(0x3DEA_39EF_3579_3C76);
+/// for |k| < 2^21. Shared by every reduction by powers of two here (`normal`'s ln, the
+/// network's tanh).
+pub const LN2_HI: f64 = f64::from_bits(0x3FE6_2E42_FEE0_0000);
+/// See [`LN2_HI`].
+pub const LN2_LO: f64 = f64::from_bits(0x3DEA_39EF_3579_3C76);
 /// Below this the result is 0: the clamp keeps k = round(x / ln 2) >= -1021, so that 2^k is
 /// built from a normal exponent field (e^-708 is 3.3e-308, still normal; a weight that small
 /// beside the best rollout's 1 is nothing).

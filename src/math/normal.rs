@@ -45,6 +45,7 @@
 
 use std::sync::OnceLock;
 
+use super::exp::{LN2_HI, LN2_LO};
 use super::noise::{GAMMA, mix};
 
 /// Pairs per block: one AVX-512 register of f64 (two AVX2 registers, four SSE2 ones).
@@ -53,9 +54,6 @@ const LANES: usize = 8;
 /// The bits of 1.0: or-ed onto 52 mantissa bits, a double in [1, 2).
 const ONE_BITS: u64 = 0x3FF0_0000_0000_0000;
 
-/// ln 2 split in two (fdlibm): 6.93147180369123816490e-01 and 1.90821492927058770002e-10.
-const LN2_HI: f64 = f64::from_bits(0x3FE6_2E42_FEE0_0000);
-const LN2_LO: f64 = f64::from_bits(0x3DEA_39EF_3579_3C76);
 /// fdlibm's e_log.c minimax coefficients Lg1..Lg7 (6.666666666666735130e-01 ...
 /// 1.479819860511658591e-01), by their bits.
 #[rustfmt::skip]

@@ -130,10 +130,8 @@ const INV_FACTORIAL: [f64; 13] = [
 impl Tanh for f64 {
     #[inline(always)]
     fn tanh_k<const FUSED: bool>(self) -> Self {
+        use crate::math::exp::{LN2_HI, LN2_LO, SHIFT as MAGIC};
         const CLAMP: f64 = 20.0;
-        const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5 * 2^52
-        const LN2_HI: f64 = 0.693_147_180_369_123_8; // 32 significant bits of ln 2
-        const LN2_LO: f64 = 1.908_214_929_270_587_7e-10; // ln 2 - LN2_HI
         // `clamp` passes NaN on.
         let z = self.clamp(-CLAMP, CLAMP);
         let x = z + z;
