@@ -11,13 +11,10 @@ use std::path::PathBuf;
 
 use serde::Serialize;
 
-use crate::sim::episode::Pacing;
-use crate::sim::experiment;
 use crate::sim::fault_metrics::FaultMetrics;
 use crate::sim::scenario::Scenario;
-use crate::study::figures::write_scenario_outputs;
 use crate::study::paper::VIOLATION_BOUND_RAD;
-use crate::study::paths::Paths;
+use crate::study::paths::{Paths, run_committed_scenario};
 
 /// The scenarios' folder under the scenarios root, and the results' under the results root.
 pub const DIR: &str = "faults";
@@ -61,7 +58,7 @@ pub fn run(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Option<Fa
     let root = paths.results.join(DIR);
     let mut records = Vec::new();
     for file in &files {
-        let (mut scenario, reference) = Scenario::load(file)?;
+        let (scenario, reference) = Scenario::load(file)?;
         if scenario.faults.is_empty() {
             anyhow::bail!(
                 "{}: a scenario in {} has no [[faults]] table",
@@ -69,17 +66,7 @@ pub fn run(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Option<Fa
                 dir.display()
             );
         }
-        scenario
-            .weights
-            .get_or_insert_with(|| paths.weights.clone());
-        let run = experiment::run_scenario(
-            &mut plant,
-            scenario,
-            reference,
-            file,
-            Pacing::AsFastAsPossible,
-        )?;
-        write_scenario_outputs(&root, &run)?;
+        let run = run_committed_scenario(&mut plant, scenario, reference, file, paths, &root)?;
         for (t, m) in run.traces.iter().zip(&run.metrics) {
             let Some(f) = &m.faults else { continue };
             records.push(FaultRecord {

@@ -1,8 +1,16 @@
-//! Where a study reads its inputs and writes its results, and the fresh run of a sweep file
-//! into `<results>/sweep/<name>/` that `reproduce` and the sampling study share.
+//! Where a study reads its inputs and writes its results, the fresh run of a sweep file into
+//! `<results>/sweep/<name>/` that `reproduce` and the sampling study share, and the run of one
+//! committed scenario file into its results folder (`reproduce`'s paper scenarios and the
+//! fault study).
 
 use std::path::{Path, PathBuf};
 
+use crate::plant::Plant;
+use crate::sim::episode::Pacing;
+use crate::sim::experiment::{self, ScenarioRun};
+use crate::sim::reference::Reference;
+use crate::sim::scenario::Scenario;
+use crate::study::figures::write_scenario_outputs;
 use crate::study::sweep::{self, Sweep, SweepOverrides};
 
 /// Where things are.
@@ -47,4 +55,25 @@ pub fn run_sweep_fresh(paths: &Paths, file: &Path) -> anyhow::Result<(Sweep, swe
     };
     let outcome = sweep::run(&sweep, &opts, &mut |_| {})?;
     Ok((sweep, outcome))
+}
+
+/// Runs scenario `file` (loaded as `scenario`, `reference`) as fast as it goes, with the
+/// committed network where it names no weights, and writes its outputs under `root`.
+///
+/// # Errors
+/// A failed run or write.
+pub fn run_committed_scenario(
+    plant: &mut Plant,
+    mut scenario: Scenario,
+    reference: Reference,
+    file: &Path,
+    paths: &Paths,
+    root: &Path,
+) -> anyhow::Result<ScenarioRun> {
+    scenario
+        .weights
+        .get_or_insert_with(|| paths.weights.clone());
+    let run = experiment::run_scenario(plant, scenario, reference, file, Pacing::AsFastAsPossible)?;
+    write_scenario_outputs(root, &run)?;
+    Ok(run)
 }

@@ -41,15 +41,13 @@ use crate::plant::kinematics::AnkleGeometry;
 use crate::plant::spec::PlantSpec;
 use crate::report::measured::write_json_split;
 use crate::report::output::{write_atomic, write_json_atomic};
-use crate::sim::episode::Pacing;
-use crate::sim::experiment;
 use crate::sim::scenario::Scenario;
 use crate::study::claims;
 use crate::study::figures;
 use crate::study::hardware;
 use crate::study::inspect;
 use crate::study::paper;
-use crate::study::paths::{Paths, run_sweep_fresh};
+use crate::study::paths::{Paths, run_committed_scenario, run_sweep_fresh};
 use crate::study::sampling;
 use crate::study::summary::{paper_scenarios, summary_markdown};
 use crate::study::sweep;
@@ -155,18 +153,7 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
     let mut runs = Vec::new();
     for file in &files {
         let (scenario, reference) = Scenario::load(file)?;
-        let mut scenario = scenario;
-        if scenario.weights.is_none() {
-            scenario.weights = Some(paths.weights.clone());
-        }
-        let run = experiment::run_scenario(
-            &mut plant,
-            scenario,
-            reference,
-            file,
-            Pacing::AsFastAsPossible,
-        )?;
-        figures::write_scenario_outputs(root, &run)?;
+        let run = run_committed_scenario(&mut plant, scenario, reference, file, paths, root)?;
         let mut per = BTreeMap::new();
         for (t, m) in run.traces.iter().zip(&run.metrics) {
             per.insert(t.controller.clone(), m.clone());
