@@ -44,7 +44,7 @@ fn parse_network(text: &str) -> Result<NetworkSpec, String> {
 ///
 /// # Errors
 /// As [`mapping_study::run`].
-pub fn mapping_study(args: MappingStudyArgs) -> anyhow::Result<()> {
+pub fn run(args: MappingStudyArgs) -> anyhow::Result<()> {
     let opts = StudyOptions {
         networks: if args.networks.is_empty() {
             NetworkSpec::all()

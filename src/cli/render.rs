@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use ankle_mppi::plant::DEFAULT_MODEL;
 use ankle_mppi::study::render::{CameraSettings, ClipRequest, ClipSettings};
 
-use crate::bar;
+use crate::cli::common::bar;
 
 /// The arguments of `ankle-mppi render`.
 #[derive(Debug, clap::Args)]
@@ -56,7 +56,7 @@ pub struct RenderArgs {
 
 /// `ankle-mppi render`: resolves the scenario and its trace, then hands over to
 /// [`ankle_mppi::study::render`].
-pub fn render_clip(a: RenderArgs) -> anyhow::Result<()> {
+pub fn run(a: RenderArgs) -> anyhow::Result<()> {
     let (scenario, reference, _) =
         ankle_mppi::sim::bundled::load_scenario(&a.scenario, Path::new("scenarios"))?;
     let name = scenario.name.clone();

@@ -1,0 +1,59 @@
+//! `ankle-mppi dataset`: sweeps both actuators in the simulator and writes the network's
+//! training data.
+
+use std::path::{Path, PathBuf};
+
+use ankle_mppi::mapping::dataset::{self, DEFAULT_DATASET, DatasetReport, DatasetSettings};
+use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
+
+use crate::cli::common::{bar, print_out};
+
+/// The arguments of `ankle-mppi dataset`.
+#[derive(Debug, clap::Args)]
+pub struct DatasetArgs {
+    /// The MJCF model.
+    #[arg(long, default_value = DEFAULT_MODEL)]
+    model: PathBuf,
+    /// Where to write the CSV.
+    #[arg(long, default_value = DEFAULT_DATASET)]
+    out: PathBuf,
+    /// Grid points per actuator axis.
+    #[arg(long, default_value_t = DatasetSettings::default().grid)]
+    grid: usize,
+}
+
+/// Sweeps the actuators, writes the CSV and prints the report.
+pub fn run(args: DatasetArgs) -> anyhow::Result<()> {
+    let mut plant = Plant::load(&args.model)?;
+    let settings = DatasetSettings {
+        grid: args.grid,
+        ..DatasetSettings::default()
+    };
+    let report = make_dataset(&mut plant, &settings, &args.out)?;
+    print_out(&serde_json::to_string_pretty(&report)?)?;
+    Ok(())
+}
+
+/// Sweeps the actuators with a progress bar, writes the rows to `out` and says what it wrote.
+fn make_dataset(
+    plant: &mut Plant,
+    settings: &DatasetSettings,
+    out: &Path,
+) -> anyhow::Result<DatasetReport> {
+    let progress = bar(0, "dataset");
+    let (rows, report) = dataset::sweep(plant, settings, &mut |done, total| {
+        progress.set_length(total as u64);
+        progress.set_position(done as u64);
+    })?;
+    progress.finish_and_clear();
+    dataset::write_csv(out, &rows)?;
+    eprintln!(
+        "wrote {} ({} reachable pairs of {} swept, {:.1} s); largest disagreement with the exact map {:.2e} rad",
+        out.display(),
+        report.rows,
+        report.box_pairs,
+        report.seconds,
+        report.max_disagreement_rad
+    );
+    Ok(report)
+}

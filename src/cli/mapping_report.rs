@@ -1,0 +1,42 @@
+//! `ankle-mppi mapping-report`: Fig. 3, the network's and the exact map's joint estimates
+//! against MuJoCo's truth.
+
+use std::path::PathBuf;
+
+use ankle_mppi::mapping::exact::ExactMapping;
+use ankle_mppi::mapping::network::MappingNetwork;
+use ankle_mppi::plant::kinematics::AnkleGeometry;
+use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
+use ankle_mppi::sim::experiment;
+use ankle_mppi::study::reproduce;
+
+use crate::cli::common::print_out;
+
+/// The arguments of `ankle-mppi mapping-report`.
+#[derive(Debug, clap::Args)]
+pub struct MappingReportArgs {
+    /// The MJCF model.
+    #[arg(long, default_value = DEFAULT_MODEL)]
+    model: PathBuf,
+    /// The network weights.
+    #[arg(long, default_value = experiment::DEFAULT_WEIGHTS)]
+    weights: PathBuf,
+    /// Output folder.
+    #[arg(long, default_value = "results/mapping")]
+    out: PathBuf,
+}
+
+/// Writes the report's trace, figure and summary, and prints both mappings' errors.
+pub fn run(args: MappingReportArgs) -> anyhow::Result<()> {
+    let mut plant = Plant::load(&args.model)?;
+    let geometry = AnkleGeometry::from_model(plant.model())?;
+    let network = MappingNetwork::load(&args.weights)?;
+    let exact = ExactMapping::new(geometry);
+    let (net, exact) = reproduce::write_mapping_report(&mut plant, &network, &exact, &args.out)?;
+    print_out(&format!("network: {net:?}\nexact: {exact:?}"))?;
+    eprintln!(
+        "wrote {}/{{trace.csv,estimation.png,summary.json}}",
+        args.out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,79 @@
+//! `ankle-mppi reproduce`: regenerates results/, or with `--check` compares a fresh
+//! regeneration with it.
+
+use std::path::PathBuf;
+
+use ankle_mppi::plant::DEFAULT_MODEL;
+use ankle_mppi::sim::experiment;
+use ankle_mppi::study::check::{compare_folders, report};
+use ankle_mppi::study::paths::Paths;
+use ankle_mppi::study::reproduce;
+
+use crate::cli::common::print_out;
+
+/// The arguments of `ankle-mppi reproduce`.
+#[derive(Debug, clap::Args)]
+pub struct ReproduceArgs {
+    /// The MJCF model.
+    #[arg(long, default_value = DEFAULT_MODEL)]
+    model: PathBuf,
+    /// The network weights.
+    #[arg(long, default_value = experiment::DEFAULT_WEIGHTS)]
+    weights: PathBuf,
+    /// The folder of scenario files.
+    #[arg(long, default_value = "scenarios")]
+    scenarios: PathBuf,
+    /// The results root (with --check: the committed results to compare with).
+    #[arg(long, default_value = "results")]
+    out: PathBuf,
+    /// Regenerate into a temporary folder and compare every deterministic file with the
+    /// one under --out, byte for byte (measured files are listed, not compared); exit 1 on
+    /// any difference. --out is not written.
+    #[arg(long)]
+    check: bool,
+}
+
+/// Regenerates the results (into a temporary folder with `--check`, then compared).
+pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
+    let ReproduceArgs {
+        model,
+        weights,
+        scenarios,
+        out,
+        check,
+    } = args;
+    anyhow::ensure!(
+        !check || out.is_dir(),
+        "--check compares with the committed results, but {} is not a folder",
+        out.display()
+    );
+    // With --check the reproduction goes to a temporary folder, compared with --out.
+    let fresh = std::env::temp_dir().join(format!("ankle-mppi-check-{}", std::process::id()));
+    let results = if check { fresh.clone() } else { out.clone() };
+    if check {
+        let _ = std::fs::remove_dir_all(&fresh);
+    }
+    let paths = Paths {
+        model,
+        weights,
+        scenarios,
+        results,
+    };
+    let summary = reproduce::reproduce(&paths, &mut |line| eprintln!("{line}"))?;
+    if check {
+        let checks = compare_folders(&out, &fresh)?;
+        print_out(&report(&checks))?;
+        if checks.iter().any(|c| c.state.is_difference()) {
+            anyhow::bail!(
+                "the new results differ from {} (the new ones are kept in {})",
+                out.display(),
+                fresh.display()
+            );
+        }
+        let _ = std::fs::remove_dir_all(&fresh);
+        eprintln!("every deterministic file of {} reproduced", out.display());
+    } else {
+        eprintln!("done in {:.1} s", summary.seconds);
+    }
+    Ok(())
+}

@@ -1,0 +1,192 @@
+//! `ankle-mppi sweep`: runs a grid of one controller's settings over scenarios, in parallel,
+//! resuming an interrupted sweep.
+
+use std::path::PathBuf;
+
+use ankle_mppi::plant::DEFAULT_MODEL;
+use ankle_mppi::sim::experiment;
+use ankle_mppi::study::sweep::{self, Axis, RunOptions, Shard, Sweep, SweepOverrides};
+
+use crate::cli::common::{print_out, work_bar};
+use crate::cli::parse::parse_axis;
+
+/// The arguments of `ankle-mppi sweep`.
+#[derive(Debug, clap::Args)]
+pub struct SweepArgs {
+    /// The sweep file (scenarios/sweeps/*.toml); optional with --scenario.
+    file: Option<PathBuf>,
+    /// Base scenarios: names under --scenarios, or paths (comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    scenario: Option<Vec<String>>,
+    /// The controller (by name in the scenarios) whose settings the axes flags vary
+    /// (default: the file's, else "mppi").
+    #[arg(long)]
+    controller: Option<String>,
+    /// Temperatures (the paper's lambda; `--lambda` too).
+    #[arg(
+        long = "temperature",
+        visible_alias = "lambda",
+        value_delimiter = ',',
+        allow_negative_numbers = true
+    )]
+    lambda: Option<Vec<f64>>,
+    /// Rollouts N.
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    rollouts: Option<Vec<f64>>,
+    /// Horizons T.
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    horizon: Option<Vec<f64>>,
+    /// Exploration variances (the paper's nu; `--nu` too).
+    #[arg(
+        long = "exploration-variance",
+        visible_alias = "nu",
+        value_delimiter = ',',
+        allow_negative_numbers = true
+    )]
+    nu: Option<Vec<f64>>,
+    /// Any axis by its path, as the file's `[axes]` table writes it, with its values as a
+    /// TOML list (brackets optional): `--set mppi.control_weight=0.05,0.08`,
+    /// `--set plant.sensor.delay_ticks=0,1,2`, `--set "mppi.kp=[1000,1000],[2000,2000]"`;
+    /// repeatable.
+    #[arg(long = "set", value_name = "PATH=VALUES", value_parser = parse_axis)]
+    set: Vec<(String, toml::Value)>,
+    /// Perturbation schemes: antithetic (mirrored pairs), independent, or both.
+    #[arg(long, value_delimiter = ',', value_parser = sampling_parser())]
+    sampling: Option<Vec<f64>>,
+    /// Seeds of the runs that draw random numbers (default: each scenario's own).
+    #[arg(long, value_delimiter = ',')]
+    seeds: Option<Vec<u64>>,
+    /// Move each event to 0.5 s (the scenarios hold still for 8 s first).
+    #[arg(long)]
+    shorten: bool,
+    /// Metrics to plot (CSV column names).
+    #[arg(long, value_delimiter = ',')]
+    metrics: Option<Vec<String>>,
+    /// The sweep's name (default: the file's, or "quick").
+    #[arg(long)]
+    name: Option<String>,
+    /// Run the K-th of M slices of the grid (points with index = K-1 mod M), e.g. 3/8.
+    #[arg(long)]
+    shard: Option<Shard>,
+    /// Worker threads (default: one per core).
+    #[arg(long, default_value_t = 0)]
+    jobs: usize,
+    /// Start again instead of resuming an existing result file.
+    #[arg(long)]
+    fresh: bool,
+    /// Run a grid of more than 10,000 runs or an hour of estimated work (refused otherwise,
+    /// with the estimate).
+    #[arg(long)]
+    yes: bool,
+    /// Output folder (default runs/sweep/<name>; the committed results/sweep/ is written by
+    /// `reproduce`, or when named here).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// The folder that scenario names refer to.
+    #[arg(long, default_value = "scenarios")]
+    scenarios: PathBuf,
+    /// The MJCF model.
+    #[arg(long, default_value = DEFAULT_MODEL)]
+    model: PathBuf,
+    /// Network weights for scenarios that name none.
+    #[arg(long, default_value = experiment::DEFAULT_WEIGHTS)]
+    weights: PathBuf,
+}
+
+/// `--sampling`: a scheme's name, as the sweep's axis value (its index; see
+/// [`Axis::parse_value`]). Clap refuses other names, listing the valid ones.
+fn sampling_parser() -> impl clap::builder::TypedValueParser<Value = f64> {
+    use clap::builder::TypedValueParser as _;
+    let names = Axis::mppi("sampling").value_names().unwrap_or_default();
+    clap::builder::PossibleValuesParser::new(names).map(|name: String| {
+        Axis::mppi("sampling")
+            .parse_value(&name)
+            .expect("clap passes only the possible values")
+    })
+}
+
+/// Loads the sweep (file and flags), runs its grid with a progress bar, says what it wrote and
+/// prints the best settings.
+pub fn run(args: SweepArgs) -> anyhow::Result<()> {
+    let SweepArgs {
+        file,
+        scenario,
+        controller,
+        lambda,
+        rollouts,
+        horizon,
+        nu,
+        set,
+        sampling,
+        seeds,
+        shorten,
+        metrics,
+        name,
+        shard,
+        jobs,
+        fresh,
+        yes,
+        out,
+        scenarios,
+        model,
+        weights,
+    } = args;
+    let axes = [
+        (Axis::mppi("temperature"), lambda),
+        (Axis::mppi("rollouts"), rollouts),
+        (Axis::mppi("horizon"), horizon),
+        (Axis::mppi("exploration_variance"), nu),
+        (Axis::mppi("sampling"), sampling),
+    ]
+    .into_iter()
+    .filter_map(|(a, v)| v.map(|v| (a, v)))
+    .collect();
+    let overrides = SweepOverrides {
+        name,
+        scenarios: scenario,
+        controller,
+        axes,
+        seeds,
+        shorten: shorten.then_some(true),
+        plot_metrics: metrics,
+        set,
+    };
+    if file.is_none() && overrides.scenarios.is_none() {
+        anyhow::bail!("give a sweep file or --scenario");
+    }
+    let sweep = Sweep::load(file.as_deref(), &overrides, &scenarios)?;
+    let mut opts = RunOptions::new(&sweep.name);
+    opts.model = model;
+    opts.weights = weights;
+    opts.shard = shard;
+    opts.jobs = jobs;
+    opts.fresh = fresh;
+    opts.yes = yes;
+    if let Some(out) = out {
+        opts.out_dir = out;
+    }
+    let progress = work_bar("sweep");
+    let outcome = sweep::run(&sweep, &opts, &mut |p| {
+        progress.set_length(p.work_total.round() as u64);
+        progress.set_position(p.work_done.round() as u64);
+        progress.set_message(format!("{}/{} runs", p.done, p.total));
+    })?;
+    progress.finish_and_clear();
+    eprintln!(
+        "{} runs in {:.1} s on {} threads ({} already done); {} of {} grid points in {}",
+        outcome.ran,
+        outcome.seconds,
+        outcome.threads,
+        outcome.skipped,
+        outcome.shard_points,
+        outcome.grid_points,
+        outcome.csv.display()
+    );
+    for w in &outcome.written {
+        eprintln!("wrote {}", w.display());
+    }
+    if !outcome.summary.is_empty() {
+        print_out(&sweep::best_settings_text(&sweep, &outcome.summary))?;
+    }
+    Ok(())
+}
