@@ -141,3 +141,69 @@ fn real_time_requests_no_machine_can_grant_are_refused_before_the_run_and_a_faul
         "{stdout}"
     );
 }
+
+#[test]
+fn a_sweep_takes_its_axes_by_path_and_controller_names_the_swept_one_where_no_axis_does() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("mine.toml"), MINE).unwrap();
+    // MPPI's settings by path, names for the categorical one: PD once, then 2 x 2 MPPI points.
+    let out = ankle_mppi(
+        dir.path(),
+        &[
+            "sweep",
+            "--scenario",
+            "mine.toml",
+            "--set",
+            "mppi.rollouts=10,20",
+            "--set",
+            "mppi.sampling=antithetic,independent",
+            "--seeds",
+            "1",
+            "--out",
+            "sw",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let csv = std::fs::read_to_string(dir.path().join("sw/sweep.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 1 + 2 * 2, "{csv}");
+    // The kind-specific axis flags are gone (`--set mppi.temperature=...` replaces them).
+    let out = ankle_mppi(
+        dir.path(),
+        &["sweep", "--scenario", "mine.toml", "--temperature", "1"],
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unexpected argument '--temperature'"));
+    // Without a controller axis the swept controller is "mppi" unless --controller names
+    // another: a PD-only scenario needs it.
+    let pd_only = MINE.replace("[[controller]]\nkind = \"mppi\"\n\n", "");
+    std::fs::write(dir.path().join("pd_only.toml"), pd_only).unwrap();
+    let sweep = |extra: &[&str]| {
+        let mut args = vec!["sweep", "--scenario", "pd_only.toml", "--out", "pd"];
+        args.extend_from_slice(extra);
+        ankle_mppi(dir.path(), &args)
+    };
+    let out = sweep(&[]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("has no controller named 'mppi'"),
+        "{stderr}"
+    );
+    let out = sweep(&[
+        "--controller",
+        "pd",
+        "--set",
+        "plant.sensor.delay_ticks=0,1",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let csv = std::fs::read_to_string(dir.path().join("pd/sweep.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 2, "{csv}");
+}

@@ -211,11 +211,14 @@ fn bad_sampling_names_are_refused_naming_the_key_and_the_valid_names() {
         &with("[0, 1]"),
         "axes.mppi.sampling: 0 is not a name (one of: antithetic, independent)",
     );
-    // The command line's values are indices already (clap checks the names); a bad one is
-    // still refused, by name.
+    // The command line's `--set mppi.sampling=...` takes names as the file does; a bad one is
+    // refused, by name.
     let bad = SweepOverrides {
         scenarios: Some(vec!["step".into()]),
-        axes: vec![(sweep::Axis::mppi("sampling"), vec![0.0, 2.0])],
+        set: vec![(
+            "mppi.sampling".into(),
+            toml::Value::Array(vec!["antithetic".into(), "mirrored".into()]),
+        )],
         ..SweepOverrides::default()
     };
     let err = Sweep::load(None, &bad, &root().join("scenarios")).unwrap_err();
@@ -228,7 +231,10 @@ fn bad_sampling_names_are_refused_naming_the_key_and_the_valid_names() {
 fn command_line_flags_make_or_override_a_sweep() {
     let overrides = SweepOverrides {
         scenarios: Some(vec!["step".into(), "step_limit_below".into()]),
-        axes: vec![(sweep::Axis::mppi("horizon"), vec![1.0, 3.0, 10.0])],
+        set: vec![(
+            "mppi.horizon".into(),
+            toml::Value::Array(vec![1.into(), 3.into(), 10.into()]),
+        )],
         seeds: Some(vec![1, 2]),
         shorten: Some(true),
         ..SweepOverrides::default()
@@ -238,7 +244,10 @@ fn command_line_flags_make_or_override_a_sweep() {
     // Per scenario: the five baselines (PD, the PD family, the MPC), then 3 horizons x 2 seeds.
     assert_eq!(s.points().len(), 2 * (5 + 3 * 2));
     let bad = SweepOverrides {
-        axes: vec![(sweep::Axis::mppi("rollouts"), vec![-3.0])],
+        set: vec![(
+            "mppi.rollouts".into(),
+            toml::Value::Array(vec![(-3).into()]),
+        )],
         ..overrides
     };
     let err = Sweep::load(None, &bad, &root().join("scenarios")).unwrap_err();

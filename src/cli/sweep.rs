@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use ankle_mppi::plant::DEFAULT_MODEL;
 use ankle_mppi::sim::experiment;
-use ankle_mppi::study::sweep::{self, Axis, RunOptions, Shard, Sweep, SweepOverrides};
+use ankle_mppi::study::sweep::{self, RunOptions, Shard, Sweep, SweepOverrides};
 
 use crate::cli::common::{print_out, work_bar};
 use crate::cli::parse::parse_axis;
@@ -18,41 +18,16 @@ pub struct SweepArgs {
     /// Base scenarios: names under --scenarios, or paths (comma-separated).
     #[arg(long, value_delimiter = ',')]
     scenario: Option<Vec<String>>,
-    /// The controller (by name in the scenarios) whose settings the axes flags vary
-    /// (default: the file's, else "mppi").
+    /// The controller (by name in the scenarios) whose settings the sweep varies, where no axis
+    /// names one, e.g. with only plant axes or seeds (default: the file's, else "mppi").
     #[arg(long)]
     controller: Option<String>,
-    /// Temperatures (the paper's lambda; `--lambda` too).
-    #[arg(
-        long = "temperature",
-        visible_alias = "lambda",
-        value_delimiter = ',',
-        allow_negative_numbers = true
-    )]
-    lambda: Option<Vec<f64>>,
-    /// Rollouts N.
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
-    rollouts: Option<Vec<f64>>,
-    /// Horizons T.
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
-    horizon: Option<Vec<f64>>,
-    /// Exploration variances (the paper's nu; `--nu` too).
-    #[arg(
-        long = "exploration-variance",
-        visible_alias = "nu",
-        value_delimiter = ',',
-        allow_negative_numbers = true
-    )]
-    nu: Option<Vec<f64>>,
     /// Any axis by its path, as the file's `[axes]` table writes it, with its values as a
     /// TOML list (brackets optional): `--set mppi.control_weight=0.05,0.08`,
     /// `--set plant.sensor.delay_ticks=0,1,2`, `--set "mppi.kp=[1000,1000],[2000,2000]"`;
     /// repeatable.
     #[arg(long = "set", value_name = "PATH=VALUES", value_parser = parse_axis)]
     set: Vec<(String, toml::Value)>,
-    /// Perturbation schemes: antithetic (mirrored pairs), independent, or both.
-    #[arg(long, value_delimiter = ',', value_parser = sampling_parser())]
-    sampling: Option<Vec<f64>>,
     /// Seeds of the runs that draw random numbers (default: each scenario's own).
     #[arg(long, value_delimiter = ',')]
     seeds: Option<Vec<u64>>,
@@ -93,18 +68,6 @@ pub struct SweepArgs {
     weights: PathBuf,
 }
 
-/// `--sampling`: a scheme's name, as the sweep's axis value (its index; see
-/// [`Axis::parse_value`]). Clap refuses other names, listing the valid ones.
-fn sampling_parser() -> impl clap::builder::TypedValueParser<Value = f64> {
-    use clap::builder::TypedValueParser as _;
-    let names = Axis::mppi("sampling").value_names().unwrap_or_default();
-    clap::builder::PossibleValuesParser::new(names).map(|name: String| {
-        Axis::mppi("sampling")
-            .parse_value(&name)
-            .expect("clap passes only the possible values")
-    })
-}
-
 /// Loads the sweep (file and flags), runs its grid with a progress bar, says what it wrote and
 /// prints the best settings.
 pub fn run(args: SweepArgs) -> anyhow::Result<()> {
@@ -112,12 +75,7 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
         file,
         scenario,
         controller,
-        lambda,
-        rollouts,
-        horizon,
-        nu,
         set,
-        sampling,
         seeds,
         shorten,
         metrics,
@@ -131,25 +89,15 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
         model,
         weights,
     } = args;
-    let axes = [
-        (Axis::mppi("temperature"), lambda),
-        (Axis::mppi("rollouts"), rollouts),
-        (Axis::mppi("horizon"), horizon),
-        (Axis::mppi("exploration_variance"), nu),
-        (Axis::mppi("sampling"), sampling),
-    ]
-    .into_iter()
-    .filter_map(|(a, v)| v.map(|v| (a, v)))
-    .collect();
     let overrides = SweepOverrides {
         name,
         scenarios: scenario,
         controller,
-        axes,
         seeds,
         shorten: shorten.then_some(true),
         plot_metrics: metrics,
         set,
+        ..SweepOverrides::default()
     };
     if file.is_none() && overrides.scenarios.is_none() {
         anyhow::bail!("give a sweep file or --scenario");
