@@ -121,13 +121,13 @@ struct SweepArgs {
         value_delimiter = ',',
         allow_negative_numbers = true
     )]
-    lambda: Option<Vec<f64>>,
+    lambda: Option<Vec<String>>,
     /// Rollouts N.
     #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
-    rollouts: Option<Vec<f64>>,
+    rollouts: Option<Vec<String>>,
     /// Horizons T.
     #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
-    horizon: Option<Vec<f64>>,
+    horizon: Option<Vec<String>>,
     /// Exploration variances (the paper's nu; `--nu` too).
     #[arg(
         long = "exploration-variance",
@@ -135,7 +135,7 @@ struct SweepArgs {
         value_delimiter = ',',
         allow_negative_numbers = true
     )]
-    nu: Option<Vec<f64>>,
+    nu: Option<Vec<String>>,
     /// Any axis by its path, as the file's `[axes]` table writes it, with its values as a
     /// TOML list (brackets optional): `--set mppi.control_weight=0.05,0.08`,
     /// `--set plant.sensor.delay_ticks=0,1,2`, `--set "mppi.kp=[1000,1000],[2000,2000]"`;
@@ -144,7 +144,7 @@ struct SweepArgs {
     set: Vec<(String, toml::Value)>,
     /// Perturbation schemes: antithetic (mirrored pairs), independent, or both.
     #[arg(long, value_delimiter = ',', value_parser = sampling_parser())]
-    sampling: Option<Vec<f64>>,
+    sampling: Option<Vec<String>>,
     /// Seeds of the runs that draw random numbers (default: each scenario's own).
     #[arg(long, value_delimiter = ',')]
     seeds: Option<Vec<u64>>,
@@ -187,14 +187,9 @@ struct SweepArgs {
 
 /// `--sampling`: a scheme's name, as the sweep's axis value (its index; see
 /// [`Axis::parse_value`]). Clap refuses other names, listing the valid ones.
-fn sampling_parser() -> impl clap::builder::TypedValueParser<Value = f64> {
-    use clap::builder::TypedValueParser as _;
+fn sampling_parser() -> clap::builder::PossibleValuesParser {
     let names = Axis::mppi("sampling").value_names().unwrap_or_default();
-    clap::builder::PossibleValuesParser::new(names).map(|name: String| {
-        Axis::mppi("sampling")
-            .parse_value(&name)
-            .expect("clap passes only the possible values")
-    })
+    clap::builder::PossibleValuesParser::new(names)
 }
 
 #[derive(Debug, Subcommand)]
@@ -523,16 +518,15 @@ fn run() -> anyhow::Result<()> {
             if (os.cpu.is_some() || os.fifo.is_some())
                 && let Some(c) = sc.controllers.iter().find(|c| {
                     c.kind.kind == "mppi"
-                        && c.settings
-                            .get("threads")
-                            .is_some_and(|t| t.as_integer() != Some(1))
+                        && c.get("threads")
+                            .is_some_and(|t| t != ankle_mppi::settings::Value::Count(1))
                 })
             {
                 anyhow::bail!(
                     "--pin-cpu and --fifo apply to the loop's thread, and controller '{}' has \
                      worker threads (threads = {}) that would inherit them; use threads = 1",
                     c.name,
-                    c.settings["threads"]
+                    c.get("threads").map_or_else(String::new, |t| t.to_string())
                 );
             }
             let mut plant = Plant::load(&model)?;
@@ -642,7 +636,12 @@ fn run() -> anyhow::Result<()> {
             ]
             .into_iter()
             .filter_map(|(a, v)| v.map(|v| (a, v)))
-            .collect();
+            .map(|(a, v)| {
+                let values: Result<Vec<_>, String> = v.iter().map(|t| a.parse_value(t)).collect();
+                values.map(|values| (a, values))
+            })
+            .collect::<Result<Vec<_>, String>>()
+            .map_err(anyhow::Error::msg)?;
             let overrides = SweepOverrides {
                 name,
                 scenarios: scenario,

@@ -101,7 +101,7 @@ fn run(
 #[test]
 fn the_preset_is_the_literal_settings() {
     let table = with_preset(&"preset = \"paper_literal\"".parse().unwrap()).unwrap();
-    let s: MppiSettings = toml::Value::Table(table).try_into().unwrap();
+    let s: MppiSettings = ankle_mppi::settings::from_table(&table).unwrap();
     let l = literal(s.temperature);
     assert_eq!(
         (s.rollout_origin, s.sampling, s.shift, s.control_cost),

@@ -10,22 +10,19 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
-use ankle_mppi::control::kind::{
-    BuildContext, ControllerKind, KindSettings, Setting, SettingValue, check_settings,
-    effective_settings, parse_settings,
-};
+use ankle_mppi::control::kind::{BuildContext, ControllerKind, KindSettings, parse_config};
 use ankle_mppi::control::registry;
 use ankle_mppi::control::{
     Command, Controller, JointLimits, JointReference, Measurement, TickStatus,
 };
 use ankle_mppi::mapping::Mapping;
 use ankle_mppi::plant::Plant;
+use ankle_mppi::settings::{Settings, field};
 use ankle_mppi::sim::episode::Pacing;
 use ankle_mppi::sim::experiment::{ScenarioRun, run_scenario};
 use ankle_mppi::sim::scenario::Scenario;
 use ankle_mppi::study::sweep::{self, RunOptions, Sweep, SweepOverrides};
 use nalgebra::Vector2;
-use serde::{Deserialize, Serialize};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -38,19 +35,24 @@ struct Toy {
     mapping: Arc<dyn Mapping>,
 }
 
-#[derive(Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-struct ToySettings {
-    gain: f64,
+ankle_mppi::settings! {
+    /// The toy's one setting, with its descriptor (range, symbol, sweepable) beside it.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct ToySettings {
+        /// Joint stiffness, N m/rad.
+        pub gain: f64 = 500.0 => field().symbol("k").unit("N m/rad").positive().sweep(),
+    }
 }
 
 impl KindSettings for ToySettings {
-    fn check(&self) -> Result<(), String> {
-        if self.gain.is_finite() && self.gain > 0.0 {
-            Ok(())
-        } else {
-            Err(format!("`gain` = {} must be finite and > 0", self.gain))
-        }
+    fn kind() -> &'static ControllerKind {
+        &TOY
+    }
+    fn build(&self, ctx: &BuildContext) -> anyhow::Result<Box<dyn Controller>> {
+        Ok(Box::new(Toy {
+            gain: self.gain,
+            mapping: Arc::clone(&ctx.mapping),
+        }))
     }
 }
 
@@ -91,28 +93,16 @@ impl Controller for Toy {
     }
 }
 
-/// The whole plug-in: `Toy`, its settings with their check, this, and one
-/// `registry::register(&TOY)`.
+/// The whole plug-in: `Toy`, its settings with their descriptors and how they build it,
+/// this, and one `registry::register(&TOY)`. Its settings are sweepable by their
+/// descriptors: `[axes.toy] gain = [...]`.
 static TOY: ControllerKind = ControllerKind {
     kind: "toy",
     label: "Toy",
     colour: [44, 160, 44],
     seeded: false,
-    check: check_settings::<ToySettings>,
-    build: |table, ctx: &BuildContext| {
-        let s: ToySettings = parse_settings(table).map_err(anyhow::Error::msg)?;
-        Ok(Box::new(Toy {
-            gain: s.gain,
-            mapping: Arc::clone(&ctx.mapping),
-        }))
-    },
-    // Sweepable: `[axes.toy] gain = [...]`.
-    settings: &[Setting {
-        name: "gain",
-        symbol: "k",
-        value: SettingValue::Real,
-    }],
-    effective: effective_settings::<ToySettings>,
+    parse: parse_config::<ToySettings>,
+    fields: ToySettings::FIELDS,
 };
 
 fn register_toy() {

@@ -118,8 +118,8 @@ fn controllers_are_tables_with_unique_names() {
     let names: Vec<&str> = s.controllers.iter().map(|c| c.name.as_str()).collect();
     assert_eq!(names, ["pd", "mppi", "mppi_l1"]);
     assert_eq!(
-        s.controllers[2].settings["temperature"],
-        toml::Value::Float(1.0)
+        s.controllers[2].get("temperature"),
+        Some(ankle_mppi::settings::Value::Real(1.0))
     );
     // A second "mppi" without a name of its own collides with the first.
     refused_with(

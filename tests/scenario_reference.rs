@@ -16,6 +16,7 @@ use std::path::Path;
 use ankle_mppi::control::mppi::{PRESET_KEY, PRESETS};
 use ankle_mppi::control::registry::{self, COMMON_KEYS};
 use ankle_mppi::plant::table::PROFILE_KEY;
+use ankle_mppi::settings::{Field, Value};
 use ankle_mppi::sim::reference::ReferenceSpec;
 use ankle_mppi::sim::scenario::Scenario;
 use ankle_mppi::sim::template::{KINDS, template};
@@ -183,6 +184,30 @@ fn plant_tables(header: &str, path: &str, out: &mut Vec<(String, Keys)>) {
     }
 }
 
+/// The default column of a section's table against the settings' descriptors: where the
+/// cell holds a literal (backticked, the last one if several, e.g. "the PD's, `[1500.0,
+/// 1500.0]`"), it reads as the descriptor's default; "none" stands for an absent one.
+fn defaults_agree(doc: &str, title: &str, fields: &[Field], problems: &mut Vec<String>) {
+    for cells in rows(doc, title) {
+        let key = backticked(&cells[0]).into_iter().next().expect("a key");
+        let Some(f) = fields.iter().find(|f| f.name == key) else {
+            continue;
+        };
+        let default = (f.default)();
+        let cell = &cells[2];
+        let literals: Vec<&str> = cell.split('`').skip(1).step_by(2).collect();
+        let agrees = match literals.last() {
+            Some(text) => f.parse_text(text.trim_matches('"')).ok() == Some(default),
+            None => cell.starts_with("none") && default == Value::Absent,
+        };
+        if !agrees {
+            problems.push(format!(
+                "{title}: `{key}`'s documented default {cell:?} is not its descriptor's {default}"
+            ));
+        }
+    }
+}
+
 /// `parser` against `documented`, a line for each difference.
 fn compare(table: &str, parser: &Keys, documented: &Keys, problems: &mut Vec<String>) {
     let missing: Vec<&String> = parser.difference(documented).collect();
@@ -255,28 +280,37 @@ fn the_doc_lists_exactly_the_parsers_keys() {
     let refused_in_controller = refused(&doc, "`[[controller]]`");
     let controller_kinds: Keys = registry::kinds().iter().map(|k| k.to_string()).collect();
     for kind in &controller_kinds {
-        let text = file(
-            "",
-            STEP,
-            &format!("[[controller]]\nkind = \"{kind}\"\n{BOGUS} = 1\n"),
-        );
-        let mut parser = expected_keys(&text);
-        // A kind that takes a preset reads `preset` before serde sees its table.
+        // A kind's keys are its settings' descriptors; a kind that takes a preset reads
+        // `preset` before its settings are.
         let entry = registry::lookup(kind).expect("a registered kind");
+        let mut parser: Keys = entry.fields.iter().map(|f| f.name.to_string()).collect();
         let mut with_preset = toml::Table::new();
         with_preset.insert(
             PRESET_KEY.into(),
             toml::Value::String(PRESETS[0].0.to_string()),
         );
-        if (entry.check)(&with_preset).is_ok() {
+        if (entry.parse)(&with_preset).is_ok() {
             parser.insert(PRESET_KEY.to_string());
         }
+        let title = kind_title(kind);
         compare(
             &format!("[[controller]] kind = \"{kind}\""),
             &parser.difference(&refused_in_controller).cloned().collect(),
-            &doc_keys(&doc, &kind_title(kind)),
+            &doc_keys(&doc, &title),
             &mut problems,
         );
+        defaults_agree(&doc, &title, entry.fields, &mut problems);
+        let text = section(&doc, &title).join(" ");
+        for f in entry.fields {
+            for alias in f.aliases {
+                if !text.contains(&format!("`{alias}` for `{}`", f.name)) {
+                    problems.push(format!(
+                        "{title}: the alias `{alias}` of `{}` is not documented",
+                        f.name
+                    ));
+                }
+            }
+        }
     }
 
     // Every `kind = "..."` section is a kind of the parser's.
@@ -388,9 +422,14 @@ fn the_docs_examples_parse() {
     }
     // What the examples show off is what the parser made of them.
     let step = parse(&example(&doc, "Step")).unwrap();
+    // The preset's four choices, as the parser made them.
     assert_eq!(
-        step.controllers[1].settings["preset"].as_str(),
-        Some("paper_literal")
+        step.controllers[1].get("rollout_origin"),
+        Some(Value::Choice("measured"))
+    );
+    assert_eq!(
+        step.controllers[1].get("control_cost"),
+        Some(Value::Choice("information"))
     );
     let spline = parse(&example(&doc, "Spline")).unwrap();
     assert_eq!(spline.plant.profile_name(), "hardware");

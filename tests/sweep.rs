@@ -4,6 +4,7 @@
 //! grids; the categorical `sampling` axis is written, read back, plotted, sharded and resumed
 //! by its names.
 
+use ankle_mppi::settings::Value;
 use std::path::{Path, PathBuf};
 
 use ankle_mppi::study::sweep::{self, MEASURED_COLUMNS, RunOptions, Shard, Sweep, SweepOverrides};
@@ -143,11 +144,11 @@ fn bad_sweep_files_are_refused_naming_the_problem() {
     );
     refused(
         &GOOD.replace("rollouts = [50, 200]", "rollouts = [50, -5]"),
-        "axes.mppi.rollouts: -5",
+        "axes.mppi.rollouts: `rollouts` = -5: expected a whole number >= 0",
     );
     refused(
         &GOOD.replace("rollouts = [50, 200]", "rollouts = [2.5]"),
-        "axes.mppi.rollouts: 2.5",
+        "axes.mppi.rollouts: `rollouts` = 2.5: expected a whole number >= 0",
     );
     refused(
         &GOOD.replace("temperature = [0.1, 1.0]", "temperature = [0.0, 1.0]"),
@@ -199,23 +200,26 @@ fn bad_sampling_names_are_refused_naming_the_key_and_the_valid_names() {
     let with = |list: &str| format!("{GOOD}sampling = {list}\n");
     refused(
         &with(r#"["antithetic", "mirrored"]"#),
-        "axes.mppi.sampling: unknown sampling value 'mirrored' (one of: antithetic, independent)",
+        "axes.mppi.sampling: `sampling` = \"mirrored\": expected one of: antithetic, independent",
     );
     refused(
         &with(r#"["independent", "independent"]"#),
         "axes.mppi.sampling: independent is listed twice",
     );
     refused(&with("[]"), "axes.mppi.sampling is empty");
-    // Numbers are not names (the index is internal).
+    // Numbers are not names.
     refused(
         &with("[0, 1]"),
-        "axes.mppi.sampling: 0 is not a name (one of: antithetic, independent)",
+        "axes.mppi.sampling: `sampling` = 0: expected one of: antithetic, independent",
     );
-    // The command line's values are indices already (clap checks the names); a bad one is
+    // The command line's values are typed already (clap checks the names); a bad one is
     // still refused, by name.
     let bad = SweepOverrides {
         scenarios: Some(vec!["step".into()]),
-        axes: vec![(sweep::Axis::mppi("sampling"), vec![0.0, 2.0])],
+        axes: vec![(
+            sweep::Axis::mppi("sampling"),
+            vec![Value::Choice("antithetic"), Value::Choice("mirrored")],
+        )],
         ..SweepOverrides::default()
     };
     let err = Sweep::load(None, &bad, &root().join("scenarios")).unwrap_err();
@@ -228,7 +232,10 @@ fn bad_sampling_names_are_refused_naming_the_key_and_the_valid_names() {
 fn command_line_flags_make_or_override_a_sweep() {
     let overrides = SweepOverrides {
         scenarios: Some(vec!["step".into(), "step_limit_below".into()]),
-        axes: vec![(sweep::Axis::mppi("horizon"), vec![1.0, 3.0, 10.0])],
+        axes: vec![(
+            sweep::Axis::mppi("horizon"),
+            vec![Value::Count(1), Value::Count(3), Value::Count(10)],
+        )],
         seeds: Some(vec![1, 2]),
         shorten: Some(true),
         ..SweepOverrides::default()
@@ -238,11 +245,22 @@ fn command_line_flags_make_or_override_a_sweep() {
     // Per scenario: the five baselines (PD, the PD family, the MPC), then 3 horizons x 2 seeds.
     assert_eq!(s.points().len(), 2 * (5 + 3 * 2));
     let bad = SweepOverrides {
-        axes: vec![(sweep::Axis::mppi("rollouts"), vec![-3.0])],
+        axes: vec![(sweep::Axis::mppi("rollouts"), vec![Value::Count(0)])],
+        ..overrides.clone()
+    };
+    let err = Sweep::load(None, &bad, &root().join("scenarios")).unwrap_err();
+    assert!(
+        err.to_string().contains(
+            "axes.mppi.rollouts: `rollouts` = 0 is invalid: it must be a whole number >= 1"
+        ),
+        "{err}"
+    );
+    let bad = SweepOverrides {
+        axes: vec![(sweep::Axis::mppi("rollouts"), vec![Value::Real(3.5)])],
         ..overrides
     };
     let err = Sweep::load(None, &bad, &root().join("scenarios")).unwrap_err();
-    assert!(err.to_string().contains("axes.mppi.rollouts: -3"), "{err}");
+    assert!(err.to_string().contains("axes.mppi.rollouts"), "{err}");
 }
 
 #[test]
@@ -337,7 +355,10 @@ fn a_sampling_sweep_writes_names_compares_the_schemes_and_shards_and_resumes() {
     );
     assert_eq!(
         s.axes.last(),
-        Some(&(Axis::mppi("sampling"), vec![0.0, 1.0]))
+        Some(&(
+            Axis::mppi("sampling"),
+            vec![Value::Choice("antithetic"), Value::Choice("independent")]
+        ))
     );
     let n = s.points().len();
     assert_eq!(n, 1 + 2 * 2);

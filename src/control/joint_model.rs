@@ -8,6 +8,8 @@
 
 use nalgebra::{Matrix2, Vector2};
 
+use crate::settings::{Field, field};
+
 /// The loop's control period, s (1 kHz).
 pub const DT: f64 = 0.001;
 
@@ -68,33 +70,13 @@ impl Observer {
     }
 }
 
-/// Checks that a setting is finite and > 0, naming it.
-///
-/// # Errors
-/// The message for a setting that is not.
-pub fn positive(name: &str, v: f64) -> Result<(), String> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(format!(
-            "{name} = {v} is invalid: it must be finite and > 0"
-        ))
-    }
-}
+/// The descriptor of a model's motor inertias (left, right), kg m^2 (the CBF filter's and the
+/// MPC's).
+pub const INERTIA_FIELD: Field = field().symbol("I").unit("kg m^2").positive();
 
-/// Checks an observer cut-off (>= 0, below half the control rate), naming it.
-///
-/// # Errors
-/// The message for a cut-off out of range.
-pub fn observer_cutoff(v: f64) -> Result<(), String> {
-    if v.is_finite() && (0.0..500.0).contains(&v) {
-        Ok(())
-    } else {
-        Err(format!(
-            "observer_hz = {v} is invalid: it must be >= 0 and below 500 Hz"
-        ))
-    }
-}
+/// The descriptor of a disturbance observer's cut-off, Hz: >= 0 (0 turns it off) and below
+/// half the 1 kHz control rate.
+pub const OBSERVER_FIELD: Field = field().unit("Hz").min(0.0).below(500.0);
 
 #[cfg(test)]
 mod tests {

@@ -1,14 +1,20 @@
 //! What a controller kind is: the entry a kind's own file defines ([`ControllerKind`]), what
-//! every controller of a run shares ([`BuildContext`]), and the one way a kind reads its
-//! settings table ([`parse_settings`]). [`crate::control::registry`] lists the kinds.
+//! every controller of a run shares ([`BuildContext`]), and a controller's configuration, typed
+//! from the first parse on ([`ControllerConfig`]: its kind's settings struct behind a small
+//! trait). [`crate::control::registry`] lists the kinds.
+//!
+//! A kind's settings struct is written with [`settings!`](crate::settings!), so each field has
+//! one descriptor ([`Field`]: name, symbol, aliases, unit, range, default, doc), and implements
+//! [`KindSettings`] (its rules across fields and how it builds its controller). The kind's
+//! entry is then its names, its colour and `parse: parse_config::<ItsSettings>`.
 
+use std::any::Any;
 use std::fmt;
 use std::sync::Arc;
 
-use serde::de::DeserializeOwned;
-
 use crate::control::Controller;
 use crate::mapping::Mapping;
+use crate::settings::{self, Field, SettingError, Settings, Value};
 
 /// What every controller of a run shares.
 #[derive(Clone)]
@@ -34,71 +40,39 @@ pub struct ControllerKind {
     pub colour: [u8; 3],
     /// Whether its commands depend on the seed (a sweep then runs it once per seed).
     pub seeded: bool,
-    /// Checks a settings table (the `[[controller]]` table less `kind` and `name`): parses
-    /// it, refusing unknown keys, and validates the values. The message names the key.
-    pub check: fn(&toml::Table) -> Result<(), String>,
-    /// Builds a controller from a checked settings table.
-    pub build: fn(&toml::Table, &BuildContext) -> anyhow::Result<Box<dyn Controller>>,
-    /// The settings a sweep may vary, in grid order (the first varies slowest), with their
-    /// symbols and what values they take: the one list that sweep files, `--set` paths and
-    /// the command line's axis flags are checked against.
-    pub settings: &'static [Setting],
-    /// Every setting's value in effect for a checked table (the table's, else the default),
-    /// as a table: what a sweep writes in its settings columns.
-    pub effective: fn(&toml::Table) -> Result<toml::Table, String>,
+    /// Reads a settings table (the `[[controller]]` table less `kind` and `name`) into a
+    /// checked configuration: unknown keys refused, every value checked. Usually
+    /// [`parse_config`] of the kind's settings struct.
+    pub parse: fn(&toml::Table) -> Result<Arc<dyn ControllerConfig>, SettingError>,
+    /// One descriptor per setting, in the struct's order: what a table may hold, what a
+    /// sweep may vary ([`Field::sweep`], in grid order), what the template and the docs list.
+    pub fields: &'static [Field],
 }
 
-/// What values a sweepable setting takes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SettingValue {
-    /// A real number.
-    Real,
-    /// A whole number >= 1 (N, T).
-    Count,
-    /// A real number applied to both entries of a pair (e.g. R on both actuators).
-    Pair,
-    /// One of these names (a categorical setting, e.g. the sampling scheme).
-    Choice(&'static [&'static str]),
-}
+impl ControllerKind {
+    /// The setting called `key` (its name or an alias).
+    pub fn field(&self, key: &str) -> Option<&'static Field> {
+        settings::lookup(self.fields, key)
+    }
 
-/// One sweepable setting of a kind.
-#[derive(Debug, PartialEq)]
-pub struct Setting {
-    /// Its key in the kind's settings table (the field name).
-    pub name: &'static str,
-    /// The paper's symbol, for plot labels ("lambda"); the name if it has none.
-    pub symbol: &'static str,
-    /// What values it takes.
-    pub value: SettingValue,
-}
+    /// The settings a sweep may vary, in grid order (the first varies slowest).
+    pub fn axes(&self) -> impl Iterator<Item = &'static Field> + '_ {
+        self.fields.iter().filter(|f| f.sweep)
+    }
 
-/// A kind's settings struct: read from its table by serde (defaults for what is missing) and
-/// checked by its own rules. [`check_settings`] and [`effective_settings`] turn it into a
-/// kind's `check` and `effective`.
-pub trait KindSettings: DeserializeOwned + serde::Serialize {
-    /// Checks every value.
+    /// The kind's configuration with every setting at its default.
     ///
-    /// # Errors
-    /// A message naming the first bad field.
-    fn check(&self) -> Result<(), String>;
-}
+    /// # Panics
+    /// If the defaults do not pass the kind's own checks (a programming error; tested for
+    /// every built-in kind).
+    pub fn default_config(&self) -> Arc<dyn ControllerConfig> {
+        (self.parse)(&toml::Table::new()).expect("a kind's defaults are valid")
+    }
 
-/// [`ControllerKind::check`] for a settings struct: parsed and checked.
-///
-/// # Errors
-/// The parse's or the check's message.
-pub fn check_settings<S: KindSettings>(table: &toml::Table) -> Result<(), String> {
-    parse_settings::<S>(table)?.check()
-}
-
-/// [`ControllerKind::effective`] for a settings struct: parsed (defaults filled in) and
-/// written back as a table.
-///
-/// # Errors
-/// The parse's message, or a struct that cannot be written as TOML.
-pub fn effective_settings<S: KindSettings>(table: &toml::Table) -> Result<toml::Table, String> {
-    let s: S = parse_settings(table)?;
-    toml::Table::try_from(&s).map_err(|e| e.to_string())
+    /// The error for a key that is no setting of this kind, listing its settings.
+    pub fn unknown(&self, key: &str) -> SettingError {
+        settings::unknown(self.fields, self.kind, key)
+    }
 }
 
 impl fmt::Debug for ControllerKind {
@@ -107,20 +81,119 @@ impl fmt::Debug for ControllerKind {
     }
 }
 
-/// Parses a settings table into a kind's settings struct (serde, so an unknown key or a value
-/// of the wrong type is refused with toml's message, which names the key), refusing `seed`.
+/// A controller's configuration: its kind's settings struct, checked, behind a small trait,
+/// so that a scenario, a sweep point or `--set` carries the typed value and changes one field
+/// on it, never a table parsed again.
+pub trait ControllerConfig: Send + Sync + fmt::Debug + Any {
+    /// Its kind.
+    fn kind(&self) -> &'static ControllerKind;
+    /// The value of setting `name` (its field name).
+    fn get(&self, name: &str) -> Option<Value>;
+    /// The same configuration with one setting (by name or alias) changed, checked.
+    ///
+    /// # Errors
+    /// [`SettingError`] naming the field: unknown, wrong shape, out of range, or a rule across
+    /// fields.
+    fn with(&self, name: &str, value: Value) -> Result<Arc<dyn ControllerConfig>, SettingError>;
+    /// Builds the controller.
+    ///
+    /// # Errors
+    /// The kind's own error.
+    fn build(&self, ctx: &BuildContext) -> anyhow::Result<Box<dyn Controller>>;
+    /// Every setting in effect, as a table (absent optional settings left out).
+    fn to_table(&self) -> toml::Table;
+    /// Whether `other` is the same kind with the same settings.
+    fn same_as(&self, other: &dyn ControllerConfig) -> bool;
+    /// For [`settings_of`].
+    fn as_any(&self) -> &dyn Any;
+}
+
+/// A kind's settings struct: its fields described by [`settings!`](crate::settings!), its
+/// rules across fields, and how it builds its controller.
+pub trait KindSettings: Settings {
+    /// The kind these are the settings of.
+    fn kind() -> &'static ControllerKind;
+
+    /// Rules across fields, after each field's own range (e.g. N T bounded). Default none.
+    ///
+    /// # Errors
+    /// [`SettingError::Invalid`] naming a field.
+    fn check(&self) -> Result<(), SettingError> {
+        Ok(())
+    }
+
+    /// Builds the controller from checked settings.
+    ///
+    /// # Errors
+    /// The kind's own error.
+    fn build(&self, ctx: &BuildContext) -> anyhow::Result<Box<dyn Controller>>;
+}
+
+/// The configuration of a kind with settings `S`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Config<S>(pub S);
+
+impl<S: KindSettings> ControllerConfig for Config<S> {
+    fn kind(&self) -> &'static ControllerKind {
+        S::kind()
+    }
+    fn get(&self, name: &str) -> Option<Value> {
+        self.0.get(name)
+    }
+    fn with(&self, name: &str, value: Value) -> Result<Arc<dyn ControllerConfig>, SettingError> {
+        let mut s = self.0.clone();
+        s.set(name, value)?;
+        s.check()?;
+        Ok(Arc::new(Config(s)))
+    }
+    fn build(&self, ctx: &BuildContext) -> anyhow::Result<Box<dyn Controller>> {
+        self.0.build(ctx)
+    }
+    fn to_table(&self) -> toml::Table {
+        settings::to_table(&self.0)
+    }
+    fn same_as(&self, other: &dyn ControllerConfig) -> bool {
+        other
+            .as_any()
+            .downcast_ref::<Self>()
+            .is_some_and(|o| o == self)
+    }
+    fn as_any(&self) -> &dyn Any {
+        self
+    }
+}
+
+/// [`ControllerKind::parse`] for a settings struct: the defaults, the table's keys over them
+/// (by name or alias), every value checked, then the rules across fields; `seed` refused.
 ///
 /// # Errors
-/// toml's message, or the `seed` refusal.
-pub fn parse_settings<S: DeserializeOwned>(table: &toml::Table) -> Result<S, String> {
+/// [`SettingError`] naming the key.
+pub fn parse_config<S: KindSettings>(
+    table: &toml::Table,
+) -> Result<Arc<dyn ControllerConfig>, SettingError> {
     if table.contains_key("seed") {
-        return Err(
+        return Err(SettingError::Other(
             "`seed` is not a controller setting: the scenario's top-level `seed` seeds every \
              controller"
                 .into(),
-        );
+        ));
     }
-    toml::Value::Table(table.clone())
-        .try_into()
-        .map_err(|e: toml::de::Error| e.to_string().trim_end().to_string())
+    let s: S = settings::from_table(table)?;
+    s.check()?;
+    Ok(Arc::new(Config(s)))
+}
+
+/// A configuration from settings built in code, checked as a table's would be.
+///
+/// # Errors
+/// [`SettingError`] naming the first bad field.
+pub fn config_of<S: KindSettings>(s: S) -> Result<Arc<dyn ControllerConfig>, SettingError> {
+    settings::check_fields(&s)?;
+    s.check()?;
+    Ok(Arc::new(Config(s)))
+}
+
+/// The settings struct behind a configuration, if it is of type `S`.
+pub fn settings_of<S: KindSettings>(config: &dyn ControllerConfig) -> Option<&S> {
+    config.as_any().downcast_ref::<Config<S>>().map(|c| &c.0)
 }

@@ -34,99 +34,54 @@ use clarabel::solver::{
     SolverStatus,
 };
 use nalgebra::{Matrix2, Vector2};
-use serde::{Deserialize, Serialize};
 
 use crate::control::joint_model::{
-    DEFAULT_INERTIA_KGM2, DT, Observer, input_matrix, observer_cutoff, positive,
+    DEFAULT_INERTIA_KGM2, DT, INERTIA_FIELD, OBSERVER_FIELD, Observer, input_matrix,
 };
-use crate::control::kind::{
-    BuildContext, ControllerKind, KindSettings, Setting, SettingValue, check_settings,
-    effective_settings, parse_settings,
-};
+use crate::control::kind::{BuildContext, ControllerKind, KindSettings, parse_config};
 use crate::control::pd::{PdSettings, jacobian_pd, limp};
 use crate::control::{
     Command, Controller, JointLimits, JointReference, Measurement, TickFault, TickStatus,
 };
 use crate::mapping::Mapping;
+use crate::settings::{Settings, field};
 
-/// Settings of `mpc`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct MpcSettings {
-    /// Prediction steps H (1-100). Default 10.
-    pub horizon: usize,
-    /// Length of a prediction step h, s. Default 0.002 (a 20 ms horizon).
-    pub step_s: f64,
-    /// Weight Q on the joint error, 1/rad^2 per step. Default 1e5.
-    pub tracking_weight: f64,
-    /// Weight W on the joint velocity error, s^2/rad^2 per step. Default 50.
-    pub velocity_weight: f64,
-    /// Weight R on the torque, 1/(N m)^2 per step. Default 1e-2.
-    pub control_weight: f64,
-    /// The motors' inertia in the model (left, right), kg m^2. Default 0.035 (the bundled
-    /// model's, as for the CBF filter).
-    pub inertia_kgm2: [f64; 2],
-    /// The torque bound of the constraints, N m. Default 45 (the motors').
-    pub torque_limit_nm: f64,
-    /// Cut-off of the disturbance observer, Hz (0: off). Default 20.
-    pub observer_hz: f64,
-    /// Clarabel's iteration limit. Default 50.
-    pub max_iterations: u32,
-    /// Ticks of measurement latency to predict over before the horizon starts: the measured
-    /// state is carried forward through the model with the torques already sent. Default 1
-    /// (the plant's readings are one tick old, [`crate::plant::Plant::measure`]).
-    pub latency_ticks: usize,
-}
-
-impl Default for MpcSettings {
-    fn default() -> Self {
-        Self {
-            horizon: 10,
-            step_s: 0.002,
-            tracking_weight: 1e5,
-            velocity_weight: 50.0,
-            control_weight: 1e-2,
-            inertia_kgm2: DEFAULT_INERTIA_KGM2,
-            torque_limit_nm: 45.0,
-            observer_hz: 20.0,
-            max_iterations: 50,
-            latency_ticks: 1,
-        }
+crate::settings! {
+    /// Settings of `mpc`.
+    #[derive(Debug, Clone, PartialEq, serde::Serialize)]
+    pub struct MpcSettings {
+        /// Prediction steps H (1-100). Default 10.
+        pub horizon: usize = 10 => field().symbol("H").unit("steps").min(1.0).max(100.0).sweep(),
+        /// Length of a prediction step h, s. Default 0.002 (a 20 ms horizon).
+        pub step_s: f64 = 0.002 => field().symbol("h").unit("s").positive().sweep(),
+        /// Weight Q on the joint error, 1/rad^2 per step. Default 1e5.
+        pub tracking_weight: f64 = 1e5 => field().symbol("Q").unit("1/rad^2").positive().sweep(),
+        /// Weight W on the joint velocity error, s^2/rad^2 per step. Default 50.
+        pub velocity_weight: f64 = 50.0 => field().symbol("W").unit("s^2/rad^2").non_negative().sweep(),
+        /// Weight R on the torque, 1/(N m)^2 per step. Default 1e-2.
+        pub control_weight: f64 = 1e-2 => field().symbol("R").unit("1/(N m)^2").positive().sweep(),
+        /// The motors' inertia in the model (left, right), kg m^2. Default 0.035 (the bundled
+        /// model's, as for the CBF filter).
+        pub inertia_kgm2: [f64; 2] = DEFAULT_INERTIA_KGM2 => INERTIA_FIELD,
+        /// The torque bound of the constraints, N m. Default 45 (the motors').
+        pub torque_limit_nm: f64 = 45.0 => field().unit("N m").positive(),
+        /// Cut-off of the disturbance observer, Hz (0: off). Default 20.
+        pub observer_hz: f64 = 20.0 => OBSERVER_FIELD,
+        /// Clarabel's iteration limit. Default 50.
+        pub max_iterations: u32 = 50 => field().min(1.0),
+        /// Ticks of measurement latency to predict over before the horizon starts: the measured
+        /// state is carried forward through the model with the torques already sent. Default 1
+        /// (the plant's readings are one tick old, [`crate::plant::Plant::measure`]).
+        pub latency_ticks: usize = 1 => field().unit("ticks").min(0.0).max(100.0),
     }
 }
 
 impl KindSettings for MpcSettings {
-    fn check(&self) -> Result<(), String> {
-        if !(1..=100).contains(&self.horizon) {
-            return Err(format!(
-                "horizon = {} is invalid: it must be a whole number of steps from 1 to 100",
-                self.horizon
-            ));
-        }
-        positive("step_s", self.step_s)?;
-        positive("tracking_weight", self.tracking_weight)?;
-        positive("control_weight", self.control_weight)?;
-        positive("torque_limit_nm", self.torque_limit_nm)?;
-        for v in self.inertia_kgm2 {
-            positive("inertia_kgm2", v)?;
-        }
-        if !(self.velocity_weight.is_finite() && self.velocity_weight >= 0.0) {
-            return Err(format!(
-                "velocity_weight = {} is invalid: it must be finite and >= 0",
-                self.velocity_weight
-            ));
-        }
-        observer_cutoff(self.observer_hz)?;
-        if self.latency_ticks > 100 {
-            return Err(format!(
-                "latency_ticks = {} is invalid: it must be from 0 to 100",
-                self.latency_ticks
-            ));
-        }
-        if self.max_iterations == 0 {
-            return Err("max_iterations = 0 is invalid: it must be >= 1".into());
-        }
-        Ok(())
+    fn kind() -> &'static ControllerKind {
+        &KIND
+    }
+    fn build(&self, ctx: &BuildContext) -> anyhow::Result<Box<dyn Controller>> {
+        Ok(Box::new(Mpc::new(self.clone(), Arc::clone(&ctx.mapping))))
     }
 }
 
@@ -136,39 +91,8 @@ pub static KIND: ControllerKind = ControllerKind {
     label: "linear MPC",
     colour: [140, 86, 75],
     seeded: false,
-    check: check_settings::<MpcSettings>,
-    build: |table, ctx: &BuildContext| {
-        let s: MpcSettings = parse_settings(table).map_err(anyhow::Error::msg)?;
-        Ok(Box::new(Mpc::new(s, Arc::clone(&ctx.mapping))))
-    },
-    settings: &[
-        Setting {
-            name: "horizon",
-            symbol: "H",
-            value: SettingValue::Count,
-        },
-        Setting {
-            name: "step_s",
-            symbol: "h",
-            value: SettingValue::Real,
-        },
-        Setting {
-            name: "tracking_weight",
-            symbol: "Q",
-            value: SettingValue::Real,
-        },
-        Setting {
-            name: "velocity_weight",
-            symbol: "W",
-            value: SettingValue::Real,
-        },
-        Setting {
-            name: "control_weight",
-            symbol: "R",
-            value: SettingValue::Real,
-        },
-    ],
-    effective: effective_settings::<MpcSettings>,
+    parse: parse_config::<MpcSettings>,
+    fields: MpcSettings::FIELDS,
 };
 
 /// The problem's matrices in Clarabel's CSC layout, with buffers for the values that change

@@ -11,76 +11,65 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use nalgebra::Vector2;
-use serde::{Deserialize, Serialize};
 
-use crate::control::kind::{
-    BuildContext, ControllerKind, KindSettings, Setting, SettingValue, check_settings,
-    effective_settings, parse_settings,
-};
+use crate::control::kind::{BuildContext, ControllerKind, KindSettings, parse_config};
 use crate::control::{
     Command, Controller, JointLimits, JointReference, Measurement, TickFault, TickStatus,
 };
 use crate::mapping::Mapping;
+use crate::settings::{Field, SettingError, Settings, Shape, check_fields, field};
 
-/// Gains of the Jacobian-transpose PD, per joint (pitch, roll).
-///
-/// The paper tuned its gains "empirically to minimize tracking errors". The defaults are the
-/// result of the documented grid search of [`crate::study::tuning`] (`ankle-mppi tune-pd`): the least
-/// integrated absolute error on the 0.2 rad step among gains that do not saturate the motors
-/// for more than 5% of the run, with the network's Jacobian as the paper's PD used (IAE
-/// 6.6e-3 rad s; `ankle-mppi reproduce` reruns the search and reports whether it still picks
-/// these).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct PdSettings {
-    /// Joint stiffness Kp (pitch, roll) in N m/rad. Default (1500, 1500).
-    pub kp: [f64; 2],
-    /// Joint damping Kd (pitch, roll) in N m s/rad. Default (16, 12).
-    pub kd: [f64; 2],
-}
+/// The PD's default joint stiffness Kp (pitch, roll), N m/rad: the tuning rule's choice (see
+/// [`PdSettings`]); every kind built on the PD's law starts from it.
+pub const DEFAULT_KP: [f64; 2] = [1500.0, 1500.0];
+/// The PD's default joint damping Kd (pitch, roll), N m s/rad.
+pub const DEFAULT_KD: [f64; 2] = [16.0, 12.0];
+/// The descriptor of the joint stiffness `kp` that every kind built on the PD's law shares.
+pub const KP_FIELD: Field = field().symbol("Kp").unit("N m/rad").non_negative().sweep();
+/// The descriptor of the joint damping `kd`, likewise.
+pub const KD_FIELD: Field = field()
+    .symbol("Kd")
+    .unit("N m s/rad")
+    .non_negative()
+    .sweep();
 
-impl Default for PdSettings {
-    fn default() -> Self {
-        Self {
-            kp: [1500.0, 1500.0],
-            kd: [16.0, 12.0],
-        }
+crate::settings! {
+    /// Gains of the Jacobian-transpose PD, per joint (pitch, roll).
+    ///
+    /// The paper tuned its gains "empirically to minimize tracking errors". The defaults are the
+    /// result of the documented grid search of [`crate::study::tuning`] (`ankle-mppi tune-pd`): the least
+    /// integrated absolute error on the 0.2 rad step among gains that do not saturate the motors
+    /// for more than 5% of the run, with the network's Jacobian as the paper's PD used (IAE
+    /// 6.6e-3 rad s; `ankle-mppi reproduce` reruns the search and reports whether it still picks
+    /// these).
+    #[derive(Debug, Clone, PartialEq, serde::Serialize)]
+    pub struct PdSettings {
+        /// Joint stiffness Kp (pitch, roll) in N m/rad. Default (1500, 1500).
+        pub kp: [f64; 2] = DEFAULT_KP => KP_FIELD,
+        /// Joint damping Kd (pitch, roll) in N m s/rad. Default (16, 12).
+        pub kd: [f64; 2] = DEFAULT_KD => KD_FIELD,
     }
-}
-
-/// Why PD settings were rejected.
-#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
-pub enum PdError {
-    /// A gain is negative or not finite; `field` is its name in [`PdSettings`].
-    #[error("PD setting `{field}` = {value} is invalid: it must be finite and >= 0")]
-    InvalidSetting {
-        /// The field's name.
-        field: &'static str,
-        /// The value given.
-        value: f64,
-    },
 }
 
 impl PdSettings {
     /// Check every gain.
     ///
     /// # Errors
-    /// [`PdError::InvalidSetting`] naming `kp` or `kd` if an entry is negative or not finite.
-    pub fn validate(&self) -> Result<(), PdError> {
-        for (field, gains) in [("kp", self.kp), ("kd", self.kd)] {
-            for value in gains {
-                if !(value.is_finite() && value >= 0.0) {
-                    return Err(PdError::InvalidSetting { field, value });
-                }
-            }
-        }
-        Ok(())
+    /// [`SettingError::Invalid`] naming `kp` or `kd` if an entry is negative or not finite.
+    pub fn validate(&self) -> Result<(), SettingError> {
+        check_fields(self)
     }
 }
 
 impl KindSettings for PdSettings {
-    fn check(&self) -> Result<(), String> {
-        self.validate().map_err(|e| e.to_string())
+    fn kind() -> &'static ControllerKind {
+        &KIND
+    }
+    fn build(&self, ctx: &BuildContext) -> anyhow::Result<Box<dyn Controller>> {
+        Ok(Box::new(PdController::new(
+            self.clone(),
+            Arc::clone(&ctx.mapping),
+        )?))
     }
 }
 
@@ -91,33 +80,20 @@ pub static KIND: ControllerKind = ControllerKind {
     label: "PD",
     colour: [255, 127, 14],
     seeded: false,
-    check: check_settings::<PdSettings>,
-    build: |table, ctx: &BuildContext| {
-        let s: PdSettings = parse_settings(table).map_err(anyhow::Error::msg)?;
-        Ok(Box::new(PdController::new(s, Arc::clone(&ctx.mapping))?))
-    },
-    settings: &[KP, KD],
-    effective: effective_settings::<PdSettings>,
-};
-
-/// The PD's joint stiffness as a sweepable setting (shared by every kind built on its law).
-pub const KP: Setting = Setting {
-    name: "kp",
-    symbol: "Kp",
-    value: SettingValue::Pair,
-};
-/// The PD's joint damping as a sweepable setting.
-pub const KD: Setting = Setting {
-    name: "kd",
-    symbol: "Kd",
-    value: SettingValue::Pair,
+    parse: parse_config::<PdSettings>,
+    fields: PdSettings::FIELDS,
 };
 
 /// Whether a kind is built on the PD's law, with its joint gains (`kp`, `kd` pairs) among its
 /// settings: the PD and the clipped, ramped and CBF-filtered PDs. Gains searched for the PD
 /// apply to all of them.
 pub fn has_pd_gains(kind: &ControllerKind) -> bool {
-    kind.settings.contains(&KP) && kind.settings.contains(&KD)
+    [("kp", KP_FIELD), ("kd", KD_FIELD)]
+        .iter()
+        .all(|(name, shared)| {
+            kind.field(name)
+                .is_some_and(|f| f.shape == Shape::Pair && f.symbol == shared.symbol)
+        })
 }
 
 /// The Jacobian-transpose PD controller, Eq. (9). Stateless between ticks.
@@ -130,8 +106,8 @@ impl PdController {
     /// A PD controller with the given gains, reaching the joint space through `mapping`.
     ///
     /// # Errors
-    /// [`PdError::InvalidSetting`] from [`PdSettings::validate`].
-    pub fn new(settings: PdSettings, mapping: Arc<dyn Mapping>) -> Result<Self, PdError> {
+    /// [`SettingError::Invalid`] from [`PdSettings::validate`].
+    pub fn new(settings: PdSettings, mapping: Arc<dyn Mapping>) -> Result<Self, SettingError> {
         settings.validate()?;
         Ok(Self { settings, mapping })
     }
@@ -375,15 +351,19 @@ mod tests {
             ..PdSettings::default()
         };
         let err = bad.validate().unwrap_err();
-        assert!(matches!(err, PdError::InvalidSetting { field: "kd", .. }));
+        assert!(
+            matches!(&err, SettingError::Invalid { path, .. } if path == "kd"),
+            "{err}"
+        );
         assert!(err.to_string().contains("kd"));
         let bad = PdSettings {
             kp: [-1.0, 1.0],
             ..PdSettings::default()
         };
         assert!(PdController::new(bad, Arc::new(LinearMapping)).is_err());
-        let s: PdSettings = toml::from_str("kp = [80.0, 40.0]").unwrap();
+        let t = |text: &str| text.parse::<toml::Table>().unwrap();
+        let s: PdSettings = crate::settings::from_table(&t("kp = [80.0, 40.0]")).unwrap();
         assert_eq!((s.kp, s.kd), ([80.0, 40.0], PdSettings::default().kd));
-        assert!(toml::from_str::<PdSettings>("ki = [1.0, 1.0]").is_err());
+        assert!(crate::settings::from_table::<PdSettings>(&t("ki = [1.0, 1.0]")).is_err());
     }
 }

@@ -29,77 +29,54 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use nalgebra::{Matrix2, Vector2};
-use serde::{Deserialize, Serialize};
 
 use crate::control::joint_model::{
-    DEFAULT_INERTIA_KGM2, Observer, input_matrix, observer_cutoff, positive,
+    DEFAULT_INERTIA_KGM2, INERTIA_FIELD, OBSERVER_FIELD, Observer, input_matrix,
 };
-use crate::control::kind::{
-    BuildContext, ControllerKind, KindSettings, Setting, SettingValue, check_settings,
-    effective_settings, parse_settings,
+use crate::control::kind::{BuildContext, ControllerKind, KindSettings, parse_config};
+use crate::control::pd::{
+    DEFAULT_KD, DEFAULT_KP, KD_FIELD, KP_FIELD, PdSettings, jacobian_pd, limp,
 };
-use crate::control::pd::{KD, KP, PdSettings, jacobian_pd, limp};
+use crate::control::pd_shaped::MARGIN_FIELD;
 use crate::control::{
     Command, Controller, JointLimits, JointReference, Measurement, TickFault, TickStatus,
 };
 use crate::mapping::Mapping;
+use crate::settings::{Settings, field};
 
-/// Settings of `pd_cbf`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct CbfPdSettings {
-    /// Joint stiffness Kp (pitch, roll), N m/rad. Default: the PD's.
-    pub kp: [f64; 2],
-    /// Joint damping Kd (pitch, roll), N m s/rad. Default: the PD's.
-    pub kd: [f64; 2],
-    /// The barrier's rate p, 1/s: k1 = 2 p, k0 = p^2. Default 40 (a 25 ms approach, slow
-    /// against the loop's 1-2 ms of latency, fast against the 0.1-0.2 s of a step).
-    pub rate: f64,
-    /// The motors' inertia in the filter's model (left, right), kg m^2. Default 0.035 (the
-    /// bundled model's, see the module docs).
-    pub inertia_kgm2: [f64; 2],
-    /// How far inside each limit the barrier sits, rad. Default 0.
-    pub margin_rad: f64,
-    /// Cut-off of the disturbance observer, Hz; 0 turns it off. The observer low-passes the
-    /// joint acceleration the model does not explain (measured q'' - J B tau of the last
-    /// tick: gravity, the loops, friction) and adds it to the model. Default 20.
-    pub observer_hz: f64,
-}
-
-impl Default for CbfPdSettings {
-    fn default() -> Self {
-        let pd = PdSettings::default();
-        Self {
-            kp: pd.kp,
-            kd: pd.kd,
-            rate: 40.0,
-            inertia_kgm2: DEFAULT_INERTIA_KGM2,
-            margin_rad: 0.0,
-            observer_hz: 20.0,
-        }
+crate::settings! {
+    /// Settings of `pd_cbf`.
+    #[derive(Debug, Clone, PartialEq, serde::Serialize)]
+    pub struct CbfPdSettings {
+        /// Joint stiffness Kp (pitch, roll), N m/rad. Default: the PD's.
+        pub kp: [f64; 2] = DEFAULT_KP => KP_FIELD,
+        /// Joint damping Kd (pitch, roll), N m s/rad. Default: the PD's.
+        pub kd: [f64; 2] = DEFAULT_KD => KD_FIELD,
+        /// The barrier's rate p, 1/s: k1 = 2 p, k0 = p^2. Default 40 (a 25 ms approach, slow
+        /// against the loop's 1-2 ms of latency, fast against the 0.1-0.2 s of a step).
+        pub rate: f64 = 40.0 => field().symbol("p").unit("1/s").positive().sweep(),
+        /// The motors' inertia in the filter's model (left, right), kg m^2. Default 0.035 (the
+        /// bundled model's, see the module docs).
+        pub inertia_kgm2: [f64; 2] = DEFAULT_INERTIA_KGM2 => INERTIA_FIELD,
+        /// How far inside each limit the barrier sits, rad. Default 0.
+        pub margin_rad: f64 = 0.0 => MARGIN_FIELD,
+        /// Cut-off of the disturbance observer, Hz; 0 turns it off. The observer low-passes the
+        /// joint acceleration the model does not explain (measured q'' - J B tau of the last
+        /// tick: gravity, the loops, friction) and adds it to the model. Default 20.
+        pub observer_hz: f64 = 20.0 => OBSERVER_FIELD,
     }
 }
 
 impl KindSettings for CbfPdSettings {
-    fn check(&self) -> Result<(), String> {
-        PdSettings {
-            kp: self.kp,
-            kd: self.kd,
-        }
-        .validate()
-        .map_err(|e| e.to_string())?;
-        positive("rate", self.rate)?;
-        for v in self.inertia_kgm2 {
-            positive("inertia_kgm2", v)?;
-        }
-        observer_cutoff(self.observer_hz)?;
-        if !(self.margin_rad.is_finite() && self.margin_rad >= 0.0) {
-            return Err(format!(
-                "margin_rad = {} is invalid: it must be finite and >= 0",
-                self.margin_rad
-            ));
-        }
-        Ok(())
+    fn kind() -> &'static ControllerKind {
+        &KIND
+    }
+    fn build(&self, ctx: &BuildContext) -> anyhow::Result<Box<dyn Controller>> {
+        Ok(Box::new(CbfPd {
+            observer: Observer::new(self.observer_hz),
+            settings: self.clone(),
+            mapping: Arc::clone(&ctx.mapping),
+        }))
     }
 }
 
@@ -109,30 +86,8 @@ pub static KIND: ControllerKind = ControllerKind {
     label: "PD + CBF",
     colour: [44, 160, 44],
     seeded: false,
-    check: check_settings::<CbfPdSettings>,
-    build: |table, ctx: &BuildContext| {
-        let s: CbfPdSettings = parse_settings(table).map_err(anyhow::Error::msg)?;
-        Ok(Box::new(CbfPd {
-            observer: Observer::new(s.observer_hz),
-            settings: s,
-            mapping: Arc::clone(&ctx.mapping),
-        }))
-    },
-    settings: &[
-        KP,
-        KD,
-        Setting {
-            name: "rate",
-            symbol: "p",
-            value: SettingValue::Real,
-        },
-        Setting {
-            name: "margin_rad",
-            symbol: "margin",
-            value: SettingValue::Real,
-        },
-    ],
-    effective: effective_settings::<CbfPdSettings>,
+    parse: parse_config::<CbfPdSettings>,
+    fields: CbfPdSettings::FIELDS,
 };
 
 /// The filtered PD.

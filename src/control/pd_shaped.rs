@@ -14,104 +14,89 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use nalgebra::Vector2;
-use serde::{Deserialize, Serialize};
 
-use crate::control::kind::{
-    BuildContext, ControllerKind, KindSettings, Setting, SettingValue, check_settings,
-    effective_settings, parse_settings,
+use crate::control::kind::{BuildContext, ControllerKind, KindSettings, parse_config};
+use crate::control::pd::{
+    DEFAULT_KD, DEFAULT_KP, KD_FIELD, KP_FIELD, PdSettings, jacobian_pd, limp,
 };
-use crate::control::pd::{KD, KP, PdSettings, jacobian_pd, limp};
 use crate::control::{
     Command, Controller, JointLimits, JointReference, Measurement, TickFault, TickStatus,
 };
 use crate::mapping::Mapping;
+use crate::settings::{Field, Settings, field};
 
-use crate::control::joint_model::{DT, positive};
+use crate::control::joint_model::DT;
 
-/// Settings of `pd_clip`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ClipPdSettings {
-    /// Joint stiffness Kp (pitch, roll), N m/rad. Default: the PD's.
-    pub kp: [f64; 2],
-    /// Joint damping Kd (pitch, roll), N m s/rad. Default: the PD's.
-    pub kd: [f64; 2],
-    /// How far inside each limit the reference is clipped, rad. Default 0.
-    pub margin_rad: f64,
-}
+/// The descriptor of `margin_rad`, how far inside each limit a shaped reference or a barrier
+/// sits (shared by the clipped, ramped and CBF-filtered PDs).
+pub const MARGIN_FIELD: Field = field().symbol("margin").unit("rad").non_negative().sweep();
 
-impl Default for ClipPdSettings {
-    fn default() -> Self {
-        let pd = PdSettings::default();
-        Self {
-            kp: pd.kp,
-            kd: pd.kd,
-            margin_rad: 0.0,
-        }
+crate::settings! {
+    /// Settings of `pd_clip`.
+    #[derive(Debug, Clone, PartialEq, serde::Serialize)]
+    pub struct ClipPdSettings {
+        /// Joint stiffness Kp (pitch, roll), N m/rad. Default: the PD's.
+        pub kp: [f64; 2] = DEFAULT_KP => KP_FIELD,
+        /// Joint damping Kd (pitch, roll), N m s/rad. Default: the PD's.
+        pub kd: [f64; 2] = DEFAULT_KD => KD_FIELD,
+        /// How far inside each limit the reference is clipped, rad. Default 0.
+        pub margin_rad: f64 = 0.0 => MARGIN_FIELD,
     }
 }
 
-/// Settings of `pd_ramp`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct RampPdSettings {
-    /// Joint stiffness Kp (pitch, roll), N m/rad. Default: the PD's.
-    pub kp: [f64; 2],
-    /// Joint damping Kd (pitch, roll), N m s/rad. Default: the PD's.
-    pub kd: [f64; 2],
-    /// How far inside each limit the reference is clipped, rad. Default 0.
-    pub margin_rad: f64,
-    /// Speed bound of the shaped reference, rad/s. Default 4 (a 0.2 rad step in ~0.09 s,
-    /// about the paper's MPPI settling time).
-    pub max_speed_rad_s: f64,
-    /// Acceleration bound of the shaped reference, rad/s^2. Default 100.
-    pub max_accel_rad_s2: f64,
-}
-
-impl Default for RampPdSettings {
-    fn default() -> Self {
-        let pd = PdSettings::default();
-        Self {
-            kp: pd.kp,
-            kd: pd.kd,
-            margin_rad: 0.0,
-            max_speed_rad_s: 4.0,
-            max_accel_rad_s2: 100.0,
-        }
+crate::settings! {
+    /// Settings of `pd_ramp`.
+    #[derive(Debug, Clone, PartialEq, serde::Serialize)]
+    pub struct RampPdSettings {
+        /// Joint stiffness Kp (pitch, roll), N m/rad. Default: the PD's.
+        pub kp: [f64; 2] = DEFAULT_KP => KP_FIELD,
+        /// Joint damping Kd (pitch, roll), N m s/rad. Default: the PD's.
+        pub kd: [f64; 2] = DEFAULT_KD => KD_FIELD,
+        /// How far inside each limit the reference is clipped, rad. Default 0.
+        pub margin_rad: f64 = 0.0 => MARGIN_FIELD,
+        /// Speed bound of the shaped reference, rad/s. Default 4 (a 0.2 rad step in ~0.09 s,
+        /// about the paper's MPPI settling time).
+        pub max_speed_rad_s: f64 = 4.0 => field().symbol("v_max").unit("rad/s").positive().sweep(),
+        /// Acceleration bound of the shaped reference, rad/s^2. Default 100.
+        pub max_accel_rad_s2: f64 = 100.0 => field().symbol("a_max").unit("rad/s^2").positive().sweep(),
     }
-}
-
-fn check_common(kp: [f64; 2], kd: [f64; 2], margin: f64) -> Result<(), String> {
-    PdSettings { kp, kd }
-        .validate()
-        .map_err(|e| e.to_string())?;
-    if !(margin.is_finite() && margin >= 0.0) {
-        return Err(format!(
-            "margin_rad = {margin} is invalid: it must be finite and >= 0"
-        ));
-    }
-    Ok(())
 }
 
 impl KindSettings for ClipPdSettings {
-    fn check(&self) -> Result<(), String> {
-        check_common(self.kp, self.kd, self.margin_rad)
+    fn kind() -> &'static ControllerKind {
+        &CLIP_KIND
+    }
+    fn build(&self, ctx: &BuildContext) -> anyhow::Result<Box<dyn Controller>> {
+        Ok(Box::new(ShapedPd::new(
+            "pd_clip",
+            PdSettings {
+                kp: self.kp,
+                kd: self.kd,
+            },
+            self.margin_rad,
+            None,
+            Arc::clone(&ctx.mapping),
+        )))
     }
 }
 
 impl KindSettings for RampPdSettings {
-    fn check(&self) -> Result<(), String> {
-        check_common(self.kp, self.kd, self.margin_rad)?;
-        positive("max_speed_rad_s", self.max_speed_rad_s)?;
-        positive("max_accel_rad_s2", self.max_accel_rad_s2)
+    fn kind() -> &'static ControllerKind {
+        &RAMP_KIND
+    }
+    fn build(&self, ctx: &BuildContext) -> anyhow::Result<Box<dyn Controller>> {
+        Ok(Box::new(ShapedPd::new(
+            "pd_ramp",
+            PdSettings {
+                kp: self.kp,
+                kd: self.kd,
+            },
+            self.margin_rad,
+            Some((self.max_speed_rad_s, self.max_accel_rad_s2)),
+            Arc::clone(&ctx.mapping),
+        )))
     }
 }
-
-const MARGIN: Setting = Setting {
-    name: "margin_rad",
-    symbol: "margin",
-    value: SettingValue::Real,
-};
 
 /// `kind = "pd_clip"`: the PD towards the reference clipped to the limits.
 pub static CLIP_KIND: ControllerKind = ControllerKind {
@@ -119,19 +104,8 @@ pub static CLIP_KIND: ControllerKind = ControllerKind {
     label: "PD, clipped ref.",
     colour: [23, 190, 207],
     seeded: false,
-    check: check_settings::<ClipPdSettings>,
-    build: |table, ctx: &BuildContext| {
-        let s: ClipPdSettings = parse_settings(table).map_err(anyhow::Error::msg)?;
-        Ok(Box::new(ShapedPd::new(
-            "pd_clip",
-            PdSettings { kp: s.kp, kd: s.kd },
-            s.margin_rad,
-            None,
-            Arc::clone(&ctx.mapping),
-        )))
-    },
-    settings: &[KP, KD, MARGIN],
-    effective: effective_settings::<ClipPdSettings>,
+    parse: parse_config::<ClipPdSettings>,
+    fields: ClipPdSettings::FIELDS,
 };
 
 /// `kind = "pd_ramp"`: the PD towards the clipped reference through a rate limiter.
@@ -140,33 +114,8 @@ pub static RAMP_KIND: ControllerKind = ControllerKind {
     label: "PD, ramped ref.",
     colour: [148, 103, 189],
     seeded: false,
-    check: check_settings::<RampPdSettings>,
-    build: |table, ctx: &BuildContext| {
-        let s: RampPdSettings = parse_settings(table).map_err(anyhow::Error::msg)?;
-        Ok(Box::new(ShapedPd::new(
-            "pd_ramp",
-            PdSettings { kp: s.kp, kd: s.kd },
-            s.margin_rad,
-            Some((s.max_speed_rad_s, s.max_accel_rad_s2)),
-            Arc::clone(&ctx.mapping),
-        )))
-    },
-    settings: &[
-        KP,
-        KD,
-        MARGIN,
-        Setting {
-            name: "max_speed_rad_s",
-            symbol: "v_max",
-            value: SettingValue::Real,
-        },
-        Setting {
-            name: "max_accel_rad_s2",
-            symbol: "a_max",
-            value: SettingValue::Real,
-        },
-    ],
-    effective: effective_settings::<RampPdSettings>,
+    parse: parse_config::<RampPdSettings>,
+    fields: RampPdSettings::FIELDS,
 };
 
 /// A PD towards a shaped reference.

@@ -24,10 +24,11 @@
 //! (`seed` in a controller table is refused: the scenario's `seed` seeds every random draw)
 //! and whether the wall-clock deadline is enforced ([`BuildContext::enforce_deadline`]).
 
-use std::sync::RwLock;
+use std::sync::{Arc, RwLock};
 
-use crate::control::kind::{BuildContext, ControllerKind};
+use crate::control::kind::{BuildContext, ControllerConfig, ControllerKind};
 use crate::control::{Controller, mpc, mppi, pd, pd_cbf, pd_shaped};
+use crate::settings::{SettingError, Value};
 
 /// The kinds built into the crate, in the order `kinds()` lists them.
 pub const BUILTIN: [&ControllerKind; 6] = [
@@ -91,29 +92,30 @@ pub fn kinds() -> Vec<&'static str> {
 /// [`ControllerSpec::from_table`] before the kind checks the rest (its settings).
 pub const COMMON_KEYS: [&str; 2] = ["kind", "name"];
 
-/// One controller of a scenario: its name, its kind and its (checked) settings table.
+/// One controller of a scenario: its name, its kind and its configuration, typed and checked
+/// from the first parse on.
 #[derive(Debug, Clone)]
 pub struct ControllerSpec {
     /// Unique in the scenario: trace columns, metrics, legends and sweeps name it so.
     pub name: String,
     /// Its kind.
     pub kind: &'static ControllerKind,
-    /// Its settings, `kind` and `name` removed; checked by the kind.
-    pub settings: toml::Table,
+    /// Its settings, checked by the kind.
+    pub config: Arc<dyn ControllerConfig>,
 }
 
 impl PartialEq for ControllerSpec {
     fn eq(&self, other: &Self) -> bool {
         self.name == other.name
             && std::ptr::eq(self.kind, other.kind)
-            && self.settings == other.settings
+            && self.config.same_as(other.config.as_ref())
     }
 }
 
 impl ControllerSpec {
     /// A spec from a `[[controller]]` table: `kind` looked up, `name` (default: the kind)
     /// checked for letters, digits and '_' (it becomes column and file names), the settings
-    /// checked by the kind.
+    /// read once into the kind's settings struct and checked.
     ///
     /// # Errors
     /// A message naming the key: no or an unknown `kind` (listing the registered ones), a bad
@@ -152,12 +154,9 @@ impl ControllerSpec {
                     .into(),
             );
         }
-        (kind.check)(&table).map_err(|e| format!("controller '{name}' ({kind_name}): {e}"))?;
-        Ok(Self {
-            name,
-            kind,
-            settings: table,
-        })
+        let config =
+            (kind.parse)(&table).map_err(|e| format!("controller '{name}' ({kind_name}): {e}"))?;
+        Ok(Self { name, kind, config })
     }
 
     /// A spec of `kind` with its default settings, named as the kind.
@@ -169,22 +168,43 @@ impl ControllerSpec {
         Self {
             name: kind.kind.to_string(),
             kind,
-            settings: toml::Table::new(),
+            config: kind.default_config(),
         }
     }
 
-    /// The same controller with one setting replaced, checked again by the kind.
+    /// The same controller with one setting (by name or alias) replaced, checked.
     ///
     /// # Errors
-    /// The kind's refusal, naming the key.
-    pub fn with_setting(&self, key: &str, value: toml::Value) -> Result<Self, String> {
-        let mut settings = self.settings.clone();
-        settings.insert(key.to_string(), value);
-        (self.kind.check)(&settings).map_err(|e| format!("{}.{key}: {e}", self.name))?;
+    /// [`SettingError`] with the path `name.setting`.
+    pub fn with(&self, key: &str, value: Value) -> Result<Self, SettingError> {
+        let config = self.config.with(key, value).map_err(|e| match e {
+            SettingError::Unknown { key, .. } => self.kind.unknown(&key).within(&self.name),
+            other => other.within(&self.name),
+        })?;
         Ok(Self {
-            settings,
+            config,
             ..self.clone()
         })
+    }
+
+    /// [`ControllerSpec::with`] for a value written in TOML (`--set`, a scenario override),
+    /// read by the field's shape.
+    ///
+    /// # Errors
+    /// An unknown key (listing the kind's settings), a value of the wrong type or out of
+    /// range; the path is `name.setting`.
+    pub fn with_setting(&self, key: &str, value: &toml::Value) -> Result<Self, SettingError> {
+        let field = self
+            .kind
+            .field(key)
+            .ok_or_else(|| self.kind.unknown(key).within(&self.name))?;
+        let value = field.parse_toml(value).map_err(|e| e.within(&self.name))?;
+        self.with(field.name, value)
+    }
+
+    /// The value of setting `name` in effect.
+    pub fn get(&self, name: &str) -> Option<Value> {
+        self.config.get(name)
     }
 
     /// Builds the controller, behind the reading guard ([`crate::control::guard`]: its
@@ -193,12 +213,9 @@ impl ControllerSpec {
     /// # Errors
     /// The kind's own error.
     pub fn build(&self, ctx: &BuildContext) -> anyhow::Result<Box<dyn Controller>> {
-        Ok(Box::new(crate::control::guard::Guarded::new((self
-            .kind
-            .build)(
-            &self.settings,
-            ctx,
-        )?)))
+        Ok(Box::new(crate::control::guard::Guarded::new(
+            self.config.build(ctx)?,
+        )))
     }
 }
 
@@ -216,7 +233,7 @@ mod tests {
     fn specs_name_their_kind_and_refuse_what_they_do_not_know() {
         let s = ControllerSpec::from_table(table("kind = 'mppi'\ntemperature = 1.0")).unwrap();
         assert_eq!((s.name.as_str(), s.kind.kind), ("mppi", "mppi"));
-        assert!(!s.settings.contains_key("kind"));
+        assert!(s.get("kind").is_none());
         let err = ControllerSpec::from_table(table("kind = 'lqr'")).unwrap_err();
         assert!(err.contains("unknown controller kind 'lqr'") && err.contains("mppi, pd"));
         let err = ControllerSpec::from_table(table("kind = 'pd'\nname = 'a b'")).unwrap_err();
@@ -227,6 +244,8 @@ mod tests {
         assert!(err.contains("top-level `seed`"), "{err}");
         let err = ControllerSpec::from_table(table("kind = 'mppi'\nrollouts = 0")).unwrap_err();
         assert!(err.contains("rollouts"), "{err}");
+        let s = ControllerSpec::from_table(table("kind = 'mppi'\nlambda = 0.5")).unwrap();
+        assert_eq!(s.get("temperature"), Some(Value::Real(0.5)), "an alias");
         assert!(ControllerSpec::from_table(table("name = 'x'")).is_err());
     }
 
@@ -240,7 +259,7 @@ mod tests {
         }
         let s = ControllerSpec::from_table(t).unwrap();
         assert_eq!((s.name.as_str(), s.kind.kind), ("pd", "pd"));
-        assert_eq!(s.settings.keys().collect::<Vec<_>>(), ["kp"]);
+        assert_eq!(s.get("kp"), Some(Value::Pair([1.0, 2.0])));
         // Any other key reaches the kind, which refuses what it does not know.
         let err = ControllerSpec::from_table(table("kind = 'pd'\nlabel = 'x'")).unwrap_err();
         assert!(err.contains("label"), "{err}");
@@ -250,13 +269,31 @@ mod tests {
     fn a_setting_replaced_is_checked_again() {
         let s = ControllerSpec::default_of("mppi");
         let t = s
-            .with_setting("temperature", toml::Value::Float(0.3))
+            .with_setting("temperature", &toml::Value::Float(0.3))
             .unwrap();
-        assert_eq!(t.settings["temperature"], toml::Value::Float(0.3));
+        assert_eq!(t.get("temperature"), Some(Value::Real(0.3)));
+        assert_eq!(s.get("temperature"), Some(Value::Real(0.1)), "unchanged");
         let err = s
-            .with_setting("temperature", toml::Value::Float(-1.0))
+            .with_setting("temperature", &toml::Value::Float(-1.0))
             .unwrap_err();
-        assert!(err.starts_with("mppi.temperature"), "{err}");
+        assert_eq!(
+            err,
+            SettingError::Invalid {
+                path: "mppi.temperature".into(),
+                value: "-1".into(),
+                expected: "finite and > 0".into()
+            }
+        );
+        let err = s.with("lambda", Value::Count(3)).unwrap_err();
+        assert!(matches!(err, SettingError::WrongType { .. }), "{err}");
+        let err = s.with("temprature", Value::Real(1.0)).unwrap_err();
+        assert!(err.to_string().contains("temperature (lambda)"), "{err}");
+        // A rule across fields is checked too.
+        let err = s
+            .with("rollouts", Value::Count(3_000_000))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("rollouts * horizon"), "{err}");
     }
 
     #[test]
@@ -266,7 +303,7 @@ mod tests {
         use nalgebra::Vector2;
         // A deadline no tick can meet: enforced, the tick stops after its first chunk.
         let spec = ControllerSpec::default_of("mppi")
-            .with_setting("deadline_s", toml::Value::Float(1e-12))
+            .with_setting("deadline_s", &toml::Value::Float(1e-12))
             .unwrap();
         let m = Measurement {
             psi: Vector2::zeros(),
@@ -288,6 +325,25 @@ mod tests {
             let (_, status) = c.tick(&m, &r, None);
             assert_eq!(status.timed_out, timed_out, "enforce {enforce}");
             assert_eq!(status.rollouts_evaluated, evaluated, "enforce {enforce}");
+        }
+    }
+
+    #[test]
+    fn every_kind_has_valid_defaults_and_one_descriptor_per_setting() {
+        for name in kinds() {
+            let kind = lookup(name).unwrap();
+            let config = kind.default_config();
+            let table = config.to_table();
+            for f in kind.fields {
+                assert!(!f.doc.is_empty(), "{name}.{}: no doc", f.name);
+                assert_eq!(config.get(f.name), Some((f.default)()), "{name}.{}", f.name);
+                if !f.optional {
+                    assert!(table.contains_key(f.name), "{name}.{}", f.name);
+                }
+            }
+            // The table of the values in effect reads back to the same configuration.
+            let back = (kind.parse)(&table).unwrap();
+            assert!(back.same_as(config.as_ref()), "{name}");
         }
     }
 

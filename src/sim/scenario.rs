@@ -333,7 +333,7 @@ impl Scenario {
                 self.name
             ));
         };
-        *c = c.with_setting(key, value)?;
+        *c = c.with_setting(key, &value).map_err(|e| e.to_string())?;
         Ok(())
     }
 

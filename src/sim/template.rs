@@ -6,12 +6,11 @@
 
 use std::fmt::Write;
 
-use crate::control::mppi::{
-    CONTROL_COST_NAMES, ORIGIN_NAMES, PRESET_KEY, PRESETS, SAMPLING_NAMES, SHIFT_NAMES,
-};
+use crate::control::mppi::{PRESET_KEY, PRESETS};
 use crate::control::registry;
 use crate::plant::spec::PlantSpec;
 use crate::plant::table::{PROFILE_KEY, PROFILES};
+use crate::settings::Field;
 
 /// The reference kinds a template can be written for, as `[reference] kind` names them.
 pub const KINDS: [&str; 3] = ["step", "spline", "sine"];
@@ -311,10 +310,41 @@ fn setting(out: &mut String, defaults: &toml::Table, k: &str, example: Option<&s
     key(out, false, k, &value, note);
 }
 
-/// The settings `kind` takes when its table gives none, as a table.
-fn defaults_of(kind: &str) -> toml::Table {
+/// Every setting of `kind` as a commented line at its default (an example where the default
+/// is none), with its descriptor's note; `on` lists settings written uncommented instead, with
+/// their values.
+fn kind_settings(out: &mut String, kind: &str, on: &[(&str, String)]) {
     let kind = registry::lookup(kind).expect("a built-in kind");
-    (kind.effective)(&toml::Table::new()).expect("the defaults are valid")
+    for f in kind.fields {
+        if let Some((_, v)) = on.iter().find(|(k, _)| *k == f.name) {
+            key(out, true, f.name, v, &field_note(f));
+            continue;
+        }
+        let value = match ((f.default)().to_toml(), f.example) {
+            (Some(v), _) => v.to_string(),
+            (None, Some(e)) => e.to_string(),
+            (None, None) => panic!("{}.{} has no default and no example", kind.kind, f.name),
+        };
+        key(out, false, f.name, &value, &field_note(f));
+    }
+}
+
+/// A setting's note in the template, from its descriptor: its symbol, unit and range, and
+/// "default none" for an optional one.
+fn field_note(f: &Field) -> String {
+    let mut parts = Vec::new();
+    if f.symbol != f.name {
+        parts.push(f.symbol.to_string());
+    }
+    if !f.unit.is_empty() {
+        parts.push(f.unit.to_string());
+    }
+    parts.push(f.expected());
+    let mut note = parts.join(", ");
+    if f.optional {
+        note.push_str("; default none");
+    }
+    note
 }
 
 fn controllers(out: &mut String, paper: &Paper) {
@@ -327,7 +357,6 @@ fn controllers(out: &mut String, paper: &Paper) {
             "(docs/scenarios.md gives every kind's settings). A kind may run twice under two names.",
         ],
     );
-    let m = defaults_of("mppi");
     table(
         out,
         true,
@@ -350,102 +379,8 @@ fn controllers(out: &mut String, paper: &Paper) {
         &quoted(preset_names[0]),
         "Algorithm 1 read literally; own keys override",
     );
-    key(
-        out,
-        true,
-        "temperature",
-        &real(paper.temperature),
-        &format!(
-            "lambda, > 0; default {}; the paper: 0.1, 1.0 at limits",
-            m["temperature"]
-        ),
-    );
-    let choice = |names: &[&str], k: &str| {
-        let default = m[k].as_str().expect("a name").to_string();
-        let rest: Vec<String> = names
-            .iter()
-            .filter(|n| **n != default)
-            .map(|n| quoted(n))
-            .collect();
-        format!("or {}", rest.join(", "))
-    };
-    let rows: [(&str, Option<&str>, String); 22] = [
-        ("rollouts", None, "N per tick, >= 1".into()),
-        ("horizon", None, "T, steps, >= 1".into()),
-        ("dt", None, "s, > 0: rollout step".into()),
-        ("exploration_variance", None, "nu, rad^2/s^2, > 0".into()),
-        ("tracking_weight", None, "1/rad^2, >= 0".into()),
-        ("limit_penalty", None, "P per step outside, >= 0".into()),
-        (
-            "control_weight",
-            None,
-            "R, s^2/rad^2 (left, right), >= 0".into(),
-        ),
-        ("kp", None, "actuator PD, N m/rad, >= 0".into()),
-        ("kd", None, "actuator PD, N m s/rad, >= 0".into()),
-        (
-            "deadline_s",
-            None,
-            "s, > 0, inf: none; binds only when enforced".into(),
-        ),
-        (
-            "chunk_rollouts",
-            None,
-            "rollouts between deadline checks".into(),
-        ),
-        (
-            "max_position_lead",
-            Some("0.05"),
-            "rad, > 0; default none (no anti-windup)".into(),
-        ),
-        (
-            "rollout_origin",
-            None,
-            choice(&ORIGIN_NAMES, "rollout_origin"),
-        ),
-        (
-            "threads",
-            None,
-            "0: every CPU; the commands do not change".into(),
-        ),
-        (
-            "parallel_min_rollouts",
-            None,
-            "fewest rollouts that use the threads".into(),
-        ),
-        ("sampling", None, choice(&SAMPLING_NAMES, "sampling")),
-        (
-            "velocity_feedforward",
-            None,
-            "true: follow a moving reference without lag".into(),
-        ),
-        (
-            "noise_correlation",
-            None,
-            "rho in [0, 1): smooth exploration".into(),
-        ),
-        (
-            "ess_target",
-            None,
-            "ESS/N in [0, 1]; 0: fixed lambda".into(),
-        ),
-        (
-            "temperature_rate",
-            None,
-            "adaptive lambda's gain per tick, >= 0".into(),
-        ),
-        ("shift", None, choice(&SHIFT_NAMES, "shift")),
-        (
-            "control_cost",
-            None,
-            choice(&CONTROL_COST_NAMES, "control_cost"),
-        ),
-    ];
-    for (k, example, note) in &rows {
-        setting(out, &m, k, *example, note);
-    }
+    kind_settings(out, "mppi", &[("temperature", real(paper.temperature))]);
 
-    let pd = defaults_of("pd");
     table(
         out,
         true,
@@ -454,8 +389,7 @@ fn controllers(out: &mut String, paper: &Paper) {
     );
     key(out, true, "kind", "\"pd\"", "required");
     key(out, false, "name", "\"pd\"", "default: the kind");
-    setting(out, &pd, "kp", None, "N m/rad (pitch, roll), >= 0");
-    setting(out, &pd, "kd", None, "N m s/rad (pitch, roll), >= 0");
+    kind_settings(out, "pd", &[]);
 }
 
 fn plant(out: &mut String) {

@@ -145,10 +145,10 @@ fn controller<'a>(scenario: &'a Scenario, name: &str) -> anyhow::Result<&'a Cont
 }
 
 fn float_setting(c: &ControllerSpec, key: &str) -> anyhow::Result<f64> {
-    let t = (c.kind.effective)(&c.settings).map_err(anyhow::Error::msg)?;
-    t.get(key)
-        .and_then(toml::Value::as_float)
-        .ok_or_else(|| anyhow::anyhow!("controller '{}' has no `{key}`", c.name))
+    match c.get(key) {
+        Some(crate::settings::Value::Real(x)) => Ok(x),
+        _ => Err(anyhow::anyhow!("controller '{}' has no `{key}`", c.name)),
+    }
 }
 
 /// The saturated fraction of the admissible trial with these gains (NaN if none).
@@ -470,7 +470,7 @@ mod tests {
     use std::path::Path;
 
     use super::*;
-    use crate::control::kind::parse_settings;
+    use crate::control::kind::{KindSettings, settings_of};
     use crate::control::mppi::MppiSettings;
     use crate::control::pd::PdSettings;
 
@@ -498,11 +498,15 @@ mod tests {
             hw.plant.spec(),
             PlantTable::profile(PROFILE).unwrap().spec()
         );
-        let of = |s: &Scenario, name: &str| controller(s, name).unwrap().settings.clone();
-        let hw_pd: PdSettings = parse_settings(&of(&hw, "pd")).unwrap();
+        fn of<S: KindSettings>(s: &Scenario, name: &str) -> S {
+            settings_of::<S>(controller(s, name).unwrap().config.as_ref())
+                .unwrap()
+                .clone()
+        }
+        let hw_pd: PdSettings = of(&hw, "pd");
         assert_eq!(hw_pd, pd);
-        let hw_mppi: MppiSettings = parse_settings(&of(&hw, "mppi")).unwrap();
-        let ideal_mppi: MppiSettings = parse_settings(&of(&ideal, "mppi")).unwrap();
+        let hw_mppi: MppiSettings = of(&hw, "mppi");
+        let ideal_mppi: MppiSettings = of(&ideal, "mppi");
         assert_eq!((hw_mppi.kp, hw_mppi.kd), (200.0, 6.0));
         // Everything else is the scenario's own: lambda = 1 at the limit stays.
         assert_eq!(hw_mppi.temperature, 1.0);
@@ -521,7 +525,10 @@ mod tests {
         let (on_ideal, _) =
             hardware_scenario(&paths(), "step_limit_below", &pd, [200.0, 6.0], false).unwrap();
         assert!(on_ideal.plant.spec().is_ideal());
-        assert_eq!(of(&on_ideal, "pd"), of(&hw, "pd"));
+        assert_eq!(
+            of::<PdSettings>(&on_ideal, "pd"),
+            of::<PdSettings>(&hw, "pd")
+        );
     }
 
     #[test]

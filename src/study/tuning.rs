@@ -40,6 +40,7 @@ use crate::plant::Plant;
 use crate::plant::robot::Robot;
 use crate::plant::spec::PlantSpec;
 use crate::report::output::write_atomic_with;
+use crate::settings::Value;
 use crate::sim::episode::{Episode, Pacing, run_episode};
 use crate::sim::reference::{Reference, ReferenceSpec};
 
@@ -263,9 +264,8 @@ pub fn with_actuator_gains(
     kd: f64,
 ) -> anyhow::Result<ControllerSpec> {
     let s = controller
-        .with_setting("kp", toml::Value::Float(kp))
-        .and_then(|c| c.with_setting("kd", toml::Value::Float(kd)))
-        .map_err(anyhow::Error::msg)?;
+        .with("kp", Value::Real(kp))
+        .and_then(|c| c.with("kd", Value::Real(kd)))?;
     Ok(s)
 }
 
@@ -332,11 +332,12 @@ pub fn tune_mppi_over(
     kp_grid: &[f64],
     kd_grid: &[f64],
 ) -> anyhow::Result<MppiTuningResult> {
-    let own = (controller.kind.effective)(&controller.settings).map_err(anyhow::Error::msg)?;
-    let gain = |key: &str| {
-        own.get(key)
-            .and_then(toml::Value::as_float)
-            .ok_or_else(|| anyhow::anyhow!("controller '{}' has no `{key}`", controller.name))
+    let gain = |key: &str| match controller.get(key) {
+        Some(Value::Real(x)) => Ok(x),
+        _ => Err(anyhow::anyhow!(
+            "controller '{}' has no `{key}`",
+            controller.name
+        )),
     };
     let (mut best_kp, mut best_kd) = (gain("kp")?, gain("kd")?);
     let mut robot = TrialRobot::new(plant, spec, seed)?;

@@ -13,6 +13,7 @@ use crate::control::{
 };
 use crate::mapping::Mapping;
 use crate::math::noise;
+use crate::settings::SettingError;
 
 use super::rollout::*;
 use super::settings::*;
@@ -70,8 +71,8 @@ impl Mppi {
     /// A controller with the given settings, evaluating rollouts through `mapping`.
     ///
     /// # Errors
-    /// [`MppiError::InvalidSetting`] from [`MppiSettings::validate`].
-    pub fn new(settings: MppiSettings, mapping: Arc<dyn Mapping>) -> Result<Self, MppiError> {
+    /// [`SettingError::Invalid`] from [`MppiSettings::validate`].
+    pub fn new(settings: MppiSettings, mapping: Arc<dyn Mapping>) -> Result<Self, SettingError> {
         settings.validate()?;
         let threads = match settings.threads {
             0 => std::thread::available_parallelism().map_or(1, usize::from),

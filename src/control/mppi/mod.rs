@@ -53,12 +53,12 @@ mod weights;
 
 pub use controller::Mppi;
 pub use rollout::TickPhases;
-pub use settings::{ControlCost, MppiError, MppiSettings, RolloutOrigin, Sampling, Shift};
-
-use crate::control::kind::{
-    BuildContext, ControllerKind, KindSettings, Setting, SettingValue, check_settings,
-    effective_settings, parse_settings,
+pub use settings::{
+    ControlCost, MAX_ROLLOUT_STEPS, MAX_THREADS, MppiSettings, RolloutOrigin, Sampling, Shift,
 };
+
+use crate::control::kind::{BuildContext, ControllerKind, KindSettings, parse_config};
+use crate::settings::{SettingError, Settings};
 
 /// The names of the sampling schemes ([`Sampling`]), as scenario files write them.
 pub const SAMPLING_NAMES: [&str; 2] = ["antithetic", "independent"];
@@ -84,151 +84,55 @@ pub const PRESETS: [(&str, &str); 1] = [(
     "rollout_origin = \"measured\"\nsampling = \"independent\"\nshift = \"zero\"\ncontrol_cost = \"information\"\n",
 )];
 
-/// The paper's symbols that an MPPI table may write for a setting: (symbol, setting).
-/// `lambda = 1.0` is `temperature = 1.0`; giving both is refused. Files, flags, CSV columns
-/// and figure labels otherwise use the setting's name.
-pub const ALIASES: [(&str, &str); 3] = [
-    ("lambda", "temperature"),
-    ("nu", "exploration_variance"),
-    ("R", "control_weight"),
-];
-
-/// The table with the paper's symbols renamed to the settings' names ([`ALIASES`]) and its
-/// `preset` (if any) expanded: the preset's settings, then the table's.
+/// The table with its `preset` (if any) expanded: the preset's settings, then the table's
+/// own keys (the paper's symbols, `lambda = 1.0` for `temperature`, are the fields' aliases).
 ///
 /// # Errors
-/// An unknown preset, naming the valid ones; a setting given under both its names.
-pub fn with_preset(table: &toml::Table) -> Result<toml::Table, String> {
+/// An unknown preset, naming the valid ones.
+pub fn with_preset(table: &toml::Table) -> Result<toml::Table, SettingError> {
     let mut own = table.clone();
-    for (symbol, name) in ALIASES {
-        if let Some(v) = own.remove(symbol) {
-            if own.contains_key(name) {
-                return Err(format!(
-                    "`{symbol}` and `{name}` are the same setting: give one of them"
-                ));
-            }
-            own.insert(name.to_string(), v);
-        }
-    }
     let Some(preset) = own.remove(PRESET_KEY) else {
         return Ok(own);
     };
     let names: Vec<&str> = PRESETS.iter().map(|(n, _)| *n).collect();
     let Some((_, text)) = PRESETS.iter().find(|(n, _)| preset.as_str() == Some(n)) else {
-        return Err(format!(
+        return Err(SettingError::Other(format!(
             "preset = {preset} is not an MPPI preset (one of: {})",
             names.join(", ")
-        ));
+        )));
     };
     let mut base: toml::Table = text.parse().expect("a valid preset");
     base.extend(own);
     Ok(base)
 }
 
-/// MPPI's sweepable settings, in grid order (`sampling` last, so the two schemes of a setting
-/// sit in adjacent rows).
-pub static SETTINGS: [Setting; 15] = [
-    Setting {
-        name: "temperature",
-        symbol: "lambda",
-        value: SettingValue::Real,
-    },
-    Setting {
-        name: "rollouts",
-        symbol: "N",
-        value: SettingValue::Count,
-    },
-    Setting {
-        name: "horizon",
-        symbol: "T",
-        value: SettingValue::Count,
-    },
-    Setting {
-        name: "exploration_variance",
-        symbol: "nu",
-        value: SettingValue::Real,
-    },
-    Setting {
-        name: "control_weight",
-        symbol: "R",
-        value: SettingValue::Pair,
-    },
-    Setting {
-        name: "tracking_weight",
-        symbol: "w_track",
-        value: SettingValue::Real,
-    },
-    Setting {
-        name: "limit_penalty",
-        symbol: "P",
-        value: SettingValue::Real,
-    },
-    Setting {
-        name: "kp",
-        symbol: "actuator kp",
-        value: SettingValue::Real,
-    },
-    Setting {
-        name: "kd",
-        symbol: "actuator kd",
-        value: SettingValue::Real,
-    },
-    Setting {
-        name: "noise_correlation",
-        symbol: "rho",
-        value: SettingValue::Real,
-    },
-    Setting {
-        name: "ess_target",
-        symbol: "ESS/N",
-        value: SettingValue::Real,
-    },
-    Setting {
-        name: "shift",
-        symbol: "shift",
-        value: SettingValue::Choice(&SHIFT_NAMES),
-    },
-    Setting {
-        name: "control_cost",
-        symbol: "cost",
-        value: SettingValue::Choice(&CONTROL_COST_NAMES),
-    },
-    Setting {
-        name: "rollout_origin",
-        symbol: "origin",
-        value: SettingValue::Choice(&ORIGIN_NAMES),
-    },
-    Setting {
-        name: "sampling",
-        symbol: "sampling",
-        value: SettingValue::Choice(&SAMPLING_NAMES),
-    },
-];
-
 impl KindSettings for MppiSettings {
-    fn check(&self) -> Result<(), String> {
-        self.validate().map_err(|e| e.to_string())
+    fn kind() -> &'static ControllerKind {
+        &KIND
     }
-}
-
-/// MPPI in the [controller registry](crate::control::registry): `kind = "mppi"`, the table's
-/// keys are the fields of [`MppiSettings`]. The scenario's seed seeds the perturbations; with
-/// the deadline not enforced (offline runs) every rollout is evaluated.
-pub static KIND: ControllerKind = ControllerKind {
-    kind: "mppi",
-    label: "MPPI",
-    colour: [31, 119, 180],
-    seeded: true,
-    check: |table| check_settings::<MppiSettings>(&with_preset(table)?),
-    build: |table, ctx: &BuildContext| {
-        let table = with_preset(table).map_err(anyhow::Error::msg)?;
-        let mut s: MppiSettings = parse_settings(&table).map_err(anyhow::Error::msg)?;
+    fn check(&self) -> Result<(), SettingError> {
+        self.validate()
+    }
+    /// The scenario's seed seeds the perturbations; with the deadline not enforced (offline
+    /// runs) every rollout is evaluated.
+    fn build(&self, ctx: &BuildContext) -> anyhow::Result<Box<dyn crate::control::Controller>> {
+        let mut s = self.clone();
         s.seed = ctx.seed;
         if !ctx.enforce_deadline {
             s.deadline_s = f64::INFINITY;
         }
         Ok(Box::new(Mppi::new(s, std::sync::Arc::clone(&ctx.mapping))?))
-    },
-    settings: &SETTINGS,
-    effective: |table| effective_settings::<MppiSettings>(&with_preset(table)?),
+    }
+}
+
+/// MPPI in the [controller registry](crate::control::registry): `kind = "mppi"`, the table's
+/// keys are the fields of [`MppiSettings`] (or the paper's symbols, their aliases) and
+/// `preset`.
+pub static KIND: ControllerKind = ControllerKind {
+    kind: "mppi",
+    label: "MPPI",
+    colour: [31, 119, 180],
+    seeded: true,
+    parse: |table| parse_config::<MppiSettings>(&with_preset(table)?),
+    fields: MppiSettings::FIELDS,
 };

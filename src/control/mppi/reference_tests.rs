@@ -186,15 +186,14 @@ fn the_papers_symbols_name_their_settings_and_both_names_at_once_are_refused() {
     let table: toml::Table = "lambda = 1.0\nnu = 4.0\nR = [0.05, 0.05]\n"
         .parse()
         .unwrap();
-    let s: MppiSettings = toml::Value::Table(super::with_preset(&table).unwrap())
-        .try_into()
-        .unwrap();
+    let s: MppiSettings =
+        crate::settings::from_table(&super::with_preset(&table).unwrap()).unwrap();
     assert_eq!(
         (s.temperature, s.exploration_variance, s.control_weight),
         (1.0, 4.0, [0.05, 0.05])
     );
     let both: toml::Table = "lambda = 1.0\ntemperature = 0.1\n".parse().unwrap();
-    let err = super::with_preset(&both).unwrap_err();
+    let err = (super::KIND.parse)(&both).unwrap_err().to_string();
     assert!(
         err.contains("`lambda` and `temperature` are the same setting"),
         "{err}"

@@ -3,148 +3,157 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Settings of the MPPI controller. Defaults are the paper's Sec. IV-B values where it gives
-/// them; the rest are documented choices.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct MppiSettings {
-    /// Rollouts N sampled per tick. Default 200 (paper: as many as fit in 1 kHz).
-    pub rollouts: usize,
-    /// Prediction horizon T in steps. Default 3.
-    pub horizon: usize,
-    /// Rollout time step dt in seconds, also the control period used to integrate psi^d.
-    /// Default 0.001 (1 kHz).
-    pub dt: f64,
-    /// Exploration variance nu of the Gaussian perturbation of the desired actuator velocity,
-    /// dpsi_dot ~ N(0, nu) per actuator, in rad^2/s^2. The paper uses the same nu in the
-    /// (1 - 1/nu) factor of Eq. (3). Default 9 (standard deviation 3 rad/s).
-    pub exploration_variance: f64,
-    /// Temperature lambda of the path-integral weights, Eq. (4): lower is more selective.
-    /// Default 0.1 (the paper's step tests; it used 1.0 against limits to damp vibration).
-    pub temperature: f64,
-    /// Weight of the squared joint tracking error |q^d - q|^2 in Eq. (6), per rad^2.
-    /// Default 1000.
-    pub tracking_weight: f64,
-    /// Cost P added per rollout step whose joint state lies outside the limits (the indicator
-    /// term of Eq. 6). Default 1e6.
-    pub limit_penalty: f64,
-    /// Diagonal of the control weight R of Eq. (3), (left, right), in s^2/rad^2 (cost per
-    /// (rad/s)^2). The paper gives no value. Default 0.06 each, tuned on the MuJoCo ankle
-    /// (0.2 rad step of Fig. 4, lambda 0.1, and the limit step of Fig. 5c-d, lambda 1; exact
-    /// mapping, kp 2000, kd 20, rollouts from psi^d, antithetic sampling, N = 200; ranges and
-    /// largest values over seeds 1-4):
+use super::{CONTROL_COST_NAMES, ORIGIN_NAMES, SAMPLING_NAMES, SHIFT_NAMES};
+use crate::settings::{SettingError, check_fields, field};
+
+crate::settings! {
+    /// Settings of the MPPI controller. Defaults are the paper's Sec. IV-B values where it gives
+    /// them; the rest are documented choices.
     ///
-    /// | R    | settling   | overshoot | steady RMS | violation at a 0.15 rad limit |
-    /// |------|------------|-----------|------------|-------------------------------|
-    /// | 0.03 | 32-46 ms   | 18 mrad   | 0.05 mrad  | 30 mrad                       |
-    /// | 0.05 | 45-50 ms   | 2.0 mrad  | 0.05 mrad  | 9.3 mrad                      |
-    /// | 0.06 | 55-59 ms   | 0.4 mrad  | 0.05 mrad  | 0.9 mrad                      |
-    /// | 0.07 | 60-67 ms   | 1.8 mrad  | 0.05 mrad  | 0.6 mrad                      |
-    /// | 0.08 | 69-369 ms  | 5.0 mrad  | 0.8 mrad   | 1.2 mrad                      |
-    /// | 0.1  | 1.2-1.9 s  | 5.4 mrad  | 1.6 mrad   | 0.5 mrad                      |
-    ///
-    /// R sets the arrival speed: below 0.06 the joints reach a limit at up to ~10 rad/s,
-    /// faster than a 3 ms horizon and 45 N m motors can brake for, and the violation depends
-    /// on the draw (0-9 mrad at 0.05). From about 0.08 on, u no longer comes to rest: the
-    /// joints wander by about 1 mrad (pairs or not) and the step may take a second to stay in
-    /// its band. Eq. (3) read as Williams et al.'s control cost with Sigma = lambda R^-1 would
-    /// give R = lambda.
-    pub control_weight: [f64; 2],
-    /// Actuator PD stiffness Kp in N m/rad, tau = Kp (psi^d - psi) + Kd (psi_dot^d - psi_dot).
-    /// Default 2000 (the paper gives no value): a stiff actuator loop (about 240 rad/s with the
-    /// 0.03 kg m^2 rotors plus the foot, slightly over-damped with `kd`), so the motors follow
-    /// psi^d closely and stop where MPPI stops them at a joint limit. With 300 N m/rad the
-    /// motors' lag let the foot run 5-10 mrad past a limit.
-    pub kp: f64,
-    /// Actuator PD damping Kd in N m s/rad. Default 20.
-    pub kd: f64,
-    /// Wall-time budget of one tick in seconds (the paper's 0.85 ms timeout). Past it the
-    /// tick evaluates no further chunk of rollouts and updates u from those it has; the first
-    /// chunk is always evaluated, so every tick improves u. `inf` disables it. Default 0.00085.
-    pub deadline_s: f64,
-    /// Rollouts per chunk: how many are rolled out, batch-mapped and costed between two
-    /// deadline checks. Default 128 (the deadline overshoots by at most one chunk's time, about
-    /// 6 us at the paper setting; a chunk's arrays, about 30 KB at T = 3, stay in L1; 32 and 64
-    /// cost 0.1-0.3 us a tick more in clock reads and loop set-up).
-    pub chunk_rollouts: usize,
-    /// Anti-windup bound on |psi^d - psi| per actuator, in radians: psi^d is clamped to within
-    /// it of the measured psi after integration, so a blocked or saturated motor does not wind
-    /// the reference away. `None` (the default) integrates psi^d freely, as the paper does.
-    pub max_position_lead: Option<f64>,
-    /// Where each tick's rollouts start (psi_0 of Algorithm 1): `"measured"`, the measured
-    /// actuator angles as in the paper, or `"desired"`, the integrated command psi^d, whose
-    /// dynamics Eq. (5) describes exactly (the actuator PD's lag then stays out of the model).
-    /// Default "desired". The measured cause (`tests/literal.rs`, `results/sweep/literal/`):
-    /// from the measured psi MPPI closes its loop around the plant's tick of measurement
-    /// latency. With R = 0.06 that ran 50 mrad through the limit below (past the limit every
-    /// rollout pays the same flat penalty, so the tracking cost takes the foot to the target),
-    /// and with the information-form cost it oscillates by 0.2-0.35 rad. On a plant read
-    /// without latency (`plant.sensor.fresh`) the measured origin holds the limit. With the
-    /// repeated last element ([`Shift::Repeat`]) and a small control cost it winds psi^d up on
-    /// either plant. From psi^d both the latency and the actuator PD's lag stay outside MPPI's
-    /// loop. The cost is still evaluated on q(psi) through the mapping, and psi^d is re-anchored
-    /// on the measurement at every reset.
-    pub rollout_origin: RolloutOrigin,
-    /// Seed of the perturbations ([`crate::math::noise`]: one SplitMix64 stream per rollout and
-    /// tick, keyed by the seed and the ticks since [`Controller::reset`](crate::control::Controller::reset)). Default 0.
-    pub seed: u64,
-    /// Threads that evaluate rollouts, the calling one included: 1 (the default) evaluates
-    /// every rollout on the caller; 0 takes every CPU the process may use. Extra threads are
-    /// spawned once, in [`Mppi::new`](super::Mppi::new), and used only for ticks with at least
-    /// `parallel_min_rollouts` rollouts. The commands do not depend on it.
-    pub threads: usize,
-    /// Fewest rollouts N for which a tick uses the worker threads. Default 2000. Measured by
-    /// `ankle-mppi bench` on the 2-CPU bench machine: back to back, where the worker spins
-    /// between ticks, two threads are faster from N = 200-500; in a loop paced at 1 kHz the
-    /// worker parks between ticks and waking it costs about 50 us, so two threads pay only
-    /// from N = 5000 there (at N = 2000: 151 us on one thread, 171 us on two). With
-    /// `threads` > 1 in a paced loop, set this to 5000.
-    pub parallel_min_rollouts: usize,
-    /// How the N perturbation sequences are drawn: `"antithetic"` pairs (the default) or
-    /// `"independent"` draws. See [`Sampling`].
-    pub sampling: Sampling,
-    /// Follow a moving reference without lag: centre the control cost of Eq. (3) on the
-    /// actuator velocity that the reference's own velocity asks for, u_ref = J(psi_0)^-1
-    /// q_dot^d (J = dq/dpsi from the mapping at the rollouts' start), so that R penalises
-    /// u - u_ref instead of u, and compare rollout step h with the reference extrapolated to
-    /// its time, q^d + q_dot^d (h + 1) dt. Default false (the paper's Eqs. 3 and 6).
-    ///
-    /// Without it R pulls u toward zero at every tick, so a moving reference is followed with
-    /// a lag that balances that pull against the tracking cost: on the MuJoCo ankle, 8 mrad at
-    /// 0.6 rad/s (about 14 ms) in the spline of Fig. 6, roll RMSE 2.2 mrad (paper 1.2). With
-    /// it, 0.24-0.26 mrad; the clipped sine of Fig. 7 is tracked to 3.0 mrad RMS in roll
-    /// against the clipped reference instead of 7.6, still without crossing the limits (seeds
-    /// 1-3, network mapping; `scenarios/spline_feedforward.toml`, `sine_feedforward.toml`).
-    /// While a reference lies beyond a limit, u_ref keeps asking to move into it; the limit
-    /// penalty of Eq. (6) holds. A step's reference has no velocity, so steps are unchanged,
-    /// bit for bit. Where the mapping gives no invertible Jacobian, u_ref is zero.
-    pub velocity_feedforward: bool,
-    /// Smooth (low-frequency) exploration: the correlation rho of each rollout's perturbation
-    /// from one horizon step to the next, du_h = rho du_{h-1} + sqrt(1 - rho^2) e_h with white
-    /// e_h of variance nu (an AR(1) colouring: every du_h keeps variance nu, consecutive steps
-    /// move together). In [0, 1); default 0, white noise as in Algorithm 1, bit for bit.
-    pub noise_correlation: f64,
-    /// Adaptive temperature: the effective sample size of the weights, ESS = 1 / sum w_n^2,
-    /// that lambda is steered to, as a fraction of the rollouts used. Each tick
-    /// log lambda += `temperature_rate` (`ess_target` - ESS / N): too few rollouts carry the
-    /// update, lambda rises. It starts at `temperature` on every reset and stays within
-    /// [1e-4, 1e4]. In (0, 1]; 0 (the default) keeps lambda fixed.
-    pub ess_target: f64,
-    /// Gain of the adaptive temperature's log-lambda step per tick. Default 0.1.
-    pub temperature_rate: f64,
-    /// The warm start: after each tick u_h <- u_{h+1}, and the last element `"repeat"`s
-    /// (the default: a velocity plan carries on past the horizon) or becomes zero
-    /// (`"zero"`: Williams et al.'s and pytorch_mppi's shift). From the measured psi with a
-    /// small control cost (R = lambda / nu = 0.011) the repeated element winds psi^d up
-    /// (0.4-0.76 rad of steady error on the ankle, seeds 1-5): the carried-on tail makes the
-    /// nominal sequence a second integrator beside psi^d. The zero fill forgets an update
-    /// after T ticks. From psi^d the two are equivalent.
-    pub shift: Shift,
-    /// The control cost of a rollout: `"eq3"`, the paper's Eq. (3) as printed with R (the
-    /// default), or `"information"`, the information-theoretic form of Williams et al. that
-    /// pytorch_mppi and MPPI-Generic use, lambda u^T Sigma^-1 du (only the cross term; R is
-    /// then not used).
-    pub control_cost: ControlCost,
+    /// The sweepable settings come first, in a sweep's grid order (the first varies slowest;
+    /// `sampling` last, so the two schemes of a setting sit in adjacent rows).
+    #[derive(Debug, Clone, PartialEq, serde::Serialize)]
+    pub struct MppiSettings {
+        /// Temperature lambda of the path-integral weights, Eq. (4): lower is more selective.
+        /// Default 0.1 (the paper's step tests; it used 1.0 against limits to damp vibration).
+        pub temperature: f64 = 0.1 => field().symbol("lambda").aliases(&["lambda"]).positive().sweep(),
+        /// Rollouts N sampled per tick. Default 200 (paper: as many as fit in 1 kHz).
+        pub rollouts: usize = 200 => field().symbol("N").min(1.0).sweep(),
+        /// Prediction horizon T in steps. Default 3.
+        pub horizon: usize = 3 => field().symbol("T").unit("steps").min(1.0).sweep(),
+        /// Exploration variance nu of the Gaussian perturbation of the desired actuator velocity,
+        /// dpsi_dot ~ N(0, nu) per actuator, in rad^2/s^2. The paper uses the same nu in the
+        /// (1 - 1/nu) factor of Eq. (3). Default 9 (standard deviation 3 rad/s).
+        pub exploration_variance: f64 = 9.0 => field().symbol("nu").aliases(&["nu"]).unit("rad^2/s^2").positive().sweep(),
+        /// Diagonal of the control weight R of Eq. (3), (left, right), in s^2/rad^2 (cost per
+        /// (rad/s)^2). The paper gives no value. Default 0.06 each, tuned on the MuJoCo ankle
+        /// (0.2 rad step of Fig. 4, lambda 0.1, and the limit step of Fig. 5c-d, lambda 1; exact
+        /// mapping, kp 2000, kd 20, rollouts from psi^d, antithetic sampling, N = 200; ranges and
+        /// largest values over seeds 1-4):
+        ///
+        /// | R    | settling   | overshoot | steady RMS | violation at a 0.15 rad limit |
+        /// |------|------------|-----------|------------|-------------------------------|
+        /// | 0.03 | 32-46 ms   | 18 mrad   | 0.05 mrad  | 30 mrad                       |
+        /// | 0.05 | 45-50 ms   | 2.0 mrad  | 0.05 mrad  | 9.3 mrad                      |
+        /// | 0.06 | 55-59 ms   | 0.4 mrad  | 0.05 mrad  | 0.9 mrad                      |
+        /// | 0.07 | 60-67 ms   | 1.8 mrad  | 0.05 mrad  | 0.6 mrad                      |
+        /// | 0.08 | 69-369 ms  | 5.0 mrad  | 0.8 mrad   | 1.2 mrad                      |
+        /// | 0.1  | 1.2-1.9 s  | 5.4 mrad  | 1.6 mrad   | 0.5 mrad                      |
+        ///
+        /// R sets the arrival speed: below 0.06 the joints reach a limit at up to ~10 rad/s,
+        /// faster than a 3 ms horizon and 45 N m motors can brake for, and the violation depends
+        /// on the draw (0-9 mrad at 0.05). From about 0.08 on, u no longer comes to rest: the
+        /// joints wander by about 1 mrad (pairs or not) and the step may take a second to stay in
+        /// its band. Eq. (3) read as Williams et al.'s control cost with Sigma = lambda R^-1 would
+        /// give R = lambda.
+        pub control_weight: [f64; 2] = [0.06, 0.06] => field().symbol("R").aliases(&["R"]).unit("s^2/rad^2").non_negative().sweep(),
+        /// Weight of the squared joint tracking error |q^d - q|^2 in Eq. (6), per rad^2.
+        /// Default 1000.
+        pub tracking_weight: f64 = 1000.0 => field().symbol("w_track").unit("1/rad^2").non_negative().sweep(),
+        /// Cost P added per rollout step whose joint state lies outside the limits (the indicator
+        /// term of Eq. 6). Default 1e6.
+        pub limit_penalty: f64 = 1e6 => field().symbol("P").non_negative().sweep(),
+        /// Actuator PD stiffness Kp in N m/rad, tau = Kp (psi^d - psi) + Kd (psi_dot^d - psi_dot).
+        /// Default 2000 (the paper gives no value): a stiff actuator loop (about 240 rad/s with the
+        /// 0.03 kg m^2 rotors plus the foot, slightly over-damped with `kd`), so the motors follow
+        /// psi^d closely and stop where MPPI stops them at a joint limit. With 300 N m/rad the
+        /// motors' lag let the foot run 5-10 mrad past a limit.
+        pub kp: f64 = 2000.0 => field().symbol("actuator kp").unit("N m/rad").non_negative().sweep(),
+        /// Actuator PD damping Kd in N m s/rad. Default 20.
+        pub kd: f64 = 20.0 => field().symbol("actuator kd").unit("N m s/rad").non_negative().sweep(),
+        /// Smooth (low-frequency) exploration: the correlation rho of each rollout's perturbation
+        /// from one horizon step to the next, du_h = rho du_{h-1} + sqrt(1 - rho^2) e_h with white
+        /// e_h of variance nu (an AR(1) colouring: every du_h keeps variance nu, consecutive steps
+        /// move together). In [0, 1); default 0, white noise as in Algorithm 1, bit for bit.
+        pub noise_correlation: f64 = 0.0 => field().symbol("rho").min(0.0).below(1.0).sweep(),
+        /// Adaptive temperature: the effective sample size of the weights, ESS = 1 / sum w_n^2,
+        /// that lambda is steered to, as a fraction of the rollouts used. Each tick
+        /// log lambda += `temperature_rate` (`ess_target` - ESS / N): too few rollouts carry the
+        /// update, lambda rises. It starts at `temperature` on every reset and stays within
+        /// [1e-4, 1e4]. In (0, 1]; 0 (the default) keeps lambda fixed.
+        pub ess_target: f64 = 0.0 => field().symbol("ESS/N").min(0.0).max(1.0).sweep(),
+        /// The warm start: after each tick u_h <- u_{h+1}, and the last element `"repeat"`s
+        /// (the default: a velocity plan carries on past the horizon) or becomes zero
+        /// (`"zero"`: Williams et al.'s and pytorch_mppi's shift). From the measured psi with a
+        /// small control cost (R = lambda / nu = 0.011) the repeated element winds psi^d up
+        /// (0.4-0.76 rad of steady error on the ankle, seeds 1-5): the carried-on tail makes the
+        /// nominal sequence a second integrator beside psi^d. The zero fill forgets an update
+        /// after T ticks. From psi^d the two are equivalent.
+        pub shift: Shift = Shift::Repeat => field().sweep(),
+        /// The control cost of a rollout: `"eq3"`, the paper's Eq. (3) as printed with R (the
+        /// default), or `"information"`, the information-theoretic form of Williams et al. that
+        /// pytorch_mppi and MPPI-Generic use, lambda u^T Sigma^-1 du (only the cross term; R is
+        /// then not used).
+        pub control_cost: ControlCost = ControlCost::Eq3 => field().symbol("cost").sweep(),
+        /// Where each tick's rollouts start (psi_0 of Algorithm 1): `"measured"`, the measured
+        /// actuator angles as in the paper, or `"desired"`, the integrated command psi^d, whose
+        /// dynamics Eq. (5) describes exactly (the actuator PD's lag then stays out of the model).
+        /// Default "desired". The measured cause (`tests/literal.rs`, `results/sweep/literal/`):
+        /// from the measured psi MPPI closes its loop around the plant's tick of measurement
+        /// latency. With R = 0.06 that ran 50 mrad through the limit below (past the limit every
+        /// rollout pays the same flat penalty, so the tracking cost takes the foot to the target),
+        /// and with the information-form cost it oscillates by 0.2-0.35 rad. On a plant read
+        /// without latency (`plant.sensor.fresh`) the measured origin holds the limit. With the
+        /// repeated last element ([`Shift::Repeat`]) and a small control cost it winds psi^d up on
+        /// either plant. From psi^d both the latency and the actuator PD's lag stay outside MPPI's
+        /// loop. The cost is still evaluated on q(psi) through the mapping, and psi^d is re-anchored
+        /// on the measurement at every reset.
+        pub rollout_origin: RolloutOrigin = RolloutOrigin::Desired => field().symbol("origin").sweep(),
+        /// How the N perturbation sequences are drawn: `"antithetic"` pairs (the default) or
+        /// `"independent"` draws. See [`Sampling`].
+        pub sampling: Sampling = Sampling::Antithetic => field().sweep(),
+        /// Rollout time step dt in seconds, also the control period used to integrate psi^d.
+        /// Default 0.001 (1 kHz).
+        pub dt: f64 = 0.001 => field().unit("s").positive(),
+        /// Wall-time budget of one tick in seconds (the paper's 0.85 ms timeout). Past it the
+        /// tick evaluates no further chunk of rollouts and updates u from those it has; the first
+        /// chunk is always evaluated, so every tick improves u. `inf` disables it. Default 0.00085.
+        pub deadline_s: f64 = 0.00085 => field().unit("s").positive().or_infinite(),
+        /// Rollouts per chunk: how many are rolled out, batch-mapped and costed between two
+        /// deadline checks. Default 128 (the deadline overshoots by at most one chunk's time, about
+        /// 6 us at the paper setting; a chunk's arrays, about 30 KB at T = 3, stay in L1; 32 and 64
+        /// cost 0.1-0.3 us a tick more in clock reads and loop set-up).
+        pub chunk_rollouts: usize = 128 => field().min(1.0),
+        /// Anti-windup bound on |psi^d - psi| per actuator, in radians: psi^d is clamped to within
+        /// it of the measured psi after integration, so a blocked or saturated motor does not wind
+        /// the reference away. `None` (the default) integrates psi^d freely, as the paper does.
+        pub max_position_lead: Option<f64> = None => field().unit("rad").positive().or_infinite().example("0.05"),
+        /// Threads that evaluate rollouts, the calling one included: 1 (the default) evaluates
+        /// every rollout on the caller; 0 takes every CPU the process may use. Extra threads are
+        /// spawned once, in [`Mppi::new`](super::Mppi::new), and used only for ticks with at least
+        /// `parallel_min_rollouts` rollouts. The commands do not depend on it.
+        pub threads: usize = 1 => field().max(MAX_THREADS as f64),
+        /// Fewest rollouts N for which a tick uses the worker threads. Default 2000. Measured by
+        /// `ankle-mppi bench` on the 2-CPU bench machine: back to back, where the worker spins
+        /// between ticks, two threads are faster from N = 200-500; in a loop paced at 1 kHz the
+        /// worker parks between ticks and waking it costs about 50 us, so two threads pay only
+        /// from N = 5000 there (at N = 2000: 151 us on one thread, 171 us on two). With
+        /// `threads` > 1 in a paced loop, set this to 5000.
+        pub parallel_min_rollouts: usize = 2000 => field(),
+        /// Follow a moving reference without lag: centre the control cost of Eq. (3) on the
+        /// actuator velocity that the reference's own velocity asks for, u_ref = J(psi_0)^-1
+        /// q_dot^d (J = dq/dpsi from the mapping at the rollouts' start), so that R penalises
+        /// u - u_ref instead of u, and compare rollout step h with the reference extrapolated to
+        /// its time, q^d + q_dot^d (h + 1) dt. Default false (the paper's Eqs. 3 and 6).
+        ///
+        /// Without it R pulls u toward zero at every tick, so a moving reference is followed with
+        /// a lag that balances that pull against the tracking cost: on the MuJoCo ankle, 8 mrad at
+        /// 0.6 rad/s (about 14 ms) in the spline of Fig. 6, roll RMSE 2.2 mrad (paper 1.2). With
+        /// it, 0.24-0.26 mrad; the clipped sine of Fig. 7 is tracked to 3.0 mrad RMS in roll
+        /// against the clipped reference instead of 7.6, still without crossing the limits (seeds
+        /// 1-3, network mapping; `scenarios/spline_feedforward.toml`, `sine_feedforward.toml`).
+        /// While a reference lies beyond a limit, u_ref keeps asking to move into it; the limit
+        /// penalty of Eq. (6) holds. A step's reference has no velocity, so steps are unchanged,
+        /// bit for bit. Where the mapping gives no invertible Jacobian, u_ref is zero.
+        pub velocity_feedforward: bool = false => field(),
+        /// Gain of the adaptive temperature's log-lambda step per tick. Default 0.1.
+        pub temperature_rate: f64 = 0.1 => field().non_negative(),
+    }
+    hidden {
+        /// Seed of the perturbations ([`crate::math::noise`]: one SplitMix64 stream per rollout and
+        /// tick, keyed by the seed and the ticks since [`Controller::reset`](crate::control::Controller::reset)). Default 0.
+        pub seed: u64 = 0,
+    }
 }
 
 /// The warm start's last element ([`MppiSettings::shift`]).
@@ -212,77 +221,6 @@ pub enum RolloutOrigin {
     Desired,
 }
 
-impl Default for MppiSettings {
-    fn default() -> Self {
-        Self {
-            rollouts: 200,
-            horizon: 3,
-            dt: 0.001,
-            exploration_variance: 9.0,
-            temperature: 0.1,
-            tracking_weight: 1000.0,
-            limit_penalty: 1e6,
-            control_weight: [0.06, 0.06],
-            kp: 2000.0,
-            kd: 20.0,
-            deadline_s: 0.00085,
-            chunk_rollouts: 128,
-            max_position_lead: None,
-            rollout_origin: RolloutOrigin::Desired,
-            seed: 0,
-            threads: 1,
-            parallel_min_rollouts: 2000,
-            sampling: Sampling::Antithetic,
-            velocity_feedforward: false,
-            noise_correlation: 0.0,
-            ess_target: 0.0,
-            temperature_rate: 0.1,
-            shift: Shift::Repeat,
-            control_cost: ControlCost::Eq3,
-        }
-    }
-}
-
-/// Why MPPI settings were rejected.
-#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
-pub enum MppiError {
-    /// A setting is out of its range; `field` is its name in [`MppiSettings`].
-    #[error("MPPI setting `{field}` = {value} is invalid: it must be {requirement}")]
-    InvalidSetting {
-        /// The field's name.
-        field: &'static str,
-        /// The value given (counts converted to f64).
-        value: f64,
-        /// What the field must satisfy.
-        requirement: &'static str,
-    },
-}
-
-fn check(
-    ok: bool,
-    field: &'static str,
-    value: f64,
-    requirement: &'static str,
-) -> Result<(), MppiError> {
-    if ok {
-        Ok(())
-    } else {
-        Err(MppiError::InvalidSetting {
-            field,
-            value,
-            requirement,
-        })
-    }
-}
-
-fn positive_finite(field: &'static str, x: f64) -> Result<(), MppiError> {
-    check(x.is_finite() && x > 0.0, field, x, "finite and > 0")
-}
-
-fn non_negative_finite(field: &'static str, x: f64) -> Result<(), MppiError> {
-    check(x.is_finite() && x >= 0.0, field, x, "finite and >= 0")
-}
-
 /// The most threads a controller may start (a pool of 100,000 would exhaust the process).
 pub const MAX_THREADS: usize = 256;
 /// The most rollout steps N * T a tick may have: its buffers (ten 8-byte arrays of N T:
@@ -291,81 +229,40 @@ pub const MAX_THREADS: usize = 256;
 pub const MAX_ROLLOUT_STEPS: usize = 4_000_000;
 
 impl MppiSettings {
-    /// Check every field.
+    /// Checks every field against its descriptor's range, and the rule across fields (N T at
+    /// most [`MAX_ROLLOUT_STEPS`]).
     ///
     /// # Errors
-    /// [`MppiError::InvalidSetting`] naming the first bad field: a zero count
-    /// (`rollouts`, `horizon`, `chunk_rollouts`), a non-positive or non-finite `dt`,
-    /// `exploration_variance` or `temperature`, a negative or non-finite weight or gain, a NaN
-    /// or non-positive `deadline_s` (`inf` is allowed), or a non-positive `max_position_lead`.
+    /// [`SettingError::Invalid`] naming the first bad field.
     ///
     /// ```
-    /// use ankle_mppi::control::mppi::{MppiError, MppiSettings};
+    /// use ankle_mppi::control::mppi::MppiSettings;
+    /// use ankle_mppi::settings::SettingError;
     /// let s = MppiSettings { temperature: 0.0, ..MppiSettings::default() };
-    /// let MppiError::InvalidSetting { field, .. } = s.validate().unwrap_err();
-    /// assert_eq!(field, "temperature");
+    /// let SettingError::Invalid { path, .. } = s.validate().unwrap_err() else { panic!() };
+    /// assert_eq!(path, "temperature");
     /// ```
-    pub fn validate(&self) -> Result<(), MppiError> {
-        check(self.rollouts > 0, "rollouts", self.rollouts as f64, "> 0")?;
-        check(self.horizon > 0, "horizon", self.horizon as f64, "> 0")?;
-        check(
-            self.rollouts
-                .checked_mul(self.horizon)
-                .is_some_and(|n| n <= MAX_ROLLOUT_STEPS),
-            "rollouts",
-            self.rollouts as f64,
-            "such that rollouts * horizon <= 4,000,000 (the tick's buffers would pass 320 MB; \
-             the paper's tick has 600 rollout steps, the largest that fits 0.85 ms here ~40,000)",
-        )?;
-        check(
-            self.threads <= MAX_THREADS,
-            "threads",
-            self.threads as f64,
-            "at most 256 (0 takes every CPU the process may use)",
-        )?;
-        check(
-            self.chunk_rollouts > 0,
-            "chunk_rollouts",
-            self.chunk_rollouts as f64,
-            "> 0",
-        )?;
-        positive_finite("dt", self.dt)?;
-        positive_finite("exploration_variance", self.exploration_variance)?;
-        positive_finite("temperature", self.temperature)?;
-        non_negative_finite("tracking_weight", self.tracking_weight)?;
-        non_negative_finite("limit_penalty", self.limit_penalty)?;
-        for r in self.control_weight {
-            non_negative_finite("control_weight", r)?;
-        }
-        non_negative_finite("kp", self.kp)?;
-        non_negative_finite("kd", self.kd)?;
-        check(
-            self.deadline_s > 0.0,
-            "deadline_s",
-            self.deadline_s,
-            "> 0 (inf disables it)",
-        )?;
-        check(
-            (0.0..1.0).contains(&self.noise_correlation),
-            "noise_correlation",
-            self.noise_correlation,
-            "in [0, 1)",
-        )?;
-        check(
-            (0.0..=1.0).contains(&self.ess_target),
-            "ess_target",
-            self.ess_target,
-            "in [0, 1] (0: fixed temperature)",
-        )?;
-        non_negative_finite("temperature_rate", self.temperature_rate)?;
-        if let Some(lead) = self.max_position_lead {
-            check(
-                lead > 0.0 && !lead.is_nan(),
-                "max_position_lead",
-                lead,
-                "> 0",
-            )?;
+    pub fn validate(&self) -> Result<(), SettingError> {
+        check_fields(self)?;
+        if self
+            .rollouts
+            .checked_mul(self.horizon)
+            .is_none_or(|n| n > MAX_ROLLOUT_STEPS)
+        {
+            return Err(SettingError::Invalid {
+                path: "rollouts".into(),
+                value: self.rollouts.to_string(),
+                expected: "such that rollouts * horizon <= 4,000,000 (the tick's buffers would \
+                           pass 320 MB; the paper's tick has 600 rollout steps, the largest \
+                           that fits 0.85 ms here ~40,000)"
+                    .into(),
+            });
         }
         Ok(())
     }
 }
+
+crate::choice_type!(Shift, SHIFT_NAMES, [Repeat, Zero]);
+crate::choice_type!(ControlCost, CONTROL_COST_NAMES, [Eq3, Information]);
+crate::choice_type!(Sampling, SAMPLING_NAMES, [Antithetic, Independent]);
+crate::choice_type!(RolloutOrigin, ORIGIN_NAMES, [Desired, Measured]);

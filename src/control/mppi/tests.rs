@@ -4,6 +4,7 @@ use nalgebra::Vector2;
 
 use crate::control::{Command, Controller, JointLimits, JointReference, Measurement, TickFault};
 use crate::mapping::Mapping;
+use crate::settings::SettingError;
 
 use super::controller::*;
 use super::settings::*;
@@ -501,8 +502,10 @@ fn validation_names_the_field() {
     ];
     for (name, s) in cases {
         let err = s.validate().unwrap_err();
-        let MppiError::InvalidSetting { field, .. } = err;
-        assert_eq!(field, name);
+        let SettingError::Invalid { path, .. } = &err else {
+            panic!("{err}")
+        };
+        assert_eq!(path, name);
         assert!(err.to_string().contains(name));
         assert!(Mppi::new(s, Arc::new(LinearMapping)).is_err());
     }
@@ -511,14 +514,16 @@ fn validation_names_the_field() {
 
 #[test]
 fn settings_load_from_toml_with_paper_defaults() {
-    let s: MppiSettings = toml::from_str("temperature = 1.0\ndeadline_s = inf").unwrap();
+    let table: toml::Table = "temperature = 1.0\ndeadline_s = inf".parse().unwrap();
+    let s: MppiSettings = crate::settings::from_table(&table).unwrap();
     assert_eq!(s.temperature, 1.0);
     assert_eq!(s.deadline_s, f64::INFINITY);
     assert_eq!(
         (s.rollouts, s.horizon, s.exploration_variance),
         (200, 3, 9.0)
     );
-    assert!(toml::from_str::<MppiSettings>("rolouts = 10").is_err());
+    let typo: toml::Table = "rolouts = 10".parse().unwrap();
+    assert!(crate::settings::from_table::<MppiSettings>(&typo).is_err());
 }
 
 #[test]
@@ -679,8 +684,10 @@ fn a_tick_too_large_for_memory_is_refused_before_anything_is_allocated() {
         horizon: 2,
         ..MppiSettings::default()
     };
-    let MppiError::InvalidSetting { field, .. } = s.validate().unwrap_err();
-    assert_eq!(field, "rollouts");
+    let SettingError::Invalid { path, .. } = s.validate().unwrap_err() else {
+        panic!()
+    };
+    assert_eq!(path, "rollouts");
     let at_bound = MppiSettings {
         rollouts: MAX_ROLLOUT_STEPS / 20,
         horizon: 20,
@@ -774,14 +781,14 @@ fn the_paper_literal_preset_sets_the_four_choices_and_a_table_overrides_it() {
         .parse()
         .unwrap();
     let expanded = super::with_preset(&table).unwrap();
-    let s: MppiSettings = crate::control::kind::parse_settings(&expanded).unwrap();
+    let s: MppiSettings = crate::settings::from_table(&expanded).unwrap();
     assert_eq!(s.rollout_origin, RolloutOrigin::Measured);
     assert_eq!(s.sampling, Sampling::Independent);
     assert_eq!(s.control_cost, ControlCost::Information);
     assert_eq!(s.shift, Shift::Repeat, "the table's own key wins");
     assert_eq!(s.temperature, 1.0);
     let bad: toml::Table = "preset = \"williams\"".parse().unwrap();
-    let err = (super::KIND.check)(&bad).unwrap_err();
+    let err = (super::KIND.parse)(&bad).unwrap_err().to_string();
     assert!(
         err.contains("williams") && err.contains("paper_literal"),
         "{err}"

@@ -349,8 +349,13 @@ mod tests {
                 assert_eq!(bits(&a.1), bits(&b.1), "{name}, {n}: AVX-512 roll");
                 assert_eq!(bits(&c.0), bits(&d.0), "{name}, {n}: AVX2 pitch");
                 assert_eq!(bits(&c.1), bits(&d.1), "{name}, {n}: AVX2 roll");
-                if n > 3 {
-                    assert!(b.0[1].is_nan() && d.0[1].is_nan(), "{name}: NaN passes");
+                // NaN passes through each fused kernel this CPU ran (one that did not run left
+                // its output at zero: an AMD EPYC of the CI pool has AVX2 but no AVX-512).
+                if n > 3 && std::arch::is_x86_feature_detected!("avx512f") {
+                    assert!(b.0[1].is_nan(), "{name}: NaN passes AVX-512");
+                }
+                if n > 3 && std::arch::is_x86_feature_detected!("avx2") {
+                    assert!(d.0[1].is_nan(), "{name}: NaN passes AVX2");
                 }
             }
         }

@@ -4,13 +4,16 @@
 //! ([`VariantAxis`]: `[plant]` keys and the mapping).
 
 use super::*;
-use crate::control::kind::{Setting, SettingValue};
+use crate::control::kind::ControllerConfig;
+use crate::settings::{Field, Shape, Value};
 
-/// One sweepable setting of a controller kind: entry `index` of the kind's
-/// [`ControllerKind::settings`]. Axes order as the kind lists them (the first varies slowest).
+/// One sweepable setting of a controller kind: a field of the kind's settings whose
+/// descriptor is marked [`Field::sweep`]. Axes order as the kind lists its fields (the first
+/// varies slowest).
 #[derive(Clone, Copy)]
 pub struct Axis {
     kind: &'static ControllerKind,
+    /// The field's position in [`ControllerKind::fields`].
     index: usize,
 }
 
@@ -49,14 +52,17 @@ impl std::hash::Hash for Axis {
 impl Axis {
     /// Every sweepable setting of `kind`, in grid order.
     pub fn all(kind: &'static ControllerKind) -> Vec<Axis> {
-        (0..kind.settings.len())
+        (0..kind.fields.len())
+            .filter(|&index| kind.fields[index].sweep)
             .map(|index| Axis { kind, index })
             .collect()
     }
 
-    /// The setting of `kind` called `name`.
+    /// The sweepable setting of `kind` called `name` (its name or an alias).
     pub fn named(kind: &'static ControllerKind, name: &str) -> Option<Axis> {
-        Axis::all(kind).into_iter().find(|a| a.name() == name)
+        Axis::all(kind)
+            .into_iter()
+            .find(|a| a.name() == name || a.field().aliases.contains(&name))
     }
 
     /// An MPPI setting by name (the paper's axes: lambda, N, T, nu, sampling, ...).
@@ -73,32 +79,29 @@ impl Axis {
         self.kind
     }
 
-    fn setting(self) -> &'static Setting {
-        &self.kind.settings[self.index]
+    /// The setting's descriptor.
+    pub fn field(self) -> &'static Field {
+        &self.kind.fields[self.index]
     }
 
     /// The key in the kind's settings table (and the CSV column).
     pub fn name(self) -> &'static str {
-        self.setting().name
+        self.field().name
     }
 
     /// The paper's symbol, for plot labels.
     pub fn symbol(self) -> &'static str {
-        self.setting().symbol
+        self.field().symbol
     }
 
-    /// Whether the setting is a count (N, T): whole numbers >= 1.
+    /// Whether the setting is a count (N, T): whole numbers.
     pub fn is_count(self) -> bool {
-        self.setting().value == SettingValue::Count
+        self.field().is_count()
     }
 
-    /// The names of a categorical axis's values, value `i` being `names[i]`; None for a
-    /// numeric axis.
+    /// The names of a categorical axis's values; None for a numeric axis.
     pub fn value_names(self) -> Option<&'static [&'static str]> {
-        match self.setting().value {
-            SettingValue::Choice(names) => Some(names),
-            _ => None,
-        }
+        self.field().choices()
     }
 
     /// Whether the axis takes names instead of numbers (`sampling`).
@@ -106,107 +109,76 @@ impl Axis {
         self.value_names().is_some()
     }
 
-    /// A value as written, in a file or on the command line, or as a CSV cell: a name of
-    /// [`Axis::value_names`] for a categorical axis (giving its index), else a number.
+    /// A value as written, in a file or on the command line, or as a CSV cell: a name of a
+    /// categorical axis, else a number (one number for both entries of a pair).
     ///
     /// # Errors
-    /// An unknown name (the message lists the valid ones), or not a number.
-    pub fn parse_value(self, text: &str) -> Result<f64, String> {
-        match self.value_names() {
-            Some(names) => names
-                .iter()
-                .position(|n| *n == text)
-                .map(|i| i as f64)
-                .ok_or_else(|| {
-                    format!(
-                        "unknown {} value '{text}' (one of: {})",
-                        self.name(),
-                        names.join(", ")
-                    )
-                }),
-            None => text
-                .parse()
-                .map_err(|_| format!("'{text}' is not a number")),
-        }
+    /// A value the setting does not take, naming it.
+    pub fn parse_value(self, text: &str) -> Result<Value, String> {
+        self.field().parse_text(text).map_err(|e| e.to_string())
     }
 
-    /// The name of a categorical value (None for a numeric axis or an index out of range).
-    pub fn value_name(self, v: f64) -> Option<&'static str> {
-        let names = self.value_names()?;
-        (v >= 0.0 && v.fract() == 0.0)
-            .then(|| names.get(v as usize).copied())
-            .flatten()
+    /// A value read from TOML (a sweep file's list), checked against the field's shape and
+    /// range: a pair axis takes one number, applied to both entries.
+    ///
+    /// # Errors
+    /// The value's fault, naming the setting.
+    pub fn value_of_toml(self, t: &toml::Value) -> Result<Value, String> {
+        let v = match (self.field().shape, t) {
+            (Shape::Pair, toml::Value::Array(_)) => {
+                return Err(format!(
+                    "{t}: a sweep of {} takes one number per point, applied to both entries",
+                    self.name()
+                ));
+            }
+            _ => self.field().parse_toml(t).map_err(|e| e.to_string())?,
+        };
+        self.field().check(&v).map_err(|e| e.to_string())?;
+        Ok(v)
+    }
+
+    /// The value's position on a plot's scale: the number (a pair's entry), or the index of
+    /// a categorical value's name.
+    pub fn position(self, v: &Value) -> f64 {
+        v.as_f64(self.value_names()).unwrap_or(f64::NAN)
     }
 
     /// A value for people (plot ticks, titles, messages): the name of a categorical value,
-    /// a count as an integer, else the number.
-    pub fn value_label(self, v: f64) -> String {
-        if let Some(name) = self.value_name(v) {
-            name.to_string()
-        } else if self.is_count() {
-            format!("{}", v as usize)
-        } else {
-            format!("{v}")
+    /// a count as an integer, a pair as its one number.
+    pub fn value_label(self, v: &Value) -> String {
+        v.label()
+    }
+
+    /// A position on the plot's scale ([`Axis::position`]) for people: the name of a
+    /// categorical value, a count as an integer, else the number.
+    pub fn position_label(self, x: f64) -> String {
+        match self.value_names() {
+            Some(names) if x >= 0.0 && x.fract() == 0.0 && (x as usize) < names.len() => {
+                names[x as usize].to_string()
+            }
+            _ if self.is_count() => format!("{}", x as i64),
+            _ => format!("{x}"),
         }
     }
 
     /// The axis for a plot's axis label: "lambda (temperature)", or just "sampling".
     pub(super) fn label(self) -> String {
-        if self.symbol() == self.name() {
-            self.name().to_string()
-        } else {
-            format!("{} ({})", self.symbol(), self.name())
-        }
+        self.field().label()
     }
 
-    /// The value `v` as the setting's TOML value in a controller table (the kind checks it
-    /// when the point is built): a count as an integer, a pair with `v` twice, a categorical
-    /// index as its name.
-    pub fn toml_value(self, v: f64) -> toml::Value {
-        match self.setting().value {
-            SettingValue::Count => toml::Value::Integer(v as i64),
-            SettingValue::Pair => toml::Value::Array(vec![v.into(), v.into()]),
-            // Checked by `Sweep::parse`: an index of the names.
-            SettingValue::Choice(names) => names[v as usize].into(),
-            SettingValue::Real => toml::Value::Float(v),
-        }
-    }
-
-    /// The setting's CSV cell from a table of the values in effect
-    /// ([`ControllerKind::effective`]): a number in its shortest exact form, a pair as one
-    /// number when both are equal (else "l;r"), a name as it is. Empty if absent.
-    pub(super) fn cell(self, effective: &toml::Table) -> String {
-        fn number(v: &toml::Value) -> Option<String> {
-            match v {
-                toml::Value::Float(f) => Some(num(*f)),
-                toml::Value::Integer(i) => Some(i.to_string()),
-                _ => None,
-            }
-        }
-        match effective.get(self.name()) {
-            None => String::new(),
-            Some(toml::Value::String(s)) => s.clone(),
-            Some(toml::Value::Array(pair)) if pair.len() == 2 => {
-                let (l, r) = (number(&pair[0]), number(&pair[1]));
-                match (l, r) {
-                    (Some(l), Some(r)) if l == r => l,
-                    (Some(l), Some(r)) => format!("{l};{r}"),
-                    _ => String::new(),
-                }
-            }
-            Some(v) => number(v).unwrap_or_default(),
-        }
+    /// The setting's CSV cell in a configuration: a number in its shortest exact form, a pair
+    /// as one number when both are equal (else "l;r"), a name as it is; empty if absent.
+    pub(super) fn cell(self, config: &dyn ControllerConfig) -> String {
+        config
+            .get(self.name())
+            .map_or_else(String::new, |v| v.cell())
     }
 }
 
 /// A number as a CSV cell: Rust's shortest representation that reads back to the same f64
 /// (exponent form far from 1), so equal values give equal bytes.
 pub(super) fn num(v: f64) -> String {
-    if v != 0.0 && v.is_finite() && !(1e-4..1e7).contains(&v.abs()) {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
-    }
+    crate::settings::cell_number(v)
 }
 
 pub(super) fn opt_num(v: Option<f64>) -> String {

@@ -1,9 +1,11 @@
 //! The sweep file and the command line's overrides, their checks, and the grid they span: points, shards, the grid hash.
 
 use super::*;
+use crate::control::kind::ControllerConfig;
+use crate::settings::Value;
 
 /// Axes and their values, in the kind's order.
-type AxisList = Vec<(Axis, Vec<f64>)>;
+type AxisList = Vec<(Axis, Vec<Value>)>;
 
 /// The controller a sweep's axes apply to when neither the file nor the command line names one.
 pub const DEFAULT_TARGET: &str = "mppi";
@@ -84,39 +86,28 @@ fn axes_of_kind(
     let mut axes = Vec::new();
     for (key, value) in table {
         let path = format!("axes.{target}.{key}");
-        // The paper's symbols (`lambda` for temperature) as a scenario's MPPI table takes them.
-        let name = if std::ptr::eq(kind, &crate::control::mppi::KIND) {
-            crate::control::mppi::ALIASES
-                .iter()
-                .find(|(symbol, _)| *symbol == key)
-                .map_or(key.as_str(), |(_, name)| *name)
-        } else {
-            key.as_str()
-        };
-        let axis = Axis::named(kind, name).ok_or_else(|| {
-            let names: Vec<&str> = kind.settings.iter().map(|s| s.name).collect();
+        // By the setting's name or an alias (the paper's symbols: `lambda` for temperature).
+        let axis = Axis::named(kind, &key).ok_or_else(|| {
+            let names: Vec<&str> = Axis::all(kind).iter().map(|a| a.name()).collect();
             format!(
                 "{path}: '{key}' is not a sweepable setting of kind '{}' (one of: {})",
                 kind.kind,
                 names.join(", ")
             )
         })?;
+        if axes.iter().any(|(a, _)| *a == axis) {
+            return Err(format!(
+                "{path}: {} is given twice (under two of its names); give it once",
+                axis.name()
+            ));
+        }
         let toml::Value::Array(items) = value else {
             return Err(format!("{path} must be a list of values, got {value}"));
         };
         let values = items
             .iter()
-            .map(|v| match (v, axis.is_categorical()) {
-                (toml::Value::String(name), true) => axis.parse_value(name),
-                (toml::Value::Float(x), false) => Ok(*x),
-                (toml::Value::Integer(i), false) => Ok(*i as f64),
-                (other, true) => Err(format!(
-                    "{other} is not a name (one of: {})",
-                    axis.value_names().unwrap_or_default().join(", ")
-                )),
-                (other, false) => Err(format!("{other} is not a number")),
-            })
-            .collect::<Result<Vec<f64>, String>>()
+            .map(|v| axis.value_of_toml(v))
+            .collect::<Result<Vec<Value>, String>>()
             .map_err(|e| format!("{path}: {e}"))?;
         axes.push((axis, values));
     }
@@ -165,9 +156,9 @@ pub struct SweepOverrides {
     pub scenarios: Option<Vec<String>>,
     /// The controller the axes below apply to (by name; default: the file's, else "mppi").
     pub controller: Option<String>,
-    /// Axes to set (each replaces the file's list for that axis); a categorical axis's values
-    /// are indices of its names ([`Axis::parse_value`] gives them).
-    pub axes: Vec<(Axis, Vec<f64>)>,
+    /// Axes to set (each replaces the file's list for that axis), typed
+    /// ([`Axis::parse_value`] reads one from text).
+    pub axes: Vec<(Axis, Vec<Value>)>,
     /// Seeds.
     pub seeds: Option<Vec<u64>>,
     /// Move the event to [`SHORT_LEAD_S`].
@@ -257,9 +248,9 @@ pub struct Sweep {
     /// The scenario axes (`[axes.plant]`, `[axes.scenario]`), in path order; empty for a
     /// sweep of the scenarios as written.
     pub variant_axes: Vec<VariantAxis>,
-    /// The axes that were given, in the kind's order; the others keep each scenario's value.
-    /// A categorical axis's values are indices of [`Axis::value_names`].
-    pub axes: Vec<(Axis, Vec<f64>)>,
+    /// The axes that were given, in the kind's order, with their values; the others keep
+    /// each scenario's value.
+    pub axes: Vec<(Axis, Vec<Value>)>,
     /// The controller (by name) the axes apply to, in every scenario of the sweep; the
     /// scenarios' other controllers run beside it as baselines.
     pub target: String,
@@ -304,13 +295,9 @@ impl Point {
         self.seed
     }
 
-    /// Every setting in effect of a swept point ([`ControllerKind::effective`]: its table with
-    /// the defaults filled in); None for a baseline.
-    pub fn swept_settings(&self) -> Option<toml::Table> {
-        if !self.swept {
-            return None;
-        }
-        (self.controller.kind.effective)(&self.controller.settings).ok()
+    /// The configuration of a swept point (every setting in effect); None for a baseline.
+    pub fn swept_settings(&self) -> Option<&dyn ControllerConfig> {
+        self.swept.then_some(self.controller.config.as_ref())
     }
 }
 
@@ -608,7 +595,7 @@ impl Sweep {
         // The swept controller's kind: its settings are the axes and the settings columns.
         let kind: &'static ControllerKind =
             kind.expect("every scenario has the swept controller, and there is one at least");
-        let mut axes: BTreeMap<Axis, Vec<f64>> = axes_of_kind(kind, &target, file_axes_table)
+        let mut axes: BTreeMap<Axis, Vec<Value>> = axes_of_kind(kind, &target, file_axes_table)
             .map_err(invalid)?
             .into_iter()
             .collect();
@@ -629,35 +616,20 @@ impl Sweep {
             if values.is_empty() {
                 return Err(invalid(format!("{key} is empty: give at least one value")));
             }
-            for &v in values {
-                if let Some(names) = axis.value_names() {
-                    if axis.value_name(v).is_none() {
-                        return Err(invalid(format!(
-                            "{key}: index {v} names no value (one of: {})",
-                            names.join(", ")
-                        )));
-                    }
-                    continue;
-                }
-                if !v.is_finite() {
-                    return Err(invalid(format!("{key}: {v} is not a finite number")));
-                }
-                if axis.is_count() && !(v >= 1.0 && v.fract() == 0.0) {
-                    return Err(invalid(format!(
-                        "{key}: {v} is not a whole number >= 1 ({} is a count)",
-                        axis.symbol()
-                    )));
-                }
+            for v in values {
+                axis.field()
+                    .check(v)
+                    .map_err(|e| invalid(format!("{key}: {e}")))?;
             }
             let mut seen = HashSet::new();
-            for &v in values {
-                if !seen.insert(v.to_bits()) {
+            for v in values {
+                if !seen.insert(v.cell()) {
                     let v = axis.value_label(v);
                     return Err(invalid(format!("{key}: {v} is listed twice")));
                 }
             }
         }
-        let axes: Vec<(Axis, Vec<f64>)> = axes.into_iter().collect();
+        let axes: Vec<(Axis, Vec<Value>)> = axes.into_iter().collect();
 
         let plot_metrics = overrides
             .plot_metrics
@@ -728,7 +700,7 @@ impl Sweep {
     }
 
     /// Every combination of the axes' values, the first axis slowest.
-    pub(super) fn combinations(&self) -> Vec<Vec<f64>> {
+    pub(super) fn combinations(&self) -> Vec<Vec<Value>> {
         let mut combos = vec![Vec::new()];
         for (_, values) in &self.axes {
             combos = combos
@@ -797,7 +769,7 @@ impl Sweep {
                 let mut c = target.clone();
                 for ((axis, _), &v) in self.axes.iter().zip(combo) {
                     c = c
-                        .with_setting(axis.name(), axis.toml_value(v))
+                        .with(axis.name(), v)
                         .map_err(|e| format!("axes: scenario '{}': {e}", sc.scenario.name))?;
                 }
                 if target.kind.seeded || noisy {
@@ -849,7 +821,7 @@ impl Sweep {
     }
 
     /// The axes with more than one value (the ones plotted).
-    pub fn swept_axes(&self) -> Vec<(Axis, Vec<f64>)> {
+    pub fn swept_axes(&self) -> Vec<(Axis, Vec<Value>)> {
         self.axes
             .iter()
             .filter(|(_, v)| v.len() > 1)

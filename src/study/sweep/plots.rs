@@ -98,14 +98,14 @@ pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
             .axes
             .iter()
             .find(|(x, _)| *x == a)
-            .map_or_else(Vec::new, |(_, v)| v.clone())
+            .map_or_else(Vec::new, |(_, v)| v.iter().map(|v| a.position(v)).collect())
     };
     let (xs, ys) = (values_of(ax), values_of(ay));
     // The other swept axes: one panel per combination.
     let others: Vec<(Axis, Vec<f64>)> = swept
         .iter()
         .filter(|(a, _)| *a != ax && *a != ay)
-        .cloned()
+        .map(|(a, v)| (*a, v.iter().map(|v| a.position(v)).collect()))
         .collect();
     let mut combos: Vec<Vec<(Axis, f64)>> = vec![Vec::new()];
     for (a, vs) in &others {
@@ -187,7 +187,7 @@ pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
             for combo in &combos {
                 let combo_text: Vec<String> = combo
                     .iter()
-                    .map(|(a, v)| format!("{} = {}", a.symbol(), a.value_label(*v)))
+                    .map(|(a, v)| format!("{} = {}", a.symbol(), a.position_label(*v)))
                     .collect();
                 let mut title = name.clone();
                 if !combo_text.is_empty() {
@@ -220,13 +220,16 @@ pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
                         grid.push(row);
                     }
                     let (y_labels, y_label) = if ax != ay {
-                        (ys.iter().map(|&y| ay.value_label(y)).collect(), ay.label())
+                        (
+                            ys.iter().map(|&y| ay.position_label(y)).collect(),
+                            ay.label(),
+                        )
                     } else {
                         (vec![target_label.clone()], String::new())
                     };
                     panels.push(
                         Panel::heatmap(
-                            xs.iter().map(|&x| ax.value_label(x)).collect(),
+                            xs.iter().map(|&x| ax.position_label(x)).collect(),
                             y_labels,
                             grid,
                             label.clone(),

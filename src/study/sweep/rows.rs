@@ -158,10 +158,7 @@ pub(super) fn point_cells(sweep: &Sweep, grid: &str, total: usize, p: &Point) ->
     c.extend(sc.variant_cells.iter().cloned());
     let settings = p.swept_settings();
     for a in Axis::all(sweep.kind) {
-        c.push(match &settings {
-            None => String::new(),
-            Some(s) => a.cell(s),
-        });
+        c.push(settings.map_or_else(String::new, |s| a.cell(s)));
     }
     c
 }
@@ -215,8 +212,10 @@ pub(super) fn cost(sweep: &Sweep, p: &Point) -> f64 {
     let ticks = sweep.scenarios[p.scenario].scenario.duration_s * 1000.0;
     // Per tick: the plant step and mapping (~4 us), plus ~0.09 us per rollout step of a
     // sampling controller (its effective `rollouts` and `horizon`, MPPI's defaults otherwise).
-    let effective = (p.controller.kind.effective)(&p.controller.settings).unwrap_or_default();
-    let count = |key: &str| effective.get(key).and_then(toml::Value::as_integer);
+    let count = |key: &str| match p.controller.get(key) {
+        Some(crate::settings::Value::Count(n)) => Some(n),
+        _ => None,
+    };
     match (count("rollouts"), count("horizon")) {
         (Some(n), Some(t)) => ticks * (4.0 + 0.09 * (n * t) as f64),
         _ => ticks * 4.0,
@@ -347,7 +346,7 @@ pub(super) fn check_existing(
             want.len()
         )));
     }
-    let n_key = KEY_COLUMNS.len() + sweep.variant_axes.len() + sweep.kind.settings.len();
+    let n_key = KEY_COLUMNS.len() + sweep.variant_axes.len() + Axis::all(sweep.kind).len();
     let mut done = BTreeMap::new();
     for row in rows {
         let index: usize = row[2]

@@ -48,10 +48,12 @@ impl Group {
         self.max[i]
     }
 
-    /// The value of a setting (None for PD): the number, or for a categorical axis the index
-    /// of its name (see [`Axis::parse_value`]); [`Group::setting_cell`] gives the name.
+    /// The value of a setting (None for PD) as its position on a plot's scale: the number,
+    /// or for a categorical axis the index of its name ([`Axis::position`]);
+    /// [`Group::setting_cell`] gives the cell.
     pub fn setting(&self, axis: Axis) -> Option<f64> {
-        axis.parse_value(self.setting_cell(axis)?).ok()
+        let v = axis.parse_value(self.setting_cell(axis)?).ok()?;
+        Some(axis.position(&v))
     }
 
     /// A setting as its CSV cell, e.g. "200" or "independent" (None for PD).
@@ -75,7 +77,7 @@ pub fn summarise(
     let stat_idx: Vec<usize> = stats.iter().map(|s| col(s)).collect();
     let status = col(STATUS_COLUMN);
     let plant_range = KEY_COLUMNS.len()..KEY_COLUMNS.len() + plant.len();
-    let settings = plant_range.end..plant_range.end + kind.settings.len();
+    let settings = plant_range.end..plant_range.end + Axis::all(kind).len();
     let setting_names: Vec<String> = header[settings.clone()].to_vec();
     let mut order: Vec<Vec<String>> = Vec::new();
     let mut groups: BTreeMap<Vec<String>, Vec<&Vec<String>>> = BTreeMap::new();

@@ -138,8 +138,8 @@ rollouts = [10, 20]
             None => p.controller_name().to_string(),
             Some(m) => format!(
                 "{} {} {}",
-                Axis::mppi("temperature").cell(&m),
-                Axis::mppi("rollouts").cell(&m),
+                Axis::mppi("temperature").cell(m),
+                Axis::mppi("rollouts").cell(m),
                 p.seed.unwrap()
             ),
         })
@@ -155,7 +155,7 @@ rollouts = [10, 20]
         let mut other = s.clone();
         let c = &mut other.scenarios[0].scenario.controllers[0];
         assert_eq!(c.name, "mppi");
-        *c = c.with_setting(key, value).unwrap();
+        *c = c.with_setting(key, &value).unwrap();
         other
     };
     let other = set(&s, "kp", toml::Value::Float(2001.0));
@@ -169,9 +169,9 @@ rollouts = [10, 20]
 }
 
 #[test]
-fn sampling_values_are_names_outside_and_indices_inside() {
-    use crate::control::kind::parse_settings;
+fn sampling_values_are_names_outside_and_inside() {
     use crate::control::mppi::{MppiSettings, SAMPLING_NAMES, Sampling};
+    use crate::settings::Value;
     let a = Axis::mppi("sampling");
     assert!(a.is_categorical() && !a.is_count());
     assert_eq!(
@@ -184,28 +184,35 @@ fn sampling_values_are_names_outside_and_indices_inside() {
         .zip([Sampling::Antithetic, Sampling::Independent])
         .enumerate()
     {
-        // The names are the scenario files' (serde's) spelling.
-        let parsed: MppiSettings = toml::from_str(&format!("sampling = \"{name}\"")).unwrap();
+        // The names are the scenario files' spelling.
+        let table: toml::Table = format!("sampling = \"{name}\"").parse().unwrap();
+        let parsed: MppiSettings = crate::settings::from_table(&table).unwrap();
         assert_eq!(parsed.sampling, scheme);
-        assert_eq!(a.parse_value(name), Ok(i as f64));
-        assert_eq!(a.value_label(i as f64), name);
-        let table = toml::Table::from_iter([("sampling".to_string(), a.toml_value(i as f64))]);
-        let s: MppiSettings = parse_settings(&table).unwrap();
-        assert_eq!(s.sampling, scheme);
-        let effective = (crate::control::mppi::KIND.effective)(&table).unwrap();
-        assert_eq!(a.cell(&effective), name);
+        let v = a.parse_value(name).unwrap();
+        assert_eq!(v, Value::Choice(name));
+        assert_eq!(a.value_label(&v), name);
+        assert_eq!(a.position(&v), i as f64, "its place on a plot's scale");
+        assert_eq!(a.position_label(i as f64), name);
+        let c = crate::control::registry::ControllerSpec::default_of("mppi")
+            .with(a.name(), v)
+            .unwrap();
+        assert_eq!(a.cell(c.config.as_ref()), name);
     }
     assert_eq!(MppiSettings::default().sampling, Sampling::Antithetic);
     let err = a.parse_value("0").unwrap_err();
     assert!(err.contains("antithetic, independent"), "{err}");
-    assert_eq!(a.value_name(2.0), None);
-    assert_eq!(a.value_name(0.5), None);
+    assert_eq!(a.position_label(2.0), "2");
     // Numeric axes.
     let (n, lambda) = (Axis::mppi("rollouts"), Axis::mppi("temperature"));
-    assert_eq!(n.parse_value("200"), Ok(200.0));
-    assert_eq!(n.value_label(200.0), "200");
-    assert_eq!(lambda.value_label(0.3), "0.3");
+    assert_eq!(n.parse_value("200"), Ok(Value::Count(200)));
+    assert!(n.parse_value("200.5").is_err(), "a count is whole");
+    assert_eq!(n.value_label(&Value::Count(200)), "200");
+    assert_eq!(lambda.value_label(&Value::Real(0.3)), "0.3");
     assert_eq!(lambda.value_names(), None);
+    assert_eq!(
+        Axis::named(&crate::control::mppi::KIND, "lambda"),
+        Some(lambda)
+    );
 }
 
 #[test]
@@ -213,23 +220,26 @@ fn every_sweepable_setting_is_a_setting_of_its_kind_and_its_cell_reads_the_defau
     // Each listed name is a key the kind's settings table accepts (a typo would be refused
     // here, not in a user's sweep), and the effective table holds a value for it.
     for kind in crate::control::registry::BUILTIN {
-        let defaults = (kind.effective)(&toml::Table::new()).unwrap();
+        let defaults = kind.default_config();
         for a in Axis::all(kind) {
             let c = crate::control::registry::ControllerSpec::default_of(kind.kind);
-            // 1 is a valid value of most settings; fractions in [0, 1) take 0.5.
-            let v = a.toml_value(if a.is_categorical() { 0.0 } else { 1.0 });
-            c.with_setting(a.name(), v)
-                .or_else(|_| c.with_setting(a.name(), a.toml_value(0.5)))
+            // Every axis takes its own default back.
+            let v = (a.field().default)();
+            c.with(a.name(), v)
                 .unwrap_or_else(|e| panic!("{}: {e}", a.name()));
-            assert!(!a.cell(&defaults).is_empty(), "{kind:?}.{}", a.name());
+            assert!(
+                !a.cell(defaults.as_ref()).is_empty(),
+                "{kind:?}.{}",
+                a.name()
+            );
         }
     }
     // The sweep columns: MPPI's defaults as before the registry held them, then the variants'
     // (white noise, fixed lambda).
-    let d = (crate::control::mppi::KIND.effective)(&toml::Table::new()).unwrap();
+    let d = crate::control::mppi::KIND.default_config();
     let cells: Vec<String> = Axis::all(&crate::control::mppi::KIND)
         .iter()
-        .map(|a| a.cell(&d))
+        .map(|a| a.cell(d.as_ref()))
         .collect();
     assert_eq!(
         cells,
