@@ -100,16 +100,15 @@ fn refuse_inherited_pinning(os: &RealtimeRequest, sc: &Scenario) -> anyhow::Resu
     if (os.cpu.is_some() || os.fifo.is_some())
         && let Some(c) = sc.controllers.iter().find(|c| {
             c.kind.kind == "mppi"
-                && c.settings
-                    .get("threads")
-                    .is_some_and(|t| t.as_integer() != Some(1))
+                && c.get("threads")
+                    .is_some_and(|t| t != ankle_mppi::settings::Value::Count(1))
         })
     {
         anyhow::bail!(
             "--pin-cpu and --fifo apply to the loop's thread, and controller '{}' has \
              worker threads (threads = {}) that would inherit them; use threads = 1",
             c.name,
-            c.settings["threads"]
+            c.get("threads").map_or_else(String::new, |t| t.to_string())
         );
     }
     Ok(())
