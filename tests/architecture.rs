@@ -500,8 +500,44 @@ struct FileCheck {
     uses: BTreeSet<(String, String)>,
 }
 
-/// Checks the file `rel` (its path under `src/`) with text `src` against the floors.
-fn check_source(floors: &Floors, rel: &str, src: &str) -> FileCheck {
+/// The `#[macro_export]` macros of the library with the top-level module that defines each:
+/// Rust puts such a macro at the crate root (`crate::settings!`, `crate::choice_type!`), so a
+/// path to it counts as a path to its module.
+fn exported_macros(files: &[(String, String)]) -> BTreeMap<String, String> {
+    let mut out = BTreeMap::new();
+    for (rel, src) in files {
+        let place = place(rel);
+        let Some(module) = place.path.first().filter(|_| !place.binary) else {
+            continue;
+        };
+        let mut exported = false;
+        for line in src.lines().map(str::trim) {
+            if line.starts_with("#[macro_export]") {
+                exported = true;
+            } else if let Some(rest) = line.strip_prefix("macro_rules!").filter(|_| exported) {
+                let name: String = rest
+                    .trim()
+                    .chars()
+                    .take_while(|c| c.is_alphanumeric() || *c == '_')
+                    .collect();
+                out.insert(name, module.clone());
+                exported = false;
+            } else if !line.starts_with("#[") && !line.starts_with("//") {
+                exported = false;
+            }
+        }
+    }
+    out
+}
+
+/// Checks the file `rel` (its path under `src/`) with text `src` against the floors;
+/// `macros` are the exported macros with their modules ([`exported_macros`]).
+fn check_source(
+    floors: &Floors,
+    macros: &BTreeMap<String, String>,
+    rel: &str,
+    src: &str,
+) -> FileCheck {
     let place = place(rel);
     let shown = format!("src/{rel}");
     let lines: Vec<&str> = src.lines().collect();
@@ -531,6 +567,10 @@ fn check_source(floors: &Floors, rel: &str, src: &str) -> FileCheck {
             continue;
         }
         let import = lines.get(r.line - 1).map_or("", |l| l.trim());
+        let mut r = r;
+        if let Some(module) = macros.get(&r.top).filter(|_| r.root == Root::Crate) {
+            r.top = module.clone();
+        }
         let target = floors.floor(&r.top).filter(|&f| f != top_floor);
         let Some(to) = target else {
             out.problems.push(format!(
@@ -603,13 +643,24 @@ fn every_path_in_src_runs_to_its_own_floor_or_one_below() {
     let src = root().join("src");
     let mut problems = Vec::new();
     let mut uses: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
-    for file in rust_files(&src) {
-        let rel = file
-            .strip_prefix(&src)
-            .expect("under src/")
-            .to_string_lossy()
-            .replace('\\', "/");
-        let check = check_source(&floors, &rel, &read(&file));
+    let files: Vec<(String, String)> = rust_files(&src)
+        .iter()
+        .map(|file| {
+            let rel = file
+                .strip_prefix(&src)
+                .expect("under src/")
+                .to_string_lossy()
+                .replace('\\', "/");
+            (rel, read(file))
+        })
+        .collect();
+    let macros = exported_macros(&files);
+    assert!(
+        macros.get("settings").is_some_and(|m| m == "settings"),
+        "the settings! block is found: {macros:?}"
+    );
+    for (rel, text) in &files {
+        let check = check_source(&floors, &macros, rel, text);
         problems.extend(check.problems);
         for (from, to) in check.uses {
             uses.entry(from).or_default().insert(to);
@@ -669,7 +720,7 @@ mod tests {
     use super::super::Sibling;
 }
 "#;
-    let check = check_source(&floors, "low/a.rs", src);
+    let check = check_source(&floors, &BTreeMap::new(), "low/a.rs", src);
     let lines: Vec<&str> = check
         .problems
         .iter()
@@ -692,12 +743,21 @@ mod tests {
     }
     // Downward and sideways paths pass, and the binary names the library freely.
     let ok = "use crate::low::X;\nfn f() { super::Sibling::new(); }\n";
-    assert!(check_source(&floors, "high/b.rs", ok).problems.is_empty());
+    assert!(
+        check_source(&floors, &BTreeMap::new(), "high/b.rs", ok)
+            .problems
+            .is_empty()
+    );
     let main = "mod cli;\nuse ankle_mppi::high::Run;\nuse crate::cli::Args;\n";
-    let check = check_source(&floors, "main.rs", main);
+    let check = check_source(&floors, &BTreeMap::new(), "main.rs", main);
     assert!(check.problems.is_empty(), "{:?}", check.problems);
     // A name that is no floor is reported too.
-    let check = check_source(&floors, "cli/x.rs", "use ankle_mppi::nowhere::Y;\n");
+    let check = check_source(
+        &floors,
+        &BTreeMap::new(),
+        "cli/x.rs",
+        "use ankle_mppi::nowhere::Y;\n",
+    );
     assert!(
         check.problems[0].contains("`nowhere`"),
         "{:?}",

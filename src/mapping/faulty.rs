@@ -69,7 +69,7 @@ impl Mapping for FaultyMapping {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::test_support::{A, LinearMapping};
+    use crate::mapping::test_support::{A, LinearMapping};
 
     #[test]
     fn it_is_the_inner_mapping_until_switched_and_fails_everywhere_while_switched() {

@@ -22,6 +22,8 @@ pub mod exact;
 pub mod faulty;
 pub mod network;
 pub mod report;
+#[cfg(test)]
+pub(crate) mod test_support;
 pub mod train;
 
 use nalgebra::{Matrix2, Vector2};

@@ -17,6 +17,9 @@ mod value;
 pub use field::{Bound, Field, Range, Shape, field};
 pub use value::{ChoiceType, FieldType, Value, cell_number};
 
+/// The choice-enum macro, reached through this module (`crate::settings::choice_type!`).
+pub use crate::choice_type;
+
 use std::fmt;
 
 /// Why a setting was refused: the path names it (`mppi.temperature`,

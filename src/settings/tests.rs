@@ -6,7 +6,7 @@ pub enum Scheme {
     Free,
 }
 const SCHEME_NAMES: [&str; 2] = ["pairs", "free"];
-crate::choice_type!(Scheme, SCHEME_NAMES, [Pairs, Free]);
+crate::settings::choice_type!(Scheme, SCHEME_NAMES, [Pairs, Free]);
 
 crate::settings! {
     /// Inner table.

@@ -240,7 +240,7 @@ pub trait ChoiceType: Copy + PartialEq + 'static {
     }
 }
 
-/// Makes an enum a choice field: `choice_type!(Sampling, SAMPLING_NAMES, [Antithetic,
+/// Makes an enum a choice field: `settings::choice_type!(Sampling, SAMPLING_NAMES, [Antithetic,
 /// Independent])` lists its variants with their names (a const array of the names).
 #[macro_export]
 macro_rules! choice_type {

@@ -262,7 +262,7 @@ impl MppiSettings {
     }
 }
 
-crate::choice_type!(Shift, SHIFT_NAMES, [Repeat, Zero]);
-crate::choice_type!(ControlCost, CONTROL_COST_NAMES, [Eq3, Information]);
-crate::choice_type!(Sampling, SAMPLING_NAMES, [Antithetic, Independent]);
-crate::choice_type!(RolloutOrigin, ORIGIN_NAMES, [Desired, Measured]);
+crate::settings::choice_type!(Shift, SHIFT_NAMES, [Repeat, Zero]);
+crate::settings::choice_type!(ControlCost, CONTROL_COST_NAMES, [Eq3, Information]);
+crate::settings::choice_type!(Sampling, SAMPLING_NAMES, [Antithetic, Independent]);
+crate::settings::choice_type!(RolloutOrigin, ORIGIN_NAMES, [Desired, Measured]);
