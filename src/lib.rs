@@ -11,7 +11,7 @@
 //! |---|---|
 //! | [`types`] | the signals between the boxes: measurement, joint reference, joint limits |
 //! | [`math`] | the cubic spline and sample statistics |
-//! | [`settings`] | one descriptor per settings field; typed values; the `settings!` block |
+//! | [`mod@settings`] | one descriptor per settings field; typed values; the `settings!` block |
 //! | [`report`] | atomic output files and the PNG renderer |
 //! | [`plant`] | the MuJoCo model of the ankle and its exact kinematics |
 //! | [`mapping`] | the actuator-to-joint mapping: trait, exact map, network, training, Fig. 3 |

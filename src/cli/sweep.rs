@@ -97,7 +97,6 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
         shorten: shorten.then_some(true),
         plot_metrics: metrics,
         set,
-        ..SweepOverrides::default()
     };
     if file.is_none() && overrides.scenarios.is_none() {
         anyhow::bail!("give a sweep file or --scenario");

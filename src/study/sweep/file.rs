@@ -360,7 +360,7 @@ impl Sweep {
     /// Reads a sweep file (or none: everything from `overrides`), applies the overrides, and
     /// checks everything a run needs: every scenario exists and loads, every axis is a
     /// non-empty list of valid values, every grid point's settings pass their
-    /// kind's check ([`ControllerKind::check`]), the plot metrics and axes exist.
+    /// kind's rules ([`crate::control::kind::ControllerConfig::with`]), the plot metrics and axes exist.
     ///
     /// # Errors
     /// [`SweepError`] naming the file and the key.

@@ -24,10 +24,11 @@
 //!
 //! The axes are settings by path, `controller.setting`: `[axes.mppi]` varies the settings of
 //! the scenarios' controller named `mppi` ([`Sweep::target`]; one controller per sweep), and
-//! `--controller` names it on the command line. Which settings can be swept, their symbols and
-//! their values come from that controller's kind in the registry
-//! ([`ControllerKind::settings`], the one list; [`Axis`] is an entry of it), and every value
-//! is checked by the kind when the grid is built, as a scenario file's table is. The scenarios'
+//! `--set mppi.temperature=0.1,1` names them on the command line. Which settings can be swept,
+//! their symbols and their values come from that controller's kind in the registry: its
+//! fields' descriptors marked sweepable ([`ControllerKind::fields`], [`crate::settings::Field::sweep`];
+//! [`Axis`] is one of them). Every value is read once, typed, and checked against the field's
+//! range when the file is read, and by the kind's rules when the grid is built. The scenarios'
 //! other controllers are the baselines: each runs once (once per seed if it draws random
 //! numbers) beside the swept one.
 //!
@@ -41,11 +42,12 @@
 //! MPPI's axes are `temperature`, `rollouts`, `horizon`, `exploration_variance`,
 //! `control_weight` (both actuators), `tracking_weight`, `limit_penalty`, `kp` and `kd`, and
 //! the categorical `sampling` (`"antithetic"` pairs or `"independent"` draws); PD's are `kp`
-//! and `kd` (both joints). Internally every axis value is an f64 and a categorical one is the
-//! index of its name in [`Axis::value_names`], but the names are what a sweep file and
-//! `--sampling` take and what the CSV cells, the plot labels and the messages show;
-//! [`Axis::parse_value`] and [`Axis::value_label`] convert. `sampling` is last in MPPI's list,
-//! so it varies fastest and the two schemes of a setting sit in adjacent rows.
+//! and `kd` (both joints). Every axis value is a typed [`crate::settings::Value`] (a real, a
+//! count, a pair, a name): the names are what a sweep file and `--set` take and what the CSV
+//! cells, the plot labels and the messages show ([`Axis::parse_value`], [`Axis::value_label`]);
+//! a plot places a categorical value at the index of its name ([`Axis::position`]).
+//! `sampling` is last in MPPI's list, so it varies fastest and the two schemes of a setting
+//! sit in adjacent rows.
 //!
 //! The grid is, per scenario in file order, the baselines (PD once: it has no random draw) and
 //! then every combination of the axes (in the kind's order, the last fastest) times every
