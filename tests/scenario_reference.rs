@@ -15,8 +15,11 @@ use std::path::Path;
 
 use ankle_mppi::control::mppi::{PRESET_KEY, PRESETS};
 use ankle_mppi::control::registry::{self, COMMON_KEYS};
+use ankle_mppi::plant::spec::{
+    ActuatorSpec, DisturbanceSpec, GeometrySpec, MechanismSpec, PlantSpec, SensorSpec,
+};
 use ankle_mppi::plant::table::PROFILE_KEY;
-use ankle_mppi::settings::{Field, Value};
+use ankle_mppi::settings::{Field, Settings, Shape, Value};
 use ankle_mppi::sim::reference::ReferenceSpec;
 use ankle_mppi::sim::scenario::Scenario;
 use ankle_mppi::sim::template::{KINDS, template};
@@ -190,7 +193,10 @@ fn plant_tables(header: &str, path: &str, out: &mut Vec<(String, Keys)>) {
 fn defaults_agree(doc: &str, title: &str, fields: &[Field], problems: &mut Vec<String>) {
     for cells in rows(doc, title) {
         let key = backticked(&cells[0]).into_iter().next().expect("a key");
-        let Some(f) = fields.iter().find(|f| f.name == key) else {
+        let Some(f) = fields
+            .iter()
+            .find(|f| f.name == key && f.shape != Shape::Composite)
+        else {
             continue;
         };
         let default = (f.default)();
@@ -340,6 +346,30 @@ fn the_doc_lists_exactly_the_parsers_keys() {
             found.iter().any(|f| f == table),
             "{table} not found, only {found:?}"
         );
+    }
+    // Every `[plant]` table's descriptors are the parser's keys, and its documented defaults
+    // are theirs.
+    for (header, fields) in [
+        ("[plant]", PlantSpec::FIELDS),
+        ("[plant.sensor]", SensorSpec::FIELDS),
+        ("[plant.actuator]", ActuatorSpec::FIELDS),
+        ("[plant.mechanism]", MechanismSpec::FIELDS),
+        ("[plant.mechanism.geometry]", GeometrySpec::FIELDS),
+        ("[plant.disturbance]", DisturbanceSpec::FIELDS),
+    ] {
+        let parser = &plant
+            .iter()
+            .find(|(h, _)| h == header)
+            .expect("found above")
+            .1;
+        let described: Keys = fields.iter().map(|f| f.name.to_string()).collect();
+        compare(
+            &format!("{header} (descriptors)"),
+            parser,
+            &described,
+            &mut problems,
+        );
+        defaults_agree(&doc, &format!("`{header}`"), fields, &mut problems);
     }
     for (header, mut keys) in plant {
         if header == "[plant]" {

@@ -36,6 +36,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::settings::{Field, FieldType, Nested, SettingError, Shape, Value, check_fields, field};
+
 /// Largest geometry error accepted per dimension, mm: beyond it the robot is another design,
 /// not the model with an error.
 pub const MAX_GEOMETRY_ERROR_MM: f64 = 20.0;
@@ -77,6 +79,23 @@ impl<'de> Deserialize<'de> for Pair {
     }
 }
 
+impl FieldType for Pair {
+    const SHAPE: Shape = Shape::Pair;
+    fn to_value(&self) -> Value {
+        Value::Pair(self.0)
+    }
+    fn from_value(v: Value) -> Option<Self> {
+        match v {
+            Value::Pair(p) => Some(Pair(p)),
+            _ => None,
+        }
+    }
+}
+
+/// The names of the velocity estimates, as a `[plant.sensor]` table writes them.
+pub const VELOCITY_NAMES: [&str; 2] = ["exact", "difference"];
+crate::settings::choice_type!(VelocityEstimate, VELOCITY_NAMES, [Exact, Difference]);
+
 /// How the drive estimates the motor velocity.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -89,108 +108,93 @@ pub enum VelocityEstimate {
     Difference,
 }
 
-/// `[plant.sensor]`: the encoders and what the drive makes of them. Applied in this order:
-/// the zero calibration, offset and noise on the true angle, quantisation to the encoder's count, the velocity
-/// estimate, its low-pass, then the delay of the whole measurement.
-#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct SensorSpec {
-    /// Encoder resolution, bits per motor turn (1-32); absent: a continuous reading. A 14-bit
-    /// magnetic encoder counts 2 pi / 2^14 = 0.38 mrad.
-    pub encoder_bits: Option<i64>,
-    /// Zero calibration: the encoders' zero is set where the motors stand with the foot level
-    /// (q = 0, on a jig), as on a real robot. With geometry errors the assembled motors stand
-    /// off the nominal zero (1.5 mm of rod length is ~35 mrad at the motor); calibration
-    /// removes that constant part and leaves the geometry's error away from q = 0 and
-    /// `offset_rad`. Default false (no effect without geometry errors).
-    #[serde(default)]
-    pub calibrate_zero: bool,
-    /// Calibration offset added to the measured angles (left, right), rad. Typical: a few
-    /// counts, 0.4-2 mrad.
-    #[serde(default = "zero_pair")]
-    pub offset_rad: Pair,
-    /// Standard deviation of white noise on the angles before quantisation, rad. Typical: up
-    /// to one count (0.1-0.4 mrad).
-    #[serde(default = "zero_pair")]
-    pub noise_rad: Pair,
-    /// Standard deviation of white noise on the velocity (with `velocity = "exact"`), rad/s.
-    #[serde(default = "zero_pair")]
-    pub velocity_noise_rad_s: Pair,
-    /// The velocity estimate.
-    #[serde(default)]
-    pub velocity: VelocityEstimate,
-    /// Cut-off of a first-order low-pass on the velocity estimate, Hz (below half the control
-    /// rate); absent: none. Drives use 100-1000 Hz.
-    pub velocity_cutoff_hz: Option<f64>,
-    /// Age of the measurement, ticks (0-100), on top of the built-in tick (see `fresh`). A
-    /// 1 kHz EtherCAT bus delivers the drive's reading one cycle late.
-    #[serde(default)]
-    pub delay_ticks: i64,
-    /// Read the encoders at the state the coming step starts from: the plant steps in MuJoCo's
-    /// two halves, `mj_step1` (positions, velocities, sensors) before the controller and
-    /// `mj_step2` (forces, integration) after it, so the measurement has no latency at all.
-    /// Default false: one `mj_step` per tick, whose sensors describe the state that step
-    /// started from, so every reading is one tick old (a sampled drive's latency). The
-    /// dynamics are the same either way (`tests/hardware.rs`); only when the controller reads
-    /// them differs. The paper's literal MPPI needs it (README, "Choices the paper leaves open").
-    #[serde(default)]
-    pub fresh: bool,
-}
-
-/// `[plant.actuator]`: from the controller's torque to the torque at the motor. Applied in
-/// this order: the delay, the torque-constant error, the torque-speed limit, the motor's
-/// saturation (the model's `ctrlrange`), then the torque bandwidth (MuJoCo's first-order
-/// `filterexact` actuator dynamics).
-#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct ActuatorSpec {
-    /// Command delay, ticks (0-100): bus latency.
-    #[serde(default)]
-    pub delay_ticks: i64,
-    /// Torque bandwidth, Hz: the applied torque follows the command with a first-order lag of
-    /// time constant 1 / (2 pi f). Absent: instantaneous.
-    pub bandwidth_hz: Option<f64>,
-    /// Torque-constant error: the motor applies `torque_scale` times the command (> 0).
-    #[serde(default = "unit_pair")]
-    pub torque_scale: Pair,
-    /// No-load speed omega_max, rad/s: a DC motor's voltage limit leaves
-    /// tau in [-tau_max (1 + omega / omega_max), tau_max (1 - omega / omega_max)], tau_max the
-    /// motor's torque limit. Absent: no speed limit.
-    pub no_load_speed_rad_s: Option<f64>,
-}
-
-impl Default for ActuatorSpec {
-    fn default() -> Self {
-        Self {
-            delay_ticks: 0,
-            bandwidth_hz: None,
-            torque_scale: unit_pair(),
-            no_load_speed_rad_s: None,
-        }
+crate::settings! {
+    /// `[plant.sensor]`: the encoders and what the drive makes of them. Applied in this order:
+    /// the zero calibration, offset and noise on the true angle, quantisation to the encoder's count, the velocity
+    /// estimate, its low-pass, then the delay of the whole measurement.
+    #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+    #[serde(deny_unknown_fields, default)]
+    pub struct SensorSpec {
+        /// Encoder resolution, bits per motor turn (1-32); absent: a continuous reading. A 14-bit
+        /// magnetic encoder counts 2 pi / 2^14 = 0.38 mrad.
+        pub encoder_bits: Option<i64> = None => field().unit("bits").min(1.0).max(32.0).sweep().example("14"),
+        /// Zero calibration: the encoders' zero is set where the motors stand with the foot level
+        /// (q = 0, on a jig), as on a real robot. With geometry errors the assembled motors stand
+        /// off the nominal zero (1.5 mm of rod length is ~35 mrad at the motor); calibration
+        /// removes that constant part and leaves the geometry's error away from q = 0 and
+        /// `offset_rad`. Default false (no effect without geometry errors).
+        pub calibrate_zero: bool = false => field(),
+        /// Calibration offset added to the measured angles (left, right), rad. Typical: a few
+        /// counts, 0.4-2 mrad.
+        pub offset_rad: Pair = Pair::both(0.0) => field().unit("rad").within(0.5).sweep(),
+        /// Standard deviation of white noise on the angles before quantisation, rad. Typical: up
+        /// to one count (0.1-0.4 mrad).
+        pub noise_rad: Pair = Pair::both(0.0) => field().unit("rad").min(0.0).max(0.1).sweep(),
+        /// Standard deviation of white noise on the velocity (with `velocity = "exact"`), rad/s.
+        pub velocity_noise_rad_s: Pair = Pair::both(0.0) => field().unit("rad/s").min(0.0).max(100.0).sweep(),
+        /// The velocity estimate.
+        pub velocity: VelocityEstimate = VelocityEstimate::Exact => field().sweep(),
+        /// Cut-off of a first-order low-pass on the velocity estimate, Hz (below half the control
+        /// rate); absent: none. Drives use 100-1000 Hz.
+        pub velocity_cutoff_hz: Option<f64> = None => field().unit("Hz").above(0.0).below(500.0).sweep().example("200.0"),
+        /// Age of the measurement, ticks (0-100), on top of the built-in tick (see `fresh`). A
+        /// 1 kHz EtherCAT bus delivers the drive's reading one cycle late.
+        pub delay_ticks: i64 = 0 => field().unit("ticks").min(0.0).max(MAX_DELAY_TICKS as f64).sweep(),
+        /// Read the encoders at the state the coming step starts from: the plant steps in MuJoCo's
+        /// two halves, `mj_step1` (positions, velocities, sensors) before the controller and
+        /// `mj_step2` (forces, integration) after it, so the measurement has no latency at all.
+        /// Default false: one `mj_step` per tick, whose sensors describe the state that step
+        /// started from, so every reading is one tick old (a sampled drive's latency). The
+        /// dynamics are the same either way (`tests/hardware.rs`); only when the controller reads
+        /// them differs. The paper's literal MPPI needs it (docs/closed-loop.md, "Choices the
+        /// paper leaves open").
+        pub fresh: bool = false => field().sweep(),
     }
 }
 
-/// `[plant.mechanism.geometry]`: how the real linkage differs from the model, mm, per leg
-/// (left, right). The controllers' mapping (network or exact map) stays the nominal one.
-#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct GeometrySpec {
-    /// Crank radius error, mm (nominal 43 mm).
-    #[serde(default = "zero_pair")]
-    pub crank_radius_mm: Pair,
-    /// Rod length error, mm (nominal 184 and 124 mm).
-    #[serde(default = "zero_pair")]
-    pub rod_length_mm: Pair,
-    /// Foot ball point position error along x (forward), mm.
-    #[serde(default = "zero_pair")]
-    pub ball_x_mm: Pair,
-    /// Foot ball point position error along y (left), mm.
-    #[serde(default = "zero_pair")]
-    pub ball_y_mm: Pair,
-    /// Foot ball point position error along z (up), mm.
-    #[serde(default = "zero_pair")]
-    pub ball_z_mm: Pair,
+crate::settings! {
+    /// `[plant.actuator]`: from the controller's torque to the torque at the motor. Applied in
+    /// this order: the delay, the torque-constant error, the torque-speed limit, the motor's
+    /// saturation (the model's `ctrlrange`), then the torque bandwidth (MuJoCo's first-order
+    /// `filterexact` actuator dynamics).
+    #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+    #[serde(deny_unknown_fields, default)]
+    pub struct ActuatorSpec {
+        /// Command delay, ticks (0-100): bus latency.
+        pub delay_ticks: i64 = 0 => field().unit("ticks").min(0.0).max(MAX_DELAY_TICKS as f64).sweep(),
+        /// Torque bandwidth, Hz: the applied torque follows the command with a first-order lag of
+        /// time constant 1 / (2 pi f). Absent: instantaneous.
+        pub bandwidth_hz: Option<f64> = None => field().unit("Hz").positive().sweep().example("300.0"),
+        /// Torque-constant error: the motor applies `torque_scale` times the command (> 0).
+        pub torque_scale: Pair = Pair::both(1.0) => field().above(0.0).max(10.0).sweep(),
+        /// No-load speed omega_max, rad/s: a DC motor's voltage limit leaves
+        /// tau in [-tau_max (1 + omega / omega_max), tau_max (1 - omega / omega_max)], tau_max the
+        /// motor's torque limit. Absent: no speed limit.
+        pub no_load_speed_rad_s: Option<f64> = None => field().unit("rad/s").positive().sweep().example("25.0"),
+    }
 }
+
+crate::settings! {
+    /// `[plant.mechanism.geometry]`: how the real linkage differs from the model, mm, per leg
+    /// (left, right). The controllers' mapping (network or exact map) stays the nominal one.
+    #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+    #[serde(deny_unknown_fields, default)]
+    pub struct GeometrySpec {
+        /// Crank radius error, mm (nominal 43 mm).
+        pub crank_radius_mm: Pair = Pair::both(0.0) => GEOMETRY_FIELD,
+        /// Rod length error, mm (nominal 184 and 124 mm).
+        pub rod_length_mm: Pair = Pair::both(0.0) => GEOMETRY_FIELD,
+        /// Foot ball point position error along x (forward), mm.
+        pub ball_x_mm: Pair = Pair::both(0.0) => GEOMETRY_FIELD,
+        /// Foot ball point position error along y (left), mm.
+        pub ball_y_mm: Pair = Pair::both(0.0) => GEOMETRY_FIELD,
+        /// Foot ball point position error along z (up), mm.
+        pub ball_z_mm: Pair = Pair::both(0.0) => GEOMETRY_FIELD,
+    }
+}
+
+/// The descriptor every geometry error shares: mm, within [`MAX_GEOMETRY_ERROR_MM`].
+const GEOMETRY_FIELD: Field = field().unit("mm").within(MAX_GEOMETRY_ERROR_MM).sweep();
 
 impl GeometrySpec {
     /// The five errors with their keys.
@@ -210,57 +214,36 @@ impl GeometrySpec {
     }
 }
 
-/// `[plant.mechanism]`: friction, damping, play, payload and geometry, all put into the
-/// MuJoCo model ([`crate::plant::Plant::variant`]). Friction and damping add to the model's
-/// own values (motors 0.05, ankle hinges 0.02 N m s/rad of damping).
-#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct MechanismSpec {
-    /// Coulomb friction on each motor hinge (MuJoCo `frictionloss`), N m.
-    #[serde(default = "zero_pair")]
-    pub motor_friction_nm: Pair,
-    /// Extra viscous damping on each motor hinge, N m s/rad.
-    #[serde(default = "zero_pair")]
-    pub motor_damping_nms: Pair,
-    /// Extra reflected rotor inertia (armature) on each motor hinge, kg m^2 (model: 0.03).
-    #[serde(default = "zero_pair")]
-    pub motor_armature_kgm2: Pair,
-    /// Coulomb friction on the ankle hinges (pitch, roll), N m.
-    #[serde(default = "zero_pair")]
-    pub joint_friction_nm: Pair,
-    /// Extra viscous damping on the ankle hinges (pitch, roll), N m s/rad.
-    #[serde(default = "zero_pair")]
-    pub joint_damping_nms: Pair,
-    /// Play between each motor and its crank, total width, rad: a second hinge on the crank,
-    /// free within +/- half the width (a stiff joint limit at its ends). The encoder reads the
-    /// motor, not the crank.
-    #[serde(default = "zero_pair")]
-    pub backlash_rad: Pair,
-    /// Extra mass on the foot (a payload, or a foot heavier than modelled), kg.
-    #[serde(default)]
-    pub payload_kg: f64,
-    /// Where the payload sits, in the foot's frame (at q = 0 the shank frame), m. Default:
-    /// under the middle of the sole.
-    #[serde(default = "default_payload_pos")]
-    pub payload_pos_m: [f64; 3],
-    /// The linkage's geometry errors.
-    #[serde(default)]
-    pub geometry: GeometrySpec,
-}
-
-impl Default for MechanismSpec {
-    fn default() -> Self {
-        Self {
-            motor_friction_nm: zero_pair(),
-            motor_damping_nms: zero_pair(),
-            motor_armature_kgm2: zero_pair(),
-            joint_friction_nm: zero_pair(),
-            joint_damping_nms: zero_pair(),
-            backlash_rad: zero_pair(),
-            payload_kg: 0.0,
-            payload_pos_m: default_payload_pos(),
-            geometry: GeometrySpec::default(),
-        }
+crate::settings! {
+    /// `[plant.mechanism]`: friction, damping, play, payload and geometry, all put into the
+    /// MuJoCo model ([`crate::plant::Plant::variant`]). Friction and damping add to the model's
+    /// own values (motors 0.05, ankle hinges 0.02 N m s/rad of damping).
+    #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+    #[serde(deny_unknown_fields, default)]
+    pub struct MechanismSpec {
+        /// Coulomb friction on each motor hinge (MuJoCo `frictionloss`), N m.
+        pub motor_friction_nm: Pair = Pair::both(0.0) => field().unit("N m").min(0.0).max(45.0).sweep(),
+        /// Extra viscous damping on each motor hinge, N m s/rad.
+        pub motor_damping_nms: Pair = Pair::both(0.0) => field().unit("N m s/rad").min(0.0).max(100.0).sweep(),
+        /// Extra reflected rotor inertia (armature) on each motor hinge, kg m^2 (model: 0.03).
+        pub motor_armature_kgm2: Pair = Pair::both(0.0) => field().unit("kg m^2").min(0.0).max(10.0).sweep(),
+        /// Coulomb friction on the ankle hinges (pitch, roll), N m.
+        pub joint_friction_nm: Pair = Pair::both(0.0) => field().unit("N m").min(0.0).max(45.0).sweep(),
+        /// Extra viscous damping on the ankle hinges (pitch, roll), N m s/rad.
+        pub joint_damping_nms: Pair = Pair::both(0.0) => field().unit("N m s/rad").min(0.0).max(100.0).sweep(),
+        /// Play between each motor and its crank, total width, rad: a second hinge on the crank,
+        /// free within +/- half the width (a stiff joint limit at its ends). The encoder reads the
+        /// motor, not the crank.
+        pub backlash_rad: Pair = Pair::both(0.0) => field().unit("rad").min(0.0).max(0.2).sweep(),
+        /// Extra mass on the foot (a payload, or a foot heavier than modelled), kg.
+        pub payload_kg: f64 = 0.0 => field().unit("kg").min(0.0).max(50.0).sweep(),
+        /// Where the payload sits, in the foot's frame (at q = 0 the shank frame), m. Default:
+        /// under the middle of the sole.
+        pub payload_pos_m: [f64; 3] = [0.035, 0.0, -0.07] => field().unit("m").within(1.0),
+    }
+    tables {
+        /// The linkage's geometry errors.
+        pub geometry: GeometrySpec,
     }
 }
 
@@ -276,30 +259,62 @@ pub struct Push {
     pub torque_nm: [f64; 2],
 }
 
-/// `[plant.disturbance]`: external torques on the foot (MuJoCo `qfrc_applied` on the ankle
-/// hinges).
-#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct DisturbanceSpec {
-    /// Pushes, `[[plant.disturbance.push]]` tables.
-    #[serde(default)]
-    pub push: Vec<Push>,
-    /// Standard deviation of a random torque (pitch, roll), N m: white noise through a
-    /// first-order low-pass, scaled so that its stationary deviation is this.
-    #[serde(default = "zero_pair")]
-    pub random_torque_nm: Pair,
-    /// Cut-off of the random torque's low-pass, Hz.
-    #[serde(default = "default_random_cutoff")]
-    pub random_cutoff_hz: f64,
+/// The pushes of `[[plant.disturbance.push]]`: every key of a push is required, so a push has
+/// no defaults to describe; its checks are written here.
+impl Nested for Vec<Push> {
+    fn fields(&self) -> &'static [Field] {
+        &[]
+    }
+    fn read(&mut self, value: &toml::Value) -> Result<(), SettingError> {
+        *self = value
+            .clone()
+            .try_into()
+            .map_err(|e: toml::de::Error| SettingError::Other(e.to_string()))?;
+        Ok(())
+    }
+    fn set_path(&mut self, path: &str, _value: Value) -> Result<(), SettingError> {
+        Err(SettingError::Other(format!(
+            "{path}: a push is set as a whole table, [[plant.disturbance.push]]"
+        )))
+    }
+    fn check(&self) -> Result<(), SettingError> {
+        for (i, p) in self.iter().enumerate() {
+            let bad = |key: &str, value: f64, expected: &str| SettingError::Invalid {
+                path: format!("[{i}].{key}"),
+                value: value.to_string(),
+                expected: expected.to_string(),
+            };
+            if !(p.time_s.is_finite() && p.time_s >= 0.0) {
+                return Err(bad("time_s", p.time_s, "finite and >= 0 s"));
+            }
+            if !(p.duration_s.is_finite() && p.duration_s > 0.0) {
+                return Err(bad("duration_s", p.duration_s, "finite and > 0 s"));
+            }
+            for v in p.torque_nm {
+                if !(v.is_finite() && v.abs() <= 200.0) {
+                    return Err(bad("torque_nm", v, "finite and within +/- 200 N m"));
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
-impl Default for DisturbanceSpec {
-    fn default() -> Self {
-        Self {
-            push: Vec::new(),
-            random_torque_nm: zero_pair(),
-            random_cutoff_hz: default_random_cutoff(),
-        }
+crate::settings! {
+    /// `[plant.disturbance]`: external torques on the foot (MuJoCo `qfrc_applied` on the ankle
+    /// hinges).
+    #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+    #[serde(deny_unknown_fields, default)]
+    pub struct DisturbanceSpec {
+        /// Standard deviation of a random torque (pitch, roll), N m: white noise through a
+        /// first-order low-pass, scaled so that its stationary deviation is this.
+        pub random_torque_nm: Pair = Pair::both(0.0) => field().unit("N m").min(0.0).max(100.0).sweep(),
+        /// Cut-off of the random torque's low-pass, Hz.
+        pub random_cutoff_hz: f64 = 2.0 => field().unit("Hz").above(0.0).below(500.0).sweep(),
+    }
+    tables {
+        /// Pushes, `[[plant.disturbance.push]]` tables.
+        pub push: Vec<Push>,
     }
 }
 
@@ -310,35 +325,22 @@ impl DisturbanceSpec {
     }
 }
 
-/// The resolved `[plant]` table.
-#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct PlantSpec {
-    /// The sensor stage.
-    #[serde(default)]
-    pub sensor: SensorSpec,
-    /// The actuator stage.
-    #[serde(default)]
-    pub actuator: ActuatorSpec,
-    /// The mechanism (in the MuJoCo model).
-    #[serde(default)]
-    pub mechanism: MechanismSpec,
-    /// External torques.
-    #[serde(default)]
-    pub disturbance: DisturbanceSpec,
-}
-
-fn zero_pair() -> Pair {
-    Pair::both(0.0)
-}
-fn unit_pair() -> Pair {
-    Pair::both(1.0)
-}
-fn default_payload_pos() -> [f64; 3] {
-    [0.035, 0.0, -0.07]
-}
-fn default_random_cutoff() -> f64 {
-    2.0
+crate::settings! {
+    /// The resolved `[plant]` table.
+    #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+    #[serde(deny_unknown_fields, default)]
+    pub struct PlantSpec {
+    }
+    tables {
+        /// The sensor stage.
+        pub sensor: SensorSpec,
+        /// The actuator stage.
+        pub actuator: ActuatorSpec,
+        /// The mechanism (in the MuJoCo model).
+        pub mechanism: MechanismSpec,
+        /// External torques.
+        pub disturbance: DisturbanceSpec,
+    }
 }
 
 /// Why a `[plant]` table was refused.
@@ -362,194 +364,25 @@ pub enum PlantSpecError {
     UnknownProfile(String),
 }
 
-/// A check on one value.
-fn check(
-    key: &str,
-    ok: bool,
-    value: impl std::fmt::Display,
-    requirement: &str,
-) -> Result<(), PlantSpecError> {
-    if ok {
-        Ok(())
-    } else {
-        Err(PlantSpecError::Invalid {
-            key: format!("plant.{key}"),
-            value: value.to_string(),
-            requirement: requirement.to_string(),
-        })
-    }
-}
-
-fn check_pair(
-    key: &str,
-    p: Pair,
-    ok: impl Fn(f64) -> bool,
-    requirement: &str,
-) -> Result<(), PlantSpecError> {
-    for v in p.0 {
-        check(key, ok(v), v, requirement)?;
-    }
-    Ok(())
-}
-
-fn non_negative(v: f64) -> bool {
-    v.is_finite() && v >= 0.0
-}
-
 impl PlantSpec {
-    /// Checks every value, naming the first bad key.
+    /// Checks every value against its field's descriptor (and each push), naming the first
+    /// bad key by its path (`plant.sensor.delay_ticks`).
     ///
     /// # Errors
     /// [`PlantSpecError::Invalid`].
     pub fn validate(&self) -> Result<(), PlantSpecError> {
-        let s = &self.sensor;
-        if let Some(bits) = s.encoder_bits {
-            check(
-                "sensor.encoder_bits",
-                (1..=32).contains(&bits),
-                bits,
-                "a whole number of bits from 1 to 32",
-            )?;
-        }
-        check_pair(
-            "sensor.offset_rad",
-            s.offset_rad,
-            |v| v.is_finite() && v.abs() <= 0.5,
-            "finite and within +/- 0.5 rad",
-        )?;
-        check_pair(
-            "sensor.noise_rad",
-            s.noise_rad,
-            |v| non_negative(v) && v <= 0.1,
-            "finite, >= 0 and <= 0.1 rad",
-        )?;
-        check_pair(
-            "sensor.velocity_noise_rad_s",
-            s.velocity_noise_rad_s,
-            |v| non_negative(v) && v <= 100.0,
-            "finite, >= 0 and <= 100 rad/s",
-        )?;
-        if let Some(fc) = s.velocity_cutoff_hz {
-            check(
-                "sensor.velocity_cutoff_hz",
-                fc.is_finite() && fc > 0.0 && fc < 500.0,
-                fc,
-                "> 0 and below half the 1 kHz control rate (500 Hz)",
-            )?;
-        }
-        let delay_req = format!("a whole number of ticks from 0 to {MAX_DELAY_TICKS}");
-        check(
-            "sensor.delay_ticks",
-            (0..=MAX_DELAY_TICKS).contains(&s.delay_ticks),
-            s.delay_ticks,
-            &delay_req,
-        )?;
-        let a = &self.actuator;
-        check(
-            "actuator.delay_ticks",
-            (0..=MAX_DELAY_TICKS).contains(&a.delay_ticks),
-            a.delay_ticks,
-            &delay_req,
-        )?;
-        if let Some(f) = a.bandwidth_hz {
-            check(
-                "actuator.bandwidth_hz",
-                f.is_finite() && f > 0.0,
-                f,
-                "finite and > 0 Hz",
-            )?;
-        }
-        check_pair(
-            "actuator.torque_scale",
-            a.torque_scale,
-            |v| v.is_finite() && v > 0.0 && v <= 10.0,
-            "finite, > 0 and <= 10",
-        )?;
-        if let Some(w) = a.no_load_speed_rad_s {
-            check(
-                "actuator.no_load_speed_rad_s",
-                w.is_finite() && w > 0.0,
-                w,
-                "finite and > 0 rad/s",
-            )?;
-        }
-        let m = &self.mechanism;
-        for (key, p, max) in [
-            ("mechanism.motor_friction_nm", m.motor_friction_nm, 45.0),
-            ("mechanism.motor_damping_nms", m.motor_damping_nms, 100.0),
-            ("mechanism.motor_armature_kgm2", m.motor_armature_kgm2, 10.0),
-            ("mechanism.joint_friction_nm", m.joint_friction_nm, 45.0),
-            ("mechanism.joint_damping_nms", m.joint_damping_nms, 100.0),
-            ("mechanism.backlash_rad", m.backlash_rad, 0.2),
-        ] {
-            check_pair(
-                key,
-                p,
-                |v| non_negative(v) && v <= max,
-                &format!("finite, >= 0 and <= {max}"),
-            )?;
-        }
-        check(
-            "mechanism.payload_kg",
-            non_negative(m.payload_kg) && m.payload_kg <= 50.0,
-            m.payload_kg,
-            "finite, >= 0 and <= 50 kg",
-        )?;
-        for v in m.payload_pos_m {
-            check(
-                "mechanism.payload_pos_m",
-                v.is_finite() && v.abs() <= 1.0,
-                v,
-                "finite and within 1 m of the ankle",
-            )?;
-        }
-        for (key, p) in m.geometry.entries() {
-            check_pair(
-                &format!("mechanism.geometry.{key}"),
-                p,
-                |v| v.is_finite() && v.abs() <= MAX_GEOMETRY_ERROR_MM,
-                &format!("finite and within +/- {MAX_GEOMETRY_ERROR_MM} mm"),
-            )?;
-        }
-        let d = &self.disturbance;
-        for (i, p) in d.push.iter().enumerate() {
-            let key = format!("disturbance.push[{i}]");
-            check(
-                &format!("{key}.time_s"),
-                p.time_s.is_finite() && p.time_s >= 0.0,
-                p.time_s,
-                "finite and >= 0 s",
-            )?;
-            check(
-                &format!("{key}.duration_s"),
-                p.duration_s.is_finite() && p.duration_s > 0.0,
-                p.duration_s,
-                "finite and > 0 s",
-            )?;
-            for v in p.torque_nm {
-                check(
-                    &format!("{key}.torque_nm"),
-                    v.is_finite() && v.abs() <= 200.0,
-                    v,
-                    "finite and within +/- 200 N m",
-                )?;
-            }
-        }
-        check_pair(
-            "disturbance.random_torque_nm",
-            d.random_torque_nm,
-            |v| non_negative(v) && v <= 100.0,
-            "finite, >= 0 and <= 100 N m",
-        )?;
-        check(
-            "disturbance.random_cutoff_hz",
-            d.random_cutoff_hz.is_finite()
-                && d.random_cutoff_hz > 0.0
-                && d.random_cutoff_hz < 500.0,
-            d.random_cutoff_hz,
-            "> 0 and below 500 Hz",
-        )?;
-        Ok(())
+        check_fields(self).map_err(|e| match e.within("plant") {
+            SettingError::Invalid {
+                path,
+                value,
+                expected,
+            } => PlantSpecError::Invalid {
+                key: path,
+                value,
+                requirement: expected,
+            },
+            other => PlantSpecError::Parse(other.to_string()),
+        })
     }
 
     /// Whether an effect draws random numbers (then every controller's run depends on the

@@ -104,6 +104,8 @@ macro_rules! settings {
                 name: &str,
                 value: $crate::settings::Value,
             ) -> Result<(), $crate::settings::SettingError> {
+                // (A struct of nested tables alone has no field to put the value in.)
+                let _ = &value;
                 match name {
                     $( stringify!($field) => {
                         self.$field = <$ty as $crate::settings::FieldType>::from_value(value)

@@ -79,6 +79,8 @@ impl SettingError {
                 p
             } else if p.is_empty() {
                 prefix.to_string()
+            } else if p.starts_with('[') {
+                format!("{prefix}{p}")
             } else {
                 format!("{prefix}.{p}")
             }

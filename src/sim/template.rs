@@ -8,9 +8,9 @@ use std::fmt::Write;
 
 use crate::control::mppi::{PRESET_KEY, PRESETS};
 use crate::control::registry;
-use crate::plant::spec::PlantSpec;
+use crate::plant::spec::{ActuatorSpec, DisturbanceSpec, GeometrySpec, MechanismSpec, SensorSpec};
 use crate::plant::table::{PROFILE_KEY, PROFILES};
-use crate::settings::Field;
+use crate::settings::{Field, Settings, Shape};
 
 /// The reference kinds a template can be written for, as `[reference] kind` names them.
 pub const KINDS: [&str; 3] = ["step", "spline", "sine"];
@@ -299,17 +299,6 @@ fn limits(out: &mut String, kind: &str, paper: &Paper) {
     key(out, on, "upper", upper, "rad (pitch, roll), > lower");
 }
 
-/// One settings line: `key` at its default from `defaults` (or `example` where the default is
-/// none), commented out.
-fn setting(out: &mut String, defaults: &toml::Table, k: &str, example: Option<&str>, note: &str) {
-    let value = match (defaults.get(k), example) {
-        (Some(v), _) => v.to_string(),
-        (None, Some(e)) => e.to_string(),
-        (None, None) => panic!("the template's key `{k}` has no default and no example"),
-    };
-    key(out, false, k, &value, note);
-}
-
 /// Every setting of `kind` as a commented line at its default (an example where the default
 /// is none), with its descriptor's note; `on` lists settings written uncommented instead, with
 /// their values.
@@ -392,9 +381,20 @@ fn controllers(out: &mut String, paper: &Paper) {
     kind_settings(out, "pd", &[]);
 }
 
+/// Every single-valued field of a settings table as a commented line at its default (an
+/// example where the default is none), with its descriptor's note.
+fn field_lines(out: &mut String, fields: &[Field]) {
+    for f in fields.iter().filter(|f| f.shape != Shape::Composite) {
+        let value = match ((f.default)().to_toml(), f.example) {
+            (Some(v), _) => v.to_string(),
+            (None, Some(e)) => e.to_string(),
+            (None, None) => panic!("`{}` has no default and no example", f.name),
+        };
+        key(out, false, f.name, &value, &field_note(f));
+    }
+}
+
 fn plant(out: &mut String) {
-    let p = toml::Table::try_from(PlantSpec::default()).expect("the ideal plant as a table");
-    let sub = |k: &str| p[k].as_table().expect("a table").clone();
     let profiles: Vec<&str> = PROFILES.iter().map(|(n, _)| *n).collect();
     out.push('\n');
     prose(
@@ -416,99 +416,21 @@ fn plant(out: &mut String) {
             profiles.join(", ")
         ),
     );
-
-    let s = sub("sensor");
     table(out, false, "[plant.sensor]", "the encoders, per motor");
-    for (k, example, note) in [
-        (
-            "encoder_bits",
-            Some("14"),
-            "1-32; default none (a continuous reading)",
-        ),
-        ("calibrate_zero", None, "zero set with the foot level"),
-        ("offset_rad", None, "rad, within +/-0.5"),
-        ("noise_rad", None, "rad, 0-0.1: angle noise (std)"),
-        (
-            "velocity_noise_rad_s",
-            None,
-            "rad/s, 0-100; with velocity \"exact\"",
-        ),
-        (
-            "velocity",
-            None,
-            "or \"difference\" (of the measured angle)",
-        ),
-        (
-            "velocity_cutoff_hz",
-            Some("200.0"),
-            "Hz, (0, 500); default none (no low-pass)",
-        ),
-        ("delay_ticks", None, "ticks, 0-100: extra age"),
-        ("fresh", None, "true: no built-in tick of latency"),
-    ] {
-        setting(out, &s, k, example, note);
-    }
-
-    let a = sub("actuator");
+    field_lines(out, SensorSpec::FIELDS);
     table(out, false, "[plant.actuator]", "the torque, per motor");
-    for (k, example, note) in [
-        ("delay_ticks", None, "ticks, 0-100: command delay"),
-        (
-            "bandwidth_hz",
-            Some("300.0"),
-            "Hz, > 0; default none (instantaneous)",
-        ),
-        ("torque_scale", None, "(0, 10]: torque-constant error"),
-        (
-            "no_load_speed_rad_s",
-            Some("25.0"),
-            "rad/s, > 0; default none (no speed limit)",
-        ),
-    ] {
-        setting(out, &a, k, example, note);
-    }
-
-    let m = sub("mechanism");
+    field_lines(out, ActuatorSpec::FIELDS);
     table(out, false, "[plant.mechanism]", "in the MuJoCo model");
-    for (k, note) in [
-        ("motor_friction_nm", "N m (left, right), 0-45"),
-        ("motor_damping_nms", "N m s/rad, 0-100: extra"),
-        ("motor_armature_kgm2", "kg m^2, 0-10: extra rotor inertia"),
-        ("joint_friction_nm", "N m (pitch, roll), 0-45"),
-        ("joint_damping_nms", "N m s/rad, 0-100: extra"),
-        ("backlash_rad", "rad, 0-0.2: play motor-crank"),
-        ("payload_kg", "kg, 0-50: extra mass on the foot"),
-        ("payload_pos_m", "m, foot frame, each within +/-1"),
-    ] {
-        setting(out, &m, k, None, note);
-    }
-    let g = m["geometry"].as_table().expect("a table").clone();
+    field_lines(out, MechanismSpec::FIELDS);
     table(
         out,
         false,
         "[plant.mechanism.geometry]",
-        "errors, mm (left, right), within +/-20",
+        "errors, mm (left, right)",
     );
-    for k in g.keys() {
-        setting(out, &g, k, None, "mm");
-    }
-
-    let d = sub("disturbance");
+    field_lines(out, GeometrySpec::FIELDS);
     table(out, false, "[plant.disturbance]", "torques on the foot");
-    setting(
-        out,
-        &d,
-        "random_torque_nm",
-        None,
-        "N m (pitch, roll), 0-100: std",
-    );
-    setting(
-        out,
-        &d,
-        "random_cutoff_hz",
-        None,
-        "Hz, (0, 500): its low-pass",
-    );
+    field_lines(out, DisturbanceSpec::FIELDS);
     table(
         out,
         false,
