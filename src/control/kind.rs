@@ -60,6 +60,12 @@ impl ControllerKind {
         self.fields.iter().filter(|f| f.sweep)
     }
 
+    /// The settings a tuner searches, with their ranges ([`Field::search`]): the one list a
+    /// tuning protocol reads, so every kind declares what is tuned beside the setting.
+    pub fn tunables(&self) -> impl Iterator<Item = &'static Field> + '_ {
+        self.fields.iter().filter(|f| f.search.is_some())
+    }
+
     /// The kind's configuration with every setting at its default.
     ///
     /// # Panics

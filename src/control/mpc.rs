@@ -51,15 +51,15 @@ crate::settings! {
     #[derive(Debug, Clone, PartialEq, serde::Serialize)]
     pub struct MpcSettings {
         /// Prediction steps H (1-100). Default 10.
-        pub horizon: usize = 10 => field().symbol("H").unit("steps").min(1.0).max(100.0).sweep(),
+        pub horizon: usize = 10 => field().symbol("H").unit("steps").min(1.0).max(100.0).sweep().search(2.0, 40.0),
         /// Length of a prediction step h, s. Default 0.002 (a 20 ms horizon).
         pub step_s: f64 = 0.002 => field().symbol("h").unit("s").positive().sweep(),
         /// Weight Q on the joint error, 1/rad^2 per step. Default 1e5.
-        pub tracking_weight: f64 = 1e5 => field().symbol("Q").unit("1/rad^2").positive().sweep(),
+        pub tracking_weight: f64 = 1e5 => field().symbol("Q").unit("1/rad^2").positive().sweep().search_log(1e3, 1e7),
         /// Weight W on the joint velocity error, s^2/rad^2 per step. Default 50.
-        pub velocity_weight: f64 = 50.0 => field().symbol("W").unit("s^2/rad^2").non_negative().sweep(),
+        pub velocity_weight: f64 = 50.0 => field().symbol("W").unit("s^2/rad^2").non_negative().sweep().search(0.0, 500.0),
         /// Weight R on the torque, 1/(N m)^2 per step. Default 1e-2.
-        pub control_weight: f64 = 1e-2 => field().symbol("R").unit("1/(N m)^2").positive().sweep(),
+        pub control_weight: f64 = 1e-2 => field().symbol("R").unit("1/(N m)^2").positive().sweep().search_log(1e-4, 1.0),
         /// The motors' inertia in the model (left, right), kg m^2. Default 0.035 (the bundled
         /// model's, as for the CBF filter).
         pub inertia_kgm2: [f64; 2] = DEFAULT_INERTIA_KGM2 => INERTIA_FIELD,
@@ -72,7 +72,7 @@ crate::settings! {
         /// Ticks of measurement latency to predict over before the horizon starts: the measured
         /// state is carried forward through the model with the torques already sent. Default 1
         /// (the plant's readings are one tick old, [`crate::plant::Plant::measure`]).
-        pub latency_ticks: usize = 1 => field().unit("ticks").min(0.0).max(100.0),
+        pub latency_ticks: usize = 1 => field().unit("ticks").min(0.0).max(100.0).search(0.0, 4.0),
     }
 }
 

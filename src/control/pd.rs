@@ -25,13 +25,19 @@ pub const DEFAULT_KP: [f64; 2] = [1500.0, 1500.0];
 /// The PD's default joint damping Kd (pitch, roll), N m s/rad.
 pub const DEFAULT_KD: [f64; 2] = [16.0, 12.0];
 /// The descriptor of the joint stiffness `kp` that every kind built on the PD's law shares.
-pub const KP_FIELD: Field = field().symbol("Kp").unit("N m/rad").non_negative().sweep();
+pub const KP_FIELD: Field = field()
+    .symbol("Kp")
+    .unit("N m/rad")
+    .non_negative()
+    .sweep()
+    .search_log(50.0, 6000.0);
 /// The descriptor of the joint damping `kd`, likewise.
 pub const KD_FIELD: Field = field()
     .symbol("Kd")
     .unit("N m s/rad")
     .non_negative()
-    .sweep();
+    .sweep()
+    .search_log(1.0, 48.0);
 
 crate::settings! {
     /// Gains of the Jacobian-transpose PD, per joint (pitch, roll).

@@ -54,7 +54,7 @@ crate::settings! {
         pub kd: [f64; 2] = DEFAULT_KD => KD_FIELD,
         /// The barrier's rate p, 1/s: k1 = 2 p, k0 = p^2. Default 40 (a 25 ms approach, slow
         /// against the loop's 1-2 ms of latency, fast against the 0.1-0.2 s of a step).
-        pub rate: f64 = 40.0 => field().symbol("p").unit("1/s").positive().sweep(),
+        pub rate: f64 = 40.0 => field().symbol("p").unit("1/s").positive().sweep().search_log(5.0, 200.0),
         /// The motors' inertia in the filter's model (left, right), kg m^2. Default 0.035 (the
         /// bundled model's, see the module docs).
         pub inertia_kgm2: [f64; 2] = DEFAULT_INERTIA_KGM2 => INERTIA_FIELD,

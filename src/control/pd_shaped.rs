@@ -29,7 +29,12 @@ use crate::control::joint_model::DT;
 
 /// The descriptor of `margin_rad`, how far inside each limit a shaped reference or a barrier
 /// sits (shared by the clipped, ramped and CBF-filtered PDs).
-pub const MARGIN_FIELD: Field = field().symbol("margin").unit("rad").non_negative().sweep();
+pub const MARGIN_FIELD: Field = field()
+    .symbol("margin")
+    .unit("rad")
+    .non_negative()
+    .sweep()
+    .search(0.0, 0.02);
 
 crate::settings! {
     /// Settings of `pd_clip`.
@@ -56,9 +61,9 @@ crate::settings! {
         pub margin_rad: f64 = 0.0 => MARGIN_FIELD,
         /// Speed bound of the shaped reference, rad/s. Default 4 (a 0.2 rad step in ~0.09 s,
         /// about the paper's MPPI settling time).
-        pub max_speed_rad_s: f64 = 4.0 => field().symbol("v_max").unit("rad/s").positive().sweep(),
+        pub max_speed_rad_s: f64 = 4.0 => field().symbol("v_max").unit("rad/s").positive().sweep().search_log(0.5, 20.0),
         /// Acceleration bound of the shaped reference, rad/s^2. Default 100.
-        pub max_accel_rad_s2: f64 = 100.0 => field().symbol("a_max").unit("rad/s^2").positive().sweep(),
+        pub max_accel_rad_s2: f64 = 100.0 => field().symbol("a_max").unit("rad/s^2").positive().sweep().search_log(10.0, 1000.0),
     }
 }
 

@@ -348,6 +348,30 @@ mod tests {
     }
 
     #[test]
+    fn every_tuned_setting_searches_inside_its_valid_range() {
+        use crate::settings::{Shape, Value};
+        for name in kinds() {
+            let kind = lookup(name).unwrap();
+            assert!(
+                kind.tunables().count() > 0,
+                "{name} declares what a tuner searches"
+            );
+            for f in kind.tunables() {
+                let s = f.search.unwrap();
+                assert!(s.lo < s.hi && (!s.log || s.lo > 0.0), "{name}.{}", f.name);
+                for x in [s.lo, s.hi] {
+                    let v = match f.shape {
+                        Shape::Count => Value::Count(x as u64),
+                        Shape::Pair => Value::Pair([x, x]),
+                        _ => Value::Real(x),
+                    };
+                    assert!(f.check(&v).is_ok(), "{name}.{} = {x}", f.name);
+                }
+            }
+        }
+    }
+
+    #[test]
     fn a_kind_is_registered_once() {
         assert_eq!(
             register(&mppi::KIND),

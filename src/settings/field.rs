@@ -129,6 +129,19 @@ impl Range {
     }
 }
 
+/// The range a tuner searches a field over (a subset of its valid range): what `tune`
+/// reads, so that every controller's searched settings and their ranges are declared beside
+/// the settings themselves.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Search {
+    /// The lowest value searched.
+    pub lo: f64,
+    /// The highest value searched.
+    pub hi: f64,
+    /// Whether the search is uniform in log(value) (gains and weights spanning decades).
+    pub log: bool,
+}
+
 /// One settings field: everything the code and the docs need to know of it. Written once,
 /// beside the field, in a [`settings!`](crate::settings!) block; the block fills in the name,
 /// the doc, the default and the shape from the field itself.
@@ -156,6 +169,8 @@ pub struct Field {
     pub sweep: bool,
     /// An example value for the template where the default is none.
     pub example: Option<&'static str>,
+    /// The range a tuner searches, if the field is tuned.
+    pub search: Option<Search>,
 }
 
 impl fmt::Debug for Field {
@@ -189,6 +204,7 @@ pub const fn field() -> Field {
         doc: "",
         sweep: false,
         example: None,
+        search: None,
     }
 }
 
@@ -216,6 +232,20 @@ impl Field {
     pub const fn example(self, example: &'static str) -> Self {
         Field {
             example: Some(example),
+            ..self
+        }
+    }
+    /// A tuner searches it over [lo, hi], uniform in the value.
+    pub const fn search(self, lo: f64, hi: f64) -> Self {
+        Field {
+            search: Some(Search { lo, hi, log: false }),
+            ..self
+        }
+    }
+    /// A tuner searches it over [lo, hi], uniform in log(value) (lo > 0).
+    pub const fn search_log(self, lo: f64, hi: f64) -> Self {
+        Field {
+            search: Some(Search { lo, hi, log: true }),
             ..self
         }
     }

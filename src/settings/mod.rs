@@ -14,7 +14,7 @@ mod field;
 mod macros;
 mod value;
 
-pub use field::{Bound, Field, Range, Shape, field};
+pub use field::{Bound, Field, Range, Search, Shape, field};
 pub use value::{ChoiceType, FieldType, Value, cell_number};
 
 /// The choice-enum macro, reached through this module (`crate::settings::choice_type!`).

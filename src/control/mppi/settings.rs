@@ -16,11 +16,11 @@ crate::settings! {
     pub struct MppiSettings {
         /// Temperature lambda of the path-integral weights, Eq. (4): lower is more selective.
         /// Default 0.1 (the paper's step tests; it used 1.0 against limits to damp vibration).
-        pub temperature: f64 = 0.1 => field().symbol("lambda").aliases(&["lambda"]).positive().sweep(),
+        pub temperature: f64 = 0.1 => field().symbol("lambda").aliases(&["lambda"]).positive().sweep().search_log(0.01, 10.0),
         /// Rollouts N sampled per tick. Default 200 (paper: as many as fit in 1 kHz).
         pub rollouts: usize = 200 => field().symbol("N").min(1.0).sweep(),
         /// Prediction horizon T in steps. Default 3.
-        pub horizon: usize = 3 => field().symbol("T").unit("steps").min(1.0).sweep(),
+        pub horizon: usize = 3 => field().symbol("T").unit("steps").min(1.0).sweep().search(1.0, 20.0),
         /// Exploration variance nu of the Gaussian perturbation of the desired actuator velocity,
         /// dpsi_dot ~ N(0, nu) per actuator, in rad^2/s^2. The paper uses the same nu in the
         /// (1 - 1/nu) factor of Eq. (3). Default 9 (standard deviation 3 rad/s).
@@ -46,7 +46,7 @@ crate::settings! {
         /// joints wander by about 1 mrad (pairs or not) and the step may take a second to stay in
         /// its band. Eq. (3) read as Williams et al.'s control cost with Sigma = lambda R^-1 would
         /// give R = lambda.
-        pub control_weight: [f64; 2] = [0.06, 0.06] => field().symbol("R").aliases(&["R"]).unit("s^2/rad^2").non_negative().sweep(),
+        pub control_weight: [f64; 2] = [0.06, 0.06] => field().symbol("R").aliases(&["R"]).unit("s^2/rad^2").non_negative().sweep().search_log(0.01, 0.2),
         /// Weight of the squared joint tracking error |q^d - q|^2 in Eq. (6), per rad^2.
         /// Default 1000.
         pub tracking_weight: f64 = 1000.0 => field().symbol("w_track").unit("1/rad^2").non_negative().sweep(),
@@ -58,9 +58,9 @@ crate::settings! {
         /// 0.03 kg m^2 rotors plus the foot, slightly over-damped with `kd`), so the motors follow
         /// psi^d closely and stop where MPPI stops them at a joint limit. With 300 N m/rad the
         /// motors' lag let the foot run 5-10 mrad past a limit.
-        pub kp: f64 = 2000.0 => field().symbol("actuator kp").unit("N m/rad").non_negative().sweep(),
+        pub kp: f64 = 2000.0 => field().symbol("actuator kp").unit("N m/rad").non_negative().sweep().search_log(50.0, 6000.0),
         /// Actuator PD damping Kd in N m s/rad. Default 20.
-        pub kd: f64 = 20.0 => field().symbol("actuator kd").unit("N m s/rad").non_negative().sweep(),
+        pub kd: f64 = 20.0 => field().symbol("actuator kd").unit("N m s/rad").non_negative().sweep().search_log(1.0, 48.0),
         /// Smooth (low-frequency) exploration: the correlation rho of each rollout's perturbation
         /// from one horizon step to the next, du_h = rho du_{h-1} + sqrt(1 - rho^2) e_h with white
         /// e_h of variance nu (an AR(1) colouring: every du_h keeps variance nu, consecutive steps
