@@ -13,12 +13,17 @@
 //! |---|---|
 //! | [`mppi`] | the MPPI actuation controller (Algorithm 1, Eqs. 3-6) |
 //! | [`pd`] | the Jacobian-transpose PD baseline (Eq. 9) |
+//! | [`pd_shaped`] | the PD towards a clipped (`pd_clip`) or rate-limited (`pd_ramp`) reference |
+//! | [`pd_cbf`] | the PD behind a control-barrier-function filter on the joint limits |
+//! | [`mpc`] | linear MPC as a QP, solved every tick with Clarabel |
+//! | [`joint_model`] | the joint-space double integrator and disturbance observer the CBF and the MPC share |
 //! | [`pool`] | the persistent worker pool MPPI's rollouts run on |
 //! | [`guard`] | the fallback when the reading is lost, every registry-built controller behind it |
-//! | [`kind`] | what a controller kind provides: check its settings, build it |
-//! | [`registry`] | every controller kind a scenario may name: check its settings, build it |
+//! | [`kind`] | what a controller kind provides: its settings' descriptors, a typed configuration, how it is built |
+//! | [`registry`] | every controller kind a scenario may name, and a scenario's controller (`ControllerSpec`) |
 //!
-//! Imports [`crate::types`] and the [`Mapping`](crate::mapping::Mapping) trait, nothing above.
+//! Imports [`crate::types`], [`crate::settings`] and the [`Mapping`](crate::mapping::Mapping)
+//! trait, nothing above.
 
 pub mod guard;
 pub mod joint_model;

@@ -371,11 +371,6 @@ impl Faults {
         }
     }
 
-    /// Whether any fault is active this tick.
-    pub fn any_active(&self) -> bool {
-        self.active.iter().any(|&a| a)
-    }
-
     /// The encoders' raw reading after a freeze or a jump.
     #[inline]
     pub fn raw_reading(&mut self, truth: Measurement) -> Measurement {

@@ -1,15 +1,27 @@
-//! Demo figures for a person to look at (written to `target/plot-demo/`), and a timing check of
-//! a large figure.
+//! Demo figures for a person to look at (written to `target/plot-demo/`), each checked for its
+//! size and for the series it must show; a large figure's render time is printed (timings are
+//! measured by `ankle-mppi bench` and the criterion benches, not asserted in tests).
 
 use std::time::Instant;
 
 use super::testutil::{demo_dir, png_size, ramp, step_response, uniform};
 use super::*;
 
-/// A 2x2 step-response figure at 10 s x 1 kHz: how long rendering takes (10,000 points per
-/// series, four series per panel). The bound is loose for shared CI machines.
+/// How many pixels of `image` have the colour `c`, to within 24 per channel (the lines are
+/// anti-aliased, so only their core pixels are the colour exactly).
+fn count_colour(image: &Image, c: RGBColor) -> usize {
+    let near = |a: u8, b: u8| a.abs_diff(b) <= 24;
+    image
+        .rgb
+        .chunks_exact(3)
+        .filter(|p| near(p[0], c.0) && near(p[1], c.1) && near(p[2], c.2))
+        .count()
+}
+
+/// A 2x2 step-response figure at 10 s x 1 kHz (10,000 points per series, four series per
+/// panel): it renders at the figure's size with every series drawn; its time is printed.
 #[test]
-fn four_panels_of_ten_thousand_points_render_fast() {
+fn four_panels_of_ten_thousand_points_render() {
     let t = ramp(10_000, 1e-3);
     let noise = uniform(10_000, 3);
     let panel = |k: f64| {
@@ -45,8 +57,14 @@ fn four_panels_of_ten_thousand_points_render_fast() {
          written as PNG in {elapsed:?}",
         image.width, image.height
     );
-    // Well under a second on a laptop core; three allows for a loaded CI machine.
-    assert!(elapsed.as_secs_f64() < 3.0, "{elapsed:?}");
+    assert_eq!((image.width, image.height), fig.pixel_size());
+    // Both controllers are drawn, in their colours, in four panels. The PD, drawn over MPPI,
+    // spans each panel's plot width (about 700 px); MPPI shows where it leaves the PD (the
+    // insets' rise) and in each legend (measured: about 780 pixels in all).
+    for (name, c, least) in [("MPPI", MPPI_BLUE, 4 * 100), ("PD", PD_ORANGE, 4 * 700)] {
+        let n = count_colour(&image, c);
+        assert!(n > least, "{name}: {n} pixels of its colour");
+    }
 }
 
 /// Renders the demo figures to target/plot-demo/ for a person to look at.
@@ -231,17 +249,49 @@ fn demo_figures() {
     let small = Figure {
         columns: 3,
         panel_size: (420, 280),
-        ..estimation
+        ..estimation.clone()
     };
     render_png(&small, &dir.join("small_demo.png")).unwrap();
 
-    for name in [
-        "step_demo.png",
-        "timing_demo.png",
-        "scaling_demo.png",
-        "estimation_demo.png",
+    for (name, fig) in [
+        ("step_demo.png", &step),
+        ("timing_demo.png", &timing),
+        ("scaling_demo.png", &scaling),
+        ("estimation_demo.png", &estimation),
+        ("small_demo.png", &small),
     ] {
         let bytes = std::fs::read(dir.join(name)).unwrap();
-        assert_eq!(png_size(&bytes).0, 1600, "{name}");
+        assert_eq!(png_size(&bytes), fig.pixel_size(), "{name}");
     }
+    // What each figure must show: the step's two controllers and its limit line, the
+    // timing's blue trace, the scaling's three horizons, the estimate beside the truth.
+    let shows = |fig: &Figure, colours: &[(&str, RGBColor)]| {
+        let image = render_rgb(fig).unwrap();
+        for (what, c) in colours {
+            let n = count_colour(&image, *c);
+            assert!(n > 200, "{what}: {n} pixels of its colour");
+        }
+    };
+    shows(
+        &step,
+        &[
+            ("MPPI", MPPI_BLUE),
+            ("PD", PD_ORANGE),
+            ("joint limit", LineStyle::JOINT_LIMIT.color),
+        ],
+    );
+    shows(&timing, &[("MPPI tick", MPPI_BLUE)]);
+    shows(
+        &scaling,
+        &[
+            ("T = 3", MPPI_BLUE),
+            ("T = 10", PD_ORANGE),
+            ("T = 30", GREEN),
+        ],
+    );
+    shows(
+        &estimation,
+        // (The truth is black, as the axes are: only the estimate's colour tells.)
+        &[("estimate", LineStyle::ESTIMATE.color)],
+    );
 }
