@@ -31,10 +31,6 @@ use crate::mapping::Mapping;
 use crate::mapping::network::{MPPI_BATCH_PRECISION, MappingNetwork};
 use crate::math::stats::quantile;
 use crate::plant::Plant;
-use crate::report::output::write_json_atomic;
-use crate::report::plot::{
-    self, Figure, LegendPosition, LineStyle, Marker, Panel, RefLine, Series,
-};
 use crate::sim::episode::{Pacing, run_episode};
 use crate::sim::experiment;
 use crate::sim::scenario::Scenario;

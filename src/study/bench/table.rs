@@ -1,7 +1,13 @@
 //! A bench report for people: the terminal table, the scaling figure, and `bench.json` /
 //! `bench.txt` / the PNG in the output folder.
 
-use super::*;
+use std::path::Path;
+
+use super::{BenchReport, GridPoint, PERIOD_S, TickStats};
+use crate::report::output::write_json_atomic;
+use crate::report::plot::{
+    self, Figure, LegendPosition, LineStyle, Marker, Panel, RefLine, Series,
+};
 
 /// The report as a plain-text table for the terminal.
 pub fn table(report: &BenchReport) -> String {
