@@ -1,19 +1,24 @@
 //! Runs a scenario: every named controller on the same plant and reference, then the traces,
-//! the timing log and the metrics as files.
+//! the timing log and the metrics as files; and the one episode set-up ([`Experiment`]) that
+//! `run`, sweeps and the bench share.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use serde::Serialize;
 
+use crate::control::Controller;
 use crate::control::kind::BuildContext;
+use crate::control::registry::ControllerSpec;
 use crate::mapping::Mapping;
 use crate::mapping::exact::ExactMapping;
 use crate::mapping::faulty::FaultyMapping;
 use crate::mapping::network::{MPPI_BATCH_PRECISION, MappingNetwork};
-use crate::plant::Plant;
 use crate::plant::faults::{FaultSpec, Faults, MappingSwitch};
 use crate::plant::kinematics::AnkleGeometry;
+use crate::plant::robot::Robot;
+use crate::plant::spec::PlantSpec;
+use crate::plant::{Plant, PlantError};
 use crate::report::measured::write_json_split;
 use crate::report::series::{Column, write_time_series};
 use crate::sim::episode::{Episode, Pacing, run_episode};
@@ -115,6 +120,175 @@ pub fn arm_faults(
     }
 }
 
+/// The plant an episode runs on and the robot around it: the loaded plant, or its MuJoCo
+/// variant when the `[plant]` table edits the model (built once, here), and the robot's
+/// sensor and actuator stages for the spec. One rig serves any number of episodes (each
+/// resets the plant and the robot): a scenario's controllers in turn, or a gain search's
+/// trials (the tuning study's `TrialRobot` keeps one for the whole search).
+pub struct Rig<'p> {
+    loaded: &'p mut Plant,
+    variant: Option<Plant>,
+    robot: Robot,
+}
+
+impl<'p> Rig<'p> {
+    /// The robot of `spec` on `plant` (or on its variant for `spec`), its random draws (if
+    /// any) seeded by `seed`, without faults.
+    ///
+    /// # Errors
+    /// A spec whose variant cannot be built (a geometry that does not assemble), or whose
+    /// robot stages are invalid.
+    pub fn new(plant: &'p mut Plant, spec: &PlantSpec, seed: u64) -> anyhow::Result<Self> {
+        let variant = plant.variant_for(spec)?;
+        let robot = match &variant {
+            Some(v) => v.robot(spec, seed)?,
+            None => plant.robot(spec, seed)?,
+        };
+        Ok(Self {
+            loaded: plant,
+            variant,
+            robot,
+        })
+    }
+
+    /// With these faults armed on the robot.
+    pub fn with_faults(mut self, faults: Faults) -> Self {
+        self.robot = self.robot.with_faults(faults);
+        self
+    }
+
+    /// The plant the episodes run on (the variant, if there is one).
+    pub fn plant(&mut self) -> &mut Plant {
+        match self.variant.as_mut() {
+            Some(v) => v,
+            None => self.loaded,
+        }
+    }
+
+    /// Runs one episode of `controller` (named `name` in the trace) on the rig.
+    ///
+    /// # Errors
+    /// As [`run_episode`].
+    pub fn run(
+        &mut self,
+        controller: &mut dyn Controller,
+        name: &str,
+        episode: &Episode<'_>,
+    ) -> Result<Trace, PlantError> {
+        let plant = match self.variant.as_mut() {
+            Some(v) => v,
+            None => &mut *self.loaded,
+        };
+        run_episode(plant, &mut self.robot, controller, name, episode)
+    }
+}
+
+/// How one user of [`Experiment::prepare`] differs from another.
+#[derive(Debug, Clone, Copy)]
+pub struct Setup {
+    /// The seed of the controllers' and the robot's random draws: the scenario's, or a sweep
+    /// point's own.
+    pub seed: u64,
+    /// Whether the controllers' wall-clock deadlines are enforced: `run` with `--realtime` or
+    /// `enforce_deadline`; off in sweeps and the bench, so a loaded machine computes the same
+    /// rollouts.
+    pub enforce_deadline: bool,
+}
+
+/// One episode set-up, the same for `run`, sweeps and the bench: the scenario's faults armed
+/// (the mapping behind them in [`BuildContext`], the robot's [`Faults`]), the plant variant
+/// and the robot ([`Rig`]). The mapping is loaded by the caller ([`load_mapping`] or
+/// [`scenario_mapping`]), so a sweep loads it once per scenario and a thread's loaded
+/// [`Plant`] serves all its runs; the bench passes the network whatever the scenario names
+/// (it times the network). A gain search reuses one [`Rig`] for all its trials instead (the
+/// tuning study's `TrialRobot`): its trials have no faults and build their
+/// controllers from their own contexts.
+pub struct Experiment<'p> {
+    /// What the controllers are built with.
+    pub ctx: BuildContext,
+    /// The plant and the robot the episodes run on.
+    pub rig: Rig<'p>,
+}
+
+impl<'p> Experiment<'p> {
+    /// Checks `scenario` against `plant` before any run: its reference reachable by the
+    /// plant's geometry and sampled at its rate, its start pose the plant's (the plant is
+    /// reset). Returns the geometry. `path` names the scenario in the errors.
+    ///
+    /// # Errors
+    /// Unreachable references, a rate mismatch, another start pose.
+    pub fn check(
+        plant: &mut Plant,
+        scenario: &Scenario,
+        reference: &Reference,
+        path: &Path,
+    ) -> anyhow::Result<AnkleGeometry> {
+        let geometry = AnkleGeometry::from_model(plant.model())?;
+        scenario.check_reachable(reference, &geometry, path)?;
+        scenario.check_rate(reference, plant.timestep(), path)?;
+        plant.reset();
+        scenario.check_start(plant.joint_truth().q, path)?;
+        Ok(geometry)
+    }
+
+    /// The set-up of `scenario`'s episodes on `plant` with `mapping`: its faults armed at
+    /// the plant's timestep (a fresh switch per set-up), the context of its controllers and
+    /// the rig of its `[plant]` table, both seeded by `setup.seed`.
+    ///
+    /// # Errors
+    /// A `[plant]` table whose variant or robot cannot be built.
+    pub fn prepare(
+        plant: &'p mut Plant,
+        scenario: &Scenario,
+        mapping: &Arc<dyn Mapping>,
+        setup: Setup,
+    ) -> anyhow::Result<Self> {
+        let (mapping, faults) = arm_faults(mapping, &scenario.faults, plant.timestep());
+        let ctx = BuildContext {
+            mapping,
+            seed: setup.seed,
+            enforce_deadline: setup.enforce_deadline,
+        };
+        let rig = Rig::new(plant, scenario.plant.spec(), setup.seed)?.with_faults(faults);
+        Ok(Self { ctx, rig })
+    }
+
+    /// Builds one of the controllers with the set-up's context.
+    ///
+    /// # Errors
+    /// Invalid settings.
+    pub fn controller(&self, spec: &ControllerSpec) -> anyhow::Result<Box<dyn Controller>> {
+        spec.build(&self.ctx)
+    }
+
+    /// The episode of `scenario`: its reference, limits and duration, at `pacing`.
+    pub fn episode<'a>(
+        scenario: &'a Scenario,
+        reference: &'a Reference,
+        pacing: Pacing,
+    ) -> Episode<'a> {
+        Episode {
+            reference,
+            limits: scenario.limits.as_ref(),
+            duration_s: scenario.duration_s,
+            pacing,
+        }
+    }
+}
+
+/// The mapping `scenario` asks for, its weights the scenario's own or else `default_weights`.
+///
+/// # Errors
+/// As [`load_mapping`].
+pub fn scenario_mapping(
+    scenario: &Scenario,
+    default_weights: &Path,
+    geometry: &AnkleGeometry,
+) -> anyhow::Result<Arc<dyn Mapping>> {
+    let weights = scenario.weights.as_deref().unwrap_or(default_weights);
+    load_mapping(scenario.mapping, Some(weights), geometry)
+}
+
 /// Runs every controller of the scenario on the plant.
 ///
 /// # Errors
@@ -126,37 +300,23 @@ pub fn run_scenario(
     scenario_path: &Path,
     pacing: Pacing,
 ) -> anyhow::Result<ScenarioRun> {
-    let geometry = AnkleGeometry::from_model(plant.model())?;
-    scenario.check_reachable(&reference, &geometry, scenario_path)?;
-    scenario.check_rate(&reference, plant.timestep(), scenario_path)?;
-    plant.reset();
-    scenario.check_start(plant.joint_truth().q, scenario_path)?;
-    let mapping = load_mapping(scenario.mapping, scenario.weights.as_deref(), &geometry)?;
-    let (mapping, faults) = arm_faults(&mapping, &scenario.faults, plant.timestep());
+    let geometry = Experiment::check(plant, &scenario, &reference, scenario_path)?;
+    let mapping = scenario_mapping(&scenario, Path::new(DEFAULT_WEIGHTS), &geometry)?;
     let deadline_enforced = scenario.enforce_deadline || pacing.is_realtime();
-    let ctx = BuildContext {
-        mapping,
+    let setup = Setup {
         seed: scenario.seed,
         enforce_deadline: deadline_enforced,
     };
+    let mut experiment = Experiment::prepare(plant, &scenario, &mapping, setup)?;
+    let episode = Experiment::episode(&scenario, &reference, pacing);
     let mut traces = Vec::new();
     let mut metrics = Vec::new();
-    let spec = scenario.plant.spec();
-    let mut variant = plant.variant_for(spec)?;
-    let plant = match variant.as_mut() {
-        Some(v) => v,
-        None => plant,
-    };
-    let mut robot = plant.robot(spec, scenario.seed)?.with_faults(faults);
-    let episode = Episode {
-        reference: &reference,
-        limits: scenario.limits.as_ref(),
-        duration_s: scenario.duration_s,
-        pacing,
-    };
+    // One robot for all the controllers, each controller built just before its episode.
     for spec in &scenario.controllers {
-        let mut controller = spec.build(&ctx)?;
-        let trace = run_episode(plant, &mut robot, controller.as_mut(), &spec.name, &episode)?;
+        let mut controller = experiment.controller(spec)?;
+        let trace = experiment
+            .rig
+            .run(controller.as_mut(), &spec.name, &episode)?;
         let mut m = evaluate(&trace, &reference, scenario.limits.as_ref());
         if !scenario.faults.is_empty() {
             m.faults = evaluate_faults(

@@ -37,11 +37,11 @@ use crate::control::pd::{PdController, PdSettings};
 use crate::control::registry::ControllerSpec;
 use crate::mapping::Mapping;
 use crate::plant::Plant;
-use crate::plant::robot::Robot;
 use crate::plant::spec::PlantSpec;
 use crate::report::output::write_atomic_with;
 use crate::settings::Value;
-use crate::sim::episode::{Episode, Pacing, run_episode};
+use crate::sim::episode::{Episode, Pacing};
+use crate::sim::experiment::Rig;
 use crate::sim::reference::{Reference, ReferenceSpec};
 
 /// Stiffness values searched, N m/rad.
@@ -96,10 +96,11 @@ pub struct MppiTuningResult {
 
 /// The robot every trial of a search runs on: the plant's MuJoCo variant for the spec (or the
 /// plant itself when the spec edits nothing) and its sensor and actuator stages, built once.
+/// It is the experiment set-up's [`Rig`] without faults, kept for the whole search (the
+/// set-up's one difference here: `run` and sweeps prepare one per run, with the scenario's
+/// faults), with the Fig. 4 step as its reference.
 pub struct TrialRobot<'a> {
-    plant: &'a mut Plant,
-    variant: Option<Plant>,
-    robot: Robot,
+    rig: Rig<'a>,
     reference: Reference,
 }
 
@@ -109,41 +110,29 @@ impl<'a> TrialRobot<'a> {
     /// # Errors
     /// A spec whose variant cannot be built (a geometry that does not assemble).
     pub fn new(plant: &'a mut Plant, spec: &PlantSpec, seed: u64) -> anyhow::Result<Self> {
-        let variant = plant.variant_for(spec)?;
-        let robot = match &variant {
-            Some(v) => v.robot(spec, seed)?,
-            None => plant.robot(spec, seed)?,
-        };
+        let rig = Rig::new(plant, spec, seed)?;
         let reference = Reference::new(ReferenceSpec::Step {
             start: [0.0, 0.0],
             target: [0.2, 0.2],
             time_s: 0.5,
         })?;
-        Ok(Self {
-            plant,
-            variant,
-            robot,
-            reference,
-        })
+        Ok(Self { rig, reference })
     }
 
     /// One trial of the rule in the module docs: (IAE in rad s, saturated fraction); a
     /// diverging run scores (infinity, 1).
     pub fn score(&mut self, controller: &mut dyn Controller) -> (f64, f64) {
-        let plant = match self.variant.as_mut() {
-            Some(v) => v,
-            None => &mut *self.plant,
-        };
         let episode = Episode {
             reference: &self.reference,
             limits: None,
             duration_s: 1.5,
             pacing: Pacing::AsFastAsPossible,
         };
-        let trace = match run_episode(plant, &mut self.robot, controller, "trial", &episode) {
+        let trace = match self.rig.run(controller, "trial", &episode) {
             Ok(t) => t,
             Err(_) => return (f64::INFINITY, 1.0),
         };
+        let plant = self.rig.plant();
         let dt = plant.timestep();
         let limit = plant.torque_limit();
         let mut iae = 0.0;

@@ -429,27 +429,25 @@ pub(super) fn episode_times(
         &geometry,
     )?;
     let mut walls = Vec::new();
+    // The bench's differences in the one set-up: the network mapping whatever the scenario
+    // names (it times the network), loaded once; a fresh set-up per repeat, the clock
+    // started after the controller is built.
     for _ in 0..repeats {
         let spec = scenario
             .controllers
             .iter()
             .find(|c| c.name == "mppi")
             .ok_or_else(|| anyhow::anyhow!("the bench scenario has no controller named 'mppi'"))?;
-        let ctx = crate::control::kind::BuildContext {
-            mapping: Arc::clone(&mapping),
+        let setup = experiment::Setup {
             seed: scenario.seed,
             enforce_deadline: false,
         };
-        let mut mppi = spec.build(&ctx)?;
+        let mut exp = experiment::Experiment::prepare(&mut plant, &scenario, &mapping, setup)?;
+        let mut mppi = exp.controller(spec)?;
+        let episode =
+            experiment::Experiment::episode(&scenario, &reference, Pacing::AsFastAsPossible);
         let t0 = Instant::now();
-        let mut robot = plant.robot(scenario.plant.spec(), scenario.seed)?;
-        let episode = crate::sim::episode::Episode {
-            reference: &reference,
-            limits: scenario.limits.as_ref(),
-            duration_s: scenario.duration_s,
-            pacing: Pacing::AsFastAsPossible,
-        };
-        run_episode(&mut plant, &mut robot, mppi.as_mut(), &spec.name, &episode)?;
+        exp.rig.run(mppi.as_mut(), &spec.name, &episode)?;
         walls.push(t0.elapsed().as_secs_f64());
     }
     walls.sort_by(f64::total_cmp);

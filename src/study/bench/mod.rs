@@ -35,7 +35,7 @@ use crate::report::output::write_json_atomic;
 use crate::report::plot::{
     self, Figure, LegendPosition, LineStyle, Marker, Panel, RefLine, Series,
 };
-use crate::sim::episode::{Pacing, run_episode};
+use crate::sim::episode::Pacing;
 use crate::sim::experiment;
 use crate::sim::scenario::Scenario;
 
