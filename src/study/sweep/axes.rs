@@ -3,8 +3,9 @@
 //! a point's settings table gets, and a setting's CSV cell; and the scenarios' own settings
 //! ([`VariantAxis`]: `[plant]` keys and the mapping).
 
-use super::*;
-use crate::control::kind::ControllerConfig;
+use std::collections::HashSet;
+
+use crate::control::kind::{ControllerConfig, ControllerKind};
 use crate::settings::{Field, Shape, Value};
 
 /// One sweepable setting of a controller kind: a field of the kind's settings whose

@@ -1,8 +1,20 @@
 //! The sweep file and the command line's overrides, their checks, and the grid they span: points, shards, the grid hash.
 
-use super::*;
-use crate::control::kind::ControllerConfig;
+use std::collections::{BTreeMap, HashSet};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use crate::control::kind::{ControllerConfig, ControllerKind};
+use crate::control::registry::ControllerSpec;
 use crate::settings::Value;
+use crate::sim::reference::{Reference, ReferenceSpec};
+use crate::sim::scenario::{Scenario, ScenarioError};
+
+use super::axes::{Axis, SCENARIO_AXES, VariantAxis, set_axes, variant_axes_of};
+use super::rows::{columns, stat_columns};
+use super::{DEFAULT_PLOT_METRICS, SHORT_LEAD_S};
 
 /// Axes and their values, in the kind's order.
 type AxisList = Vec<(Axis, Vec<Value>)>;
@@ -356,6 +368,309 @@ pub(super) fn scenario_path(entry: &str, scenarios_dir: &Path) -> PathBuf {
     }
 }
 
+/// The sweep file's text read (empty text: a sweep from the command line alone).
+fn read_sweep_file(text: &str, source_name: &str) -> Result<SweepFile, SweepError> {
+    if text.trim().is_empty() {
+        return Ok(SweepFile {
+            name: "quick".into(),
+            description: "from the command line".into(),
+            scenarios: Vec::new(),
+            seeds: None,
+            shorten: false,
+            axes: toml::Table::new(),
+            plot: PlotFile::default(),
+            controllers: None,
+        });
+    }
+    toml::from_str(text).map_err(|e| SweepError::Parse {
+        source_name: source_name.to_string(),
+        message: e.to_string().trim_end().to_string(),
+    })
+}
+
+/// A sweep's name names its results folder: non-empty letters, digits, '_' or '-'.
+fn check_name(name: &str) -> Result<(), String> {
+    if name.is_empty()
+        || !name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+    {
+        return Err(format!(
+            "name '{name}' must be non-empty letters, digits, '_' or '-' (it names the results folder)"
+        ));
+    }
+    Ok(())
+}
+
+/// Every combination of the plant axes' values, the first slowest (one empty combination
+/// without plant axes).
+fn plant_combinations(variant_axes: &[VariantAxis]) -> Vec<Vec<&toml::Value>> {
+    let mut plant_combos: Vec<Vec<&toml::Value>> = vec![Vec::new()];
+    for a in variant_axes {
+        plant_combos = plant_combos
+            .into_iter()
+            .flat_map(|c| {
+                a.values.iter().map(move |v| {
+                    let mut c = c.clone();
+                    c.push(v);
+                    c
+                })
+            })
+            .collect();
+    }
+    plant_combos
+}
+
+/// The swept controller: the command line's, the file's (they must agree), or
+/// [`DEFAULT_TARGET`].
+fn target_of(overrides: &SweepOverrides, file_target: Option<String>) -> Result<String, String> {
+    Ok(match (&overrides.controller, file_target) {
+        (Some(cli), Some(f)) if *cli != f => {
+            return Err(format!(
+                "--controller names '{cli}' but the file's axes are for '{f}' ([axes.{f}]); \
+                 a sweep varies one controller's settings"
+            ));
+        }
+        (Some(cli), _) => cli.clone(),
+        (None, Some(f)) => f,
+        (None, None) => DEFAULT_TARGET.to_string(),
+    })
+}
+
+/// Given seeds are at least one, none twice.
+fn check_seeds(seeds: Option<&[u64]>) -> Result<(), String> {
+    if let Some(s) = seeds {
+        if s.is_empty() {
+            return Err(
+                "seeds is empty: give at least one, or leave it out for each scenario's own".into(),
+            );
+        }
+        let unique: HashSet<_> = s.iter().collect();
+        if unique.len() != s.len() {
+            return Err("seeds: a seed is listed twice".into());
+        }
+    }
+    Ok(())
+}
+
+/// How the sweep's base scenarios are read: the swept controller, which controllers run,
+/// whether the runs are shortened, the plant axes each scenario is varied over.
+struct BaseScenarios<'a> {
+    target: &'a str,
+    keep: Option<&'a [String]>,
+    shorten: bool,
+    variant_axes: &'a [VariantAxis],
+    scenarios_dir: &'a Path,
+}
+
+impl BaseScenarios<'_> {
+    /// Every entry's scenario, once per combination of the plant axes' values, and the swept
+    /// controller's kind (the same in every scenario).
+    fn load(
+        &self,
+        entries: &[String],
+        invalid: &dyn Fn(String) -> SweepError,
+    ) -> Result<(Vec<SweepScenario>, &'static ControllerKind), SweepError> {
+        if entries.is_empty() {
+            return Err(invalid(
+                "scenarios is empty: name at least one base scenario".into(),
+            ));
+        }
+        let plant_combos = plant_combinations(self.variant_axes);
+        let mut scenarios = Vec::new();
+        let mut names = HashSet::new();
+        let mut kind: Option<&'static ControllerKind> = None;
+        for entry in entries {
+            let (scenario, reference, path) = self.base(entry, &mut names, invalid)?;
+            let c_kind = self.swept_kind(&scenario).map_err(invalid)?;
+            match kind {
+                None => kind = Some(c_kind),
+                Some(k) if !std::ptr::eq(k, c_kind) => {
+                    let target = self.target;
+                    return Err(invalid(format!(
+                        "controller '{target}' is of kind '{}' in scenario '{}' but '{}' in \
+                         another; a sweep's axes are one kind's settings",
+                        c_kind.kind, scenario.name, k.kind
+                    )));
+                }
+                Some(_) => {}
+            }
+            for combo in &plant_combos {
+                let mut variant = scenario.clone();
+                for (a, v) in self.variant_axes.iter().zip(combo) {
+                    variant.set(&a.path, (*v).clone()).map_err(|e| {
+                        invalid(format!(
+                            "axes.{} = {v}: scenario '{}': {e}",
+                            a.path, scenario.name
+                        ))
+                    })?;
+                }
+                scenarios.push(SweepScenario {
+                    path: path.clone(),
+                    scenario: variant,
+                    reference: reference.clone(),
+                    variant_cells: combo.iter().map(|v| VariantAxis::cell(v)).collect(),
+                });
+            }
+        }
+        // The swept controller's kind: its settings are the axes and the settings columns.
+        let kind =
+            kind.expect("every scenario has the swept controller, and there is one at least");
+        Ok((scenarios, kind))
+    }
+
+    /// One entry's scenario (its name not among `names`, then added), shortened if asked, with the chosen controllers, checked for a
+    /// sweep (no enforced deadline).
+    fn base(
+        &self,
+        entry: &str,
+        names: &mut HashSet<String>,
+        invalid: &dyn Fn(String) -> SweepError,
+    ) -> Result<(Scenario, Reference, PathBuf), SweepError> {
+        let target = self.target;
+        // A path, `<scenarios>/<name>.toml`, or (outside a checkout) the bundled copy.
+        let (mut scenario, reference, path) = match crate::sim::bundled::load_scenario(
+            Path::new(entry),
+            self.scenarios_dir,
+        ) {
+            Err(ScenarioError::Io { source, .. })
+                if source.kind() == std::io::ErrorKind::NotFound =>
+            {
+                return Err(invalid(format!(
+                    "unknown scenario '{entry}': no file {} and no bundled scenario of that name",
+                    scenario_path(entry, self.scenarios_dir).display()
+                )));
+            }
+            found => found?,
+        };
+        if !names.insert(scenario.name.clone()) {
+            return Err(invalid(format!(
+                "scenario '{}' is listed twice",
+                scenario.name
+            )));
+        }
+        let reference = if self.shorten {
+            shorten(&mut scenario, &reference)?
+        } else {
+            reference
+        };
+        let has_target = scenario.controllers.iter().any(|c| c.name == target);
+        if let Some(keep) = self.keep {
+            // (A scenario without the swept controller is refused below, naming it.)
+            if has_target && !keep.iter().any(|k| k == target) {
+                return Err(invalid(format!(
+                    "controllers = {keep:?} leaves out '{target}', the controller the axes vary"
+                )));
+            }
+            if let Some(missing) = keep
+                .iter()
+                .find(|k| !scenario.controllers.iter().any(|c| &c.name == *k))
+            {
+                return Err(invalid(format!(
+                    "controllers: scenario '{}' has no controller named '{missing}' (its \
+                     controllers: {})",
+                    scenario.name,
+                    scenario.controller_names()
+                )));
+            }
+            scenario.controllers.retain(|c| keep.contains(&c.name));
+        }
+        if scenario.enforce_deadline {
+            return Err(invalid(format!(
+                "scenario '{}' sets enforce_deadline = true, but a sweep never enforces the \
+                 wall-clock deadline (its rows must not depend on the machine's load); \
+                 remove the key or run the scenario with `run`",
+                scenario.name
+            )));
+        }
+        Ok((scenario, reference, path))
+    }
+
+    /// The kind of the scenario's swept controller, which it must have.
+    fn swept_kind(&self, scenario: &Scenario) -> Result<&'static ControllerKind, String> {
+        let target = self.target;
+        match scenario.controllers.iter().find(|c| c.name == target) {
+            Some(c) => Ok(c.kind),
+            None => Err(format!(
+                "axes.{target}: scenario '{}' has no controller named '{target}' (its \
+                 controllers: {}); a sweep varies one controller of every scenario, named by \
+                 [axes.NAME] or --controller (default {DEFAULT_TARGET})",
+                scenario.name,
+                scenario.controller_names()
+            )),
+        }
+    }
+}
+
+/// The swept controller's axes from the file's table, each a non-empty list of valid values,
+/// none twice, in the kind's order.
+fn checked_axes(
+    kind: &'static ControllerKind,
+    target: &str,
+    table: toml::Table,
+) -> Result<AxisList, String> {
+    let axes: BTreeMap<Axis, Vec<Value>> = axes_of_kind(kind, target, table)?.into_iter().collect();
+    for (axis, values) in &axes {
+        let key = format!("axes.{target}.{}", axis.name());
+        if values.is_empty() {
+            return Err(format!("{key} is empty: give at least one value"));
+        }
+        for v in values {
+            axis.field().check(v).map_err(|e| format!("{key}: {e}"))?;
+        }
+        let mut seen = HashSet::new();
+        for v in values {
+            if !seen.insert(v.cell()) {
+                let v = axis.value_label(v);
+                return Err(format!("{key}: {v} is listed twice"));
+            }
+        }
+    }
+    Ok(axes.into_iter().collect())
+}
+
+/// The plot metrics and the heatmap's two axes, if named.
+type PlotSettings = (Vec<String>, Option<(Axis, Axis)>);
+
+/// The plot settings: the metrics (the command line's, the file's, or
+/// [`DEFAULT_PLOT_METRICS`]), all known, and the heatmap's two axes if the file names them.
+fn plot_settings(
+    overrides: &SweepOverrides,
+    plot: PlotFile,
+    kind: &'static ControllerKind,
+) -> Result<PlotSettings, String> {
+    let plot_metrics = overrides
+        .plot_metrics
+        .clone()
+        .or(plot.metrics)
+        .unwrap_or_else(|| DEFAULT_PLOT_METRICS.iter().map(|s| s.to_string()).collect());
+    let stats = stat_columns();
+    for m in &plot_metrics {
+        if !stats.contains(&m.as_str()) {
+            return Err(format!(
+                "plot.metrics: unknown metric '{m}' (one of: {})",
+                stats.join(", ")
+            ));
+        }
+    }
+    let plot_axes = match plot.axes {
+        None => None,
+        Some(list) => {
+            let parsed: Vec<Axis> = list
+                .iter()
+                .map(|n| {
+                    Axis::named(kind, n).ok_or_else(|| format!("plot.axes: unknown axis '{n}'"))
+                })
+                .collect::<Result<_, _>>()?;
+            if parsed.len() != 2 || parsed[0] == parsed[1] {
+                return Err("plot.axes must name two different axes (columns, rows)".into());
+            }
+            Some((parsed[0], parsed[1]))
+        }
+    };
+    Ok((plot_metrics, plot_axes))
+}
+
 impl Sweep {
     /// Reads a sweep file (or none: everything from `overrides`), applies the overrides, and
     /// checks everything a run needs: every scenario exists and loads, every axis is a
@@ -414,240 +729,30 @@ impl Sweep {
             source_name: source_name.to_string(),
             message,
         };
-        let mut file: SweepFile = if text.trim().is_empty() {
-            SweepFile {
-                name: "quick".into(),
-                description: "from the command line".into(),
-                scenarios: Vec::new(),
-                seeds: None,
-                shorten: false,
-                axes: toml::Table::new(),
-                plot: PlotFile::default(),
-                controllers: None,
-            }
-        } else {
-            toml::from_str(text).map_err(|e| SweepError::Parse {
-                source_name: source_name.to_string(),
-                message: e.to_string().trim_end().to_string(),
-            })?
-        };
+        let mut file = read_sweep_file(text, source_name)?;
         let name = overrides.name.clone().unwrap_or(file.name);
-        if name.is_empty()
-            || !name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
-        {
-            return Err(invalid(format!(
-                "name '{name}' must be non-empty letters, digits, '_' or '-' (it names the results folder)"
-            )));
-        }
+        check_name(&name).map_err(invalid)?;
         let shorten_runs = overrides.shorten.unwrap_or(file.shorten);
         set_axes(&mut file.axes, &overrides.set).map_err(invalid)?;
 
         let (file_target, file_axes_table, variant_axes) =
             axes_by_controller(file.axes).map_err(invalid)?;
-        let mut plant_combos: Vec<Vec<&toml::Value>> = vec![Vec::new()];
-        for a in &variant_axes {
-            plant_combos = plant_combos
-                .into_iter()
-                .flat_map(|c| {
-                    a.values.iter().map(move |v| {
-                        let mut c = c.clone();
-                        c.push(v);
-                        c
-                    })
-                })
-                .collect();
-        }
-        let target = match (&overrides.controller, file_target) {
-            (Some(cli), Some(f)) if *cli != f => {
-                return Err(invalid(format!(
-                    "--controller names '{cli}' but the file's axes are for '{f}' ([axes.{f}]); \
-                     a sweep varies one controller's settings"
-                )));
-            }
-            (Some(cli), _) => cli.clone(),
-            (None, Some(f)) => f,
-            (None, None) => DEFAULT_TARGET.to_string(),
-        };
+        let target = target_of(overrides, file_target).map_err(invalid)?;
         let seeds = overrides.seeds.clone().or(file.seeds);
-        if let Some(s) = &seeds {
-            if s.is_empty() {
-                return Err(invalid(
-                    "seeds is empty: give at least one, or leave it out for each scenario's own"
-                        .into(),
-                ));
-            }
-            let unique: HashSet<_> = s.iter().collect();
-            if unique.len() != s.len() {
-                return Err(invalid("seeds: a seed is listed twice".into()));
-            }
-        }
+        check_seeds(seeds.as_deref()).map_err(invalid)?;
 
         let entries = overrides.scenarios.clone().unwrap_or(file.scenarios);
-        if entries.is_empty() {
-            return Err(invalid(
-                "scenarios is empty: name at least one base scenario".into(),
-            ));
-        }
-        let mut scenarios = Vec::new();
-        let mut names = HashSet::new();
-        let mut kind: Option<&'static ControllerKind> = None;
-        for entry in &entries {
-            // A path, `<scenarios>/<name>.toml`, or (outside a checkout) the bundled copy.
-            let (mut scenario, reference, path) = match crate::sim::bundled::load_scenario(
-                Path::new(entry),
-                scenarios_dir,
-            ) {
-                Err(ScenarioError::Io { source, .. })
-                    if source.kind() == std::io::ErrorKind::NotFound =>
-                {
-                    return Err(invalid(format!(
-                        "unknown scenario '{entry}': no file {} and no bundled scenario of that name",
-                        scenario_path(entry, scenarios_dir).display()
-                    )));
-                }
-                found => found?,
-            };
-            if !names.insert(scenario.name.clone()) {
-                return Err(invalid(format!(
-                    "scenario '{}' is listed twice",
-                    scenario.name
-                )));
-            }
-            let reference = if shorten_runs {
-                shorten(&mut scenario, &reference)?
-            } else {
-                reference
-            };
-            let has_target = scenario.controllers.iter().any(|c| c.name == target);
-            if let Some(keep) = &file.controllers {
-                // (A scenario without the swept controller is refused below, naming it.)
-                if has_target && !keep.contains(&target) {
-                    return Err(invalid(format!(
-                        "controllers = {keep:?} leaves out '{target}', the controller the axes vary"
-                    )));
-                }
-                if let Some(missing) = keep
-                    .iter()
-                    .find(|k| !scenario.controllers.iter().any(|c| &c.name == *k))
-                {
-                    return Err(invalid(format!(
-                        "controllers: scenario '{}' has no controller named '{missing}' (its \
-                         controllers: {})",
-                        scenario.name,
-                        scenario.controller_names()
-                    )));
-                }
-                scenario.controllers.retain(|c| keep.contains(&c.name));
-            }
-            if scenario.enforce_deadline {
-                return Err(invalid(format!(
-                    "scenario '{}' sets enforce_deadline = true, but a sweep never enforces the \
-                     wall-clock deadline (its rows must not depend on the machine's load); \
-                     remove the key or run the scenario with `run`",
-                    scenario.name
-                )));
-            }
-            if let Some(c) = scenario.controllers.iter().find(|c| c.name == target) {
-                match kind {
-                    None => kind = Some(c.kind),
-                    Some(k) if !std::ptr::eq(k, c.kind) => {
-                        return Err(invalid(format!(
-                            "controller '{target}' is of kind '{}' in scenario '{}' but '{}' in \
-                             another; a sweep's axes are one kind's settings",
-                            c.kind.kind, scenario.name, k.kind
-                        )));
-                    }
-                    Some(_) => {}
-                }
-            } else {
-                return Err(invalid(format!(
-                    "axes.{target}: scenario '{}' has no controller named '{target}' (its \
-                     controllers: {}); a sweep varies one controller of every scenario, named by \
-                     [axes.NAME] or --controller (default {DEFAULT_TARGET})",
-                    scenario.name,
-                    scenario.controller_names()
-                )));
-            }
-            for combo in &plant_combos {
-                let mut variant = scenario.clone();
-                for (a, v) in variant_axes.iter().zip(combo) {
-                    variant.set(&a.path, (*v).clone()).map_err(|e| {
-                        invalid(format!(
-                            "axes.{} = {v}: scenario '{}': {e}",
-                            a.path, scenario.name
-                        ))
-                    })?;
-                }
-                scenarios.push(SweepScenario {
-                    path: path.clone(),
-                    scenario: variant,
-                    reference: reference.clone(),
-                    variant_cells: combo.iter().map(|v| VariantAxis::cell(v)).collect(),
-                });
-            }
-        }
-
-        // The swept controller's kind: its settings are the axes and the settings columns.
-        let kind: &'static ControllerKind =
-            kind.expect("every scenario has the swept controller, and there is one at least");
-        let axes: BTreeMap<Axis, Vec<Value>> = axes_of_kind(kind, &target, file_axes_table)
-            .map_err(invalid)?
-            .into_iter()
-            .collect();
-        for (axis, values) in &axes {
-            let key = format!("axes.{target}.{}", axis.name());
-            if values.is_empty() {
-                return Err(invalid(format!("{key} is empty: give at least one value")));
-            }
-            for v in values {
-                axis.field()
-                    .check(v)
-                    .map_err(|e| invalid(format!("{key}: {e}")))?;
-            }
-            let mut seen = HashSet::new();
-            for v in values {
-                if !seen.insert(v.cell()) {
-                    let v = axis.value_label(v);
-                    return Err(invalid(format!("{key}: {v} is listed twice")));
-                }
-            }
-        }
-        let axes: Vec<(Axis, Vec<Value>)> = axes.into_iter().collect();
-
-        let plot_metrics = overrides
-            .plot_metrics
-            .clone()
-            .or(file.plot.metrics)
-            .unwrap_or_else(|| DEFAULT_PLOT_METRICS.iter().map(|s| s.to_string()).collect());
-        let stats = stat_columns();
-        for m in &plot_metrics {
-            if !stats.contains(&m.as_str()) {
-                return Err(invalid(format!(
-                    "plot.metrics: unknown metric '{m}' (one of: {})",
-                    stats.join(", ")
-                )));
-            }
-        }
-        let plot_axes = match file.plot.axes {
-            None => None,
-            Some(list) => {
-                let parsed: Vec<Axis> = list
-                    .iter()
-                    .map(|n| {
-                        Axis::named(kind, n)
-                            .ok_or_else(|| invalid(format!("plot.axes: unknown axis '{n}'")))
-                    })
-                    .collect::<Result<_, _>>()?;
-                if parsed.len() != 2 || parsed[0] == parsed[1] {
-                    return Err(invalid(
-                        "plot.axes must name two different axes (columns, rows)".into(),
-                    ));
-                }
-                Some((parsed[0], parsed[1]))
-            }
+        let base = BaseScenarios {
+            target: &target,
+            keep: file.controllers.as_deref(),
+            shorten: shorten_runs,
+            variant_axes: &variant_axes,
+            scenarios_dir,
         };
+        let (scenarios, kind) = base.load(&entries, &invalid)?;
+        let axes = checked_axes(kind, &target, file_axes_table).map_err(invalid)?;
+        let (plot_metrics, plot_axes) =
+            plot_settings(overrides, file.plot, kind).map_err(invalid)?;
 
         let sweep = Sweep {
             name,
@@ -663,25 +768,31 @@ impl Sweep {
             plot_metrics,
             plot_axes,
         };
-        // The grid's size before it is built: a million points already take gigabytes.
-        let combos: usize = sweep
+        sweep.check_size().map_err(invalid)?;
+        sweep.try_points().map_err(invalid)?;
+        Ok(sweep)
+    }
+
+    /// The grid's size before it is built (a million points already take gigabytes): at most
+    /// [`MAX_GRID_POINTS`].
+    fn check_size(&self) -> Result<(), String> {
+        let combos: usize = self
             .axes
             .iter()
             .map(|(_, v)| v.len())
             .try_fold(1usize, |n, k| n.checked_mul(k))
             .unwrap_or(usize::MAX);
-        let seeds = sweep.seeds.as_ref().map_or(1, Vec::len);
+        let seeds = self.seeds.as_ref().map_or(1, Vec::len);
         let upper = combos
             .saturating_mul(seeds)
-            .saturating_mul(sweep.scenarios.len());
+            .saturating_mul(self.scenarios.len());
         if upper > MAX_GRID_POINTS {
-            return Err(invalid(format!(
+            return Err(format!(
                 "this grid is {upper} runs (axes x seeds x scenarios), more than the \
                  {MAX_GRID_POINTS} a sweep may hold: split it into several sweeps or shards"
-            )));
+            ));
         }
-        sweep.try_points().map_err(invalid)?;
-        Ok(sweep)
+        Ok(())
     }
 
     /// Every combination of the axes' values, the first axis slowest.

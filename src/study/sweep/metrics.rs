@@ -1,6 +1,12 @@
 //! The metrics a sweep adds to the closed-loop ones, computed from the trace: vibration at a limit, settling to the final value, the error against the feasible reference.
 
-use super::*;
+use crate::control::JointLimits;
+use crate::math::stats::rms;
+use crate::sim::metrics::{MIN_SETTLING_BAND_RAD, SETTLING_BAND, STEADY_WINDOW_S};
+use crate::sim::reference::Reference;
+use crate::sim::trace::Trace;
+
+use super::VIBRATION_WINDOW_S;
 
 /// Metrics of a run that the closed-loop metrics lack, computed from the true joint angles.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -26,7 +26,7 @@
 //! the scenarios' controller named `mppi` ([`Sweep::target`]; one controller per sweep), and
 //! `--set mppi.temperature=0.1,1` names them on the command line. Which settings can be swept,
 //! their symbols and their values come from that controller's kind in the registry: its
-//! fields' descriptors marked sweepable ([`ControllerKind::fields`], [`crate::settings::Field::sweep`];
+//! fields' descriptors marked sweepable ([`ControllerKind::fields`](crate::control::kind::ControllerKind::fields), [`crate::settings::Field::sweep`];
 //! [`Axis`] is one of them). Every value is read once, typed, and checked against the field's
 //! range when the file is read, and by the kind's rules when the grid is built. The scenarios'
 //! other controllers are the baselines: each runs once (once per seed if it draws random
@@ -68,33 +68,6 @@
 //! combination of the other swept axes (titled e.g. "sampling = independent"), or lines over
 //! the one swept axis. A categorical axis has no scale to draw a line over: when `sampling`
 //! is the only swept axis the plot is a one-row heatmap, a cell per scheme.
-
-use std::collections::{BTreeMap, HashSet};
-use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::mpsc;
-use std::time::{Duration, Instant};
-
-use serde::Deserialize;
-
-use crate::control::JointLimits;
-use crate::control::kind::{BuildContext, ControllerKind};
-use crate::control::registry::ControllerSpec;
-use crate::mapping::Mapping;
-use crate::math::stats::rms;
-use crate::plant::kinematics::AnkleGeometry;
-use crate::plant::{Plant, PlantError};
-use crate::report::output::{write_atomic, write_atomic_with};
-use crate::report::plot::{Figure, LegendPosition, LineStyle, Marker, Panel, RefLine, Series};
-use crate::sim::episode::{Episode, Pacing, run_episode};
-use crate::sim::experiment::{self, DEFAULT_WEIGHTS};
-use crate::sim::metrics::{JointMetrics, MIN_SETTLING_BAND_RAD, RunMetrics, SETTLING_BAND};
-use crate::sim::metrics::{STEADY_WINDOW_S, evaluate};
-use crate::sim::reference::{Reference, ReferenceSpec};
-use crate::sim::scenario::{Scenario, ScenarioError};
-use crate::sim::trace::Trace;
 
 /// With `shorten = true` the event (step, spline start, sine start) moves to this time, s.
 /// The scenarios hold still for 8 s before it; 0.5 s is enough for the plant to rest (it

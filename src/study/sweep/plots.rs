@@ -1,7 +1,15 @@
 //! The sweep's figures: heatmaps over two swept axes, or lines over one.
 
-use super::*;
+use std::path::{Path, PathBuf};
+
+use crate::control::registry::ControllerSpec;
+use crate::report::plot::{Figure, LegendPosition, LineStyle, Marker, Panel, RefLine, Series};
 use crate::study::figures::{controller_label, kind_colour};
+
+use super::axes::Axis;
+use super::file::Sweep;
+use super::robustness::robustness_figures;
+use super::summary::Group;
 
 /// A metric's plot label and the factor to its display unit (rad -> mrad, s -> ms).
 pub fn metric_label(metric: &str) -> (String, f64) {

@@ -7,8 +7,13 @@
 //! limit cycle that happens to enter the band in the run's last milliseconds has not
 //! settled).
 
-use super::*;
+use crate::report::plot::{Figure, Panel};
 use crate::study::figures::controller_label;
+
+use super::axes::{Axis, VariantAxis};
+use super::file::Sweep;
+use super::plots::{fmt_value, is_limit_metric, metric_label};
+use super::summary::Group;
 
 /// A limit violation beyond this fails the bound, rad (5 mrad).
 pub const FAIL_VIOLATION_RAD: f64 = 0.005;

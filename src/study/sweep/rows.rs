@@ -1,6 +1,15 @@
 //! One CSV row per run: its columns, the row of a finished run, and reading and writing the result files.
 
-use super::*;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use crate::control::kind::ControllerKind;
+use crate::report::output::write_atomic_with;
+use crate::sim::metrics::{JointMetrics, RunMetrics};
+
+use super::axes::{Axis, num, opt_num};
+use super::file::{Point, Sweep, SweepError};
+use super::metrics::SweepMetrics;
 
 /// The columns that say which run a row is (before the metrics).
 pub(super) const KEY_COLUMNS: [&str; 8] = [

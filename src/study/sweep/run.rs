@@ -1,6 +1,28 @@
 //! Running a grid (in parallel, resumable, by shard) and merging the shards' files.
 
-use super::*;
+use std::collections::{BTreeMap, HashSet};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use crate::mapping::Mapping;
+use crate::plant::{Plant, PlantError};
+use crate::report::output::write_atomic;
+use crate::sim::episode::Pacing;
+use crate::sim::experiment::{self, DEFAULT_WEIGHTS, Experiment, Setup};
+use crate::sim::metrics::{RunMetrics, evaluate};
+
+use super::file::{LARGE_GRID_POINTS, LONG_SWEEP_S, Point, Shard, Sweep, SweepError};
+use super::metrics::{SweepMetrics, sweep_metrics};
+use super::plots::write_plots;
+use super::robustness::{boundaries, boundaries_markdown};
+use super::rows::{
+    KEY_COLUMNS, MEASURED_COLUMNS, check_existing, check_holds, columns, cost, failed_cells,
+    point_cells, read_csv, result_cells, with_check, write_csv,
+};
+use super::summary::{Group, summarise, write_summary_csv};
 
 /// How to run a sweep.
 #[derive(Debug, Clone)]
@@ -91,34 +113,17 @@ pub(super) fn run_point(
 ) -> anyhow::Result<(RunMetrics, SweepMetrics)> {
     let sc = &sweep.scenarios[p.scenario];
     let scenario = &sc.scenario;
-    let (mapping, faults) = experiment::arm_faults(mapping, &scenario.faults, plant.timestep());
     // Offline: the deadline is off, so a loaded machine computes the same rollouts.
-    let ctx = BuildContext {
-        mapping,
+    let setup = Setup {
         seed: p.seed.unwrap_or(scenario.seed),
         enforce_deadline: false,
     };
-    let mut controller = p.controller.build(&ctx)?;
-    let spec = scenario.plant.spec();
-    let mut variant = plant.variant_for(spec)?;
-    let plant = match variant.as_mut() {
-        Some(v) => v,
-        None => plant,
-    };
-    let mut robot = plant.robot(spec, ctx.seed)?.with_faults(faults);
-    let episode = Episode {
-        reference: &sc.reference,
-        limits: scenario.limits.as_ref(),
-        duration_s: scenario.duration_s,
-        pacing: Pacing::AsFastAsPossible,
-    };
-    let trace = run_episode(
-        plant,
-        &mut robot,
-        controller.as_mut(),
-        &p.controller.name,
-        &episode,
-    )?;
+    let mut experiment = Experiment::prepare(plant, scenario, mapping, setup)?;
+    let mut controller = experiment.controller(&p.controller)?;
+    let episode = Experiment::episode(scenario, &sc.reference, Pacing::AsFastAsPossible);
+    let trace = experiment
+        .rig
+        .run(controller.as_mut(), &p.controller.name, &episode)?;
     let limits = scenario.limits.as_ref();
     Ok((
         evaluate(&trace, &sc.reference, limits),
@@ -143,20 +148,12 @@ pub fn run(
     // One sweep per folder: a second one into the same --out would replace this one's grid.
     let _lock = crate::report::lock::DirLock::acquire(&opts.out_dir)?;
     let mut probe = Plant::load(&opts.model)?;
-    probe.reset();
-    let start_pose = probe.joint_truth().q;
-    let geometry = AnkleGeometry::from_model(probe.model())?;
     let mut mappings = Vec::new();
     for sc in &sweep.scenarios {
-        sc.scenario
-            .check_reachable(&sc.reference, &geometry, &sc.path)?;
-        sc.scenario
-            .check_rate(&sc.reference, probe.timestep(), &sc.path)?;
-        sc.scenario.check_start(start_pose, &sc.path)?;
-        let weights = sc.scenario.weights.as_deref().unwrap_or(&opts.weights);
-        mappings.push(experiment::load_mapping(
-            sc.scenario.mapping,
-            Some(weights),
+        let geometry = Experiment::check(&mut probe, &sc.scenario, &sc.reference, &sc.path)?;
+        mappings.push(experiment::scenario_mapping(
+            &sc.scenario,
+            &opts.weights,
             &geometry,
         )?);
     }

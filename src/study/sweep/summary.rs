@@ -1,6 +1,17 @@
 //! The summary over seeds per setting, and the paper's question (which setting vibrates least at the limit) answered from it.
 
-use super::*;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use crate::control::kind::ControllerKind;
+use crate::report::output::write_atomic_with;
+
+use super::axes::{Axis, opt_num};
+use super::file::Sweep;
+use super::plots::{fmt_value, metric_label};
+use super::rows::{
+    KEY_COLUMNS, MEASURED_COLUMNS, STATUS_COLUMN, columns, stat_columns, timing_path,
+};
 
 /// The runs of one setting (scenario, controller, every axis) over its seeds.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,4 +1,16 @@
-use super::*;
+use std::path::Path;
+
+use crate::control::JointLimits;
+use crate::sim::reference::{Reference, ReferenceSpec};
+use crate::sim::trace::Trace;
+
+use super::DEFAULT_PLOT_METRICS;
+use super::axes::{Axis, num};
+use super::file::{Shard, Sweep, SweepOverrides};
+use super::metrics::sweep_metrics;
+use super::plots::fmt_value;
+use super::rows::stat_columns;
+use super::summary::{Group, best_settings_text};
 
 #[test]
 fn shards_parse_and_partition_the_grid() {
