@@ -3,7 +3,9 @@
 use std::path::{Path, PathBuf};
 
 use crate::control::registry::ControllerSpec;
-use crate::report::plot::{Figure, LegendPosition, LineStyle, Marker, Panel, RefLine, Series};
+use crate::report::plot::{
+    Figure, LegendPosition, LineStyle, Marker, Panel, RGBColor, RefLine, Series,
+};
 use crate::study::figures::{controller_label, kind_colour};
 
 use super::axes::Axis;
@@ -154,15 +156,16 @@ pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
         Some(s) if s.len() > 1 && seeded => format!(", {} seeds", s.len()),
         _ => String::new(),
     };
-    let find = |scenario: &str, fixed: &[(Axis, f64)]| -> Vec<&Group> {
-        groups
-            .iter()
-            .filter(|g| {
-                g.scenario == scenario
-                    && g.controller == sweep.target
-                    && fixed.iter().all(|(a, v)| g.setting(*a) == Some(*v))
-            })
-            .collect()
+    let panels_of = PanelMaker {
+        sweep,
+        groups,
+        ax,
+        ay,
+        xs,
+        ys,
+        target_label,
+        target_colour,
+        spread: !seeds_note.is_empty(),
     };
     let mut figures = Vec::new();
     for metric in &sweep.plot_metrics {
@@ -204,103 +207,22 @@ pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
                 if let Some(b) = &baseline_label {
                     title.push_str(&format!("; {b}: {}{unit}", fmt_value(pd)));
                 }
+                let what = PanelMetric {
+                    scenario: name,
+                    combo,
+                    metric,
+                    scale,
+                    label: &label,
+                };
                 if ax != ay || ax.is_categorical() {
-                    // One row per value of the row axis; a lone categorical axis has no scale
-                    // for a line, so it gets one row of cells.
-                    let rows: Vec<Option<f64>> = if ax != ay {
-                        ys.iter().copied().map(Some).collect()
-                    } else {
-                        vec![None]
-                    };
-                    let mut grid = Vec::new();
-                    for &y in &rows {
-                        let mut row = Vec::new();
-                        for &x in &xs {
-                            let mut fixed = combo.clone();
-                            fixed.push((ax, x));
-                            fixed.extend(y.map(|y| (ay, y)));
-                            let v = find(name, &fixed)
-                                .first()
-                                .and_then(|g| g.mean_of(metric))
-                                .map_or(f64::NAN, |v| v * scale);
-                            row.push(v);
-                        }
-                        grid.push(row);
-                    }
-                    let (y_labels, y_label) = if ax != ay {
-                        (
-                            ys.iter().map(|&y| ay.position_label(y)).collect(),
-                            ay.label(),
-                        )
-                    } else {
-                        (vec![target_label.clone()], String::new())
-                    };
-                    panels.push(
-                        Panel::heatmap(
-                            xs.iter().map(|&x| ax.position_label(x)).collect(),
-                            y_labels,
-                            grid,
-                            label.clone(),
-                        )
-                        .title(title)
-                        .x_label(ax.label())
-                        .y_label(y_label),
-                    );
+                    panels.push(panels_of.heatmap(&what).title(title));
                 } else {
-                    let (mut px, mut py, mut lo, mut hi) =
-                        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-                    for &x in &xs {
-                        let mut fixed = combo.clone();
-                        fixed.push((ax, x));
-                        let g = find(name, &fixed);
-                        let Some(g) = g.first() else { continue };
-                        let m = g.mean_of(metric).map_or(f64::NAN, |v| v * scale);
-                        let s = g.std_of(metric).map_or(0.0, |v| v * scale);
-                        px.push(x);
-                        py.push(m);
-                        lo.push(m - s);
-                        hi.push(m + s);
-                    }
-                    let mut series = vec![Series::new(
-                        target_label.clone(),
-                        px.clone(),
-                        py,
-                        LineStyle::solid(target_colour, 2).with_marker(Marker::Circle),
-                    )];
-                    if seeds_note.is_empty() {
-                        // One seed: no spread to show.
-                    } else {
-                        let spread = LineStyle::dashed(target_colour, 1);
-                        series.push(Series::new(
-                            format!("{target_label} mean +/- std"),
-                            px.clone(),
-                            lo,
-                            spread,
-                        ));
-                        series.push(Series::new("", px.clone(), hi, spread));
-                    }
-                    let mut panel = Panel::lines(series)
-                        .title(title)
-                        .x_label(ax.label())
-                        .y_label(label.clone())
-                        .legend(LegendPosition::Best);
-                    if let (Some(pd), Some(b), Some(label)) =
-                        (pd.filter(|v| v.is_finite()), baseline, &baseline_label)
-                    {
-                        panel = panel.h_line(RefLine::new(
-                            pd,
-                            label.clone(),
-                            LineStyle::dashed(kind_colour(b.kind), 2),
-                        ));
-                    }
-                    let positive = xs.iter().all(|&x| x > 0.0);
-                    let (mn, mx) = xs
-                        .iter()
-                        .fold((f64::INFINITY, 0.0_f64), |(a, b), &x| (a.min(x), b.max(x)));
-                    if positive && mx / mn >= 10.0 {
-                        panel = panel.log_x();
-                    }
-                    panels.push(panel);
+                    let reference = pd
+                        .filter(|v| v.is_finite())
+                        .zip(baseline)
+                        .zip(baseline_label.as_ref())
+                        .map(|((pd, b), label)| (pd, b, label.as_str()));
+                    panels.push(panels_of.lines(&what, reference).title(title));
                 }
             }
         }
@@ -315,4 +237,145 @@ pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
         figures.push((metric.clone(), fig));
     }
     figures
+}
+
+/// What one panel of [`plot_figures`] shows: a scenario's metric at a combination of the
+/// other swept axes.
+struct PanelMetric<'a> {
+    scenario: &'a str,
+    combo: &'a [(Axis, f64)],
+    metric: &'a str,
+    scale: f64,
+    label: &'a str,
+}
+
+/// What every panel of [`plot_figures`] shares: the sweep, its summary, the plotted axes
+/// (columns `ax`, rows `ay`; the same axis for lines) and their values, the swept
+/// controller's label and colour, and whether to draw the spread over seeds.
+struct PanelMaker<'a> {
+    sweep: &'a Sweep,
+    groups: &'a [Group],
+    ax: Axis,
+    ay: Axis,
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    target_label: String,
+    target_colour: RGBColor,
+    spread: bool,
+}
+
+impl PanelMaker<'_> {
+    /// The swept controller's groups of `scenario` at the `fixed` axis values.
+    fn find(&self, scenario: &str, fixed: &[(Axis, f64)]) -> Vec<&Group> {
+        self.groups
+            .iter()
+            .filter(|g| {
+                g.scenario == scenario
+                    && g.controller == self.sweep.target
+                    && fixed.iter().all(|(a, v)| g.setting(*a) == Some(*v))
+            })
+            .collect()
+    }
+
+    /// A heatmap over the two axes (one row per value of the row axis; a lone categorical
+    /// axis has no scale for a line, so it gets one row of cells).
+    fn heatmap(&self, what: &PanelMetric<'_>) -> Panel {
+        let (ax, ay) = (self.ax, self.ay);
+        let rows: Vec<Option<f64>> = if ax != ay {
+            self.ys.iter().copied().map(Some).collect()
+        } else {
+            vec![None]
+        };
+        let mut grid = Vec::new();
+        for &y in &rows {
+            let mut row = Vec::new();
+            for &x in &self.xs {
+                let mut fixed = what.combo.to_vec();
+                fixed.push((ax, x));
+                fixed.extend(y.map(|y| (ay, y)));
+                let v = self
+                    .find(what.scenario, &fixed)
+                    .first()
+                    .and_then(|g| g.mean_of(what.metric))
+                    .map_or(f64::NAN, |v| v * what.scale);
+                row.push(v);
+            }
+            grid.push(row);
+        }
+        let (y_labels, y_label) = if ax != ay {
+            (
+                self.ys.iter().map(|&y| ay.position_label(y)).collect(),
+                ay.label(),
+            )
+        } else {
+            (vec![self.target_label.clone()], String::new())
+        };
+        Panel::heatmap(
+            self.xs.iter().map(|&x| ax.position_label(x)).collect(),
+            y_labels,
+            grid,
+            what.label.to_string(),
+        )
+        .x_label(ax.label())
+        .y_label(y_label)
+    }
+
+    /// Lines over the one swept axis: the mean (and with several seeds the mean +/- std),
+    /// and the baseline's value `reference` (value, controller, label) as a dashed line.
+    fn lines(
+        &self,
+        what: &PanelMetric<'_>,
+        reference: Option<(f64, &ControllerSpec, &str)>,
+    ) -> Panel {
+        let (ax, colour) = (self.ax, self.target_colour);
+        let (mut px, mut py, mut lo, mut hi) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for &x in &self.xs {
+            let mut fixed = what.combo.to_vec();
+            fixed.push((ax, x));
+            let g = self.find(what.scenario, &fixed);
+            let Some(g) = g.first() else { continue };
+            let m = g.mean_of(what.metric).map_or(f64::NAN, |v| v * what.scale);
+            let s = g.std_of(what.metric).map_or(0.0, |v| v * what.scale);
+            px.push(x);
+            py.push(m);
+            lo.push(m - s);
+            hi.push(m + s);
+        }
+        let mut series = vec![Series::new(
+            self.target_label.clone(),
+            px.clone(),
+            py,
+            LineStyle::solid(colour, 2).with_marker(Marker::Circle),
+        )];
+        if self.spread {
+            let spread = LineStyle::dashed(colour, 1);
+            series.push(Series::new(
+                format!("{} mean +/- std", self.target_label),
+                px.clone(),
+                lo,
+                spread,
+            ));
+            series.push(Series::new("", px.clone(), hi, spread));
+        }
+        let mut panel = Panel::lines(series)
+            .x_label(ax.label())
+            .y_label(what.label.to_string())
+            .legend(LegendPosition::Best);
+        if let Some((pd, b, label)) = reference {
+            panel = panel.h_line(RefLine::new(
+                pd,
+                label.to_string(),
+                LineStyle::dashed(kind_colour(b.kind), 2),
+            ));
+        }
+        let positive = self.xs.iter().all(|&x| x > 0.0);
+        let (mn, mx) = self
+            .xs
+            .iter()
+            .fold((f64::INFINITY, 0.0_f64), |(a, b), &x| (a.min(x), b.max(x)));
+        if positive && mx / mn >= 10.0 {
+            panel = panel.log_x();
+        }
+        panel
+    }
 }

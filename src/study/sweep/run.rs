@@ -147,17 +147,7 @@ pub fn run(
     let start = Instant::now();
     // One sweep per folder: a second one into the same --out would replace this one's grid.
     let _lock = crate::report::lock::DirLock::acquire(&opts.out_dir)?;
-    let mut probe = Plant::load(&opts.model)?;
-    let mut mappings = Vec::new();
-    for sc in &sweep.scenarios {
-        let geometry = Experiment::check(&mut probe, &sc.scenario, &sc.reference, &sc.path)?;
-        mappings.push(experiment::scenario_mapping(
-            &sc.scenario,
-            &opts.weights,
-            &geometry,
-        )?);
-    }
-    drop(probe);
+    let mappings = checked_mappings(sweep, opts)?;
 
     let points = sweep.points();
     let grid = sweep.grid_hash();
@@ -217,41 +207,12 @@ pub fn run(
     let stop = AtomicBool::new(false);
     let mut failure: Option<anyhow::Error> = None;
     std::thread::scope(|scope| {
-        let (tx, rx) = mpsc::channel::<(usize, anyhow::Result<Vec<String>>)>();
+        let (tx, rx) = mpsc::channel::<WorkerResult>();
         for _ in 0..threads {
             let tx = tx.clone();
             let (pending, next, stop, mappings) = (&pending, &next, &stop, &mappings);
             let model = &opts.model;
-            scope.spawn(move || {
-                let mut plant = match Plant::load(model) {
-                    Ok(p) => p,
-                    Err(e) => {
-                        let _ = tx.send((usize::MAX, Err(e.into())));
-                        return;
-                    }
-                };
-                while !stop.load(Ordering::Relaxed) {
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(p) = pending.get(i) else { break };
-                    let result = match run_point(&mut plant, sweep, &mappings[p.scenario], p) {
-                        Ok((m, x)) => Ok(result_cells(&m, &x, threads)),
-                        // A point whose simulation diverges is a finding, not a failure of
-                        // the sweep: recorded as such, with no numbers.
-                        Err(e)
-                            if matches!(
-                                e.downcast_ref::<PlantError>(),
-                                Some(PlantError::Diverged { .. })
-                            ) =>
-                        {
-                            Ok(failed_cells(format!("diverged: {e}"), threads))
-                        }
-                        Err(e) => Err(e),
-                    };
-                    if tx.send((i, result)).is_err() {
-                        break;
-                    }
-                }
-            });
+            scope.spawn(move || work(model, sweep, pending, mappings, threads, (next, stop), &tx));
         }
         drop(tx);
         let mut last_write = Instant::now();
@@ -302,32 +263,12 @@ pub fn run(
         )));
     }
 
-    let mut written = Vec::new();
-    let mut summary = Vec::new();
-    if opts.shard.is_none() {
+    let (summary, written) = if opts.shard.is_none() {
         let all: Vec<Vec<String>> = rows.into_values().collect();
-        let plant = sweep.variant_columns();
-        summary = summarise(sweep.kind, &plant, &all);
-        let path = opts.out_dir.join("summary.csv");
-        write_summary_csv(sweep.kind, &plant, &path, &summary)?;
-        written.push(path);
-        written.extend(write_plots(sweep, &summary, &opts.out_dir)?);
-        let bounds = boundaries(sweep, &summary);
-        if !bounds.is_empty() {
-            let path = opts.out_dir.join("robustness.md");
-            let text = format!(
-                "# {}: where each controller fails
-
-{}
-{}",
-                sweep.name,
-                sweep.description,
-                boundaries_markdown(sweep, &bounds)
-            );
-            write_atomic(&path, text.as_bytes())?;
-            written.push(path);
-        }
-    }
+        whole_grid_files(sweep, &opts.out_dir, &all)?
+    } else {
+        (Vec::new(), Vec::new())
+    };
     Ok(SweepOutcome {
         csv: csv_path,
         grid_points: total,
@@ -339,6 +280,99 @@ pub fn run(
         summary,
         written,
     })
+}
+
+/// Checks every scenario of the sweep against the model ([`Experiment::check`]) and loads
+/// each one's mapping (its weights, or the options'), once for all its runs.
+fn checked_mappings(sweep: &Sweep, opts: &RunOptions) -> anyhow::Result<Vec<Arc<dyn Mapping>>> {
+    let mut probe = Plant::load(&opts.model)?;
+    let mut mappings = Vec::new();
+    for sc in &sweep.scenarios {
+        let geometry = Experiment::check(&mut probe, &sc.scenario, &sc.reference, &sc.path)?;
+        mappings.push(experiment::scenario_mapping(
+            &sc.scenario,
+            &opts.weights,
+            &geometry,
+        )?);
+    }
+    Ok(mappings)
+}
+
+/// A worker's result: the index into the pending points (`usize::MAX`: the worker could not
+/// load the model) and the row's result cells.
+type WorkerResult = (usize, anyhow::Result<Vec<String>>);
+
+/// One worker thread: its own plant, the next pending point until none is left or `stop`
+/// is set (`next` counts the claimed points), each result sent on `tx`.
+fn work(
+    model: &Path,
+    sweep: &Sweep,
+    pending: &[&Point],
+    mappings: &[Arc<dyn Mapping>],
+    threads: usize,
+    (next, stop): (&AtomicUsize, &AtomicBool),
+    tx: &mpsc::Sender<WorkerResult>,
+) {
+    let mut plant = match Plant::load(model) {
+        Ok(p) => p,
+        Err(e) => {
+            let _ = tx.send((usize::MAX, Err(e.into())));
+            return;
+        }
+    };
+    while !stop.load(Ordering::Relaxed) {
+        let i = next.fetch_add(1, Ordering::Relaxed);
+        let Some(p) = pending.get(i) else { break };
+        let result = match run_point(&mut plant, sweep, &mappings[p.scenario], p) {
+            Ok((m, x)) => Ok(result_cells(&m, &x, threads)),
+            // A point whose simulation diverges is a finding, not a failure of
+            // the sweep: recorded as such, with no numbers.
+            Err(e)
+                if matches!(
+                    e.downcast_ref::<PlantError>(),
+                    Some(PlantError::Diverged { .. })
+                ) =>
+            {
+                Ok(failed_cells(format!("diverged: {e}"), threads))
+            }
+            Err(e) => Err(e),
+        };
+        if tx.send((i, result)).is_err() {
+            break;
+        }
+    }
+}
+
+/// A whole grid's files beside the result file: `summary.csv`, the plots and, with failure
+/// boundaries, `robustness.md`. Returns the summary and the files written.
+fn whole_grid_files(
+    sweep: &Sweep,
+    out_dir: &Path,
+    all: &[Vec<String>],
+) -> anyhow::Result<(Vec<Group>, Vec<PathBuf>)> {
+    let mut written = Vec::new();
+    let plant = sweep.variant_columns();
+    let summary = summarise(sweep.kind, &plant, all);
+    let path = out_dir.join("summary.csv");
+    write_summary_csv(sweep.kind, &plant, &path, &summary)?;
+    written.push(path);
+    written.extend(write_plots(sweep, &summary, out_dir)?);
+    let bounds = boundaries(sweep, &summary);
+    if !bounds.is_empty() {
+        let path = out_dir.join("robustness.md");
+        let text = format!(
+            "# {}: where each controller fails
+
+{}
+{}",
+            sweep.name,
+            sweep.description,
+            boundaries_markdown(sweep, &bounds)
+        );
+        write_atomic(&path, text.as_bytes())?;
+        written.push(path);
+    }
+    Ok((summary, written))
 }
 
 /// Joins shard files into one result file (sorted by index), identical to a single run's file
