@@ -187,9 +187,10 @@ pub(super) fn opt_num(v: Option<f64>) -> String {
 }
 
 /// One setting of the scenarios themselves that a sweep varies, by its path as
-/// [`Scenario::set`] takes it: a key of the `[plant]` table (`plant.sensor.delay_ticks`, from
-/// `[axes.plant.sensor] delay_ticks = [...]`) or the scenario's `mapping` (from
-/// `[axes.scenario] mapping = ["network", "exact"]`), and its values as written.
+/// [`Scenario::set`](crate::sim::scenario::Scenario::set) takes it: a key of the `[plant]`
+/// table (`plant.sensor.delay_ticks`, from `[axes.plant.sensor] delay_ticks = [...]`) or the
+/// scenario's `mapping` (from `[axes.scenario] mapping = ["network", "exact"]`), and its
+/// values as written.
 #[derive(Debug, Clone, PartialEq)]
 pub struct VariantAxis {
     /// The path, e.g. `plant.sensor.delay_ticks` or `mapping`.

@@ -20,8 +20,9 @@ pub struct Group {
     pub scenario: String,
     /// The controller's name in the scenario.
     pub controller: String,
-    /// The scenario axes' columns (`plant.<path>`, `mapping`: [`VariantAxis`]) and this
-    /// group's cells in them (none without such axes).
+    /// The scenario axes' columns (`plant.<path>`, `mapping`:
+    /// [`VariantAxis`](super::axes::VariantAxis)) and this group's cells in them (none without
+    /// such axes).
     pub variant: Vec<(String, String)>,
     /// The names of the settings columns (the swept kind's sweepable settings).
     pub setting_names: Vec<String>,
