@@ -31,7 +31,7 @@ use crate::mapping::Mapping;
 use crate::mapping::network::{MPPI_BATCH_PRECISION, MappingNetwork};
 use crate::math::stats::quantile;
 use crate::plant::Plant;
-use crate::sim::episode::{Pacing, run_episode};
+use crate::sim::episode::Pacing;
 use crate::sim::experiment;
 use crate::sim::scenario::Scenario;
 

@@ -1,6 +1,17 @@
 //! The summary over seeds per setting, and the paper's question (which setting vibrates least at the limit) answered from it.
 
-use super::*;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use crate::control::kind::ControllerKind;
+use crate::report::output::write_atomic_with;
+
+use super::axes::{Axis, opt_num};
+use super::file::Sweep;
+use super::plots::{fmt_value, metric_label};
+use super::rows::{
+    KEY_COLUMNS, MEASURED_COLUMNS, STATUS_COLUMN, columns, stat_columns, timing_path,
+};
 
 /// The runs of one setting (scenario, controller, every axis) over its seeds.
 #[derive(Debug, Clone, PartialEq)]
@@ -9,8 +20,9 @@ pub struct Group {
     pub scenario: String,
     /// The controller's name in the scenario.
     pub controller: String,
-    /// The scenario axes' columns (`plant.<path>`, `mapping`: [`VariantAxis`]) and this
-    /// group's cells in them (none without such axes).
+    /// The scenario axes' columns (`plant.<path>`, `mapping`:
+    /// [`VariantAxis`](super::axes::VariantAxis)) and this group's cells in them (none without
+    /// such axes).
     pub variant: Vec<(String, String)>,
     /// The names of the settings columns (the swept kind's sweepable settings).
     pub setting_names: Vec<String>,
