@@ -14,6 +14,7 @@ use serde::Serialize;
 
 use crate::sim::metrics::RunMetrics;
 use crate::study::paper::{self, VIOLATION_BOUND_RAD};
+use crate::study::study::{Context, Study, entry_of};
 
 /// Per scenario, per controller, every metric.
 pub type ScenarioMetrics = BTreeMap<String, BTreeMap<String, RunMetrics>>;
@@ -752,5 +753,31 @@ mod tests {
                 "{v:?}"
             );
         }
+    }
+}
+
+/// The claims' part of `reproduce` ([`Study`]): decided on the scenarios' and the hardware
+/// profile's metrics; the hardware section of the summary writes them.
+#[derive(Debug, Default)]
+pub struct Part(pub Vec<Claim>);
+
+impl Study for Part {
+    fn name(&self) -> &'static str {
+        "claims"
+    }
+
+    fn run(&mut self, ctx: &mut Context<'_>) -> anyhow::Result<()> {
+        let shared = &ctx.shared;
+        self.0 = decide(
+            &paper::scenarios_of(&shared.scenarios),
+            shared.hardware_scenarios.as_ref(),
+            shared.hardware_gains_on_ideal_plant.as_ref(),
+        );
+        ctx.shared.claims = self.0.clone();
+        Ok(())
+    }
+
+    fn entry(&self) -> anyhow::Result<Option<serde_json::Value>> {
+        entry_of(&self.0)
     }
 }

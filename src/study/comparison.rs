@@ -8,6 +8,7 @@ use serde::Serialize;
 use crate::sim::metrics::RunMetrics;
 use crate::study::claims::ScenarioMetrics;
 use crate::study::paper;
+use crate::study::study::{Context, Study, entry_of};
 
 /// A controller "holds" a limit when its largest violation stays below this, rad (the
 /// robustness studies' bound).
@@ -279,5 +280,38 @@ mod tests {
             md.contains("of those, c tracks the clipped reference best (10.00 mrad RMSE)"),
             "{md}"
         );
+    }
+}
+
+/// The comparison's part of `reproduce` ([`Study`]).
+#[derive(Debug, Default)]
+pub struct Part(pub Vec<ComparisonRow>);
+
+impl Study for Part {
+    fn name(&self) -> &'static str {
+        "comparison"
+    }
+
+    fn run(&mut self, ctx: &mut Context<'_>) -> anyhow::Result<()> {
+        let shared = &ctx.shared;
+        self.0 = rows(
+            &paper::scenarios_of(&shared.scenarios),
+            shared.hardware_scenarios.as_ref(),
+            &shared.controllers,
+            &shared.limited,
+        );
+        Ok(())
+    }
+
+    fn entry(&self) -> anyhow::Result<Option<serde_json::Value>> {
+        entry_of(&self.0)
+    }
+
+    fn markdown(&self, _ctx: &Context<'_>) -> Option<String> {
+        (!self.0.is_empty()).then(|| markdown(&self.0))
+    }
+
+    fn timing_markdown(&self, _ctx: &Context<'_>) -> Option<String> {
+        (!self.0.is_empty()).then(|| timing_markdown(&self.0))
     }
 }

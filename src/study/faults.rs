@@ -15,6 +15,7 @@ use crate::sim::fault_metrics::FaultMetrics;
 use crate::sim::scenario::Scenario;
 use crate::study::paper::VIOLATION_BOUND_RAD;
 use crate::study::paths::{Paths, run_committed_scenario};
+use crate::study::study::{Context, Study, entry_of};
 
 /// The scenarios' folder under the scenarios root, and the results' under the results root.
 pub const DIR: &str = "faults";
@@ -159,4 +160,27 @@ pub fn markdown(study: &FaultStudy) -> String {
         ));
     }
     s
+}
+
+/// The fault part of `reproduce` ([`Study`]).
+#[derive(Debug, Default)]
+pub struct Part(pub Option<FaultStudy>);
+
+impl Study for Part {
+    fn name(&self) -> &'static str {
+        "faults"
+    }
+
+    fn run(&mut self, ctx: &mut Context<'_>) -> anyhow::Result<()> {
+        self.0 = run(ctx.paths, ctx.log)?;
+        Ok(())
+    }
+
+    fn entry(&self) -> anyhow::Result<Option<serde_json::Value>> {
+        entry_of(&self.0)
+    }
+
+    fn markdown(&self, _ctx: &Context<'_>) -> Option<String> {
+        self.0.as_ref().map(markdown)
+    }
 }

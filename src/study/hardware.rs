@@ -35,6 +35,7 @@ use crate::study::claims::{self, Claim, ScenarioMetrics, Verdict};
 use crate::study::figures::write_scenario_outputs;
 use crate::study::paper;
 use crate::study::paths::Paths;
+use crate::study::study::{Context, Study, WallTime, entry_of};
 use crate::study::tuning::write_trials_csv;
 use crate::study::tuning::{self, TrialResult, TrialRobot};
 
@@ -551,5 +552,48 @@ mod tests {
         assert!(largest_admissible(&trials[2..3])[0].is_nan());
         assert_eq!(best_saturated(&trials, [750.0; 2], [4.0; 2]), 0.0);
         assert!(best_saturated(&trials, [1000.0; 2], [12.0; 2]).is_nan());
+    }
+}
+
+/// The hardware part of `reproduce` ([`Study`]): its result, its section of the summary.
+#[derive(Debug, Default)]
+pub struct Part(pub Option<HardwareSummary>);
+
+impl Study for Part {
+    fn name(&self) -> &'static str {
+        "hardware"
+    }
+
+    fn run(&mut self, ctx: &mut Context<'_>) -> anyhow::Result<()> {
+        let hw = run(ctx.paths, &ctx.network, ctx.log)?;
+        ctx.shared.hardware_scenarios = Some(hw.scenarios.clone());
+        ctx.shared.hardware_gains_on_ideal_plant = Some(hw.gains_on_ideal_plant.clone());
+        self.0 = Some(hw);
+        Ok(())
+    }
+
+    fn entry(&self) -> anyhow::Result<Option<serde_json::Value>> {
+        entry_of(&self.0)
+    }
+
+    fn markdown(&self, ctx: &Context<'_>) -> Option<String> {
+        let hw = self.0.as_ref()?;
+        Some(markdown(
+            hw,
+            &paper::scenarios_of(&ctx.shared.scenarios),
+            &ctx.shared.claims,
+        ))
+    }
+
+    fn wall_times(&self) -> Vec<WallTime> {
+        self.0
+            .iter()
+            .map(|hw| WallTime {
+                part: "`hardware/` (searches and scenarios)".into(),
+                runs: None,
+                seconds: hw.seconds,
+                threads: None,
+            })
+            .collect()
     }
 }

@@ -1,7 +1,7 @@
 //! The studies the command line runs on top of single experiments: parameter sweeps
 //! ([`sweep`]), the sampling study ([`sampling`]), the gain searches ([`tuning`]), the tick
 //! benchmark ([`bench`](mod@bench)), the model's facts ([`inspect`]), the paper's figures from runs
-//! ([`figures`]) and `reproduce`, which runs them all into `results/` ([`reproduce`]), the
+//! ([`figures`]) and `reproduce`, which runs them all into `results/` ([`reproduce`], each one a [`study::Study`]), the
 //! paper's experiments again under the hardware profile ([`hardware`]), and sets the numbers
 //! beside the paper's ([`paper`]) and decides its claims ([`claims`]), and the robustness and
 //! model-mismatch sweeps over the plant ([`robustness`]), MPPI's variants ([`variants`]), every controller side by side ([`comparison`]), the fault scenarios ([`faults`]), and MuJoCo-rendered clips of a run ([`render`]). [`paths`] says where inputs and results live.
@@ -24,6 +24,9 @@ pub mod render;
 pub mod reproduce;
 pub mod robustness;
 pub mod sampling;
+// The trait's module is named after what it declares, inside `study`.
+#[allow(clippy::module_inception)]
+pub mod study;
 pub mod summary;
 pub mod sweep;
 pub mod timing;

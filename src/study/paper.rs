@@ -1,6 +1,8 @@
 //! The paper's reported numbers (Sec. IV) that the summary sets ours beside, and the bounds
 //! the reproduction is held to.
 
+use crate::study::claims::ScenarioMetrics;
+
 /// Fig. 3 network position RMSE, rad.
 pub const POS_RMSE: f64 = 0.0036;
 /// Fig. 3 network position max error, rad.
@@ -47,3 +49,11 @@ pub const LIMIT_ABOVE_PD_SETTLING_S: f64 = 0.22;
 pub const SPLINE_MPPI_ROLL_RMSE_RAD: f64 = 0.0012;
 /// Fig. 6: the PD's roll RMSE along the spline, rad.
 pub const SPLINE_PD_ROLL_RMSE_RAD: f64 = 0.00029;
+
+/// The paper's five scenarios ([`SCENARIOS`], Figs. 4-7) of a per-scenario table.
+pub fn scenarios_of(all: &ScenarioMetrics) -> ScenarioMetrics {
+    all.iter()
+        .filter(|(name, _)| SCENARIOS.contains(&name.as_str()))
+        .map(|(name, per)| (name.clone(), per.clone()))
+        .collect()
+}

@@ -25,34 +25,36 @@
 //! 9. `results/summary.json` and `results/summary.md`: our numbers beside the paper's, ideal and
 //!    hardware side by side, the paper's claims decided on each ([`crate::study::claims`]), and
 //!    the robustness boundaries.
+//!
+//! Each step is a [`Study`] ([`studies`] lists them in the order they run); what one needs of
+//! another's results goes through their [`Context`].
 
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::sync::Arc;
 use std::time::Instant;
 
 use crate::control::pd::PdSettings;
 use crate::mapping::Mapping;
-use crate::mapping::exact::ExactMapping;
-use crate::mapping::network::MappingNetwork;
 use crate::mapping::report::{self, EstimationErrors, ReportSettings};
 use crate::plant::Plant;
-use crate::plant::kinematics::AnkleGeometry;
 use crate::plant::spec::PlantSpec;
 use crate::report::measured::write_json_split;
 use crate::report::output::{write_atomic, write_json_atomic};
 use crate::sim::scenario::Scenario;
-use crate::study::claims;
 use crate::study::figures;
-use crate::study::hardware;
 use crate::study::inspect;
 use crate::study::paper;
-use crate::study::paths::{Paths, run_committed_scenario, run_sweep_fresh};
-use crate::study::sampling;
-use crate::study::summary::{paper_scenarios, summary_markdown};
+use crate::study::paths::{Paths, run_committed_scenario, run_sweep_fresh, toml_files};
+use crate::study::study::{Context, Study, WallTime, entry_of};
+use crate::study::summary::{
+    RunRow, fig3_markdown, pd_tuning_markdown, scenarios_markdown, sweep_markdown,
+};
 use crate::study::sweep;
+use crate::study::timing::{self, fig8_markdown, tick};
 use crate::study::tuning;
-use crate::study::{comparison, literal, robustness, timing, variants};
+use crate::study::{
+    claims, comparison, faults, hardware, literal, mapping_study, robustness, sampling, variants,
+};
 
 pub use crate::study::summary::{PdTuningSummary, Summary, SweepAnswer, SweepSetting};
 
@@ -90,215 +92,334 @@ pub fn default_sweep(paths: &Paths) -> anyhow::Result<Option<SweepAnswer>> {
     }))
 }
 
-/// Runs everything; `log` gets one line per step.
+/// Every study of the reproduction, in the order it runs.
+pub fn studies() -> Vec<Box<dyn Study>> {
+    vec![
+        Box::new(ModelFacts),
+        Box::new(Fig3::default()),
+        Box::new(PdSearch::default()),
+        Box::new(Scenarios::default()),
+        Box::new(Clip),
+        Box::new(DefaultSweep::default()),
+        Box::new(sampling::Part::default()),
+        Box::new(IdealPart::default()),
+        Box::new(hardware::Part::default()),
+        Box::new(claims::Part::default()),
+        Box::new(comparison::Part::default()),
+        Box::new(variants::Part::default()),
+        Box::new(literal::Part::default()),
+        Box::new(robustness::Part::default()),
+        Box::new(faults::Part::default()),
+        Box::new(mapping_study::Part::default()),
+    ]
+}
+
+/// Runs every study of [`studies`] in turn, then writes `summary.{json,md}` and their measured
+/// twins `timing.{json,md}`; `log` gets one line per step.
 ///
 /// # Errors
 /// Any failure of a step, with its context.
 pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Summary> {
     let start = Instant::now();
     let root = &paths.results;
-    let r = root.display();
     // One reproduction per results folder at a time.
     let _lock = crate::report::lock::DirLock::acquire(root)?;
-
-    let plant = Plant::load(&paths.model)?;
-    figures::save_mechanism(&plant, &root.join("mechanism.png"))?;
-    let facts = inspect::inspect(plant)?;
-    write_json_atomic(&root.join("model.json"), &facts)?;
-    log(&format!("model facts -> {r}/model.json, {r}/mechanism.png"));
-
-    let mut plant = Plant::load(&paths.model)?;
-    let geometry = AnkleGeometry::from_model(plant.model())?;
-    let network: Arc<dyn Mapping> = Arc::new(MappingNetwork::load(&paths.weights)?);
-    let exact: Arc<dyn Mapping> = Arc::new(ExactMapping::new(geometry));
-
-    // Fig. 3.
-    let (net_errors, exact_errors) = write_mapping_report(
-        &mut plant,
-        network.as_ref(),
-        exact.as_ref(),
-        &root.join("mapping"),
-    )?;
-    log(&format!(
-        "Fig. 3 -> {r}/mapping/ (network position RMSE {:.5} rad, velocity RMSE {:.4} rad/s)",
-        net_errors.pos_rmse_rad, net_errors.vel_rmse_rad_s
-    ));
-
-    // The PD search, with the network Jacobian as the paper's PD used.
-    let tuning = tuning::tune_pd(&mut plant, Arc::clone(&network), &PlantSpec::default(), 1)?;
-    let dir = root.join("pd_tuning");
-    tuning::write_trials_csv(&dir.join("trials.csv"), &tuning.trials, true)?;
-    let defaults = PdSettings::default();
-    // The defaults' score in the same search (NaN if the grid does not hold them).
-    let defaults_iae = tuning
-        .trials
-        .iter()
-        .find(|t| t.kp == defaults.kp && t.kd == defaults.kd)
-        .map_or(f64::NAN, |t| t.iae_rad_s);
-    let pd_tuning = PdTuningSummary {
-        best: tuning.best.clone(),
-        best_iae_rad_s: tuning.best_iae_rad_s,
-        defaults: defaults.clone(),
-        defaults_iae_rad_s: defaults_iae,
-    };
-    write_json_atomic(&dir.join("best.json"), &pd_tuning)?;
-    log(&format!(
-        "PD search -> {r}/pd_tuning/ (best kp {:?} kd {:?}, IAE {:.3e}; defaults IAE {:.3e})",
-        tuning.best.kp, tuning.best.kd, tuning.best_iae_rad_s, defaults_iae
-    ));
-
-    // Figs. 4-8.
-    let files = crate::study::paths::toml_files(&paths.scenarios)?;
-    let mut scenarios = BTreeMap::new();
-    let mut runs = Vec::new();
-    for file in &files {
-        let (scenario, reference) = Scenario::load(file)?;
-        let run = run_committed_scenario(&mut plant, scenario, reference, file, paths, root)?;
-        let mut per = BTreeMap::new();
-        for (t, m) in run.traces.iter().zip(&run.metrics) {
-            per.insert(t.controller.clone(), m.clone());
-        }
-        log(&format!(
-            "{} -> {r}/{}/",
-            run.scenario.name, run.scenario.name
-        ));
-        scenarios.insert(run.scenario.name.clone(), per);
-        runs.push(run);
+    let mut ctx = Context::new(paths, log, start)?;
+    let mut studies = studies();
+    for study in &mut studies {
+        study.run(&mut ctx)?;
     }
-
-    // The clip of the paper's main claim (skipped, with the reason, where nothing renders).
-    crate::study::render::reproduce_clip(&paths.scenarios, &paths.model, root, log)?;
-
-    let sweep = default_sweep(paths)?;
-    if let Some(a) = &sweep {
-        let v = |x: Option<f64>| x.map_or_else(|| "-".to_string(), |v| format!("{v}"));
-        log(&format!(
-            "sweep {} -> {r}/sweep/limit_below/ ({} runs in {:.1} s): least vibration at lambda {}, N {}",
-            a.file.display(),
-            a.grid_points,
-            a.seconds,
-            v(a.best.temperature),
-            v(a.best.rollouts)
-        ));
-    }
-
-    let sampling = sampling::run(paths)?;
-    if let Some(st) = &sampling {
-        log(&format!(
-            "sweep {} -> {r}/sweep/sampling/ ({} runs in {:.1} s)",
-            st.file.display(),
-            st.grid_points,
-            st.seconds
-        ));
-    }
-
-    let ideal_seconds = start.elapsed().as_secs_f64();
-
-    let hw = hardware::run(paths, &network, log)?;
-    let claims = claims::decide(
-        &paper_scenarios(&scenarios),
-        Some(&hw.scenarios),
-        Some(&hw.gains_on_ideal_plant),
-    );
-
-    let order: Vec<String> = runs
-        .iter()
-        .find(|r| r.scenario.name == "step")
-        .map(|r| r.traces.iter().map(|t| t.controller.clone()).collect())
-        .unwrap_or_default();
-    let limited: Vec<String> = runs
-        .iter()
-        .filter(|r| r.scenario.limits.is_some())
-        .map(|r| r.scenario.name.clone())
-        .collect();
-    let comparison = comparison::rows(
-        &paper_scenarios(&scenarios),
-        Some(&hw.scenarios),
-        &order,
-        &limited,
-    );
-
-    let variants = variants::run(paths)?;
-    if let Some(v) = &variants {
-        log(&format!(
-            "sweep {} -> {r}/sweep/mppi_variants/ ({} runs in {:.1} s)",
-            v.file.display(),
-            v.grid_points,
-            v.seconds
-        ));
-    }
-    let literal = literal::run(paths)?;
-    if let Some(l) = &literal {
-        log(&format!(
-            "sweep {} -> {r}/sweep/literal/ ({} runs in {:.1} s)",
-            l.file.display(),
-            l.grid_points,
-            l.seconds
-        ));
-    }
-    let robustness = robustness::run(paths)?;
-    for st in &robustness {
-        let failing: Vec<String> = st
-            .records
-            .iter()
-            .map(|r| format!("{} {} {}/{}", r.scenario, r.controller, r.failing, r.points))
-            .collect();
-        log(&format!(
-            "sweep {} -> {r}/sweep/{}/ ({} runs in {:.1} s): failing points {}",
-            st.file.display(),
-            st.name,
-            st.grid_points,
-            st.seconds,
-            failing.join(", ")
-        ));
-    }
-
-    let faults = crate::study::faults::run(paths, log)?;
-
-    let (mapping_study, _) = crate::study::mapping_study::run(
-        paths,
-        &crate::study::mapping_study::StudyOptions::default(),
-        log,
-    )?;
-    log(&format!("mapping study -> {r}/mapping_study/"));
-
-    let mut mapping = BTreeMap::new();
-    mapping.insert("network".to_string(), net_errors);
-    mapping.insert("exact".to_string(), exact_errors);
-    let summary = Summary {
-        scenarios,
-        mapping,
-        pd_tuning,
-        sweep,
-        sampling,
-        hardware: Some(hw),
-        comparison,
-        faults,
-        mapping_study: Some(mapping_study),
-        claims,
-        robustness,
-        variants,
-        literal,
-        ideal_seconds,
-        seconds: start.elapsed().as_secs_f64(),
-    };
+    ctx.shared.timings.seconds = ctx.elapsed();
+    let summary = Summary::of(&studies, &ctx)?;
     write_json_split(
         &root.join("summary.json"),
         &root.join("timing.json"),
-        &summary,
+        &summary.json(),
     )?;
-    write_atomic(
-        &root.join("summary.md"),
-        summary_markdown(&summary, &runs).as_bytes(),
-    )?;
+    write_atomic(&root.join("summary.md"), summary.markdown().as_bytes())?;
     write_atomic(
         &root.join("timing.md"),
-        timing::timing_markdown(&summary).as_bytes(),
+        timing::timing_markdown(&studies, &ctx).as_bytes(),
     )?;
-    log(&format!(
+    let r = root.display();
+    ctx.log(&format!(
         "summary -> {r}/summary.{{json,md}}; measured: {r}/timing.{{json,md}}"
     ));
     Ok(summary)
+}
+
+/// The model's facts (`model.json`) and the mechanism's picture.
+struct ModelFacts;
+
+impl Study for ModelFacts {
+    fn name(&self) -> &'static str {
+        "model"
+    }
+
+    fn run(&mut self, ctx: &mut Context<'_>) -> anyhow::Result<()> {
+        let root = &ctx.paths.results;
+        let plant = Plant::load(&ctx.paths.model)?;
+        figures::save_mechanism(&plant, &root.join("mechanism.png"))?;
+        let facts = inspect::inspect(plant)?;
+        write_json_atomic(&root.join("model.json"), &facts)?;
+        let r = root.display();
+        let line = format!("model facts -> {r}/model.json, {r}/mechanism.png");
+        ctx.log(&line);
+        Ok(())
+    }
+}
+
+/// Fig. 3: the network's and the exact map's estimates ([`write_mapping_report`]).
+#[derive(Default)]
+struct Fig3(BTreeMap<String, EstimationErrors>);
+
+impl Study for Fig3 {
+    fn name(&self) -> &'static str {
+        "mapping"
+    }
+
+    fn run(&mut self, ctx: &mut Context<'_>) -> anyhow::Result<()> {
+        let dir = ctx.paths.results.join("mapping");
+        let (net, exact) = write_mapping_report(
+            &mut ctx.plant,
+            ctx.network.as_ref(),
+            ctx.exact.as_ref(),
+            &dir,
+        )?;
+        let line = format!(
+            "Fig. 3 -> {}/mapping/ (network position RMSE {:.5} rad, velocity RMSE {:.4} rad/s)",
+            ctx.paths.results.display(),
+            net.pos_rmse_rad,
+            net.vel_rmse_rad_s
+        );
+        ctx.log(&line);
+        self.0 = BTreeMap::from([("network".to_string(), net), ("exact".to_string(), exact)]);
+        Ok(())
+    }
+
+    fn entry(&self) -> anyhow::Result<Option<serde_json::Value>> {
+        entry_of(&self.0)
+    }
+
+    fn markdown(&self, _ctx: &Context<'_>) -> Option<String> {
+        Some(fig3_markdown(&self.0))
+    }
+}
+
+/// The PD search, with the network Jacobian as the paper's PD used, and whether it still picks
+/// the defaults.
+#[derive(Default)]
+struct PdSearch(Option<PdTuningSummary>);
+
+impl Study for PdSearch {
+    fn name(&self) -> &'static str {
+        "pd_tuning"
+    }
+
+    fn run(&mut self, ctx: &mut Context<'_>) -> anyhow::Result<()> {
+        let network = std::sync::Arc::clone(&ctx.network);
+        let tuning = tuning::tune_pd(&mut ctx.plant, network, &PlantSpec::default(), 1)?;
+        let dir = ctx.paths.results.join("pd_tuning");
+        tuning::write_trials_csv(&dir.join("trials.csv"), &tuning.trials, true)?;
+        let defaults = PdSettings::default();
+        // The defaults' score in the same search (NaN if the grid does not hold them).
+        let defaults_iae = tuning
+            .trials
+            .iter()
+            .find(|t| t.kp == defaults.kp && t.kd == defaults.kd)
+            .map_or(f64::NAN, |t| t.iae_rad_s);
+        let pd_tuning = PdTuningSummary {
+            best: tuning.best.clone(),
+            best_iae_rad_s: tuning.best_iae_rad_s,
+            defaults,
+            defaults_iae_rad_s: defaults_iae,
+        };
+        write_json_atomic(&dir.join("best.json"), &pd_tuning)?;
+        let line = format!(
+            "PD search -> {}/pd_tuning/ (best kp {:?} kd {:?}, IAE {:.3e}; defaults IAE {:.3e})",
+            ctx.paths.results.display(),
+            tuning.best.kp,
+            tuning.best.kd,
+            tuning.best_iae_rad_s,
+            defaults_iae
+        );
+        ctx.log(&line);
+        self.0 = Some(pd_tuning);
+        Ok(())
+    }
+
+    fn entry(&self) -> anyhow::Result<Option<serde_json::Value>> {
+        entry_of(&self.0)
+    }
+
+    fn markdown(&self, _ctx: &Context<'_>) -> Option<String> {
+        self.0.as_ref().map(pd_tuning_markdown)
+    }
+}
+
+/// Figs. 4-8: every `scenarios/*.toml` into `results/<scenario>/`; their metrics, the `step`
+/// scenario's controllers and the scenarios with limits go to the shared context.
+#[derive(Default)]
+struct Scenarios {
+    /// Per scenario, per controller.
+    metrics: claims::ScenarioMetrics,
+    /// Every run, in file order.
+    runs: Vec<RunRow>,
+}
+
+impl Study for Scenarios {
+    fn name(&self) -> &'static str {
+        "scenarios"
+    }
+
+    fn run(&mut self, ctx: &mut Context<'_>) -> anyhow::Result<()> {
+        let paths = ctx.paths;
+        let root = &paths.results;
+        for file in &toml_files(&paths.scenarios)? {
+            let (scenario, reference) = Scenario::load(file)?;
+            let run =
+                run_committed_scenario(&mut ctx.plant, scenario, reference, file, paths, root)?;
+            let name = run.scenario.name.clone();
+            let mut per = BTreeMap::new();
+            for (t, m) in run.traces.iter().zip(&run.metrics) {
+                per.insert(t.controller.clone(), m.clone());
+                self.runs.push(RunRow {
+                    scenario: name.clone(),
+                    controller: t.controller.clone(),
+                    metrics: m.clone(),
+                });
+            }
+            ctx.log(&format!("{name} -> {}/{name}/", root.display()));
+            if name == "step" && ctx.shared.controllers.is_empty() {
+                ctx.shared.controllers = run.traces.iter().map(|t| t.controller.clone()).collect();
+            }
+            if run.scenario.limits.is_some() {
+                ctx.shared.limited.push(name.clone());
+            }
+            self.metrics.insert(name, per);
+        }
+        ctx.shared.scenarios = self.metrics.clone();
+        Ok(())
+    }
+
+    fn entry(&self) -> anyhow::Result<Option<serde_json::Value>> {
+        entry_of(&self.metrics)
+    }
+
+    fn markdown(&self, _ctx: &Context<'_>) -> Option<String> {
+        Some(scenarios_markdown(&self.runs, &self.metrics))
+    }
+
+    fn timing_markdown(&self, _ctx: &Context<'_>) -> Option<String> {
+        Some(fig8_markdown(&self.metrics))
+    }
+}
+
+/// The clip of the paper's main claim (skipped, with the reason, where nothing renders).
+struct Clip;
+
+impl Study for Clip {
+    fn name(&self) -> &'static str {
+        "clip"
+    }
+
+    fn run(&mut self, ctx: &mut Context<'_>) -> anyhow::Result<()> {
+        let p = ctx.paths;
+        crate::study::render::reproduce_clip(&p.scenarios, &p.model, &p.results, ctx.log)?;
+        Ok(())
+    }
+}
+
+/// The default sweep ([`DEFAULT_SWEEP`], [`default_sweep`]) and its answer.
+#[derive(Default)]
+struct DefaultSweep(Option<SweepAnswer>);
+
+impl Study for DefaultSweep {
+    fn name(&self) -> &'static str {
+        "sweep"
+    }
+
+    fn run(&mut self, ctx: &mut Context<'_>) -> anyhow::Result<()> {
+        self.0 = default_sweep(ctx.paths)?;
+        if let Some(a) = &self.0 {
+            let v = |x: Option<f64>| x.map_or_else(|| "-".to_string(), |v| format!("{v}"));
+            let line = format!(
+                "sweep {} -> {}/sweep/limit_below/ ({} runs in {:.1} s): least vibration at lambda {}, N {}",
+                a.file.display(),
+                ctx.paths.results.display(),
+                a.grid_points,
+                a.seconds,
+                v(a.best.temperature),
+                v(a.best.rollouts)
+            );
+            ctx.log(&line);
+        }
+        Ok(())
+    }
+
+    fn entry(&self) -> anyhow::Result<Option<serde_json::Value>> {
+        entry_of(&self.0)
+    }
+
+    fn markdown(&self, _ctx: &Context<'_>) -> Option<String> {
+        self.0.as_ref().map(sweep_markdown)
+    }
+
+    fn wall_times(&self) -> Vec<WallTime> {
+        self.0
+            .iter()
+            .map(|a| WallTime {
+                part: format!("sweep `{}`", a.file.display()),
+                runs: Some(a.grid_points),
+                seconds: a.seconds,
+                threads: Some(a.threads),
+            })
+            .collect()
+    }
+
+    fn timing_notes(&self) -> Option<String> {
+        let a = self.0.as_ref()?;
+        let mut s = format!(
+            "\nMean tick in the default sweep (`{}`, measured with {} simulations at once): least \
+             vibration {} ms",
+            a.file.display(),
+            a.threads,
+            tick(a.best.compute_ms_mean)
+        );
+        if let Some(p) = &a.paper {
+            s.push_str(&format!(
+                ", the paper's setting {} ms",
+                tick(p.compute_ms_mean)
+            ));
+        }
+        if let Some(p) = &a.pd {
+            s.push_str(&format!(", PD {} ms", tick(p.compute_ms_mean)));
+        }
+        s.push_str(".\n");
+        Some(s)
+    }
+}
+
+/// Where the ideal part ends: its wall time (`ideal_seconds`) is taken here, before the
+/// hardware part.
+#[derive(Default)]
+struct IdealPart(Option<f64>);
+
+impl Study for IdealPart {
+    fn name(&self) -> &'static str {
+        "ideal_seconds"
+    }
+
+    fn run(&mut self, ctx: &mut Context<'_>) -> anyhow::Result<()> {
+        let seconds = ctx.elapsed();
+        ctx.shared.timings.ideal_seconds = seconds;
+        self.0 = Some(seconds);
+        Ok(())
+    }
+
+    fn entry(&self) -> anyhow::Result<Option<serde_json::Value>> {
+        entry_of(&self.0)
+    }
 }
 
 /// Fig. 3 into `dir`: drives the plant, writes `trace.csv`, `estimation.png` (the network's

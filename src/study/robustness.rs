@@ -15,6 +15,7 @@ use std::path::PathBuf;
 use serde::Serialize;
 
 use crate::study::paths::{Paths, run_sweep_fresh};
+use crate::study::study::{self, Context, WallTime, entry_of};
 use crate::study::sweep::{self, Failure};
 
 /// The sweep files, relative to the scenarios folder.
@@ -148,4 +149,56 @@ pub fn markdown(studies: &[Study]) -> String {
         s.push_str(&st.markdown);
     }
     s
+}
+
+/// The robustness and mismatch sweeps' part of `reproduce` ([`study::Study`]).
+#[derive(Debug, Default)]
+pub struct Part(pub Vec<Study>);
+
+impl study::Study for Part {
+    fn name(&self) -> &'static str {
+        "robustness"
+    }
+
+    fn run(&mut self, ctx: &mut Context<'_>) -> anyhow::Result<()> {
+        self.0 = run(ctx.paths)?;
+        for st in &self.0 {
+            let failing: Vec<String> = st
+                .records
+                .iter()
+                .map(|r| format!("{} {} {}/{}", r.scenario, r.controller, r.failing, r.points))
+                .collect();
+            let line = format!(
+                "sweep {} -> {}/sweep/{}/ ({} runs in {:.1} s): failing points {}",
+                st.file.display(),
+                ctx.paths.results.display(),
+                st.name,
+                st.grid_points,
+                st.seconds,
+                failing.join(", ")
+            );
+            ctx.log(&line);
+        }
+        Ok(())
+    }
+
+    fn entry(&self) -> anyhow::Result<Option<serde_json::Value>> {
+        entry_of(&self.0)
+    }
+
+    fn markdown(&self, _ctx: &Context<'_>) -> Option<String> {
+        Some(markdown(&self.0))
+    }
+
+    fn wall_times(&self) -> Vec<WallTime> {
+        self.0
+            .iter()
+            .map(|st| WallTime {
+                part: format!("sweep `{}`", st.file.display()),
+                runs: Some(st.grid_points),
+                seconds: st.seconds,
+                threads: None,
+            })
+            .collect()
+    }
 }

@@ -4,9 +4,10 @@
 //! with the machine they were measured on.
 
 use crate::sim::metrics::RunMetrics;
-use crate::study::comparison;
+use crate::study::claims::ScenarioMetrics;
 use crate::study::paper;
-use crate::study::summary::{Summary, table};
+use crate::study::study::{Context, Study, Timings, WallTime};
+use crate::study::summary::table;
 
 /// How much faster than the paper's tick ours must be, and the whole reproduction's wall
 /// time, s (the reproduction issue's bounds; [`paper::VIOLATION_BOUND_RAD`] is the third).
@@ -20,12 +21,12 @@ fn ms(v: f64) -> String {
 }
 
 /// The measured targets (tick speed, the reproduction's wall time), for `timing.md`.
-pub fn measured_targets_markdown(summary: &Summary) -> String {
+pub fn measured_targets_markdown(scenarios: &ScenarioMetrics, timings: &Timings) -> String {
     let yes_no = |ok: bool| if ok { "yes" } else { "**no**" };
     let mut rows: Vec<(String, String, String, &str)> = Vec::new();
     let paper_runs: Vec<&RunMetrics> = paper::SCENARIOS
         .iter()
-        .filter_map(|name| summary.scenarios.get(*name).and_then(|per| per.get("mppi")))
+        .filter_map(|name| scenarios.get(*name).and_then(|per| per.get("mppi")))
         .collect();
     if !paper_runs.is_empty() {
         let slowest = paper_runs
@@ -51,20 +52,20 @@ pub fn measured_targets_markdown(summary: &Summary) -> String {
     rows.push((
         "`make reproduce` after the build, all but `results/hardware/`".into(),
         format!("under {REPRODUCE_BOUND_S} s"),
-        format!("{:.1} s", summary.ideal_seconds),
-        yes_no(summary.ideal_seconds < REPRODUCE_BOUND_S),
+        format!("{:.1} s", timings.ideal_seconds),
+        yes_no(timings.ideal_seconds < REPRODUCE_BOUND_S),
     ));
     rows.push((
         "the whole `make reproduce` after the build, `results/hardware/` included".into(),
         format!("under {REPRODUCE_WITH_HARDWARE_BOUND_S} s"),
-        format!("{:.1} s", summary.seconds),
-        yes_no(summary.seconds < REPRODUCE_WITH_HARDWARE_BOUND_S),
+        format!("{:.1} s", timings.seconds),
+        yes_no(timings.seconds < REPRODUCE_WITH_HARDWARE_BOUND_S),
     ));
     table("Measured targets", rows)
 }
 
 /// Fig. 8's table: MPPI's compute time per tick in every scenario, for `timing.md`.
-pub fn fig8_markdown(summary: &Summary) -> String {
+pub fn fig8_markdown(scenarios: &ScenarioMetrics) -> String {
     let mut s = String::new();
     s.push_str("\n## Fig. 8: compute time per MPPI tick\n\n");
     s.push_str("| scenario | mean [ms] | median [ms] | p99 [ms] | max [ms] | ticks > 1 ms | timeouts |\n|---|---|---|---|---|---|---|\n");
@@ -72,7 +73,7 @@ pub fn fig8_markdown(summary: &Summary) -> String {
         "| paper (PC, N = 200, T = 3) | {} | | | > 1 occasionally | some | 0.85 ms timeout used |\n",
         paper::TICK_MEAN_MS
     ));
-    for (name, per) in &summary.scenarios {
+    for (name, per) in scenarios {
         if let Some(m) = per.get("mppi") {
             s.push_str(&format!(
                 "| {name} | {} | {} | {} | {} | {} | {} |\n",
@@ -103,8 +104,10 @@ pub fn machine() -> String {
     format!("{model}, {cpus} CPUs available to the process")
 }
 
-/// The document.
-pub fn timing_markdown(summary: &Summary) -> String {
+/// The document: the header and the measured targets, each study's sections, the wall-time
+/// table (each study's rows, then the ideal part and the whole), each study's notes.
+pub fn timing_markdown(studies: &[Box<dyn Study>], ctx: &Context<'_>) -> String {
+    let timings = &ctx.shared.timings;
     let mut s = format!(
         "# Measured on this machine\n\n\
          Written by `ankle-mppi reproduce` beside `summary.md`: the numbers here are wall-clock \
@@ -112,141 +115,75 @@ pub fn timing_markdown(summary: &Summary) -> String {
          `summary.md` is fixed by the seeds. Machine: {}.\n",
         machine()
     );
-    s.push_str(&measured_targets_markdown(summary));
-    s.push_str(&fig8_markdown(summary));
-    if !summary.comparison.is_empty() {
-        s.push_str(&comparison::timing_markdown(&summary.comparison));
+    s.push_str(&measured_targets_markdown(&ctx.shared.scenarios, timings));
+    for study in studies {
+        s.extend(study.timing_markdown(ctx));
     }
     s.push_str(
         "\n## Wall time of each part\n\n| part | runs | wall time [s] | threads |\n|---|---|---|---|\n",
     );
-    let mut part = |what: String, runs: Option<usize>, seconds: f64, threads: Option<usize>| {
-        let or_dash = |v: Option<usize>| v.map_or_else(|| "-".to_string(), |v| v.to_string());
+    let whole = [
+        ("all but `hardware/`", timings.ideal_seconds),
+        ("the whole reproduction", timings.seconds),
+    ]
+    .map(|(part, seconds)| WallTime {
+        part: part.into(),
+        runs: None,
+        seconds,
+        threads: None,
+    });
+    let or_dash = |v: Option<usize>| v.map_or_else(|| "-".to_string(), |v| v.to_string());
+    for w in studies.iter().flat_map(|st| st.wall_times()).chain(whole) {
         s.push_str(&format!(
-            "| {what} | {} | {seconds:.1} | {} |\n",
-            or_dash(runs),
-            or_dash(threads)
+            "| {} | {} | {:.1} | {} |\n",
+            w.part,
+            or_dash(w.runs),
+            w.seconds,
+            or_dash(w.threads)
         ));
-    };
-    if let Some(a) = &summary.sweep {
-        part(
-            format!("sweep `{}`", a.file.display()),
-            Some(a.grid_points),
-            a.seconds,
-            Some(a.threads),
-        );
     }
-    if let Some(st) = &summary.sampling {
-        part(
-            format!("sweep `{}`", st.file.display()),
-            Some(st.grid_points),
-            st.seconds,
-            Some(st.threads),
-        );
-    }
-    if let Some(hw) = &summary.hardware {
-        part(
-            "`hardware/` (searches and scenarios)".into(),
-            None,
-            hw.seconds,
-            None,
-        );
-    }
-    if let Some(v) = &summary.variants {
-        part(
-            format!("sweep `{}`", v.file.display()),
-            Some(v.grid_points),
-            v.seconds,
-            None,
-        );
-    }
-    if let Some(l) = &summary.literal {
-        part(
-            format!("sweep `{}`", l.file.display()),
-            Some(l.grid_points),
-            l.seconds,
-            None,
-        );
-    }
-    for st in &summary.robustness {
-        part(
-            format!("sweep `{}`", st.file.display()),
-            Some(st.grid_points),
-            st.seconds,
-            None,
-        );
-    }
-    part(
-        "all but `hardware/`".into(),
-        None,
-        summary.ideal_seconds,
-        None,
-    );
-    part("the whole reproduction".into(), None, summary.seconds, None);
-    if let Some(a) = &summary.sweep {
-        s.push_str(&format!(
-            "\nMean tick in the default sweep (`{}`, measured with {} simulations at once): least \
-             vibration {} ms",
-            a.file.display(),
-            a.threads,
-            tick(a.best.compute_ms_mean)
-        ));
-        if let Some(p) = &a.paper {
-            s.push_str(&format!(
-                ", the paper's setting {} ms",
-                tick(p.compute_ms_mean)
-            ));
-        }
-        if let Some(p) = &a.pd {
-            s.push_str(&format!(", PD {} ms", tick(p.compute_ms_mean)));
-        }
-        s.push_str(".\n");
-    }
-    if let Some(st) = &summary.sampling {
-        s.push_str(&format!(
-            "\nMean tick in the sampling study (`{}`, {} at once):\n\n| sampling | N | tick mean [ms] |\n|---|---|---|\n",
-            st.file.display(),
-            st.threads
-        ));
-        for r in &st.rows {
-            s.push_str(&format!(
-                "| {} | {} | {:.4} |\n",
-                r.sampling, r.rollouts, r.compute_ms_mean
-            ));
-        }
+    for study in studies {
+        s.extend(study.timing_notes());
     }
     s
 }
 
-fn tick(v: Option<f64>) -> String {
+/// A mean tick, ms, or "-".
+pub(crate) fn tick(v: Option<f64>) -> String {
     v.map_or_else(|| "-".into(), |v| format!("{v:.4}"))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::study::summary::test_support::{row, summary};
+    use crate::study::summary::test_support::{row, scenarios};
 
     #[test]
     fn the_measured_targets_say_which_bound_is_missed() {
-        let measured = measured_targets_markdown(&summary(0.00001, 0.001, 0.02));
+        let t = Timings {
+            ideal_seconds: 20.0,
+            seconds: 70.0,
+        };
+        let measured = measured_targets_markdown(&scenarios(0.00001, 0.001, 0.02), &t);
         assert_eq!(measured.matches("| yes |").count(), 3, "{measured}");
         // 0.1 ms is only 6x faster than the paper's 0.617 ms.
-        let slow = measured_targets_markdown(&summary(0.001, 0.006, 0.1));
+        let slow = measured_targets_markdown(&scenarios(0.001, 0.006, 0.1), &t);
         assert!(row(&slow, "MPPI mean tick").ends_with("| **no** |"));
     }
 
     #[test]
     fn the_wall_time_targets_are_the_ideal_part_and_the_whole() {
-        let mut s = summary(0.00001, 0.001, 0.02);
-        s.ideal_seconds = 65.0;
-        s.seconds = 100.0;
-        let t = measured_targets_markdown(&s);
+        let m = scenarios(0.00001, 0.001, 0.02);
+        let mut s = Timings {
+            ideal_seconds: 65.0,
+            seconds: 100.0,
+        };
+        let t = measured_targets_markdown(&m, &s);
         assert!(row(&t, "`make reproduce` after the build, all but").ends_with("| **no** |"));
         assert!(row(&t, "the whole `make reproduce`").ends_with("| yes |"));
         s.ideal_seconds = 50.0;
         s.seconds = 130.0;
-        let t = measured_targets_markdown(&s);
+        let t = measured_targets_markdown(&m, &s);
         assert!(row(&t, "`make reproduce` after the build, all but").ends_with("| yes |"));
         assert!(row(&t, "the whole `make reproduce`").ends_with("| **no** |"));
     }

@@ -65,6 +65,7 @@ use crate::sim::experiment;
 use crate::sim::metrics::RunMetrics;
 use crate::sim::scenario::Scenario;
 use crate::study::paths::Paths;
+use crate::study::study::{Study, entry_of};
 
 pub use knee::{Knee, KneePoint, knee};
 pub use measure::{NetworkTiming, TimingSettings};
@@ -554,5 +555,34 @@ mod tests {
             let error = NetworkSpec::parse(bad).unwrap_err().to_string();
             assert!(error.contains(bad), "{error}");
         }
+    }
+}
+
+/// The mapping study's part of `reproduce` ([`Study`]), with the default options.
+#[derive(Debug, Default)]
+pub struct Part(pub Option<MappingStudy>);
+
+impl Study for Part {
+    fn name(&self) -> &'static str {
+        "mapping_study"
+    }
+
+    fn run(&mut self, ctx: &mut crate::study::study::Context<'_>) -> anyhow::Result<()> {
+        let (study, _) = run(ctx.paths, &StudyOptions::default(), ctx.log)?;
+        self.0 = Some(study);
+        let line = format!(
+            "mapping study -> {}/mapping_study/",
+            ctx.paths.results.display()
+        );
+        ctx.log(&line);
+        Ok(())
+    }
+
+    fn entry(&self) -> anyhow::Result<Option<serde_json::Value>> {
+        entry_of(&self.0)
+    }
+
+    fn markdown(&self, _ctx: &crate::study::study::Context<'_>) -> Option<String> {
+        self.0.as_ref().map(markdown)
     }
 }

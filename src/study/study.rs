@@ -1,0 +1,165 @@
+//! The interface of `reproduce`'s parts: a [`Study`] runs into `results/`, then gives its
+//! member of `summary.json`, its section of `summary.md` and its measured numbers for
+//! `timing.md`. What one study needs of another's results (the claims need the scenarios'
+//! metrics and the hardware profile's; the documents need the wall times) goes through the
+//! small [`Context`] they share, in the order `reproduce` runs them
+//! ([`crate::study::reproduce::studies`]).
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use serde::Serialize;
+use serde_json::Value;
+
+use crate::mapping::Mapping;
+use crate::mapping::exact::ExactMapping;
+use crate::mapping::network::MappingNetwork;
+use crate::plant::Plant;
+use crate::plant::kinematics::AnkleGeometry;
+use crate::study::claims::{Claim, ScenarioMetrics};
+use crate::study::paths::Paths;
+
+/// One part of `reproduce`.
+pub trait Study {
+    /// Its name: the key of its member of `summary.json` where it has one, and its place in
+    /// `summary.md`'s order ([`crate::study::summary::SECTIONS`]).
+    fn name(&self) -> &'static str;
+
+    /// Runs it into `ctx.paths.results`, keeping its result and giving `ctx.shared` what a
+    /// later study needs of it.
+    ///
+    /// # Errors
+    /// A bad input file, a failed run or write.
+    fn run(&mut self, ctx: &mut Context<'_>) -> anyhow::Result<()>;
+
+    /// Its member of `summary.json` under [`Study::name`] (`None`: it has none).
+    ///
+    /// # Errors
+    /// If its result does not serialise.
+    fn entry(&self) -> anyhow::Result<Option<Value>> {
+        Ok(None)
+    }
+
+    /// Its section of `summary.md` (`None`: it has none).
+    fn markdown(&self, _ctx: &Context<'_>) -> Option<String> {
+        None
+    }
+
+    /// Its sections of `timing.md` before the wall-time table.
+    fn timing_markdown(&self, _ctx: &Context<'_>) -> Option<String> {
+        None
+    }
+
+    /// Its rows of `timing.md`'s wall-time table.
+    fn wall_times(&self) -> Vec<WallTime> {
+        Vec::new()
+    }
+
+    /// Its notes in `timing.md` after the wall-time table.
+    fn timing_notes(&self) -> Option<String> {
+        None
+    }
+}
+
+/// A study's result as its member of `summary.json`.
+///
+/// # Errors
+/// If it does not serialise.
+pub fn entry_of<T: Serialize + ?Sized>(result: &T) -> anyhow::Result<Option<Value>> {
+    Ok(Some(serde_json::to_value(result)?))
+}
+
+/// One row of `timing.md`'s wall-time table.
+#[derive(Debug, Clone)]
+pub struct WallTime {
+    /// What ran.
+    pub part: String,
+    /// Its runs, if it counts them.
+    pub runs: Option<usize>,
+    /// Its wall time, s.
+    pub seconds: f64,
+    /// Its worker threads, if it says.
+    pub threads: Option<usize>,
+}
+
+/// The reproduction's wall times, s.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Timings {
+    /// Everything before the hardware part.
+    pub ideal_seconds: f64,
+    /// The whole reproduction.
+    pub seconds: f64,
+}
+
+/// What a study gives the later ones.
+#[derive(Debug, Default)]
+pub struct Shared {
+    /// Every scenario's metrics, per controller (the scenarios of `scenarios/*.toml`).
+    pub scenarios: ScenarioMetrics,
+    /// The `step` scenario's controllers, in its order.
+    pub controllers: Vec<String>,
+    /// The scenarios with joint limits.
+    pub limited: Vec<String>,
+    /// The paper's scenarios under the hardware profile, per controller.
+    pub hardware_scenarios: Option<ScenarioMetrics>,
+    /// The hardware profile's gains on the ideal plant, per controller.
+    pub hardware_gains_on_ideal_plant: Option<ScenarioMetrics>,
+    /// The paper's claims, decided on each profile.
+    pub claims: Vec<Claim>,
+    /// The wall times.
+    pub timings: Timings,
+}
+
+/// What the studies share: where things are, the log, the nominal plant and mappings, and
+/// [`Shared`].
+pub struct Context<'a> {
+    /// Where inputs and results are.
+    pub paths: &'a Paths,
+    /// Gets one line per step.
+    pub log: &'a mut dyn FnMut(&str),
+    /// The nominal plant (Fig. 3, the PD search and the scenarios run on it in turn).
+    pub plant: Plant,
+    /// The mapping network.
+    pub network: Arc<dyn Mapping>,
+    /// The exact map of the nominal geometry.
+    pub exact: Arc<dyn Mapping>,
+    /// What the studies give the later ones.
+    pub shared: Shared,
+    started: Instant,
+}
+
+impl<'a> Context<'a> {
+    /// Loads the plant, the network and the exact map; wall times count from `started`.
+    ///
+    /// # Errors
+    /// A model or weights file that cannot be read.
+    pub fn new(
+        paths: &'a Paths,
+        log: &'a mut dyn FnMut(&str),
+        started: Instant,
+    ) -> anyhow::Result<Self> {
+        let plant = Plant::load(&paths.model)?;
+        let geometry = AnkleGeometry::from_model(plant.model())?;
+        let network: Arc<dyn Mapping> = Arc::new(MappingNetwork::load(&paths.weights)?);
+        let exact: Arc<dyn Mapping> = Arc::new(ExactMapping::new(geometry));
+        Ok(Self {
+            paths,
+            log,
+            plant,
+            network,
+            exact,
+            shared: Shared::default(),
+            started,
+        })
+    }
+
+    /// Writes a line to the log.
+    pub fn log(&mut self, line: &str) {
+        (self.log)(line);
+    }
+
+    /// Seconds since the reproduction started.
+    pub fn elapsed(&self) -> f64 {
+        self.started.elapsed().as_secs_f64()
+    }
+}
