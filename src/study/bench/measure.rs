@@ -1,7 +1,23 @@
 //! The measurements of a bench run: the machine (CPU, vector lanes, the FLOP floor), tick
 //! statistics, the phase breakdown of a tick, network and MuJoCo step times, whole episodes.
 
-use super::*;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Instant;
+
+use nalgebra::Vector2;
+use serde::Serialize;
+
+use super::{BenchSettings, Breakdown, EpisodeTimes, NetworkTimes, ThreadPoint, TickStats};
+use crate::control::mppi::{Mppi, MppiSettings, TickPhases};
+use crate::control::{Controller, JointLimits, JointReference, Measurement};
+use crate::mapping::Mapping;
+use crate::mapping::network::MappingNetwork;
+use crate::math::stats::quantile;
+use crate::plant::Plant;
+use crate::sim::episode::Pacing;
+use crate::sim::experiment;
+use crate::sim::scenario::Scenario;
 
 /// The CPU's model name from /proc/cpuinfo, or "unknown".
 pub fn cpu_model() -> String {

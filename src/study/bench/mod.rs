@@ -18,22 +18,17 @@
 //! Every tick time is wall time from [`std::time::Instant`] on a machine that may be shared:
 //! the report names the CPU and gives the spread (median, p99, max), never one number.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
-use nalgebra::Vector2;
 use serde::Serialize;
 
-use crate::control::mppi::{Mppi, MppiSettings, TickPhases};
-use crate::control::{Controller, JointLimits, JointReference, Measurement};
+use crate::control::mppi::{Mppi, MppiSettings};
 use crate::mapping::Mapping;
 use crate::mapping::network::{MPPI_BATCH_PRECISION, MappingNetwork};
 use crate::math::stats::quantile;
-use crate::plant::Plant;
-use crate::sim::episode::Pacing;
 use crate::sim::experiment;
-use crate::sim::scenario::Scenario;
 
 mod measure;
 mod table;
