@@ -22,7 +22,7 @@
 //! | [`kind`] | what a controller kind provides: its settings' descriptors, a typed configuration, how it is built |
 //! | [`registry`] | every controller kind a scenario may name, and a scenario's controller (`ControllerSpec`) |
 //!
-//! Imports [`crate::types`], [`crate::settings`] and the [`Mapping`](crate::mapping::Mapping)
+//! Imports [`crate::types`], [`mod@crate::settings`] and the [`Mapping`](crate::mapping::Mapping)
 //! trait, nothing above.
 
 pub mod guard;

@@ -170,7 +170,7 @@ pub struct BudgetFit {
     pub p99_us: f64,
 }
 
-/// Where one tick's time goes, mean microseconds per tick (from [`TickPhases`]).
+/// Where one tick's time goes, mean microseconds per tick (from [`crate::control::mppi::TickPhases`]).
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct Breakdown {
     /// Rollouts N.
