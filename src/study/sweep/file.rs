@@ -1,19 +1,18 @@
-//! The sweep file and the command line's overrides, their checks, and the grid they span: points, shards, the grid hash.
+//! The sweep file and the command line's overrides and their checks: a checked [`Sweep`]
+//! ([`super::grid`] expands it into its points).
 
 use std::collections::{BTreeMap, HashSet};
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use crate::control::kind::{ControllerConfig, ControllerKind};
-use crate::control::registry::ControllerSpec;
+use crate::control::kind::ControllerKind;
 use crate::settings::Value;
 use crate::sim::reference::{Reference, ReferenceSpec};
 use crate::sim::scenario::{Scenario, ScenarioError};
 
 use super::axes::{Axis, SCENARIO_AXES, VariantAxis, set_axes, variant_axes_of};
-use super::rows::{columns, stat_columns};
+use super::rows::stat_columns;
 use super::{DEFAULT_PLOT_METRICS, SHORT_LEAD_S};
 
 /// Axes and their values, in the kind's order.
@@ -273,41 +272,6 @@ pub struct Sweep {
     pub plot_metrics: Vec<String>,
     /// Heatmap (columns, rows) axes, if the file names them.
     pub plot_axes: Option<(Axis, Axis)>,
-}
-
-/// One run of the grid.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Point {
-    /// Position in the grid (rows are sorted by it; shards are taken modulo it).
-    pub index: usize,
-    /// Which of [`Sweep::scenarios`].
-    pub scenario: usize,
-    /// The controller that runs: one of the scenario's, with the axes applied if it is the
-    /// swept one ([`Sweep::target`]).
-    pub controller: ControllerSpec,
-    /// Whether the axes apply to it (false for the scenario's other controllers, the
-    /// baselines run beside it).
-    pub swept: bool,
-    /// The seed of the run for a seeded controller (the sweep's, or the scenario's own); None
-    /// for one without random draws (PD), which runs once.
-    pub seed: Option<u64>,
-}
-
-impl Point {
-    /// The name of the controller that runs.
-    pub fn controller_name(&self) -> &str {
-        &self.controller.name
-    }
-
-    /// The seed of the run (None for a controller without random draws).
-    pub fn seed(&self) -> Option<u64> {
-        self.seed
-    }
-
-    /// The configuration of a swept point (every setting in effect); None for a baseline.
-    pub fn swept_settings(&self) -> Option<&dyn ControllerConfig> {
-        self.swept.then_some(self.controller.config.as_ref())
-    }
 }
 
 /// Moves a reference's event to `SHORT_LEAD_S` and cuts the lead from the duration.
@@ -793,168 +757,5 @@ impl Sweep {
             ));
         }
         Ok(())
-    }
-
-    /// Every combination of the axes' values, the first axis slowest.
-    pub(super) fn combinations(&self) -> Vec<Vec<Value>> {
-        let mut combos = vec![Vec::new()];
-        for (_, values) in &self.axes {
-            combos = combos
-                .into_iter()
-                .flat_map(|c| {
-                    values.iter().map(move |&v| {
-                        let mut c = c.clone();
-                        c.push(v);
-                        c
-                    })
-                })
-                .collect();
-        }
-        combos
-    }
-
-    /// The whole grid, in order: per scenario its baselines (every controller but the swept
-    /// one, in the scenario's order: once, or once per seed if seeded), then every
-    /// combination of the axes times every seed for the swept controller ([`Sweep::target`]).
-    pub fn points(&self) -> Vec<Point> {
-        self.try_points()
-            .expect("every point was checked when the sweep was read")
-    }
-
-    /// As [`Sweep::points`], each swept setting checked by the controller's kind.
-    ///
-    /// # Errors
-    /// The kind's refusal of an axis value, naming the scenario and the setting.
-    fn try_points(&self) -> Result<Vec<Point>, String> {
-        let mut points = Vec::new();
-        let combos = self.combinations();
-        for (si, sc) in self.scenarios.iter().enumerate() {
-            let seeds = self.seeds.clone().unwrap_or_else(|| vec![sc.scenario.seed]);
-            let mut push = |controller: &ControllerSpec, swept: bool, seed: Option<u64>| {
-                points.push(Point {
-                    index: points.len(),
-                    scenario: si,
-                    controller: controller.clone(),
-                    swept,
-                    seed,
-                });
-            };
-            // A run depends on the seed if its controller or the scenario's robot draws.
-            let noisy = sc.scenario.plant.spec().draws_random();
-            for c in &sc.scenario.controllers {
-                if c.name == self.target {
-                    continue;
-                }
-                if c.kind.seeded || noisy {
-                    for &seed in &seeds {
-                        push(c, false, Some(seed));
-                    }
-                } else {
-                    push(c, false, None);
-                }
-            }
-            let Some(target) = sc
-                .scenario
-                .controllers
-                .iter()
-                .find(|c| c.name == self.target)
-            else {
-                continue;
-            };
-            for combo in &combos {
-                let mut c = target.clone();
-                for ((axis, _), &v) in self.axes.iter().zip(combo) {
-                    c = c
-                        .with(axis.name(), v)
-                        .map_err(|e| format!("axes: scenario '{}': {e}", sc.scenario.name))?;
-                }
-                if target.kind.seeded || noisy {
-                    for &seed in &seeds {
-                        push(&c, true, Some(seed));
-                    }
-                } else {
-                    push(&c, true, None);
-                }
-            }
-        }
-        Ok(points)
-    }
-
-    /// A hash of everything that decides the rows: each scenario as run (reference, limits,
-    /// duration, every setting) and every point. Two files with the same hash come from the
-    /// same grid. FNV-1a 64 over a canonical text (no dependency, stable across builds).
-    pub fn grid_hash(&self) -> String {
-        let mut text = String::from("ankle-mppi sweep v1\n");
-        for sc in &self.scenarios {
-            let _ = writeln!(text, "{:?}", sc.scenario);
-        }
-        for p in self.points() {
-            let _ = writeln!(text, "{p:?}");
-        }
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        for b in text.bytes() {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-        format!("{h:016x}")
-    }
-
-    /// Whether a scenario's robot draws random numbers (so every run depends on the seed).
-    pub fn any_robot_draws(&self) -> bool {
-        self.scenarios
-            .iter()
-            .any(|sc| sc.scenario.plant.spec().draws_random())
-    }
-
-    /// The CSV columns of this sweep's result file ([`columns`] with its plant axes).
-    pub fn columns(&self) -> Vec<String> {
-        columns(self.kind, &self.variant_columns())
-    }
-
-    /// The scenario axes' CSV columns, their paths.
-    pub fn variant_columns(&self) -> Vec<String> {
-        self.variant_axes.iter().map(VariantAxis::column).collect()
-    }
-
-    /// The axes with more than one value (the ones plotted).
-    pub fn swept_axes(&self) -> Vec<(Axis, Vec<Value>)> {
-        self.axes
-            .iter()
-            .filter(|(_, v)| v.len() > 1)
-            .cloned()
-            .collect()
-    }
-}
-
-/// A slice of the grid: the points whose index is `k - 1` modulo `m` (`k` counts from 1).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Shard {
-    /// Which slice, 1..=m.
-    pub k: usize,
-    /// How many slices.
-    pub m: usize,
-}
-
-impl std::str::FromStr for Shard {
-    type Err = String;
-
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        let bad = || format!("--shard '{s}' must be K/M with 1 <= K <= M, e.g. 2/8");
-        let (k, m) = s.split_once('/').ok_or_else(bad)?;
-        let (k, m): (usize, usize) = (
-            k.trim().parse().map_err(|_| bad())?,
-            m.trim().parse().map_err(|_| bad())?,
-        );
-        if k == 0 || k > m {
-            return Err(bad());
-        }
-        Ok(Shard { k, m })
-    }
-}
-
-impl Shard {
-    /// Whether this shard runs grid point `index`.
-    pub fn contains(self, index: usize) -> bool {
-        index % self.m == self.k - 1
     }
 }

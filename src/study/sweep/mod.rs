@@ -86,6 +86,7 @@ pub const DEFAULT_PLOT_METRICS: [&str; 4] = [
 
 mod axes;
 mod file;
+mod grid;
 mod metrics;
 mod plots;
 mod robustness;
@@ -97,6 +98,7 @@ mod tests;
 
 pub use axes::*;
 pub use file::*;
+pub use grid::*;
 pub use metrics::*;
 pub use plots::*;
 pub use robustness::*;

@@ -8,7 +8,8 @@ use crate::report::output::write_atomic_with;
 use crate::sim::metrics::{JointMetrics, RunMetrics};
 
 use super::axes::{Axis, num, opt_num};
-use super::file::{Point, Sweep, SweepError};
+use super::file::{Sweep, SweepError};
+use super::grid::Point;
 use super::metrics::SweepMetrics;
 
 /// The columns that say which run a row is (before the metrics).

@@ -14,7 +14,8 @@ use crate::sim::episode::Pacing;
 use crate::sim::experiment::{self, DEFAULT_WEIGHTS, Experiment, Setup};
 use crate::sim::metrics::{RunMetrics, evaluate};
 
-use super::file::{LARGE_GRID_POINTS, LONG_SWEEP_S, Point, Shard, Sweep, SweepError};
+use super::file::{LARGE_GRID_POINTS, LONG_SWEEP_S, Sweep, SweepError};
+use super::grid::{Point, Shard};
 use super::metrics::{SweepMetrics, sweep_metrics};
 use super::plots::write_plots;
 use super::robustness::{boundaries, boundaries_markdown};

@@ -6,7 +6,8 @@ use crate::sim::trace::Trace;
 
 use super::DEFAULT_PLOT_METRICS;
 use super::axes::{Axis, num};
-use super::file::{Shard, Sweep, SweepOverrides};
+use super::file::{Sweep, SweepOverrides};
+use super::grid::Shard;
 use super::metrics::sweep_metrics;
 use super::plots::fmt_value;
 use super::rows::stat_columns;
