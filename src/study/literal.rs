@@ -13,7 +13,7 @@ use serde::Serialize;
 
 use crate::study::paper;
 use crate::study::paths::{Paths, run_sweep_fresh};
-use crate::study::study::{Context, Study, WallTime, entry_of};
+use crate::study::study::{SweepPart, SweepStudy};
 use crate::study::sweep::read_csv;
 
 /// The sweep file, relative to the scenarios folder.
@@ -305,6 +305,29 @@ pub fn markdown(st: &LiteralStudy) -> String {
     s
 }
 
+/// The literal study's part of `reproduce` ([`crate::study::study::Study`]).
+pub type Part = SweepPart<LiteralStudy>;
+
+impl SweepStudy for LiteralStudy {
+    const NAME: &'static str = "literal";
+    const FOLDER: &'static str = "literal";
+    fn run(paths: &Paths) -> anyhow::Result<Option<Self>> {
+        run(paths)
+    }
+    fn markdown(&self) -> String {
+        markdown(self)
+    }
+    fn file(&self) -> &std::path::Path {
+        &self.file
+    }
+    fn grid_points(&self) -> usize {
+        self.grid_points
+    }
+    fn seconds(&self) -> f64 {
+        self.seconds
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -360,50 +383,5 @@ mod tests {
         let text = markdown(&ok);
         assert!(text.contains("reproduces the paper's MPPI on the plant read before the step"));
         assert!(text.contains("| 0.280 | 70-130 | 0.0 | - |"), "{text}");
-    }
-}
-
-/// The literal study's part of `reproduce` ([`Study`]).
-#[derive(Debug, Default)]
-pub struct Part(pub Option<LiteralStudy>);
-
-impl Study for Part {
-    fn name(&self) -> &'static str {
-        "literal"
-    }
-
-    fn run(&mut self, ctx: &mut Context<'_>) -> anyhow::Result<()> {
-        self.0 = run(ctx.paths)?;
-        if let Some(l) = &self.0 {
-            let line = format!(
-                "sweep {} -> {}/sweep/literal/ ({} runs in {:.1} s)",
-                l.file.display(),
-                ctx.paths.results.display(),
-                l.grid_points,
-                l.seconds
-            );
-            ctx.log(&line);
-        }
-        Ok(())
-    }
-
-    fn entry(&self) -> anyhow::Result<Option<serde_json::Value>> {
-        entry_of(&self.0)
-    }
-
-    fn markdown(&self, _ctx: &Context<'_>) -> Option<String> {
-        self.0.as_ref().map(markdown)
-    }
-
-    fn wall_times(&self) -> Vec<WallTime> {
-        self.0
-            .iter()
-            .map(|l| WallTime {
-                part: format!("sweep `{}`", l.file.display()),
-                runs: Some(l.grid_points),
-                seconds: l.seconds,
-                threads: None,
-            })
-            .collect()
     }
 }

@@ -16,7 +16,7 @@ use crate::study::figures;
 use crate::study::paper::MPPI_ROLL_STEADY_RAD as PAPER_ROLL_STEADY_RAD;
 use crate::study::paper::VIOLATION_BOUND_RAD;
 use crate::study::paths::{Paths, run_sweep_fresh};
-use crate::study::study::{Context, Study, WallTime, entry_of};
+use crate::study::study::{SweepPart, SweepStudy};
 use crate::study::sweep::{Axis, Group};
 
 /// The study's sweep file, relative to the scenarios folder.
@@ -240,6 +240,47 @@ pub fn markdown(study: &SamplingStudy) -> String {
     s
 }
 
+/// The sampling study's part of `reproduce` ([`crate::study::study::Study`]).
+pub type Part = SweepPart<SamplingStudy>;
+
+impl SweepStudy for SamplingStudy {
+    const NAME: &'static str = "sampling";
+    const FOLDER: &'static str = "sampling";
+    fn run(paths: &Paths) -> anyhow::Result<Option<Self>> {
+        run(paths)
+    }
+    fn markdown(&self) -> String {
+        markdown(self)
+    }
+    fn file(&self) -> &std::path::Path {
+        &self.file
+    }
+    fn grid_points(&self) -> usize {
+        self.grid_points
+    }
+    fn seconds(&self) -> f64 {
+        self.seconds
+    }
+    fn threads(&self) -> Option<usize> {
+        Some(self.threads)
+    }
+
+    fn timing_notes(&self) -> Option<String> {
+        let mut s = format!(
+            "\nMean tick in the sampling study (`{}`, {} at once):\n\n| sampling | N | tick mean [ms] |\n|---|---|---|\n",
+            self.file.display(),
+            self.threads
+        );
+        for r in &self.rows {
+            s.push_str(&format!(
+                "| {} | {} | {:.4} |\n",
+                r.sampling, r.rollouts, r.compute_ms_mean
+            ));
+        }
+        Some(s)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -321,66 +362,5 @@ mod tests {
         assert!(fig.panels[0].log_y && !fig.panels[1].log_y);
         let image = crate::report::plot::render_rgb(&fig).unwrap();
         assert!(image.width > 0 && image.height > 0);
-    }
-}
-
-/// The sampling study's part of `reproduce` ([`Study`]).
-#[derive(Debug, Default)]
-pub struct Part(pub Option<SamplingStudy>);
-
-impl Study for Part {
-    fn name(&self) -> &'static str {
-        "sampling"
-    }
-
-    fn run(&mut self, ctx: &mut Context<'_>) -> anyhow::Result<()> {
-        self.0 = run(ctx.paths)?;
-        if let Some(st) = &self.0 {
-            let line = format!(
-                "sweep {} -> {}/sweep/sampling/ ({} runs in {:.1} s)",
-                st.file.display(),
-                ctx.paths.results.display(),
-                st.grid_points,
-                st.seconds
-            );
-            ctx.log(&line);
-        }
-        Ok(())
-    }
-
-    fn entry(&self) -> anyhow::Result<Option<serde_json::Value>> {
-        entry_of(&self.0)
-    }
-
-    fn markdown(&self, _ctx: &Context<'_>) -> Option<String> {
-        self.0.as_ref().map(markdown)
-    }
-
-    fn wall_times(&self) -> Vec<WallTime> {
-        self.0
-            .iter()
-            .map(|st| WallTime {
-                part: format!("sweep `{}`", st.file.display()),
-                runs: Some(st.grid_points),
-                seconds: st.seconds,
-                threads: Some(st.threads),
-            })
-            .collect()
-    }
-
-    fn timing_notes(&self) -> Option<String> {
-        let st = self.0.as_ref()?;
-        let mut s = format!(
-            "\nMean tick in the sampling study (`{}`, {} at once):\n\n| sampling | N | tick mean [ms] |\n|---|---|---|\n",
-            st.file.display(),
-            st.threads
-        );
-        for r in &st.rows {
-            s.push_str(&format!(
-                "| {} | {} | {:.4} |\n",
-                r.sampling, r.rollouts, r.compute_ms_mean
-            ));
-        }
-        Some(s)
     }
 }

@@ -163,3 +163,90 @@ impl<'a> Context<'a> {
         self.started.elapsed().as_secs_f64()
     }
 }
+
+/// A study that runs one committed sweep: what [`SweepPart`] needs to log it, record it and
+/// time it, so that each such study writes only its own run and section.
+pub trait SweepStudy: Serialize + std::fmt::Debug + Sized {
+    /// The study's name ([`Study::name`]).
+    const NAME: &'static str;
+    /// Its results folder under `results/sweep/`.
+    const FOLDER: &'static str;
+    /// Runs the sweep into `paths.results` (`None`: nothing to run).
+    ///
+    /// # Errors
+    /// A bad sweep file or a failed run.
+    fn run(paths: &Paths) -> anyhow::Result<Option<Self>>;
+    /// Its section of `summary.md`.
+    fn markdown(&self) -> String;
+    /// The sweep file it ran.
+    fn file(&self) -> &std::path::Path;
+    /// The runs of its grid.
+    fn grid_points(&self) -> usize;
+    /// Its wall time, s.
+    fn seconds(&self) -> f64;
+    /// The worker threads, where the study records them.
+    fn threads(&self) -> Option<usize> {
+        None
+    }
+    /// Its notes in `timing.md` after the wall-time table.
+    fn timing_notes(&self) -> Option<String> {
+        None
+    }
+}
+
+/// The part of `reproduce` of a [`SweepStudy`]: runs it, logs its one line, and gives its
+/// member of `summary.json`, its section and its wall-time row.
+#[derive(Debug)]
+pub struct SweepPart<S>(pub Option<S>);
+
+impl<S> Default for SweepPart<S> {
+    fn default() -> Self {
+        SweepPart(None)
+    }
+}
+
+impl<S: SweepStudy> Study for SweepPart<S> {
+    fn name(&self) -> &'static str {
+        S::NAME
+    }
+
+    fn run(&mut self, ctx: &mut Context<'_>) -> anyhow::Result<()> {
+        self.0 = S::run(ctx.paths)?;
+        if let Some(st) = &self.0 {
+            let line = format!(
+                "sweep {} -> {}/sweep/{}/ ({} runs in {:.1} s)",
+                st.file().display(),
+                ctx.paths.results.display(),
+                S::FOLDER,
+                st.grid_points(),
+                st.seconds()
+            );
+            ctx.log(&line);
+        }
+        Ok(())
+    }
+
+    fn entry(&self) -> anyhow::Result<Option<Value>> {
+        entry_of(&self.0)
+    }
+
+    fn markdown(&self, _ctx: &Context<'_>) -> Option<String> {
+        self.0.as_ref().map(S::markdown)
+    }
+
+    fn wall_times(&self) -> Vec<WallTime> {
+        self.0
+            .iter()
+            .map(|st| WallTime {
+                part: format!("sweep `{}`", st.file().display()),
+                runs: Some(st.grid_points()),
+                seconds: st.seconds(),
+                threads: st.threads(),
+            })
+            .collect()
+    }
+
+    fn timing_notes(&self) -> Option<String> {
+        self.0.as_ref().and_then(S::timing_notes)
+    }
+}

@@ -9,7 +9,7 @@ use std::path::PathBuf;
 use serde::Serialize;
 
 use crate::study::paths::{Paths, run_sweep_fresh};
-use crate::study::study::{Context, Study, WallTime, entry_of};
+use crate::study::study::{SweepPart, SweepStudy};
 use crate::study::sweep::Group;
 
 /// The sweep file, relative to the scenarios folder.
@@ -153,47 +153,25 @@ pub fn markdown(st: &VariantsStudy) -> String {
     s
 }
 
-/// The variants study's part of `reproduce` ([`Study`]).
-#[derive(Debug, Default)]
-pub struct Part(pub Option<VariantsStudy>);
+/// The variants study's part of `reproduce` ([`crate::study::study::Study`]).
+pub type Part = SweepPart<VariantsStudy>;
 
-impl Study for Part {
-    fn name(&self) -> &'static str {
-        "variants"
+impl SweepStudy for VariantsStudy {
+    const NAME: &'static str = "variants";
+    const FOLDER: &'static str = "mppi_variants";
+    fn run(paths: &Paths) -> anyhow::Result<Option<Self>> {
+        run(paths)
     }
-
-    fn run(&mut self, ctx: &mut Context<'_>) -> anyhow::Result<()> {
-        self.0 = run(ctx.paths)?;
-        if let Some(v) = &self.0 {
-            let line = format!(
-                "sweep {} -> {}/sweep/mppi_variants/ ({} runs in {:.1} s)",
-                v.file.display(),
-                ctx.paths.results.display(),
-                v.grid_points,
-                v.seconds
-            );
-            ctx.log(&line);
-        }
-        Ok(())
+    fn markdown(&self) -> String {
+        markdown(self)
     }
-
-    fn entry(&self) -> anyhow::Result<Option<serde_json::Value>> {
-        entry_of(&self.0)
+    fn file(&self) -> &std::path::Path {
+        &self.file
     }
-
-    fn markdown(&self, _ctx: &Context<'_>) -> Option<String> {
-        self.0.as_ref().map(markdown)
+    fn grid_points(&self) -> usize {
+        self.grid_points
     }
-
-    fn wall_times(&self) -> Vec<WallTime> {
-        self.0
-            .iter()
-            .map(|v| WallTime {
-                part: format!("sweep `{}`", v.file.display()),
-                runs: Some(v.grid_points),
-                seconds: v.seconds,
-                threads: None,
-            })
-            .collect()
+    fn seconds(&self) -> f64 {
+        self.seconds
     }
 }
