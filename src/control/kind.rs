@@ -136,8 +136,30 @@ pub trait KindSettings: Settings {
 }
 
 /// The configuration of a kind with settings `S`.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Clone, PartialEq)]
 pub struct Config<S>(pub S);
+
+/// Only the settings that differ from their defaults, in the struct's order (a nested table
+/// whole, when it differs): a setting added later at its default changes no configuration's
+/// text, so neither the grid hash of a sweep that never names it.
+impl<S: Settings> fmt::Debug for Config<S> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let default = S::default();
+        let mut out = f.debug_map();
+        for field in S::FIELDS {
+            if let Some(v) = self.0.get(field.name) {
+                if default.get(field.name) != Some(v) {
+                    out.entry(&field.name, &v);
+                }
+            } else if let (Some(n), Some(d)) = (self.0.nested(field.name), default.nested(field.name))
+                && format!("{n:?}") != format!("{d:?}")
+            {
+                out.entry(&field.name, &n);
+            }
+        }
+        out.finish()
+    }
+}
 
 impl<S: KindSettings> ControllerConfig for Config<S> {
     fn kind(&self) -> &'static ControllerKind {

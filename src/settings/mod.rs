@@ -166,7 +166,7 @@ pub trait Settings: Default + Clone + fmt::Debug + PartialEq + Send + Sync + 'st
 /// A nested table of settings (or a list of such tables) seen without its type: what
 /// [`Settings::nested_mut`] hands out, so that a table inside a table is read, and a path
 /// `sensor.delay_ticks` set, through its parent.
-pub trait Nested {
+pub trait Nested: fmt::Debug {
     /// The fields of the table (of each table of a list).
     fn fields(&self) -> &'static [Field];
     /// Reads a TOML value (a table; a list of tables for a list) over what is there.

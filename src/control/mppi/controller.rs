@@ -186,7 +186,7 @@ impl Controller for Mppi {
         let rollouts = self.settings.rollouts;
         let chunk = self.settings.chunk_rollouts;
         let origin = match self.settings.rollout_origin {
-            RolloutOrigin::Measured => m.psi,
+            RolloutOrigin::Measured | RolloutOrigin::Predicted => m.psi,
             RolloutOrigin::Desired => self.psi_desired.unwrap_or(m.psi),
         };
 

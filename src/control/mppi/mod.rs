@@ -43,6 +43,7 @@
 //! thread count changes a command.
 
 mod controller;
+pub mod model;
 #[cfg(test)]
 mod reference_tests;
 mod rollout;
@@ -53,8 +54,10 @@ mod weights;
 
 pub use controller::Mppi;
 pub use rollout::TickPhases;
+pub use model::ActuatorModel;
 pub use settings::{
-    ControlCost, MAX_ROLLOUT_STEPS, MAX_THREADS, MppiSettings, RolloutOrigin, Sampling, Shift,
+    ControlCost, MAX_ROLLOUT_STEPS, MAX_THREADS, MppiSettings, RolloutModel, RolloutOrigin,
+    Sampling, Shift,
 };
 
 use crate::control::kind::{BuildContext, ControllerKind, KindSettings, parse_config};
@@ -67,7 +70,9 @@ pub const SHIFT_NAMES: [&str; 2] = ["repeat", "zero"];
 /// The names of the control-cost forms ([`ControlCost`]).
 pub const CONTROL_COST_NAMES: [&str; 2] = ["eq3", "information"];
 /// The names of the rollout origins ([`RolloutOrigin`]).
-pub const ORIGIN_NAMES: [&str; 2] = ["desired", "measured"];
+pub const ORIGIN_NAMES: [&str; 3] = ["desired", "measured", "predicted"];
+/// The names of the rollout models ([`RolloutModel`]).
+pub const ROLLOUT_MODEL_NAMES: [&str; 2] = ["kinematic", "actuator"];
 
 /// The key of an MPPI table that names a preset ([`PRESETS`]); read, and removed, before the
 /// table is parsed into [`MppiSettings`], so it is not one of its fields.
@@ -106,6 +111,52 @@ pub fn with_preset(table: &toml::Table) -> Result<toml::Table, SettingError> {
     Ok(base)
 }
 
+/// The key of an MPPI table that names a model file (`model_file = "path"`, relative to the
+/// working directory): its `[model]` table, as `ankle-mppi identify` writes it, becomes the
+/// table's `[controller.model]`, whose own keys then override the file's. Read, and removed,
+/// before the table is parsed, like [`PRESET_KEY`].
+pub const MODEL_FILE_KEY: &str = "model_file";
+
+/// The table with its `model_file` (if any) read into its `model` table.
+///
+/// # Errors
+/// A file that cannot be read, is no TOML, or has no `[model]` table, naming the file.
+pub fn with_model_file(table: &toml::Table) -> Result<toml::Table, SettingError> {
+    let mut own = table.clone();
+    let Some(path) = own.remove(MODEL_FILE_KEY) else {
+        return Ok(own);
+    };
+    let Some(path) = path.as_str() else {
+        return Err(SettingError::Other(format!(
+            "{MODEL_FILE_KEY} = {path} must be a file's path (a string)"
+        )));
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        SettingError::Other(format!("{MODEL_FILE_KEY} = \"{path}\": cannot read it: {e}"))
+    })?;
+    let file: toml::Table = text.parse().map_err(|e| {
+        SettingError::Other(format!("{MODEL_FILE_KEY} = \"{path}\": not TOML: {e}"))
+    })?;
+    let Some(toml::Value::Table(mut model)) = file.get("model").cloned() else {
+        return Err(SettingError::Other(format!(
+            "{MODEL_FILE_KEY} = \"{path}\": the file has no [model] table"
+        )));
+    };
+    match own.remove("model") {
+        Some(toml::Value::Table(keys)) => model.extend(keys),
+        Some(other) => {
+            return Err(SettingError::WrongType {
+                path: "model".into(),
+                value: other.to_string(),
+                expected: "a table".into(),
+            });
+        }
+        None => {}
+    }
+    own.insert("model".into(), toml::Value::Table(model));
+    Ok(own)
+}
+
 impl KindSettings for MppiSettings {
     fn kind() -> &'static ControllerKind {
         &KIND
@@ -133,6 +184,6 @@ pub static KIND: ControllerKind = ControllerKind {
     label: "MPPI",
     colour: [31, 119, 180],
     seeded: true,
-    parse: |table| parse_config::<MppiSettings>(&with_preset(table)?),
+    parse: |table| parse_config::<MppiSettings>(&with_model_file(&with_preset(table)?)?),
     fields: MppiSettings::FIELDS,
 };

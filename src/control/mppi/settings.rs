@@ -3,8 +3,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{CONTROL_COST_NAMES, ORIGIN_NAMES, SAMPLING_NAMES, SHIFT_NAMES};
-use crate::settings::{SettingError, check_fields, field};
+use super::model::{ActuatorModel, MAX_MODEL_DELAY};
+use super::{CONTROL_COST_NAMES, ORIGIN_NAMES, ROLLOUT_MODEL_NAMES, SAMPLING_NAMES, SHIFT_NAMES};
+use crate::settings::{FieldType, SettingError, check_fields, field};
 
 crate::settings! {
     /// Settings of the MPPI controller. Defaults are the paper's Sec. IV-B values where it gives
@@ -99,12 +100,28 @@ crate::settings! {
         /// loop. The cost is still evaluated on q(psi) through the mapping, and psi^d is re-anchored
         /// on the measurement at every reset.
         pub rollout_origin: RolloutOrigin = RolloutOrigin::Desired => field().symbol("origin").sweep(),
+        /// What the rollouts model between the sampled velocity and the joints:
+        /// `"kinematic"`, the paper's Eq. (5), psi_{h+1} = psi_h + u_h dt, the motors following
+        /// psi^d at once (the default); or `"actuator"`, the actuator loop of
+        /// [`ActuatorModel`] (`[controller.model]` or `model_file`): psi^d integrates the
+        /// sampled velocity, this controller's own actuator PD (`kp`, `kd`) gives the command, the
+        /// command waits out the dead time, the torque lag, the torque-speed line and the
+        /// saturation act, and the motors move with their inertia, friction and load; the cost
+        /// is taken on q(psi) of the predicted motor angles. Needs `rollout_origin = "predicted"`.
+        pub rollout_model: RolloutModel = RolloutModel::Kinematic => field().symbol("model").sweep(),
         /// How the N perturbation sequences are drawn: `"antithetic"` pairs (the default) or
         /// `"independent"` draws. See [`Sampling`].
         pub sampling: Sampling = Sampling::Antithetic => field().sweep(),
         /// Rollout time step dt in seconds, also the control period used to integrate psi^d.
         /// Default 0.001 (1 kHz).
         pub dt: f64 = 0.001 => field().unit("s").positive(),
+        /// Length of one rollout step, s: a whole number of control periods `dt`, each input u_h
+        /// held over it (the actuator model still steps at `dt` inside it), so that T steps cover
+        /// T `rollout_dt_s` seconds: a horizon over the actuator loop's 10-30 ms without a large
+        /// T. The plan is indexed by time: each tick it moves on by dt, u_h <- u_h + (u_{h+1} -
+        /// u_h) dt / `rollout_dt_s`. Absent (the default): `dt`, Eq. (5) and the shift of
+        /// Algorithm 1, bit for bit.
+        pub rollout_dt_s: Option<f64> = None => field().unit("s").positive().max(0.1).example("0.002"),
         /// Wall-time budget of one tick in seconds (the paper's 0.85 ms timeout). Past it the
         /// tick evaluates no further chunk of rollouts and updates u from those it has; the first
         /// chunk is always evaluated, so every tick improves u. `inf` disables it. Default 0.00085.
@@ -148,6 +165,10 @@ crate::settings! {
         pub velocity_feedforward: bool = false => field(),
         /// Gain of the adaptive temperature's log-lambda step per tick. Default 0.1.
         pub temperature_rate: f64 = 0.1 => field().non_negative(),
+    }
+    tables {
+        /// The actuator-loop model of `rollout_model = "actuator"` ([`ActuatorModel`]).
+        pub model: ActuatorModel,
     }
     hidden {
         /// Seed of the perturbations ([`crate::math::noise`]: one SplitMix64 stream per rollout and
@@ -219,6 +240,22 @@ pub enum RolloutOrigin {
     /// The desired actuator angles psi^d that the actuator PD tracks (the default).
     #[default]
     Desired,
+    /// The reading brought forward over the loop's dead time with the commands already sent
+    /// (a Smith predictor), under [`RolloutModel::Actuator`]: the rollouts start at the state
+    /// the reading describes, replay the commands in flight through the model, and only then
+    /// let the sampled inputs act.
+    Predicted,
+}
+
+/// What MPPI's rollouts model ([`MppiSettings::rollout_model`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RolloutModel {
+    /// Eq. (5): psi_{h+1} = psi_h + u_h dt.
+    #[default]
+    Kinematic,
+    /// The actuator loop of [`ActuatorModel`].
+    Actuator,
 }
 
 /// The most threads a controller may start (a pool of 100,000 would exhaust the process).
@@ -244,6 +281,43 @@ impl MppiSettings {
     /// ```
     pub fn validate(&self) -> Result<(), SettingError> {
         check_fields(self)?;
+        let invalid = |path: &str, value: String, expected: &str| SettingError::Invalid {
+            path: path.into(),
+            value,
+            expected: expected.into(),
+        };
+        let actuator = self.rollout_model == RolloutModel::Actuator;
+        let predicted = self.rollout_origin == RolloutOrigin::Predicted;
+        if actuator != predicted {
+            return Err(invalid(
+                "rollout_origin",
+                FieldType::to_value(&self.rollout_origin).to_string(),
+                if actuator {
+                    "\"predicted\" with rollout_model = \"actuator\" (its rollouts start from \
+                     the reading brought forward over the dead time)"
+                } else {
+                    "\"desired\" or \"measured\" with rollout_model = \"kinematic\" (\"predicted\" \
+                     needs the actuator model)"
+                },
+            ));
+        }
+        if self.model.delay() > MAX_MODEL_DELAY {
+            return Err(invalid(
+                "model.delay_ticks",
+                self.model.delay_ticks.to_string(),
+                "at most 20",
+            ));
+        }
+        if self.substeps().is_none() {
+            return Err(invalid(
+                "rollout_dt_s",
+                format!("{:?}", self.rollout_dt_s.unwrap_or(self.dt)),
+                &format!(
+                    "a whole number (1 to 100) of control periods dt = {} s",
+                    self.dt
+                ),
+            ));
+        }
         if self
             .rollouts
             .checked_mul(self.horizon)
@@ -265,4 +339,22 @@ impl MppiSettings {
 crate::settings::choice_type!(Shift, SHIFT_NAMES, [Repeat, Zero]);
 crate::settings::choice_type!(ControlCost, CONTROL_COST_NAMES, [Eq3, Information]);
 crate::settings::choice_type!(Sampling, SAMPLING_NAMES, [Antithetic, Independent]);
-crate::settings::choice_type!(RolloutOrigin, ORIGIN_NAMES, [Desired, Measured]);
+crate::settings::choice_type!(RolloutOrigin, ORIGIN_NAMES, [Desired, Measured, Predicted]);
+crate::settings::choice_type!(RolloutModel, ROLLOUT_MODEL_NAMES, [Kinematic, Actuator]);
+
+impl MppiSettings {
+    /// Control periods per rollout step (`rollout_dt_s` / `dt`, 1 without it), if whole.
+    pub fn substeps(&self) -> Option<usize> {
+        let Some(step) = self.rollout_dt_s else {
+            return Some(1);
+        };
+        let m = (step / self.dt).round();
+        ((1.0..=100.0).contains(&m) && (m * self.dt - step).abs() <= 1e-9 * step)
+            .then_some(m as usize)
+    }
+
+    /// The length of a rollout step, s.
+    pub fn rollout_dt(&self) -> f64 {
+        self.rollout_dt_s.unwrap_or(self.dt)
+    }
+}
