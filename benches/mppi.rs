@@ -52,6 +52,12 @@ fn paper(c: &mut Criterion) {
     c.bench_function("mppi_tick_paper_N200_T3_network", |b| {
         b.iter(|| black_box(mppi.tick(black_box(&m), &reference, Some(&limits))))
     });
+    // The actuator-loop rollouts (T 10 x 2 ms, a 20 ms horizon).
+    let mut mppi = Mppi::new(ankle_mppi::study::bench::actuator_setting(), network()).unwrap();
+    mppi.reset(&m);
+    c.bench_function("mppi_tick_actuator_N200_T10x2ms_network", |b| {
+        b.iter(|| black_box(mppi.tick(black_box(&m), &reference, Some(&limits))))
+    });
     // The variants: independent draws (twice the normals of mirrored pairs), and the velocity
     // feedforward against a moving reference (one Jacobian per tick).
     let variants = [

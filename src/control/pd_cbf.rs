@@ -98,6 +98,47 @@ pub struct CbfPd {
     observer: Observer,
 }
 
+/// The exponential CBF on the joint limits (see the module docs): what `pd_cbf` puts behind the
+/// PD, and shielded MPPI ([`crate::control::mppi::MppiSettings::shield_rate`]) behind MPPI's
+/// torque.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Barrier {
+    /// The rate p, 1/s: k1 = 2 p, k0 = p^2.
+    pub rate: f64,
+    /// How far inside each limit the barrier sits, rad.
+    pub margin_rad: f64,
+}
+
+impl Barrier {
+    /// The torque nearest `torque` that keeps the limits invariant for joints at (`q`,
+    /// `q_dot`) with joint acceleration `jb` tau + `d` (J B and the observer's estimate).
+    pub fn filter(
+        &self,
+        torque: Vector2<f64>,
+        jb: &Matrix2<f64>,
+        q: Vector2<f64>,
+        q_dot: Vector2<f64>,
+        d: Vector2<f64>,
+        limits: &JointLimits,
+    ) -> Vector2<f64> {
+        let (k1, k0) = (2.0 * self.rate, self.rate * self.rate);
+        let (lo, hi) = (
+            limits.lower().add_scalar(self.margin_rad),
+            limits.upper().add_scalar(-self.margin_rad),
+        );
+        let mut g = [Vector2::zeros(); 4];
+        let mut c = [0.0; 4];
+        for i in 0..2 {
+            let row = jb.row(i).transpose();
+            g[2 * i] = row;
+            c[2 * i] = k0 * (hi[i] - q[i]) - k1 * q_dot[i] - d[i];
+            g[2 * i + 1] = -row;
+            c[2 * i + 1] = k0 * (q[i] - lo[i]) + k1 * q_dot[i] + d[i];
+        }
+        filter(torque, &g, &c, 4).0
+    }
+}
+
 /// The closest point to `tau0` satisfying `g[j] . tau <= c[j]` for the first `n` rows (see the
 /// module docs), and whether it satisfies all of them.
 pub fn filter(
@@ -174,21 +215,11 @@ impl Controller for CbfPd {
                 let torque = match limits {
                     None => law.torque,
                     Some(l) => {
-                        let (k1, k0) = (2.0 * s.rate, s.rate * s.rate);
-                        let (lo, hi) = (
-                            l.lower().add_scalar(s.margin_rad),
-                            l.upper().add_scalar(-s.margin_rad),
-                        );
-                        let mut g = [Vector2::zeros(); 4];
-                        let mut c = [0.0; 4];
-                        for i in 0..2 {
-                            let row = jb.row(i).transpose();
-                            g[2 * i] = row;
-                            c[2 * i] = k0 * (hi[i] - law.q[i]) - k1 * law.q_dot[i] - d[i];
-                            g[2 * i + 1] = -row;
-                            c[2 * i + 1] = k0 * (law.q[i] - lo[i]) + k1 * law.q_dot[i] + d[i];
-                        }
-                        filter(law.torque, &g, &c, 4).0
+                        let barrier = Barrier {
+                            rate: s.rate,
+                            margin_rad: s.margin_rad,
+                        };
+                        barrier.filter(law.torque, &jb, law.q, law.q_dot, d, l)
                     }
                 };
                 self.observer.record(law.q_dot, jb * torque, d);

@@ -5,7 +5,10 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use nalgebra::Vector2;
+use nalgebra::{Matrix2, Vector2};
+
+use crate::control::joint_model::{Observer, input_matrix};
+use crate::control::pd_cbf::Barrier;
 
 use crate::control::pool::WorkerPool;
 use crate::control::{
@@ -15,6 +18,8 @@ use crate::mapping::Mapping;
 use crate::math::noise;
 use crate::settings::SettingError;
 
+use super::actuator::{Loop, Prediction, scratch_rows};
+use super::model::{MAX_MODEL_DELAY, MotorState};
 use super::rollout::*;
 use super::settings::*;
 use super::weights::path_integral_weights;
@@ -65,6 +70,16 @@ pub struct Mppi {
     /// The temperature in use: `settings.temperature`, or the adaptive one
     /// ([`MppiSettings::ess_target`]).
     pub(super) temperature: f64,
+    /// Under the actuator model: its numbers as the loop reads them.
+    pub(super) actuator: Option<Loop>,
+    /// The commands sent and not yet in the torque loop (the last D, a ring from `sent_next`).
+    pub(super) in_flight: [[f64; 2]; MAX_MODEL_DELAY],
+    pub(super) sent_next: usize,
+    /// The model's applied torque at the state of the latest reading (the lag's state, run on
+    /// the commands sent).
+    pub(super) torque_origin: [f64; 2],
+    /// The shield's disturbance observer ([`MppiSettings::shield_observer_hz`]).
+    pub(super) observer: Observer,
 }
 
 impl Mppi {
@@ -78,10 +93,19 @@ impl Mppi {
             0 => std::thread::available_parallelism().map_or(1, usize::from),
             n => n,
         };
+        let substeps = settings.substeps().unwrap_or(1);
+        let actuator = (settings.rollout_model == RolloutModel::Actuator)
+            .then(|| Loop::new(&settings.model, settings.kp, settings.kd, settings.dt, substeps));
+        let rows = actuator.map_or(0, |l| scratch_rows(l.delay, settings.horizon));
         Ok(Self {
             ticks: 0,
             temperature: settings.temperature,
-            cache: Cache::new(settings.rollouts, settings.horizon),
+            cache: Cache::new(settings.rollouts, settings.horizon, rows),
+            actuator,
+            in_flight: [[0.0; 2]; MAX_MODEL_DELAY],
+            sent_next: 0,
+            torque_origin: [0.0; 2],
+            observer: Observer::new(settings.shield_observer_hz),
             pool: (threads > 1).then(|| WorkerPool::new(threads - 1)),
             profiling: false,
             phases: TickPhases::default(),
@@ -151,6 +175,84 @@ impl Mppi {
     pub fn psi_desired(&self) -> Option<Vector2<f64>> {
         self.psi_desired
     }
+
+    /// Under the actuator model: the prediction from reading `m` over the dead time with the
+    /// commands in flight (the Smith predictor of `rollout_origin = "predicted"`).
+    fn predict(&self, m: &Measurement) -> Option<Prediction> {
+        let model = self.actuator.as_ref()?;
+        let reading = [0, 1].map(|i| MotorState {
+            psi: m.psi[i],
+            psi_dot: m.psi_dot[i],
+            torque: self.torque_origin[i],
+        });
+        let mut in_flight = [[0.0; 2]; MAX_MODEL_DELAY];
+        for (k, slot) in in_flight[..model.delay].iter_mut().enumerate() {
+            *slot = self.in_flight[(self.sent_next + k) % model.delay];
+        }
+        let psi_desired = self.psi_desired.unwrap_or(m.psi);
+        Some(Prediction::new(
+            &self.settings.model,
+            reading,
+            &in_flight[..model.delay],
+            psi_desired.into(),
+            model.dt,
+            model.lag,
+        ))
+    }
+
+    /// The predicted motor angles and velocities now, under the actuator model: the reading
+    /// `m` brought forward over the dead time with the commands in flight.
+    pub fn predicted_state(&self, m: &Measurement) -> Option<(Vector2<f64>, Vector2<f64>)> {
+        let model = self.actuator.as_ref()?;
+        let (psi, psi_dot) = self.predict(m)?.last(model.delay);
+        Some((psi.into(), psi_dot.into()))
+    }
+
+    /// `torque` through the barrier of [`MppiSettings::shield_rate`], when it is on and there
+    /// are limits (its model: the motors' inertias of `[controller.model]`, the disturbance
+    /// observer's estimate of what that leaves out); else `torque` itself.
+    fn shielded(
+        &mut self,
+        torque: Vector2<f64>,
+        jacobian: &Matrix2<f64>,
+        q: Vector2<f64>,
+        q_dot: Vector2<f64>,
+        limits: Option<&JointLimits>,
+    ) -> Vector2<f64> {
+        let (Some(rate), Some(limits)) = (self.settings.shield_rate, limits) else {
+            return torque;
+        };
+        let jb = input_matrix(jacobian, self.settings.model.inertia_kgm2.0);
+        let d = self.observer.estimate(q_dot);
+        let barrier = Barrier {
+            rate,
+            margin_rad: 0.0,
+        };
+        let filtered = barrier.filter(torque, &jb, q, q_dot, d, limits);
+        self.observer.record(q_dot, jb * filtered, d);
+        filtered
+    }
+
+    /// Records the command sent at this tick (reading `m`): the oldest command in flight
+    /// enters the model's torque loop at the reading's state, and `torque` joins the ring.
+    fn sent(&mut self, m: &Measurement, torque: Vector2<f64>) {
+        let Some(model) = self.actuator else {
+            return;
+        };
+        let entering = if model.delay == 0 {
+            torque.into()
+        } else {
+            self.in_flight[self.sent_next]
+        };
+        for i in 0..2 {
+            let a = self.settings.model.admissible(i, entering[i], m.psi_dot[i]);
+            self.torque_origin[i] += model.lag * (a - self.torque_origin[i]);
+        }
+        if model.delay > 0 {
+            self.in_flight[self.sent_next] = torque.into();
+            self.sent_next = (self.sent_next + 1) % model.delay;
+        }
+    }
 }
 
 impl Controller for Mppi {
@@ -168,6 +270,10 @@ impl Controller for Mppi {
         self.psi_desired = Some(m.psi);
         self.used = 0;
         self.temperature = self.settings.temperature;
+        self.in_flight = [[0.0; 2]; MAX_MODEL_DELAY];
+        self.sent_next = 0;
+        self.torque_origin = [0.0; 2];
+        self.observer.reset();
     }
 
     /// One iteration of Algorithm 1 (see the module docs). A tick before any reset first
@@ -185,9 +291,11 @@ impl Controller for Mppi {
         }
         let rollouts = self.settings.rollouts;
         let chunk = self.settings.chunk_rollouts;
-        let origin = match self.settings.rollout_origin {
-            RolloutOrigin::Measured | RolloutOrigin::Predicted => m.psi,
-            RolloutOrigin::Desired => self.psi_desired.unwrap_or(m.psi),
+        let prediction = self.predict(m);
+        let origin = match (self.settings.rollout_origin, &prediction, &self.actuator) {
+            (RolloutOrigin::Desired, ..) => self.psi_desired.unwrap_or(m.psi),
+            (RolloutOrigin::Predicted, Some(p), Some(model)) => p.last(model.delay).0.into(),
+            _ => m.psi,
         };
 
         let horizon = self.settings.horizon;
@@ -223,6 +331,7 @@ impl Controller for Mppi {
             lower,
             upper,
             noise_key: noise::tick_key(self.settings.seed, self.ticks),
+            actuator: prediction.as_ref().zip(self.actuator.as_ref()),
         };
         self.ticks += 1;
         self.phases = TickPhases::default();
@@ -322,23 +431,44 @@ impl Controller for Mppi {
 
         // Warm start for the next tick: u_h <- u_{h+1}, the last element repeated, so a
         // velocity plan (a ramp, a sine) carries on past the horizon instead of being pulled
-        // to zero at every shift.
-        c.nominal.copy_within(1.., 0);
-        if self.settings.shift == Shift::Zero
-            && let Some(last) = c.nominal.last_mut()
-        {
-            *last = Vector2::zeros();
+        // to zero at every shift. With rollout steps of m ticks the plan moves on by one tick,
+        // a fraction 1/m of a step.
+        let substeps = self.settings.substeps().unwrap_or(1);
+        if substeps == 1 {
+            c.nominal.copy_within(1.., 0);
+            if self.settings.shift == Shift::Zero
+                && let Some(last) = c.nominal.last_mut()
+            {
+                *last = Vector2::zeros();
+            }
+        } else {
+            let a = 1.0 / substeps as f64;
+            for h in 1..c.nominal.len() {
+                let (prev, next) = (c.nominal[h - 1], c.nominal[h]);
+                c.nominal[h - 1] = prev + (next - prev) * a;
+            }
+            if self.settings.shift == Shift::Zero
+                && let Some(last) = c.nominal.last_mut()
+            {
+                *last *= 1.0 - a;
+            }
         }
 
         let mut fault = (finite == 0).then_some(TickFault::NoFiniteRollout);
+        let mut torque = torque;
         let (q_estimate, q_dot_estimate) = match self.mapping.joint_and_jacobian(m.psi) {
-            Ok((q, jacobian)) => (q, jacobian * m.psi_dot),
+            Ok((q, jacobian)) => {
+                let q_dot = jacobian * m.psi_dot;
+                torque = self.shielded(torque, &jacobian, q, q_dot, limits);
+                (q, q_dot)
+            }
             Err(outside) => {
                 fault = Some(TickFault::OutsideWorkspace(outside));
                 let nan = Vector2::repeat(f64::NAN);
                 (nan, nan)
             }
         };
+        self.sent(m, torque);
 
         let command = Command {
             torque,
@@ -372,6 +502,7 @@ impl Controller for Mppi {
         };
         self.ticks += 1;
         let torque = self.settings.kp * (psi_desired - m.psi) - self.settings.kd * m.psi_dot;
+        self.sent(m, torque);
         let nan = Vector2::repeat(f64::NAN);
         let (q_estimate, q_dot_estimate) = self
             .mapping

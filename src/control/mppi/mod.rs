@@ -42,6 +42,7 @@
 //! own random stream, or its pair's, [`crate::math::noise`]), so neither the chunk size nor the
 //! thread count changes a command.
 
+mod actuator;
 mod controller;
 pub mod model;
 #[cfg(test)]

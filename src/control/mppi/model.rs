@@ -109,20 +109,30 @@ impl ActuatorModel {
 
     /// One tick of `dt` seconds for both motors, with `command` (N m) entering the torque
     /// loop now (its dead time already waited out): the applied torque of this tick moves
-    /// the motors (semi-implicit Euler, Coulomb friction as an impulse that can stop the motor
-    /// but never reverse it), then the lag takes the admissible command.
+    /// the motors ([`ActuatorModel::advance`]), then the lag takes the command as the drive can
+    /// apply it at the speed the tick started with ([`ActuatorModel::admissible`]).
     #[inline]
     pub fn step(&self, motors: &mut [MotorState; 2], command: [f64; 2], dt: f64, lag: f64) {
+        let admissible = [0, 1].map(|i| self.admissible(i, command[i], motors[i].psi_dot));
+        self.advance(motors, dt);
+        for (m, a) in motors.iter_mut().zip(admissible) {
+            m.torque += lag * (a - m.torque);
+        }
+    }
+
+    /// One tick of `dt` seconds of motion under the applied torque: semi-implicit Euler, with
+    /// Coulomb friction as an impulse that can stop a motor but never reverse it (so a torque
+    /// below the breakaway holds a motor at rest).
+    #[inline]
+    pub fn advance(&self, motors: &mut [MotorState; 2], dt: f64) {
         let load = self.load([motors[0].psi, motors[1].psi]);
         for (i, m) in motors.iter_mut().enumerate() {
             let inverse = 1.0 / self.inertia_kgm2.0[i];
-            let admissible = self.admissible(i, command[i], m.psi_dot);
             let free =
                 m.psi_dot + (m.torque + load[i] - self.viscous_nms.0[i] * m.psi_dot) * inverse * dt;
             let stop = self.coulomb_nm.0[i] * inverse * dt;
             m.psi_dot = free.signum() * (free.abs() - stop).max(0.0);
             m.psi += m.psi_dot * dt;
-            m.torque += lag * (admissible - m.torque);
         }
     }
 }

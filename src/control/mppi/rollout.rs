@@ -10,6 +10,7 @@ use crate::mapping::Mapping;
 use crate::math::noise;
 use crate::math::normal::normal_pairs;
 
+use super::actuator::{Loop, Prediction, actuator_states};
 use super::settings::ControlCost;
 use super::settings::{MppiSettings, Sampling};
 
@@ -44,10 +45,14 @@ pub(super) struct Cache {
     /// The update sum_n w_n du_{n,h} of u, left and right, rad/s (T each).
     pub(super) step_left: Vec<f64>,
     pub(super) step_right: Vec<f64>,
+    /// The actuator rollouts' state ([`super::actuator`]): `scratch_rows` rows per rollout,
+    /// each range of rollouts one block (empty under the kinematic model).
+    pub(super) scratch: Vec<f64>,
+    pub(super) scratch_rows: usize,
 }
 
 impl Cache {
-    pub(super) fn new(rollouts: usize, horizon: usize) -> Self {
+    pub(super) fn new(rollouts: usize, horizon: usize, scratch_rows: usize) -> Self {
         let steps = rollouts * horizon;
         Self {
             perturbation_left: vec![0.0; steps],
@@ -66,6 +71,8 @@ impl Cache {
             pattern: StepPattern::new(horizon),
             step_left: vec![0.0; horizon],
             step_right: vec![0.0; horizon],
+            scratch: vec![0.0; rollouts * scratch_rows],
+            scratch_rows,
         }
     }
 }
@@ -180,6 +187,8 @@ pub(super) struct CachePtrs {
     pub(super) roll: *mut f64,
     pub(super) step_costs: *mut f64,
     pub(super) costs: *mut f64,
+    pub(super) scratch: *mut f64,
+    pub(super) scratch_rows: usize,
     pub(super) rollouts: usize,
     pub(super) horizon: usize,
 }
@@ -204,6 +213,8 @@ impl CachePtrs {
             roll: c.roll.as_mut_ptr(),
             step_costs: c.step_costs.as_mut_ptr(),
             costs: c.costs.as_mut_ptr(),
+            scratch: c.scratch.as_mut_ptr(),
+            scratch_rows: c.scratch_rows,
             rollouts,
             horizon,
         }
@@ -233,6 +244,10 @@ impl CachePtrs {
                 roll: step(self.roll),
                 step_costs: step(self.step_costs),
                 costs: std::slice::from_raw_parts_mut(self.costs.add(first), last - first),
+                scratch: std::slice::from_raw_parts_mut(
+                    self.scratch.add(first * self.scratch_rows),
+                    (last - first) * self.scratch_rows,
+                ),
             }
         }
     }
@@ -252,6 +267,8 @@ pub(super) struct RolloutSlices<'a> {
     pub(super) roll: &'a mut [f64],
     pub(super) step_costs: &'a mut [f64],
     pub(super) costs: &'a mut [f64],
+    /// The actuator rollouts' state of these rollouts ([`Cache::scratch`]).
+    pub(super) scratch: &'a mut [f64],
 }
 
 /// What every rollout of a tick reads.
@@ -267,6 +284,8 @@ pub(super) struct TickInputs<'a> {
     pub(super) lower: [f64; 2],
     pub(super) upper: [f64; 2],
     pub(super) noise_key: u64,
+    /// Under the actuator model: the prediction of this tick and the loop's numbers.
+    pub(super) actuator: Option<(&'a Prediction, &'a Loop)>,
 }
 
 /// Where a tick's time went, in seconds (recorded only when profiling is on, on one thread).
@@ -461,18 +480,23 @@ fn evaluate_rollouts_for<const T: usize>(
     // Eq. (5), psi_{n,h+1} = psi_{n,h} + (u_h + du_{n,h}) dt: the increments in one flat loop
     // per block of rollouts (it vectorises), then summed along each rollout from psi_0 in the
     // order h = 0, 1, ...
-    increments(inputs, &mut out);
-    for (left, right) in out
-        .state_left
-        .chunks_exact_mut(horizon)
-        .zip(out.state_right.chunks_exact_mut(horizon))
-    {
-        let [mut psi_left, mut psi_right] = [inputs.origin[0], inputs.origin[1]];
-        for (l, r) in left.iter_mut().zip(right.iter_mut()) {
-            psi_left += *l;
-            psi_right += *r;
-            *l = psi_left;
-            *r = psi_right;
+    // Under the actuator model the actuator loop instead ([`super::actuator`]).
+    if let Some((prediction, model)) = inputs.actuator {
+        actuator_states(inputs, prediction, model, &mut out);
+    } else {
+        increments(inputs, &mut out);
+        for (left, right) in out
+            .state_left
+            .chunks_exact_mut(horizon)
+            .zip(out.state_right.chunks_exact_mut(horizon))
+        {
+            let [mut psi_left, mut psi_right] = [inputs.origin[0], inputs.origin[1]];
+            for (l, r) in left.iter_mut().zip(right.iter_mut()) {
+                psi_left += *l;
+                psi_right += *r;
+                *l = psi_left;
+                *r = psi_right;
+            }
         }
     }
     laps.lap(|p| &mut p.rollout_s);
@@ -513,7 +537,7 @@ fn increments(inputs: &TickInputs<'_>, out: &mut RolloutSlices<'_>) {
 #[inline(always)]
 fn increments_flat(inputs: &TickInputs<'_>, out: &mut RolloutSlices<'_>) {
     let block = PATTERN_ROLLOUTS * inputs.settings.horizon;
-    let (p, dt) = (inputs.pattern, inputs.settings.dt);
+    let (p, dt) = (inputs.pattern, inputs.settings.rollout_dt());
     for (((left, right), du_left), du_right) in out
         .state_left
         .chunks_mut(block)

@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::model::{ActuatorModel, MAX_MODEL_DELAY};
 use super::{CONTROL_COST_NAMES, ORIGIN_NAMES, ROLLOUT_MODEL_NAMES, SAMPLING_NAMES, SHIFT_NAMES};
+use crate::control::joint_model::OBSERVER_FIELD;
 use crate::settings::{FieldType, SettingError, check_fields, field};
 
 crate::settings! {
@@ -122,6 +123,13 @@ crate::settings! {
         /// u_h) dt / `rollout_dt_s`. Absent (the default): `dt`, Eq. (5) and the shift of
         /// Algorithm 1, bit for bit.
         pub rollout_dt_s: Option<f64> = None => field().unit("s").positive().max(0.1).example("0.002"),
+        /// Shielded MPPI: MPPI's torque through the exponential barrier of `pd_cbf`
+        /// ([`crate::control::pd_cbf::Barrier`]) on the joint limits, its rate p in 1/s (k1 = 2 p,
+        /// k0 = p^2), with the motors' inertias of `[controller.model]` and a disturbance
+        /// observer (`shield_observer_hz`) as its model. Absent (the default): no shield.
+        pub shield_rate: Option<f64> = None => field().symbol("p").unit("1/s").positive().sweep().example("40.0"),
+        /// Cut-off of the shield's disturbance observer, Hz (0 turns it off). Default 20.
+        pub shield_observer_hz: f64 = 20.0 => OBSERVER_FIELD,
         /// Wall-time budget of one tick in seconds (the paper's 0.85 ms timeout). Past it the
         /// tick evaluates no further chunk of rollouts and updates u from those it has; the first
         /// chunk is always evaluated, so every tick improves u. `inf` disables it. Default 0.00085.

@@ -310,6 +310,9 @@ pub struct BenchReport {
     pub paper_setting_max_us: f64,
     /// The paper's setting in full.
     pub paper_setting: TickStats,
+    /// The actuator-model tick ([`actuator_setting`]: N = 200, T = 10 steps of 2 ms, the
+    /// actuator loop with a 2-tick dead time, network mapping, one thread).
+    pub actuator_setting: TickStats,
     /// Largest N with T = 3 whose p99 tick fits the budget on one thread.
     pub max_rollouts_t3_within_budget: usize,
     /// The largest N within the budget for every horizon of the grid (one thread).
@@ -334,6 +337,36 @@ pub struct BenchReport {
     pub mpc_max_horizon_within_budget: usize,
     /// Wall time of the whole benchmark, s.
     pub bench_seconds: f64,
+}
+
+/// The actuator-model setting the bench times: N = 200, T = 10 rollout steps of 2 ms (a 20 ms
+/// horizon), the actuator loop of a robot like the `hardware` profile (a 2-tick dead time, a
+/// 300 Hz torque lag, Coulomb friction, a load, the torque-speed line), the rollouts from the
+/// predicted state.
+pub fn actuator_setting() -> MppiSettings {
+    use crate::control::mppi::{ActuatorModel, RolloutModel, RolloutOrigin};
+    use crate::plant::spec::Pair;
+    MppiSettings {
+        horizon: 10,
+        rollout_dt_s: Some(0.002),
+        rollout_model: RolloutModel::Actuator,
+        rollout_origin: RolloutOrigin::Predicted,
+        temperature: 1.0,
+        kp: 300.0,
+        kd: 4.0,
+        model: ActuatorModel {
+            inertia_kgm2: Pair::both(0.0355),
+            coulomb_nm: Pair::both(0.55),
+            load_nm: Pair([-0.135, -0.135]),
+            load_slope_left: Pair([0.55, 0.0]),
+            load_slope_right: Pair([0.0, 0.55]),
+            delay_ticks: 2,
+            bandwidth_hz: Some(300.0),
+            no_load_speed_rad_s: Some(25.0),
+            ..ActuatorModel::default()
+        },
+        ..MppiSettings::default()
+    }
 }
 
 /// Runs every measurement; `progress` gets one line per finished part.
@@ -371,6 +404,20 @@ pub fn run(
     progress(&format!(
         "paper setting N 200, T 3: median {:.1} us, p99 {:.1} us, max {:.1} us",
         paper_setting.median_us, paper_setting.p99_us, paper_setting.max_us
+    ));
+    let actuator_setting = tick_stats_for(
+        &mapping,
+        actuator_setting(),
+        &BenchSettings {
+            min_ticks: settings.paper_min_ticks,
+            seconds_per_point: settings.paper_seconds,
+            max_ticks: 20_000,
+            ..settings.clone()
+        },
+    );
+    progress(&format!(
+        "actuator model N 200, T 10 x 2 ms: median {:.1} us, p99 {:.1} us, max {:.1} us",
+        actuator_setting.median_us, actuator_setting.p99_us, actuator_setting.max_us
     ));
     let breakdown = breakdown(&mapping, paper.clone(), settings.breakdown_ticks);
 
@@ -558,6 +605,7 @@ pub fn run(
         paper_setting_p99_us: paper_setting.p99_us,
         paper_setting_max_us: paper_setting.max_us,
         paper_setting,
+        actuator_setting,
         max_rollouts_t3_within_budget,
         max_rollouts_within_budget: fits,
         grid,

@@ -20,6 +20,11 @@ pub fn table(report: &BenchReport) -> String {
         "paper setting (N 200, T 3, network, 1 thread): median {:.1} us, p99 {:.1} us, max {:.1} us ({} ticks, {} timeouts)\n\n",
         p.median_us, p.p99_us, p.max_us, p.ticks, p.timeouts
     ));
+    let a = &report.actuator_setting;
+    s.push_str(&format!(
+        "actuator model (N 200, T 10 x 2 ms, dead time 2 ticks, network, 1 thread): median {:.1} us, p99 {:.1} us, max {:.1} us ({} ticks)\n\n",
+        a.median_us, a.p99_us, a.max_us, a.ticks
+    ));
     s.push_str(&format!(
         "{:>6} {:>3} {:>11} {:>11} {:>11} {:>15}\n",
         "N", "T", "median_us", "p99_us", "max_us", "steps_per_s"
