@@ -318,7 +318,10 @@ impl Controller for Mppi {
             r.q,
             reference_velocity,
             input_offset,
-            self.settings.dt,
+            (
+                self.settings.rollout_dt(),
+                self.actuator.map_or(0.0, |l| l.delay as f64 * l.dt),
+            ),
             &control,
         );
         let ptrs = CachePtrs::new(&mut self.cache, rollouts, horizon);

@@ -113,7 +113,9 @@ impl StepPattern {
     }
 
     /// Lays out the T steps of the nominal sequence `nominal` (u_h): the joint target
-    /// q^d + q_dot^d (h + 1) dt (`reference_velocity` q_dot^d is the velocity feedforward's
+    /// q^d + q_dot^d ((h + 1) dt + lead), step h's time (`dt` a rollout step; `lead` how much
+    /// later than the tick the first step starts, the actuator model's dead time;
+    /// `reference_velocity` q_dot^d is the velocity feedforward's
     /// preview, zero without it), u_h itself (Eq. 5) and u_h - u_ref, the input the control
     /// terms of Eq. (3) see (`input_offset` u_ref, zero without the feedforward), with their
     /// own term under `control`.
@@ -123,12 +125,12 @@ impl StepPattern {
         q: Vector2<f64>,
         reference_velocity: Vector2<f64>,
         input_offset: Vector2<f64>,
-        dt: f64,
+        (dt, lead): (f64, f64),
         control: &ControlTerms,
     ) {
         let (horizon, r, own_factor) = (nominal.len(), control.r, control.own);
         for (h, nominal) in nominal.iter().enumerate() {
-            let target = q + reference_velocity * ((h + 1) as f64 * dt);
+            let target = q + reference_velocity * ((h + 1) as f64 * dt + lead);
             let u = nominal - input_offset;
             let own = r[0] * (own_factor * u[0] * u[0]) + r[1] * (own_factor * u[1] * u[1]);
             for j in (h..self.own.len()).step_by(horizon) {
