@@ -151,7 +151,8 @@ impl<S: Settings> fmt::Debug for Config<S> {
                 if default.get(field.name) != Some(v) {
                     out.entry(&field.name, &v);
                 }
-            } else if let (Some(n), Some(d)) = (self.0.nested(field.name), default.nested(field.name))
+            } else if let (Some(n), Some(d)) =
+                (self.0.nested(field.name), default.nested(field.name))
                 && format!("{n:?}") != format!("{d:?}")
             {
                 out.entry(&field.name, &n);

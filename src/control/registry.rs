@@ -336,6 +336,11 @@ mod tests {
             let table = config.to_table();
             for f in kind.fields {
                 assert!(!f.doc.is_empty(), "{name}.{}: no doc", f.name);
+                if f.shape == crate::settings::Shape::Composite {
+                    // A nested table (MPPI's `[controller.model]`) is no single value.
+                    assert_eq!(config.get(f.name), None, "{name}.{}", f.name);
+                    continue;
+                }
                 assert_eq!(config.get(f.name), Some((f.default)()), "{name}.{}", f.name);
                 if !f.optional {
                     assert!(table.contains_key(f.name), "{name}.{}", f.name);

@@ -8,6 +8,7 @@
 //!
 //! May import everything below it; nothing below imports it.
 
+pub mod actuator;
 pub mod bench;
 pub mod check;
 pub mod claims;

@@ -248,7 +248,10 @@ fn run_flat(inputs: &TickInputs<'_>, p: &Prediction, model: &Loop, lanes: Lanes<
         let (read_psi_l, rest) = slot.split_at_mut(count);
         let (read_psi_r, rest) = rest.split_at_mut(count);
         let (read_v_l, read_v_r) = rest.split_at_mut(count);
-        let (u_l, u_r) = (&inputs_l[h * count..][..count], &inputs_r[h * count..][..count]);
+        let (u_l, u_r) = (
+            &inputs_l[h * count..][..count],
+            &inputs_r[h * count..][..count],
+        );
         // The same length for every array, so the loop's bounds checks go.
         let (desired_l, desired_r) = (&mut desired_l[..count], &mut desired_r[..count]);
         let (psi_l, psi_r) = (&mut psi_l[..count], &mut psi_r[..count]);

@@ -94,8 +94,15 @@ impl Mppi {
             n => n,
         };
         let substeps = settings.substeps().unwrap_or(1);
-        let actuator = (settings.rollout_model == RolloutModel::Actuator)
-            .then(|| Loop::new(&settings.model, settings.kp, settings.kd, settings.dt, substeps));
+        let actuator = (settings.rollout_model == RolloutModel::Actuator).then(|| {
+            Loop::new(
+                &settings.model,
+                settings.kp,
+                settings.kd,
+                settings.dt,
+                substeps,
+            )
+        });
         let rows = actuator.map_or(0, |l| scratch_rows(l.delay, settings.horizon));
         Ok(Self {
             ticks: 0,

@@ -54,8 +54,8 @@ mod tests;
 mod weights;
 
 pub use controller::Mppi;
-pub use rollout::TickPhases;
 pub use model::ActuatorModel;
+pub use rollout::TickPhases;
 pub use settings::{
     ControlCost, MAX_ROLLOUT_STEPS, MAX_THREADS, MppiSettings, RolloutModel, RolloutOrigin,
     Sampling, Shift,
@@ -133,7 +133,9 @@ pub fn with_model_file(table: &toml::Table) -> Result<toml::Table, SettingError>
         )));
     };
     let text = std::fs::read_to_string(path).map_err(|e| {
-        SettingError::Other(format!("{MODEL_FILE_KEY} = \"{path}\": cannot read it: {e}"))
+        SettingError::Other(format!(
+            "{MODEL_FILE_KEY} = \"{path}\": cannot read it: {e}"
+        ))
     })?;
     let file: toml::Table = text.parse().map_err(|e| {
         SettingError::Other(format!("{MODEL_FILE_KEY} = \"{path}\": not TOML: {e}"))

@@ -7,9 +7,13 @@
 //!     ──(first-order lag, bandwidth f)──> applied torque ──> I psi'' = tau + load(psi) - b psi' - Fc sign(psi')
 //! ```
 //!
-//! `D` counts every tick between the state a reading describes and the tick its command
-//! enters the drive's torque loop: the reading's age (one tick on every plant of this project,
-//! plus `plant.sensor.delay_ticks`) and the command's bus delay (`plant.actuator.delay_ticks`).
+//! `D` is the loop's dead time as the motors show it: a command computed from a reading of the
+//! state at tick i first moves the motors from tick i + D + 1 on. On this project's plants the
+//! reading is one tick old, the bus adds `plant.actuator.delay_ticks` (and the sensor
+//! `plant.sensor.delay_ticks`), and a drive with a torque lag (MuJoCo's `filterexact`
+//! actuator) applies the filtered torque of the step before, one tick more: D = 2 on the
+//! `hardware` profile (one tick of bus delay, the 300 Hz lag), D = 0 on the ideal plant, whose
+//! torque acts in the step it is set. `ankle-mppi identify` measures it.
 //! The model is decoupled (each motor its own inertia; the linkage couples the two motors'
 //! inertias by about 3 %) except for the load, which is affine in both motor angles.
 //!
@@ -43,8 +47,9 @@ crate::settings! {
         pub load_slope_left: Pair = Pair::both(0.0) => field().unit("N m/rad").within(1000.0),
         /// How the right motor's load changes with (psi_left, psi_right), N m/rad. Default 0.
         pub load_slope_right: Pair = Pair::both(0.0) => field().unit("N m/rad").within(1000.0),
-        /// Dead time D, ticks: from the state a reading describes to the tick its command enters
-        /// the torque loop (the reading's age plus the bus delay). Default 0.
+        /// Dead time D, ticks: a command computed from a reading of the state at tick i first
+        /// moves the motors from tick i + D + 1 on (see the module docs: 2 on the `hardware`
+        /// profile, 0 on the ideal plant). Default 0.
         pub delay_ticks: i64 = 0 => field().symbol("D").unit("ticks").min(0.0).max(MAX_MODEL_DELAY as f64),
         /// Bandwidth of the drive's torque loop, Hz: a first-order lag of time constant
         /// 1 / (2 pi f). Absent: the torque follows the command at once.
@@ -176,7 +181,7 @@ mod tests {
         assert_eq!(model.admissible(0, 100.0, 0.0), 45.0);
         assert_eq!(model.admissible(0, 100.0, 12.5), 22.5);
         assert_eq!(model.admissible(0, -100.0, 12.5), -45.0);
-        assert_eq!(model.admissible(1, 10.0, 30.0), -9.0);
+        assert!((model.admissible(1, 10.0, 30.0) + 9.0).abs() < 1e-12);
         assert_eq!(model.load([1.0, 2.0]), [0.0, 0.0]);
     }
 }

@@ -574,7 +574,7 @@ fn step_costs_flat(inputs: &TickInputs<'_>, out: &mut RolloutSlices<'_>) {
         perturbation,
         ..
     } = inputs.control;
-    let (tracking, penalty) = (s.tracking_weight, s.limit_penalty);
+    let (tracking, penalty, slope) = (s.tracking_weight, s.limit_penalty, s.limit_slope);
     let ([lower_pitch, lower_roll], [upper_pitch, upper_roll]) = (inputs.lower, inputs.upper);
     for ((((costs, pitch), roll), du_left), du_right) in out
         .step_costs
@@ -597,8 +597,17 @@ fn step_costs_flat(inputs: &TickInputs<'_>, out: &mut RolloutSlices<'_>) {
                 & (roll[j] >= lower_roll)
                 & (roll[j] <= upper_roll);
             let (dl, dr) = (du_left[j], du_right[j]);
+            // How far outside, summed over the joints (the slope's term; 0 inside).
+            let excess = (pitch[j] - upper_pitch).max(0.0)
+                + (lower_pitch - pitch[j]).max(0.0)
+                + (roll[j] - upper_roll).max(0.0)
+                + (lower_roll - roll[j]).max(0.0);
             costs[j] = tracking * (e_pitch * e_pitch + e_roll * e_roll)
-                + if inside { 0.0 } else { penalty }
+                + if inside {
+                    0.0
+                } else {
+                    penalty * (1.0 + slope * excess)
+                }
                 + r_left * (perturbation * dl * dl + input_left[j] * dl)
                 + r_right * (perturbation * dr * dr + input_right[j] * dr)
                 + own[j];

@@ -55,6 +55,13 @@ crate::settings! {
         /// Cost P added per rollout step whose joint state lies outside the limits (the indicator
         /// term of Eq. 6). Default 1e6.
         pub limit_penalty: f64 = 1e6 => field().symbol("P").non_negative().sweep(),
+        /// Depth of the limit cost, 1/rad: a step outside the limits costs P (1 + s e), e how far
+        /// outside (rad, summed over the joints). Default 0, the paper's flat indicator of Eq. (6),
+        /// bit for bit. With the flat cost a foot already past a limit gets no pull back: every
+        /// rollout then pays the same penalty, which cancels in the weights, and the tracking cost
+        /// takes the foot on to the target (measured on the ideal sine with the actuator model and
+        /// the stiff ideal gains: through the limit by 100 mrad on 1 seed of 4).
+        pub limit_slope: f64 = 0.0 => field().symbol("s").unit("1/rad").non_negative().max(1e9),
         /// Actuator PD stiffness Kp in N m/rad, tau = Kp (psi^d - psi) + Kd (psi_dot^d - psi_dot).
         /// Default 2000 (the paper gives no value): a stiff actuator loop (about 240 rad/s with the
         /// 0.03 kg m^2 rotors plus the foot, slightly over-damped with `kd`), so the motors follow
@@ -109,7 +116,7 @@ crate::settings! {
         /// command waits out the dead time, the torque lag, the torque-speed line and the
         /// saturation act, and the motors move with their inertia, friction and load; the cost
         /// is taken on q(psi) of the predicted motor angles. Needs `rollout_origin = "predicted"`.
-        pub rollout_model: RolloutModel = RolloutModel::Kinematic => field().symbol("model").sweep(),
+        pub rollout_model: RolloutModel = RolloutModel::Kinematic => field().symbol("model"),
         /// How the N perturbation sequences are drawn: `"antithetic"` pairs (the default) or
         /// `"independent"` draws. See [`Sampling`].
         pub sampling: Sampling = Sampling::Antithetic => field().sweep(),
@@ -127,7 +134,7 @@ crate::settings! {
         /// ([`crate::control::pd_cbf::Barrier`]) on the joint limits, its rate p in 1/s (k1 = 2 p,
         /// k0 = p^2), with the motors' inertias of `[controller.model]` and a disturbance
         /// observer (`shield_observer_hz`) as its model. Absent (the default): no shield.
-        pub shield_rate: Option<f64> = None => field().symbol("p").unit("1/s").positive().sweep().example("40.0"),
+        pub shield_rate: Option<f64> = None => field().symbol("p").unit("1/s").positive().example("40.0"),
         /// Cut-off of the shield's disturbance observer, Hz (0 turns it off). Default 20.
         pub shield_observer_hz: f64 = 20.0 => OBSERVER_FIELD,
         /// Wall-time budget of one tick in seconds (the paper's 0.85 ms timeout). Past it the
