@@ -204,12 +204,14 @@ fn the_settings_refuse_what_does_not_fit_together() {
     assert_eq!(err("rollout_dt_s = 0.0015"), "rollout_dt_s");
     assert!(parse("rollout_dt_s = 0.004").is_ok());
     assert!(
-        parse("rollout_model = \"actuator\"\nrollout_origin = \"predicted\"\n[model]\ndelay_ticks = 2")
-            .is_ok()
+        parse(
+            "rollout_model = \"actuator\"\nrollout_origin = \"predicted\"\n[model]\ndelay_ticks = 2"
+        )
+        .is_ok()
     );
-    let Err(SettingError::Invalid { path, .. }) =
-        parse("rollout_model = \"actuator\"\nrollout_origin = \"predicted\"\n[model]\ndelay_ticks = -1")
-    else {
+    let Err(SettingError::Invalid { path, .. }) = parse(
+        "rollout_model = \"actuator\"\nrollout_origin = \"predicted\"\n[model]\ndelay_ticks = -1",
+    ) else {
         panic!("a negative dead time");
     };
     assert!(path.contains("delay_ticks"), "{path}");
@@ -233,7 +235,10 @@ fn a_model_file_reads_as_its_table_and_the_table_overrides_it() {
     let kind = &ankle_mppi::control::mppi::KIND;
     let parse = |text: &str| (kind.parse)(&text.parse::<toml::Table>().unwrap()).unwrap();
     let head = "rollout_model = \"actuator\"\nrollout_origin = \"predicted\"\n";
-    let from_file = parse(&format!("{head}model_file = {:?}\n", file.to_str().unwrap()));
+    let from_file = parse(&format!(
+        "{head}model_file = {:?}\n",
+        file.to_str().unwrap()
+    ));
     let by_hand = parse(&format!(
         "{head}[model]\ninertia_kgm2 = [0.036, 0.035]\ndelay_ticks = 2\nbandwidth_hz = 300.0\n"
     ));

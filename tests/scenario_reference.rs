@@ -13,7 +13,7 @@
 use std::collections::BTreeSet;
 use std::path::Path;
 
-use ankle_mppi::control::mppi::{PRESET_KEY, PRESETS};
+use ankle_mppi::control::mppi::{MODEL_FILE_KEY, PRESET_KEY, PRESETS};
 use ankle_mppi::control::registry::{self, COMMON_KEYS};
 use ankle_mppi::plant::spec::{
     ActuatorSpec, DisturbanceSpec, GeometrySpec, MechanismSpec, PlantSpec, SensorSpec,
@@ -297,6 +297,14 @@ fn the_doc_lists_exactly_the_parsers_keys() {
         );
         if (entry.parse)(&with_preset).is_ok() {
             parser.insert(PRESET_KEY.to_string());
+        }
+        // ... and one that reads a model file reads `model_file` before its settings too.
+        let mut with_model = toml::Table::new();
+        with_model.insert(MODEL_FILE_KEY.into(), "no/such/file.toml".into());
+        if let Err(ankle_mppi::settings::SettingError::Other(e)) = (entry.parse)(&with_model)
+            && e.contains(MODEL_FILE_KEY)
+        {
+            parser.insert(MODEL_FILE_KEY.to_string());
         }
         let title = kind_title(kind);
         compare(

@@ -93,6 +93,10 @@ impl fmt::Debug for ControllerKind {
 pub trait ControllerConfig: Send + Sync + fmt::Debug + Any {
     /// Its kind.
     fn kind(&self) -> &'static ControllerKind;
+    /// The fields of the nested table `name` (MPPI's `model`), if it is one.
+    fn nested_fields(&self, _name: &str) -> Option<&'static [Field]> {
+        None
+    }
     /// The value of setting `name` (its field name).
     fn get(&self, name: &str) -> Option<Value>;
     /// The same configuration with one setting (by name or alias) changed, checked.
@@ -189,6 +193,9 @@ impl<S: KindSettings> ControllerConfig for Config<S> {
     }
     fn as_any(&self) -> &dyn Any {
         self
+    }
+    fn nested_fields(&self, name: &str) -> Option<&'static [Field]> {
+        self.0.nested(name).map(|n| n.fields())
     }
 }
 

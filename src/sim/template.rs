@@ -6,7 +6,7 @@
 
 use std::fmt::Write;
 
-use crate::control::mppi::{PRESET_KEY, PRESETS};
+use crate::control::mppi::{MODEL_FILE_KEY, PRESET_KEY, PRESETS};
 use crate::control::registry;
 use crate::plant::spec::{ActuatorSpec, DisturbanceSpec, GeometrySpec, MechanismSpec, SensorSpec};
 use crate::plant::table::{PROFILE_KEY, PROFILES};
@@ -96,6 +96,11 @@ fn key(out: &mut String, on: bool, key: &str, value: &str, note: &str) {
     let code = format!("{}{key} = {value}", if on { "" } else { "# " });
     let pad = COMMENT_COLUMN.saturating_sub(code.len()).max(1);
     writeln!(out, "{code}{:pad$}# {note}", "").expect("writing to a String");
+}
+
+/// A nested table's header, commented out.
+fn table_header(out: &mut String, name: &str) {
+    table(out, false, name, "");
 }
 
 /// A table header, commented out unless `on`, with an optional comment.
@@ -304,7 +309,12 @@ fn limits(out: &mut String, kind: &str, paper: &Paper) {
 /// their values.
 fn kind_settings(out: &mut String, kind: &str, on: &[(&str, String)]) {
     let kind = registry::lookup(kind).expect("a built-in kind");
+    let mut nested = Vec::new();
     for f in kind.fields {
+        if f.shape == crate::settings::Shape::Composite {
+            nested.push(f);
+            continue;
+        }
         if let Some((_, v)) = on.iter().find(|(k, _)| *k == f.name) {
             key(out, true, f.name, v, &field_note(f));
             continue;
@@ -315,6 +325,22 @@ fn kind_settings(out: &mut String, kind: &str, on: &[(&str, String)]) {
             (None, None) => panic!("{}.{} has no default and no example", kind.kind, f.name),
         };
         key(out, false, f.name, &value, &field_note(f));
+    }
+    // A nested table's keys under its own header, commented (a header ends the table's keys).
+    let config = kind.default_config();
+    for table in nested {
+        let Some(fields) = config.nested_fields(table.name) else {
+            continue;
+        };
+        table_header(out, &format!("[controller.{}]", table.name));
+        for f in fields {
+            let value = match ((f.default)().to_toml(), f.example) {
+                (Some(v), _) => v.to_string(),
+                (None, Some(e)) => e.to_string(),
+                (None, None) => continue,
+            };
+            key(out, false, f.name, &value, &field_note(f));
+        }
     }
 }
 
@@ -367,6 +393,13 @@ fn controllers(out: &mut String, paper: &Paper) {
         PRESET_KEY,
         &quoted(preset_names[0]),
         "Algorithm 1 read literally; own keys override",
+    );
+    key(
+        out,
+        false,
+        MODEL_FILE_KEY,
+        "\"results/identify/hardware/model.toml\"",
+        "the [model] table `identify` wrote, as [controller.model]",
     );
     kind_settings(out, "mppi", &[("temperature", real(paper.temperature))]);
 
