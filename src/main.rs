@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 mod cli;
 use cli::bench::BenchArgs;
 use cli::dataset::DatasetArgs;
+use cli::identify::IdentifyArgs;
 use cli::inspect::InspectArgs;
 use cli::mapping_report::MappingReportArgs;
 use cli::mapping_study::MappingStudyArgs;
@@ -44,6 +45,10 @@ enum Command {
     TunePd(TunePdArgs),
     /// Run a scenario: every controller it names on the same plant and reference.
     Run(RunArgs),
+    /// Measure MPPI's actuator-loop model on a robot (a profile or a scenario's plant) by
+    /// experiments through the robot interface; write <out>/model.toml (its [model] for an MPPI
+    /// table's model_file), experiments.csv and prediction.png (docs/identify.md).
+    Identify(IdentifyArgs),
     /// Time the MPPI tick (paper setting and an N x T grid), the network, a MuJoCo step and a
     /// 10 s episode; print a table, write <out>/bench.json and <out>/scaling.png.
     Bench(BenchArgs),
@@ -75,6 +80,7 @@ fn run() -> anyhow::Result<()> {
         Command::MappingReport(args) => cli::mapping_report::run(args),
         Command::TunePd(args) => cli::tune_pd::run(args),
         Command::Run(args) => cli::run::run(args),
+        Command::Identify(args) => cli::identify::run(args),
         Command::Bench(args) => cli::bench::run(args),
         Command::NewScenario(args) => cli::new_scenario::run(args),
         Command::Reproduce(args) => cli::reproduce::run(args),

@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod common;
 pub mod dataset;
+pub mod identify;
 pub mod inspect;
 pub mod mapping_report;
 pub mod mapping_study;

@@ -4,7 +4,7 @@
 //! ([`figures`]) and `reproduce`, which runs them all into `results/` ([`reproduce`], each one a [`study::Study`]), the
 //! paper's experiments again under the hardware profile ([`hardware`]), and sets the numbers
 //! beside the paper's ([`paper`]) and decides its claims ([`claims`]), and the robustness and
-//! model-mismatch sweeps over the plant ([`robustness`]), MPPI's variants ([`variants`]), every controller side by side ([`comparison`]), the fault scenarios ([`faults`]), and MuJoCo-rendered clips of a run ([`render`]). [`paths`] says where inputs and results live.
+//! model-mismatch sweeps over the plant ([`robustness`]), MPPI's variants ([`variants`]), every controller side by side ([`comparison`]), the fault scenarios ([`faults`]), the actuator-loop model's identification ([`identify`]), and MuJoCo-rendered clips of a run ([`render`]). [`paths`] says where inputs and results live.
 //!
 //! May import everything below it; nothing below imports it.
 
@@ -15,6 +15,7 @@ pub mod comparison;
 pub mod faults;
 pub mod figures;
 pub mod hardware;
+pub mod identify;
 pub mod inspect;
 pub mod literal;
 pub mod mapping_study;
