@@ -54,6 +54,18 @@ pub struct ExcitationPlan {
     pub kd: f64,
 }
 
+/// The right motor's stretch length over the left's (the golden ratio's 1.27...: sqrt phi).
+pub const STRETCH_RATIO: f64 = 1.272_019_649_514_069;
+
+/// A fit window: its first predicted reading's tick, and which motors' errors count.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Window {
+    /// The tick k: readings up to k fit the velocity, those after it are predicted.
+    pub tick: usize,
+    /// Per motor whether its error counts.
+    pub motors: [bool; 2],
+}
+
 /// The excitation on top of the holding PD, per tick, and the ticks where a step starts.
 pub fn excitation(
     plan: &ExcitationPlan,
@@ -97,24 +109,34 @@ pub fn excitation(
     }
     let mut starts = Vec::new();
     let signs = [0, 1].map(|_| if rng.random::<bool>() { 1.0 } else { -1.0 });
-    let stretch = (plan.stretch_s / dt).round().max(2.0) as usize;
+    // The right motor's stretches are longer by an irrational factor, so the two motors'
+    // swings are not in step (a decoupled fit would take the coupling for inertia).
+    let stretch = [1.0, STRETCH_RATIO].map(|r| (r * plan.stretch_s / dt).round().max(2.0) as usize);
     let mut level = [0.0; 2];
-    let mut left = 0usize;
+    let mut left = [0usize; 2];
     for t in 0..n_step {
-        // Stretch j covers [(j - 1/2) stretch, (j + 1/2) stretch): the first is half as long,
-        // so the swing is centred on the pose.
-        let j = (t + stretch / 2) / stretch;
-        let sign = if j % 2 == 0 { 1.0 } else { -1.0 };
-        if left == 0 || (t + stretch / 2) % stretch == 0 {
-            for l in &mut level {
-                *l = plan.step_nm * rng.random::<f64>();
+        let mut u = [0.0; 2];
+        for m in 0..2 {
+            // Stretch j covers [(j - 1/2) L, (j + 1/2) L): the first is half as long, so the
+            // swing is centred on the pose.
+            let phase = t + stretch[m] / 2;
+            let sign = if (phase / stretch[m]) % 2 == 0 {
+                1.0
+            } else {
+                -1.0
+            };
+            if left[m] == 0 || phase % stretch[m] == 0 {
+                level[m] = plan.step_nm * rng.random::<f64>();
+                let [a, b] = plan.step_length_s;
+                left[m] = ((a + (b - a) * rng.random::<f64>()) / dt).round().max(1.0) as usize;
+                if m == 0 {
+                    starts.push(n_sine + t);
+                }
             }
-            let [a, b] = plan.step_length_s;
-            left = ((a + (b - a) * rng.random::<f64>()) / dt).round().max(1.0) as usize;
-            starts.push(n_sine + t);
+            left[m] -= 1;
+            u[m] = signs[m] * sign * (plan.pulse_base_nm + level[m]);
         }
-        left -= 1;
-        out.push([0, 1].map(|m| signs[m] * sign * (plan.pulse_base_nm + level[m])));
+        out.push(u);
     }
     (out, starts)
 }
@@ -143,11 +165,11 @@ pub fn run(
     Ok((rec, starts))
 }
 
-/// Whether both motors' commands keep their sign over ticks `from..to` (a window that the
+/// Per motor whether its command keeps its sign over ticks `from..to` (a window that the
 /// gearbox's play does not cross).
-pub fn one_sided(commands: &[[f64; 2]], from: usize, to: usize) -> bool {
+pub fn one_sided(commands: &[[f64; 2]], from: usize, to: usize) -> [bool; 2] {
     let span = &commands[from..to.min(commands.len())];
-    (0..2).all(|m| span.iter().all(|u| u[m] > 0.0) || span.iter().all(|u| u[m] < 0.0))
+    [0, 1].map(|m| span.iter().all(|u| u[m] > 0.0) || span.iter().all(|u| u[m] < 0.0))
 }
 
 /// The torque the model's loop applies during each tick's step, from the commands alone:
@@ -209,7 +231,7 @@ pub fn predict(
 }
 
 /// The window fit's error of `model` on `rec`: per motor the RMS (rad) of the prediction of
-/// the `horizon` readings after each tick k of `starts`, from the reading `past` ticks before
+/// the `horizon` readings after each window's tick k (the motors it counts), from the reading `past` ticks before
 /// it. That first reading's velocity is the least-squares one (one secant step) for the `past`
 /// readings up to k, so the prediction after k uses only readings up to k, and no velocity
 /// estimate biases the parameters: a dead time or lag that is wrong shows in the past part's
@@ -222,7 +244,7 @@ pub fn window_error(
     delay: usize,
     lag: f64,
     dt: f64,
-    starts: &[usize],
+    windows: &[Window],
     (past, horizon): (usize, usize),
 ) -> [f64; 2] {
     const EPS: f64 = 0.01;
@@ -230,9 +252,9 @@ pub fn window_error(
     let mut a = vec![[0.0; 2]; n];
     let mut b = vec![[0.0; 2]; n];
     let mut sum = [0.0; 2];
-    let mut count = 0usize;
-    for &k in starts {
-        let s = k - past;
+    let mut count = [0usize; 2];
+    for w in windows {
+        let s = w.tick - past;
         // The guess: the least-squares slope of the readings s - 3 ..= s + 3 (all up to k).
         let mut v = [0, 1].map(|m| {
             (1..=3)
@@ -277,12 +299,12 @@ pub fn window_error(
         }
         let v = best.0;
         predict(model, rec, torque, delay, lag, dt, s, v, &mut a);
-        for j in past..n {
-            for m in 0..2 {
+        for m in (0..2).filter(|&m| w.motors[m]) {
+            for j in past..n {
                 sum[m] += (a[j][m] - rec.psi[s + j + 1][m]).powi(2);
             }
+            count[m] += horizon;
         }
-        count += horizon;
     }
-    sum.map(|s| (s / count.max(1) as f64).sqrt())
+    [0, 1].map(|m| (sum[m] / count[m].max(1) as f64).sqrt())
 }

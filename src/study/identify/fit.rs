@@ -12,7 +12,7 @@
 
 use crate::control::mppi::model::ActuatorModel;
 use crate::study::identify::drive::Record;
-use crate::study::identify::dynamic::{torque_history, window_error};
+use crate::study::identify::dynamic::{Window, torque_history, window_error};
 
 /// The golden ratio's conjugate, (sqrt 5 - 1) / 2.
 const INV_PHI: f64 = 0.618_033_988_749_895;
@@ -90,8 +90,8 @@ pub fn golden(lo: f64, hi: f64, iters: usize, f: &mut dyn FnMut(f64) -> f64) -> 
 pub struct Problem<'a> {
     /// The excitation's log.
     pub record: &'a Record,
-    /// The windows' first ticks.
-    pub starts: Vec<usize>,
+    /// The windows.
+    pub windows: Vec<Window>,
     /// Readings that fit each window's initial velocity.
     pub past: usize,
     /// Readings predicted per window after them.
@@ -143,7 +143,7 @@ impl Problem<'_> {
                 delay,
                 lag,
                 self.dt,
-                &self.starts,
+                &self.windows,
                 (self.past, self.horizon),
             )
         };

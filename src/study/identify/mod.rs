@@ -35,7 +35,7 @@ use crate::math::noise::{SplitMix64, mix};
 use crate::plant::Plant;
 use crate::plant::spec::{Pair, PlantSpec};
 use crate::study::identify::drive::{Bench, Record};
-use crate::study::identify::dynamic::{ExcitationPlan, predict, torque_history};
+use crate::study::identify::dynamic::{ExcitationPlan, Window, predict, torque_history};
 use crate::study::identify::fit::{Candidate, Problem};
 use crate::study::identify::quasi_static::{GridFit, GridPlan};
 
@@ -162,8 +162,8 @@ pub struct FitReport {
     pub dynamic_residual_mrad: [f64; 2],
     /// Readings that fit each window's initial velocity, and readings predicted after them.
     pub dynamic_window_ticks: [usize; 2],
-    /// Windows the fine fit used (inside one-sided stretches unless too few were).
-    pub dynamic_windows: usize,
+    /// Windows the fine fit used per motor (inside one-sided stretches unless too few were).
+    pub dynamic_windows: [usize; 2],
     /// The best window error (both motors, RMS) for each dead time 0..=6, mrad.
     pub delay_search_mrad: Vec<f64>,
     /// The identified model's and a kinematic model's open-loop error over 20 ms.
@@ -231,23 +231,36 @@ pub fn identify(
     let hold = base.load([0.0, 0.0]).map(|l| -l);
     let (excitation, step_starts) =
         dynamic::run(&mut bench, &plan.excitation, hold, &mut rng).context("the excitation")?;
-    // The fit's windows: every one (`all`), or those inside one-sided stretches (both motors'
-    // commands of one sign from the dead time's furthest reach to the window's end), unless
-    // too few are (an excitation that never keeps a sign).
-    let windows = |stride: usize, sided: bool| -> Vec<usize> {
+    // The fit's windows: every one (`all`), or those inside one-sided stretches (each motor's
+    // error counted where its command keeps one sign from the commands in flight to the
+    // window's end), unless too few are (an excitation that never keeps a sign).
+    let windows = |stride: usize, sided: bool| -> Vec<Window> {
         let skip = 50 + plan.past_ticks;
-        let all: Vec<usize> = (skip..excitation.len().saturating_sub(plan.horizon_ticks + 1))
-            .step_by(stride.max(1))
-            .collect();
-        let one_sided: Vec<usize> = all
-            .iter()
-            .copied()
-            .filter(|&k| {
-                let from = k - plan.past_ticks - ONE_SIDED_MARGIN_TICKS;
-                dynamic::one_sided(&excitation.command, from, k + plan.horizon_ticks)
+        let ticks =
+            (skip..excitation.len().saturating_sub(plan.horizon_ticks + 1)).step_by(stride.max(1));
+        let all: Vec<Window> = ticks
+            .map(|tick| Window {
+                tick,
+                motors: [true; 2],
             })
             .collect();
-        if sided && one_sided.len() >= MIN_ONE_SIDED_WINDOWS {
+        let one_sided: Vec<Window> = all
+            .iter()
+            .map(|w| {
+                let from = w.tick - plan.past_ticks - ONE_SIDED_MARGIN_TICKS;
+                Window {
+                    motors: dynamic::one_sided(
+                        &excitation.command,
+                        from,
+                        w.tick + plan.horizon_ticks,
+                    ),
+                    ..*w
+                }
+            })
+            .filter(|w| w.motors.iter().any(|&m| m))
+            .collect();
+        let counts = [0, 1].map(|m| one_sided.iter().filter(|w| w.motors[m]).count());
+        if sided && counts.iter().all(|&c| c >= MIN_ONE_SIDED_WINDOWS) {
             one_sided
         } else {
             all
@@ -255,7 +268,7 @@ pub fn identify(
     };
     let problem = |stride: usize, sided: bool| Problem {
         record: &excitation,
-        starts: windows(stride, sided),
+        windows: windows(stride, sided),
         past: plan.past_ticks,
         horizon: plan.horizon_ticks,
         dt,
@@ -303,7 +316,7 @@ pub fn identify(
         grid_half_difference_nm: grid_fit.friction_nm,
         dynamic_residual_mrad: best.error.map(|e| 1e3 * e),
         dynamic_window_ticks: [plan.past_ticks, plan.horizon_ticks],
-        dynamic_windows: fine.starts.len(),
+        dynamic_windows: [0, 1].map(|m| fine.windows.iter().filter(|w| w.motors[m]).count()),
         delay_search_mrad,
         prediction_20ms,
         torque_limit: "the datasheet's (the plant's ctrlrange), not measured".into(),
