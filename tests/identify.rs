@@ -104,13 +104,10 @@ fn the_hardware_profile_gives_back_its_own_numbers() {
 
     let mut truth_plant = nominal().variant(&spec(FRICTIONLESS_HARDWARE)).unwrap();
     let inertia = true_inertia(&mut truth_plant);
-    for i in 0..2 {
-        let e = m.inertia_kgm2.0[i] / inertia[i] - 1.0;
+    for (i, (&fitted, &truth)) in m.inertia_kgm2.0.iter().zip(&inertia).enumerate() {
         assert!(
-            e.abs() < 0.10,
-            "motor {i}: I {} vs {} true",
-            m.inertia_kgm2.0[i],
-            inertia[i]
+            (fitted / truth - 1.0).abs() < 0.10,
+            "motor {i}: I {fitted} vs {truth} true"
         );
     }
 

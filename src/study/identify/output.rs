@@ -144,7 +144,7 @@ pub fn prediction_figure(id: &Identification) -> Figure {
         );
     }
     Figure::new(panels).columns(1).title(format!(
-        "Torque steps on '{}': readings and open-loop predictions (D = {}, {})",
+        "'{}': readings, 20 ms predictions (D = {}, {})",
         id.fit.source,
         model.delay_ticks,
         model
