@@ -160,6 +160,14 @@ fn the_ideal_plant_has_its_reading_tick_and_no_friction_and_reruns_bit_for_bit()
     let a = identified("ideal", 7);
     eprintln!("ideal: {:?}\n{:?}", a.model, a.fit);
     assert_eq!(a.model.delay_ticks, IDEAL_DELAY);
+    let inertia = true_inertia(&mut nominal());
+    for (i, (&fitted, &truth)) in a.model.inertia_kgm2.0.iter().zip(&inertia).enumerate() {
+        eprintln!("ideal motor {i}: I {fitted} true {truth}");
+        assert!(
+            (fitted / truth - 1.0).abs() < 0.10,
+            "motor {i}: I {fitted} vs {truth}"
+        );
+    }
     assert!(
         a.model.coulomb_nm.0.iter().all(|&c| c < 0.05),
         "{:?}",
