@@ -105,7 +105,7 @@ impl Plan {
         }
     }
 
-    /// A shorter plan for tests: a 3 x 3 grid, 1.5 s of multisine, 0.5 s of steps.
+    /// A shorter plan for tests: a 3 x 3 grid, 1 s of multisine, 1 s of steps.
     pub fn quick() -> Self {
         let mut p = Self::standard();
         p.grid.points = 3;
