@@ -233,3 +233,90 @@ pub fn search(
     }
     (all, best)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::mppi::model::MotorState;
+    use crate::plant::spec::Pair;
+    use crate::study::identify::dynamic::command_at;
+
+    #[test]
+    fn golden_sections_side_by_side_find_each_motors_own_minimum() {
+        let x = golden2([0.0; 2], [10.0; 2], 40, &mut |x| {
+            [(x[0] - 2.0).powi(2), (x[1] - 7.5).powi(2)]
+        });
+        assert!(
+            (x[0] - 2.0).abs() < 1e-6 && (x[1] - 7.5).abs() < 1e-6,
+            "{x:?}"
+        );
+        let (x, _) = golden(-1.0, 3.0, 40, &mut |x| (x - 0.25).abs());
+        assert!((x - 0.25).abs() < 1e-6);
+    }
+
+    /// A record the model itself makes: readings one tick old, the command of tick k taken
+    /// into the loop at tick k - 1 + D, as the module's convention says.
+    fn synthetic(model: &ActuatorModel, ticks: usize) -> Record {
+        let dt = 0.001;
+        let lag = model.lag_coefficient(dt);
+        let delay = model.delay() as isize;
+        let command: Vec<[f64; 2]> = (0..ticks)
+            .map(|k| {
+                let t = k as f64 * dt;
+                let square = |p: f64| if (t / p).fract() < 0.5 { 4.0 } else { -4.0 };
+                [square(0.031), square(0.047)]
+            })
+            .collect();
+        let mut motors = [MotorState::default(); 2];
+        let mut rec = Record::default();
+        // The reading of tick 0 and of tick 1 both show the state of tick 0.
+        rec.psi.push([0.0; 2]);
+        for t in 0..ticks - 1 {
+            rec.psi.push([motors[0].psi, motors[1].psi]);
+            model.step(
+                &mut motors,
+                command_at(&command, t as isize + 1 - delay),
+                dt,
+                lag,
+            );
+        }
+        rec.psi_dot = vec![[0.0; 2]; ticks];
+        rec.command = command;
+        rec
+    }
+
+    #[test]
+    fn the_fit_finds_the_dead_time_and_lag_of_a_record_the_model_made() {
+        let truth = ActuatorModel {
+            inertia_kgm2: Pair([0.036, 0.034]),
+            viscous_nms: Pair([0.05, 0.05]),
+            delay_ticks: 2,
+            bandwidth_hz: Some(300.0),
+            ..ActuatorModel::default()
+        };
+        let rec = synthetic(&truth, 600);
+        let problem = Problem {
+            record: &rec,
+            windows: (20..570)
+                .step_by(5)
+                .map(|tick| Window {
+                    tick,
+                    motors: [true; 2],
+                })
+                .collect(),
+            past: 6,
+            horizon: 15,
+            dt: 0.001,
+            iters: 30,
+        };
+        let base = ActuatorModel::default();
+        let (_, best) = search(&problem, &problem, &base);
+        assert_eq!(best.delay, 2);
+        let f = best.bandwidth_hz.expect("a lag");
+        assert!((f / 300.0 - 1.0).abs() < 0.02, "{f} Hz");
+        for m in 0..2 {
+            let e = best.inertia[m] / truth.inertia_kgm2.0[m] - 1.0;
+            assert!(e.abs() < 0.01, "motor {m}: I {}", best.inertia[m]);
+        }
+    }
+}
