@@ -53,8 +53,8 @@ use crate::study::sweep;
 use crate::study::timing::{self, fig8_markdown, tick};
 use crate::study::tuning;
 use crate::study::{
-    actuator, claims, comparison, faults, hardware, literal, mapping_study, robustness, sampling,
-    variants,
+    actuator, claims, comparison, faults, hardware, identify, literal, mapping_study, robustness,
+    sampling, variants,
 };
 
 pub use crate::study::summary::{PdTuningSummary, Summary, SweepAnswer, SweepSetting};
@@ -105,6 +105,7 @@ pub fn studies() -> Vec<Box<dyn Study>> {
         Box::new(sampling::Part::default()),
         Box::new(IdealPart::default()),
         Box::new(hardware::Part::default()),
+        Box::new(identify::part::Part::default()),
         Box::new(actuator::Part::default()),
         Box::new(claims::Part::default()),
         Box::new(comparison::Part::default()),

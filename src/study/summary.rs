@@ -19,10 +19,11 @@ use crate::study::sweep::{self, Axis};
 
 /// `summary.md`'s sections, by the name of the study that writes each, in the document's
 /// order (which is not the order they run in); a study not named here comes last.
-pub const SECTIONS: [&str; 13] = [
+pub const SECTIONS: [&str; 14] = [
     "mapping",
     "scenarios",
     "hardware",
+    "identify",
     "actuator",
     "comparison",
     "mapping_study",

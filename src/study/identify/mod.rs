@@ -25,6 +25,7 @@ pub mod drive;
 pub mod dynamic;
 pub mod fit;
 pub mod output;
+pub mod part;
 pub mod quasi_static;
 
 use anyhow::{Context, bail};
