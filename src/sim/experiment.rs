@@ -165,6 +165,16 @@ impl<'p> Rig<'p> {
         }
     }
 
+    /// The plant the episodes run on and the robot around it, for code that drives the loop
+    /// itself (the identification's experiments).
+    pub fn parts(&mut self) -> (&mut Plant, &mut Robot) {
+        let plant = match self.variant.as_mut() {
+            Some(v) => v,
+            None => &mut *self.loaded,
+        };
+        (plant, &mut self.robot)
+    }
+
     /// Runs one episode of `controller` (named `name` in the trace) on the rig.
     ///
     /// # Errors

@@ -5,9 +5,9 @@
 
 use nalgebra::Vector2;
 
-use crate::plant::robot::Robot;
 use crate::plant::spec::PlantSpec;
 use crate::plant::{Plant, PlantError};
+use crate::sim::experiment::Rig;
 use crate::types::Measurement;
 
 /// One experiment's log: per tick k the reading the controller saw and the command it sent.
@@ -35,12 +35,11 @@ impl Record {
     }
 }
 
-/// The plant (or its variant for the spec) and its robot. The spec builds the world; nothing
-/// of it reaches the experiments but through the robot's readings.
+/// The plant (or its variant for the spec) and its robot, as the episodes' [`Rig`] builds
+/// them. The spec builds the world; nothing of it reaches the experiments but through the
+/// robot's readings.
 pub struct Bench<'p> {
-    loaded: &'p mut Plant,
-    variant: Option<Plant>,
-    robot: Robot,
+    rig: Rig<'p>,
     fresh: bool,
 }
 
@@ -50,33 +49,20 @@ impl<'p> Bench<'p> {
     /// # Errors
     /// A spec whose variant cannot be built or whose robot stages are invalid.
     pub fn new(plant: &'p mut Plant, spec: &PlantSpec, seed: u64) -> anyhow::Result<Self> {
-        let variant = plant.variant_for(spec)?;
-        let robot = match &variant {
-            Some(v) => v.robot(spec, seed)?,
-            None => plant.robot(spec, seed)?,
-        };
         Ok(Self {
-            loaded: plant,
-            variant,
-            robot,
+            rig: Rig::new(plant, spec, seed)?,
             fresh: spec.sensor.fresh,
         })
     }
 
     /// The tick, s.
-    pub fn dt(&self) -> f64 {
-        match &self.variant {
-            Some(v) => v.timestep(),
-            None => self.loaded.timestep(),
-        }
+    pub fn dt(&mut self) -> f64 {
+        self.rig.plant().timestep()
     }
 
     /// The motors' torque limits as the datasheet gives them (the model's `ctrlrange`), N m.
-    pub fn torque_limit(&self) -> [f64; 2] {
-        let l = match &self.variant {
-            Some(v) => v.torque_limit(),
-            None => self.loaded.torque_limit(),
-        };
+    pub fn torque_limit(&mut self) -> [f64; 2] {
+        let l = self.rig.plant().torque_limit();
         [l[0][1].min(-l[0][0]), l[1][1].min(-l[1][0])]
     }
 
@@ -92,12 +78,10 @@ impl<'p> Bench<'p> {
         ticks: usize,
         law: &mut dyn FnMut(usize, &Measurement) -> [f64; 2],
     ) -> Result<Record, PlantError> {
-        let plant = match self.variant.as_mut() {
-            Some(v) => v,
-            None => &mut *self.loaded,
-        };
+        let fresh = self.fresh;
+        let (plant, robot) = self.rig.parts();
         plant.reset();
-        self.robot.reset();
+        robot.reset();
         let dt = plant.timestep();
         let mut rec = Record {
             name: name.to_string(),
@@ -111,7 +95,7 @@ impl<'p> Bench<'p> {
                     time: k as f64 * dt,
                 });
             }
-            let m = self.robot.sense(plant.measure());
+            let m = robot.sense(plant.measure());
             let u = law(k, &m);
             if !(u[0].is_finite() && u[1].is_finite()) {
                 return Err(PlantError::NonFiniteCommand {
@@ -122,12 +106,12 @@ impl<'p> Bench<'p> {
                     right: u[1],
                 });
             }
-            let asked = self.robot.actuate(Vector2::from(u), plant.motor_velocity());
+            let asked = robot.actuate(Vector2::from(u), plant.motor_velocity());
             plant.set_torque(asked);
             rec.psi.push(m.psi.into());
             rec.psi_dot.push(m.psi_dot.into());
             rec.command.push(u);
-            if self.fresh {
+            if fresh {
                 plant.step_fresh()?;
             } else {
                 plant.step()?;
