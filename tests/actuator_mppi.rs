@@ -5,6 +5,7 @@
 use std::path::Path;
 use std::sync::{Arc, Mutex};
 
+use ankle_mppi::control::kind::settings_of;
 use ankle_mppi::control::mppi::{ActuatorModel, Mppi, MppiSettings, RolloutModel, RolloutOrigin};
 use ankle_mppi::control::{
     Command, Controller, JointLimits, JointReference, Measurement, TickStatus,
@@ -248,9 +249,26 @@ fn a_model_file_reads_as_its_table_and_the_table_overrides_it() {
         file.to_str().unwrap()
     ));
     assert!(!overridden.same_as(by_hand.as_ref()));
-    let s = ankle_mppi::control::kind::settings_of::<MppiSettings>(overridden.as_ref()).unwrap();
+    let s = settings_of::<MppiSettings>(overridden.as_ref()).unwrap();
     assert_eq!(s.model.delay_ticks, 3);
     assert_eq!(s.model.inertia_kgm2, Pair([0.036, 0.035]));
+    // A key of the nested table is set by its path, as `--set` and a study give it.
+    let spec = ankle_mppi::control::registry::ControllerSpec::default_of("mppi");
+    let deeper = spec
+        .with_setting("model.delay_ticks", &toml::Value::Integer(3))
+        .unwrap();
+    let s = settings_of::<MppiSettings>(deeper.config.as_ref()).unwrap();
+    assert_eq!(s.model.delay_ticks, 3);
+    let err = spec
+        .with_setting("model.delay", &toml::Value::Integer(3))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("delay"), "{err}");
+    let err = spec
+        .with_setting("model.delay_ticks", &toml::Value::Integer(-1))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("model.delay_ticks"), "{err}");
     // The rollouts' settings stay settable one by one.
     let longer = by_hand.with("rollout_dt_s", Value::Real(0.004)).unwrap();
     assert_eq!(longer.get("rollout_dt_s"), Some(Value::Real(0.004)));

@@ -175,7 +175,8 @@ impl<S: KindSettings> ControllerConfig for Config<S> {
     }
     fn with(&self, name: &str, value: Value) -> Result<Arc<dyn ControllerConfig>, SettingError> {
         let mut s = self.0.clone();
-        s.set(name, value)?;
+        // A dotted name reaches into a nested table (`model.delay_ticks`).
+        settings::set_path(&mut s, name, value)?;
         s.check()?;
         Ok(Arc::new(Config(s)))
     }

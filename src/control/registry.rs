@@ -194,6 +194,17 @@ impl ControllerSpec {
     /// An unknown key (listing the kind's settings), a value of the wrong type or out of
     /// range; the path is `name.setting`.
     pub fn with_setting(&self, key: &str, value: &toml::Value) -> Result<Self, SettingError> {
+        // A key of a nested table, `model.delay_ticks`: read by that table's descriptor.
+        if let Some((table, rest)) = key.split_once('.')
+            && let Some(fields) = self.config.nested_fields(table)
+        {
+            let field = crate::settings::lookup(fields, rest)
+                .ok_or_else(|| crate::settings::unknown(fields, table, rest).within(&self.name))?;
+            let value = field
+                .parse_toml(value)
+                .map_err(|e| e.within(table).within(&self.name))?;
+            return self.with(&format!("{table}.{}", field.name), value);
+        }
         let field = self
             .kind
             .field(key)
