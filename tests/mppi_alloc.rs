@@ -137,6 +137,21 @@ fn ticks_do_not_allocate() {
             deadline_s: f64::INFINITY,
             ..MppiSettings::default()
         },
+        // The actuator loop in the rollouts (the predictor, the commands in flight, rollout
+        // steps of 2 ms), also shielded, in chunks of an odd size and on the worker pool.
+        ankle_mppi::study::bench::actuator_setting(),
+        MppiSettings {
+            shield_rate: Some(80.0),
+            chunk_rollouts: 7,
+            limit_slope: 1e4,
+            ..ankle_mppi::study::bench::actuator_setting()
+        },
+        MppiSettings {
+            threads: 2,
+            parallel_min_rollouts: 1,
+            deadline_s: f64::INFINITY,
+            ..ankle_mppi::study::bench::actuator_setting()
+        },
     ];
     let mut controllers: Vec<Box<dyn Controller>> = settings
         .into_iter()
