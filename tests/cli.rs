@@ -207,3 +207,42 @@ fn a_sweep_takes_its_axes_by_path_and_controller_names_the_swept_one_where_no_ax
     let csv = std::fs::read_to_string(dir.path().join("pd/sweep.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 2, "{csv}");
 }
+
+/// A sweep whose values span 300 decades (R = 1e300) draws its log axes and ends (it spun at
+/// 100% CPU in the tick loop of the plot, deaf to SIGINT and SIGTERM). Killed after 120 s.
+#[test]
+fn a_sweep_over_300_decades_draws_its_figures_and_ends() {
+    let out = std::env::temp_dir().join(format!("ankle-mppi-decades-{}", std::process::id()));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ankle-mppi"))
+        .args([
+            "sweep",
+            "--scenario",
+            "step_limit_below",
+            "--set",
+            "mppi.control_weight=0.06,1e300",
+            "--shorten",
+            "--jobs",
+            "1",
+            "--out",
+        ])
+        .arg(&out)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("the binary runs");
+    let start = std::time::Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if start.elapsed().as_secs() > 120 {
+            child.kill().unwrap();
+            panic!("the sweep still ran after 120 s");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    };
+    assert!(status.success(), "{status}");
+    assert!(out.join("max_violation_rad.png").exists());
+    std::fs::remove_dir_all(&out).unwrap();
+}

@@ -76,6 +76,9 @@ pub(super) fn nice_step(span: f64, target: f64) -> f64 {
 }
 
 pub(super) fn linear_ticks(lo: f64, hi: f64, target: f64) -> Vec<Tick> {
+    if !((hi - lo).is_finite() && hi > lo) {
+        return Vec::new();
+    }
     let step = nice_step(hi - lo, target);
     let first = (lo / step - 1e-9).ceil() as i64;
     let last = (hi / step + 1e-9).floor() as i64;
@@ -166,6 +169,11 @@ pub(super) fn superscript(exp: i32) -> String {
 /// Decade ticks, labelled; minor ticks at 2..9 times each decade. Short ranges (where the
 /// target allows three labels per decade) also label 2 and 5; long ones every n-th decade.
 pub(super) fn log_ticks(lo: f64, hi: f64, target: f64) -> Vec<Tick> {
+    // No ticks for a range a log axis cannot hold (a bound at 0, inf or NaN): the decades
+    // would run to i32::MAX.
+    if !(lo > 0.0 && lo.is_finite() && hi.is_finite() && hi >= lo) {
+        return Vec::new();
+    }
     let (a, b) = (lo.log10(), hi.log10());
     let decades = b - a;
     let every = ((decades / target.max(1.0)).ceil() as i32).max(1);
@@ -226,6 +234,8 @@ pub(super) fn pad_range((lo, hi): (f64, f64), frac: f64, log: bool) -> (f64, f64
         } else {
             (a - frac * (b - a), b + frac * (b - a))
         };
+        // Inside what an f64 holds: padding a range that reaches 1e300 must not make it inf.
+        let (a, b) = (a.max(-307.0), b.min(307.0));
         return (10f64.powf(a), 10f64.powf(b));
     }
     if hi - lo <= 1e-12 * lo.abs().max(hi.abs()).max(1e-300) {
@@ -243,6 +253,20 @@ pub(super) fn default_range(log: bool) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn ranges_past_what_an_f64_holds_give_few_ticks_and_no_hang() {
+        // A sweep with control_weight = 1e300 padded its log axis to inf, and the decades of
+        // the tick loop ran to i32::MAX (issue: reliability findings, item 1).
+        let (lo, hi) = pad_range((0.06, 1e300), 0.05, true);
+        assert!(lo.is_finite() && hi.is_finite() && lo > 0.0, "{lo} {hi}");
+        let t = ticks(&Scale { lo, hi, log: true }, 6.0);
+        assert!(t.len() < 4000, "{} ticks", t.len());
+        assert!(log_ticks(0.06, f64::INFINITY, 6.0).is_empty());
+        assert!(log_ticks(0.0, 1.0, 6.0).is_empty());
+        assert!(linear_ticks(-f64::MAX, f64::MAX, 6.0).is_empty());
+        assert!(linear_ticks(0.0, f64::NAN, 6.0).is_empty());
+    }
 
     #[test]
     fn tick_labels_are_nice() {
