@@ -70,6 +70,8 @@ pub struct Mppi {
     /// The temperature in use: `settings.temperature`, or the adaptive one
     /// ([`MppiSettings::ess_target`]).
     pub(super) temperature: f64,
+    /// Control periods per rollout step (`rollout_dt_s` / `dt`), fixed at [`Mppi::new`].
+    pub(super) substeps: usize,
     /// Under the actuator model: its numbers as the loop reads them.
     pub(super) actuator: Option<Loop>,
     /// The commands sent and not yet in the torque loop (the last D, a ring from `sent_next`).
@@ -108,6 +110,7 @@ impl Mppi {
             ticks: 0,
             temperature: settings.temperature,
             cache: Cache::new(settings.rollouts, settings.horizon, rows),
+            substeps,
             actuator,
             in_flight: [[0.0; 2]; MAX_MODEL_DELAY],
             sent_next: 0,
@@ -443,7 +446,7 @@ impl Controller for Mppi {
         // velocity plan (a ramp, a sine) carries on past the horizon instead of being pulled
         // to zero at every shift. With rollout steps of m ticks the plan moves on by one tick,
         // a fraction 1/m of a step.
-        let substeps = self.settings.substeps().unwrap_or(1);
+        let substeps = self.substeps;
         if substeps == 1 {
             c.nominal.copy_within(1.., 0);
             if self.settings.shift == Shift::Zero

@@ -391,30 +391,19 @@ pub fn run(
     let mapping: Arc<dyn Mapping> = Arc::new(network);
 
     let paper = MppiSettings::default();
-    let paper_setting = tick_stats_for(
-        &mapping,
-        paper.clone(),
-        &BenchSettings {
-            min_ticks: settings.paper_min_ticks,
-            seconds_per_point: settings.paper_seconds,
-            max_ticks: 20_000,
-            ..settings.clone()
-        },
-    );
+    // The paper's and the actuator model's ticks are measured alike, longer than a grid point.
+    let long = BenchSettings {
+        min_ticks: settings.paper_min_ticks,
+        seconds_per_point: settings.paper_seconds,
+        max_ticks: 20_000,
+        ..settings.clone()
+    };
+    let paper_setting = tick_stats_for(&mapping, paper.clone(), &long);
     progress(&format!(
         "paper setting N 200, T 3: median {:.1} us, p99 {:.1} us, max {:.1} us",
         paper_setting.median_us, paper_setting.p99_us, paper_setting.max_us
     ));
-    let actuator_setting = tick_stats_for(
-        &mapping,
-        actuator_setting(),
-        &BenchSettings {
-            min_ticks: settings.paper_min_ticks,
-            seconds_per_point: settings.paper_seconds,
-            max_ticks: 20_000,
-            ..settings.clone()
-        },
-    );
+    let actuator_setting = tick_stats_for(&mapping, actuator_setting(), &long);
     progress(&format!(
         "actuator model N 200, T 10 x 2 ms: median {:.1} us, p99 {:.1} us, max {:.1} us",
         actuator_setting.median_us, actuator_setting.p99_us, actuator_setting.max_us
