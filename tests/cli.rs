@@ -246,3 +246,93 @@ fn a_sweep_over_300_decades_draws_its_figures_and_ends() {
     assert!(out.join("max_violation_rad.png").exists());
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+/// Issue 27 item 2: a controller that never acts (the MPC's solver given one iteration, or a
+/// tracking weight that makes every QP fail) ran its fallback on every tick and passed as a
+/// valid result, exit 0, a sweep naming it best. Its runs are now `degraded`: in
+/// `metrics.json`, in the table, in the exit status, in the sweep rows and never best.
+#[test]
+fn a_controller_on_its_fallback_is_degraded_and_never_best() {
+    let dir = std::env::temp_dir().join(format!("ankle-mppi-degraded-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = dir.join("run");
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "run",
+            "step_limit_below",
+            "--set",
+            "mpc.max_iterations=1",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        ankle_mppi(root, &args)
+    };
+    let o = run(&[]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "a degraded run exits 0: {stderr}");
+    assert!(
+        stderr.contains(
+            "degraded run: 'mpc' (10000 of 10000 ticks on a fallback: 10000 with a failed solve)"
+        ),
+        "{stderr}"
+    );
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("mpc: DEGRADED"), "{stdout}");
+    let metrics: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("step_limit_below/metrics.json")).unwrap(),
+    )
+    .unwrap();
+    let health = |c: &str| metrics["controllers"][c]["health"].clone();
+    assert_eq!(health("mpc")["status"], "degraded");
+    assert_eq!(health("mpc")["fallbacks"]["solver_failed"], 10000);
+    assert_eq!(health("pd_clip")["status"], "ok");
+    assert_eq!(health("pd_clip")["fallback_ticks"], 0);
+    assert!(run(&["--allow-degraded"]).status.success());
+
+    let sweep = dir.join("sweep");
+    let o = ankle_mppi(
+        root,
+        &[
+            "sweep",
+            "--scenario",
+            "step_limit_below",
+            "--set",
+            "mpc.tracking_weight=1e5,1e30",
+            "--shorten",
+            "--jobs",
+            "1",
+            "--out",
+            sweep.to_str().unwrap(),
+        ],
+    );
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows = std::fs::read_to_string(sweep.join("sweep.csv")).unwrap();
+    let mut reader = csv::Reader::from_reader(rows.as_bytes());
+    let header = reader.headers().unwrap().clone();
+    let col = |name: &str| header.iter().position(|c| c == name).unwrap();
+    let statuses: Vec<(String, String)> = reader
+        .records()
+        .map(|r| {
+            let r = r.unwrap();
+            (
+                r[col("tracking_weight")].to_string(),
+                r[col("status")].to_string(),
+            )
+        })
+        .filter(|(w, _)| !w.is_empty())
+        .collect();
+    assert_eq!(statuses.len(), 2, "{statuses:?}");
+    assert_eq!(statuses[0], ("100000".to_string(), "ok".to_string()));
+    assert!(statuses[1].1.starts_with("degraded: "), "{statuses:?}");
+    for line in stdout.lines().filter(|l| l.contains(": best ")) {
+        assert!(
+            line.contains("best") && line.contains("(tracking_weight = 100000)"),
+            "{line}"
+        );
+        assert!(line.contains("[1 degraded setting(s) left out]"), "{line}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

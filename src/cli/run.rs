@@ -55,6 +55,10 @@ pub struct RunArgs {
     /// granted --fifo, whose spinning thread the kernel throttles.
     #[arg(long, requires = "realtime")]
     sleep: bool,
+    /// Exit 0 even when a controller's run is degraded (on a fallback for more than 1 % of
+    /// its ticks); the outputs are written and marked either way.
+    #[arg(long)]
+    allow_degraded: bool,
 }
 
 /// Runs the scenario, prints its metrics table and writes its trace and figures.
@@ -91,6 +95,19 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let (dir, written) = write_scenario_outputs(&args.out, &run)?;
     print_out(&experiment::metrics_table(&run))?;
     eprintln!("wrote {}/{{{}}}", dir.display(), written.join(","));
+    let degraded: Vec<String> = run
+        .traces
+        .iter()
+        .zip(&run.metrics)
+        .filter_map(|(t, m)| Some(format!("'{}' ({})", t.controller, m.health.reason()?)))
+        .collect();
+    if !degraded.is_empty() && !args.allow_degraded {
+        anyhow::bail!(
+            "degraded run: {}; its numbers are the fallback's, not the controller's (metrics.json \
+             says status \"degraded\"; --allow-degraded to exit 0)",
+            degraded.join("; ")
+        );
+    }
     Ok(())
 }
 

@@ -192,7 +192,9 @@ pub fn run_episode(
             .push(robot.speed_limited() || applied != asked);
         trace.compute_s.push(status.compute_s);
         trace.timed_out.push(status.timed_out);
-        trace.fallback_ticks += usize::from(status.fault.is_some());
+        if let Some(fault) = &status.fault {
+            trace.fallbacks.count(fault);
+        }
         if fresh {
             plant.step_fresh()?;
         } else {

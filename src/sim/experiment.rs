@@ -334,7 +334,7 @@ pub fn run_scenario(
                 &scenario.faults,
                 &reference,
                 scenario.limits.as_ref(),
-                trace.fallback_ticks,
+                trace.fallbacks.total(),
             );
         }
         metrics.push(m);
@@ -476,7 +476,7 @@ pub fn metrics_table(run: &ScenarioRun) -> String {
         "ss err"
     };
     let mut s = format!(
-        "{}: {}\n{:<10} {:>9} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>11} {:>8}\n{:<10} {:>9} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>11} {:>8}\n",
+        "{}: {}\n{:<10} {:>9} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9} {:>10} {:>10} {:>10} {:>11} {:>8}\n{:<10} {:>9} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9} {:>10} {:>10} {:>10} {:>11} {:>8}\n",
         run.scenario.name,
         run.scenario.description,
         "controller",
@@ -485,6 +485,8 @@ pub fn metrics_table(run: &ScenarioRun) -> String {
         ss,
         "rmse",
         "violation",
+        "fallback",
+        "saturated",
         "tick mean",
         "tick p99",
         "tick max",
@@ -496,6 +498,8 @@ pub fn metrics_table(run: &ScenarioRun) -> String {
         "[mrad]",
         "[mrad]",
         "[mrad]",
+        "[ticks]",
+        "[ticks]",
         "[us]",
         "[us]",
         "[us]",
@@ -505,19 +509,30 @@ pub fn metrics_table(run: &ScenarioRun) -> String {
     for (t, m) in run.traces.iter().zip(&run.metrics) {
         let steady = crate::sim::metrics::steady_state_error_feasible(t, limits);
         s.push_str(&format!(
-            "{:<10} {:>9} {:>10} {:>10.3} {:>10.3} {:>10.3} {:>10.1} {:>10.1} {:>10.1} {:>11} {:>8}\n",
+            "{:<10} {:>9} {:>10} {:>10.3} {:>10.3} {:>10.3} {:>9} {:>9} {:>10.1} {:>10.1} {:>10.1} {:>11} {:>8}\n",
             t.controller,
             opt(m.settling_time_s, 1e3, 1),
             opt(m.overshoot_rad, 1e3, 3),
             steady * 1e3,
             m.rmse_rad * 1e3,
             m.max_violation_rad * 1e3,
+            m.health.fallback_ticks,
+            m.health.saturated_ticks,
             m.compute_ms_mean * 1e3,
             m.compute_ms_p99 * 1e3,
             m.compute_ms_max * 1e3,
             m.ticks_over_budget,
             m.timeouts
         ));
+    }
+    for (t, m) in run.traces.iter().zip(&run.metrics) {
+        if let Some(why) = m.health.reason() {
+            s.push_str(&format!(
+                "{}: DEGRADED, {why} (more than {:.0} %): these numbers are the fallback's\n",
+                t.controller,
+                crate::sim::metrics::DEGRADED_SHARE * 100.0
+            ));
+        }
     }
     if let Some(f) = run.metrics.iter().find_map(|m| m.faults.as_ref()) {
         s.push_str(&format!(

@@ -8,7 +8,10 @@
 //! - steady-state error: RMS error over the last second of the run;
 //! - tracking RMSE: RMS error from the event to the end;
 //! - limit violation: the largest distance outside the joint limits, and the time spent there;
-//! - compute time: mean, median, p99 and max per tick, ticks over 1 ms, and timeouts.
+//! - compute time: mean, median, p99 and max per tick, ticks over 1 ms, and timeouts;
+//! - health: the ticks the controller ran a fallback instead of its own law, per kind, and
+//!   the saturated ticks; a run whose controller fell back on more than
+//!   [`DEGRADED_SHARE`] of its ticks is `degraded`: its numbers measure the fallback.
 
 use nalgebra::Vector2;
 use serde::Serialize;
@@ -16,7 +19,7 @@ use serde::Serialize;
 use crate::control::JointLimits;
 use crate::math::stats::{quantile, rms};
 use crate::sim::reference::Reference;
-use crate::sim::trace::Trace;
+use crate::sim::trace::{FallbackCounts, Trace};
 
 /// Width of the settling band, as a fraction of the step size.
 pub const SETTLING_BAND: f64 = 0.02;
@@ -27,6 +30,90 @@ pub const STEADY_WINDOW_S: f64 = 1.0;
 /// The compute budget of one 1 kHz tick, s: the paper's 0.85 ms MPPI timeout, leaving the
 /// rest of the millisecond to the bus and the drive (MPPI's default `deadline_s`).
 pub const TICK_BUDGET_S: f64 = 0.00085;
+
+/// The largest share of a run's ticks its controller may spend on a fallback of its own
+/// making ([`FallbackCounts::controller`]) and still count as measured (`ok`): 1 %, 20 ticks
+/// of a 2 s run. Past it the run is `degraded`: the numbers are the fallback's (a PD, a held
+/// plan), not the controller's, and a sweep never names it best. Lost readings are left
+/// out: they are the sensor's, and a fault scenario injects them on purpose.
+pub const DEGRADED_SHARE: f64 = 0.01;
+
+/// Whether a run's numbers are its controller's own.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RunStatus {
+    /// The controller ran its own law on all but at most [`DEGRADED_SHARE`] of the ticks.
+    #[default]
+    Ok,
+    /// It fell back on more ticks than that.
+    Degraded,
+}
+
+/// How a run's controller fared tick by tick: what it fell back on, how often the motors
+/// saturated.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct Health {
+    /// `ok` or `degraded` ([`DEGRADED_SHARE`]).
+    pub status: RunStatus,
+    /// Ticks of the run.
+    pub ticks: usize,
+    /// Ticks on any fallback.
+    pub fallback_ticks: usize,
+    /// Of them, per kind.
+    pub fallbacks: FallbackCounts,
+    /// Ticks on which a motor's torque was cut at a limit (the model's `ctrlrange` or the
+    /// robot's torque-speed line).
+    pub saturated_ticks: usize,
+}
+
+impl Health {
+    /// The health of a run from its trace.
+    pub fn of(trace: &Trace) -> Self {
+        let ticks = trace.len();
+        let f = trace.fallbacks;
+        let status = if f.controller() as f64 > DEGRADED_SHARE * ticks as f64 {
+            RunStatus::Degraded
+        } else {
+            RunStatus::Ok
+        };
+        Self {
+            status,
+            ticks,
+            fallback_ticks: f.total(),
+            fallbacks: f,
+            saturated_ticks: trace.saturated.iter().filter(|&&s| s).count(),
+        }
+    }
+
+    /// Whether the run is degraded.
+    pub fn degraded(&self) -> bool {
+        self.status == RunStatus::Degraded
+    }
+
+    /// Why a run is degraded, in words ("862 of 1000 ticks on a fallback: 862 with no finite
+    /// rollout"); None when it is not.
+    pub fn reason(&self) -> Option<String> {
+        if !self.degraded() {
+            return None;
+        }
+        let f = &self.fallbacks;
+        let kinds: Vec<String> = [
+            (f.no_finite_rollout, "with no finite rollout"),
+            (f.solver_failed, "with a failed solve"),
+            (f.outside_workspace, "outside the mapping's workspace"),
+        ]
+        .iter()
+        .filter(|(n, _)| *n > 0)
+        .map(|(n, what)| format!("{n} {what}"))
+        .collect();
+        Some(format!(
+            "{} of {} ticks on a fallback: {}",
+            f.controller(),
+            self.ticks,
+            kinds.join(", ")
+        ))
+    }
+}
 
 /// Metrics of one joint.
 #[derive(Debug, Clone, Default, Serialize, PartialEq)]
@@ -106,6 +193,8 @@ pub struct RunMetrics {
     pub timeouts: usize,
     /// Largest loop-closure error of the plant during the run, m.
     pub loop_closure_error_m: f64,
+    /// What the controller fell back on, and whether the run is `degraded`.
+    pub health: Health,
     /// Per joint.
     pub pitch: JointMetrics,
     /// Per joint.
@@ -265,6 +354,7 @@ pub fn evaluate(trace: &Trace, reference: &Reference, limits: Option<&JointLimit
             .count(),
         timeouts: trace.timed_out.iter().filter(|&&b| b).count(),
         loop_closure_error_m: trace.loop_closure_error_m,
+        health: Health::of(trace),
         pitch,
         roll,
         faults: None,
@@ -339,5 +429,35 @@ mod tests {
         assert!((m.pitch.max_violation_rad - (0.2 + o - 0.21)).abs() < 1e-12);
         assert!(m.time_beyond_limit_s > 0.0);
         assert!((m.compute_ms_max - 0.09).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_run_on_its_fallback_past_one_percent_is_degraded_and_lost_readings_do_not_count() {
+        let (mut trace, _) = step_trace(|_| 0.0);
+        trace.saturated = vec![false; trace.len()];
+        trace.saturated[5] = true;
+        // 30 of 3000 ticks: 1 %, still the controller's own run.
+        trace.fallbacks.solver_failed = 30;
+        let h = Health::of(&trace);
+        assert_eq!(
+            (h.status, h.fallback_ticks, h.saturated_ticks),
+            (RunStatus::Ok, 30, 1)
+        );
+        assert_eq!(h.reason(), None);
+        trace.fallbacks.no_finite_rollout = 1;
+        let h = Health::of(&trace);
+        assert!(h.degraded());
+        assert_eq!(
+            h.reason().unwrap(),
+            "31 of 3000 ticks on a fallback: 1 with no finite rollout, 30 with a failed solve"
+        );
+        // A fault's lost readings are the sensor's: a held reading on every tick is reported,
+        // not held against the controller.
+        trace.fallbacks = FallbackCounts {
+            reading_held: 3000,
+            ..FallbackCounts::default()
+        };
+        let h = Health::of(&trace);
+        assert_eq!((h.status, h.fallback_ticks), (RunStatus::Ok, 3000));
     }
 }

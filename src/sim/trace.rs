@@ -3,7 +3,49 @@
 
 use serde::Serialize;
 
+use crate::control::TickFault;
 use crate::math::stats::quantile;
+
+/// Ticks of a run whose command was a fallback, per [`TickFault`] kind.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct FallbackCounts {
+    /// The mapping could not evaluate the measured actuator angles.
+    pub outside_workspace: usize,
+    /// Every MPPI rollout had a non-finite cost: the plan was kept unchanged.
+    pub no_finite_rollout: usize,
+    /// The MPC's solver gave no solution: the PD fallback ran.
+    pub solver_failed: usize,
+    /// A motor's reading was lost: the tick ran on the last good one.
+    pub reading_held: usize,
+    /// A motor's reading was lost before any good one: zero torque.
+    pub reading_lost: usize,
+}
+
+impl FallbackCounts {
+    /// Counts one tick's fallback.
+    pub fn count(&mut self, fault: &TickFault) {
+        let n = match fault {
+            TickFault::OutsideWorkspace(_) => &mut self.outside_workspace,
+            TickFault::NoFiniteRollout => &mut self.no_finite_rollout,
+            TickFault::SolverFailed => &mut self.solver_failed,
+            TickFault::ReadingHeld => &mut self.reading_held,
+            TickFault::ReadingLost => &mut self.reading_lost,
+        };
+        *n += 1;
+    }
+
+    /// Ticks on any fallback.
+    pub fn total(&self) -> usize {
+        self.controller() + self.reading_held + self.reading_lost
+    }
+
+    /// Ticks on a fallback of the controller's own making: the mapping, the rollouts or the
+    /// solver failed. A lost reading is the sensor's (only a fault injects one), so it is
+    /// left out.
+    pub fn controller(&self) -> usize {
+        self.outside_workspace + self.no_finite_rollout + self.solver_failed
+    }
+}
 
 /// Everything logged in one run, one entry per tick (struct of arrays, pre-allocated so the
 /// loop does not allocate).
@@ -47,9 +89,9 @@ pub struct Trace {
     pub timed_out: Vec<bool>,
     /// Largest loop-closure error of the plant during the run, m.
     pub loop_closure_error_m: f64,
-    /// Ticks whose command was a fallback ([`crate::control::TickStatus::fault`] set: a held
-    /// or lost reading, a mapping that could not evaluate, no finite rollout, a failed solve).
-    pub fallback_ticks: usize,
+    /// Ticks whose command was a fallback ([`crate::control::TickStatus::fault`] set), per
+    /// kind of fallback.
+    pub fallbacks: FallbackCounts,
     /// What a real-time deployment saw ([`Pacing::RealTime`](crate::sim::episode::Pacing::RealTime) only).
     pub realtime: Option<RealtimeReport>,
 }
@@ -119,7 +161,7 @@ impl Trace {
             compute_s: Vec::with_capacity(ticks),
             timed_out: Vec::with_capacity(ticks),
             loop_closure_error_m: 0.0,
-            fallback_ticks: 0,
+            fallbacks: FallbackCounts::default(),
             realtime: None,
         }
     }

@@ -35,6 +35,11 @@ pub struct ComparisonRow {
     pub rmse_feasible_rad: f64,
     /// Largest violation, rad.
     pub max_violation_rad: f64,
+    /// Ticks the controller ran a fallback ([`crate::sim::metrics::Health`]).
+    pub fallback_ticks: usize,
+    /// Whether the run is degraded (on a fallback on more than 1 % of its ticks): its numbers
+    /// are the fallback's, and it wins nothing.
+    pub degraded: bool,
     /// Tick compute time, mean and p99, ms (measured).
     pub tick_ms_mean: f64,
     /// See `tick_ms_mean`.
@@ -58,6 +63,8 @@ fn row(
         steady_state_rad: m.steady_state_error_rad,
         rmse_feasible_rad: m.rmse_feasible_rad,
         max_violation_rad: m.max_violation_rad,
+        fallback_ticks: m.health.fallback_ticks,
+        degraded: m.health.degraded(),
         tick_ms_mean: m.compute_ms_mean,
         tick_ms_p99: m.compute_ms_p99,
     }
@@ -116,7 +123,9 @@ pub fn markdown(rows: &[ComparisonRow]) -> String {
          hardware profile the PD family gets the PD's searched gains and MPPI its searched \
          actuator gains; the MPC keeps its weights. Settling: 2% band, both joints; steady state \
          against the target (beyond a limit it cannot be reached); RMSE against the reference \
-         clipped to the limits; ticks measured on this machine.\n",
+         clipped to the limits; fallback: ticks the controller ran its fallback instead of its own \
+         law (a run on it for more than 1 % of its ticks is *degraded*: its numbers are the \
+         fallback's, and it wins nothing below); ticks measured on this machine.\n",
     );
     for scenario in paper::SCENARIOS {
         let these: Vec<&ComparisonRow> = rows.iter().filter(|r| r.scenario == scenario).collect();
@@ -124,11 +133,11 @@ pub fn markdown(rows: &[ComparisonRow]) -> String {
             continue;
         }
         s.push_str(&format!(
-            "\n**{scenario}**\n\n| profile | controller | settling [ms] | overshoot [mrad] | steady state [mrad] | RMSE vs clipped ref. [mrad] | max violation [mrad] |\n|---|---|---|---|---|---|---|\n"
+            "\n**{scenario}**\n\n| profile | controller | settling [ms] | overshoot [mrad] | steady state [mrad] | RMSE vs clipped ref. [mrad] | max violation [mrad] | fallback [ticks] |\n|---|---|---|---|---|---|---|---|\n"
         ));
         for r in &these {
             s.push_str(&format!(
-                "| {} | {} | {} | {} | {} | {} | {} |\n",
+                "| {} | {} | {} | {} | {} | {} | {} | {}{} |\n",
                 r.profile,
                 r.controller,
                 settle(r.settling_s),
@@ -136,6 +145,8 @@ pub fn markdown(rows: &[ComparisonRow]) -> String {
                 mrad(r.steady_state_rad),
                 mrad(r.rmse_feasible_rad),
                 mrad(r.max_violation_rad),
+                r.fallback_ticks,
+                if r.degraded { " (degraded)" } else { "" },
             ));
         }
     }
@@ -143,13 +154,15 @@ pub fn markdown(rows: &[ComparisonRow]) -> String {
     for profile in ["ideal", "hardware"] {
         let mut lines = Vec::new();
         for scenario in paper::SCENARIOS {
-            let these: Vec<&ComparisonRow> = rows
+            let all: Vec<&ComparisonRow> = rows
                 .iter()
                 .filter(|r| r.scenario == scenario && r.profile == profile)
                 .collect();
-            if these.is_empty() {
+            if all.is_empty() {
                 continue;
             }
+            // A degraded run measured its fallback: it wins nothing.
+            let these: Vec<&ComparisonRow> = all.iter().copied().filter(|r| !r.degraded).collect();
             let mut parts = Vec::new();
             if these.iter().any(|r| r.limited) {
                 let holding: Vec<&ComparisonRow> = these
@@ -203,6 +216,14 @@ pub fn markdown(rows: &[ComparisonRow]) -> String {
                     ));
                 }
             }
+            let out: Vec<&str> = all
+                .iter()
+                .filter(|r| r.degraded)
+                .map(|r| r.controller.as_str())
+                .collect();
+            if !out.is_empty() {
+                parts.push(format!("left out as degraded: {}", out.join(", ")));
+            }
             lines.push(format!("{scenario}: {}", parts.join("; ")));
         }
         if !lines.is_empty() {
@@ -255,6 +276,8 @@ mod tests {
             steady_state_rad: 0.001,
             rmse_feasible_rad: rmse,
             max_violation_rad: violation,
+            fallback_ticks: 0,
+            degraded: false,
             tick_ms_mean: 0.01,
             tick_ms_p99: 0.02,
         }
@@ -269,8 +292,16 @@ mod tests {
             r("b", "step_limit_below", 0.03, 0.02, 0.001),
             r("c", "step_limit_below", 0.03, 0.001, 0.01),
         ];
+        let mut rows = rows;
+        // The fastest of all, but on its fallback: it wins nothing.
+        let mut d = r("d", "step", 0.01, 0.0, 0.001);
+        d.degraded = true;
+        d.fallback_ticks = 900;
+        rows.push(d);
         let md = markdown(&rows);
         assert!(md.contains("step: b settles first (30 ms)"), "{md}");
+        assert!(md.contains("left out as degraded: d"), "{md}");
+        assert!(md.contains("| 900 (degraded) |"), "{md}");
         // b crosses the limit by 20 mrad: not among those that hold it, however well it tracks.
         assert!(
             md.contains("within 5.00 mrad of the limits: a (0.40 mrad), c (1.00 mrad)"),

@@ -91,6 +91,7 @@ fn run_one(paths: &Paths, file: &str, tables: &[(&str, &str)]) -> anyhow::Result
                         Failure::Violation(v) => format!("violation {:.1} mrad", v * 1e3),
                         Failure::NoSettling => "no settling".to_string(),
                         Failure::Diverged(n) => format!("diverged ({n} runs)"),
+                        Failure::Degraded(n) => format!("degraded ({n} runs)"),
                     };
                     Some((cells.clone(), why))
                 })

@@ -30,6 +30,8 @@ pub enum Failure {
     NoSettling,
     /// Some seed's simulation diverged: this many of the point's runs.
     Diverged(usize),
+    /// Some seed's controller ran a fallback on too many ticks (`degraded`): this many runs.
+    Degraded(usize),
 }
 
 /// One controller (with one setting) on one base scenario over the plant grid.
@@ -53,6 +55,9 @@ impl Boundary {
 fn failure(g: &Group) -> Option<Failure> {
     if g.diverged > 0 {
         return Some(Failure::Diverged(g.diverged));
+    }
+    if g.degraded > 0 {
+        return Some(Failure::Degraded(g.degraded));
     }
     if let Some(v) = g
         .max_of("max_violation_rad")
@@ -192,10 +197,11 @@ pub fn boundaries_markdown(sweep: &Sweep, bounds: &[Boundary]) -> String {
         Some(Failure::Violation(v)) => format!("**{:.1} mrad**", v * 1e3),
         Some(Failure::NoSettling) => "**no settling**".to_string(),
         Some(Failure::Diverged(n)) => format!("**diverged** ({n})"),
+        Some(Failure::Degraded(n)) => format!("**degraded** ({n})"),
     };
     for b in bounds {
         s.push_str(&format!(
-            "\n**{}, {}**: fails at {} of {} plant points (violation > {} mrad, diverged, or no settling \
+            "\n**{}, {}**: fails at {} of {} plant points (violation > {} mrad, diverged, degraded, or no settling \
              within {} s of the event).\n\n",
             b.scenario,
             b.controller,

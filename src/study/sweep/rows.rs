@@ -56,11 +56,13 @@ pub(super) const RUN_METRICS: [&str; 9] = [
     "loop_closure_error_m",
 ];
 
-pub(super) const EXTRA_METRICS: [&str; 4] = [
+pub(super) const EXTRA_METRICS: [&str; 6] = [
     "settling_final_s",
     "steady_state_error_feasible_rad",
     "vibration_rad",
     "velocity_rms_rad_s",
+    "fallback_ticks",
+    "saturated_ticks",
 ];
 
 /// The columns that hold measured wall time (and the thread count it was measured under):
@@ -93,8 +95,11 @@ pub fn columns(kind: &'static ControllerKind, plant: &[String]) -> Vec<String> {
     c
 }
 
-/// The column that says whether a run gave a result: `ok`, or why not (`diverged: ...`, the
-/// simulation left the valid states; its metric cells are then empty, not numbers).
+/// The column that says whether a run gave a result: `ok`; `degraded: ...` (its controller
+/// ran a fallback on more than [`crate::sim::metrics::DEGRADED_SHARE`] of the ticks: the
+/// numbers are the fallback's, and the run never counts as a sweep's best); or
+/// `diverged: ...` (the simulation left the valid states; its metric cells are then empty,
+/// not numbers).
 pub const STATUS_COLUMN: &str = "status";
 
 /// The column after a row's deterministic cells that holds their checksum ([`row_check`]):
@@ -192,7 +197,11 @@ pub(super) fn result_cells(m: &RunMetrics, x: &SweepMetrics, threads: usize) -> 
         num(x.steady_state_error_feasible_rad),
         num(x.vibration_rad),
         num(x.velocity_rms_rad_s),
-        "ok".into(),
+        m.health.fallback_ticks.to_string(),
+        m.health.saturated_ticks.to_string(),
+        m.health
+            .reason()
+            .map_or_else(|| "ok".to_string(), |why| format!("degraded: {why}")),
         num(m.compute_ms_mean),
         num(m.compute_ms_median),
         num(m.compute_ms_p99),

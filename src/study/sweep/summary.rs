@@ -32,6 +32,9 @@ pub struct Group {
     pub seeds: usize,
     /// Of them, runs whose simulation diverged (a `status` of `diverged: ...`, no numbers).
     pub diverged: usize,
+    /// Of them, runs whose controller was on a fallback too often (`degraded: ...`): the
+    /// setting is never named best.
+    pub degraded: usize,
     /// Per [`stat_columns`]: mean over the seeds (None if any seed has no value, e.g. never
     /// settles).
     pub mean: Vec<Option<f64>>,
@@ -146,6 +149,10 @@ pub fn summarise(
                     .iter()
                     .filter(|r| r[status].starts_with("diverged"))
                     .count(),
+                degraded: members
+                    .iter()
+                    .filter(|r| r[status].starts_with("degraded"))
+                    .count(),
                 mean,
                 std,
                 max,
@@ -225,7 +232,7 @@ pub fn least_vibration(
 ) -> Option<LeastVibration> {
     let mppi: Vec<&Group> = groups
         .iter()
-        .filter(|g| g.scenario == scenario && g.controller == "mppi")
+        .filter(|g| g.scenario == scenario && g.controller == "mppi" && g.degraded == 0)
         .collect();
     let reference_group = mppi
         .iter()
@@ -276,9 +283,15 @@ pub fn best_settings_text(sweep: &Sweep, groups: &[Group]) -> String {
             let value = |g: &Group| g.mean_of(metric);
             // The figures' rule: three significant digits, 0 below display precision.
             let show = |v: f64| fmt_value(Some(v * scale));
-            let best = groups
-                .iter()
-                .filter(|g| g.scenario == *name && g.controller == sweep.target)
+            let candidates = || {
+                groups
+                    .iter()
+                    .filter(|g| g.scenario == *name && g.controller == sweep.target)
+            };
+            // A setting with a degraded run measured its fallback, not itself.
+            let left_out = candidates().filter(|g| g.degraded > 0).count();
+            let best = candidates()
+                .filter(|g| g.degraded == 0)
                 .filter_map(|g| value(g).map(|v| (g, v)))
                 .min_by(|a, b| a.1.total_cmp(&b.1));
             let Some((g, v)) = best else {
@@ -301,12 +314,16 @@ pub fn best_settings_text(sweep: &Sweep, groups: &[Group]) -> String {
                     .map(|(a, cell)| format!("{} = {cell}", a.name())),
             );
             let mut line = format!("  {label}: best {} ({})", show(v), settings.join(", "));
+            if left_out > 0 {
+                line.push_str(&format!(" [{left_out} degraded setting(s) left out]"));
+            }
             for b in groups.iter().filter(|b| {
                 b.scenario == *name && b.controller != sweep.target && b.variant == g.variant
             }) {
+                let mark = if b.degraded > 0 { " (degraded)" } else { "" };
                 match value(b) {
-                    Some(v) => line.push_str(&format!("; {} {}", b.controller, show(v))),
-                    None => line.push_str(&format!("; {} -", b.controller)),
+                    Some(v) => line.push_str(&format!("; {} {}{mark}", b.controller, show(v))),
+                    None => line.push_str(&format!("; {} -{mark}", b.controller)),
                 }
             }
             s.push_str(&line);

@@ -329,6 +329,7 @@ fn a_sweep_ends_with_the_best_setting_per_metric_and_the_baselines_beside_it() {
             },
             seeds: 1,
             diverged: 0,
+            degraded: 0,
             mean: mean.clone(),
             std: mean.clone(),
             max: mean,
