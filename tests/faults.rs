@@ -194,7 +194,7 @@ fn a_mapping_that_fails_for_one_tick_is_one_fallback_tick() {
             .1;
         assert_eq!(
             f.fallback_ticks,
-            c.fallback_ticks + 1,
+            c.fallbacks.total() + 1,
             "{}: exactly the failed tick more than without it",
             tr.controller
         );
