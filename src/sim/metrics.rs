@@ -8,6 +8,12 @@
 //! - steady-state error: RMS error over the last second of the run;
 //! - tracking RMSE: RMS error from the event to the end;
 //! - limit violation: the largest distance outside the joint limits, and the time spent there;
+//! - against the feasible target (the reference clipped to the joint limits, the best any
+//!   controller that respects them can do): settling to it (from when the reference comes to
+//!   rest: the step, a spline's last knot), overshoot past it, the steady-state error against
+//!   it; and the violation split into its three kinds: peak (the largest, a transient on
+//!   arrival), standing (its mean over the last second: an offset held at the limit) and
+//!   oscillation (its RMS about that mean over the last second: a limit cycle);
 //! - compute time: mean, median, p99 and max per tick, ticks over 1 ms, and timeouts;
 //! - health: the ticks the controller ran a fallback instead of its own law, per kind, and
 //!   the saturated ticks; a run whose controller fell back on more than
@@ -132,10 +138,25 @@ pub struct JointMetrics {
     /// (the best any controller that respects them can do), rad; equals `rmse_rad` without
     /// limits.
     pub rmse_feasible_rad: f64,
-    /// Largest distance beyond a joint limit, rad (0 when inside or without limits).
+    /// Largest distance beyond a joint limit, rad (0 when inside or without limits): the
+    /// peak violation.
     pub max_violation_rad: f64,
     /// Time spent beyond a limit, s.
     pub time_beyond_limit_s: f64,
+    /// Time from the reference's rest (the step; a spline's last knot) until the joint stays
+    /// within the settling band of the final target clipped to the limits, s (None: never
+    /// settles, or no step). Equals `settling_time_s` for a step within the limits.
+    pub settling_feasible_s: Option<f64>,
+    /// Largest excursion past the clipped final target, in the step's direction, after the
+    /// reference's rest, rad (None without a step).
+    pub overshoot_feasible_rad: Option<f64>,
+    /// RMS error over the last second against the reference clipped to the limits, rad.
+    pub steady_state_feasible_rad: f64,
+    /// Mean distance beyond a limit over the last second, rad: a standing violation.
+    pub violation_standing_rad: f64,
+    /// RMS of the distance beyond a limit about its mean over the last second, rad: an
+    /// oscillating one.
+    pub violation_oscillation_rad: f64,
 }
 
 /// What the faults did to one controller's run ([`crate::sim::fault_metrics`]).
@@ -175,6 +196,17 @@ pub struct RunMetrics {
     pub max_violation_rad: f64,
     /// Time with either joint beyond a limit, s.
     pub time_beyond_limit_s: f64,
+    /// Largest settling time to the clipped target over the two joints, s (None if either
+    /// steps and never settles).
+    pub settling_feasible_s: Option<f64>,
+    /// Largest overshoot past the clipped target over the two joints, rad.
+    pub overshoot_feasible_rad: Option<f64>,
+    /// Largest steady-state error against the clipped reference over the two joints, rad.
+    pub steady_state_feasible_rad: f64,
+    /// Largest standing violation over the two joints, rad.
+    pub violation_standing_rad: f64,
+    /// Largest oscillating violation over the two joints, rad.
+    pub violation_oscillation_rad: f64,
     /// Mean compute time per tick, ms.
     pub compute_ms_mean: f64,
     /// Median compute time per tick, ms.
@@ -252,17 +284,63 @@ fn joint_metrics(
     }
 
     let (mut max_violation_rad, mut beyond) = (0.0_f64, 0usize);
+    let steady: Vec<usize> = (0..t.len())
+        .filter(|&i| t[i] >= end - STEADY_WINDOW_S)
+        .collect();
+    let (mut violation_standing_rad, mut violation_oscillation_rad) = (0.0, 0.0);
     if let Some(l) = limits {
+        let violation = |q: &[f64; 2]| (l.lower()[k] - q[k]).max(q[k] - l.upper()[k]).max(0.0);
         for q in &trace.q_true {
-            let mut v = 0.0_f64;
-            v = v.max(l.lower()[k] - q[k]).max(q[k] - l.upper()[k]);
+            let v = violation(q);
             if v > 0.0 {
                 beyond += 1;
             }
             max_violation_rad = max_violation_rad.max(v);
         }
+        if !steady.is_empty() {
+            let mean = steady
+                .iter()
+                .map(|&i| violation(&trace.q_true[i]))
+                .sum::<f64>()
+                / steady.len() as f64;
+            violation_standing_rad = mean;
+            violation_oscillation_rad =
+                rms(steady.iter().map(|&i| violation(&trace.q_true[i]) - mean));
+        }
+    }
+    let steady_state_feasible_rad = rms(steady.iter().map(|&i| feasible(i)));
+
+    // Against the final target clipped to the limits, from the reference's rest.
+    let (mut settling_feasible_s, mut overshoot_feasible_rad) = (None, None);
+    if let (Some((before, target)), Some(rest)) = (reference.step_values(), reference.rest_time()) {
+        let clip = |v: f64| limits.map_or(v, |l| v.clamp(l.lower()[k], l.upper()[k]));
+        let (before, goal) = (before[k], clip(target[k]));
+        let size = target[k] - before;
+        if size.abs() > 0.0 {
+            let band = (SETTLING_BAND * (goal - before).abs()).max(MIN_SETTLING_BAND_RAD);
+            let from: Vec<usize> = (0..t.len()).filter(|&i| t[i] >= rest).collect();
+            let last_out = from
+                .iter()
+                .rev()
+                .find(|&&i| (trace.q_true[i][k] - goal).abs() > band);
+            settling_feasible_s = match last_out {
+                None => Some(0.0),
+                Some(&i) if i + 1 < t.len() => Some(t[i + 1] - rest),
+                Some(_) => None,
+            };
+            overshoot_feasible_rad = Some(
+                from.iter()
+                    .map(|&i| (trace.q_true[i][k] - goal) * size.signum())
+                    .fold(0.0, f64::max),
+            );
+        }
     }
     JointMetrics {
+        settling_feasible_s,
+        overshoot_feasible_rad,
+        steady_state_feasible_rad,
+        violation_standing_rad,
+        violation_oscillation_rad,
         settling_time_s,
         overshoot_rad,
         steady_state_error_rad,
@@ -343,6 +421,30 @@ pub fn evaluate(trace: &Trace, reference: &Reference, limits: Option<&JointLimit
         rmse_feasible_rad: pitch.rmse_feasible_rad.max(roll.rmse_feasible_rad),
         max_violation_rad: pitch.max_violation_rad.max(roll.max_violation_rad),
         time_beyond_limit_s: beyond_either as f64 * dt,
+        settling_feasible_s: {
+            let settles = |m: &JointMetrics| {
+                m.settling_feasible_s.is_some() || m.overshoot_feasible_rad.is_none()
+            };
+            if settles(&pitch) && settles(&roll) {
+                max_opt(pitch.settling_feasible_s, roll.settling_feasible_s, false)
+            } else {
+                None
+            }
+        },
+        overshoot_feasible_rad: max_opt(
+            pitch.overshoot_feasible_rad,
+            roll.overshoot_feasible_rad,
+            false,
+        ),
+        steady_state_feasible_rad: pitch
+            .steady_state_feasible_rad
+            .max(roll.steady_state_feasible_rad),
+        violation_standing_rad: pitch
+            .violation_standing_rad
+            .max(roll.violation_standing_rad),
+        violation_oscillation_rad: pitch
+            .violation_oscillation_rad
+            .max(roll.violation_oscillation_rad),
         compute_ms_mean: mean,
         compute_ms_median: quantile(&sorted, 0.5),
         compute_ms_p99: quantile(&sorted, 0.99),
@@ -459,5 +561,65 @@ mod tests {
         };
         let h = Health::of(&trace);
         assert_eq!((h.status, h.fallback_ticks), (RunStatus::Ok, 3000));
+    }
+
+    #[test]
+    fn a_step_beyond_the_limit_is_measured_against_the_clipped_target() {
+        // 0.2 asked, the limit at 0.15: a first-order arrival at the limit is settled with no
+        // overshoot against the feasible target, and "never" against the unclipped one.
+        let limits = JointLimits::new(Vector2::new(-1.0, -1.0), Vector2::new(0.15, 1.0)).unwrap();
+        let tau = 0.02;
+        let (trace, reference) = step_trace(|t| {
+            if t < 1.0 {
+                0.0
+            } else {
+                0.15 * (1.0 - (-(t - 1.0) / tau).exp())
+            }
+        });
+        let m = evaluate(&trace, &reference, Some(&limits));
+        assert_eq!(m.settling_time_s, None);
+        // The band is 2 % of the clipped step (3 mrad): 0.15 e^{-t/tau} < 3e-3 at tau ln 50.
+        let expected = tau * 50.0_f64.ln();
+        assert!(
+            (m.settling_feasible_s.unwrap() - expected).abs() < 0.0015,
+            "{m:?}"
+        );
+        assert_eq!(m.overshoot_feasible_rad, Some(0.0));
+        assert!(m.steady_state_feasible_rad < 1e-9);
+        assert!((m.steady_state_error_rad - 0.05).abs() < 1e-6);
+        assert_eq!(
+            (m.violation_standing_rad, m.violation_oscillation_rad),
+            (0.0, 0.0)
+        );
+    }
+
+    #[test]
+    fn the_three_kinds_of_violation_are_told_apart() {
+        let limits = JointLimits::new(Vector2::new(-1.0, -1.0), Vector2::new(0.15, 1.0)).unwrap();
+        // A 30 mrad transient on arrival, then held 2 mrad beyond the limit: peak, standing.
+        let (held, reference) = step_trace(|t| match t {
+            t if t < 1.0 => 0.0,
+            t if t < 1.05 => 0.18,
+            _ => 0.152,
+        });
+        let m = evaluate(&held, &reference, Some(&limits));
+        assert!((m.max_violation_rad - 0.03).abs() < 1e-9);
+        assert!((m.violation_standing_rad - 0.002).abs() < 1e-9);
+        assert!(m.violation_oscillation_rad < 1e-9);
+        assert!((m.overshoot_feasible_rad.unwrap() - 0.03).abs() < 1e-9);
+        // A limit cycle of +-10 mrad about the limit at 50 Hz: beyond it half the time,
+        // a mean of 10/pi mrad, an RMS about that mean of 10 sqrt(1/4 - 1/pi^2) mrad.
+        let (cycle, _) = step_trace(|t| {
+            if t < 1.0 {
+                0.0
+            } else {
+                0.15 + 0.01 * (2.0 * std::f64::consts::PI * 50.0 * t).sin()
+            }
+        });
+        let m = evaluate(&cycle, &reference, Some(&limits));
+        let pi = std::f64::consts::PI;
+        assert!((m.violation_standing_rad - 0.01 / pi).abs() < 1e-4, "{m:?}");
+        let osc = 0.01 * (0.25 - 1.0 / (pi * pi)).sqrt();
+        assert!((m.violation_oscillation_rad - osc).abs() < 1e-4, "{m:?}");
     }
 }

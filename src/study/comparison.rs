@@ -33,8 +33,18 @@ pub struct ComparisonRow {
     pub steady_state_rad: f64,
     /// RMSE against the reference clipped to the limits, rad.
     pub rmse_feasible_rad: f64,
-    /// Largest violation, rad.
+    /// Largest violation, rad: the peak.
     pub max_violation_rad: f64,
+    /// Settling to the target clipped to the limits from the reference's rest, s; None: never.
+    pub settling_feasible_s: Option<f64>,
+    /// Overshoot past the clipped target, rad.
+    pub overshoot_feasible_rad: Option<f64>,
+    /// Steady-state error against the clipped reference, rad.
+    pub steady_state_feasible_rad: f64,
+    /// Standing violation (mean over the last second), rad.
+    pub violation_standing_rad: f64,
+    /// Oscillating violation (RMS about that mean), rad.
+    pub violation_oscillation_rad: f64,
     /// Ticks the controller ran a fallback ([`crate::sim::metrics::Health`]).
     pub fallback_ticks: usize,
     /// Whether the run is degraded (on a fallback on more than 1 % of its ticks): its numbers
@@ -63,6 +73,11 @@ fn row(
         steady_state_rad: m.steady_state_error_rad,
         rmse_feasible_rad: m.rmse_feasible_rad,
         max_violation_rad: m.max_violation_rad,
+        settling_feasible_s: m.settling_feasible_s,
+        overshoot_feasible_rad: m.overshoot_feasible_rad,
+        steady_state_feasible_rad: m.steady_state_feasible_rad,
+        violation_standing_rad: m.violation_standing_rad,
+        violation_oscillation_rad: m.violation_oscillation_rad,
         fallback_ticks: m.health.fallback_ticks,
         degraded: m.health.degraded(),
         tick_ms_mean: m.compute_ms_mean,
@@ -121,9 +136,14 @@ pub fn markdown(rows: &[ComparisonRow]) -> String {
          towards a rate-limited one (`pd_ramp`), the PD behind a CBF filter (`pd_cbf`), and \
          linear MPC solved by Clarabel every tick (`mpc`, 20 ms horizon in 5 steps). Under the \
          hardware profile the PD family gets the PD's searched gains and MPPI its searched \
-         actuator gains; the MPC keeps its weights. Settling: 2% band, both joints; steady state \
-         against the target (beyond a limit it cannot be reached); RMSE against the reference \
-         clipped to the limits; fallback: ticks the controller ran its fallback instead of its own \
+         actuator gains; the MPC keeps its weights. Every column is against the feasible target, \
+         the reference clipped to the joint limits (beyond a limit the target cannot be reached \
+         by a controller that respects it): settling within the 2% band of the clipped final \
+         target, both joints, from when the reference comes to rest (the step; a spline's last \
+         knot); overshoot past it; the steady state (RMS over the last second) and the RMSE \
+         against the clipped reference. The violation in its three kinds: peak (the largest, a \
+         transient on arrival), standing (its mean over the last second, an offset held beyond \
+         the limit) and oscillation (its RMS about that mean, a limit cycle). Fallback: ticks the controller ran its fallback instead of its own \
          law (a run on it for more than 1 % of its ticks is *degraded*: its numbers are the \
          fallback's, and it wins nothing below); ticks measured on this machine.\n",
     );
@@ -133,18 +153,21 @@ pub fn markdown(rows: &[ComparisonRow]) -> String {
             continue;
         }
         s.push_str(&format!(
-            "\n**{scenario}**\n\n| profile | controller | settling [ms] | overshoot [mrad] | steady state [mrad] | RMSE vs clipped ref. [mrad] | max violation [mrad] | fallback [ticks] |\n|---|---|---|---|---|---|---|---|\n"
+            "\n**{scenario}**\n\n| profile | controller | settling [ms] | overshoot [mrad] | steady state [mrad] | RMSE [mrad] | violation peak / standing / oscillation [mrad] | fallback [ticks] |\n|---|---|---|---|---|---|---|---|\n"
         ));
         for r in &these {
             s.push_str(&format!(
-                "| {} | {} | {} | {} | {} | {} | {} | {}{} |\n",
+                "| {} | {} | {} | {} | {} | {} | {} / {} / {} | {}{} |\n",
                 r.profile,
                 r.controller,
-                settle(r.settling_s),
-                r.overshoot_rad.map_or_else(|| "-".to_string(), mrad),
-                mrad(r.steady_state_rad),
+                settle(r.settling_feasible_s),
+                r.overshoot_feasible_rad
+                    .map_or_else(|| "-".to_string(), mrad),
+                mrad(r.steady_state_feasible_rad),
                 mrad(r.rmse_feasible_rad),
                 mrad(r.max_violation_rad),
+                mrad(r.violation_standing_rad),
+                mrad(r.violation_oscillation_rad),
                 r.fallback_ticks,
                 if r.degraded { " (degraded)" } else { "" },
             ));
@@ -194,21 +217,21 @@ pub fn markdown(rows: &[ComparisonRow]) -> String {
                     ));
                 }
             } else {
-                if let Some((r, v)) = best(&these, |r| r.settling_s) {
+                if let Some((r, v)) = best(&these, |r| r.settling_feasible_s) {
                     parts.push(format!(
                         "{} settles first ({:.0} ms)",
                         r.controller,
                         v * 1e3
                     ));
                 }
-                if let Some((r, v)) = best(&these, |r| r.overshoot_rad) {
+                if let Some((r, v)) = best(&these, |r| r.overshoot_feasible_rad) {
                     parts.push(format!(
                         "{} overshoots least ({} mrad)",
                         r.controller,
                         mrad(v)
                     ));
                 }
-                if let Some((r, v)) = best(&these, |r| Some(r.steady_state_rad)) {
+                if let Some((r, v)) = best(&these, |r| Some(r.steady_state_feasible_rad)) {
                     parts.push(format!(
                         "{} holds the target best ({} mrad)",
                         r.controller,
@@ -276,6 +299,11 @@ mod tests {
             steady_state_rad: 0.001,
             rmse_feasible_rad: rmse,
             max_violation_rad: violation,
+            settling_feasible_s: Some(settle),
+            overshoot_feasible_rad: Some(settle / 10.0),
+            steady_state_feasible_rad: 0.001,
+            violation_standing_rad: 0.0,
+            violation_oscillation_rad: 0.0,
             fallback_ticks: 0,
             degraded: false,
             tick_ms_mean: 0.01,

@@ -44,7 +44,7 @@ pub(super) const JOINT_COLUMNS: [&str; 16] = [
     "roll_time_beyond_limit_s",
 ];
 
-pub(super) const RUN_METRICS: [&str; 9] = [
+pub(super) const RUN_METRICS: [&str; 13] = [
     "settling_time_s",
     "overshoot_rad",
     "steady_state_error_rad",
@@ -54,6 +54,10 @@ pub(super) const RUN_METRICS: [&str; 9] = [
     "time_beyond_limit_s",
     "timeouts",
     "loop_closure_error_m",
+    "settling_feasible_s",
+    "overshoot_feasible_rad",
+    "violation_standing_rad",
+    "violation_oscillation_rad",
 ];
 
 pub(super) const EXTRA_METRICS: [&str; 6] = [
@@ -189,6 +193,10 @@ pub(super) fn result_cells(m: &RunMetrics, x: &SweepMetrics, threads: usize) -> 
         num(m.time_beyond_limit_s),
         m.timeouts.to_string(),
         num(m.loop_closure_error_m),
+        opt_num(m.settling_feasible_s),
+        opt_num(m.overshoot_feasible_rad),
+        num(m.violation_standing_rad),
+        num(m.violation_oscillation_rad),
     ];
     c.extend(joint_cells(&m.pitch));
     c.extend(joint_cells(&m.roll));
