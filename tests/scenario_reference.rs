@@ -382,6 +382,7 @@ fn the_doc_lists_exactly_the_parsers_keys() {
     for (header, mut keys) in plant {
         if header == "[plant]" {
             keys.insert(PROFILE_KEY.to_string());
+            keys.insert(ankle_mppi::plant::population::UNIT_KEY.to_string());
         }
         compare(
             &header,

@@ -1,4 +1,4 @@
-//! Small statistics over samples: quantiles and RMS, shared by the episode loop's real-time
+//! Small statistics over samples: quantiles, RMS and a bootstrap interval, shared by the episode loop's real-time
 //! report, the metrics and the studies.
 
 /// Quantile of sorted data by linear interpolation.
@@ -13,6 +13,29 @@ pub fn quantile(sorted: &[f64], p: f64) -> f64 {
     } else {
         sorted[i]
     }
+}
+
+/// A percentile bootstrap interval of the mean of `values` at `level` (e.g. 0.95):
+/// `resamples` resamples with replacement drawn from a stream seeded with `seed`, so the same
+/// values give the same interval. `None` without values.
+pub fn bootstrap_mean(
+    values: &[f64],
+    level: f64,
+    resamples: usize,
+    seed: u64,
+) -> Option<(f64, f64)> {
+    use rand::{RngExt, SeedableRng};
+    if values.is_empty() {
+        return None;
+    }
+    let n = values.len();
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+    let mut means: Vec<f64> = (0..resamples.max(1))
+        .map(|_| (0..n).map(|_| values[rng.random_range(0..n)]).sum::<f64>() / n as f64)
+        .collect();
+    means.sort_by(f64::total_cmp);
+    let tail = (1.0 - level) / 2.0;
+    Some((quantile(&means, tail), quantile(&means, 1.0 - tail)))
 }
 
 /// Root mean square of `values` (0 for none).

@@ -14,6 +14,7 @@
 pub mod faults;
 pub mod kinematics;
 pub mod mujoco;
+pub mod population;
 pub mod robot;
 pub mod spec;
 pub mod table;

@@ -3,6 +3,7 @@
 //! by path (`plant.sensor.delay_ticks`) for sweeps and `run --set`. The keys themselves, their
 //! units and their checks are in [`crate::plant::spec`].
 
+use crate::plant::population::{self, UNIT_KEY};
 use crate::plant::spec::{PlantSpec, PlantSpecError};
 
 /// The one key of `[plant]` read before the table is resolved (so not a field of
@@ -112,8 +113,21 @@ fn resolve(table: &toml::Table) -> Result<PlantSpec, PlantSpecError> {
         }
         Some(other) => return Err(PlantSpecError::UnknownProfile(other.to_string())),
     };
+    if let Some(unit) = own.remove(UNIT_KEY) {
+        // Unit i of the population: its draws over the profile, the table's own keys over them.
+        let unit = population::unit_of(&unit).map_err(PlantSpecError::Parse)?;
+        let profile = to_spec(base.clone())?;
+        merge(
+            &mut base,
+            &population::draw(unit, &profile, &population::TOLERANCES),
+        );
+    }
     merge(&mut base, &own);
-    let spec: PlantSpec = toml::Value::Table(base)
+    to_spec(base)
+}
+
+fn to_spec(table: toml::Table) -> Result<PlantSpec, PlantSpecError> {
+    let spec: PlantSpec = toml::Value::Table(table)
         .try_into()
         .map_err(|e: toml::de::Error| PlantSpecError::Parse(e.to_string().trim_end().into()))?;
     spec.validate()?;

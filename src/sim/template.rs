@@ -449,6 +449,13 @@ fn plant(out: &mut String) {
             profiles.join(", ")
         ),
     );
+    key(
+        out,
+        false,
+        crate::plant::population::UNIT_KEY,
+        "0",
+        "robot 0..: its own draws of geometry, friction, payload, delay, torque, zeros",
+    );
     table(out, false, "[plant.sensor]", "the encoders, per motor");
     field_lines(out, SensorSpec::FIELDS);
     table(out, false, "[plant.actuator]", "the torque, per motor");

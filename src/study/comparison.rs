@@ -173,7 +173,10 @@ pub fn markdown(rows: &[ComparisonRow]) -> String {
             ));
         }
     }
-    s.push_str("\n**Who wins where** (from the tables above):\n\n");
+    s.push_str(
+        "\n**Who wins where on this one seed and robot** (from the tables above; a hint: the \
+         population study below decides over seeds and robots, with intervals):\n\n",
+    );
     for profile in ["ideal", "hardware"] {
         let mut lines = Vec::new();
         for scenario in paper::SCENARIOS {

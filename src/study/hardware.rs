@@ -568,6 +568,10 @@ impl Study for Part {
         let hw = run(ctx.paths, &ctx.network, ctx.log)?;
         ctx.shared.hardware_scenarios = Some(hw.scenarios.clone());
         ctx.shared.hardware_gains_on_ideal_plant = Some(hw.gains_on_ideal_plant.clone());
+        ctx.shared.hardware_gains = Some((
+            hw.pd_tuning.best.clone(),
+            [hw.mppi_tuning.kp, hw.mppi_tuning.kd],
+        ));
         self.0 = Some(hw);
         Ok(())
     }

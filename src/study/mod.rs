@@ -22,6 +22,7 @@ pub mod literal;
 pub mod mapping_study;
 pub mod paper;
 pub mod paths;
+pub mod population;
 pub mod render;
 pub mod reproduce;
 pub mod robustness;

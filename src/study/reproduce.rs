@@ -53,8 +53,8 @@ use crate::study::sweep;
 use crate::study::timing::{self, fig8_markdown, tick};
 use crate::study::tuning;
 use crate::study::{
-    actuator, claims, comparison, faults, hardware, identify, literal, mapping_study, robustness,
-    sampling, variants,
+    actuator, claims, comparison, faults, hardware, identify, literal, mapping_study, population,
+    robustness, sampling, variants,
 };
 
 pub use crate::study::summary::{PdTuningSummary, Summary, SweepAnswer, SweepSetting};
@@ -109,6 +109,7 @@ pub fn studies() -> Vec<Box<dyn Study>> {
         Box::new(actuator::Part::default()),
         Box::new(claims::Part::default()),
         Box::new(comparison::Part::default()),
+        Box::new(population::Part::default()),
         Box::new(variants::Part::default()),
         Box::new(literal::Part::default()),
         Box::new(robustness::Part::default()),

@@ -104,6 +104,8 @@ pub struct Shared {
     pub hardware_scenarios: Option<ScenarioMetrics>,
     /// The hardware profile's gains on the ideal plant, per controller.
     pub hardware_gains_on_ideal_plant: Option<ScenarioMetrics>,
+    /// The gains the hardware part searched: the PD family's, and MPPI's actuator (kp, kd).
+    pub hardware_gains: Option<(crate::control::pd::PdSettings, [f64; 2])>,
     /// The paper's claims, decided on each profile.
     pub claims: Vec<Claim>,
     /// The wall times.

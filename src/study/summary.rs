@@ -19,13 +19,14 @@ use crate::study::sweep::{self, Axis};
 
 /// `summary.md`'s sections, by the name of the study that writes each, in the document's
 /// order (which is not the order they run in); a study not named here comes last.
-pub const SECTIONS: [&str; 14] = [
+pub const SECTIONS: [&str; 15] = [
     "mapping",
     "scenarios",
     "hardware",
     "identify",
     "actuator",
     "comparison",
+    "population",
     "mapping_study",
     "faults",
     "pd_tuning",

@@ -275,10 +275,7 @@ pub struct Sweep {
 }
 
 /// Moves a reference's event to `SHORT_LEAD_S` and cuts the lead from the duration.
-pub(super) fn shorten(
-    scenario: &mut Scenario,
-    reference: &Reference,
-) -> Result<Reference, ScenarioError> {
+pub fn shorten(scenario: &mut Scenario, reference: &Reference) -> Result<Reference, ScenarioError> {
     let shift = reference.event_time() - SHORT_LEAD_S;
     if shift <= 0.0 {
         return Ok(reference.clone());

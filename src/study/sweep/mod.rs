@@ -86,6 +86,7 @@ pub const DEFAULT_PLOT_METRICS: [&str; 4] = [
 
 mod axes;
 mod file;
+pub use file::shorten;
 mod grid;
 mod metrics;
 mod plots;

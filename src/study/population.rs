@@ -1,0 +1,851 @@
+//! The comparison over seeds and a population of robots (`results/population/`): every
+//! controller of the paper's five scenarios, on the ideal plant over [`DRAWS`] seeds and under
+//! the hardware profile over [`DRAWS`] draws that each pair a seed with a robot, unit `i` of
+//! the population of [`crate::plant::population`] (its geometry, friction, payload, bus
+//! delay, torque constants and encoder zeros drawn from the profile's tolerances). The
+//! controllers keep their gains: the ideal scenarios' on the ideal plant, the hardware part's
+//! searched ones under the profile, as on a production line where one tuning serves every
+//! unit.
+//!
+//! Every run is shortened as the sweeps do ([`crate::study::sweep::shorten`]: the event at
+//! 0.5 s). Each number is a distribution over the draws: its mean, a 95% percentile-bootstrap
+//! interval of the mean ([`crate::math::stats::bootstrap_mean`], seeded), and the worst draw.
+//! The verdicts are decided from them by code ([`verdicts`]): a controller beats another only
+//! where the bootstrap interval of their paired difference (the same seed and robot) excludes
+//! zero; otherwise they are named together as "no significant difference", and controllers
+//! whose runs are identical on every draw are merged ("pd = pd_clip").
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::control::pd::PdSettings;
+use crate::math::stats::bootstrap_mean;
+use crate::plant::Plant;
+use crate::report::output::write_atomic;
+use crate::sim::episode::Pacing;
+use crate::sim::experiment;
+use crate::sim::metrics::RunMetrics;
+use crate::sim::scenario::Scenario;
+use crate::study::comparison::HOLDS_RAD;
+use crate::study::hardware::hardware_scenario;
+use crate::study::paper;
+use crate::study::paths::Paths;
+use crate::study::study::{Context, Study, WallTime, entry_of};
+
+/// Draws per profile: seeds 1..=DRAWS, and under the hardware profile units 0..DRAWS-1 with
+/// them (draw `i`: seed `i + 1`, unit `i`).
+pub const DRAWS: u64 = 20;
+/// The profiles, in the tables' order.
+pub const PROFILES: [&str; 2] = ["ideal", "hardware"];
+/// The bootstrap's resamples.
+pub const RESAMPLES: usize = 2000;
+/// The bootstrap's level.
+pub const LEVEL: f64 = 0.95;
+/// The bootstrap's stream.
+pub const BOOTSTRAP_SEED: u64 = 0x626f_6f74;
+
+/// One controller's run on one draw.
+#[derive(Debug, Clone, Serialize)]
+pub struct Sample {
+    /// "ideal" or "hardware".
+    pub profile: &'static str,
+    /// The paper scenario.
+    pub scenario: String,
+    /// The controller's name.
+    pub controller: String,
+    /// The draw's index.
+    pub draw: u64,
+    /// Its seed.
+    pub seed: u64,
+    /// Its robot (None on the ideal plant).
+    pub unit: Option<u64>,
+    /// Settling to the clipped target, s (None: never).
+    pub settling_feasible_s: Option<f64>,
+    /// Overshoot past the clipped target, rad.
+    pub overshoot_feasible_rad: Option<f64>,
+    /// Steady state against the clipped reference, rad.
+    pub steady_state_feasible_rad: f64,
+    /// RMSE against the clipped reference, rad.
+    pub rmse_feasible_rad: f64,
+    /// Peak violation, rad.
+    pub violation_peak_rad: f64,
+    /// Standing violation, rad.
+    pub violation_standing_rad: f64,
+    /// Oscillating violation, rad.
+    pub violation_oscillation_rad: f64,
+    /// Ticks on a fallback.
+    pub fallback_ticks: usize,
+    /// Whether the run is degraded.
+    pub degraded: bool,
+    /// Ticks at a torque limit.
+    pub saturated_ticks: usize,
+}
+
+impl Sample {
+    fn of(
+        profile: &'static str,
+        scenario: &str,
+        controller: &str,
+        draw: u64,
+        unit: Option<u64>,
+        seed: u64,
+        m: &RunMetrics,
+    ) -> Self {
+        Self {
+            profile,
+            scenario: scenario.to_string(),
+            controller: controller.to_string(),
+            draw,
+            seed,
+            unit,
+            settling_feasible_s: m.settling_feasible_s,
+            overshoot_feasible_rad: m.overshoot_feasible_rad,
+            steady_state_feasible_rad: m.steady_state_feasible_rad,
+            rmse_feasible_rad: m.rmse_feasible_rad,
+            violation_peak_rad: m.max_violation_rad,
+            violation_standing_rad: m.violation_standing_rad,
+            violation_oscillation_rad: m.violation_oscillation_rad,
+            fallback_ticks: m.health.fallback_ticks,
+            degraded: m.health.degraded(),
+            saturated_ticks: m.health.saturated_ticks,
+        }
+    }
+}
+
+/// A distribution over the draws.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Spread {
+    /// Draws with a value.
+    pub n: usize,
+    /// The mean.
+    pub mean: f64,
+    /// The 95% bootstrap interval of the mean.
+    pub lo: f64,
+    /// See `lo`.
+    pub hi: f64,
+    /// The worst (largest) draw.
+    pub max: f64,
+}
+
+impl Spread {
+    /// The spread of `values`; None without any.
+    pub fn of(values: &[f64]) -> Option<Self> {
+        let (lo, hi) = bootstrap_mean(values, LEVEL, RESAMPLES, BOOTSTRAP_SEED)?;
+        Some(Self {
+            n: values.len(),
+            mean: values.iter().sum::<f64>() / values.len() as f64,
+            lo,
+            hi,
+            max: values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        })
+    }
+}
+
+/// One controller on one scenario and profile, over the draws.
+#[derive(Debug, Clone, Serialize)]
+pub struct Cell {
+    /// "ideal" or "hardware".
+    pub profile: &'static str,
+    /// The scenario.
+    pub scenario: String,
+    /// The controller.
+    pub controller: String,
+    /// Whether the scenario has limits.
+    pub limited: bool,
+    /// Draws.
+    pub draws: usize,
+    /// Draws that never settle to the clipped target.
+    pub never_settles: usize,
+    /// Settling to the clipped target over the draws that settle, s.
+    pub settling_s: Option<Spread>,
+    /// Overshoot past the clipped target, rad.
+    pub overshoot_rad: Option<Spread>,
+    /// Steady state against the clipped reference, rad.
+    pub steady_state_rad: Option<Spread>,
+    /// RMSE against the clipped reference, rad.
+    pub rmse_rad: Option<Spread>,
+    /// Peak violation, rad.
+    pub peak_rad: Option<Spread>,
+    /// Standing violation, rad.
+    pub standing_rad: Option<Spread>,
+    /// Oscillating violation, rad.
+    pub oscillation_rad: Option<Spread>,
+    /// Draws whose peak violation stays below [`HOLDS_RAD`].
+    pub holds: usize,
+    /// Degraded draws.
+    pub degraded: usize,
+    /// Mean fallback ticks.
+    pub fallback_ticks_mean: f64,
+}
+
+/// What the study found.
+#[derive(Debug, Clone, Serialize)]
+pub struct Population {
+    /// Draws per profile.
+    pub draws: u64,
+    /// Every cell, per profile and scenario in the paper's order, controllers in the
+    /// scenario's order.
+    pub cells: Vec<Cell>,
+    /// The verdicts, per profile: one line per scenario.
+    pub verdicts: Vec<(String, Vec<String>)>,
+    /// Runs made.
+    pub runs: usize,
+    /// Wall time, s (measured: `timing.md` only).
+    #[serde(skip)]
+    pub seconds: f64,
+}
+
+/// One job: a profile, a scenario and a draw.
+#[derive(Debug, Clone, Copy)]
+struct Job {
+    profile: &'static str,
+    scenario: &'static str,
+    draw: u64,
+}
+
+/// The scenario of a job: the ideal scenario file with its own gains, or the hardware part's
+/// (searched gains, the profile) with the draw's robot; shortened; the draw's seed.
+fn scenario_of(
+    paths: &Paths,
+    job: Job,
+    gains: &(PdSettings, [f64; 2]),
+) -> anyhow::Result<(Scenario, crate::sim::reference::Reference)> {
+    let (mut scenario, reference) = if job.profile == "hardware" {
+        let (mut s, r) = hardware_scenario(paths, job.scenario, &gains.0, gains.1, true)?;
+        s.set(
+            "plant.unit",
+            toml::Value::Integer(i64::try_from(job.draw).expect("a small draw")),
+        )
+        .map_err(anyhow::Error::msg)?;
+        (s, r)
+    } else {
+        let (mut s, r) = Scenario::load(paths.scenarios.join(format!("{}.toml", job.scenario)))?;
+        if s.weights.is_none() {
+            s.weights = Some(paths.weights.clone());
+        }
+        (s, r)
+    };
+    let reference = crate::study::sweep::shorten(&mut scenario, &reference)?;
+    scenario.seed = job.draw + 1;
+    Ok((scenario, reference))
+}
+
+fn run_job(
+    paths: &Paths,
+    plant: &mut Plant,
+    job: Job,
+    gains: &(PdSettings, [f64; 2]),
+) -> anyhow::Result<Vec<Sample>> {
+    let (scenario, reference) = scenario_of(paths, job, gains)?;
+    let seed = scenario.seed;
+    let file = paths.scenarios.join(format!("{}.toml", job.scenario));
+    let run = experiment::run_scenario(plant, scenario, reference, &file, Pacing::AsFastAsPossible)
+        .map_err(|e| {
+            anyhow::anyhow!("{} {} draw {}: {e:#}", job.profile, job.scenario, job.draw)
+        })?;
+    let unit = (job.profile == "hardware").then_some(job.draw);
+    Ok(run
+        .traces
+        .iter()
+        .zip(&run.metrics)
+        .map(|(t, m)| {
+            Sample::of(
+                job.profile,
+                job.scenario,
+                &t.controller,
+                job.draw,
+                unit,
+                seed,
+                m,
+            )
+        })
+        .collect())
+}
+
+/// A worker's samples, each with its job's index.
+type Done = anyhow::Result<Vec<(usize, Vec<Sample>)>>;
+
+/// Runs every job on `threads` workers, each with its own plant; the samples come back in the
+/// jobs' order whatever the threads.
+fn run_jobs(
+    paths: &Paths,
+    jobs: &[Job],
+    gains: &(PdSettings, [f64; 2]),
+    threads: usize,
+) -> anyhow::Result<Vec<Sample>> {
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results: Vec<Done> = std::thread::scope(|s| {
+        let workers: Vec<_> = (0..threads.max(1))
+            .map(|_| {
+                s.spawn(|| -> Done {
+                    let mut plant = Plant::load(&paths.model)?;
+                    let mut out = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some(&job) = jobs.get(i) else {
+                            return Ok(out);
+                        };
+                        out.push((i, run_job(paths, &mut plant, job, gains)?));
+                    }
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .map(|w| {
+                w.join()
+                    .unwrap_or_else(|_| Err(anyhow::anyhow!("a worker panicked")))
+            })
+            .collect()
+    });
+    let mut all = Vec::new();
+    for r in results {
+        all.extend(r?);
+    }
+    all.sort_by_key(|(i, _)| *i);
+    Ok(all.into_iter().flat_map(|(_, s)| s).collect())
+}
+
+fn spread(samples: &[&Sample], f: impl Fn(&Sample) -> Option<f64>) -> Option<Spread> {
+    let v: Vec<f64> = samples.iter().filter_map(|s| f(s)).collect();
+    Spread::of(&v)
+}
+
+/// The cells of the samples, in the samples' order of first appearance.
+pub fn cells(samples: &[Sample], limited: &[String]) -> Vec<Cell> {
+    let mut order: Vec<(&'static str, String, String)> = Vec::new();
+    let mut groups: BTreeMap<(&'static str, String, String), Vec<&Sample>> = BTreeMap::new();
+    for s in samples {
+        let key = (s.profile, s.scenario.clone(), s.controller.clone());
+        if !groups.contains_key(&key) {
+            order.push(key.clone());
+        }
+        groups.entry(key).or_default().push(s);
+    }
+    order
+        .into_iter()
+        .map(|key| {
+            let g = &groups[&key];
+            Cell {
+                profile: key.0,
+                limited: limited.contains(&key.1),
+                scenario: key.1,
+                controller: key.2,
+                draws: g.len(),
+                never_settles: g
+                    .iter()
+                    .filter(|s| {
+                        s.settling_feasible_s.is_none() && s.overshoot_feasible_rad.is_some()
+                    })
+                    .count(),
+                settling_s: spread(g, |s| s.settling_feasible_s),
+                overshoot_rad: spread(g, |s| s.overshoot_feasible_rad),
+                steady_state_rad: spread(g, |s| Some(s.steady_state_feasible_rad)),
+                rmse_rad: spread(g, |s| Some(s.rmse_feasible_rad)),
+                peak_rad: spread(g, |s| Some(s.violation_peak_rad)),
+                standing_rad: spread(g, |s| Some(s.violation_standing_rad)),
+                oscillation_rad: spread(g, |s| Some(s.violation_oscillation_rad)),
+                holds: g
+                    .iter()
+                    .filter(|s| s.violation_peak_rad < HOLDS_RAD)
+                    .count(),
+                degraded: g.iter().filter(|s| s.degraded).count(),
+                fallback_ticks_mean: g.iter().map(|s| s.fallback_ticks as f64).sum::<f64>()
+                    / g.len().max(1) as f64,
+            }
+        })
+        .collect()
+}
+
+/// How one controller compares with the best on a metric, over the paired draws.
+#[derive(Debug, Clone, PartialEq)]
+enum Against {
+    /// The same value on every draw.
+    Identical,
+    /// The interval of the mean paired difference (other - best) contains zero.
+    NoDifference,
+    /// It excludes zero: the best is better.
+    Worse,
+}
+
+/// Compares `other` with `best` on paired values (the same draws, in order).
+fn against(best: &[f64], other: &[f64]) -> Against {
+    if best == other {
+        return Against::Identical;
+    }
+    let d: Vec<f64> = other.iter().zip(best).map(|(o, b)| o - b).collect();
+    match bootstrap_mean(&d, LEVEL, RESAMPLES, BOOTSTRAP_SEED) {
+        Some((lo, _)) if lo > 0.0 => Against::Worse,
+        _ => Against::NoDifference,
+    }
+}
+
+/// The paired values of one controller on one metric (None when a draw has none).
+fn values(
+    samples: &[Sample],
+    profile: &str,
+    scenario: &str,
+    controller: &str,
+    f: &dyn Fn(&Sample) -> Option<f64>,
+) -> Option<Vec<f64>> {
+    samples
+        .iter()
+        .filter(|s| s.profile == profile && s.scenario == scenario && s.controller == controller)
+        .map(f)
+        .collect()
+}
+
+fn show(v: f64, scale: f64) -> String {
+    let x = v * scale;
+    if x.abs() >= 100.0 {
+        format!("{x:.0}")
+    } else if x.abs() >= 10.0 {
+        format!("{x:.1}")
+    } else {
+        format!("{x:.2}")
+    }
+}
+
+fn interval(s: &Spread, scale: f64) -> String {
+    format!(
+        "{} [{}, {}]",
+        show(s.mean, scale),
+        show(s.lo, scale),
+        show(s.hi, scale)
+    )
+}
+
+/// The winner on one metric among `names` (smaller is better), decided over the paired draws:
+/// the least mean, the controllers identical to it merged with "=", those not significantly
+/// worse named as ties, and on how many draws the winner beats the runner-up.
+fn winner(
+    samples: &[Sample],
+    profile: &str,
+    scenario: &str,
+    names: &[&str],
+    what: &str,
+    unit: (&str, f64),
+    f: &dyn Fn(&Sample) -> Option<f64>,
+) -> Option<String> {
+    let mut scored: Vec<(&str, Vec<f64>, f64)> = names
+        .iter()
+        .filter_map(|c| {
+            let v = values(samples, profile, scenario, c, f)?;
+            let mean = v.iter().sum::<f64>() / v.len().max(1) as f64;
+            (!v.is_empty()).then_some((*c, v, mean))
+        })
+        .collect();
+    if scored.is_empty() {
+        return None;
+    }
+    scored.sort_by(|a, b| a.2.total_cmp(&b.2));
+    let (best, bv, bmean) = scored[0].clone();
+    let (mut same, mut ties, mut beaten) = (vec![best.to_string()], Vec::new(), Vec::new());
+    for (c, v, _) in &scored[1..] {
+        match against(&bv, v) {
+            Against::Identical => same.push(c.to_string()),
+            Against::NoDifference => ties.push(c.to_string()),
+            Against::Worse => beaten.push((c, v)),
+        }
+    }
+    let spread = Spread::of(&bv).expect("values");
+    let mut line = format!(
+        "{what}: {} ({} {})",
+        same.join(" = "),
+        interval(&spread, unit.1),
+        unit.0
+    );
+    if !ties.is_empty() {
+        let _ = write!(line, ", no significant difference from {}", ties.join(", "));
+    } else if let Some((c, v)) = beaten.first() {
+        let wins = bv.iter().zip(v.iter()).filter(|(b, o)| b < o).count();
+        let _ = write!(line, ", ahead of {c} on {wins}/{} draws", bv.len());
+    }
+    let _ = bmean;
+    Some(line)
+}
+
+/// The verdicts, decided from the draws: per profile, one line per scenario. Degraded
+/// controllers (a run on its fallback on any draw) win nothing and are named.
+pub fn verdicts(samples: &[Sample], cells: &[Cell]) -> Vec<(String, Vec<String>)> {
+    let mut out = Vec::new();
+    for profile in PROFILES {
+        let mut lines = Vec::new();
+        for scenario in paper::SCENARIOS {
+            let these: Vec<&Cell> = cells
+                .iter()
+                .filter(|c| c.profile == profile && c.scenario == scenario)
+                .collect();
+            if these.is_empty() {
+                continue;
+            }
+            let n = these[0].draws;
+            let ok: Vec<&Cell> = these.iter().copied().filter(|c| c.degraded == 0).collect();
+            let mut parts = Vec::new();
+            if these[0].limited {
+                let holding: Vec<&str> = ok
+                    .iter()
+                    .filter(|c| c.holds == c.draws)
+                    .map(|c| c.controller.as_str())
+                    .collect();
+                let fractions: Vec<String> = ok
+                    .iter()
+                    .map(|c| format!("{} {}/{}", c.controller, c.holds, c.draws))
+                    .collect();
+                parts.push(format!(
+                    "within {} mrad of the limits on every draw: {} (draws held: {})",
+                    show(HOLDS_RAD, 1e3),
+                    if holding.is_empty() {
+                        "none".to_string()
+                    } else {
+                        holding.join(", ")
+                    },
+                    fractions.join(", ")
+                ));
+                if let Some(w) = winner(
+                    samples,
+                    profile,
+                    scenario,
+                    &holding,
+                    "of those, tracks the clipped reference best",
+                    ("mrad RMSE", 1e3),
+                    &|s| Some(s.rmse_feasible_rad),
+                ) {
+                    parts.push(w);
+                }
+            } else {
+                let settling: Vec<&str> = ok
+                    .iter()
+                    .filter(|c| c.never_settles == 0)
+                    .map(|c| c.controller.as_str())
+                    .collect();
+                let never: Vec<String> = ok
+                    .iter()
+                    .filter(|c| c.never_settles > 0)
+                    .map(|c| format!("{} on {}/{}", c.controller, c.never_settles, c.draws))
+                    .collect();
+                if let Some(w) = winner(
+                    samples,
+                    profile,
+                    scenario,
+                    &settling,
+                    "settles first",
+                    ("ms", 1e3),
+                    &|s| s.settling_feasible_s,
+                ) {
+                    parts.push(w);
+                }
+                if !never.is_empty() {
+                    parts.push(format!("never settles: {}", never.join(", ")));
+                }
+                let all: Vec<&str> = ok.iter().map(|c| c.controller.as_str()).collect();
+                for (what, f) in [
+                    (
+                        "overshoots least",
+                        &(|s: &Sample| s.overshoot_feasible_rad) as &dyn Fn(&Sample) -> Option<f64>,
+                    ),
+                    ("holds the target best", &|s: &Sample| {
+                        Some(s.steady_state_feasible_rad)
+                    }),
+                ] {
+                    if let Some(w) =
+                        winner(samples, profile, scenario, &all, what, ("mrad", 1e3), f)
+                    {
+                        parts.push(w);
+                    }
+                }
+            }
+            let degraded: Vec<String> = these
+                .iter()
+                .filter(|c| c.degraded > 0)
+                .map(|c| format!("{} ({}/{} draws)", c.controller, c.degraded, c.draws))
+                .collect();
+            if !degraded.is_empty() {
+                parts.push(format!("left out as degraded: {}", degraded.join(", ")));
+            }
+            lines.push(format!("{scenario} ({n} draws): {}", parts.join("; ")));
+        }
+        out.push((profile.to_string(), lines));
+    }
+    out
+}
+
+fn cell_text(s: &Option<Spread>, scale: f64) -> String {
+    s.as_ref()
+        .map_or_else(|| "-".to_string(), |s| interval(s, scale))
+}
+
+/// The summary's section.
+pub fn markdown(p: &Population) -> String {
+    let mut s = String::from("\n## The comparison over seeds and a population of robots\n\n");
+    let _ = write!(
+        s,
+        "The comparison above is one seed on one robot: a hint. Here every controller of the \
+         paper's five scenarios runs {n} draws per profile (shortened: the event at 0.5 s): on \
+         the ideal plant seeds 1-{n}; under the hardware profile draw i pairs seed i + 1 with \
+         robot i of the population (`[plant] unit = i`, `src/plant/population.rs`: linkage \
+         geometry errors of either sign within the profile's magnitudes, friction x0.5-1.5, \
+         payload 0-0.5 kg, a bus delay of 1-2 ticks, torque constants +-5%, encoder zeros \
+         +-2 counts), with the gains the hardware part searched. Each cell: the mean over the \
+         draws with its 95% bootstrap interval [lo, hi] ({RESAMPLES} resamples, seeded); \
+         against the feasible target as in the comparison; violation peak / standing / \
+         oscillation; held: draws with a peak under {} mrad. The verdicts below are decided \
+         from the draws by code: a controller is named ahead of another only where the \
+         bootstrap interval of their paired difference (same seed, same robot) excludes zero; \
+         otherwise \"no significant difference\"; \"=\" joins controllers identical on every \
+         draw. `population/runs.csv` holds every run.",
+        show(HOLDS_RAD, 1e3),
+        n = p.draws,
+    );
+    s.push('\n');
+    for scenario in paper::SCENARIOS {
+        let these: Vec<&Cell> = p.cells.iter().filter(|c| c.scenario == scenario).collect();
+        if these.is_empty() {
+            continue;
+        }
+        let _ = write!(
+            s,
+            "\n**{scenario}**\n\n| profile | controller | settling [ms] | never settles | overshoot [mrad] | steady state [mrad] | RMSE [mrad] | violation peak [mrad] | standing [mrad] | oscillation [mrad] | held | degraded |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+        );
+        for c in these {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {}/{} | {} | {} | {} | {} | {} | {} | {}/{} | {} |",
+                c.profile,
+                c.controller,
+                cell_text(&c.settling_s, 1e3),
+                c.never_settles,
+                c.draws,
+                cell_text(&c.overshoot_rad, 1e3),
+                cell_text(&c.steady_state_rad, 1e3),
+                cell_text(&c.rmse_rad, 1e3),
+                cell_text(&c.peak_rad, 1e3),
+                cell_text(&c.standing_rad, 1e3),
+                cell_text(&c.oscillation_rad, 1e3),
+                c.holds,
+                c.draws,
+                c.degraded
+            );
+        }
+    }
+    s.push_str("\n**Who wins where, over the draws:**\n\n");
+    for (profile, lines) in &p.verdicts {
+        let _ = writeln!(s, "- *{profile}*:");
+        for l in lines {
+            let _ = writeln!(s, "  - {l}.");
+        }
+    }
+    s
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map_or_else(String::new, |x| format!("{x:.9}"))
+}
+
+/// `runs.csv`: one row per run.
+fn runs_csv(samples: &[Sample]) -> String {
+    let mut s = String::from(
+        "profile,scenario,controller,draw,seed,unit,settling_feasible_s,overshoot_feasible_rad,steady_state_feasible_rad,rmse_feasible_rad,violation_peak_rad,violation_standing_rad,violation_oscillation_rad,fallback_ticks,degraded,saturated_ticks\n",
+    );
+    for r in samples {
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{},{},{:.9},{:.9},{:.9},{:.9},{:.9},{},{},{}",
+            r.profile,
+            r.scenario,
+            r.controller,
+            r.draw,
+            r.seed,
+            r.unit.map_or_else(String::new, |u| u.to_string()),
+            opt(r.settling_feasible_s),
+            opt(r.overshoot_feasible_rad),
+            r.steady_state_feasible_rad,
+            r.rmse_feasible_rad,
+            r.violation_peak_rad,
+            r.violation_standing_rad,
+            r.violation_oscillation_rad,
+            r.fallback_ticks,
+            r.degraded,
+            r.saturated_ticks
+        );
+    }
+    s
+}
+
+/// Runs the study into `<results>/population/`.
+///
+/// # Errors
+/// A bad scenario, a failed run or write.
+pub fn run(
+    paths: &Paths,
+    gains: &(PdSettings, [f64; 2]),
+    limited: &[String],
+    draws: u64,
+    threads: usize,
+) -> anyhow::Result<Population> {
+    let start = Instant::now();
+    let jobs: Vec<Job> = PROFILES
+        .iter()
+        .flat_map(|&profile| {
+            paper::SCENARIOS.iter().flat_map(move |&scenario| {
+                (0..draws).map(move |draw| Job {
+                    profile,
+                    scenario,
+                    draw,
+                })
+            })
+        })
+        .collect();
+    let samples = run_jobs(paths, &jobs, gains, threads)?;
+    let cells = cells(&samples, limited);
+    let verdicts = verdicts(&samples, &cells);
+    write_atomic(
+        &paths.results.join("population").join("runs.csv"),
+        runs_csv(&samples).as_bytes(),
+    )?;
+    Ok(Population {
+        draws,
+        cells,
+        verdicts,
+        runs: samples.len(),
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// The population's part of `reproduce` ([`Study`]); it needs the hardware part's gains.
+#[derive(Debug, Default)]
+pub struct Part(pub Option<Population>);
+
+impl Study for Part {
+    fn name(&self) -> &'static str {
+        "population"
+    }
+
+    fn run(&mut self, ctx: &mut Context<'_>) -> anyhow::Result<()> {
+        let Some(gains) = ctx.shared.hardware_gains.clone() else {
+            anyhow::bail!("the population study needs the hardware part's searched gains");
+        };
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get().min(4));
+        let p = run(ctx.paths, &gains, &ctx.shared.limited, DRAWS, threads)?;
+        ctx.log(&format!(
+            "population: {} runs ({} draws x 2 profiles x {} scenarios) in {:.1} s -> {}",
+            p.runs,
+            p.draws,
+            paper::SCENARIOS.len(),
+            p.seconds,
+            Path::new(&ctx.paths.results).join("population").display()
+        ));
+        self.0 = Some(p);
+        Ok(())
+    }
+
+    fn entry(&self) -> anyhow::Result<Option<serde_json::Value>> {
+        match &self.0 {
+            Some(p) => entry_of(p),
+            None => Ok(None),
+        }
+    }
+
+    fn markdown(&self, _ctx: &Context<'_>) -> Option<String> {
+        self.0.as_ref().map(markdown)
+    }
+
+    fn wall_times(&self) -> Vec<WallTime> {
+        self.0.as_ref().map_or_else(Vec::new, |p| {
+            vec![WallTime {
+                part: "population (seeds x robots)".into(),
+                runs: Some(p.runs),
+                seconds: p.seconds,
+                threads: None,
+            }]
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample(controller: &str, draw: u64, settle: f64, steady: f64) -> Sample {
+        Sample {
+            profile: "ideal",
+            scenario: "step".into(),
+            controller: controller.into(),
+            draw,
+            seed: draw + 1,
+            unit: None,
+            settling_feasible_s: Some(settle),
+            overshoot_feasible_rad: Some(0.0),
+            steady_state_feasible_rad: steady,
+            rmse_feasible_rad: 0.01,
+            violation_peak_rad: 0.0,
+            violation_standing_rad: 0.0,
+            violation_oscillation_rad: 0.0,
+            fallback_ticks: 0,
+            degraded: false,
+            saturated_ticks: 0,
+        }
+    }
+
+    #[test]
+    fn a_win_needs_a_paired_difference_whose_interval_excludes_zero() {
+        let mut samples = Vec::new();
+        for d in 0..20 {
+            let noise = if d % 2 == 0 { 1e-3 } else { -1e-3 };
+            // a settles 10 ms before b on every draw; c is a's twin; e is a plus noise.
+            samples.push(sample("a", d, 0.050 + noise, 0.001));
+            samples.push(sample("b", d, 0.060 + noise, 0.001));
+            samples.push(sample("c", d, 0.050 + noise, 0.001));
+            samples.push(sample("e", d, 0.0502 + 3.0 * noise, 0.001));
+        }
+        let cells = cells(&samples, &[]);
+        let v = verdicts(&samples, &cells);
+        let line = &v[0].1[0];
+        assert!(line.contains("settles first: a = c (50.0 ["), "{line}");
+        assert!(line.contains("no significant difference from e"), "{line}");
+        // The steady state is identical for all four: one name list, no winner over the rest.
+        assert!(
+            line.contains("holds the target best: a = b = c = e"),
+            "{line}"
+        );
+
+        let only_ab: Vec<Sample> = samples
+            .iter()
+            .filter(|s| s.controller == "a" || s.controller == "b")
+            .cloned()
+            .collect();
+        let v = verdicts(&only_ab, &cells_of(&only_ab));
+        assert!(
+            v[0].1[0].contains("ahead of b on 20/20 draws"),
+            "{}",
+            v[0].1[0]
+        );
+    }
+
+    fn cells_of(s: &[Sample]) -> Vec<Cell> {
+        cells(s, &[])
+    }
+
+    #[test]
+    fn a_degraded_controller_wins_nothing() {
+        let mut samples = Vec::new();
+        for d in 0..5 {
+            let mut fast = sample("fast", d, 0.01, 0.0);
+            fast.degraded = d == 3;
+            samples.push(fast);
+            samples.push(sample("slow", d, 0.05, 0.0));
+        }
+        let cells = cells(&samples, &[]);
+        assert_eq!(cells[0].degraded, 1);
+        let line = &verdicts(&samples, &cells)[0].1[0];
+        assert!(line.contains("settles first: slow"), "{line}");
+        assert!(
+            line.contains("left out as degraded: fast (1/5 draws)"),
+            "{line}"
+        );
+    }
+}
