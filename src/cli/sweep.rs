@@ -43,6 +43,11 @@ pub struct SweepArgs {
     /// Run the K-th of M slices of the grid (points with index = K-1 mod M), e.g. 3/8.
     #[arg(long)]
     shard: Option<Shard>,
+    /// Print the M commands, one per line, that run the grid as M shards into
+    /// `<out>/shard-K-of-M.csv` (one line per task of a Slurm array, HyperQueue or GNU
+    /// parallel), which `sweep-merge` then joins; runs nothing.
+    #[arg(long, value_name = "M", value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    list_tasks: Option<u32>,
     /// Worker threads (default: one per core).
     #[arg(long, default_value_t = 0)]
     jobs: usize,
@@ -81,6 +86,7 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
         metrics,
         name,
         shard,
+        list_tasks,
         jobs,
         fresh,
         yes,
@@ -102,6 +108,17 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
         anyhow::bail!("give a sweep file or --scenario");
     }
     let sweep = Sweep::load(file.as_deref(), &overrides, &scenarios)?;
+    if let Some(m) = list_tasks {
+        anyhow::ensure!(
+            shard.is_none(),
+            "--list-tasks prints the shards' commands itself: leave out --shard"
+        );
+        let base = out
+            .clone()
+            .unwrap_or_else(|| RunOptions::new(&sweep.name).out_dir);
+        print_out(&task_lines(std::env::args().collect(), m, &base).join("\n"))?;
+        return Ok(());
+    }
     let mut opts = RunOptions::new(&sweep.name);
     opts.model = model;
     opts.weights = weights;
@@ -136,4 +153,71 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
         print_out(&sweep::best_settings_text(&sweep, &outcome.summary))?;
     }
     Ok(())
+}
+
+/// A word for a POSIX shell: as it is when it holds only safe characters, else single-quoted.
+fn shell_word(w: &str) -> String {
+    let safe = |c: char| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c);
+    if !w.is_empty() && w.chars().all(safe) {
+        w.to_string()
+    } else {
+        format!("'{}'", w.replace('\'', "'\\''"))
+    }
+}
+
+/// The `m` shard commands of this invocation (`argv`): its own arguments less `--list-tasks`,
+/// `--out` and `--shard`, then `--shard k/m --out <base>`.
+fn task_lines(argv: Vec<String>, m: u32, base: &std::path::Path) -> Vec<String> {
+    let mut kept = Vec::new();
+    let mut args = argv.into_iter();
+    if let Some(program) = args.next() {
+        kept.push(program);
+    }
+    while let Some(a) = args.next() {
+        let flag = a.split_once('=').map_or(a.as_str(), |(f, _)| f);
+        if matches!(flag, "--list-tasks" | "--out" | "--shard") {
+            if !a.contains('=') {
+                args.next();
+            }
+            continue;
+        }
+        kept.push(a);
+    }
+    let head: Vec<String> = kept.iter().map(|w| shell_word(w)).collect();
+    (1..=m)
+        .map(|k| {
+            format!(
+                "{} --shard {k}/{m} --out {}",
+                head.join(" "),
+                shell_word(&base.to_string_lossy())
+            )
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_tasks_are_this_command_sharded_into_their_own_folders() {
+        let argv = [
+            "ankle-mppi",
+            "sweep",
+            "scenarios/sweeps/population.toml",
+            "--list-tasks",
+            "3",
+            "--out=old",
+            "--set",
+            "mppi.kp=[1, 2]",
+        ]
+        .map(String::from)
+        .to_vec();
+        let lines = task_lines(argv, 3, std::path::Path::new("runs/pop"));
+        assert_eq!(lines.len(), 3);
+        assert_eq!(
+            lines[1],
+            "ankle-mppi sweep scenarios/sweeps/population.toml --set 'mppi.kp=[1, 2]' --shard 2/3 --out runs/pop"
+        );
+    }
 }
