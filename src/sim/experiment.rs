@@ -507,7 +507,7 @@ pub fn metrics_table(run: &ScenarioRun) -> String {
         "[ticks]"
     );
     for (t, m) in run.traces.iter().zip(&run.metrics) {
-        let steady = crate::sim::metrics::steady_state_error_feasible(t, limits);
+        let steady = crate::sim::metrics::steady_state_error_feasible(t, &run.reference, limits);
         s.push_str(&format!(
             "{:<10} {:>9} {:>10} {:>10.3} {:>10.3} {:>10.3} {:>9} {:>9} {:>10.1} {:>10.1} {:>10.1} {:>11} {:>8}\n",
             t.controller,
@@ -571,6 +571,19 @@ pub fn metrics_table(run: &ScenarioRun) -> String {
             crate::sim::fault_metrics::PRE_FAULT_WINDOW_S * 1e3,
             f.band_rad * 1e3
         ));
+    }
+    if let Some(end) = run.traces.first().and_then(|t| t.t.last().copied()) {
+        let from = crate::sim::metrics::steady_window_start(end, &run.reference);
+        let window = end - from;
+        if window < crate::sim::metrics::STEADY_WINDOW_S - 1e-9 {
+            s.push_str(&format!(
+                "note: the steady state is over the last {:.0} ms only (the run ends {:.0} ms after \
+                 the reference comes to rest, not {:.0}): it may hold the transient\n",
+                window.max(0.0) * 1e3,
+                window.max(0.0) * 1e3,
+                crate::sim::metrics::STEADY_WINDOW_S * 1e3
+            ));
+        }
     }
     if !run.deadline_enforced {
         s.push_str(

@@ -33,6 +33,18 @@ pub const SETTLING_BAND: f64 = 0.02;
 pub const MIN_SETTLING_BAND_RAD: f64 = 1e-3;
 /// Window at the end of the run for the steady-state error, s.
 pub const STEADY_WINDOW_S: f64 = 1.0;
+
+/// Where the steady-state window of a run ending at `end` starts: [`STEADY_WINDOW_S`] before
+/// the end, but never before the reference comes to rest (the step, a spline's last knot; a
+/// sine's start), so a short run's window holds no time before the event. When the run ends
+/// less than [`STEADY_WINDOW_S`] after the rest, the window is shorter and holds the
+/// transient: `run` says so.
+pub fn steady_window_start(end: f64, reference: &Reference) -> f64 {
+    let rest = reference
+        .rest_time()
+        .unwrap_or_else(|| reference.event_time());
+    (end - STEADY_WINDOW_S).max(rest)
+}
 /// The compute budget of one 1 kHz tick, s: the paper's 0.85 ms MPPI timeout, leaving the
 /// rest of the millisecond to the bus and the drive (MPPI's default `deadline_s`).
 pub const TICK_BUDGET_S: f64 = 0.00085;
@@ -257,7 +269,7 @@ fn joint_metrics(
     };
     let rmse_feasible_rad = rms(after.iter().map(|&i| feasible(i)));
     let steady_state_error_rad = rms((0..t.len())
-        .filter(|&i| t[i] >= end - STEADY_WINDOW_S)
+        .filter(|&i| t[i] >= steady_window_start(end, reference))
         .map(err));
 
     let (mut settling_time_s, mut overshoot_rad) = (None, None);
@@ -285,7 +297,7 @@ fn joint_metrics(
 
     let (mut max_violation_rad, mut beyond) = (0.0_f64, 0usize);
     let steady: Vec<usize> = (0..t.len())
-        .filter(|&i| t[i] >= end - STEADY_WINDOW_S)
+        .filter(|&i| t[i] >= steady_window_start(end, reference))
         .collect();
     let (mut violation_standing_rad, mut violation_oscillation_rad) = (0.0, 0.0);
     if let Some(l) = limits {
@@ -363,18 +375,21 @@ fn max_opt(a: Option<f64>, b: Option<f64>, either_none_is_none: bool) -> Option<
 /// RMS error over the last [`STEADY_WINDOW_S`] against the reference clipped to the limits
 /// (the best a controller that respects them can hold), the larger of the two joints, rad.
 /// Without limits it is the steady-state error.
-pub fn steady_state_error_feasible(trace: &Trace, limits: Option<&JointLimits>) -> f64 {
+pub fn steady_state_error_feasible(
+    trace: &Trace,
+    reference: &Reference,
+    limits: Option<&JointLimits>,
+) -> f64 {
     let t = &trace.t;
     let end = t.last().copied().unwrap_or(0.0);
+    let from = steady_window_start(end, reference);
     (0..2)
         .map(|k| {
-            rms((0..t.len())
-                .filter(|&i| t[i] >= end - STEADY_WINDOW_S)
-                .map(|i| {
-                    let d = trace.q_desired[i][k];
-                    let d = limits.map_or(d, |l| d.clamp(l.lower()[k], l.upper()[k]));
-                    trace.q_true[i][k] - d
-                }))
+            rms((0..t.len()).filter(|&i| t[i] >= from).map(|i| {
+                let d = trace.q_desired[i][k];
+                let d = limits.map_or(d, |l| d.clamp(l.lower()[k], l.upper()[k]));
+                trace.q_true[i][k] - d
+            }))
         })
         .fold(0.0, f64::max)
 }
@@ -621,5 +636,26 @@ mod tests {
         assert!((m.violation_standing_rad - 0.01 / pi).abs() < 1e-4, "{m:?}");
         let osc = 0.01 * (0.25 - 1.0 / (pi * pi)).sqrt();
         assert!((m.violation_oscillation_rad - osc).abs() < 1e-4, "{m:?}");
+    }
+
+    #[test]
+    fn the_steady_state_window_starts_no_earlier_than_the_reference_rests() {
+        // Issue 27 item 8: in a run that ends 0.3 s after the step, the window is those 0.3 s,
+        // not the last second with 0.7 s of the time before the step in it.
+        let (trace, reference) = step_trace(|t| if t < 1.0 { 0.0 } else { 0.19 });
+        let short = Trace {
+            t: trace.t[..1300].to_vec(),
+            q_desired: trace.q_desired[..1300].to_vec(),
+            q_true: trace.q_true[..1300].to_vec(),
+            compute_s: trace.compute_s[..1300].to_vec(),
+            timed_out: trace.timed_out[..1300].to_vec(),
+            ..trace.clone()
+        };
+        assert!((steady_window_start(1.299, &reference) - 1.0).abs() < 1e-12);
+        assert!((steady_window_start(2.999, &reference) - 1.999).abs() < 1e-12);
+        let m = evaluate(&short, &reference, None);
+        assert!((m.steady_state_error_rad - 0.01).abs() < 1e-9, "{m:?}");
+        let m = evaluate(&trace, &reference, None);
+        assert!((m.steady_state_error_rad - 0.01).abs() < 1e-9, "{m:?}");
     }
 }

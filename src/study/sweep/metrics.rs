@@ -2,7 +2,7 @@
 
 use crate::control::JointLimits;
 use crate::math::stats::rms;
-use crate::sim::metrics::{MIN_SETTLING_BAND_RAD, SETTLING_BAND, STEADY_WINDOW_S};
+use crate::sim::metrics::{MIN_SETTLING_BAND_RAD, SETTLING_BAND};
 use crate::sim::reference::Reference;
 use crate::sim::trace::Trace;
 
@@ -40,12 +40,13 @@ pub fn sweep_metrics(
     let n = t.len();
     let dt = if n > 1 { t[1] - t[0] } else { 1e-3 };
     let end = t.last().copied().unwrap_or(0.0);
-    let steady: Vec<usize> = (0..n).filter(|&i| t[i] >= end - STEADY_WINDOW_S).collect();
+    let from = crate::sim::metrics::steady_window_start(end, reference);
+    let steady: Vec<usize> = (0..n).filter(|&i| t[i] >= from).collect();
     let half = ((VIBRATION_WINDOW_S / dt / 2.0).round() as usize).max(1);
     let event = reference.event_time();
     let step = reference.step_values();
     let (mut vibration, mut velocity) = (0.0_f64, 0.0_f64);
-    let feasible = crate::sim::metrics::steady_state_error_feasible(trace, limits);
+    let feasible = crate::sim::metrics::steady_state_error_feasible(trace, reference, limits);
     // Settling over the stepping joints: the larger time, None if a joint never settles.
     let (mut stepped, mut never, mut settle) = (false, false, 0.0_f64);
     for k in 0..2 {
