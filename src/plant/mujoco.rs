@@ -189,7 +189,7 @@ impl Plant {
     /// # Errors
     /// [`PlantError::Io`] for a missing file, [`PlantError::Load`] for a file MuJoCo refuses,
     /// [`PlantError::Missing`] / [`PlantError::Malformed`] for a model without the expected
-    /// objects.
+    /// objects (or a motor without torque limits: a `ctrlrange` with lower < 0 < upper).
     pub fn load(path: impl AsRef<Path>) -> Result<Self, PlantError> {
         let path = path.as_ref().to_path_buf();
         if path == Path::new(DEFAULT_MODEL) && !path.exists() {
@@ -586,6 +586,31 @@ impl Indices {
                     format!(
                         "is an actuator that does not drive joint '{}'",
                         names::MOTORS[i]
+                    ),
+                ));
+            }
+            // The motor's torque limits (N m): without `ctrlrange` MuJoCo leaves [0, 0] (and
+            // does not limit), which `Plant::set_torque` would turn into no torque at all.
+            let [lo, hi] = model.actuator_ctrlrange()[a];
+            if !(model.actuator_ctrllimited()[a]
+                && lo.is_finite()
+                && hi.is_finite()
+                && lo < 0.0
+                && hi > 0.0)
+            {
+                let given = if model.actuator_ctrllimited()[a] {
+                    format!("its ctrlrange is [{lo}, {hi}] N m")
+                } else {
+                    "it has no ctrlrange".to_string()
+                };
+                return Err(malformed(
+                    names::MOTORS[i],
+                    format!(
+                        "is a motor without torque limits that push both ways ({given}): the \
+                         plant saturates every torque at them (at 0 without a ctrlrange), so the \
+                         controllers' torques would not reach the motor; give it \
+                         ctrlrange=\"LOWER UPPER\" in N m with LOWER < 0 < UPPER, e.g. \
+                         ctrlrange=\"-45 45\" as assets/ankle_fourbar.xml does"
                     ),
                 ));
             }

@@ -1,0 +1,100 @@
+//! Issue 27, a hostile probe of the release binary: inputs that used to run (or write a file)
+//! and exit 0 with numbers that are no result. Each is now refused before any work starts,
+//! with a message that names the key, the file or the value and what is expected, or stops
+//! the run as diverged. One test per class; the binary where a user meets the refusal.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::Arc;
+
+use ankle_mppi::mapping::Mapping;
+use ankle_mppi::plant::kinematics::AnkleGeometry;
+use ankle_mppi::plant::{BUNDLED_MODEL_XML, Plant, PlantError};
+use ankle_mppi::sim::scenario::Scenario;
+use nalgebra::Vector2;
+
+fn ankle_mppi(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_ankle-mppi"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the binary runs")
+}
+
+/// Runs the binary, which must fail with `needles` in its stderr and write nothing under
+/// `runs/`.
+fn refused(dir: &Path, args: &[&str], needles: &[&str]) -> String {
+    let out = ankle_mppi(dir, args);
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(!out.status.success(), "{args:?} must fail; stderr: {stderr}");
+    for needle in needles {
+        assert!(stderr.contains(needle), "{args:?}: {stderr:?} lacks {needle:?}");
+    }
+    assert!(!dir.join("runs").exists(), "{args:?}: nothing ran");
+    stderr
+}
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn geometry() -> AnkleGeometry {
+    AnkleGeometry::from_model(Plant::from_xml_str(BUNDLED_MODEL_XML).unwrap().model()).unwrap()
+}
+
+/// The bundled model with `from` replaced by `to` (the edit must apply).
+fn edited_model(from: &str, to: &str) -> String {
+    assert!(BUNDLED_MODEL_XML.contains(from), "{from:?} is in the model");
+    BUNDLED_MODEL_XML.replacen(from, to, 1)
+}
+
+const HEAD: &str = "name = \"t\"\nduration_s = 1.0\nseed = 1\nmapping = \"exact\"\n";
+const STEP: &str =
+    "[reference]\nkind = \"step\"\nstart = [0.0, 0.0]\ntarget = [0.1, 0.1]\ntime_s = 0.3\n";
+const PD: &str = "[[controller]]\nkind = \"pd\"\n";
+
+fn parse(text: &str) -> Result<(Scenario, ankle_mppi::sim::reference::Reference), String> {
+    Scenario::parse(text, Path::new("t.toml")).map_err(|e| e.to_string())
+}
+
+fn parse_refused(text: &str, needles: &[&str]) -> String {
+    let err = parse(text).err().unwrap_or_else(|| panic!("must be refused:\n{text}"));
+    for needle in needles {
+        assert!(err.contains(needle), "{err:?} lacks {needle:?}");
+    }
+    err
+}
+
+// Item 3.
+#[test]
+fn a_model_without_torque_limits_is_refused_naming_the_actuator() {
+    let xml = edited_model(
+        "<motor name=\"motor_right\" joint=\"motor_right\" gear=\"1\" ctrlrange=\"-45 45\"/>",
+        "<motor name=\"motor_right\" joint=\"motor_right\" gear=\"1\"/>",
+    );
+    let err = Plant::from_xml_str(&xml).unwrap_err();
+    let text = err.to_string();
+    assert!(matches!(err, PlantError::Malformed { .. }), "{text}");
+    assert!(
+        text.contains("motor_right") && text.contains("ctrlrange"),
+        "{text}"
+    );
+    // A range of zero width, or one that cannot push both ways, is no limit either.
+    for range in ["0 0", "0 45", "-45 0"] {
+        let xml = edited_model("ctrlrange=\"-45 45\"", &format!("ctrlrange=\"{range}\""));
+        let text = Plant::from_xml_str(&xml).unwrap_err().to_string();
+        assert!(
+            text.contains("motor_left") && text.contains("ctrlrange"),
+            "{range}: {text}"
+        );
+    }
+    // The binary: refused before the run, with the file and the actuator named.
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("m.xml");
+    std::fs::write(&model, &xml).unwrap();
+    refused(
+        dir.path(),
+        &["run", "step", "--model", "m.xml"],
+        &["m.xml", "motor_right", "ctrlrange"],
+    );
+}
