@@ -154,15 +154,17 @@ fn a_diverging_simulation_stops_with_the_tick_the_time_and_the_cause() {
         time_s: 0.0,
     })
     .unwrap();
-    // A timestep 100 times too large, and a gear that makes the motors 10^5 times too strong:
-    // MuJoCo would reset the state and go on; the run must stop instead.
-    for (edited, what) in [
-        (
-            xml.replace("timestep=\"0.001\"", "timestep=\"0.1\""),
-            "timestep",
-        ),
-        (xml.replace("gear=\"1\"", "gear=\"100000\""), "gear"),
-    ] {
+    // A gear that makes the motors 10^5 times too strong is refused at load (a gear other
+    // than +1 scales every torque the controllers command: tests/refusals.rs).
+    let geared = xml.replace("gear=\"1\"", "gear=\"100000\"");
+    let err = Plant::from_xml_str(&geared).unwrap_err().to_string();
+    assert!(err.contains("gear"), "{err}");
+    // A timestep 100 times too large: MuJoCo would reset the state and go on; the run must
+    // stop instead.
+    for (edited, what) in [(
+        xml.replace("timestep=\"0.001\"", "timestep=\"0.1\""),
+        "timestep",
+    )] {
         assert_ne!(edited, xml, "{what}: the edit applies");
         let mut plant = Plant::from_xml_str(&edited).unwrap();
         let episode = Episode {

@@ -26,9 +26,15 @@ fn ankle_mppi(dir: &Path, args: &[&str]) -> Output {
 fn refused(dir: &Path, args: &[&str], needles: &[&str]) -> String {
     let out = ankle_mppi(dir, args);
     let stderr = String::from_utf8_lossy(&out.stderr).to_string();
-    assert!(!out.status.success(), "{args:?} must fail; stderr: {stderr}");
+    assert!(
+        !out.status.success(),
+        "{args:?} must fail; stderr: {stderr}"
+    );
     for needle in needles {
-        assert!(stderr.contains(needle), "{args:?}: {stderr:?} lacks {needle:?}");
+        assert!(
+            stderr.contains(needle),
+            "{args:?}: {stderr:?} lacks {needle:?}"
+        );
     }
     assert!(!dir.join("runs").exists(), "{args:?}: nothing ran");
     stderr
@@ -58,7 +64,9 @@ fn parse(text: &str) -> Result<(Scenario, ankle_mppi::sim::reference::Reference)
 }
 
 fn parse_refused(text: &str, needles: &[&str]) -> String {
-    let err = parse(text).err().unwrap_or_else(|| panic!("must be refused:\n{text}"));
+    let err = parse(text)
+        .err()
+        .unwrap_or_else(|| panic!("must be refused:\n{text}"));
     for needle in needles {
         assert!(err.contains(needle), "{err:?} lacks {needle:?}");
     }
@@ -97,4 +105,48 @@ fn a_model_without_torque_limits_is_refused_naming_the_actuator() {
         &["run", "step", "--model", "m.xml"],
         &["m.xml", "motor_right", "ctrlrange"],
     );
+}
+
+// Item 15.
+#[test]
+fn a_joint_far_past_its_range_stops_the_run_and_a_reversed_motor_is_refused() {
+    // The foot pushed far past its roll range (the motors free): diverged, naming the joint
+    // and the range, long before half a turn.
+    let mut plant = Plant::from_xml_str(BUNDLED_MODEL_XML).unwrap();
+    plant.reset();
+    let mut err = None;
+    for _ in 0..5000 {
+        plant.set_torque(Vector2::zeros());
+        plant.set_external_torque(Vector2::new(0.0, -200.0));
+        if let Err(e) = plant.step() {
+            err = Some(e);
+            break;
+        }
+    }
+    let err = err.expect("the run stops").to_string();
+    assert!(
+        err.contains("diverged") && err.contains("ankle_roll") && err.contains("range"),
+        "{err}"
+    );
+    // A motor whose gear is not +1 (a reversed one turns feedback into positive feedback).
+    for gear in ["-1", "2"] {
+        let xml = edited_model(
+            "<motor name=\"motor_left\" joint=\"motor_left\" gear=\"1\"",
+            &format!("<motor name=\"motor_left\" joint=\"motor_left\" gear=\"{gear}\""),
+        );
+        let text = Plant::from_xml_str(&xml).unwrap_err().to_string();
+        assert!(
+            text.contains("motor_left") && text.contains("gear"),
+            "{gear}: {text}"
+        );
+    }
+    // The documented maximum push is one a run survives; a larger one is refused.
+    let push = |torque: &str| {
+        format!(
+            "{HEAD}{STEP}{PD}\n[[plant.disturbance.push]]\ntime_s = 0.5\nduration_s = 0.1\n\
+             torque_nm = [{torque}]\n"
+        )
+    };
+    parse_refused(&push("0.0, -150.0"), &["torque_nm", "100"]);
+    parse(&push("100.0, -100.0")).unwrap();
 }

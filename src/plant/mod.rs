@@ -21,6 +21,6 @@ mod variant;
 
 pub use mujoco::{
     BUNDLED_MODEL_XML, DEFAULT_MODEL, JointState, LOOPS, MAX_JOINT_RAD, MAX_LOOP_GAP_M,
-    ModelSource, Plant, PlantError,
+    MAX_PAST_RANGE_RAD, ModelSource, Plant, PlantError,
 };
 pub use variant::play_joint;

@@ -22,11 +22,19 @@ pub const DEFAULT_MODEL: &str = "assets/ankle_fourbar.xml";
 /// (`results/sweep/literal/`); the diverging runs of `tests/plant.rs` open them by 70-130 mm.
 /// At 10 mm the constraint solver has lost the mechanism.
 pub const MAX_LOOP_GAP_M: f64 = 1e-2;
-/// The largest ankle angle a valid state may have, rad: half a turn. The joints' soft limits
-/// let a controller that winds up press a joint almost a radian past its range (the literal
-/// MPPI does, `results/sweep/literal/`), so the bound is where the mechanism would have come
-/// apart, not the range.
+/// The largest ankle angle a valid state may have, rad: half a turn, where the mechanism
+/// would have come apart. [`MAX_PAST_RANGE_RAD`] is the tighter bound for the bundled model's
+/// ranges; this one holds whatever a model's ranges are.
 pub const MAX_JOINT_RAD: f64 = std::f64::consts::PI;
+/// How far past its range (the model's `range`) an ankle joint may be in a valid state, rad.
+/// The joints' limits are soft: a controller that winds up presses a joint into its stop, and
+/// the committed runs go 0.82 rad past the range at most (a wound-up literal MPPI, roll at
+/// -1.167 rad, `results/sweep/literal/`: the worst of its 480 runs, measured on their
+/// traces). A push of 100 N m on both joints, the most a scenario may give
+/// ([`crate::plant::spec::MAX_PUSH_NM`]), presses the foot 0.62 rad past. Beyond 1 rad the
+/// foot has been driven through its stop (a 200 N m push takes roll to -1.71 rad): the run is
+/// no longer one of this ankle.
+pub const MAX_PAST_RANGE_RAD: f64 = 1.0;
 
 /// The bundled model's MJCF, compiled into the binary: [`Plant::load`] of [`DEFAULT_MODEL`]
 /// uses it where no such file exists (a binary run outside a checkout).
@@ -92,8 +100,9 @@ pub enum PlantError {
     },
     /// The simulation left the states a valid run can have: MuJoCo's instability warnings
     /// (bad qpos, qvel or qacc: MuJoCo then resets the state and goes on, so without this
-    /// check a diverged run would look normal), a non-finite state, a joint beyond
-    /// [`MAX_JOINT_RAD`], or a loop-closure gap over [`MAX_LOOP_GAP_M`].
+    /// check a diverged run would look normal), a non-finite state, a joint more than
+    /// [`MAX_PAST_RANGE_RAD`] past its range or beyond [`MAX_JOINT_RAD`], or a loop-closure
+    /// gap over [`MAX_LOOP_GAP_M`].
     #[error("the simulation diverged at tick {tick} (t = {time:.3} s): {cause}")]
     Diverged {
         /// Steps since the reset.
@@ -141,6 +150,7 @@ struct Indices {
     joint_pos: [usize; 2],
     joint_vel: [usize; 2],
     actuators: [usize; 2],
+    joints: [usize; 2],
     motor_qpos: [usize; 2],
     joint_qpos: [usize; 2],
     joint_dofs: [usize; 2],
@@ -166,6 +176,8 @@ pub struct Plant {
     data: MjData<Arc<MjModel>>,
     idx: Indices,
     torque_limit: [[f64; 2]; 2],
+    /// The ankle joints' ranges, rows (pitch, roll), columns (lower, upper), rad.
+    joint_range: [[f64; 2]; 2],
     path: PathBuf,
     source: ModelSource,
     /// The start pose when it is not qpos0 (a variant with geometry errors).
@@ -235,6 +247,8 @@ impl Plant {
         let idx = Indices::find(&model, &path)?;
         let ctrl = model.actuator_ctrlrange();
         let torque_limit = [ctrl[idx.actuators[0]], ctrl[idx.actuators[1]]];
+        let range = model.jnt_range();
+        let joint_range = [range[idx.joints[0]], range[idx.joints[1]]];
         let mut data = MjData::new(Arc::clone(&model));
         data.forward();
         Ok(Self {
@@ -242,6 +256,7 @@ impl Plant {
             data,
             idx,
             torque_limit,
+            joint_range,
             path,
             source,
             initial_qpos: None,
@@ -332,6 +347,19 @@ impl Plant {
         self.torque_limit
     }
 
+    /// The ankle angles a valid state may have (rad): rows (pitch, roll), columns (lower,
+    /// upper), each joint's range widened by [`MAX_PAST_RANGE_RAD`] and within
+    /// [`MAX_JOINT_RAD`]. What [`Plant::check_state`] holds a run to, and so the most any
+    /// trace of a run can show.
+    pub fn valid_joint_angles(&self) -> [[f64; 2]; 2] {
+        self.joint_range.map(|[lo, hi]| {
+            [
+                (lo - MAX_PAST_RANGE_RAD).max(-MAX_JOINT_RAD),
+                (hi + MAX_PAST_RANGE_RAD).min(MAX_JOINT_RAD),
+            ]
+        })
+    }
+
     /// What the robot measures: motor angles and velocities from the encoder sensors.
     ///
     /// MuJoCo computes its sensors in the forward pass at the start of `mj_step`, before it
@@ -397,8 +425,9 @@ impl Plant {
     }
 
     /// Checks the state after a step: MuJoCo's bad-qpos, bad-qvel and bad-qacc warnings since
-    /// the last reset, a non-finite position or velocity, an ankle joint beyond
-    /// [`MAX_JOINT_RAD`] (the loop-closure gap: [`Plant::check_loop_gap`]).
+    /// the last reset, a non-finite position or velocity, an ankle joint more than
+    /// [`MAX_PAST_RANGE_RAD`] past its range or beyond [`MAX_JOINT_RAD`] (the loop-closure
+    /// gap: [`Plant::check_loop_gap`]).
     ///
     /// # Errors
     /// [`PlantError::Diverged`] naming the time and the first check that failed.
@@ -437,6 +466,15 @@ impl Plant {
         let qpos = self.data.qpos();
         for (i, joint) in names::JOINTS.iter().enumerate() {
             let q = qpos[self.idx.joint_qpos[i]];
+            let [lo, hi] = self.joint_range[i];
+            let past = (lo - q).max(q - hi);
+            if past > MAX_PAST_RANGE_RAD {
+                return fail(format!(
+                    "the {joint} joint is at {q:.3} rad, {past:.3} rad past its range [{lo}, \
+                     {hi}] rad (a valid state stays within {MAX_PAST_RANGE_RAD} rad of it): the \
+                     foot has been driven through its stop"
+                ));
+            }
             if q.abs() > MAX_JOINT_RAD {
                 return fail(format!(
                     "the {joint} joint is at {q:.3} rad, more than half a turn: the mechanism \
@@ -544,6 +582,7 @@ impl Indices {
             joint_pos: [0; 2],
             joint_vel: [0; 2],
             actuators: [0; 2],
+            joints: [0; 2],
             motor_qpos: [0; 2],
             joint_qpos: [0; 2],
             joint_dofs: [0; 2],
@@ -553,6 +592,17 @@ impl Indices {
         for i in 0..2 {
             let m = joint(names::MOTORS[i])?;
             let j = joint(names::JOINTS[i])?;
+            let [lo, hi] = model.jnt_range()[j];
+            if !(model.jnt_limited()[j] && lo.is_finite() && hi.is_finite() && lo < hi) {
+                return Err(malformed(
+                    names::JOINTS[i],
+                    "is a joint without a range: the reference's reachability and the \
+                     divergence guard are read from it; give it range=\"LOWER UPPER\" in rad \
+                     as assets/ankle_fourbar.xml does"
+                        .into(),
+                ));
+            }
+            idx.joints[i] = j;
             idx.motor_qpos[i] = model.jnt_qposadr()[m] as usize;
             idx.joint_qpos[i] = model.jnt_qposadr()[j] as usize;
             idx.motor_dofs[i] = model.jnt_dofadr()[m] as usize;
@@ -586,6 +636,20 @@ impl Indices {
                     format!(
                         "is an actuator that does not drive joint '{}'",
                         names::MOTORS[i]
+                    ),
+                ));
+            }
+            // gear x ctrl is the torque on the crank: the controllers command it in N m.
+            let gear = model.actuator_gear()[model.actuator_outadr()[a] as usize][0];
+            if gear != 1.0 {
+                return Err(malformed(
+                    names::MOTORS[i],
+                    format!(
+                        "is a motor with gear=\"{gear}\": the controllers command the crank's \
+                         torque in N m and MuJoCo applies gear x ctrl, so a gear other than +1 \
+                         scales every torque (a negative one reverses it: the feedback turns \
+                         positive); give it gear=\"1\" (a gearbox's ratio belongs in \
+                         ctrlrange and the armature)"
                     ),
                 ));
             }

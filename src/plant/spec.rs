@@ -43,6 +43,13 @@ use crate::settings::{Field, FieldType, Nested, SettingError, Shape, Value, chec
 pub const MAX_GEOMETRY_ERROR_MM: f64 = 20.0;
 /// Largest delay accepted, ticks (100 ms at 1 kHz).
 pub const MAX_DELAY_TICKS: i64 = 100;
+/// Largest push torque accepted, per joint, N m. The motors (45 N m each, through the
+/// linkage) hold about 63 N m of roll and 73 N m of pitch; a push of 100 N m on both joints,
+/// held for seconds, presses the foot 0.62 rad past its range (PD and MPPI, measured), inside
+/// the states a valid run has ([`crate::plant::MAX_PAST_RANGE_RAD`]). A 200 N m push (the old
+/// bound) drove roll to -1.71 rad: such a run now stops as diverged, so the bound is the push a
+/// run can survive.
+pub const MAX_PUSH_NM: f64 = 100.0;
 
 /// Two values, one per motor (left, right) or per joint (pitch, roll). A file gives a pair
 /// or one number for both.
@@ -291,8 +298,15 @@ impl Nested for Vec<Push> {
                 return Err(bad("duration_s", p.duration_s, "finite and > 0 s"));
             }
             for v in p.torque_nm {
-                if !(v.is_finite() && v.abs() <= 200.0) {
-                    return Err(bad("torque_nm", v, "finite and within +/- 200 N m"));
+                if !(v.is_finite() && v.abs() <= MAX_PUSH_NM) {
+                    return Err(bad(
+                        "torque_nm",
+                        v,
+                        &format!(
+                            "finite and within +/- {MAX_PUSH_NM} N m (beyond, the foot is driven \
+                             through its stop: the motors hold about 63 N m of roll)"
+                        ),
+                    ));
                 }
             }
         }
