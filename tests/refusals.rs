@@ -26,15 +26,9 @@ fn ankle_mppi(dir: &Path, args: &[&str]) -> Output {
 fn refused(dir: &Path, args: &[&str], needles: &[&str]) -> String {
     let out = ankle_mppi(dir, args);
     let stderr = String::from_utf8_lossy(&out.stderr).to_string();
-    assert!(
-        !out.status.success(),
-        "{args:?} must fail; stderr: {stderr}"
-    );
+    assert!(!out.status.success(), "{args:?} must fail; stderr: {stderr}");
     for needle in needles {
-        assert!(
-            stderr.contains(needle),
-            "{args:?}: {stderr:?} lacks {needle:?}"
-        );
+        assert!(stderr.contains(needle), "{args:?}: {stderr:?} lacks {needle:?}");
     }
     assert!(!dir.join("runs").exists(), "{args:?}: nothing ran");
     stderr
@@ -64,9 +58,7 @@ fn parse(text: &str) -> Result<(Scenario, ankle_mppi::sim::reference::Reference)
 }
 
 fn parse_refused(text: &str, needles: &[&str]) -> String {
-    let err = parse(text)
-        .err()
-        .unwrap_or_else(|| panic!("must be refused:\n{text}"));
+    let err = parse(text).err().unwrap_or_else(|| panic!("must be refused:\n{text}"));
     for needle in needles {
         assert!(err.contains(needle), "{err:?} lacks {needle:?}");
     }
@@ -149,4 +141,24 @@ fn a_joint_far_past_its_range_stops_the_run_and_a_reversed_motor_is_refused() {
     };
     parse_refused(&push("0.0, -150.0"), &["torque_nm", "100"]);
     parse(&push("100.0, -100.0")).unwrap();
+}
+
+// Item 19: models MuJoCo warns about.
+#[test]
+fn a_model_mujoco_warns_about_is_refused() {
+    let xml = edited_model(
+        "size=\"0.11 0.05 0.015\" mass=\"0.8\"",
+        "size=\"0.11 0.05 0.015\" mass=\"nan\"",
+    );
+    let text = Plant::from_xml_str(&xml).unwrap_err().to_string();
+    assert!(text.contains("NaN") && text.contains("warn"), "{text}");
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("m.xml"), &xml).unwrap();
+    refused(
+        dir.path(),
+        &["run", "step", "--model", "m.xml"],
+        &["m.xml", "NaN"],
+    );
+    // The bundled model loads without a word.
+    Plant::from_xml_str(BUNDLED_MODEL_XML).unwrap();
 }

@@ -5,8 +5,11 @@
 //! pitch and roll joints, and how far the closed loops have opened). Controllers get only the
 //! first.
 
+use std::cell::RefCell;
+use std::ffi::{CStr, c_char};
+use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::sync::{Arc, Once};
 
 use mujoco_rs::prelude::*;
 use nalgebra::Vector2;
@@ -58,6 +61,19 @@ pub enum PlantError {
         path: PathBuf,
         /// MuJoCo's own message.
         message: String,
+    },
+    /// MuJoCo warned while it read or compiled the model: it then compiles another model than
+    /// the one written (a `mass="nan"` becomes the mass of the geom's density) and goes on.
+    #[error(
+        "MuJoCo warned while loading the model {path}: {warnings} (it then compiles another \
+         model than the one written, e.g. a NaN mass is replaced by one from the geom's \
+         density); fix the model"
+    )]
+    Warned {
+        /// The model's path.
+        path: PathBuf,
+        /// MuJoCo's warnings, joined.
+        warnings: String,
     },
     /// The model lacks an object the ankle needs.
     #[error(
@@ -193,6 +209,71 @@ impl std::fmt::Debug for Plant {
     }
 }
 
+thread_local! {
+    /// MuJoCo's warnings on this thread while [`mujoco_warnings_of`] runs (None otherwise).
+    static MUJOCO_WARNINGS: RefCell<Option<Vec<String>>> = const { RefCell::new(None) };
+}
+
+/// MuJoCo's warning handler (`mju_user_warning`): while [`mujoco_warnings_of`] runs on this
+/// thread it records the warning; otherwise it prints it to stderr, as MuJoCo's own handler
+/// does (the run-time warnings, bad qacc and the like, are also counted in `MjData`, which
+/// [`Plant::check_state`] reads).
+extern "C" fn on_mujoco_warning(message: *const c_char) {
+    let text = if message.is_null() {
+        String::new()
+    } else {
+        // SAFETY: MuJoCo passes a NUL-terminated message that lives for the call.
+        unsafe { CStr::from_ptr(message) }
+            .to_string_lossy()
+            .into_owned()
+    };
+    let recorded = MUJOCO_WARNINGS.with(|w| match w.try_borrow_mut() {
+        Ok(mut list) => list.as_mut().map(|l| l.push(text.clone())).is_some(),
+        Err(_) => false,
+    });
+    if !recorded {
+        // Never panics (a panic could not unwind into MuJoCo).
+        let _ = writeln!(std::io::stderr(), "WARNING: {text}");
+    }
+}
+
+/// Runs `load` (a MuJoCo parse and compile) and returns what it returned with the warnings
+/// MuJoCo gave meanwhile on this thread. MuJoCo reports a parse warning (a NaN in the XML,
+/// for one) only through its warning handler, not in the load's error buffer: the handler is
+/// installed once, on the first load.
+fn mujoco_warnings_of<T>(load: impl FnOnce() -> T) -> (T, Vec<String>) {
+    static HANDLER: Once = Once::new();
+    HANDLER.call_once(|| {
+        // SAFETY: a one-word store of a handler valid for the whole program into MuJoCo's
+        // global, once; MuJoCo reads it only to report a warning.
+        unsafe { mujoco_rs::mujoco_c::mju_user_warning = Some(on_mujoco_warning) };
+    });
+    MUJOCO_WARNINGS.with(|w| *w.borrow_mut() = Some(Vec::new()));
+    let out = load();
+    let warnings = MUJOCO_WARNINGS.with(|w| w.borrow_mut().take().unwrap_or_default());
+    (out, warnings)
+}
+
+/// [`MjModel::from_xml_string`] (`path` names it in errors) or, with `file`, `MjModel::from_xml`
+/// of the file, refusing a model MuJoCo warned about.
+fn compile(xml: Option<&str>, path: &Path) -> Result<MjModel, PlantError> {
+    let (model, warnings) = mujoco_warnings_of(|| match xml {
+        Some(text) => MjModel::from_xml_string(text).map_err(|e| e.to_string()),
+        None => MjModel::from_xml(path).map_err(|e| e.to_string()),
+    });
+    let model = model.map_err(|message| PlantError::Load {
+        path: path.to_path_buf(),
+        message,
+    })?;
+    if !warnings.is_empty() {
+        return Err(PlantError::Warned {
+            path: path.to_path_buf(),
+            warnings: warnings.join("; "),
+        });
+    }
+    Ok(model)
+}
+
 impl Plant {
     /// Loads a model file and checks that it has every joint, actuator, sensor and equality
     /// the ankle needs. [`DEFAULT_MODEL`] where no such file exists (the binary run from
@@ -206,11 +287,7 @@ impl Plant {
         let path = path.as_ref().to_path_buf();
         if path == Path::new(DEFAULT_MODEL) && !path.exists() {
             // Outside a checkout: the copy compiled into the binary, under the same name.
-            let model =
-                MjModel::from_xml_string(BUNDLED_MODEL_XML).map_err(|e| PlantError::Load {
-                    path: path.clone(),
-                    message: e.to_string(),
-                })?;
+            let model = compile(Some(BUNDLED_MODEL_XML), &path)?;
             let source = ModelSource::Xml(BUNDLED_MODEL_XML.to_string());
             return Self::from_compiled(Arc::new(model), path, source);
         }
@@ -219,10 +296,7 @@ impl Plant {
             path: path.clone(),
             source,
         })?;
-        let model = MjModel::from_xml(&path).map_err(|e| PlantError::Load {
-            path: path.clone(),
-            message: e.to_string(),
-        })?;
+        let model = compile(None, &path)?;
         Self::from_compiled(Arc::new(model), path.clone(), ModelSource::File(path))
     }
 
@@ -232,10 +306,7 @@ impl Plant {
     /// As for [`Plant::load`].
     pub fn from_xml_str(xml: &str) -> Result<Self, PlantError> {
         let path = PathBuf::from("<string>");
-        let model = MjModel::from_xml_string(xml).map_err(|e| PlantError::Load {
-            path: path.clone(),
-            message: e.to_string(),
-        })?;
+        let model = compile(Some(xml), &path)?;
         Self::from_compiled(Arc::new(model), path, ModelSource::Xml(xml.to_string()))
     }
 
@@ -245,6 +316,7 @@ impl Plant {
         source: ModelSource,
     ) -> Result<Self, PlantError> {
         let idx = Indices::find(&model, &path)?;
+        check_inertia(&model, &path)?;
         let ctrl = model.actuator_ctrlrange();
         let torque_limit = [ctrl[idx.actuators[0]], ctrl[idx.actuators[1]]];
         let range = model.jnt_range();
@@ -539,6 +611,28 @@ impl Plant {
         self.data.qvel_mut().fill(0.0);
         self.data.forward();
     }
+}
+
+/// Every body but the world must weigh something finite and positive, with finite,
+/// non-negative principal inertias: what MuJoCo compiled, whatever the file wrote.
+fn check_inertia(model: &MjModel, path: &Path) -> Result<(), PlantError> {
+    for b in 1..model.body_mass().len() {
+        let (mass, inertia) = (model.body_mass()[b], model.body_inertia()[b]);
+        if !(mass.is_finite() && mass > 0.0 && inertia.iter().all(|i| i.is_finite() && *i >= 0.0)) {
+            let name = model
+                .id_to_name(MjtObjBase::mjOBJ_BODY, b)
+                .map_or_else(|| format!("body {b}"), str::to_string);
+            return Err(PlantError::Malformed {
+                path: path.to_path_buf(),
+                name,
+                problem: format!(
+                    "is a body of mass {mass} kg and inertia {inertia:?} kg m^2: every body \
+                     must have a finite mass > 0 and finite inertias >= 0"
+                ),
+            });
+        }
+    }
+    Ok(())
 }
 
 impl Indices {
