@@ -99,6 +99,31 @@ fn a_model_without_torque_limits_is_refused_naming_the_actuator() {
     );
 }
 
+// Item 7.
+#[test]
+fn an_event_before_the_run_or_in_its_last_ticks_is_refused() {
+    parse_refused(
+        &format!("{HEAD}{}{PD}", STEP.replace("0.3\n", "-5.0\n")),
+        &["t.toml", "-5", "before the run starts"],
+    );
+    // Inside the last tick, and 10 ms before the end: too little run left to measure.
+    for at in ["0.9995", "0.99"] {
+        parse_refused(
+            &format!("{HEAD}{}{PD}", STEP.replace("0.3\n", &format!("{at}\n"))),
+            &["t.toml", at, "0.05 s"],
+        );
+    }
+    let sine = "[reference]\nkind = \"sine\"\noffset = [0.0, 0.0]\namplitude = [0.1, 0.1]\n\
+                frequency_hz = [1.0, 1.0]\nstart_s = -0.5\n";
+    parse_refused(&format!("{HEAD}{sine}{PD}"), &["-0.5", "before"]);
+    let spline = "[reference]\nkind = \"spline\"\nknots_s = [-1.0, 0.5]\n\
+                  pitch = [0.0, 0.1]\nroll = [0.0, 0.1]\n";
+    parse_refused(&format!("{HEAD}{spline}{PD}"), &["-1", "before"]);
+    // 50 ms before the end is enough, and an event at 0 is the start.
+    parse(&format!("{HEAD}{}{PD}", STEP.replace("0.3\n", "0.95\n"))).unwrap();
+    parse(&format!("{HEAD}{}{PD}", STEP.replace("0.3\n", "0.0\n"))).unwrap();
+}
+
 // Item 15.
 #[test]
 fn a_joint_far_past_its_range_stops_the_run_and_a_reversed_motor_is_refused() {

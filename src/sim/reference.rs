@@ -192,6 +192,16 @@ impl Reference {
         }
     }
 
+    /// The key that sets [`Reference::event_time`], for messages: `reference.time_s`,
+    /// `reference.knots_s[0]` or `reference.start_s`.
+    pub fn event_key(&self) -> &'static str {
+        match &self.spec {
+            ReferenceSpec::Step { .. } => "reference.time_s",
+            ReferenceSpec::Spline { .. } => "reference.knots_s[0]",
+            ReferenceSpec::Sine { .. } => "reference.start_s",
+        }
+    }
+
     /// When the reference comes to rest at its final value (None for a sine), s.
     pub fn rest_time(&self) -> Option<f64> {
         match &self.spec {

@@ -59,6 +59,12 @@ use crate::sim::reference::{Reference, ReferenceError, ReferenceSpec};
 pub const MIN_DURATION_S: f64 = 0.1;
 /// The longest, s: ten minutes of simulated time.
 pub const MAX_DURATION_S: f64 = 600.0;
+/// The least of the run a reference's event must leave after it, s: 50 ticks at 1 kHz. The
+/// metrics of the response (settling, overshoot, RMSE, the step's band) are measured from the
+/// event to the end; an event inside the last tick was reported as settled in 0 ms with no
+/// overshoot and no error. The fastest committed step settles in about 30 ms (MPPI's R table,
+/// `src/control/mppi/settings.rs`), so 50 ms can show a response at all.
+pub const MIN_AFTER_EVENT_S: f64 = 0.05;
 /// The trace's memory per tick and controller, bytes (about 30 numbers).
 const TRACE_BYTES_PER_TICK: f64 = 240.0;
 
@@ -286,10 +292,30 @@ impl Scenario {
         let reference = Reference::new(scenario.reference.clone())
             .map_err(|e: ReferenceError| invalid(e.to_string()))?;
         let event = reference.event_time();
+        if event < 0.0 {
+            return Err(invalid(format!(
+                "the reference's event at t = {event} s ({}) is before the run starts (t = 0): \
+                 the metrics are measured from the event, so they would count time the run does \
+                 not have; give it a time >= 0",
+                reference.event_key()
+            )));
+        }
         if event >= scenario.duration_s {
             return Err(invalid(format!(
                 "the reference's event at t = {event} s is not inside the run (duration_s = {} s): \
                  nothing would happen in it",
+                scenario.duration_s
+            )));
+        }
+        // 1 ns of slack: 0.95 s in a 1 s run leaves 0.05 s, whatever the rounding.
+        if event > scenario.duration_s - MIN_AFTER_EVENT_S + 1e-9 {
+            return Err(invalid(format!(
+                "the reference's event at t = {event} s ({}) leaves {:.4} s of the run \
+                 (duration_s = {} s); it must leave at least {MIN_AFTER_EVENT_S} s (50 ticks): \
+                 the settling time, overshoot and RMSE are measured after the event, and with \
+                 less they report a response that was never seen",
+                reference.event_key(),
+                scenario.duration_s - event,
                 scenario.duration_s
             )));
         }
