@@ -124,6 +124,45 @@ fn an_event_before_the_run_or_in_its_last_ticks_is_refused() {
     parse(&format!("{HEAD}{}{PD}", STEP.replace("0.3\n", "0.0\n"))).unwrap();
 }
 
+// Item 13.
+#[test]
+fn pushes_are_as_faults_are_at_least_one_tick_and_inside_the_run() {
+    use ankle_mppi::plant::robot::Robot;
+    use ankle_mppi::plant::table::PlantTable;
+    let robot = |push: &str| {
+        let spec = PlantTable::new(push.parse().unwrap())
+            .unwrap()
+            .spec()
+            .clone();
+        Robot::new(spec, 1, 0.001, [45.0, 45.0]).unwrap()
+    };
+    let on = |text: &str| {
+        let mut r = robot(text);
+        (0..20)
+            .filter(|&k| r.disturbance(k) != Vector2::zeros())
+            .collect::<Vec<_>>()
+    };
+    let push = |time: &str, duration: &str| {
+        format!(
+            "[[disturbance.push]]\ntime_s = {time}\nduration_s = {duration}\ntorque_nm = [2.0, 0.0]\n"
+        )
+    };
+    // A push shorter than half a tick hits its tick, as a fault of 1e-12 s does.
+    assert_eq!(on(&push("0.005", "1e-12")), [5]);
+    assert_eq!(on(&push("0.005", "0.0004")), [5]);
+    assert_eq!(on(&push("0.005", "0.003")), [5, 6, 7], "whole ticks as before");
+    // One after the end of the run is refused, naming it, as a fault there is.
+    let scenario = |plant: &str| format!("{HEAD}{STEP}{PD}\n[plant]\n{plant}");
+    parse_refused(
+        &scenario(&push("5.0", "0.1").replace("[[disturbance", "[[plant.disturbance")),
+        &["t.toml", "push", "time_s = 5", "inside the run"],
+    );
+    parse(&scenario(
+        &push("0.5", "0.1").replace("[[disturbance", "[[plant.disturbance"),
+    ))
+    .unwrap();
+}
+
 // Item 15.
 #[test]
 fn a_joint_far_past_its_range_stops_the_run_and_a_reversed_motor_is_refused() {

@@ -251,14 +251,10 @@ impl FaultSpec {
         })
     }
 
-    /// Whether the fault is active on tick `k` of a run at tick `dt` (s): the ticks from the
-    /// one nearest `start_s` to the one nearest its end, at least one, so that a fault
-    /// shorter than a tick still happens.
+    /// Whether the fault is active on tick `k` of a run at tick `dt` (s): [`active_ticks`].
     #[inline]
     pub fn active_on(&self, k: usize, dt: f64) -> bool {
-        let first = (self.start_s / dt).round() as usize;
-        let last = ((self.end_s() / dt).round() as usize).max(first + 1);
-        (first..last).contains(&k)
+        active_ticks(self.start_s, self.duration_s, dt).contains(&k)
     }
 
     /// When it ends, s.
@@ -287,6 +283,16 @@ impl FaultSpec {
             self.end_s()
         )
     }
+}
+
+/// The ticks (at tick `dt`, s) of something that starts at `start_s` and lasts `duration_s`
+/// (a fault, a push): from the tick nearest `start_s` to the one nearest its end (excluded),
+/// at least one, so that one shorter than a tick still happens.
+#[inline]
+pub fn active_ticks(start_s: f64, duration_s: f64, dt: f64) -> std::ops::Range<usize> {
+    let first = (start_s / dt).round() as usize;
+    let last = (((start_s + duration_s) / dt).round() as usize).max(first + 1);
+    first..last
 }
 
 /// The switch a faulty mapping reads (set while a `mapping_fail` fault is active).

@@ -21,7 +21,8 @@
 //!   limit from the motor's true speed at the time the torque is applied (which MuJoCo's own
 //!   actuator `delay` could not give: it delays `ctrl`, after which no user code runs). The
 //!   motors' saturation stays the plant's ([`crate::plant::Plant::set_torque`]);
-//! - disturbances: pushes (rectangular torque pulses) and a low-passed random torque about the
+//! - disturbances: pushes (rectangular torque pulses, on the ticks a fault of the same times
+//!   takes: [`crate::plant::faults::active_ticks`]) and a low-passed random torque about the
 //!   ankle's pitch and roll hinges.
 //!
 //! With the ideal spec every stage is the identity, bit for bit. Effects that draw random
@@ -35,7 +36,7 @@ use rand_distr::{Distribution, StandardNormal};
 
 use crate::math::filter::lowpass_coefficient;
 use crate::math::noise::{SplitMix64, mix};
-use crate::plant::faults::Faults;
+use crate::plant::faults::{Faults, active_ticks};
 use crate::plant::spec::{PlantSpec, PlantSpecError, VelocityEstimate};
 use crate::types::Measurement;
 
@@ -321,13 +322,12 @@ impl Robot {
     #[inline]
     pub fn disturbance(&mut self, k: usize) -> Vector2<f64> {
         let d = &self.spec.disturbance;
-        let t = k as f64 * self.dt;
         let mut tau = Vector2::zeros();
         for p in &d.push {
-            // Active on the ticks whose time lies in [time_s, time_s + duration_s), with half
-            // a tick of tolerance so that 1 ms steps land on whole ticks.
-            let eps = 0.5 * self.dt;
-            if t >= p.time_s - eps && t < p.time_s + p.duration_s - eps {
+            // The ticks a fault of the same times would take: from the tick nearest time_s to
+            // the one nearest its end, at least one (a push shorter than half a tick used to
+            // be dropped).
+            if active_ticks(p.time_s, p.duration_s, self.dt).contains(&k) {
                 tau += Vector2::from(p.torque_nm);
             }
         }

@@ -289,6 +289,17 @@ impl Scenario {
                 MAX_DURATION_S * 1000.0 * TRACE_BYTES_PER_TICK / 1e6
             )));
         }
+        for (i, p) in scenario.plant.spec().disturbance.push.iter().enumerate() {
+            if p.time_s >= scenario.duration_s {
+                return Err(invalid(format!(
+                    "[[plant.disturbance.push]] {}: time_s = {} is not inside the run (0 to {} \
+                     s): the push would never happen (as a fault there is refused)",
+                    i + 1,
+                    p.time_s,
+                    scenario.duration_s
+                )));
+            }
+        }
         let reference = Reference::new(scenario.reference.clone())
             .map_err(|e: ReferenceError| invalid(e.to_string()))?;
         let event = reference.event_time();
