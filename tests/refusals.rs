@@ -26,9 +26,15 @@ fn ankle_mppi(dir: &Path, args: &[&str]) -> Output {
 fn refused(dir: &Path, args: &[&str], needles: &[&str]) -> String {
     let out = ankle_mppi(dir, args);
     let stderr = String::from_utf8_lossy(&out.stderr).to_string();
-    assert!(!out.status.success(), "{args:?} must fail; stderr: {stderr}");
+    assert!(
+        !out.status.success(),
+        "{args:?} must fail; stderr: {stderr}"
+    );
     for needle in needles {
-        assert!(stderr.contains(needle), "{args:?}: {stderr:?} lacks {needle:?}");
+        assert!(
+            stderr.contains(needle),
+            "{args:?}: {stderr:?} lacks {needle:?}"
+        );
     }
     assert!(!dir.join("runs").exists(), "{args:?}: nothing ran");
     stderr
@@ -58,7 +64,9 @@ fn parse(text: &str) -> Result<(Scenario, ankle_mppi::sim::reference::Reference)
 }
 
 fn parse_refused(text: &str, needles: &[&str]) -> String {
-    let err = parse(text).err().unwrap_or_else(|| panic!("must be refused:\n{text}"));
+    let err = parse(text)
+        .err()
+        .unwrap_or_else(|| panic!("must be refused:\n{text}"));
     for needle in needles {
         assert!(err.contains(needle), "{err:?} lacks {needle:?}");
     }
@@ -97,6 +105,43 @@ fn a_model_without_torque_limits_is_refused_naming_the_actuator() {
         &["run", "step", "--model", "m.xml"],
         &["m.xml", "motor_right", "ctrlrange"],
     );
+}
+
+// Item 6.
+#[test]
+fn a_reference_outside_the_joint_range_between_samples_is_refused() {
+    let geometry = geometry();
+    let check = |reference: &str| {
+        let (s, r) = parse(&format!("{HEAD}{reference}{PD}")).unwrap();
+        s.check_reachable(&r, &geometry, Path::new("t.toml"))
+            .map_err(|e| e.to_string())
+    };
+    // A 100 Hz sine sampled every 10 ms reads its offset every time.
+    let sine = "[reference]\nkind = \"sine\"\noffset = [0.0, 0.0]\namplitude = [0.0, 3.0]\n\
+                frequency_hz = [1.0, 100.0]\nstart_s = 0.2\n";
+    let err = check(sine).unwrap_err();
+    assert!(
+        err.contains("unreachable") && err.contains("roll") && err.contains("3.000"),
+        "{err}"
+    );
+    // A spline whose knots lie between the samples.
+    let spline = "[reference]\nkind = \"spline\"\nknots_s = [0.301, 0.305, 0.309]\n\
+                  pitch = [0.0, 0.0, 0.0]\nroll = [0.0, 2.0, 0.0]\n";
+    let err = check(spline).unwrap_err();
+    assert!(err.contains("unreachable") && err.contains("roll"), "{err}");
+    // A spline that overshoots its knots between them: the knots are inside (0.34 rad of the
+    // 0.35), the cubic between is not.
+    let overshoot = "[reference]\nkind = \"spline\"\nknots_s = [0.3, 0.31, 0.32, 0.33]\n\
+                     pitch = [0.0, 0.0, 0.0, 0.0]\nroll = [0.0, 0.34, 0.34, 0.0]\n";
+    let err = check(overshoot).unwrap_err();
+    assert!(err.contains("roll"), "{err}");
+    // A sine that never reaches its peak inside the run is judged by what it reaches.
+    let late = sine.replace("start_s = 0.2", "start_s = 0.95");
+    let late = late.replace("100.0", "0.1");
+    check(&late).unwrap();
+    // The committed shapes still pass.
+    check(STEP).unwrap();
+    check(&sine.replace("3.0", "0.3")).unwrap();
 }
 
 // Item 7.
@@ -150,7 +195,11 @@ fn pushes_are_as_faults_are_at_least_one_tick_and_inside_the_run() {
     // A push shorter than half a tick hits its tick, as a fault of 1e-12 s does.
     assert_eq!(on(&push("0.005", "1e-12")), [5]);
     assert_eq!(on(&push("0.005", "0.0004")), [5]);
-    assert_eq!(on(&push("0.005", "0.003")), [5, 6, 7], "whole ticks as before");
+    assert_eq!(
+        on(&push("0.005", "0.003")),
+        [5, 6, 7],
+        "whole ticks as before"
+    );
     // One after the end of the run is refused, naming it, as a fault there is.
     let scenario = |plant: &str| format!("{HEAD}{STEP}{PD}\n[plant]\n{plant}");
     parse_refused(

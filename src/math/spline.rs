@@ -132,11 +132,85 @@ impl CubicSpline {
             + (3.0 * b * b - 1.0) / 6.0 * h * m1;
         (y, dy)
     }
+
+    /// The least and the greatest value over `[from, to]`, each with the time it takes it:
+    /// ((t_min, y_min), (t_max, y_max)). Exact: the candidates are the window's ends, the
+    /// knots inside it and the turning points of each cubic piece (where its derivative, a
+    /// quadratic, is zero), so an extreme between two sampled instants is not missed.
+    pub fn extrema(&self, from: f64, to: f64) -> ((f64, f64), (f64, f64)) {
+        let mut times = vec![from, to];
+        for i in 0..self.t.len() - 1 {
+            let (t0, h) = (self.t[i], self.t[i + 1] - self.t[i]);
+            times.push(t0);
+            // dy/dt at b = (t - t0) / h: A b^2 + B b + C (from `eval`'s derivative).
+            let (m0, m1) = (self.m[i], self.m[i + 1]);
+            let s = (self.y[i + 1] - self.y[i]) / h;
+            let (a, b, c) = (0.5 * h * (m1 - m0), h * m0, s - h * m0 / 3.0 - h * m1 / 6.0);
+            let mut roots = [f64::NAN; 2];
+            if a.abs() > 1e-12 * (b.abs() + c.abs()) {
+                let disc = b * b - 4.0 * a * c;
+                if disc >= 0.0 {
+                    // The stable pair of roots (no cancellation).
+                    let q = -0.5 * (b + b.signum() * disc.sqrt());
+                    roots = [q / a, if q != 0.0 { c / q } else { 0.0 }];
+                }
+            } else if b != 0.0 {
+                roots[0] = -c / b;
+            }
+            for r in roots {
+                if r > 0.0 && r < 1.0 {
+                    times.push(t0 + r * h);
+                }
+            }
+        }
+        times.push(self.t[self.t.len() - 1]);
+        let mut lo = (from, self.eval(from).0);
+        let mut hi = lo;
+        for t in times.into_iter().filter(|t| (from..=to).contains(t)) {
+            let y = self.eval(t).0;
+            if y < lo.1 {
+                lo = (t, y);
+            }
+            if y > hi.1 {
+                hi = (t, y);
+            }
+        }
+        (lo, hi)
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_extrema_are_those_of_a_dense_sampling_and_found_between_the_knots() {
+        let s = CubicSpline::clamped(&[0.3, 0.31, 0.32, 0.33], &[0.0, 0.34, 0.34, 0.0]).unwrap();
+        let ((_, lo), (t_hi, hi)) = s.extrema(0.0, 1.0);
+        let dense = (0..=300_000)
+            .map(|k| s.eval(0.3 + k as f64 * 1e-7).0)
+            .fold(f64::NEG_INFINITY, f64::max);
+        // The plateau between two equal knots bulges above them.
+        assert!(hi > 0.34 + 0.05, "{hi}");
+        assert!(hi >= dense && hi - dense < 1e-12, "{hi} vs {dense}");
+        assert!((0.31..0.32).contains(&t_hi), "{t_hi}");
+        assert_eq!(lo, 0.0);
+        // A window: only what lies inside it.
+        let ((_, lo), (_, hi)) = s.extrema(0.0, 0.305);
+        assert_eq!((lo, hi), (0.0, s.eval(0.305).0));
+        let wavy = CubicSpline::clamped(&[0.0, 0.5, 1.2, 2.0], &[0.1, -0.3, 0.4, 0.0]).unwrap();
+        let ((_, lo), (_, hi)) = wavy.extrema(-1.0, 3.0);
+        let samples: Vec<f64> = (0..=200_000)
+            .map(|k| wavy.eval(k as f64 * 1e-5).0)
+            .collect();
+        let (slo, shi) = samples
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &y| {
+                (a.min(y), b.max(y))
+            });
+        assert!(lo <= slo && slo - lo < 1e-9, "{lo} vs {slo}");
+        assert!(hi >= shi && hi - shi < 1e-9, "{hi} vs {shi}");
+    }
 
     #[test]
     fn passes_through_knots_with_zero_end_slopes() {

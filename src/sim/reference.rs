@@ -71,6 +71,21 @@ pub struct Reference {
     splines: Option<[CubicSpline; 2]>,
 }
 
+/// The (time, value) pairs with the least and the greatest value.
+fn min_max(candidates: &[(f64, f64)]) -> ((f64, f64), (f64, f64)) {
+    let mut lo = candidates[0];
+    let mut hi = candidates[0];
+    for &c in candidates {
+        if c.1 < lo.1 {
+            lo = c;
+        }
+        if c.1 > hi.1 {
+            hi = c;
+        }
+    }
+    (lo, hi)
+}
+
 fn finite(field: &'static str, values: &[f64]) -> Result<(), ReferenceError> {
     if values.iter().all(|v| v.is_finite()) {
         Ok(())
@@ -190,6 +205,55 @@ impl Reference {
             ReferenceSpec::Spline { knots_s, .. } => knots_s[0],
             ReferenceSpec::Sine { start_s, .. } => *start_s,
         }
+    }
+
+    /// The least and the greatest desired angle of each joint (pitch, roll) over `[from, to]`
+    /// (s), each with the time it is asked: `[[(t_min, q_min), (t_max, q_max)]; 2]`. Exact, not
+    /// sampled: a step's two values, a sine's peaks where the window reaches them, a spline's
+    /// turning points ([`CubicSpline::extrema`]).
+    pub fn extrema(&self, from: f64, to: f64) -> [[(f64, f64); 2]; 2] {
+        let mut out = [[(from, 0.0); 2]; 2];
+        for (k, joint) in out.iter_mut().enumerate() {
+            let at = |t: f64| (t, self.at(t).0[k]);
+            let (lo, hi) = match &self.spec {
+                ReferenceSpec::Step { time_s, .. } => {
+                    let mut candidates = vec![at(from), at(to)];
+                    if (from..=to).contains(time_s) {
+                        candidates.push(at(*time_s));
+                    }
+                    min_max(&candidates)
+                }
+                ReferenceSpec::Spline { .. } => {
+                    let splines = self.splines.as_ref().expect("built with the spec");
+                    splines[k].extrema(from, to)
+                }
+                ReferenceSpec::Sine {
+                    frequency_hz,
+                    start_s,
+                    ..
+                } => {
+                    let mut candidates = vec![at(from), at(to)];
+                    let f = frequency_hz[k];
+                    if f > 0.0 {
+                        // The peaks and troughs, at (2n + 1) / (4 f) after the start: the
+                        // first three from the half period the window starts in hold the
+                        // first peak and the first trough inside it, if the window reaches
+                        // them (every later one repeats them).
+                        let quarter = 0.25 / f;
+                        let skip = ((from - start_s) / (2.0 * quarter)).floor().max(0.0);
+                        for n in 0..3 {
+                            let t = start_s + (2.0 * (skip + n as f64) + 1.0) * quarter;
+                            if (from..=to).contains(&t) {
+                                candidates.push(at(t));
+                            }
+                        }
+                    }
+                    min_max(&candidates)
+                }
+            };
+            *joint = [lo, hi];
+        }
+        out
     }
 
     /// The key that sets [`Reference::event_time`], for messages: `reference.time_s`,

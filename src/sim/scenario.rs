@@ -428,8 +428,9 @@ impl Scenario {
         Ok(())
     }
 
-    /// Checks that the reference stays inside the ankle's joint range (and so can be reached),
-    /// sampled every 10 ms of the run.
+    /// Checks that the reference stays inside the ankle's joint range (and so can be reached)
+    /// over the whole run, by its exact extremes ([`Reference::extrema`]): a 100 Hz sine, or a
+    /// spline through knots 5 ms apart, is judged by its peaks, not by samples that miss them.
     ///
     /// # Errors
     /// [`ScenarioError::Invalid`] naming the time and the joint.
@@ -439,18 +440,16 @@ impl Scenario {
         geometry: &AnkleGeometry,
         path: &Path,
     ) -> Result<(), ScenarioError> {
-        let n = (self.duration_s / 0.01).ceil() as usize;
-        for i in 0..=n {
-            let t = (i as f64 * 0.01).min(self.duration_s);
-            let q: Vector2<f64> = reference.at(t).0;
-            for (k, joint) in ["pitch", "roll"].into_iter().enumerate() {
-                let [lo, hi] = geometry.joint_range[k];
-                if q[k] < lo || q[k] > hi {
+        let extrema = reference.extrema(0.0, self.duration_s);
+        for (k, joint) in ["pitch", "roll"].into_iter().enumerate() {
+            let [lo, hi] = geometry.joint_range[k];
+            for (t, q) in extrema[k] {
+                if q < lo || q > hi {
                     return Err(ScenarioError::Invalid {
                         path: path.to_path_buf(),
                         message: format!(
-                            "the reference is unreachable: at t = {t:.2} s it asks {joint} = {:.3} rad, outside the ankle's range [{lo:.3}, {hi:.3}] rad",
-                            q[k]
+                            "the reference is unreachable: at t = {t:.4} s it asks {joint} = \
+                             {q:.3} rad, outside the ankle's range [{lo:.3}, {hi:.3}] rad"
                         ),
                     });
                 }
