@@ -212,6 +212,29 @@ fn pushes_are_as_faults_are_at_least_one_tick_and_inside_the_run() {
     .unwrap();
 }
 
+// Item 14.
+#[test]
+fn mppi_threads_beyond_the_machines_cpus_are_capped_at_them() {
+    use ankle_mppi::control::mppi::{Mppi, MppiSettings};
+    use ankle_mppi::mapping::exact::ExactMapping;
+    let cpus = std::thread::available_parallelism().map_or(1, usize::from);
+    let mapping: Arc<dyn Mapping> = Arc::new(ExactMapping::new(geometry()));
+    let mppi = |threads| {
+        Mppi::new(
+            MppiSettings {
+                threads,
+                ..MppiSettings::default()
+            },
+            Arc::clone(&mapping),
+        )
+        .unwrap()
+        .threads()
+    };
+    assert_eq!(mppi(256), cpus.min(256), "capped at the {cpus} CPUs");
+    assert_eq!(mppi(0), cpus, "0: every CPU");
+    assert_eq!(mppi(1), 1);
+}
+
 // Item 15.
 #[test]
 fn a_joint_far_past_its_range_stops_the_run_and_a_reversed_motor_is_refused() {

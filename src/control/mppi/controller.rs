@@ -84,6 +84,30 @@ pub struct Mppi {
     pub(super) observer: Observer,
 }
 
+/// The threads a controller asking for `threads` (0: every CPU) runs on: at most the CPUs this
+/// process may use. More only wait on each other (256 threads on 2 CPUs ran a tick about 500
+/// times slower), and the commands do not depend on the count (`same_seed_same_commands_bit_for_bit`),
+/// so the cap changes no trace: a scenario that asks for 4 runs alike on a 2-CPU machine
+/// rather than being refused there. The first cap in a process is said on stderr.
+fn worker_threads(threads: usize) -> usize {
+    static SAID: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+    let cpus = std::thread::available_parallelism().map_or(1, usize::from);
+    match threads {
+        0 => cpus,
+        n if n > cpus => {
+            if !SAID.swap(true, std::sync::atomic::Ordering::Relaxed) {
+                eprintln!(
+                    "warning: MPPI threads = {n} is more than the {cpus} CPU(s) this process may \
+                     use: its rollouts run on {cpus} (the commands do not depend on the thread \
+                     count; threads beyond the CPUs only wait on each other)"
+                );
+            }
+            cpus
+        }
+        n => n,
+    }
+}
+
 impl Mppi {
     /// A controller with the given settings, evaluating rollouts through `mapping`.
     ///
@@ -91,10 +115,7 @@ impl Mppi {
     /// [`SettingError::Invalid`] from [`MppiSettings::validate`].
     pub fn new(settings: MppiSettings, mapping: Arc<dyn Mapping>) -> Result<Self, SettingError> {
         settings.validate()?;
-        let threads = match settings.threads {
-            0 => std::thread::available_parallelism().map_or(1, usize::from),
-            n => n,
-        };
+        let threads = worker_threads(settings.threads);
         let substeps = settings.substeps().unwrap_or(1);
         let actuator = (settings.rollout_model == RolloutModel::Actuator).then(|| {
             Loop::new(

@@ -151,7 +151,9 @@ crate::settings! {
         /// the reference away. `None` (the default) integrates psi^d freely, as the paper does.
         pub max_position_lead: Option<f64> = None => field().unit("rad").positive().or_infinite().example("0.05"),
         /// Threads that evaluate rollouts, the calling one included: 1 (the default) evaluates
-        /// every rollout on the caller; 0 takes every CPU the process may use. Extra threads are
+        /// every rollout on the caller; 0 takes every CPU the process may use, and more than
+        /// those CPUs is capped at them (with a warning: the extra ones would only wait on each
+        /// other, and the commands are the same on any count). Extra threads are
         /// spawned once, in [`Mppi::new`](super::Mppi::new), and used only for ticks with at least
         /// `parallel_min_rollouts` rollouts. The commands do not depend on it.
         pub threads: usize = 1 => field().max(MAX_THREADS as f64),
