@@ -298,3 +298,52 @@ fn a_model_mujoco_warns_about_is_refused() {
     // The bundled model loads without a word.
     Plant::from_xml_str(BUNDLED_MODEL_XML).unwrap();
 }
+
+// Item 2.
+#[test]
+fn mppi_settings_whose_products_overflow_are_refused_before_the_run() {
+    let mppi = |line: &str| format!("{HEAD}{STEP}[[controller]]\nkind = \"mppi\"\n{line}\n");
+    for (line, key) in [
+        ("dt = 1e300", "dt"),
+        ("exploration_variance = 1e300", "exploration_variance"),
+        ("exploration_variance = 1e-320", "exploration_variance"),
+        ("control_weight = [1e308, 1e308]", "control_weight"),
+        ("tracking_weight = 1e308", "tracking_weight"),
+        ("limit_penalty = 1e308", "limit_penalty"),
+        ("temperature = 1e-300", "temperature"),
+        // Each in its range, the rollouts' reach beyond what the f32 kernel resolves.
+        (
+            "exploration_variance = 1e6\nhorizon = 100000\nrollouts = 2",
+            "horizon",
+        ),
+    ] {
+        parse_refused(&mppi(line), &["t.toml", key]);
+    }
+    // The binary, by --set, before anything runs.
+    let dir = tempfile::tempdir().unwrap();
+    refused(
+        dir.path(),
+        &["run", "step", "--set", "mppi.dt=1e300"],
+        &["dt", "1e300"],
+    );
+    // The documented defaults and the committed scenarios still pass.
+    parse(&mppi("")).unwrap();
+    for entry in walk(&root().join("scenarios")) {
+        if !entry.to_string_lossy().contains("sweeps") {
+            Scenario::load(&entry).unwrap_or_else(|e| panic!("{e}"));
+        }
+    }
+}
+
+fn walk(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            out.extend(walk(&p));
+        } else if p.extension().is_some_and(|x| x == "toml") {
+            out.push(p);
+        }
+    }
+    out
+}

@@ -438,7 +438,8 @@ impl Controller for Mppi {
             let ess = 1.0 / c.weights[..used].iter().map(|w| w * w).sum::<f64>();
             let step =
                 self.settings.temperature_rate * (self.settings.ess_target - ess / used as f64);
-            self.temperature = (self.temperature * step.exp()).clamp(1e-4, 1e4);
+            self.temperature =
+                (self.temperature * step.exp()).clamp(MIN_TEMPERATURE, MAX_TEMPERATURE);
         }
         if finite > 0 {
             with_horizon!(horizon, T => weighted_update::<T>(c, used));

@@ -57,8 +57,8 @@ pub use controller::Mppi;
 pub use model::ActuatorModel;
 pub use rollout::TickPhases;
 pub use settings::{
-    ControlCost, MAX_ROLLOUT_STEPS, MAX_THREADS, MppiSettings, RolloutModel, RolloutOrigin,
-    Sampling, Shift,
+    ControlCost, MAX_ROLLOUT_REACH_RAD, MAX_ROLLOUT_STEPS, MAX_TEMPERATURE, MAX_THREADS,
+    MIN_TEMPERATURE, MppiSettings, RolloutModel, RolloutOrigin, Sampling, Shift,
 };
 
 use crate::control::kind::{BuildContext, ControllerKind, KindSettings, parse_config};

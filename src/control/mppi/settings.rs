@@ -18,15 +18,17 @@ crate::settings! {
     pub struct MppiSettings {
         /// Temperature lambda of the path-integral weights, Eq. (4): lower is more selective.
         /// Default 0.1 (the paper's step tests; it used 1.0 against limits to damp vibration).
-        pub temperature: f64 = 0.1 => field().symbol("lambda").aliases(&["lambda"]).positive().sweep().search_log(0.01, 10.0),
+        pub temperature: f64 = 0.1 => field().symbol("lambda").aliases(&["lambda"]).min(MIN_TEMPERATURE).max(MAX_TEMPERATURE).sweep().search_log(0.01, 10.0),
         /// Rollouts N sampled per tick. Default 200 (paper: as many as fit in 1 kHz).
         pub rollouts: usize = 200 => field().symbol("N").min(1.0).sweep(),
         /// Prediction horizon T in steps. Default 3.
         pub horizon: usize = 3 => field().symbol("T").unit("steps").min(1.0).sweep().search(1.0, 20.0),
         /// Exploration variance nu of the Gaussian perturbation of the desired actuator velocity,
         /// dpsi_dot ~ N(0, nu) per actuator, in rad^2/s^2. The paper uses the same nu in the
-        /// (1 - 1/nu) factor of Eq. (3). Default 9 (standard deviation 3 rad/s).
-        pub exploration_variance: f64 = 9.0 => field().symbol("nu").aliases(&["nu"]).unit("rad^2/s^2").positive().sweep(),
+        /// (1 - 1/nu) factor of Eq. (3). Default 9 (standard deviation 3 rad/s). From 1e-6 (1 mrad/s)
+        /// to 1e6 (1000 rad/s, a radian per tick): beyond, 1/nu or nu itself overflows the
+        /// costs, and every rollout is dropped.
+        pub exploration_variance: f64 = 9.0 => field().symbol("nu").aliases(&["nu"]).unit("rad^2/s^2").min(1e-6).max(1e6).sweep(),
         /// Diagonal of the control weight R of Eq. (3), (left, right), in s^2/rad^2 (cost per
         /// (rad/s)^2). The paper gives no value. Default 0.06 each, tuned on the MuJoCo ankle
         /// (0.2 rad step of Fig. 4, lambda 0.1, and the limit step of Fig. 5c-d, lambda 1; exact
@@ -47,14 +49,14 @@ crate::settings! {
         /// on the draw (0-9 mrad at 0.05). From about 0.08 on, u no longer comes to rest: the
         /// joints wander by about 1 mrad (pairs or not) and the step may take a second to stay in
         /// its band. Eq. (3) read as Williams et al.'s control cost with Sigma = lambda R^-1 would
-        /// give R = lambda.
-        pub control_weight: [f64; 2] = [0.06, 0.06] => field().symbol("R").aliases(&["R"]).unit("s^2/rad^2").non_negative().sweep().search_log(0.01, 0.2),
+        /// give R = lambda. At most 1e6 (10^7 times the default: past it R du^2 overflows).
+        pub control_weight: [f64; 2] = [0.06, 0.06] => field().symbol("R").aliases(&["R"]).unit("s^2/rad^2").non_negative().max(1e6).sweep().search_log(0.01, 0.2),
         /// Weight of the squared joint tracking error |q^d - q|^2 in Eq. (6), per rad^2.
-        /// Default 1000.
-        pub tracking_weight: f64 = 1000.0 => field().symbol("w_track").unit("1/rad^2").non_negative().sweep(),
+        /// Default 1000, at most 1e9.
+        pub tracking_weight: f64 = 1000.0 => field().symbol("w_track").unit("1/rad^2").non_negative().max(1e9).sweep(),
         /// Cost P added per rollout step whose joint state lies outside the limits (the indicator
-        /// term of Eq. 6). Default 1e6.
-        pub limit_penalty: f64 = 1e6 => field().symbol("P").non_negative().sweep(),
+        /// term of Eq. 6). Default 1e6, at most 1e12.
+        pub limit_penalty: f64 = 1e6 => field().symbol("P").non_negative().max(1e12).sweep(),
         /// Depth of the limit cost, 1/rad: a step outside the limits costs P (1 + s e), e how far
         /// outside (rad, summed over the joints). Default 0, the paper's flat indicator of Eq. (6),
         /// bit for bit. With the flat cost a foot already past a limit gets no pull back: every
@@ -121,8 +123,8 @@ crate::settings! {
         /// `"independent"` draws. See [`Sampling`].
         pub sampling: Sampling = Sampling::Antithetic => field().sweep(),
         /// Rollout time step dt in seconds, also the control period used to integrate psi^d.
-        /// Default 0.001 (1 kHz).
-        pub dt: f64 = 0.001 => field().unit("s").positive(),
+        /// Default 0.001 (1 kHz); from 1e-6 (1 MHz) to 0.1 s (10 Hz).
+        pub dt: f64 = 0.001 => field().unit("s").min(1e-6).max(0.1),
         /// Length of one rollout step, s: a whole number of control periods `dt`, each input u_h
         /// held over it (the actuator model still steps at `dt` inside it), so that T steps cover
         /// T `rollout_dt_s` seconds: a horizon over the actuator loop's 10-30 ms without a large
@@ -277,14 +279,24 @@ pub enum RolloutModel {
 
 /// The most threads a controller may start (a pool of 100,000 would exhaust the process).
 pub const MAX_THREADS: usize = 256;
+/// The least temperature, the adaptive temperature's own floor.
+pub const MIN_TEMPERATURE: f64 = 1e-4;
+/// The greatest temperature, the adaptive temperature's own ceiling.
+pub const MAX_TEMPERATURE: f64 = 1e4;
+/// The farthest a rollout may reach, rad: its perturbation's standard deviation sqrt(nu) over
+/// the horizon, sqrt(nu) T `rollout_dt_s`. The motors move within about 1.6 rad; at 100 rad
+/// (16 turns) the f32 rollout kernel resolves no better than 1e-5 rad and the mapped joint
+/// states mean nothing, and further on they overflow it (every rollout dropped: psi^d never
+/// moves). The paper's setting reaches 0.009 rad, the actuator-model scenarios 0.035.
+pub const MAX_ROLLOUT_REACH_RAD: f64 = 100.0;
 /// The most rollout steps N * T a tick may have: its buffers (ten 8-byte arrays of N T:
 /// perturbations, counters, normals, states, joint states, step costs) stay under 320 MB, and
 /// a tick then takes about a tenth of a second, far past any real-time use.
 pub const MAX_ROLLOUT_STEPS: usize = 4_000_000;
 
 impl MppiSettings {
-    /// Checks every field against its descriptor's range, and the rule across fields (N T at
-    /// most [`MAX_ROLLOUT_STEPS`]).
+    /// Checks every field against its descriptor's range, and the rules across fields (N T at
+    /// most [`MAX_ROLLOUT_STEPS`], the rollouts' reach at most [`MAX_ROLLOUT_REACH_RAD`]).
     ///
     /// # Errors
     /// [`SettingError::Invalid`] naming the first bad field.
@@ -332,6 +344,23 @@ impl MppiSettings {
                 &format!(
                     "a whole number (1 to 100) of control periods dt = {} s",
                     self.dt
+                ),
+            ));
+        }
+        let reach = self.exploration_variance.sqrt() * self.horizon as f64 * self.rollout_dt();
+        if !(reach <= MAX_ROLLOUT_REACH_RAD) {
+            return Err(invalid(
+                "exploration_variance",
+                format!(
+                    "{} (with horizon = {} and a rollout step of {} s: a reach of {reach:e} rad)",
+                    self.exploration_variance,
+                    self.horizon,
+                    self.rollout_dt()
+                ),
+                &format!(
+                    "such that sqrt(exploration_variance) x horizon x the rollout step (dt, or \
+                     rollout_dt_s) <= {MAX_ROLLOUT_REACH_RAD} rad: the motors move within 1.6 rad, \
+                     and past it the f32 rollout kernel neither resolves nor holds the states"
                 ),
             ));
         }
