@@ -208,8 +208,10 @@ fn a_sweep_takes_its_axes_by_path_and_controller_names_the_swept_one_where_no_ax
     assert_eq!(csv.lines().count(), 1 + 2, "{csv}");
 }
 
-/// A sweep whose values span 300 decades (R = 1e300) draws its log axes and ends (it spun at
-/// 100% CPU in the tick loop of the plot, deaf to SIGINT and SIGTERM). Killed after 120 s.
+/// A sweep whose values span 300 decades draws its log axes and ends (with R = 1e300 it spun
+/// at 100% CPU in the tick loop of the plot, deaf to SIGINT and SIGTERM). R is now at most 1e6
+/// (its cost overflowed: issue 27 item 2); the actuator PD's kp, a finite gain however absurd
+/// (the torque saturates), spans the decades instead. Killed after 120 s.
 #[test]
 fn a_sweep_over_300_decades_draws_its_figures_and_ends() {
     let out = std::env::temp_dir().join(format!("ankle-mppi-decades-{}", std::process::id()));
@@ -219,7 +221,7 @@ fn a_sweep_over_300_decades_draws_its_figures_and_ends() {
             "--scenario",
             "step_limit_below",
             "--set",
-            "mppi.control_weight=0.06,1e300",
+            "mppi.kp=2000,1e300",
             "--shorten",
             "--jobs",
             "1",
