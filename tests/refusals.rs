@@ -279,6 +279,26 @@ fn a_joint_far_past_its_range_stops_the_run_and_a_reversed_motor_is_refused() {
     parse(&push("100.0, -100.0")).unwrap();
 }
 
+// Item 17.
+#[test]
+fn a_dataset_grid_with_too_few_pairs_is_refused_and_train_names_an_empty_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("d.csv");
+    let err = refused(
+        dir.path(),
+        &["dataset", "--grid", "2", "--out", "d.csv"],
+        &["--grid 2", "0 reachable"],
+    );
+    assert!(!out.exists(), "no file written: {err}");
+    std::fs::write(&out, "").unwrap();
+    refused(
+        dir.path(),
+        &["train", "--data", "d.csv", "--out", "w.json"],
+        &["d.csv", "empty"],
+    );
+    assert!(!dir.path().join("w.json").exists());
+}
+
 // Item 19: models MuJoCo warns about.
 #[test]
 fn a_model_mujoco_warns_about_is_refused() {

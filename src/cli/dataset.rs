@@ -3,6 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
+use anyhow::Context;
+
 use ankle_mppi::mapping::dataset::{self, DEFAULT_DATASET, DatasetReport, DatasetSettings};
 use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
 
@@ -29,7 +31,8 @@ pub fn run(args: DatasetArgs) -> anyhow::Result<()> {
         grid: args.grid,
         ..DatasetSettings::default()
     };
-    let report = make_dataset(&mut plant, &settings, &args.out)?;
+    let report = make_dataset(&mut plant, &settings, &args.out)
+        .with_context(|| format!("--grid {}", args.grid))?;
     print_out(&serde_json::to_string_pretty(&report)?)?;
     Ok(())
 }

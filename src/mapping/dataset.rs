@@ -63,6 +63,24 @@ pub enum DatasetError {
         /// What is wrong.
         problem: &'static str,
     },
+    /// The grid leaves too few reachable pairs to train on.
+    #[error(
+        "a grid of {grid} points per actuator gives {pairs} reachable pairs (of the {box_pairs} \
+         in the actuator box; the rest cannot assemble inside the joint range); training needs \
+         at least {needed}: use a grid of at least {suggested} (the default is 201)"
+    )]
+    TooFewPairs {
+        /// Grid points per axis.
+        grid: usize,
+        /// Reachable pairs found.
+        pairs: usize,
+        /// grid^2.
+        box_pairs: usize,
+        /// The fewest `ankle-mppi train` accepts.
+        needed: usize,
+        /// The smallest grid that gives them.
+        suggested: usize,
+    },
     /// The plant failed.
     #[error(transparent)]
     Plant(#[from] PlantError),
@@ -178,21 +196,42 @@ pub fn sweep(
     let exact = ExactMapping::new(geometry.clone());
     let range = geometry.actuator_range();
     let g = settings.grid;
-    let at = |leg: usize, k: usize| {
-        range[leg][0] + (range[leg][1] - range[leg][0]) * k as f64 / (g - 1) as f64
-    };
     let inside = |q: Vector2<f64>| geometry.within_joint_range(q, settings.margin_rad);
 
     // The raster of reachable targets.
-    let mut targets = Vec::new();
-    for i in 0..g {
-        for jj in 0..g {
-            let j = if i % 2 == 0 { jj } else { g - 1 - jj };
-            let psi = Vector2::new(at(0, i), at(1, j));
-            if exact.joint(psi).is_ok_and(inside) {
-                targets.push(psi);
+    let raster = |g: usize| {
+        let at = |leg: usize, k: usize| {
+            range[leg][0] + (range[leg][1] - range[leg][0]) * k as f64 / (g - 1) as f64
+        };
+        let mut targets = Vec::new();
+        for i in 0..g {
+            for jj in 0..g {
+                let j = if i % 2 == 0 { jj } else { g - 1 - jj };
+                let psi = Vector2::new(at(0, i), at(1, j));
+                if exact.joint(psi).is_ok_and(inside) {
+                    targets.push(psi);
+                }
             }
         }
+        targets
+    };
+    let targets = raster(g);
+    // Too few to train on (a grid of 2 finds none: the box's corners cannot assemble) is
+    // refused before the servo sweeps anything, and no file is written.
+    let needed = crate::mapping::train::fewest_samples(
+        crate::mapping::train::TrainSettings::default().validation_fraction,
+    );
+    if targets.len() < needed {
+        let suggested = (g + 1..=DatasetSettings::default().grid)
+            .find(|&n| raster(n).len() >= needed)
+            .unwrap_or(DatasetSettings::default().grid);
+        return Err(DatasetError::TooFewPairs {
+            grid: g,
+            pairs: targets.len(),
+            box_pairs: g * g,
+            needed,
+            suggested,
+        });
     }
 
     plant.reset();
@@ -245,6 +284,16 @@ pub fn sweep(
     Ok((rows, report))
 }
 
+/// A dataset file's columns, in order.
+const COLUMNS: [&str; 6] = [
+    "psi_left_rad",
+    "psi_right_rad",
+    "pitch_rad",
+    "roll_rad",
+    "pitch_exact_rad",
+    "roll_exact_rad",
+];
+
 /// Writes the rows as CSV with a header (units in the column names), atomically.
 ///
 /// # Errors
@@ -252,6 +301,10 @@ pub fn sweep(
 pub fn write_csv(path: &Path, rows: &[DatasetRow]) -> Result<(), DatasetError> {
     write_atomic_with(path, |w| {
         let mut csv = csv::Writer::from_writer(w);
+        if rows.is_empty() {
+            // The header still (serialize writes it with the first row).
+            csv.write_record(COLUMNS).map_err(std::io::Error::other)?;
+        }
         for r in rows {
             csv.serialize(r).map_err(std::io::Error::other)?;
         }
@@ -270,15 +323,15 @@ pub fn read_csv(path: &Path) -> Result<Vec<DatasetRow>, DatasetError> {
         message,
     };
     let mut reader = csv::Reader::from_path(path).map_err(|e| err(e.to_string()))?;
-    let expected = [
-        "psi_left_rad",
-        "psi_right_rad",
-        "pitch_rad",
-        "roll_rad",
-        "pitch_exact_rad",
-        "roll_exact_rad",
-    ];
+    let expected = COLUMNS;
     let header = reader.headers().map_err(|e| err(e.to_string()))?.clone();
+    if header.is_empty() {
+        return Err(err(
+            "the file is empty (no header, no rows): not a dataset; `ankle-mppi dataset` writes \
+             one"
+            .into(),
+        ));
+    }
     if header.iter().collect::<Vec<_>>() != expected {
         return Err(err(format!(
             "header is {:?}, expected {:?}",
@@ -304,7 +357,9 @@ pub fn read_csv(path: &Path) -> Result<Vec<DatasetRow>, DatasetError> {
         rows.push(row);
     }
     if rows.is_empty() {
-        return Err(err("no rows".into()));
+        return Err(err(
+            "the dataset is empty: a header but no rows; `ankle-mppi dataset` writes one".into(),
+        ));
     }
     Ok(rows)
 }

@@ -83,6 +83,19 @@ use data::{Dataset, Scaling};
 /// estimate a mean and a spread per coordinate with any meaning).
 pub const MIN_TRAIN_SAMPLES: usize = 8;
 
+/// The fewest samples [`train`] accepts with `validation_fraction` held out: the split must
+/// leave [`MIN_TRAIN_SAMPLES`] for training and one for validation (9 at the default 0.15).
+pub fn fewest_samples(validation_fraction: f64) -> usize {
+    (MIN_TRAIN_SAMPLES + 1..)
+        .find(|&n| {
+            let validation = ((n as f64 * validation_fraction).round() as usize)
+                .max(1)
+                .min(n);
+            n - validation >= MIN_TRAIN_SAMPLES
+        })
+        .expect("a fraction below 1 leaves enough of a large set")
+}
+
 /// One actuator-joint pair, in radians.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample {
