@@ -279,6 +279,59 @@ fn a_joint_far_past_its_range_stops_the_run_and_a_reversed_motor_is_refused() {
     parse(&push("100.0, -100.0")).unwrap();
 }
 
+// Item 16.
+fn bundled_weights() -> ankle_mppi::mapping::network::NetworkWeights {
+    serde_json::from_str(ankle_mppi::mapping::network::BUNDLED_WEIGHTS_JSON).unwrap()
+}
+
+fn load_network(
+    dir: &Path,
+    weights: &ankle_mppi::mapping::network::NetworkWeights,
+) -> Result<(), String> {
+    let path = dir.join("w.json");
+    std::fs::write(&path, serde_json::to_string(weights).unwrap()).unwrap();
+    ankle_mppi::sim::experiment::load_mapping(
+        ankle_mppi::sim::scenario::MappingKind::Network,
+        Some(&path),
+        &geometry(),
+    )
+    .map(|_| ())
+    .map_err(|e| format!("{e:#}"))
+}
+
+#[test]
+fn a_network_whose_estimates_are_no_joint_angles_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    load_network(dir.path(), &bundled_weights()).expect("the committed network loads");
+    // An output bias of +5000 (estimates near 1,900 rad).
+    let mut biased = bundled_weights();
+    biased.layers.last_mut().unwrap().bias[1] += 5000.0;
+    let err = load_network(dir.path(), &biased).unwrap_err();
+    assert!(err.contains("joint range") && err.contains("roll"), "{err}");
+    // A constant network: every weight zero.
+    let mut constant = bundled_weights();
+    for layer in &mut constant.layers {
+        layer.weight.iter_mut().flatten().for_each(|w| *w = 0.0);
+        layer.bias.iter_mut().for_each(|b| *b = 0.0);
+    }
+    let err = load_network(dir.path(), &constant).unwrap_err();
+    assert!(err.contains("constant"), "{err}");
+    // Finite in f64, beyond f32 in the rollouts' kernel: the first layer scaled up, the
+    // second down (a ReLU network is positively homogeneous: the f64 estimates barely move).
+    let mut wide = bundled_weights();
+    for w in wide.layers[0].weight.iter_mut().flatten() {
+        *w *= 1e39;
+    }
+    for b in &mut wide.layers[0].bias {
+        *b *= 1e39;
+    }
+    for w in wide.layers[1].weight.iter_mut().flatten() {
+        *w *= 1e-39;
+    }
+    let err = load_network(dir.path(), &wide).unwrap_err();
+    assert!(err.contains("f32"), "{err}");
+}
+
 // Item 17.
 #[test]
 fn a_dataset_grid_with_too_few_pairs_is_refused_and_train_names_an_empty_file() {

@@ -31,6 +31,7 @@ pub fn run(args: MappingReportArgs) -> anyhow::Result<()> {
     let mut plant = Plant::load(&args.model)?;
     let geometry = AnkleGeometry::from_model(plant.model())?;
     let network = MappingNetwork::load(&args.weights)?;
+    network.check_workspace(&geometry)?;
     let exact = ExactMapping::new(geometry);
     let (net, exact) = reproduce::write_mapping_report(&mut plant, &network, &exact, &args.out)?;
     print_out(&format!("network: {net:?}\nexact: {exact:?}"))?;

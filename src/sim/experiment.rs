@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use anyhow::Context;
 use serde::Serialize;
 
 use crate::control::Controller;
@@ -13,7 +14,7 @@ use crate::control::registry::ControllerSpec;
 use crate::mapping::Mapping;
 use crate::mapping::exact::ExactMapping;
 use crate::mapping::faulty::FaultyMapping;
-use crate::mapping::network::{MPPI_BATCH_PRECISION, MappingNetwork};
+use crate::mapping::network::{MPPI_BATCH_PRECISION, MappingNetwork, NetworkError};
 use crate::plant::faults::{FaultSpec, Faults, MappingSwitch};
 use crate::plant::kinematics::AnkleGeometry;
 use crate::plant::robot::Robot;
@@ -96,7 +97,17 @@ pub fn load_mapping(
             let path = weights.unwrap_or(Path::new(DEFAULT_WEIGHTS));
             // The MPPI rollouts' batch in f32 (see `MPPI_BATCH_PRECISION`); the PD and the
             // controller's own joint estimate use the f64 single-point path either way.
-            Arc::new(MappingNetwork::load(path)?.with_batch_precision(MPPI_BATCH_PRECISION))
+            let network = MappingNetwork::load(path).map_err(|e| match e {
+                // These name the file themselves.
+                NetworkError::Io { .. } | NetworkError::Parse { .. } => anyhow::Error::new(e),
+                other => {
+                    anyhow::Error::new(other).context(format!("network weights {}", path.display()))
+                }
+            })?;
+            network
+                .check_workspace(geometry)
+                .with_context(|| format!("network weights {}", path.display()))?;
+            Arc::new(network.with_batch_precision(MPPI_BATCH_PRECISION))
         }
     })
 }

@@ -89,6 +89,57 @@ pub enum NetworkError {
         /// The estimate found, rad.
         q: [f64; 2],
     },
+    /// The f32 batch kernel (the MPPI rollouts' path) gives a non-finite or absurd estimate
+    /// where the f64 one does not: weights finite in f64 that overflow f32.
+    #[error(
+        "the network's f32 estimate (the MPPI rollouts' kernel) at psi = ({}, {}) rad is ({}, {}) \
+         rad: its weights overflow f32 (every rollout would be dropped)",
+        psi[0], psi[1], q[0], q[1]
+    )]
+    UnusableF32 {
+        /// The actuator angles probed, rad.
+        psi: [f64; 2],
+        /// The f32 estimate, rad.
+        q: [f64; 2],
+    },
+    /// An output does not change over the probe: a constant network maps nothing.
+    #[error(
+        "the network's {output} estimate is constant ({value} rad, to within {spread:e} rad) over \
+         its inputs' range: not a mapping (zero or dead weights?)"
+    )]
+    Constant {
+        /// "pitch" or "roll".
+        output: &'static str,
+        /// The value it holds, rad.
+        value: f64,
+        /// Its spread over the probe, rad.
+        spread: f64,
+    },
+    /// An estimate inside the ankle's workspace lies outside the joint range by more than
+    /// [`super::MAX_RANGE_EXCESS_RAD`].
+    #[error(
+        "the network's {joint} estimate at psi = ({}, {}) rad (the pose q = ({}, {}) rad, \
+         inside the joint range) is {estimate} rad{precision}, outside the joint range [{}, {}] \
+         rad by more than {margin} rad: not a mapping of this ankle (an output bias, or \
+         weights of another model?)",
+        psi[0], psi[1], q[0], q[1], range[0], range[1]
+    )]
+    OutsideJointRange {
+        /// "pitch" or "roll".
+        joint: &'static str,
+        /// The actuator angles probed, rad.
+        psi: [f64; 2],
+        /// The pose they are the exact inverse of, rad.
+        q: [f64; 2],
+        /// The estimate, rad.
+        estimate: f64,
+        /// The joint's range, rad.
+        range: [f64; 2],
+        /// The margin allowed, rad.
+        margin: f64,
+        /// "" for the f64 path, " in f32" for the rollouts' kernel.
+        precision: &'static str,
+    },
     /// A normalisation standard deviation is zero or negative.
     #[error("{field} = {value} must be > 0")]
     NonPositiveStd {

@@ -109,6 +109,7 @@ mod single;
 use nalgebra::{Matrix2, Vector2};
 
 use crate::mapping::{Mapping, OutsideWorkspace};
+use crate::plant::kinematics::AnkleGeometry;
 
 pub use activation::Activation;
 pub(crate) use activation::Tanh;
@@ -132,6 +133,16 @@ pub struct MappingNetwork {
     /// What [`Mapping::joint_batch`] computes in.
     batch_precision: Precision,
 }
+
+/// The least spread an output must have over [`MappingNetwork::new`]'s probe (the inputs'
+/// mean +/- 3 standard deviations), rad: below it the output is constant. The committed
+/// network spreads over about a radian in each.
+pub const MIN_SPREAD_RAD: f64 = 1e-6;
+
+/// How far outside the joint range an estimate inside the workspace may lie,
+/// [`MappingNetwork::check_workspace`], rad: 300 times the committed network's own error
+/// (about 3e-4 rad), so that only a network of another ankle, or with a bias, fails.
+pub const MAX_RANGE_EXCESS_RAD: f64 = 0.1;
 
 /// The batch precision the experiments and `ankle-mppi bench` give the network's MPPI
 /// rollouts (`experiment::load_mapping`); [`MappingNetwork::new`] and
@@ -177,24 +188,102 @@ impl MappingNetwork {
 
     /// Evaluates the network on a 7 x 7 grid over its inputs' normalisation (the mean +/- 3
     /// standard deviations, where its training data lie): every estimate must be finite and
-    /// within [`MAX_ESTIMATE_RAD`].
+    /// within [`MAX_ESTIMATE_RAD`], in f64 and in the f32 batch kernel that the MPPI rollouts
+    /// run (weights finite in f64 may overflow f32), and neither output may be constant over
+    /// the grid (an all-zero network). The joint range is [`MappingNetwork::check_workspace`]'s.
     fn probe(&self) -> Result<(), NetworkError> {
         let (mean, std) = (&self.weights.input_mean, &self.weights.input_std);
+        let mut left = Vec::with_capacity(49);
+        let mut right = Vec::with_capacity(49);
         for a in -3..=3 {
             for b in -3..=3 {
-                let psi = Vector2::new(
-                    mean[0] + f64::from(a) * std[0],
-                    mean[1] + f64::from(b) * std[1],
-                );
-                let q = self.forward(psi);
-                if !q
-                    .iter()
-                    .all(|v| v.is_finite() && v.abs() <= MAX_ESTIMATE_RAD)
-                {
-                    return Err(NetworkError::Unusable {
-                        psi: psi.into(),
-                        q: q.into(),
-                    });
+                left.push(mean[0] + f64::from(a) * std[0]);
+                right.push(mean[1] + f64::from(b) * std[1]);
+            }
+        }
+        let usable = |q: Vector2<f64>| {
+            q.iter()
+                .all(|v| v.is_finite() && v.abs() <= MAX_ESTIMATE_RAD)
+        };
+        let mut spread = [(f64::INFINITY, f64::NEG_INFINITY); 2];
+        for (&l, &r) in left.iter().zip(&right) {
+            let psi = Vector2::new(l, r);
+            let q = self.forward(psi);
+            if !usable(q) {
+                return Err(NetworkError::Unusable {
+                    psi: psi.into(),
+                    q: q.into(),
+                });
+            }
+            for k in 0..2 {
+                spread[k] = (spread[k].0.min(q[k]), spread[k].1.max(q[k]));
+            }
+        }
+        let (mut pitch, mut roll) = (vec![0.0; left.len()], vec![0.0; left.len()]);
+        self.forward_batch_f32(&left, &right, &mut pitch, &mut roll);
+        for k in 0..left.len() {
+            let q = Vector2::new(pitch[k], roll[k]);
+            if !usable(q) {
+                return Err(NetworkError::UnusableF32 {
+                    psi: [left[k], right[k]],
+                    q: q.into(),
+                });
+            }
+        }
+        for (k, output) in ["pitch", "roll"].into_iter().enumerate() {
+            let (lo, hi) = spread[k];
+            if hi - lo <= MIN_SPREAD_RAD {
+                return Err(NetworkError::Constant {
+                    output,
+                    value: lo,
+                    spread: hi - lo,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks the estimates over the ankle's workspace: at an 11 x 11 grid of poses over the
+    /// joint range of `geometry`, the network at their exact actuator angles (inverse map) must
+    /// lie within the joint range widened by [`MAX_RANGE_EXCESS_RAD`], in f64 and in the f32
+    /// batch kernel. A network with an output bias of +5,000 (estimates near 1,900 rad) passes
+    /// [`MappingNetwork::new`]'s probe and fails here.
+    ///
+    /// # Errors
+    /// [`NetworkError::OutsideJointRange`] naming the joint, the pose and the estimate.
+    pub fn check_workspace(&self, geometry: &AnkleGeometry) -> Result<(), NetworkError> {
+        let (mut left, mut right, mut poses) = (Vec::new(), Vec::new(), Vec::new());
+        for i in 0..=10 {
+            for j in 0..=10 {
+                let q = geometry.joint_at_fraction(f64::from(i) / 10.0, f64::from(j) / 10.0);
+                if let Ok(psi) = geometry.inverse(q) {
+                    left.push(psi[0]);
+                    right.push(psi[1]);
+                    poses.push(q);
+                }
+            }
+        }
+        let (mut pitch, mut roll) = (vec![0.0; left.len()], vec![0.0; left.len()]);
+        self.forward_batch_f32(&left, &right, &mut pitch, &mut roll);
+        for (n, q) in poses.iter().enumerate() {
+            let psi = Vector2::new(left[n], right[n]);
+            let f64_estimate = self.forward(psi);
+            let f32_estimate = Vector2::new(pitch[n], roll[n]);
+            for (estimate, precision) in [(f64_estimate, ""), (f32_estimate, " in f32")] {
+                for (k, joint) in ["pitch", "roll"].into_iter().enumerate() {
+                    let [lo, hi] = geometry.joint_range[k];
+                    let e = estimate[k];
+                    if !(e >= lo - MAX_RANGE_EXCESS_RAD && e <= hi + MAX_RANGE_EXCESS_RAD) {
+                        return Err(NetworkError::OutsideJointRange {
+                            joint,
+                            psi: psi.into(),
+                            q: (*q).into(),
+                            estimate: e,
+                            range: [lo, hi],
+                            margin: MAX_RANGE_EXCESS_RAD,
+                            precision,
+                        });
+                    }
                 }
             }
         }
