@@ -93,12 +93,14 @@ impl Range {
 
     /// The range in words: "finite and > 0", "from 1 to 100", "in [0, 1)".
     pub fn describe(&self, whole: bool) -> String {
-        let n = |x: f64| format!("{x}");
+        let n = super::value::brief;
         if whole {
             return match (self.min, self.max) {
-                (Bound::Incl(a), Bound::Incl(b)) => format!("a whole number from {a} to {b}"),
-                (Bound::Incl(a), Bound::Open) => format!("a whole number >= {a}"),
-                (Bound::Open, Bound::Incl(b)) => format!("a whole number <= {b}"),
+                (Bound::Incl(a), Bound::Incl(b)) => {
+                    format!("a whole number from {} to {}", n(a), n(b))
+                }
+                (Bound::Incl(a), Bound::Open) => format!("a whole number >= {}", n(a)),
+                (Bound::Open, Bound::Incl(b)) => format!("a whole number <= {}", n(b)),
                 _ => "a whole number".into(),
             };
         }
@@ -108,18 +110,20 @@ impl Range {
             "finite"
         };
         match (self.min, self.max) {
-            (Bound::Incl(a), Bound::Excl(b)) if !self.infinite => format!("in [{a}, {b})"),
+            (Bound::Incl(a), Bound::Excl(b)) if !self.infinite => {
+                format!("in [{}, {})", n(a), n(b))
+            }
             (Bound::Incl(a), Bound::Incl(b)) if !self.infinite && a == -b && a < 0.0 => {
-                format!("finite and within +/- {b}")
+                format!("finite and within +/- {}", n(b))
             }
             (Bound::Incl(a), Bound::Incl(b)) if !self.infinite => {
-                format!("finite, >= {a} and <= {b}")
+                format!("finite, >= {} and <= {}", n(a), n(b))
             }
             (Bound::Excl(a), Bound::Incl(b)) if !self.infinite => {
-                format!("finite, > {a} and <= {b}")
+                format!("finite, > {} and <= {}", n(a), n(b))
             }
             (Bound::Excl(a), Bound::Excl(b)) if !self.infinite => {
-                format!("> {a} and < {b}")
+                format!("> {} and < {}", n(a), n(b))
             }
             (Bound::Incl(a), Bound::Open) if !self.infinite => format!("finite and >= {}", n(a)),
             (Bound::Excl(a), Bound::Open) if !self.infinite => format!("finite and > {}", n(a)),
@@ -373,7 +377,7 @@ impl Field {
     pub fn check(&self, v: &Value) -> Result<(), SettingError> {
         let invalid = || SettingError::Invalid {
             path: self.name.to_string(),
-            value: v.to_string(),
+            value: v.brief(),
             expected: self.expected(),
         };
         let numbers: Vec<f64> = match (self.shape, v) {

@@ -50,7 +50,27 @@ impl fmt::Display for Value {
     }
 }
 
+/// A number as a message shows it: as `{x}` writes it, but in exponent form where that would
+/// spell out tens of digits (1e300, 1e-320).
+pub fn brief(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e15).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
 impl Value {
+    /// The value as a message shows it: as [`Value`]'s `Display`, numbers in [`brief`] form.
+    pub fn brief(&self) -> String {
+        match self {
+            Value::Real(x) => brief(*x),
+            Value::Pair([l, r]) => format!("[{}, {}]", brief(*l), brief(*r)),
+            Value::Triple([x, y, z]) => format!("[{}, {}, {}]", brief(*x), brief(*y), brief(*z)),
+            other => other.to_string(),
+        }
+    }
+
     /// The value as TOML (`None` for an absent value).
     pub fn to_toml(&self) -> Option<toml::Value> {
         let reals = |v: &[f64]| toml::Value::Array(v.iter().map(|x| (*x).into()).collect());
