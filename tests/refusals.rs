@@ -372,6 +372,90 @@ fn a_model_mujoco_warns_about_is_refused() {
     Plant::from_xml_str(BUNDLED_MODEL_XML).unwrap();
 }
 
+// Item 19: render's inputs.
+/// A 0.2 s scenario of two PD controllers and a trace of it from `row(t)`.
+fn render_inputs(dir: &Path, rows: impl Fn(usize) -> Option<String>) -> PathBuf {
+    std::fs::write(
+        dir.join("tiny.toml"),
+        "name = \"tiny\"\nduration_s = 0.2\nseed = 1\nmapping = \"exact\"\n[reference]\n\
+         kind = \"step\"\nstart = [0.0, 0.0]\ntarget = [0.1, 0.1]\ntime_s = 0.1\n\
+         [[controller]]\nkind = \"pd\"\nname = \"a\"\n[[controller]]\nkind = \"pd\"\nname = \"b\"\n",
+    )
+    .unwrap();
+    let mut csv = String::from(
+        "t_s,a_pitch_true_rad,a_roll_true_rad,a_psi_left_rad,a_psi_right_rad,\
+         b_pitch_true_rad,b_roll_true_rad,b_psi_left_rad,b_psi_right_rad\n",
+    );
+    for k in 0..1000 {
+        match rows(k) {
+            Some(row) => {
+                csv.push_str(&row);
+                csv.push('\n');
+            }
+            None => break,
+        }
+    }
+    let trace = dir.join("trace.csv");
+    std::fs::write(&trace, csv).unwrap();
+    trace
+}
+
+#[test]
+fn render_refuses_a_trace_that_is_no_run_of_the_scenario_and_a_controller_twice() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let args = |controllers: &str| {
+        let mut a = vec![
+            "render".to_string(),
+            "tiny.toml".into(),
+            "--trace".into(),
+            "trace.csv".into(),
+            "--out".into(),
+            "clip.gif".into(),
+            "--from".into(),
+            "0.1".into(),
+            "--to".into(),
+            "0.15".into(),
+        ];
+        if !controllers.is_empty() {
+            a.extend(["--controllers".to_string(), controllers.to_string()]);
+        }
+        a
+    };
+    let run = |controllers: &str, needles: &[&str]| {
+        let a = args(controllers);
+        let a: Vec<&str> = a.iter().map(String::as_str).collect();
+        let out = ankle_mppi(d, &a);
+        let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+        assert!(!out.status.success(), "{a:?}: {stderr}");
+        for n in needles {
+            assert!(stderr.contains(n), "{a:?}: {stderr:?} lacks {n:?}");
+        }
+        assert!(!d.join("clip.gif").exists());
+    };
+    let rest = |t: f64| format!("{t:.3},0.0,0.0,0.0,0.0,0.0,0.0,0.0,0.0");
+    // Angles of 1e308 rad.
+    render_inputs(d, |k| {
+        (k < 200).then(|| {
+            let t = k as f64 * 1e-3;
+            if k == 120 {
+                format!("{t:.3},1e308,0.0,0.0,0.0,0.0,0.0,0.0,0.0")
+            } else {
+                rest(t)
+            }
+        })
+    });
+    run("", &["trace.csv", "a_pitch_true_rad", "1e308"]);
+    // Times of another run: 10 s of trace for a 0.2 s scenario, and one that starts late.
+    render_inputs(d, |k| (k < 1000).then(|| rest(k as f64 * 1e-2)));
+    run("", &["trace.csv", "0.2 s"]);
+    render_inputs(d, |k| (k < 200).then(|| rest(0.5 + k as f64 * 1e-3)));
+    run("", &["trace.csv", "0.5"]);
+    // A controller named twice.
+    render_inputs(d, |k| (k < 200).then(|| rest(k as f64 * 1e-3)));
+    run("a,a", &["'a'", "twice"]);
+}
+
 // Item 2.
 #[test]
 fn mppi_settings_whose_products_overflow_are_refused_before_the_run() {

@@ -179,8 +179,9 @@ pub fn find_trace(name: &str, given: Option<PathBuf>) -> Result<PathBuf, RenderE
 }
 
 /// Checks a request: the settings, the model, the controllers (by name, against the
-/// scenario's), the trace (every column read), the window against the run, the frame count and
-/// the clip's size.
+/// scenario's, each once), the trace (every column read, its times a run of the scenario's,
+/// its angles those of a valid run: [`TracePoses::check_run`]), the window against the run,
+/// the frame count and the clip's size.
 ///
 /// # Errors
 /// The first problem found, naming it ([`RenderError`]), before anything is drawn.
@@ -196,7 +197,14 @@ pub fn prepare(request: ClipRequest) -> Result<Prepared, RenderError> {
         Some(list) => list.clone(),
     };
     let mut panels = Vec::new();
-    for name in &names {
+    for (i, name) in names.iter().enumerate() {
+        if names[..i].contains(name) {
+            return Err(RenderError::Invalid {
+                what: "controller",
+                value: format!("'{name}'"),
+                rule: "is named twice: each panel shows one controller, name each once".into(),
+            });
+        }
         let Some(c) = all.iter().find(|c| &c.name == name) else {
             return Err(RenderError::Invalid {
                 what: "controller",
@@ -220,6 +228,11 @@ pub fn prepare(request: ClipRequest) -> Result<Prepared, RenderError> {
         });
     }
     let poses = TracePoses::read(&request.trace, &names)?;
+    poses.check_run(
+        plant.valid_joint_angles(),
+        request.scenario.duration_s,
+        plant.timestep(),
+    )?;
     let window = s.window(request.event_s, poses.end_s())?;
     let times = s.frame_times(window)?;
     #[cfg(feature = "render")]

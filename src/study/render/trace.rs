@@ -144,6 +144,105 @@ impl TracePoses {
         })
     }
 
+    /// Checks that the trace is a run of the scenario on the model: its times those of a run
+    /// of `duration_s` at the model's timestep `dt` (from 0, a tick apart, to the run's last
+    /// tick, or its end), its joint angles inside `valid` (rows pitch, roll; columns lower,
+    /// upper: the angles past which a run stops as diverged,
+    /// [`crate::plant::Plant::valid_joint_angles`]) and its motor angles within half a turn.
+    /// A trace of another run, or one edited to 1e308 rad, is refused before any drawing.
+    ///
+    /// # Errors
+    /// [`RenderError::Trace`] naming the row, the column or the time, and what a run has.
+    pub fn check_run(
+        &self,
+        valid: [[f64; 2]; 2],
+        duration_s: f64,
+        dt: f64,
+    ) -> Result<(), RenderError> {
+        let path = &self.path;
+        let half = 0.5 * dt;
+        let (first, end) = (self.t[0], self.end_s());
+        if first.abs() > half {
+            return Err(problem(
+                path,
+                format!(
+                    "the trace starts at t = {first} s, not at 0: not a run of this scenario \
+                     (duration_s = {duration_s} s)"
+                ),
+            ));
+        }
+        if !(end >= duration_s - dt - half && end <= duration_s + half) {
+            return Err(problem(
+                path,
+                format!(
+                    "the trace ends at t = {end} s, and a run of this scenario (duration_s = \
+                     {duration_s} s) ends at {:.3} s: a trace of another run?",
+                    duration_s - dt
+                ),
+            ));
+        }
+        if let Some(w) = self
+            .t
+            .windows(2)
+            .position(|w| (w[1] - w[0] - dt).abs() > half)
+        {
+            return Err(problem(
+                path,
+                format!(
+                    "row {}: the time steps from {} to {} s, and a run steps by the model's \
+                     timestep, {dt} s",
+                    w + 3,
+                    self.t[w],
+                    self.t[w + 1]
+                ),
+            ));
+        }
+        let number = |v: f64| {
+            if v.abs() >= 1e6 {
+                format!("{v:e}")
+            } else {
+                format!("{v}")
+            }
+        };
+        for c in &self.controllers {
+            for (row, values) in c.rows.iter().enumerate() {
+                for (k, joint) in ["pitch", "roll"].into_iter().enumerate() {
+                    let [lo, hi] = valid[k];
+                    let q = values[k];
+                    if !(lo..=hi).contains(&q) {
+                        return Err(problem(
+                            path,
+                            format!(
+                                "row {}: {}_{joint}_true_rad = {} rad is outside the angles a \
+                                 valid run has ([{lo}, {hi}] rad: past them a run stops as \
+                                 diverged)",
+                                row + 2,
+                                c.name,
+                                number(q)
+                            ),
+                        ));
+                    }
+                }
+                for (k, leg) in ["left", "right"].into_iter().enumerate() {
+                    let psi = values[2 + k];
+                    if psi.abs() > std::f64::consts::PI {
+                        return Err(problem(
+                            path,
+                            format!(
+                                "row {}: {}'s {leg} motor angle {} rad is more than half a turn \
+                                 from its zero: not a pose of the mechanism",
+                                row + 2,
+                                c.name,
+                                number(psi)
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// The last logged time, s.
     pub fn end_s(&self) -> f64 {
         *self.t.last().expect("at least two rows")
