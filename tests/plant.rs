@@ -161,10 +161,11 @@ fn a_diverging_simulation_stops_with_the_tick_the_time_and_the_cause() {
     assert!(err.contains("gear"), "{err}");
     // A timestep 100 times too large: MuJoCo would reset the state and go on; the run must
     // stop instead.
-    for (edited, what) in [(
-        xml.replace("timestep=\"0.001\"", "timestep=\"0.1\""),
-        "timestep",
-    )] {
+    {
+        let (edited, what) = (
+            xml.replace("timestep=\"0.001\"", "timestep=\"0.1\""),
+            "timestep",
+        );
         assert_ne!(edited, xml, "{what}: the edit applies");
         let mut plant = Plant::from_xml_str(&edited).unwrap();
         let episode = Episode {

@@ -61,7 +61,8 @@ pub fn brief(x: f64) -> String {
 }
 
 impl Value {
-    /// The value as a message shows it: as [`Value`]'s `Display`, numbers in [`brief`] form.
+    /// The value as a message shows it: as [`Value`]'s `Display`, but a number in exponent
+    /// form where `Display` would spell out tens of digits (1e300, 1e-320).
     pub fn brief(&self) -> String {
         match self {
             Value::Real(x) => brief(*x),

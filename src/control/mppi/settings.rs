@@ -348,7 +348,8 @@ impl MppiSettings {
             ));
         }
         let reach = self.exploration_variance.sqrt() * self.horizon as f64 * self.rollout_dt();
-        if !(reach <= MAX_ROLLOUT_REACH_RAD) {
+        // NaN never arises: each factor is checked finite and in range above.
+        if reach > MAX_ROLLOUT_REACH_RAD {
             return Err(invalid(
                 "exploration_variance",
                 format!(
