@@ -292,7 +292,7 @@ mod tests {
             SettingError::Invalid {
                 path: "mppi.temperature".into(),
                 value: "-1".into(),
-                expected: "finite and > 0".into()
+                expected: "finite, >= 0.0001 and <= 10000".into()
             }
         );
         let err = s.with("lambda", Value::Count(3)).unwrap_err();
