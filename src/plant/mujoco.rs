@@ -5,8 +5,11 @@
 //! pitch and roll joints, and how far the closed loops have opened). Controllers get only the
 //! first.
 
+use std::cell::RefCell;
+use std::ffi::{CStr, c_char};
+use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::sync::{Arc, Once};
 
 use mujoco_rs::prelude::*;
 use nalgebra::Vector2;
@@ -22,11 +25,19 @@ pub const DEFAULT_MODEL: &str = "assets/ankle_fourbar.xml";
 /// (`results/sweep/literal/`); the diverging runs of `tests/plant.rs` open them by 70-130 mm.
 /// At 10 mm the constraint solver has lost the mechanism.
 pub const MAX_LOOP_GAP_M: f64 = 1e-2;
-/// The largest ankle angle a valid state may have, rad: half a turn. The joints' soft limits
-/// let a controller that winds up press a joint almost a radian past its range (the literal
-/// MPPI does, `results/sweep/literal/`), so the bound is where the mechanism would have come
-/// apart, not the range.
+/// The largest ankle angle a valid state may have, rad: half a turn, where the mechanism
+/// would have come apart. [`MAX_PAST_RANGE_RAD`] is the tighter bound for the bundled model's
+/// ranges; this one holds whatever a model's ranges are.
 pub const MAX_JOINT_RAD: f64 = std::f64::consts::PI;
+/// How far past its range (the model's `range`) an ankle joint may be in a valid state, rad.
+/// The joints' limits are soft: a controller that winds up presses a joint into its stop, and
+/// the committed runs go 0.82 rad past the range at most (a wound-up literal MPPI, roll at
+/// -1.167 rad, `results/sweep/literal/`: the worst of its 480 runs, measured on their
+/// traces). A push of 100 N m on both joints, the most a scenario may give
+/// ([`crate::plant::spec::MAX_PUSH_NM`]), presses the foot 0.62 rad past. Beyond 1 rad the
+/// foot has been driven through its stop (a 200 N m push takes roll to -1.71 rad): the run is
+/// no longer one of this ankle.
+pub const MAX_PAST_RANGE_RAD: f64 = 1.0;
 
 /// The bundled model's MJCF, compiled into the binary: [`Plant::load`] of [`DEFAULT_MODEL`]
 /// uses it where no such file exists (a binary run outside a checkout).
@@ -50,6 +61,19 @@ pub enum PlantError {
         path: PathBuf,
         /// MuJoCo's own message.
         message: String,
+    },
+    /// MuJoCo warned while it read or compiled the model: it then compiles another model than
+    /// the one written (a `mass="nan"` becomes the mass of the geom's density) and goes on.
+    #[error(
+        "MuJoCo warned while loading the model {path}: {warnings} (it then compiles another \
+         model than the one written, e.g. a NaN mass is replaced by one from the geom's \
+         density); fix the model"
+    )]
+    Warned {
+        /// The model's path.
+        path: PathBuf,
+        /// MuJoCo's warnings, joined.
+        warnings: String,
     },
     /// The model lacks an object the ankle needs.
     #[error(
@@ -92,8 +116,9 @@ pub enum PlantError {
     },
     /// The simulation left the states a valid run can have: MuJoCo's instability warnings
     /// (bad qpos, qvel or qacc: MuJoCo then resets the state and goes on, so without this
-    /// check a diverged run would look normal), a non-finite state, a joint beyond
-    /// [`MAX_JOINT_RAD`], or a loop-closure gap over [`MAX_LOOP_GAP_M`].
+    /// check a diverged run would look normal), a non-finite state, a joint more than
+    /// [`MAX_PAST_RANGE_RAD`] past its range or beyond [`MAX_JOINT_RAD`], or a loop-closure
+    /// gap over [`MAX_LOOP_GAP_M`].
     #[error("the simulation diverged at tick {tick} (t = {time:.3} s): {cause}")]
     Diverged {
         /// Steps since the reset.
@@ -141,6 +166,7 @@ struct Indices {
     joint_pos: [usize; 2],
     joint_vel: [usize; 2],
     actuators: [usize; 2],
+    joints: [usize; 2],
     motor_qpos: [usize; 2],
     joint_qpos: [usize; 2],
     joint_dofs: [usize; 2],
@@ -166,6 +192,8 @@ pub struct Plant {
     data: MjData<Arc<MjModel>>,
     idx: Indices,
     torque_limit: [[f64; 2]; 2],
+    /// The ankle joints' ranges, rows (pitch, roll), columns (lower, upper), rad.
+    joint_range: [[f64; 2]; 2],
     path: PathBuf,
     source: ModelSource,
     /// The start pose when it is not qpos0 (a variant with geometry errors).
@@ -181,6 +209,71 @@ impl std::fmt::Debug for Plant {
     }
 }
 
+thread_local! {
+    /// MuJoCo's warnings on this thread while [`mujoco_warnings_of`] runs (None otherwise).
+    static MUJOCO_WARNINGS: RefCell<Option<Vec<String>>> = const { RefCell::new(None) };
+}
+
+/// MuJoCo's warning handler (`mju_user_warning`): while [`mujoco_warnings_of`] runs on this
+/// thread it records the warning; otherwise it prints it to stderr, as MuJoCo's own handler
+/// does (the run-time warnings, bad qacc and the like, are also counted in `MjData`, which
+/// [`Plant::check_state`] reads).
+extern "C" fn on_mujoco_warning(message: *const c_char) {
+    let text = if message.is_null() {
+        String::new()
+    } else {
+        // SAFETY: MuJoCo passes a NUL-terminated message that lives for the call.
+        unsafe { CStr::from_ptr(message) }
+            .to_string_lossy()
+            .into_owned()
+    };
+    let recorded = MUJOCO_WARNINGS.with(|w| match w.try_borrow_mut() {
+        Ok(mut list) => list.as_mut().map(|l| l.push(text.clone())).is_some(),
+        Err(_) => false,
+    });
+    if !recorded {
+        // Never panics (a panic could not unwind into MuJoCo).
+        let _ = writeln!(std::io::stderr(), "WARNING: {text}");
+    }
+}
+
+/// Runs `load` (a MuJoCo parse and compile) and returns what it returned with the warnings
+/// MuJoCo gave meanwhile on this thread. MuJoCo reports a parse warning (a NaN in the XML,
+/// for one) only through its warning handler, not in the load's error buffer: the handler is
+/// installed once, on the first load.
+fn mujoco_warnings_of<T>(load: impl FnOnce() -> T) -> (T, Vec<String>) {
+    static HANDLER: Once = Once::new();
+    HANDLER.call_once(|| {
+        // SAFETY: a one-word store of a handler valid for the whole program into MuJoCo's
+        // global, once; MuJoCo reads it only to report a warning.
+        unsafe { mujoco_rs::mujoco_c::mju_user_warning = Some(on_mujoco_warning) };
+    });
+    MUJOCO_WARNINGS.with(|w| *w.borrow_mut() = Some(Vec::new()));
+    let out = load();
+    let warnings = MUJOCO_WARNINGS.with(|w| w.borrow_mut().take().unwrap_or_default());
+    (out, warnings)
+}
+
+/// [`MjModel::from_xml_string`] (`path` names it in errors) or, with `file`, `MjModel::from_xml`
+/// of the file, refusing a model MuJoCo warned about.
+fn compile(xml: Option<&str>, path: &Path) -> Result<MjModel, PlantError> {
+    let (model, warnings) = mujoco_warnings_of(|| match xml {
+        Some(text) => MjModel::from_xml_string(text).map_err(|e| e.to_string()),
+        None => MjModel::from_xml(path).map_err(|e| e.to_string()),
+    });
+    let model = model.map_err(|message| PlantError::Load {
+        path: path.to_path_buf(),
+        message,
+    })?;
+    if !warnings.is_empty() {
+        return Err(PlantError::Warned {
+            path: path.to_path_buf(),
+            warnings: warnings.join("; "),
+        });
+    }
+    Ok(model)
+}
+
 impl Plant {
     /// Loads a model file and checks that it has every joint, actuator, sensor and equality
     /// the ankle needs. [`DEFAULT_MODEL`] where no such file exists (the binary run from
@@ -189,16 +282,12 @@ impl Plant {
     /// # Errors
     /// [`PlantError::Io`] for a missing file, [`PlantError::Load`] for a file MuJoCo refuses,
     /// [`PlantError::Missing`] / [`PlantError::Malformed`] for a model without the expected
-    /// objects.
+    /// objects (or a motor without torque limits: a `ctrlrange` with lower < 0 < upper).
     pub fn load(path: impl AsRef<Path>) -> Result<Self, PlantError> {
         let path = path.as_ref().to_path_buf();
         if path == Path::new(DEFAULT_MODEL) && !path.exists() {
             // Outside a checkout: the copy compiled into the binary, under the same name.
-            let model =
-                MjModel::from_xml_string(BUNDLED_MODEL_XML).map_err(|e| PlantError::Load {
-                    path: path.clone(),
-                    message: e.to_string(),
-                })?;
+            let model = compile(Some(BUNDLED_MODEL_XML), &path)?;
             let source = ModelSource::Xml(BUNDLED_MODEL_XML.to_string());
             return Self::from_compiled(Arc::new(model), path, source);
         }
@@ -207,10 +296,7 @@ impl Plant {
             path: path.clone(),
             source,
         })?;
-        let model = MjModel::from_xml(&path).map_err(|e| PlantError::Load {
-            path: path.clone(),
-            message: e.to_string(),
-        })?;
+        let model = compile(None, &path)?;
         Self::from_compiled(Arc::new(model), path.clone(), ModelSource::File(path))
     }
 
@@ -220,10 +306,7 @@ impl Plant {
     /// As for [`Plant::load`].
     pub fn from_xml_str(xml: &str) -> Result<Self, PlantError> {
         let path = PathBuf::from("<string>");
-        let model = MjModel::from_xml_string(xml).map_err(|e| PlantError::Load {
-            path: path.clone(),
-            message: e.to_string(),
-        })?;
+        let model = compile(Some(xml), &path)?;
         Self::from_compiled(Arc::new(model), path, ModelSource::Xml(xml.to_string()))
     }
 
@@ -233,8 +316,11 @@ impl Plant {
         source: ModelSource,
     ) -> Result<Self, PlantError> {
         let idx = Indices::find(&model, &path)?;
+        check_inertia(&model, &path)?;
         let ctrl = model.actuator_ctrlrange();
         let torque_limit = [ctrl[idx.actuators[0]], ctrl[idx.actuators[1]]];
+        let range = model.jnt_range();
+        let joint_range = [range[idx.joints[0]], range[idx.joints[1]]];
         let mut data = MjData::new(Arc::clone(&model));
         data.forward();
         Ok(Self {
@@ -242,6 +328,7 @@ impl Plant {
             data,
             idx,
             torque_limit,
+            joint_range,
             path,
             source,
             initial_qpos: None,
@@ -332,6 +419,19 @@ impl Plant {
         self.torque_limit
     }
 
+    /// The ankle angles a valid state may have (rad): rows (pitch, roll), columns (lower,
+    /// upper), each joint's range widened by [`MAX_PAST_RANGE_RAD`] and within
+    /// [`MAX_JOINT_RAD`]. What [`Plant::check_state`] holds a run to, and so the most any
+    /// trace of a run can show.
+    pub fn valid_joint_angles(&self) -> [[f64; 2]; 2] {
+        self.joint_range.map(|[lo, hi]| {
+            [
+                (lo - MAX_PAST_RANGE_RAD).max(-MAX_JOINT_RAD),
+                (hi + MAX_PAST_RANGE_RAD).min(MAX_JOINT_RAD),
+            ]
+        })
+    }
+
     /// What the robot measures: motor angles and velocities from the encoder sensors.
     ///
     /// MuJoCo computes its sensors in the forward pass at the start of `mj_step`, before it
@@ -397,8 +497,9 @@ impl Plant {
     }
 
     /// Checks the state after a step: MuJoCo's bad-qpos, bad-qvel and bad-qacc warnings since
-    /// the last reset, a non-finite position or velocity, an ankle joint beyond
-    /// [`MAX_JOINT_RAD`] (the loop-closure gap: [`Plant::check_loop_gap`]).
+    /// the last reset, a non-finite position or velocity, an ankle joint more than
+    /// [`MAX_PAST_RANGE_RAD`] past its range or beyond [`MAX_JOINT_RAD`] (the loop-closure
+    /// gap: [`Plant::check_loop_gap`]).
     ///
     /// # Errors
     /// [`PlantError::Diverged`] naming the time and the first check that failed.
@@ -437,6 +538,15 @@ impl Plant {
         let qpos = self.data.qpos();
         for (i, joint) in names::JOINTS.iter().enumerate() {
             let q = qpos[self.idx.joint_qpos[i]];
+            let [lo, hi] = self.joint_range[i];
+            let past = (lo - q).max(q - hi);
+            if past > MAX_PAST_RANGE_RAD {
+                return fail(format!(
+                    "the {joint} joint is at {q:.3} rad, {past:.3} rad past its range [{lo}, \
+                     {hi}] rad (a valid state stays within {MAX_PAST_RANGE_RAD} rad of it): the \
+                     foot has been driven through its stop"
+                ));
+            }
             if q.abs() > MAX_JOINT_RAD {
                 return fail(format!(
                     "the {joint} joint is at {q:.3} rad, more than half a turn: the mechanism \
@@ -503,6 +613,28 @@ impl Plant {
     }
 }
 
+/// Every body but the world must weigh something finite and positive, with finite,
+/// non-negative principal inertias: what MuJoCo compiled, whatever the file wrote.
+fn check_inertia(model: &MjModel, path: &Path) -> Result<(), PlantError> {
+    for b in 1..model.body_mass().len() {
+        let (mass, inertia) = (model.body_mass()[b], model.body_inertia()[b]);
+        if !(mass.is_finite() && mass > 0.0 && inertia.iter().all(|i| i.is_finite() && *i >= 0.0)) {
+            let name = model
+                .id_to_name(MjtObjBase::mjOBJ_BODY, b)
+                .map_or_else(|| format!("body {b}"), str::to_string);
+            return Err(PlantError::Malformed {
+                path: path.to_path_buf(),
+                name,
+                problem: format!(
+                    "is a body of mass {mass} kg and inertia {inertia:?} kg m^2: every body \
+                     must have a finite mass > 0 and finite inertias >= 0"
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
 impl Indices {
     fn find(model: &MjModel, path: &Path) -> Result<Self, PlantError> {
         let missing = |kind: &'static str, name: &str| PlantError::Missing {
@@ -544,6 +676,7 @@ impl Indices {
             joint_pos: [0; 2],
             joint_vel: [0; 2],
             actuators: [0; 2],
+            joints: [0; 2],
             motor_qpos: [0; 2],
             joint_qpos: [0; 2],
             joint_dofs: [0; 2],
@@ -553,6 +686,17 @@ impl Indices {
         for i in 0..2 {
             let m = joint(names::MOTORS[i])?;
             let j = joint(names::JOINTS[i])?;
+            let [lo, hi] = model.jnt_range()[j];
+            if !(model.jnt_limited()[j] && lo.is_finite() && hi.is_finite() && lo < hi) {
+                return Err(malformed(
+                    names::JOINTS[i],
+                    "is a joint without a range: the reference's reachability and the \
+                     divergence guard are read from it; give it range=\"LOWER UPPER\" in rad \
+                     as assets/ankle_fourbar.xml does"
+                        .into(),
+                ));
+            }
+            idx.joints[i] = j;
             idx.motor_qpos[i] = model.jnt_qposadr()[m] as usize;
             idx.joint_qpos[i] = model.jnt_qposadr()[j] as usize;
             idx.motor_dofs[i] = model.jnt_dofadr()[m] as usize;
@@ -586,6 +730,45 @@ impl Indices {
                     format!(
                         "is an actuator that does not drive joint '{}'",
                         names::MOTORS[i]
+                    ),
+                ));
+            }
+            // gear x ctrl is the torque on the crank: the controllers command it in N m.
+            let gear = model.actuator_gear()[model.actuator_outadr()[a] as usize][0];
+            if gear != 1.0 {
+                return Err(malformed(
+                    names::MOTORS[i],
+                    format!(
+                        "is a motor with gear=\"{gear}\": the controllers command the crank's \
+                         torque in N m and MuJoCo applies gear x ctrl, so a gear other than +1 \
+                         scales every torque (a negative one reverses it: the feedback turns \
+                         positive); give it gear=\"1\" (a gearbox's ratio belongs in \
+                         ctrlrange and the armature)"
+                    ),
+                ));
+            }
+            // The motor's torque limits (N m): without `ctrlrange` MuJoCo leaves [0, 0] (and
+            // does not limit), which `Plant::set_torque` would turn into no torque at all.
+            let [lo, hi] = model.actuator_ctrlrange()[a];
+            if !(model.actuator_ctrllimited()[a]
+                && lo.is_finite()
+                && hi.is_finite()
+                && lo < 0.0
+                && hi > 0.0)
+            {
+                let given = if model.actuator_ctrllimited()[a] {
+                    format!("its ctrlrange is [{lo}, {hi}] N m")
+                } else {
+                    "it has no ctrlrange".to_string()
+                };
+                return Err(malformed(
+                    names::MOTORS[i],
+                    format!(
+                        "is a motor without torque limits that push both ways ({given}): the \
+                         plant saturates every torque at them (at 0 without a ctrlrange), so the \
+                         controllers' torques would not reach the motor; give it \
+                         ctrlrange=\"LOWER UPPER\" in N m with LOWER < 0 < UPPER, e.g. \
+                         ctrlrange=\"-45 45\" as assets/ankle_fourbar.xml does"
                     ),
                 ));
             }
