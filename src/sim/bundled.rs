@@ -41,7 +41,7 @@ pub const SCENARIOS: [(&str, &str); 9] = [
 ];
 
 /// Every `scenarios/sweeps/*.toml`: (name, text).
-pub const SWEEPS: [(&str, &str); 6] = [
+pub const SWEEPS: [(&str, &str); 7] = [
     (
         "limit_below",
         include_str!("../../scenarios/sweeps/limit_below.toml"),
@@ -57,6 +57,10 @@ pub const SWEEPS: [(&str, &str); 6] = [
     (
         "mppi_variants",
         include_str!("../../scenarios/sweeps/mppi_variants.toml"),
+    ),
+    (
+        "population",
+        include_str!("../../scenarios/sweeps/population.toml"),
     ),
     (
         "robustness",
