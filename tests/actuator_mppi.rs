@@ -186,8 +186,12 @@ fn with_the_actuator_loop_modelled_mppi_holds_a_limit_the_kinematic_rollout_runs
         let new = evaluate(&trace, &reference, Some(&limits));
         // Measured (seeds 1-3, 2 s runs): 0.1-0.2 mrad against 40 mrad.
         assert!(new.max_violation_rad < 0.002, "seed {seed}: {new:?}");
-        // It still goes as far as the limit lets it.
-        assert!(new.steady_state_error_rad < 0.06, "seed {seed}: {new:?}");
+        // It still goes as far as the limit lets it: it settles at the clipped target (measured
+        // 57 ms on seed 1) within the 0.3 s after the step.
+        assert!(
+            new.settling_feasible_s.is_some_and(|t| t < 0.2),
+            "seed {seed}: {new:?}"
+        );
     }
     assert!(old.max_violation_rad > 0.02, "{old:?}");
 }
