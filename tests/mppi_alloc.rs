@@ -241,10 +241,19 @@ fn ticks_do_not_allocate() {
     assert!(sink.iter().all(|v| v.is_finite()));
     assert_eq!(allocations() - before, 0, "the robot's stages allocated");
 
-    // The linear MPC: its own data are updated in place, but Clarabel's solve allocates once
-    // per call (measured: 1.0 per tick); the bound makes a change that adds more show.
-    {
-        let spec = ankle_mppi::control::registry::ControllerSpec::default_of("mpc");
+    // The linear MPC: its own data are updated in place and its round-trip predictor keeps a
+    // fixed ring, but Clarabel's solve allocates once per call (measured: 1.0 per tick; it is
+    // its timers' map of sub-timers, cleared and refilled every solve, in
+    // clarabel::timers); the bound makes a change that adds more show. The ideal plant's
+    // settings, and the hardware's round trip (2 ticks, a 300 Hz lag) with the soft limits
+    // active: the states beyond the upper limits make the slacks positive, and outside the
+    // workspace the tick goes limp.
+    for (delay_ticks, bandwidth_hz) in [(0usize, 0.0), (2, 300.0)] {
+        let spec = ankle_mppi::control::registry::ControllerSpec::default_of("mpc")
+            .with_setting("delay_ticks", &toml::Value::Integer(delay_ticks as i64))
+            .unwrap()
+            .with_setting("bandwidth_hz", &toml::Value::Float(bandwidth_hz))
+            .unwrap();
         let ctx = ankle_mppi::control::kind::BuildContext {
             mapping: mapping.clone(),
             seed: 1,
@@ -255,13 +264,24 @@ fn ticks_do_not_allocate() {
         // The first tick builds the solver (its matrices, the factorisation's structure).
         let _ = mpc.tick(&at(Vector2::zeros()), &reference, Some(&limits));
         let before = allocations();
-        for k in 0..50 {
-            let m = at(states[k % 2]);
-            let _ = mpc.tick(&m, &reference, Some(&limits));
+        let mut faults = 0;
+        for k in 0..60 {
+            let m = at(states[k % states.len()]);
+            let (command, status) = mpc.tick(&m, &reference, Some(&limits));
+            assert!(command.torque.iter().all(|t| t.is_finite()));
+            faults += usize::from(status.fault.is_some());
         }
-        let per_tick = (allocations() - before) as f64 / 50.0;
-        println!("mpc: {per_tick:.1} allocations per tick in the solver's steady state");
-        assert!(per_tick <= 1.0, "{per_tick} allocations per MPC tick");
+        let during = allocations() - before;
+        let solves = 60 - faults;
+        println!(
+            "mpc (D {delay_ticks}, {bandwidth_hz} Hz): {during} allocations in 60 ticks, {solves} \
+             of them solves"
+        );
+        assert!(
+            during <= solves,
+            "{during} allocations in {solves} MPC solves"
+        );
+        assert_eq!(faults, 15, "{faults} faults");
     }
 
     // The counter does see this thread's allocations.

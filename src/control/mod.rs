@@ -94,8 +94,9 @@ pub enum TickFault {
     /// Every evaluated MPPI rollout had a non-finite cost (it left the mapping's workspace), so
     /// the nominal input sequence was kept unchanged this tick.
     NoFiniteRollout,
-    /// The MPC's QP solver reported no solution (e.g. infeasible hard limits); the tick fell
-    /// back to the clipped-reference PD.
+    /// The MPC's QP solver reported no solution (a numerical failure or its iteration limit:
+    /// the joint limits are soft, so the QP is always feasible); the tick fell back to the
+    /// clipped-reference PD with the MPC's `fallback_kp`, `fallback_kd`.
     SolverFailed,
     /// A motor's reading was lost (not finite): the tick ran on its last good angle with zero
     /// velocity ([`guard`]).

@@ -1,29 +1,95 @@
 //! Linear MPC as a quadratic program, solved every tick with Clarabel (a pure-Rust
 //! interior-point solver): the paper's Section I claim, "linear MPC ... unsuitable for
-//! high-frequency control", made testable.
+//! high-frequency control", made testable, on the ideal plant and on the robot as it really is.
 //!
 //! **Model.** The ankle linearised at the measured state, in joint space: a double integrator
-//! q'' = J B tau + d, with J the mapping's Jacobian at the measured psi, B = diag(1 / I) the
-//! motors' inertia (the same model as the CBF filter, [`crate::control::pd_cbf`]) and d a
-//! disturbance observer's estimate of the acceleration the model leaves out (gravity above
-//! all), held over the horizon. The measurement is one tick old (the plant's readings are), so
-//! the horizon starts from it carried forward over `latency_ticks` with the torque sent.
 //!
-//! **Problem.** Over H steps of h seconds (default 10 x 2 ms = 20 ms), with the inputs held
-//! over each step, minimise
-//! sum_k Q |q_k - q^d_k|^2 + W |q_dot_k - q_dot^d_k|^2 + R |tau_k|^2
-//! subject to the joint limits at every predicted step (hard) and |tau_k| <= tau_max (hard),
-//! with q^d_k the reference extrapolated along its velocity. Condensed: the decision variables
-//! are the 2H torques only (q_k is affine in them), so the QP has 2H variables, 4H joint-limit
-//! rows and 4H torque rows. The first torque is applied.
+//! ```text
+//! q'' = J B tau_applied + d
+//! ```
+//!
+//! with J the mapping's Jacobian at the measured psi, B = diag(1 / I) the motors' inertia (the
+//! same model as the CBF filter, [`crate::control::pd_cbf`]) and d a disturbance observer's
+//! estimate of the acceleration the model leaves out (gravity, friction, a torque constant's
+//! error), held over the horizon. Time runs in control ticks of dt = 1 ms, the motion by
+//! semi-implicit Euler (v += a dt, then q += v dt, as MuJoCo's integrator).
+//!
+//! **The loop's round trip.** The actuator path is the one of MPPI's actuator model
+//! ([`crate::control::mppi::model`], same settings, same numbers from `ankle-mppi identify`):
+//!
+//! ```text
+//! command u ──(dead time D ticks)──> tau_cmd ──(first-order lag, a = 1 - exp(-2 pi f dt))──> tau_applied
+//! tau_{n+1} = tau_n + a (e_n - tau_n)        (e_n: the command entering the lag at tick n)
+//! ```
+//!
+//! Ticks are counted from the state x_0 that the reading describes (the plant's readings are
+//! one tick old, so x_1 is the state now). A command computed from x_0 first moves the motors
+//! from x_{D+1} on (`delay_ticks` D: 0 on the ideal plant, whose torque acts in the step it is
+//! set; 2 on the `hardware` profile, one tick of bus delay and one of the 300 Hz lag, which
+//! MuJoCo's `filterexact` actuator applies a step late). With `bandwidth_hz` f = 0 there is no
+//! lag (a = 1). The D commands already sent and not yet in the lag, and the lag's state tau_0
+//! at x_0 (run on the commands sent, clamped to the torque bound), are kept by the controller,
+//! so the reading is carried forward over the whole round trip before the horizon starts (a
+//! Smith predictor, as MPPI's `rollout_origin = "predicted"`):
+//!
+//! ```text
+//! for n = 0..D:   x_{n+1} = move(x_n, tau_n);   tau_{n+1} = tau_n + a (c_n - tau_n)   (n < D)
+//! ```
+//!
+//! c_0..c_{D-1} the commands in flight, oldest first. The horizon starts from x_{D+1} with the
+//! lag at tau_D; the command u_0 of this tick enters the lag next (tau_{D+1} = tau_D + a (u_0 -
+//! tau_D)). The disturbance observer compares each measured acceleration with the one the
+//! model's applied torque explains (J B tau_0 over x_0 -> x_1), not the one of the command
+//! sent, which the loop has not applied yet.
+//!
+//! **Problem.** Over H steps of h = m dt (default 10 x 2 ms = 20 ms; m whole ticks), the
+//! inputs u_0..u_{H-1} held over each step, the state at the end of step k is
+//! x_{D+1+(k+1)m} =: (q_k, v_k). It is affine in the inputs:
+//!
+//! ```text
+//! q_k = q_free_k + sum_{j<=k} g_{k-j} J B u_j        v_k = v_free_k + sum_{j<=k} g'_{k-j} J B u_j
+//! q_free_k = q_{D+1} + N_k dt v_{D+1} + l_k J B tau_D + c_k d      (N_k = (k+1) m ticks)
+//! ```
+//!
+//! with the scalars g, g' (the lagged response to a unit input held over one step), l (the lag's
+//! state decaying) and c (a constant acceleration) computed once from D, f, m (the lag is the
+//! same for both motors, so every input's effect is a scalar times J B). The QP, over the 2H
+//! torques u and 2H slacks s (one per step and joint):
+//!
+//! ```text
+//! minimise   sum_k Q |q_k - q^d_k|^2 + W |v_k - q_dot^d|^2 + R |u_k|^2 + rho sum_{k,i} s_{k,i}
+//! subject to lo_i - s_{k,i} <= q_{k,i} <= hi_i + s_{k,i},   s_{k,i} >= 0   (soft joint limits)
+//!            |u_{k,i}| <= tau_max                                            (hard torque bound)
+//! ```
+//!
+//! with q^d_k = q^d + q_dot^d (D + N_k) dt the reference extrapolated along its velocity to the
+//! time of step k. Condensed: 4H variables; 4H joint-limit rows, 2H slack rows and 4H torque
+//! rows. The first torque u_0 is applied.
+//!
+//! **Soft limits, exact penalty.** The joint limits are soft so that the QP is always feasible
+//! (before, a latency that had already carried a joint past a limit made the hard problem
+//! infeasible, and the tick fell back to a PD). The penalty is the L1 norm of the slacks, which
+//! is *exact*: whenever the hard-limit problem is feasible and rho is above the largest dual
+//! multiplier of its limit rows, the soft problem has the same solution, with s = 0 (an L2
+//! penalty would let the plan cross the limit by a little on every tick). The multipliers are
+//! the cost's pull on a held limit, about 2 Q times the distance the reference asks past it,
+//! summed over the steps a row holds back: with the default Q = 1e5 the paper's scenarios
+//! (references up to 0.1 rad past a limit) measured at most ~2e4 (`tests/mpc.rs`), so the
+//! default `limit_penalty` rho = 1e6 is exact with a margin of ~50 (it scales with Q: raise it
+//! with `tracking_weight`). When the hard problem is infeasible, the plan with the least
+//! summed violation, then the least cost, is taken, which brakes at the torque bound.
 //!
 //! **Solver.** One [`DefaultSolver`] is built at the first tick and its data updated in
 //! place every tick after (same sparsity; Clarabel's presolve is off so that updates are
 //! allowed). An interior-point method has no warm start: each tick solves from scratch,
-//! reusing the symbolic factorisation. If the solver does not report a solution (the hard
-//! limits infeasible, e.g. when latency has already carried a joint past a limit), the tick
-//! falls back to the PD towards the reference clipped to the limits and reports
-//! [`TickFault::SolverFailed`].
+//! reusing the symbolic factorisation. The response scalars and the Hessian's step-by-step
+//! pattern are fixed by the settings and computed once, so a tick fills P, q, A, b in O(H^2).
+//! If the solver does not report a solution (a numerical failure, the iteration limit), the
+//! tick falls back to a PD towards the reference clipped to the limits, with the gains
+//! `fallback_kp`, `fallback_kd` (the robot's own tuned PD gains belong there: the ideal plant's
+//! default limit-cycles on the hardware robot), and reports [`TickFault::SolverFailed`].
+//! Clarabel allocates once per solve (its timers' map; `tests/mppi_alloc.rs`); the MPC itself
+//! allocates nothing per tick.
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -39,12 +105,22 @@ use crate::control::joint_model::{
     DEFAULT_INERTIA_KGM2, DT, INERTIA_FIELD, OBSERVER_FIELD, Observer, input_matrix,
 };
 use crate::control::kind::{BuildContext, ControllerKind, KindSettings, parse_config};
-use crate::control::pd::{PdSettings, jacobian_pd, limp};
+use crate::control::mppi::model::MAX_MODEL_DELAY;
+use crate::control::pd::{DEFAULT_KD, DEFAULT_KP, PdSettings, jacobian_pd, limp};
 use crate::control::{
     Command, Controller, JointLimits, JointReference, Measurement, TickFault, TickStatus,
 };
 use crate::mapping::Mapping;
-use crate::settings::{Settings, field};
+use crate::math::filter::lowpass_coefficient;
+use crate::settings::{Field, SettingError, Settings, check_fields, field};
+
+/// The most control ticks a prediction step may span.
+pub const MAX_TICKS_PER_STEP: usize = 100;
+
+/// The descriptor of the fallback PD's joint stiffness (the PD's `kp`, not searched here).
+const FALLBACK_KP_FIELD: Field = field().symbol("Kp_f").unit("N m/rad").non_negative();
+/// The descriptor of the fallback PD's joint damping.
+const FALLBACK_KD_FIELD: Field = field().symbol("Kd_f").unit("N m s/rad").non_negative();
 
 crate::settings! {
     /// Settings of `mpc`.
@@ -52,7 +128,8 @@ crate::settings! {
     pub struct MpcSettings {
         /// Prediction steps H (1-100). Default 10.
         pub horizon: usize = 10 => field().symbol("H").unit("steps").min(1.0).max(100.0).sweep().search(2.0, 40.0),
-        /// Length of a prediction step h, s. Default 0.002 (a 20 ms horizon).
+        /// Length of a prediction step h, s: a whole number of 1 ms control ticks (1 to 100).
+        /// Default 0.002 (a 20 ms horizon).
         pub step_s: f64 = 0.002 => field().symbol("h").unit("s").positive().sweep(),
         /// Weight Q on the joint error, 1/rad^2 per step. Default 1e5.
         pub tracking_weight: f64 = 1e5 => field().symbol("Q").unit("1/rad^2").positive().sweep().search_log(1e3, 1e7),
@@ -69,16 +146,74 @@ crate::settings! {
         pub observer_hz: f64 = 20.0 => OBSERVER_FIELD,
         /// Clarabel's iteration limit. Default 50.
         pub max_iterations: u32 = 50 => field().min(1.0),
-        /// Ticks of measurement latency to predict over before the horizon starts: the measured
-        /// state is carried forward through the model with the torques already sent. Default 1
-        /// (the plant's readings are one tick old, [`crate::plant::Plant::measure`]).
-        pub latency_ticks: usize = 1 => field().unit("ticks").min(0.0).max(100.0).search(0.0, 4.0),
+        /// Dead time D of the loop, ticks, as `mppi.model.delay_ticks`: a command computed from
+        /// a reading of the state at tick i first moves the motors from tick i + D + 1 on (the
+        /// reading's own tick of age is counted apart). The reading is carried forward over the
+        /// round trip with the commands in flight before the horizon starts. Default 0 (the
+        /// ideal plant); 2 on the `hardware` profile (one tick of bus delay, one of the torque
+        /// lag; `ankle-mppi identify` measures it).
+        pub delay_ticks: usize = 0 => field().symbol("D").unit("ticks").min(0.0).max(MAX_MODEL_DELAY as f64).sweep(),
+        /// Bandwidth f of the drive's torque loop in the model, Hz: the applied torque follows
+        /// the command through a first-order lag of time constant 1 / (2 pi f). 0: no lag.
+        /// Default 0 (the ideal plant); 300 on the `hardware` profile.
+        pub bandwidth_hz: f64 = 0.0 => field().unit("Hz").min(0.0).sweep(),
+        /// Weight rho of the L1 penalty on the joint limits' slack, 1/rad per step: exact (no
+        /// slack whenever the hard limits are feasible) while above the limit rows' dual
+        /// multipliers, about 2 Q times the distance the reference asks past a limit (see the
+        /// module docs). Default 1e6.
+        pub limit_penalty: f64 = 1e6 => field().symbol("rho").unit("1/rad").positive(),
+        /// Joint stiffness (pitch, roll) of the PD a tick falls back to when the solver finds
+        /// no solution, N m/rad. Default the PD's, (1500, 1500) (tuned on the ideal plant).
+        pub fallback_kp: [f64; 2] = DEFAULT_KP => FALLBACK_KP_FIELD,
+        /// Joint damping (pitch, roll) of that PD, N m s/rad. Default the PD's, (16, 12).
+        pub fallback_kd: [f64; 2] = DEFAULT_KD => FALLBACK_KD_FIELD,
+    }
+}
+
+impl MpcSettings {
+    /// Control ticks per prediction step (`step_s` / 1 ms), if whole and 1 to
+    /// [`MAX_TICKS_PER_STEP`].
+    pub fn ticks_per_step(&self) -> Option<usize> {
+        let m = (self.step_s / DT).round();
+        ((1.0..=MAX_TICKS_PER_STEP as f64).contains(&m)
+            && (m * DT - self.step_s).abs() <= 1e-9 * self.step_s)
+            .then_some(m as usize)
+    }
+
+    /// The torque lag's coefficient per tick, 1 - exp(-2 pi f dt) (1 without a lag).
+    pub fn lag_coefficient(&self) -> f64 {
+        if self.bandwidth_hz > 0.0 {
+            lowpass_coefficient(self.bandwidth_hz, DT)
+        } else {
+            1.0
+        }
+    }
+
+    /// Checks every field against its descriptor, and that a step is whole ticks.
+    ///
+    /// # Errors
+    /// [`SettingError::Invalid`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), SettingError> {
+        check_fields(self)?;
+        if self.ticks_per_step().is_none() {
+            return Err(SettingError::Invalid {
+                path: "step_s".into(),
+                value: format!("{:?}", self.step_s),
+                expected: format!(
+                    "a whole number (1 to {MAX_TICKS_PER_STEP}) of control periods dt = {DT} s"
+                ),
+            });
+        }
+        Ok(())
     }
 }
 
 impl KindSettings for MpcSettings {
     fn kind() -> &'static ControllerKind {
         &KIND
+    }
+    fn check(&self) -> Result<(), SettingError> {
+        self.validate()
     }
     fn build(&self, ctx: &BuildContext) -> anyhow::Result<Box<dyn Controller>> {
         Ok(Box::new(Mpc::new(self.clone(), Arc::clone(&ctx.mapping))))
@@ -105,6 +240,97 @@ struct Qp {
     solver: Option<DefaultSolver<f64>>,
 }
 
+/// The horizon's response to each input, in ticks of the model: fixed by the settings, so
+/// computed once (see the module docs). Index k: the end of step k.
+#[derive(Debug, Clone)]
+struct Response {
+    /// g_n, g'_n: position (s^2) and velocity (s) at the end of step j + n per unit of J B u_j
+    /// held over step j, through the lag.
+    position: Vec<f64>,
+    velocity: Vec<f64>,
+    /// l_k, l'_k: of the lag's state at the horizon's start, J B tau_D, decaying.
+    lag_position: Vec<f64>,
+    lag_velocity: Vec<f64>,
+    /// c_k, c'_k: of a constant acceleration d.
+    accel_position: Vec<f64>,
+    accel_velocity: Vec<f64>,
+    /// N_k dt: of the velocity at the horizon's start, on position, s.
+    span: Vec<f64>,
+    /// Time from now to the end of step k, s: (D + N_k) dt (where the reference is taken).
+    time: Vec<f64>,
+    /// M[jr][jc] = sum_{k >= max(jr, jc)} Q g_{k-jr} g_{k-jc} + W g'_{k-jr} g'_{k-jc}, row-major
+    /// H x H: P's entry of inputs jr, jc is 2 M (J B)^T (J B) (+ 2 R on the diagonal).
+    hessian: Vec<f64>,
+}
+
+impl Response {
+    fn new(s: &MpcSettings) -> Self {
+        let (h, m) = (s.horizon, s.ticks_per_step().unwrap_or(1).max(1));
+        let a = s.lag_coefficient();
+        // One tick-by-tick run per input shape: the lag's state starts at `tau`, the entering
+        // command is `input(t)` at horizon tick t, and the acceleration is `accel` plus the
+        // applied torque; the position and velocity are read at the end of each step.
+        let run = |tau0: f64, input: &dyn Fn(usize) -> f64, accel: f64| {
+            let (mut tau, mut q, mut v) = (tau0, 0.0, 0.0);
+            let mut out = Vec::with_capacity(h);
+            for t in 0..h * m {
+                tau += a * (input(t) - tau);
+                v += (tau + accel) * DT;
+                q += v * DT;
+                if (t + 1) % m == 0 {
+                    out.push((q, v));
+                }
+            }
+            out
+        };
+        let split = |x: Vec<(f64, f64)>| -> (Vec<f64>, Vec<f64>) { x.into_iter().unzip() };
+        let (position, velocity) = split(run(0.0, &|t| f64::from(u8::from(t < m)), 0.0));
+        let (lag_position, lag_velocity) = split(run(1.0, &|_| 0.0, 0.0));
+        let (accel_position, accel_velocity) = split(run(0.0, &|_| 0.0, 1.0));
+        let span = (0..h).map(|k| ((k + 1) * m) as f64 * DT).collect();
+        let time = (0..h)
+            .map(|k| (s.delay_ticks + (k + 1) * m) as f64 * DT)
+            .collect();
+        let (wq, wv) = (s.tracking_weight, s.velocity_weight);
+        let mut hessian = vec![0.0; h * h];
+        for jr in 0..h {
+            for jc in 0..h {
+                hessian[jr * h + jc] = (jr.max(jc)..h)
+                    .map(|k| {
+                        wq * position[k - jr] * position[k - jc]
+                            + wv * velocity[k - jr] * velocity[k - jc]
+                    })
+                    .sum();
+            }
+        }
+        Self {
+            position,
+            velocity,
+            lag_position,
+            lag_velocity,
+            accel_position,
+            accel_velocity,
+            span,
+            time,
+            hessian,
+        }
+    }
+}
+
+/// What the last solve found: how hard the joint limits pressed on the plan.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolveReport {
+    /// Clarabel's status was solved (or almost).
+    pub solved: bool,
+    /// Clarabel's iterations.
+    pub iterations: u32,
+    /// The largest slack, rad: how far the plan goes past a limit (0: it stays within them).
+    pub slack_max_rad: f64,
+    /// The largest dual multiplier of a joint-limit row, 1/rad. Below `limit_penalty` the
+    /// slacks are zero; at it, the hard limits were infeasible.
+    pub multiplier_max: f64,
+}
+
 /// The MPC controller.
 pub struct Mpc {
     settings: MpcSettings,
@@ -112,17 +338,30 @@ pub struct Mpc {
     qp: Qp,
     /// The disturbance observer.
     observer: Observer,
-    /// Scratch: the predicted positions and velocities with zero input, per step.
+    /// The horizon's response scalars.
+    response: Response,
+    /// The lag's coefficient per tick.
+    lag: f64,
+    /// The commands sent and not yet in the lag (the last D, a ring from `sent_next`, the
+    /// oldest there).
+    in_flight: [Vector2<f64>; MAX_MODEL_DELAY],
+    sent_next: usize,
+    /// The model's applied torque at the state of the latest reading (the lag's state, run on
+    /// the commands sent).
+    torque_origin: Vector2<f64>,
+    /// Scratch: per step, the predicted position and velocity with zero input, then the
+    /// gradients J B^T (q_free - q^d), J B^T (v_free - q_dot^d).
     free: Vec<(Vector2<f64>, Vector2<f64>)>,
 }
 
-/// The upper triangle of a dense n x n symmetric matrix as CSC (every entry structural).
-fn dense_upper(n: usize) -> CscMatrix<f64> {
+/// The upper triangle of an n x n symmetric matrix whose first `dense` rows and columns are
+/// dense and the rest zero, as CSC (every entry of the dense block structural).
+fn dense_upper(dense: usize, n: usize) -> CscMatrix<f64> {
     let mut colptr = vec![0];
     let mut rowval = Vec::new();
     for j in 0..n {
-        for i in 0..=j {
-            rowval.push(i);
+        if j < dense {
+            rowval.extend(0..=j);
         }
         colptr.push(rowval.len());
     }
@@ -130,9 +369,11 @@ fn dense_upper(n: usize) -> CscMatrix<f64> {
     CscMatrix::new(n, n, colptr, rowval, vec![0.0; nnz])
 }
 
-/// The constraint matrix's pattern: rows 0..4H the joint limits (step k, joint i, upper then
-/// lower: row 4k + 2i + {0, 1}), depending on the torques of steps j <= k (and the other
-/// joint's torques through J); rows 4H..8H the torque bounds.
+/// The constraint matrix's pattern, columns the 2H torques then the 2H slacks (step k, joint
+/// i: column 2H + 2k + i). Rows 0..4H the joint limits (step k, joint i, upper then lower: row
+/// 4k + 2i + {0, 1}), depending on the torques of steps j <= k (and the other joint's through
+/// J) and on their slack; rows 4H..6H the slacks' signs (row 4H + 2k + i); rows 6H..10H the
+/// torque bounds (row 6H + 2c + {0, 1} for torque column c).
 fn constraint_pattern(h: usize) -> CscMatrix<f64> {
     let mut colptr = vec![0];
     let mut rowval = Vec::new();
@@ -140,36 +381,72 @@ fn constraint_pattern(h: usize) -> CscMatrix<f64> {
         let j = col / 2;
         // Torque of step j moves the predicted joints of steps k >= j.
         for k in j..h {
-            for r in 0..4 {
-                rowval.push(4 * k + r);
-            }
+            rowval.extend(4 * k..4 * k + 4);
         }
         // Its two bounds.
-        rowval.push(4 * h + 2 * col);
-        rowval.push(4 * h + 2 * col + 1);
+        rowval.push(6 * h + 2 * col);
+        rowval.push(6 * h + 2 * col + 1);
+        colptr.push(rowval.len());
+    }
+    for slack in 0..2 * h {
+        // Slack (k, i) = slack 2k + i loosens rows 4k + 2i + {0, 1}.
+        rowval.push(2 * slack);
+        rowval.push(2 * slack + 1);
+        rowval.push(4 * h + slack);
         colptr.push(rowval.len());
     }
     let nnz = rowval.len();
-    CscMatrix::new(8 * h, 2 * h, colptr, rowval, vec![0.0; nnz])
+    CscMatrix::new(10 * h, 4 * h, colptr, rowval, vec![0.0; nnz])
 }
 
 impl Mpc {
     /// An MPC controller (settings checked by the kind).
     pub fn new(settings: MpcSettings, mapping: Arc<dyn Mapping>) -> Self {
         let h = settings.horizon;
+        let mut a = constraint_pattern(h);
+        // The slacks' entries never change: -1 in their limit rows and sign row.
+        let slack_start = a.colptr[2 * h];
+        a.nzval[slack_start..].fill(-1.0);
         Self {
             qp: Qp {
-                p: dense_upper(2 * h),
-                a: constraint_pattern(h),
-                q: vec![0.0; 2 * h],
-                b: vec![0.0; 8 * h],
+                p: dense_upper(2 * h, 4 * h),
+                a,
+                q: vec![0.0; 4 * h],
+                b: vec![0.0; 10 * h],
                 solver: None,
             },
             free: vec![(Vector2::zeros(), Vector2::zeros()); h],
             observer: Observer::new(settings.observer_hz),
+            response: Response::new(&settings),
+            lag: settings.lag_coefficient(),
+            in_flight: [Vector2::zeros(); MAX_MODEL_DELAY],
+            sent_next: 0,
+            torque_origin: Vector2::zeros(),
             settings,
             mapping,
         }
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &MpcSettings {
+        &self.settings
+    }
+
+    /// What the last solve found (None before the first).
+    pub fn last_solve(&self) -> Option<SolveReport> {
+        let solver = self.qp.solver.as_ref()?;
+        let h = self.settings.horizon;
+        let sol = &solver.solution;
+        let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+        Some(SolveReport {
+            solved: matches!(
+                sol.status,
+                SolverStatus::Solved | SolverStatus::AlmostSolved
+            ),
+            iterations: sol.iterations,
+            slack_max_rad: max(&sol.x[2 * h..4 * h]),
+            multiplier_max: max(&sol.z[..4 * h]),
+        })
     }
 
     fn solver_settings(&self) -> DefaultSettings<f64> {
@@ -181,74 +458,73 @@ impl Mpc {
             .expect("valid settings")
     }
 
-    /// Fills P, q, A, b for the state (q, q_dot), the model's input matrix `jb` (J B) and
-    /// disturbance `d`, and the reference.
+    /// The reading (q, q_dot) carried forward over the dead time with the commands in flight
+    /// and the lag, under the model's input matrix `jb` and disturbance `d`: the state x_{D+1}
+    /// where the horizon starts and the lag's state tau_D there.
+    fn predict(
+        &self,
+        mut q: Vector2<f64>,
+        mut v: Vector2<f64>,
+        jb: &Matrix2<f64>,
+        d: Vector2<f64>,
+    ) -> (Vector2<f64>, Vector2<f64>, Vector2<f64>) {
+        let delay = self.settings.delay_ticks;
+        let mut tau = self.torque_origin;
+        for n in 0..=delay {
+            v += (jb * tau + d) * DT;
+            q += v * DT;
+            if n < delay {
+                let command = self.in_flight[(self.sent_next + n) % delay];
+                tau += (command - tau) * self.lag;
+            }
+        }
+        (q, v, tau)
+    }
+
+    /// Fills P, q, A, b for the horizon's start (q, q_dot), the lag's state `tau` there, the
+    /// model's input matrix `jb` (J B) and disturbance `d`, and the reference.
+    #[allow(clippy::too_many_arguments)]
     fn build(
         &mut self,
         q0: Vector2<f64>,
         v0: Vector2<f64>,
+        tau: Vector2<f64>,
         jb: &Matrix2<f64>,
         d: Vector2<f64>,
         r: &JointReference,
         limits: Option<&JointLimits>,
     ) {
         let s = &self.settings;
-        let (n, hs) = (s.horizon, s.step_s);
-        // Effect of the torque of step j on position and velocity at the end of step k
-        // (k >= j): position (k - j + 1/2) h^2 J B, velocity h J B.
-        let pos_gain = |k: usize, j: usize| ((k - j) as f64 + 0.5) * hs * hs;
-        let vel_gain = hs;
-        for k in 0..n {
-            let t = (k + 1) as f64 * hs;
-            self.free[k] = (q0 + v0 * t + d * (0.5 * t * t), v0 + d * t);
-        }
-        // P = 2 (sum_k G_k^T Q G_k + H_k^T W H_k + R I), upper triangle, column by column.
+        let g = &self.response;
+        let n = s.horizon;
         let (wq, wv, wr) = (s.tracking_weight, s.velocity_weight, s.control_weight);
-        let jtj = jb.transpose() * jb;
-        let mut idx = 0;
-        for col in 0..2 * n {
-            let (jc, ac) = (col / 2, col % 2);
-            for row in 0..=col {
-                let (jr, ar) = (row / 2, row % 2);
-                let mut v = 0.0;
-                for k in jc.max(jr)..n {
-                    v += (wq * pos_gain(k, jr) * pos_gain(k, jc) + wv * vel_gain * vel_gain)
-                        * jtj[(ar, ac)];
-                }
-                if row == col {
-                    v += wr;
-                }
-                self.qp.p.nzval[idx] = 2.0 * v;
-                idx += 1;
-            }
+        let lag_accel = jb * tau;
+        for k in 0..n {
+            let fq = q0 + v0 * g.span[k] + lag_accel * g.lag_position[k] + d * g.accel_position[k];
+            let fv = v0 + lag_accel * g.lag_velocity[k] + d * g.accel_velocity[k];
+            self.free[k] = (fq, fv);
         }
-        // q = 2 sum_k G_k^T Q (free_k - ref_k) + H_k^T W (free_v_k - ref_v_k).
-        for col in 0..2 * n {
-            let (j, a) = (col / 2, col % 2);
-            let mut v = 0.0;
-            for k in j..n {
-                let t = (k + 1) as f64 * hs;
-                let (fq, fv) = self.free[k];
-                let eq = fq - (r.q + r.q_dot * t);
-                let ev = fv - r.q_dot;
-                let gq = jb.transpose() * eq * (wq * pos_gain(k, j));
-                let gv = jb.transpose() * ev * (wv * vel_gain);
-                v += gq[a] + gv[a];
-            }
-            self.qp.q[col] = 2.0 * v;
-        }
-        // A and b: the joint limits (infinite without limits: a far bound keeps the sparsity).
+        // A and b: the joint limits (far bounds without limits keep the sparsity).
         let (lo, hi) = match limits {
             Some(l) => (l.lower(), l.upper()),
             None => (Vector2::repeat(-1e3), Vector2::repeat(1e3)),
         };
+        for k in 0..n {
+            let (fq, _) = self.free[k];
+            for i in 0..2 {
+                self.qp.b[4 * k + 2 * i] = hi[i] - fq[i];
+                self.qp.b[4 * k + 2 * i + 1] = fq[i] - lo[i];
+            }
+        }
+        self.qp.b[4 * n..6 * n].fill(0.0);
+        self.qp.b[6 * n..].fill(s.torque_limit_nm);
         let mut idx = 0;
         for col in 0..2 * n {
             let (j, a) = (col / 2, col % 2);
             for k in j..n {
-                let g = pos_gain(k, j);
+                let gain = g.position[k - j];
                 for i in 0..2 {
-                    let e = g * jb[(i, a)];
+                    let e = gain * jb[(i, a)];
                     self.qp.a.nzval[idx] = e;
                     self.qp.a.nzval[idx + 1] = -e;
                     idx += 2;
@@ -258,21 +534,44 @@ impl Mpc {
             self.qp.a.nzval[idx + 1] = -1.0;
             idx += 2;
         }
-        for k in 0..n {
-            let (fq, _) = self.free[k];
-            for i in 0..2 {
-                self.qp.b[4 * k + 2 * i] = hi[i] - fq[i];
-                self.qp.b[4 * k + 2 * i + 1] = fq[i] - lo[i];
+        // P = 2 (M (J B)^T (J B) + R I) on the torques, upper triangle, column by column.
+        let jtj = jb.transpose() * jb;
+        let mut idx = 0;
+        for col in 0..2 * n {
+            let (jc, ac) = (col / 2, col % 2);
+            for row in 0..=col {
+                let (jr, ar) = (row / 2, row % 2);
+                let mut v = g.hessian[jr * n + jc] * jtj[(ar, ac)];
+                if row == col {
+                    v += wr;
+                }
+                self.qp.p.nzval[idx] = 2.0 * v;
+                idx += 1;
             }
         }
-        for row in 0..4 * n {
-            self.qp.b[4 * n + row] = s.torque_limit_nm;
+        // q = 2 sum_k g_{k-j} Q (J B)^T (q_free_k - q^d_k) + g'_{k-j} W (J B)^T (v_free_k -
+        // q_dot^d) on the torques; rho on the slacks.
+        for k in 0..n {
+            let (fq, fv) = self.free[k];
+            let eq = fq - (r.q + r.q_dot * g.time[k]);
+            let ev = fv - r.q_dot;
+            self.free[k] = (jb.tr_mul(&eq) * wq, jb.tr_mul(&ev) * wv);
         }
+        for col in 0..2 * n {
+            let (j, a) = (col / 2, col % 2);
+            let mut v = 0.0;
+            for k in j..n {
+                let (eq, ev) = self.free[k];
+                v += g.position[k - j] * eq[a] + g.velocity[k - j] * ev[a];
+            }
+            self.qp.q[col] = 2.0 * v;
+        }
+        self.qp.q[2 * n..].fill(s.limit_penalty);
     }
 
     /// Solves the current problem; the first step's torque, if solved.
     fn solve(&mut self) -> Option<Vector2<f64>> {
-        let cones = [NonnegativeConeT(8 * self.settings.horizon)];
+        let cones = [NonnegativeConeT(10 * self.settings.horizon)];
         match &mut self.qp.solver {
             None => {
                 let settings = self.solver_settings();
@@ -299,6 +598,25 @@ impl Mpc {
             _ => None,
         }
     }
+
+    /// Records the command sent at this tick: the oldest command in flight (this one, without
+    /// a dead time) enters the lag at the reading's state, and `torque`, as the motors can
+    /// apply it, joins the ring.
+    fn sent(&mut self, torque: Vector2<f64>) {
+        let limit = self.settings.torque_limit_nm;
+        let torque = torque.map(|t| t.clamp(-limit, limit));
+        let delay = self.settings.delay_ticks;
+        let entering = if delay == 0 {
+            torque
+        } else {
+            self.in_flight[self.sent_next]
+        };
+        self.torque_origin += (entering - self.torque_origin) * self.lag;
+        if delay > 0 {
+            self.in_flight[self.sent_next] = torque;
+            self.sent_next = (self.sent_next + 1) % delay;
+        }
+    }
 }
 
 impl Controller for Mpc {
@@ -308,6 +626,9 @@ impl Controller for Mpc {
 
     fn reset(&mut self, _m: &Measurement) {
         self.observer.reset();
+        self.in_flight = [Vector2::zeros(); MAX_MODEL_DELAY];
+        self.sent_next = 0;
+        self.torque_origin = Vector2::zeros();
     }
 
     fn tick(
@@ -317,32 +638,25 @@ impl Controller for Mpc {
         limits: Option<&JointLimits>,
     ) -> (Command, TickStatus) {
         let start = Instant::now();
-        let s = self.settings.clone();
         let (q, jacobian) = match self.mapping.joint_and_jacobian(m.psi) {
             Ok(x) => x,
             Err(outside) => {
+                // No joint state to observe: the observer starts again at the next good one.
+                self.observer.reset();
+                self.sent(Vector2::zeros());
                 let fault = Some(TickFault::OutsideWorkspace(outside));
                 return (limp(), TickStatus::direct(start, fault));
             }
         };
         let q_dot = jacobian * m.psi_dot;
-        let jb = input_matrix(&jacobian, s.inertia_kgm2);
+        let jb = input_matrix(&jacobian, self.settings.inertia_kgm2);
         let d = self.observer.estimate(q_dot);
-        // Carry the (one tick old) measurement forward over the latency with the torque
-        // already sent (the model's acceleration for it, held).
-        let (mut q0, mut v0) = (q, q_dot);
-        if let Some(modelled) = self.observer.modelled() {
-            for _ in 0..s.latency_ticks {
-                let acc = modelled + d;
-                q0 += v0 * DT + acc * (0.5 * DT * DT);
-                v0 += acc * DT;
-            }
-        }
-        self.build(q0, v0, &jb, d, r, limits);
+        let (q0, v0, tau) = self.predict(q, q_dot, &jb, d);
+        self.build(q0, v0, tau, &jb, d, r, limits);
         let (torque, fault) = match self.solve() {
             Some(tau) => (tau, None),
             None => {
-                // The clipped-reference PD, as `pd_clip` computes it.
+                // The clipped-reference PD, as `pd_clip` computes it, with the fallback gains.
                 let goal = limits.map_or(r.q, |l| {
                     Vector2::from_fn(|i, _| r.q[i].clamp(l.lower()[i], l.upper()[i]))
                 });
@@ -350,12 +664,18 @@ impl Controller for Mpc {
                     q: goal,
                     q_dot: Vector2::zeros(),
                 };
-                let tau = jacobian_pd(self.mapping.as_ref(), &PdSettings::default(), m, &shaped)
+                let gains = PdSettings {
+                    kp: self.settings.fallback_kp,
+                    kd: self.settings.fallback_kd,
+                };
+                let tau = jacobian_pd(self.mapping.as_ref(), &gains, m, &shaped)
                     .map_or(Vector2::zeros(), |law| law.torque);
                 (tau, Some(TickFault::SolverFailed))
             }
         };
-        self.observer.record(q_dot, jb * torque, d);
+        // The acceleration from this reading to the next is the applied torque's, tau_0.
+        self.observer.record(q_dot, jb * self.torque_origin, d);
+        self.sent(torque);
         let nan = Vector2::repeat(f64::NAN);
         let command = Command {
             torque,
@@ -371,26 +691,76 @@ impl Controller for Mpc {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::test_support::LinearMapping;
+    use crate::control::test_support::{A, LinearMapping};
+
+    fn at_rest() -> Measurement {
+        Measurement {
+            psi: Vector2::zeros(),
+            psi_dot: Vector2::zeros(),
+        }
+    }
 
     #[test]
     fn the_patterns_have_the_sizes_of_the_condensed_problem() {
         let a = constraint_pattern(3);
-        assert_eq!((a.m, a.n), (24, 6));
-        // Column of step 0: 3 steps x 4 limit rows + 2 bounds; of step 2: 1 x 4 + 2.
+        assert_eq!((a.m, a.n), (30, 12));
+        // Column of step 0: 3 steps x 4 limit rows + 2 bounds; of step 2: 1 x 4 + 2; a
+        // slack: its two limit rows and its sign.
         assert_eq!(a.colptr[1] - a.colptr[0], 14);
         assert_eq!(a.colptr[6] - a.colptr[5], 6);
-        let p = dense_upper(4);
+        assert_eq!(a.colptr[7] - a.colptr[6], 3);
+        assert_eq!(a.colptr[12], a.nzval.len());
+        // Row indices ascend in every column.
+        for c in 0..12 {
+            let rows = &a.rowval[a.colptr[c]..a.colptr[c + 1]];
+            assert!(rows.windows(2).all(|w| w[0] < w[1]), "column {c}: {rows:?}");
+        }
+        let p = dense_upper(4, 8);
         assert_eq!(p.nzval.len(), 10);
+        assert_eq!(p.colptr[8], 10);
+    }
+
+    #[test]
+    fn a_step_must_be_whole_ticks_and_the_lag_is_the_actuator_models() {
+        let s = |step_s| MpcSettings {
+            step_s,
+            ..MpcSettings::default()
+        };
+        assert_eq!(s(0.004).ticks_per_step(), Some(4));
+        assert!(s(0.0025).validate().is_err());
+        assert!(s(0.2).validate().is_err());
+        assert_eq!(MpcSettings::default().lag_coefficient(), 1.0);
+        let lagged = MpcSettings {
+            bandwidth_hz: 300.0,
+            ..MpcSettings::default()
+        };
+        let model = crate::control::mppi::ActuatorModel {
+            bandwidth_hz: Some(300.0),
+            ..Default::default()
+        };
+        assert_eq!(lagged.lag_coefficient(), model.lag_coefficient(DT));
+    }
+
+    #[test]
+    fn without_delay_or_lag_a_step_input_is_a_held_acceleration() {
+        // m = 2 ticks per step, no lag: a unit input held over step 0 gives, at its end,
+        // v = 2 dt and q = (1 + 2) dt^2 (semi-implicit Euler), then coasts.
+        let r = Response::new(&MpcSettings {
+            horizon: 3,
+            ..MpcSettings::default()
+        });
+        let e = 1e-15;
+        assert!((r.velocity[0] - 2.0 * DT).abs() < e && (r.velocity[2] - 2.0 * DT).abs() < e);
+        assert!((r.position[0] - 3.0 * DT * DT).abs() < e);
+        assert!((r.position[1] - (3.0 + 4.0) * DT * DT).abs() < e);
+        assert!(r.lag_position.iter().all(|&x| x == 0.0));
+        assert!((r.time[2] - 0.006).abs() < e && (r.span[0] - 0.002).abs() < e);
     }
 
     #[test]
     fn the_first_torque_drives_towards_the_target_and_respects_a_near_limit() {
         let mut mpc = Mpc::new(MpcSettings::default(), Arc::new(LinearMapping));
-        let m = Measurement {
-            psi: Vector2::zeros(),
-            psi_dot: Vector2::zeros(),
-        };
+        let m = at_rest();
         let r = JointReference {
             q: Vector2::new(0.1, 0.0),
             q_dot: Vector2::zeros(),
@@ -404,6 +774,7 @@ mod tests {
         // A limit 1 mrad ahead: the first torque must not carry the joint through it within
         // the horizon, so it is far smaller than the free one (or braking).
         let l = JointLimits::new(Vector2::new(-0.3, -0.3), Vector2::new(0.001, 0.3)).unwrap();
+        mpc.reset(&m);
         let (c2, status) = mpc.tick(&m, &r, Some(&l));
         assert!(status.fault.is_none());
         assert!(
@@ -412,5 +783,157 @@ mod tests {
             c2.torque,
             c.torque
         );
+        // The penalty is exact there: the limit holds with no slack, its multiplier below rho.
+        let report = mpc.last_solve().unwrap();
+        assert!(report.solved && report.slack_max_rad < 1e-7, "{report:?}");
+        assert!(report.multiplier_max > 0.0 && report.multiplier_max < 0.1 * 1e6);
+    }
+
+    #[test]
+    fn past_a_limit_and_moving_away_the_problem_stays_feasible_and_brakes_at_the_bound() {
+        // Pitch 10 mrad beyond the upper limit and running out at 2 rad/s: no plan can keep
+        // the hard limits, the soft one finds the least violation.
+        let mut mpc = Mpc::new(MpcSettings::default(), Arc::new(LinearMapping));
+        let l = JointLimits::new(Vector2::new(-0.3, -0.3), Vector2::new(0.1, 0.3)).unwrap();
+        let a_inv = A.try_inverse().unwrap();
+        let m = Measurement {
+            psi: a_inv * Vector2::new(0.11, 0.0),
+            psi_dot: a_inv * Vector2::new(2.0, 0.0),
+        };
+        let r = JointReference {
+            q: Vector2::new(0.2, 0.0),
+            q_dot: Vector2::zeros(),
+        };
+        mpc.reset(&m);
+        let (c, status) = mpc.tick(&m, &r, Some(&l));
+        assert!(status.fault.is_none(), "{:?}", status.fault);
+        let report = mpc.last_solve().unwrap();
+        assert!(report.slack_max_rad > 0.005, "{report:?}");
+        // Braking: the joint torque J^T-wise opposes the motion, one motor at the bound.
+        let joint_push = A * c.torque;
+        assert!(joint_push[0] < 0.0, "{}", c.torque);
+        assert!(c.torque.abs().max() > 45.0 - 1e-3, "{}", c.torque);
+    }
+
+    /// A joint-space double integrator behind a dead time of `delay` ticks and a torque lag
+    /// `lag`, the reading one tick old: the MPC model's own plant. The linear mapping makes
+    /// the joints q = A psi with the motors' inertia 0.03.
+    struct LoopPlant {
+        motors: crate::control::test_support::DoubleIntegrator,
+        states: Vec<Measurement>,
+        entering: std::collections::VecDeque<Vector2<f64>>,
+        tau: Vector2<f64>,
+        lag: f64,
+    }
+
+    impl LoopPlant {
+        fn new(delay: usize, lag: f64) -> Self {
+            let motors = crate::control::test_support::DoubleIntegrator::at_rest(Vector2::zeros());
+            let first = motors.measure();
+            Self {
+                motors,
+                states: vec![first],
+                entering: std::iter::repeat_n(Vector2::zeros(), delay).collect(),
+                tau: Vector2::zeros(),
+                lag,
+            }
+        }
+        /// The reading at tick i: state s_i (the plant is at s_{i+1}).
+        fn reading(&self, i: usize) -> Measurement {
+            self.states[i]
+        }
+        /// Tick i's command: it enters the lag D ticks on; the plant moves s_{i+1} -> s_{i+2}.
+        fn step(&mut self, command: Vector2<f64>) {
+            if self.states.len() == 1 {
+                // s_0 -> s_1 under the initial torque (zero).
+                self.motors.step(self.tau);
+                self.states.push(self.motors.measure());
+            }
+            self.entering.push_back(command);
+            let e = self.entering.pop_front().unwrap();
+            self.tau += (e - self.tau) * self.lag;
+            self.motors.step(self.tau);
+            self.states.push(self.motors.measure());
+        }
+    }
+
+    fn loop_settings(delay: usize, bandwidth_hz: f64) -> MpcSettings {
+        MpcSettings {
+            inertia_kgm2: [0.03, 0.03],
+            delay_ticks: delay,
+            bandwidth_hz,
+            ..MpcSettings::default()
+        }
+    }
+
+    #[test]
+    fn the_round_trip_prediction_is_the_loops_own_state() {
+        // D = 2 and a 300 Hz lag: the reading of s_i carried forward with the commands in
+        // flight is s_{i + D + 1}, to rounding (the model is exact on this plant).
+        let settings = loop_settings(2, 300.0);
+        let mut plant = LoopPlant::new(2, settings.lag_coefficient());
+        let mut mpc = Mpc::new(settings, Arc::new(LinearMapping));
+        mpc.reset(&plant.reading(0));
+        let r = JointReference {
+            q: Vector2::new(0.05, -0.03),
+            q_dot: Vector2::zeros(),
+        };
+        let mut predictions = Vec::new();
+        for i in 0..60 {
+            let m = plant.reading(i);
+            let (q, j) = LinearMapping.joint_and_jacobian(m.psi).unwrap();
+            let jb = input_matrix(&j, mpc.settings.inertia_kgm2);
+            let (qp, vp, _) = mpc.predict(q, j * m.psi_dot, &jb, Vector2::zeros());
+            predictions.push((qp, vp));
+            let (c, status) = mpc.tick(&m, &r, None);
+            assert!(status.fault.is_none());
+            plant.step(c.torque);
+        }
+        for (i, (qp, vp)) in predictions.iter().enumerate().take(55) {
+            let truth = plant.reading(i + 3);
+            let (q, _) = LinearMapping.joint_and_jacobian(truth.psi).unwrap();
+            assert!((qp - q).abs().max() < 1e-12, "tick {i}: {qp} vs {q}");
+            assert!((vp - A * truth.psi_dot).abs().max() < 1e-9, "tick {i}");
+        }
+    }
+
+    /// Pitch's largest overshoot past a 0.1 rad step and its largest distance from the target
+    /// over the last 0.1 of 0.3 s, on the loop plant with dead time 2 and a 300 Hz lag, for an
+    /// MPC whose model has `delay` and `bandwidth_hz`.
+    fn step_response(delay: usize, bandwidth_hz: f64) -> (f64, f64) {
+        let lag = loop_settings(2, 300.0).lag_coefficient();
+        let mut plant = LoopPlant::new(2, lag);
+        let mut mpc = Mpc::new(loop_settings(delay, bandwidth_hz), Arc::new(LinearMapping));
+        mpc.reset(&plant.reading(0));
+        let r = JointReference {
+            q: Vector2::new(0.1, 0.0),
+            q_dot: Vector2::zeros(),
+        };
+        let (mut peak, mut late): (f64, f64) = (0.0, 0.0);
+        for i in 0..300 {
+            let (c, status) = mpc.tick(&plant.reading(i), &r, None);
+            assert!(status.fault.is_none());
+            plant.step(c.torque);
+            let pitch = (A * plant.reading(i + 1).psi)[0];
+            peak = peak.max(pitch - 0.1);
+            if i >= 200 {
+                late = late.max((pitch - 0.1).abs());
+            }
+        }
+        (peak, late)
+    }
+
+    #[test]
+    fn the_model_of_the_round_trip_takes_out_the_limit_cycle_the_latency_causes() {
+        let (overshoot, late) = step_response(2, 300.0);
+        let (blind_overshoot, blind_late) = step_response(0, 0.0);
+        println!(
+            "modelled: overshoot {overshoot:.2e} rad, late error {late:.2e}; blind (D = 0, no \
+             lag): {blind_overshoot:.2e}, {blind_late:.2e}"
+        );
+        // With the round trip in its model the MPC settles without overshoot ...
+        assert!(overshoot < 1e-4 && late < 5e-4, "{overshoot} {late}");
+        // ... and without it the same weights limit-cycle through the target by centimetres.
+        assert!(blind_late > 5e-3 && blind_overshoot > 5e-3, "{blind_late}");
     }
 }
