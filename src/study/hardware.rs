@@ -11,9 +11,12 @@
 //! Each `best.json` also scores the gains the ideal scenarios use on the hardware robot, for
 //! comparison. Then each of [`paper::SCENARIOS`] is loaded from its file, switched to the
 //! profile (`plant.profile`), given the searched gains (`pd.kp`, `pd.kd`, `mppi.kp`,
-//! `mppi.kd`) with [`Scenario::set`] and run into `hardware/<scenario>/`, with the same files
-//! and figures as the ideal runs. Nothing here is hard-coded but the profile's name: the gains
-//! come from the searches of this run.
+//! `mppi.kd`; the PD's also as the MPC's fallback, `mpc.fallback_kp`, `mpc.fallback_kd`), the
+//! MPC's model given the profile's round trip (`mpc.delay_ticks`, `mpc.bandwidth_hz`: what the
+//! robot's bus and drive datasheet say, [`mpc_round_trip`]) with [`Scenario::set`] and run into
+//! `hardware/<scenario>/`, with the same files and figures as the ideal runs. Nothing here is
+//! hard-coded but the profile's name: the gains come from the searches of this run, the round
+//! trip from the profile.
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -175,9 +178,25 @@ fn pair(v: [f64; 2]) -> toml::Value {
     toml::Value::Array(vec![toml::Value::Float(v[0]), toml::Value::Float(v[1])])
 }
 
-/// The scenario file `name` with the given gains (PD kp, kd; MPPI's actuator kp, kd) and,
-/// with `on_hardware`, under the hardware profile, its description saying so (it titles the
-/// figures).
+/// The loop's round trip as a plant's spec states it, in the terms of the MPC's model
+/// ([`crate::control::mpc::MpcSettings::delay_ticks`], `bandwidth_hz`): the dead time D (the
+/// measurement's and the command's delays, and one tick more with a torque bandwidth, whose
+/// `filterexact` lag MuJoCo applies a step late; the reading's own tick of age is the model's)
+/// and the torque bandwidth (0: none). 2 ticks and 300 Hz on the `hardware` profile, what
+/// `ankle-mppi identify` measures there (2 ticks, 271 Hz); 0 and 0 on the ideal plant.
+pub fn mpc_round_trip(spec: &crate::plant::spec::PlantSpec) -> (usize, f64) {
+    let bandwidth = spec.actuator.bandwidth_hz;
+    let delay = spec.sensor.delay_ticks.max(0)
+        + spec.actuator.delay_ticks.max(0)
+        + i64::from(bandwidth.is_some())
+        - i64::from(spec.sensor.fresh);
+    (delay.max(0) as usize, bandwidth.unwrap_or(0.0))
+}
+
+/// The scenario file `name` with the given gains (PD kp, kd, also the MPC's fallback PD's;
+/// MPPI's actuator kp, kd) and, with `on_hardware`, under the hardware profile, the MPC's model
+/// given the profile's round trip ([`mpc_round_trip`]), its description saying so (it titles
+/// the figures).
 ///
 /// # Errors
 /// A bad file, or a scenario without controllers named `mppi` and `pd`.
@@ -214,6 +233,31 @@ pub fn hardware_scenario(
     for c in &pd_family {
         set(&mut scenario, &format!("{c}.kp"), pair(pd.kp))?;
         set(&mut scenario, &format!("{c}.kd"), pair(pd.kd))?;
+    }
+    // The MPC's fallback PD is the PD's law: it takes the PD's searched gains too. On the
+    // hardware robot its model also takes the loop's round trip as the profile states it.
+    let mpcs: Vec<String> = scenario
+        .controllers
+        .iter()
+        .filter(|c| c.kind.kind == crate::control::mpc::KIND.kind)
+        .map(|c| c.name.clone())
+        .collect();
+    let (delay, bandwidth) = mpc_round_trip(scenario.plant.spec());
+    for c in &mpcs {
+        set(&mut scenario, &format!("{c}.fallback_kp"), pair(pd.kp))?;
+        set(&mut scenario, &format!("{c}.fallback_kd"), pair(pd.kd))?;
+        if on_hardware {
+            set(
+                &mut scenario,
+                &format!("{c}.delay_ticks"),
+                toml::Value::Integer(delay as i64),
+            )?;
+            set(
+                &mut scenario,
+                &format!("{c}.bandwidth_hz"),
+                toml::Value::Float(bandwidth),
+            )?;
+        }
     }
     set(&mut scenario, "mppi.kp", toml::Value::Float(mppi[0]))?;
     set(&mut scenario, "mppi.kd", toml::Value::Float(mppi[1]))?;
@@ -397,7 +441,9 @@ pub fn markdown(hw: &HardwareSummary, ideal: &ScenarioMetrics, claims: &[Claim])
         crate::plant::table::PlantTable::profile(&hw.profile)
             .map_or_else(|e| e.to_string(), |t| t.spec().describe()),
     ));
-    s.push_str("### Gains\n\nGains tuned on the ideal plant are not the ones an engineer would keep on this robot, so both controllers are searched again on it, by the one rule of `src/study/tuning.rs`: the 0.2 rad step, the least IAE over the second after it, trials with a torque at a motor limit (`ctrlrange` or the torque-speed limit) on more than 5% of the ticks excluded. The PD: a common (Kp, Kd) over the grid, then each joint. MPPI: its actuator PD (one Kp, Kd for both motors, the common pass over the same grid), every other setting the `step` scenario's. The searched gains are then set in every hardware scenario (`pd.kp`, `pd.kd` for the PD and the PD family built on its law: `pd_clip`, `pd_ramp`, `pd_cbf`; `mppi.kp`, `mppi.kd`); MPPI's temperature stays each scenario's own, the MPC keeps its weights. Trials: `results/hardware/pd_tuning/trials.csv`, `results/hardware/mppi_tuning/trials.csv`.\n\n");
+    let (delay, bandwidth) = crate::plant::table::PlantTable::profile(&hw.profile)
+        .map_or((0, 0.0), |t| mpc_round_trip(t.spec()));
+    s.push_str(&format!("### Gains\n\nGains tuned on the ideal plant are not the ones an engineer would keep on this robot, so both controllers are searched again on it, by the one rule of `src/study/tuning.rs`: the 0.2 rad step, the least IAE over the second after it, trials with a torque at a motor limit (`ctrlrange` or the torque-speed limit) on more than 5% of the ticks excluded. The PD: a common (Kp, Kd) over the grid, then each joint. MPPI: its actuator PD (one Kp, Kd for both motors, the common pass over the same grid), every other setting the `step` scenario's. The searched gains are then set in every hardware scenario (`pd.kp`, `pd.kd` for the PD and the PD family built on its law: `pd_clip`, `pd_ramp`, `pd_cbf`; `mppi.kp`, `mppi.kd`); MPPI's temperature stays each scenario's own, the MPC keeps its weights; its fallback PD (a tick whose QP finds no solution) takes the PD's searched gains, and its model the profile's round trip (`mpc.delay_ticks` {delay}, `mpc.bandwidth_hz` {bandwidth}: `src/study/hardware.rs`, `mpc_round_trip`). Trials: `results/hardware/pd_tuning/trials.csv`, `results/hardware/mppi_tuning/trials.csv`.\n\n"));
     s.push_str("| controller | gains used on the ideal plant | their score on the hardware robot | gains searched on the hardware robot | their score | admissible trials | largest admissible Kp, Kd (common pass) |\n|---|---|---|---|---|---|---|\n");
     let p = &hw.pd_tuning;
     s.push_str(&format!(
@@ -472,6 +518,7 @@ mod tests {
 
     use super::*;
     use crate::control::kind::{KindSettings, settings_of};
+    use crate::control::mpc::MpcSettings;
     use crate::control::mppi::MppiSettings;
     use crate::control::pd::PdSettings;
 
@@ -519,6 +566,23 @@ mod tests {
             },
             ideal_mppi
         );
+        // The MPC: the PD's gains for its fallback, the profile's round trip in its model,
+        // everything else the scenario's own.
+        let hw_mpc: MpcSettings = of(&hw, "mpc");
+        let ideal_mpc: MpcSettings = of(&ideal, "mpc");
+        assert_eq!((hw_mpc.fallback_kp, hw_mpc.fallback_kd), (pd.kp, pd.kd));
+        assert_eq!((hw_mpc.delay_ticks, hw_mpc.bandwidth_hz), (2, 300.0));
+        assert_eq!(
+            MpcSettings {
+                fallback_kp: ideal_mpc.fallback_kp,
+                fallback_kd: ideal_mpc.fallback_kd,
+                delay_ticks: 0,
+                bandwidth_hz: 0.0,
+                ..hw_mpc.clone()
+            },
+            ideal_mpc
+        );
+        assert_eq!(ideal_mpc.horizon, 5);
         assert_eq!(hw.limits, ideal.limits);
         assert_eq!(hw.reference, ideal.reference);
         assert!(hw.description.ends_with("hardware profile, re-tuned gains"));
@@ -529,6 +593,17 @@ mod tests {
         assert_eq!(
             of::<PdSettings>(&on_ideal, "pd"),
             of::<PdSettings>(&hw, "pd")
+        );
+        // On the ideal plant the MPC keeps the fallback gains but models no round trip.
+        let on_ideal_mpc: MpcSettings = of(&on_ideal, "mpc");
+        assert_eq!(on_ideal_mpc.fallback_kp, pd.kp);
+        assert_eq!(
+            (on_ideal_mpc.delay_ticks, on_ideal_mpc.bandwidth_hz),
+            (0, 0.0)
+        );
+        assert_eq!(
+            mpc_round_trip(&crate::plant::spec::PlantSpec::default()),
+            (0, 0.0)
         );
     }
 
