@@ -74,10 +74,13 @@
 //! penalty would let the plan cross the limit by a little on every tick). The multipliers are
 //! the cost's pull on a held limit, about 2 Q times the distance the reference asks past it,
 //! summed over the steps a row holds back: with the default Q = 1e5 the paper's scenarios
-//! (references up to 0.1 rad past a limit) measured at most ~2e4 (`tests/mpc.rs`), so the
-//! default `limit_penalty` rho = 1e6 is exact with a margin of ~50 (it scales with Q: raise it
-//! with `tracking_weight`). When the hard problem is infeasible, the plan with the least
-//! summed violation, then the least cost, is taken, which brakes at the torque bound.
+//! (references up to 0.1 rad past a limit) measured at most 9e4 (the clipped sine on the
+//! `hardware` profile; 2e4-3e4 on the ideal plant; `tests/mpc.rs`), so the default
+//! `limit_penalty` rho = 1e6 is exact with a margin of 11 (the multipliers scale with Q: raise
+//! rho with `tracking_weight`). A larger rho buys nothing while exact and costs Clarabel
+//! iterations (1e7: more solves at the iteration limit); 1e5 would be barely above the
+//! multipliers. When the hard problem is infeasible, the plan with the least summed violation,
+//! then the least cost, is taken, which brakes at the torque bound.
 //!
 //! **Solver.** One [`DefaultSolver`] is built at the first tick and its data updated in
 //! place every tick after (same sparsity; Clarabel's presolve is off so that updates are

@@ -114,7 +114,9 @@ pub fn markdown(rows: &[ComparisonRow]) -> String {
          towards a rate-limited one (`pd_ramp`), the PD behind a CBF filter (`pd_cbf`), and \
          linear MPC solved by Clarabel every tick (`mpc`, 20 ms horizon in 5 steps). Under the \
          hardware profile the PD family gets the PD's searched gains and MPPI its searched \
-         actuator gains; the MPC keeps its weights. Settling: 2% band, both joints; steady state \
+         actuator gains; the MPC keeps its weights, its fallback PD takes the PD's searched \
+         gains and its model the profile's round trip (dead time, torque lag). Settling: 2% \
+         band, both joints; steady state \
          against the target (beyond a limit it cannot be reached); RMSE against the reference \
          clipped to the limits; ticks measured on this machine.\n",
     );
