@@ -287,7 +287,7 @@ impl Response {
             out
         };
         let split = |x: Vec<(f64, f64)>| -> (Vec<f64>, Vec<f64>) { x.into_iter().unzip() };
-        let (position, velocity) = split(run(0.0, &|t| f64::from(u8::from(t < m)), 0.0));
+        let (position, velocity) = split(run(0.0, &|t| if t < m { 1.0 } else { 0.0 }, 0.0));
         let (lag_position, lag_velocity) = split(run(1.0, &|_| 0.0, 0.0));
         let (accel_position, accel_velocity) = split(run(0.0, &|_| 0.0, 1.0));
         let span = (0..h).map(|k| ((k + 1) * m) as f64 * DT).collect();
