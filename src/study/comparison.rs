@@ -136,16 +136,18 @@ pub fn markdown(rows: &[ComparisonRow]) -> String {
          towards a rate-limited one (`pd_ramp`), the PD behind a CBF filter (`pd_cbf`), and \
          linear MPC solved by Clarabel every tick (`mpc`, 20 ms horizon in 5 steps). Under the \
          hardware profile the PD family gets the PD's searched gains and MPPI its searched \
-         actuator gains; the MPC keeps its weights. Every column is against the feasible target, \
-         the reference clipped to the joint limits (beyond a limit the target cannot be reached \
-         by a controller that respects it): settling within the 2% band of the clipped final \
-         target, both joints, from when the reference comes to rest (the step; a spline's last \
-         knot); overshoot past it; the steady state (RMS over the last second) and the RMSE \
-         against the clipped reference. The violation in its three kinds: peak (the largest, a \
-         transient on arrival), standing (its mean over the last second, an offset held beyond \
-         the limit) and oscillation (its RMS about that mean, a limit cycle). Fallback: ticks the controller ran its fallback instead of its own \
-         law (a run on it for more than 1 % of its ticks is *degraded*: its numbers are the \
-         fallback's, and it wins nothing below); ticks measured on this machine.\n",
+         actuator gains; the MPC keeps its weights, its fallback PD takes the PD's searched \
+         gains and its model the profile's round trip (dead time, torque lag). Every column is \
+         against the feasible target, the reference clipped to the joint limits (beyond a limit \
+         the target cannot be reached by a controller that respects it): settling within the 2% \
+         band of the clipped final target, both joints, from when the reference comes to rest \
+         (the step; a spline's last knot); overshoot past it; the steady state (RMS over the \
+         last second) and the RMSE against the clipped reference. The violation in its three \
+         kinds: peak (the largest, a transient on arrival), standing (its mean over the last \
+         second, an offset held beyond the limit) and oscillation (its RMS about that mean, a \
+         limit cycle). Fallback: ticks the controller ran its fallback instead of its own law (a \
+         run on it for more than 1 % of its ticks is *degraded*: its numbers are the fallback's, \
+         and it wins nothing below); ticks measured on this machine.\n",
     );
     for scenario in paper::SCENARIOS {
         let these: Vec<&ComparisonRow> = rows.iter().filter(|r| r.scenario == scenario).collect();
