@@ -173,7 +173,7 @@ fn on_the_hardware_robot_the_mpc_solves_every_tick_and_holds_the_limit_below_the
         "hardware step_limit_below, mpc: {} fallback ticks of {ticks}, violation {:.2} mrad, \
          {saturated} saturated ticks of {} after the step, last-second peak-to-peak {:.2} mrad, \
          largest limit multiplier {multiplier:.3} rho",
-        trace.fallback_ticks,
+        trace.fallbacks.total(),
         violation * 1e3,
         ticks - after,
         swing * 1e3
@@ -182,9 +182,9 @@ fn on_the_hardware_robot_the_mpc_solves_every_tick_and_holds_the_limit_below_the
     // plant's PD behind it), 2.4 mrad (was 21.0), 1 saturated tick (was 1133), 1.7 mrad
     // peak-to-peak (was 58), multipliers up to 0.07 rho.
     assert!(
-        trace.fallback_ticks * 100 < ticks,
+        trace.fallbacks.total() * 100 < ticks,
         "{} fallback ticks",
-        trace.fallback_ticks
+        trace.fallbacks.total()
     );
     assert!(violation <= 0.005, "violation {violation}");
     assert!(
@@ -203,12 +203,12 @@ fn on_the_hardware_clipped_sine_the_penalty_is_exact_and_nothing_falls_back() {
     println!(
         "hardware sine, mpc: {} fallback ticks, violation {:.2} mrad, largest limit multiplier \
          {multiplier:.3} rho",
-        run.trace.fallback_ticks,
+        run.trace.fallbacks.total(),
         run.violation() * 1e3
     );
     // Measured: 0.09 rho; 5.6 mrad past the limits, the CBF-filtered PD's 5.3 (both hold their
     // joint estimate: what remains is the network's error on that geometry).
-    assert_eq!(run.trace.fallback_ticks, 0);
+    assert_eq!(run.trace.fallbacks.total(), 0);
     assert!(multiplier < 0.2, "{multiplier}");
     assert!(run.violation() < 0.008, "{}", run.violation());
 }
