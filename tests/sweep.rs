@@ -342,6 +342,77 @@ fn an_interrupted_sweep_resumes_and_skips_finished_points() {
     assert!(format!("{err:#}").contains("another grid"), "{err:#}");
 }
 
+/// The committed weights with one output mean nudged: a valid network, other numbers.
+fn nudged_weights(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(root().join("assets/mapping_nn.json")).unwrap();
+    let nudged = text.replacen("0.00011950730064002083", "0.00021950730064002083", 1);
+    assert_ne!(nudged, text);
+    let path = dir.join("nudged_nn.json");
+    std::fs::write(&path, nudged).unwrap();
+    path
+}
+
+#[test]
+fn a_changed_weights_or_model_file_is_refused_on_resume_and_merge_naming_it() {
+    let scenarios = scenario_dir();
+    let s = load(&sweep_text("[1.0]"), scenarios.path());
+    let inputs = tempfile::tempdir().unwrap();
+    let weights = inputs.path().join("nn.json");
+    std::fs::copy(root().join("assets/mapping_nn.json"), &weights).unwrap();
+    let model = inputs.path().join("ankle.xml");
+    std::fs::copy(root().join("assets/ankle_fourbar.xml"), &model).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let with = |shard: Option<Shard>| {
+        let mut o = options(dir.path(), shard, 1);
+        o.weights = weights.clone();
+        o.model = model.clone();
+        o
+    };
+    let first = sweep::run(&s, &with(None), &mut |_| {}).unwrap();
+    assert_eq!(first.ran, s.points().len());
+
+    // The same sweep command after the weights file changed: refused, naming the file.
+    std::fs::copy(nudged_weights(inputs.path()), &weights).unwrap();
+    let err = sweep::run(&s, &with(None), &mut |_| {}).unwrap_err();
+    let text = format!("{err:#}");
+    assert!(
+        text.contains("weights") && text.contains("nn.json") && text.contains("changed"),
+        "{text}"
+    );
+    assert!(!text.contains("model file"), "{text}");
+    // Run with the new weights from scratch, then change the model (a comment is a change
+    // of its bytes too): refused, naming the model.
+    let mut fresh = with(None);
+    fresh.fresh = true;
+    sweep::run(&s, &fresh, &mut |_| {}).unwrap();
+    let xml = std::fs::read_to_string(&model).unwrap();
+    std::fs::write(&model, format!("{xml}<!-- edited -->\n")).unwrap();
+    let err = sweep::run(&s, &with(None), &mut |_| {}).unwrap_err();
+    let text = format!("{err:#}");
+    assert!(
+        text.contains("model") && text.contains("ankle.xml") && text.contains("changed"),
+        "{text}"
+    );
+
+    // Shards run on different weights do not merge, and the message says which input.
+    let shards = tempfile::tempdir().unwrap();
+    let mut csvs = Vec::new();
+    for (k, w) in [
+        (1, root().join("assets/mapping_nn.json")),
+        (2, weights.clone()),
+    ] {
+        let mut o = options(shards.path(), Some(Shard { k, m: 2 }), 1);
+        o.weights = w;
+        csvs.push(sweep::run(&s, &o, &mut |_| {}).unwrap().csv);
+    }
+    let err = sweep::merge(&csvs, &shards.path().join("merged.csv")).unwrap_err();
+    let text = err.to_string();
+    assert!(
+        text.contains("mismatched grids") && text.contains("weights"),
+        "{text}"
+    );
+}
+
 fn sampling_text(schemes: &str) -> String {
     sweep_file(&format!(
         "rollouts = [40]\nhorizon = [2]\nsampling = {schemes}"
@@ -367,10 +438,11 @@ fn a_sampling_sweep_writes_names_compares_the_schemes_and_shards_and_resumes() {
     assert_eq!(n, 1 + 2 * 2);
     // The hash sees the scheme: a sweep of one scheme is not the other's.
     let only = |scheme: &str| load(&sampling_text(&format!("[\"{scheme}\"]")), scenarios.path());
-    assert_ne!(
-        only("antithetic").grid_hash(),
-        only("independent").grid_hash()
-    );
+    let hash = |s: &Sweep| {
+        let o = options(Path::new("."), None, 1);
+        s.grid_hash(&sweep::GridInputs::read(s, &o.model, &o.weights).unwrap())
+    };
+    assert_ne!(hash(&only("antithetic")), hash(&only("independent")));
 
     let one = tempfile::tempdir().unwrap();
     let single = sweep::run(&s, &options(one.path(), None, 2), &mut |_| {}).unwrap();

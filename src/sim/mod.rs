@@ -1,8 +1,9 @@
 //! One simulated experiment: the joint reference ([`reference`](mod@reference)), the scenario file that names
 //! it with the limits, mapping and controllers ([`scenario`]), the 1 kHz closed loop
 //! ([`episode`]) and what it logs ([`trace`]), the closed-loop metrics ([`metrics`]) and what faults did ([`fault_metrics`]), the run
-//! of every controller of a scenario with its output files ([`experiment`]), and commented
-//! scenario files to start from ([`template`]).
+//! of every controller of a scenario with its output files ([`experiment`]), the model and
+//! weights files by content ([`inputs`]), and commented scenario files to start from
+//! ([`template`]).
 //!
 //! Imports [`crate::types`], [`crate::plant`], [`crate::mapping`], [`crate::control`] and
 //! [`crate::report`].
@@ -11,6 +12,7 @@ pub mod bundled;
 pub mod episode;
 pub mod experiment;
 pub mod fault_metrics;
+pub mod inputs;
 pub mod interrupt;
 pub mod metrics;
 pub mod os;

@@ -3,7 +3,9 @@
 //! The reproduction runs into a temporary folder. Every file the committed folder holds is
 //! then compared with the new one byte for byte, except the measured files
 //! ([`is_measured`]: compute and wall times, which change with the machine's load and live in
-//! files of their own, [`crate::report::measured`]). A deterministic file that differs, is
+//! files of their own, [`crate::report::measured`]) and the provenance records
+//! ([`crate::report::provenance`]: they name the build's commit, which changes with every
+//! commit). A deterministic file that differs, is
 //! missing from the new run or is new in it is a difference. The command prints one line per
 //! file and exits non-zero on any difference.
 
@@ -26,6 +28,8 @@ pub enum FileState {
     New,
     /// A measured file: not compared.
     Measured,
+    /// A provenance record (it names the build's commit): not compared.
+    Provenance,
 }
 
 impl FileState {
@@ -41,6 +45,7 @@ impl FileState {
             Self::Missing => "MISSING from the new run",
             Self::New => "NEW (not committed)",
             Self::Measured => "measured, not compared",
+            Self::Provenance => "provenance, not compared",
         }
     }
 }
@@ -106,6 +111,12 @@ pub fn compare_folders(committed: &Path, fresh: &Path) -> std::io::Result<Vec<Fi
     for path in old.union(&new) {
         let state = if is_measured(path) {
             FileState::Measured
+        } else if path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .is_some_and(crate::report::provenance::is_provenance)
+        {
+            FileState::Provenance
         } else if !new.contains(path) {
             FileState::Missing
         } else if !old.contains(path) {
@@ -140,12 +151,14 @@ pub fn report(checks: &[FileCheck]) -> String {
     }
     let count = |st: FileState| checks.iter().filter(|c| c.state == st).count();
     s.push_str(&format!(
-        "\n{} identical, {} different, {} missing, {} new; {} measured files not compared\n",
+        "\n{} identical, {} different, {} missing, {} new; {} measured and {} provenance files \
+         not compared\n",
         count(FileState::Identical),
         count(FileState::Different),
         count(FileState::Missing),
         count(FileState::New),
-        count(FileState::Measured)
+        count(FileState::Measured),
+        count(FileState::Provenance)
     ));
     s
 }
@@ -188,6 +201,8 @@ mod tests {
                 ("sweep/x/sweep.timing.csv", "index,threads\n0,1\n"),
                 ("sweep/x/compute_ms_mean.png", "other png"),
                 ("step/.trace.csv.1-0.tmp", "half"),
+                ("step/provenance.json", "{\"commit\": \"abc\"}"),
+                ("sweep/x/sweep.provenance.json", "{}"),
                 ("extra.md", "new"),
             ],
         );
@@ -204,6 +219,15 @@ mod tests {
         assert_eq!(
             state("sweep/x/compute_ms_mean.png"),
             Some(FileState::Measured)
+        );
+        assert_eq!(
+            state("step/provenance.json"),
+            Some(FileState::Provenance),
+            "new, but a provenance record: not a difference"
+        );
+        assert_eq!(
+            state("sweep/x/sweep.provenance.json"),
+            Some(FileState::Provenance)
         );
         assert_eq!(state("gone.md"), Some(FileState::Missing));
         assert_eq!(state("extra.md"), Some(FileState::New));

@@ -1,14 +1,19 @@
-//! A checked sweep's grid: its points in order, their identity (the grid hash), its columns,
-//! and the shards it is cut into. [`super::file`] reads and checks the sweep; this expands it.
+//! A checked sweep's grid: its points in order, their identity (the grid hash, with the
+//! contents of the model and weights files, [`GridInputs`]), its columns, and the shards it
+//! is cut into. [`super::file`] reads and checks the sweep; this expands it.
 
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
 
 use crate::control::kind::ControllerConfig;
 use crate::control::registry::ControllerSpec;
 use crate::settings::Value;
+use crate::sim::inputs::{InputFile, model_file, weights_file};
+use crate::sim::scenario::MappingKind;
 
 use super::axes::{Axis, VariantAxis};
-use super::file::Sweep;
+use super::file::{Sweep, SweepError};
 use super::rows::columns;
 
 /// One run of the grid.
@@ -133,9 +138,11 @@ impl Sweep {
     }
 
     /// A hash of everything that decides the rows: each scenario as run (reference, limits,
-    /// duration, every setting) and every point. Two files with the same hash come from the
-    /// same grid. FNV-1a 64 over a canonical text (no dependency, stable across builds).
-    pub fn grid_hash(&self) -> String {
+    /// duration, every setting), every point, and the contents of the model and weights files
+    /// the runs read (`inputs`; their paths do not count). Two files with the same hash come
+    /// from the same grid on the same inputs. FNV-1a 64 over a canonical text (no dependency,
+    /// stable across builds).
+    pub fn grid_hash(&self, inputs: &GridInputs) -> String {
         let mut text = String::from("ankle-mppi sweep v1\n");
         for sc in &self.scenarios {
             let _ = writeln!(text, "{:?}", sc.scenario);
@@ -143,12 +150,11 @@ impl Sweep {
         for p in self.points() {
             let _ = writeln!(text, "{p:?}");
         }
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        for b in text.bytes() {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        let _ = writeln!(text, "model {}", inputs.model.fnv1a64);
+        for w in &inputs.weights {
+            let _ = writeln!(text, "weights {}", w.as_ref().map_or("-", |w| &w.fnv1a64));
         }
-        format!("{h:016x}")
+        crate::report::provenance::content_hash(text.as_bytes())
     }
 
     /// Whether a scenario's robot draws random numbers (so every run depends on the seed).
@@ -175,6 +181,67 @@ impl Sweep {
             .filter(|(_, v)| v.len() > 1)
             .cloned()
             .collect()
+    }
+}
+
+/// The files a sweep's runs read besides its scenario files, by content: the part of a grid's
+/// identity ([`Sweep::grid_hash`]) that no scenario holds.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct GridInputs {
+    /// The MJCF model.
+    pub model: InputFile,
+    /// Per scenario of the sweep, in [`Sweep::scenarios`] order: the weights its network
+    /// mapping reads (its own `weights`, or the sweep's), None for the exact mapping.
+    pub weights: Vec<Option<InputFile>>,
+}
+
+impl GridInputs {
+    /// Reads the model and every scenario's weights file (each file once).
+    ///
+    /// # Errors
+    /// [`SweepError::Io`] for a file that cannot be read.
+    pub fn read(sweep: &Sweep, model: &Path, weights: &Path) -> Result<Self, SweepError> {
+        let io = |path: &Path| {
+            let path = path.to_path_buf();
+            move |source| SweepError::Io { path, source }
+        };
+        let mut read: BTreeMap<PathBuf, InputFile> = BTreeMap::new();
+        let mut per_scenario = Vec::new();
+        for sc in &sweep.scenarios {
+            if sc.scenario.mapping == MappingKind::Exact {
+                per_scenario.push(None);
+                continue;
+            }
+            let path = sc.scenario.weights.as_deref().unwrap_or(weights);
+            if !read.contains_key(path) {
+                read.insert(path.to_path_buf(), weights_file(path).map_err(io(path))?);
+            }
+            per_scenario.push(read.get(path).cloned());
+        }
+        Ok(Self {
+            model: model_file(model).map_err(io(model))?,
+            weights: per_scenario,
+        })
+    }
+
+    /// The inputs whose contents differ from `earlier`'s: (which, `earlier`'s file, this
+    /// one's), each weights file once.
+    pub fn differences(&self, earlier: &GridInputs) -> Vec<(&'static str, InputFile, InputFile)> {
+        let mut out = Vec::new();
+        if self.model.fnv1a64 != earlier.model.fnv1a64 {
+            out.push(("model", earlier.model.clone(), self.model.clone()));
+        }
+        for (now, then) in self.weights.iter().zip(&earlier.weights) {
+            if let (Some(then), Some(now)) = (then, now)
+                && then.fnv1a64 != now.fnv1a64
+            {
+                let d = ("weights", then.clone(), now.clone());
+                if !out.contains(&d) {
+                    out.push(d);
+                }
+            }
+        }
+        out
     }
 }
 

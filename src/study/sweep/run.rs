@@ -10,14 +10,16 @@ use std::time::{Duration, Instant};
 use crate::mapping::Mapping;
 use crate::plant::{Plant, PlantError};
 use crate::report::output::write_atomic;
+use crate::report::provenance::Program;
 use crate::sim::episode::Pacing;
 use crate::sim::experiment::{self, DEFAULT_WEIGHTS, Experiment, Setup};
 use crate::sim::metrics::{RunMetrics, evaluate};
 
 use super::file::{LARGE_GRID_POINTS, LONG_SWEEP_S, Sweep, SweepError};
-use super::grid::{Point, Shard};
+use super::grid::{GridInputs, Point, Shard};
 use super::metrics::{SweepMetrics, sweep_metrics};
 use super::plots::write_plots;
+use super::provenance::{self, SweepProvenance};
 use super::robustness::{boundaries, boundaries_markdown};
 use super::rows::{
     KEY_COLUMNS, MEASURED_COLUMNS, check_existing, check_holds, columns, cost, failed_cells,
@@ -149,9 +151,10 @@ pub fn run(
     // One sweep per folder: a second one into the same --out would replace this one's grid.
     let _lock = crate::report::lock::DirLock::acquire(&opts.out_dir)?;
     let mappings = checked_mappings(sweep, opts)?;
+    let inputs = GridInputs::read(sweep, &opts.model, &opts.weights)?;
 
     let points = sweep.points();
-    let grid = sweep.grid_hash();
+    let grid = sweep.grid_hash(&inputs);
     let total = points.len();
     let mine: Vec<&Point> = points
         .iter()
@@ -165,6 +168,7 @@ pub fn run(
     let csv_path = opts.csv_path();
     let header = sweep.columns();
     let mut rows = if csv_path.exists() && !opts.fresh {
+        provenance::check_inputs(&csv_path, &inputs)?;
         let (h, r) = read_csv(&csv_path)?;
         check_existing(sweep, &csv_path, &h, r, &keys)?
     } else {
@@ -197,6 +201,13 @@ pub fn run(
             duration_words(estimate_s)
         );
     }
+    let record = SweepProvenance {
+        program: Program::this(),
+        grid: grid.clone(),
+        grid_points: total,
+        inputs,
+    };
+    provenance::write(&csv_path, &record)?;
     let mut state = SweepProgress {
         done: 0,
         total: pending.len(),
@@ -455,8 +466,10 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<usize, SweepError> {
                 None => first = Some((path.clone(), row[0].clone(), points)),
                 Some((p0, g0, n0)) => {
                     if *g0 != row[0] || *n0 != points {
+                        let why = provenance::explain(p0, path)
+                            .map_or_else(String::new, |w| format!(" ({w})"));
                         return Err(mismatch(format!(
-                            "mismatched grids: this file is grid {} of {points} points, {} is grid {g0} of {n0} points",
+                            "mismatched grids: this file is grid {} of {points} points, {} is grid {g0} of {n0} points{why}",
                             row[0],
                             p0.display()
                         )));

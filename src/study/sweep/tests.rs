@@ -7,7 +7,7 @@ use crate::sim::trace::Trace;
 use super::DEFAULT_PLOT_METRICS;
 use super::axes::{Axis, num};
 use super::file::{Sweep, SweepOverrides};
-use super::grid::Shard;
+use super::grid::{GridInputs, Shard};
 use super::metrics::sweep_metrics;
 use super::plots::fmt_value;
 use super::rows::stat_columns;
@@ -171,14 +171,24 @@ rollouts = [10, 20]
         *c = c.with_setting(key, &value).unwrap();
         other
     };
+    let inputs = GridInputs::read(
+        &s,
+        Path::new(crate::plant::DEFAULT_MODEL),
+        Path::new(crate::sim::experiment::DEFAULT_WEIGHTS),
+    )
+    .unwrap();
+    let hash = |s: &Sweep| s.grid_hash(&inputs);
     let other = set(&s, "kp", toml::Value::Float(2001.0));
-    assert_ne!(
-        s.grid_hash(),
-        other.grid_hash(),
-        "the hash sees every setting"
-    );
+    assert_ne!(hash(&s), hash(&other), "the hash sees every setting");
     let other = set(&s, "sampling", "independent".into());
-    assert_ne!(s.grid_hash(), other.grid_hash(), "and the sampling scheme");
+    assert_ne!(hash(&s), hash(&other), "and the sampling scheme");
+    // And the model's and the weights' contents (not their paths).
+    let mut edited = inputs.clone();
+    edited.weights[0].as_mut().unwrap().fnv1a64 = "0".repeat(16);
+    assert_ne!(hash(&s), s.grid_hash(&edited), "and the weights");
+    let mut moved = inputs.clone();
+    moved.model.path = "elsewhere.xml".into();
+    assert_eq!(hash(&s), s.grid_hash(&moved), "but not where they are");
 }
 
 #[test]

@@ -1,0 +1,118 @@
+//! The record beside a sweep's result file, `<name>.provenance.json` (`sweep.provenance.json`,
+//! `shard-2-of-8.provenance.json`): the program that ran it, the grid's identity and the
+//! model and weights files by content ([`GridInputs`]). Resuming reads it back to say which
+//! input changed when the rows on file were made from other inputs; merging reads the shards'
+//! to say the same of two shards. Like every provenance record it names the build's commit,
+//! so it is not compared by `reproduce --check`
+//! ([`crate::report::provenance::is_provenance`]).
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::report::output::write_json_atomic;
+use crate::report::provenance::Program;
+
+use super::file::SweepError;
+use super::grid::GridInputs;
+
+/// The provenance record of the result file `csv`: `<stem>.provenance.json` beside it.
+pub fn provenance_path(csv: &Path) -> PathBuf {
+    csv.with_extension("provenance.json")
+}
+
+/// What `<name>.provenance.json` holds.
+#[derive(Debug, Clone, Serialize)]
+pub struct SweepProvenance {
+    /// The program that ran the sweep.
+    pub program: Program,
+    /// The grid's hash ([`super::Sweep::grid_hash`]), as in every row's `grid` cell.
+    pub grid: String,
+    /// The grid's size.
+    pub grid_points: usize,
+    /// The model and weights files, by content.
+    pub inputs: GridInputs,
+}
+
+/// The part of a provenance record that resuming and merging read back (a record of a later
+/// version, with more keys, reads as well).
+#[derive(Debug, Deserialize)]
+struct Recorded {
+    inputs: GridInputs,
+}
+
+/// The inputs recorded beside `csv`; None without a (readable) record.
+fn recorded(csv: &Path) -> Option<GridInputs> {
+    let text = std::fs::read_to_string(provenance_path(csv)).ok()?;
+    serde_json::from_str::<Recorded>(&text)
+        .ok()
+        .map(|r| r.inputs)
+}
+
+/// Writes `record` beside `csv`.
+///
+/// # Errors
+/// The file cannot be written.
+pub(super) fn write(csv: &Path, record: &SweepProvenance) -> anyhow::Result<()> {
+    write_json_atomic(&provenance_path(csv), record)?;
+    Ok(())
+}
+
+/// Refuses to resume `csv` on other inputs than its rows were made from, naming each file
+/// that changed (by the record beside it; without one, the rows' grid hash still refuses
+/// them, [`super::rows`]).
+///
+/// # Errors
+/// [`SweepError::Mismatch`] naming the changed files.
+pub(super) fn check_inputs(csv: &Path, inputs: &GridInputs) -> Result<(), SweepError> {
+    let Some(earlier) = recorded(csv) else {
+        return Ok(());
+    };
+    let changes: Vec<String> = inputs
+        .differences(&earlier)
+        .into_iter()
+        .map(|(what, then, now)| {
+            let path = if then.path == now.path {
+                now.path
+            } else {
+                format!("{} (then {})", now.path, then.path)
+            };
+            format!(
+                "the {what} file {path} changed (content hash {} then, {} now)",
+                then.fnv1a64, now.fnv1a64
+            )
+        })
+        .collect();
+    if changes.is_empty() {
+        return Ok(());
+    }
+    Err(SweepError::Mismatch {
+        path: csv.to_path_buf(),
+        message: format!(
+            "its rows were made from other inputs: {}; resuming would put rows of both beside \
+             each other. Move the file away or pass --fresh to start again",
+            changes.join("; ")
+        ),
+    })
+}
+
+/// Which inputs differ between the result files `a` and `b`, by their records, in words
+/// ("the weights file differs: ..."); None if that cannot be told.
+pub(super) fn explain(a: &Path, b: &Path) -> Option<String> {
+    let changes: Vec<String> = recorded(b)?
+        .differences(&recorded(a)?)
+        .into_iter()
+        .map(|(what, in_a, in_b)| {
+            format!(
+                "the {what} file differs: {} (content hash {}) for {}, {} ({}) for {}",
+                in_a.path,
+                in_a.fnv1a64,
+                a.display(),
+                in_b.path,
+                in_b.fnv1a64,
+                b.display()
+            )
+        })
+        .collect();
+    (!changes.is_empty()).then(|| changes.join("; "))
+}
