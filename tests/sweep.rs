@@ -803,6 +803,100 @@ fn refused_in(text: &str, scenarios: &Path, needle: &str) {
 }
 
 #[test]
+fn an_axis_given_twice_is_refused_and_the_command_line_replaces_the_files_under_any_name() {
+    let scenarios = scenario_dir();
+    let over = |set: &[(&str, &[f64])]| SweepOverrides {
+        set: set
+            .iter()
+            .map(|(p, xs)| {
+                let list = xs.iter().map(|&x| toml::Value::Float(x)).collect();
+                (p.to_string(), toml::Value::Array(list))
+            })
+            .collect(),
+        ..SweepOverrides::default()
+    };
+    let parse = |text: &str, o: &SweepOverrides| Sweep::parse(text, "t.toml", o, scenarios.path());
+    let file = sweep_file("lambda = [0.5]\nrollouts = [20]");
+    // Twice on the command line, under one name or two of its names: refused, not the
+    // first or the last silently.
+    for set in [
+        [
+            ("mppi.temperature", &[1.0, 2.0][..]),
+            ("mppi.temperature", &[3.0, 4.0][..]),
+        ],
+        [
+            ("mppi.lambda", &[1.0, 2.0][..]),
+            ("mppi.temperature", &[3.0, 4.0][..]),
+        ],
+    ] {
+        let msg = parse(&file, &over(&set)).unwrap_err().to_string();
+        assert!(
+            msg.contains("--set") && msg.contains("twice") && msg.contains("temperature"),
+            "{msg}"
+        );
+    }
+    // Both names in the file: refused, as a scenario file refuses them.
+    refused_in(
+        &sweep_file("lambda = [1.0]\ntemperature = [2.0]"),
+        scenarios.path(),
+        "temperature is given twice",
+    );
+    // The command line replaces the file's list of that setting, under either name.
+    for name in ["mppi.temperature", "mppi.lambda"] {
+        let s = parse(&file, &over(&[(name, &[3.0, 4.0])])).unwrap();
+        assert_eq!(
+            s.axes[0],
+            (
+                sweep::Axis::mppi("temperature"),
+                vec![Value::Real(3.0), Value::Real(4.0)]
+            ),
+            "{name}"
+        );
+    }
+    // A plant axis of the file and the command line: one axis, the command line's values
+    // (it was two columns of the same name).
+    let ints = SweepOverrides {
+        set: vec![(
+            "plant.actuator.delay_ticks".into(),
+            toml::Value::Array(vec![2.into()]),
+        )],
+        ..SweepOverrides::default()
+    };
+    let s = parse(&plant_sweep("[0, 1]"), &ints).unwrap();
+    let paths: Vec<&str> = s.variant_axes.iter().map(|a| a.path.as_str()).collect();
+    assert_eq!(
+        paths,
+        [
+            "plant.actuator.delay_ticks",
+            "plant.sensor.encoder_bits",
+            "plant.sensor.velocity"
+        ]
+    );
+    assert_eq!(s.variant_axes[0].values, [toml::Value::Integer(2)]);
+    // A plant axis twice on the command line, or twice in the file (a dotted key beside its
+    // table): refused.
+    let twice = SweepOverrides {
+        set: [ints.set.clone(), ints.set.clone()].concat(),
+        ..SweepOverrides::default()
+    };
+    let msg = parse(&plant_sweep("[0, 1]"), &twice)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("--set plant.actuator.delay_ticks") && msg.contains("twice"),
+        "{msg}"
+    );
+    refused_in(
+        &plant_sweep("[0, 1]").replace(
+            "[axes.plant.sensor]",
+            "[axes.plant]\n\"actuator.delay_ticks\" = [3]\n[axes.plant.sensor]",
+        ),
+        scenarios.path(),
+        "plant.actuator.delay_ticks is given twice",
+    );
+}
+
+#[test]
 fn a_plant_sweep_runs_shards_merge_and_its_boundaries_see_the_delay() {
     let scenarios = scenario_dir();
     let s = load(&plant_sweep("[0, 3]"), scenarios.path());

@@ -25,7 +25,7 @@ pub struct SweepArgs {
     /// Any axis by its path, as the file's `[axes]` table writes it, with its values as a
     /// TOML list (brackets optional): `--set mppi.control_weight=0.05,0.08`,
     /// `--set plant.sensor.delay_ticks=0,1,2`, `--set "mppi.kp=[1000,1000],[2000,2000]"`;
-    /// repeatable.
+    /// repeatable, one axis once (under any of its names); each replaces the file's list.
     #[arg(long = "set", value_name = "PATH=VALUES", value_parser = parse_axis)]
     set: Vec<(String, toml::Value)>,
     /// Seeds of the runs that draw random numbers (default: each scenario's own).

@@ -233,17 +233,29 @@ pub(super) fn variant_axes_of(
         } else {
             format!("{prefix}.{key}")
         };
+        // As the file writes it: `axes.plant.sensor.delay_ticks`, `axes.scenario.mapping`.
+        let written = if prefix.is_empty() {
+            format!("axes.scenario.{path}")
+        } else {
+            format!("axes.{path}")
+        };
         match value {
             toml::Value::Table(t) => variant_axes_of(t, &path, out)?,
             toml::Value::Array(items) => {
                 if items.is_empty() {
-                    return Err(format!(
-                        "axes.plant.{path} is empty: give at least one value"
-                    ));
+                    return Err(format!("{written} is empty: give at least one value"));
                 }
                 let cells: HashSet<String> = items.iter().map(VariantAxis::cell).collect();
                 if cells.len() != items.len() {
-                    return Err(format!("axes.plant.{path}: a value is listed twice"));
+                    return Err(format!("{written}: a value is listed twice"));
+                }
+                // A dotted key beside its table (`"sensor.delay_ticks" = [...]` and
+                // `[axes.plant.sensor] delay_ticks = [...]`) names one axis twice.
+                if out.iter().any(|a| a.path == path) {
+                    return Err(format!(
+                        "{written} is given twice (as a dotted key and in its table); give it \
+                         once"
+                    ));
                 }
                 out.push(VariantAxis {
                     path,
@@ -251,19 +263,28 @@ pub(super) fn variant_axes_of(
                 });
             }
             other => {
-                return Err(format!("axes.{path} must be a list of values, got {other}"));
+                return Err(format!("{written} must be a list of values, got {other}"));
             }
         }
     }
     Ok(())
 }
 
-/// Puts the `--set` axes into a sweep file's `[axes]` table: `a.b.c` becomes `[axes.a]`
-/// `"b.c" = [...]`.
+/// Puts the `--set` axes into a sweep file's `[axes]` table, each replacing the file's list
+/// for that key: `mppi.b` becomes `[axes.mppi]` `b = [...]` (a controller's settings are one
+/// key each, `model.delay_ticks` among them), `plant.a.b` becomes `[axes.plant.a]` `b = [...]`
+/// (so that it meets the file's `[axes.plant.a]` table, not a second axis beside it). Returns
+/// the paths given, for [`super::file`] to tell the command line's keys from the file's (a
+/// setting given under one name here and another there is the command line's).
+///
+/// # Errors
+/// A path without a table, values that are not a list, a path given twice, a path through
+/// a key of the file that is not a table.
 pub(super) fn set_axes(
     axes: &mut toml::Table,
     set: &[(String, toml::Value)],
-) -> Result<(), String> {
+) -> Result<HashSet<String>, String> {
+    let mut given = HashSet::new();
     for (path, values) in set {
         let Some((table, key)) = path.split_once('.') else {
             return Err(format!(
@@ -275,13 +296,33 @@ pub(super) fn set_axes(
                 "--set {path}: the values must be a list, e.g. 0.05,0.08"
             ));
         }
-        let entry = axes
-            .entry(table.to_string())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        let Some(t) = entry.as_table_mut() else {
-            return Err(format!("--set {path}: axes.{table} is not a table"));
+        if !given.insert(path.clone()) {
+            return Err(format!(
+                "--set {path} is given twice; give each axis once, with all its values"
+            ));
+        }
+        // The scenario's tables nest by path; a controller's settings are one key each.
+        let mut keys: Vec<&str> = if table == "plant" || table == "scenario" {
+            key.split('.').collect()
+        } else {
+            vec![key]
         };
-        t.insert(key.to_string(), values.clone());
+        let leaf = keys.pop().expect("split gives one part at least");
+        let mut t = &mut *axes;
+        let mut at = format!("axes.{table}");
+        for k in std::iter::once(table).chain(keys) {
+            if k != table {
+                at = format!("{at}.{k}");
+            }
+            let entry = t
+                .entry(k.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            let Some(inner) = entry.as_table_mut() else {
+                return Err(format!("--set {path}: {at} is not a table"));
+            };
+            t = inner;
+        }
+        t.insert(leaf.to_string(), values.clone());
     }
-    Ok(())
+    Ok(given)
 }

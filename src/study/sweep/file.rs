@@ -93,8 +93,10 @@ fn axes_of_kind(
     kind: &'static ControllerKind,
     target: &str,
     table: toml::Table,
+    cli: &HashSet<String>,
 ) -> Result<AxisList, String> {
-    let mut axes = Vec::new();
+    // Each axis with the key it was given under and whether the command line gave it.
+    let mut axes: Vec<(Axis, Vec<Value>, String, bool)> = Vec::new();
     for (key, value) in table {
         let path = format!("axes.{target}.{key}");
         // By the setting's name or an alias (the paper's symbols: `lambda` for temperature).
@@ -106,11 +108,29 @@ fn axes_of_kind(
                 names.join(", ")
             )
         })?;
-        if axes.iter().any(|(a, _)| *a == axis) {
-            return Err(format!(
-                "{path}: {} is given twice (under two of its names); give it once",
-                axis.name()
-            ));
+        let from_cli = cli.contains(&format!("{target}.{key}"));
+        if let Some(at) = axes.iter().position(|(a, ..)| *a == axis) {
+            let (_, _, first, first_cli) = &axes[at];
+            match (*first_cli, from_cli) {
+                (true, true) => {
+                    return Err(format!(
+                        "--set {target}.{first} and --set {target}.{key} are the same \
+                         setting, {} given twice; give it once",
+                        axis.name()
+                    ));
+                }
+                // The command line's list replaces the file's, under either name.
+                (true, false) => continue,
+                (false, true) => {
+                    axes.remove(at);
+                }
+                (false, false) => {
+                    return Err(format!(
+                        "{path}: {} is given twice (under two of its names); give it once",
+                        axis.name()
+                    ));
+                }
+            }
         }
         let toml::Value::Array(items) = value else {
             return Err(format!("{path} must be a list of values, got {value}"));
@@ -120,8 +140,9 @@ fn axes_of_kind(
             .map(|v| axis.value_of_toml(v))
             .collect::<Result<Vec<Value>, String>>()
             .map_err(|e| format!("{path}: {e}"))?;
-        axes.push((axis, values));
+        axes.push((axis, values, key, from_cli));
     }
+    let mut axes: AxisList = axes.into_iter().map(|(a, v, ..)| (a, v)).collect();
     axes.sort_by_key(|(a, _)| *a);
     Ok(axes)
 }
@@ -572,8 +593,11 @@ fn checked_axes(
     kind: &'static ControllerKind,
     target: &str,
     table: toml::Table,
+    cli: &HashSet<String>,
 ) -> Result<AxisList, String> {
-    let axes: BTreeMap<Axis, Vec<Value>> = axes_of_kind(kind, target, table)?.into_iter().collect();
+    let axes: BTreeMap<Axis, Vec<Value>> = axes_of_kind(kind, target, table, cli)?
+        .into_iter()
+        .collect();
     for (axis, values) in &axes {
         let key = format!("axes.{target}.{}", axis.name());
         if values.is_empty() {
@@ -697,7 +721,7 @@ impl Sweep {
         let name = overrides.name.clone().unwrap_or(file.name);
         check_name(&name).map_err(invalid)?;
         let shorten_runs = overrides.shorten.unwrap_or(file.shorten);
-        set_axes(&mut file.axes, &overrides.set).map_err(invalid)?;
+        let cli_axes = set_axes(&mut file.axes, &overrides.set).map_err(invalid)?;
 
         let (file_target, file_axes_table, variant_axes) =
             axes_by_controller(file.axes).map_err(invalid)?;
@@ -714,7 +738,7 @@ impl Sweep {
             scenarios_dir,
         };
         let (scenarios, kind) = base.load(&entries, &invalid)?;
-        let axes = checked_axes(kind, &target, file_axes_table).map_err(invalid)?;
+        let axes = checked_axes(kind, &target, file_axes_table, &cli_axes).map_err(invalid)?;
         let (plot_metrics, plot_axes) =
             plot_settings(overrides, file.plot, kind).map_err(invalid)?;
 
