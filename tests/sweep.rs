@@ -897,6 +897,44 @@ fn an_axis_given_twice_is_refused_and_the_command_line_replaces_the_files_under_
 }
 
 #[test]
+fn a_new_grid_into_the_same_folder_leaves_no_figure_of_the_old_one() {
+    let scenarios = scenario_dir();
+    let dir = tempfile::tempdir().unwrap();
+    let pngs = || {
+        let mut names: Vec<String> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.ends_with(".png"))
+            .collect();
+        names.sort();
+        names
+    };
+    let old = load(&sweep_text("[0.3, 1.0]"), scenarios.path());
+    sweep::run(&old, &options(dir.path(), None, 2), &mut |_| {}).unwrap();
+    assert_eq!(
+        pngs(),
+        [
+            "compute_ms_mean.png",
+            "max_violation_rad.png",
+            "settling_final_s.png",
+            "vibration_rad.png"
+        ]
+    );
+    std::fs::write(dir.path().join("my_sketch.png"), "mine").unwrap();
+    // Another grid, other plot metrics, into the same folder.
+    let text = format!(
+        "{}\n[plot]\nmetrics = [\"rmse_rad\"]\n",
+        sweep_text("[0.3, 2.0]")
+    );
+    let new = load(&text, scenarios.path());
+    let mut o = options(dir.path(), None, 2);
+    o.fresh = true;
+    let outcome = sweep::run(&new, &o, &mut |_| {}).unwrap();
+    assert_eq!(pngs(), ["my_sketch.png", "rmse_rad.png"], "only ours go");
+    assert!(outcome.written.iter().any(|p| p.ends_with("rmse_rad.png")));
+}
+
+#[test]
 fn a_plant_sweep_runs_shards_merge_and_its_boundaries_see_the_delay() {
     let scenarios = scenario_dir();
     let s = load(&plant_sweep("[0, 3]"), scenarios.path());

@@ -11,6 +11,7 @@ use crate::study::figures::{controller_label, kind_colour};
 use super::axes::Axis;
 use super::file::Sweep;
 use super::robustness::robustness_figures;
+use super::rows::stat_columns;
 use super::summary::Group;
 
 /// A metric's plot label and the factor to its display unit (rad -> mrad, s -> ms).
@@ -70,11 +71,14 @@ pub(super) fn fmt_value(v: Option<f64>) -> String {
     }
 }
 
-/// Writes one PNG per plot metric, `<metric>.png`, the figures of [`plot_figures`]. Returns
-/// the files written.
+/// Writes one PNG per plot metric, `<metric>.png`, the figures of [`plot_figures`] and
+/// [`robustness_figures`], then removes every other figure of a sweep's in `dir` (an earlier
+/// grid's, or an earlier choice of metrics: a sweep figure's name, [`is_sweep_figure`], not
+/// among those just written), so that no figure of another grid stays beside the new CSV.
+/// Other files are left alone. Returns the files written.
 ///
 /// # Errors
-/// If a figure cannot be rendered or written.
+/// If a figure cannot be rendered or written, or a stale one removed.
 pub fn write_plots(sweep: &Sweep, groups: &[Group], dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
     let mut written = Vec::new();
     let mut figures = plot_figures(sweep, groups);
@@ -84,7 +88,23 @@ pub fn write_plots(sweep: &Sweep, groups: &[Group], dir: &Path) -> anyhow::Resul
         crate::report::plot::render_png(&fig, &path)?;
         written.push(path);
     }
+    for entry in std::fs::read_dir(dir)? {
+        let path = entry?.path();
+        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        if is_sweep_figure(name) && !written.contains(&path) {
+            std::fs::remove_file(&path)
+                .map_err(|e| anyhow::anyhow!("cannot remove the stale {}: {e}", path.display()))?;
+        }
+    }
     Ok(written)
+}
+
+/// Whether a file name is one [`write_plots`] gives a figure: `<metric>.png` or
+/// `robustness_<metric>.png` for a metric of the CSV ([`stat_columns`]).
+pub fn is_sweep_figure(name: &str) -> bool {
+    name.strip_suffix(".png")
+        .map(|stem| stem.strip_prefix("robustness_").unwrap_or(stem))
+        .is_some_and(|metric| stat_columns().contains(&metric))
 }
 
 /// One figure per plot metric (with the metric's name; none without a swept axis): heatmaps

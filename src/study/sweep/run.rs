@@ -370,8 +370,16 @@ fn whole_grid_files(
     written.push(path);
     written.extend(write_plots(sweep, &summary, out_dir)?);
     let bounds = boundaries(sweep, &summary);
-    if !bounds.is_empty() {
-        let path = out_dir.join("robustness.md");
+    let path = out_dir.join("robustness.md");
+    if bounds.is_empty() {
+        // An earlier grid's table must not stay beside this one's rows.
+        match std::fs::remove_file(&path) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                anyhow::bail!("cannot remove the stale {}: {e}", path.display())
+            }
+            _ => {}
+        }
+    } else {
         let text = format!(
             "# {}: where each controller fails
 
