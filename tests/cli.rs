@@ -246,3 +246,107 @@ fn a_sweep_over_300_decades_draws_its_figures_and_ends() {
     assert!(out.join("max_violation_rad.png").exists());
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+/// Reads a JSON file.
+fn json(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap()
+}
+
+/// A run with `--set plant.profile=hardware --set mppi.temperature=7` wrote a metrics.json
+/// that could not be told from the plain run's: every run folder, and a sweep's folder, now
+/// records what made it.
+#[test]
+fn every_run_and_sweep_records_what_made_it_in_its_provenance() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("mine.toml"), MINE).unwrap();
+    let run = |out: &str, extra: &[&str]| {
+        let mut args = vec!["run", "mine.toml", "--out", out];
+        args.extend_from_slice(extra);
+        let o = ankle_mppi(dir.path(), &args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        json(&dir.path().join(out).join("mine/provenance.json"))
+    };
+    let plain = run("plain", &[]);
+    let changed = run(
+        "changed",
+        &[
+            "--set",
+            "plant.profile=hardware",
+            "--set",
+            "mppi.temperature=7",
+            "--seed",
+            "4",
+        ],
+    );
+    assert_eq!(plain["overrides"], serde_json::json!([]));
+    assert_eq!(
+        changed["overrides"],
+        serde_json::json!([
+            "--seed 4",
+            "--set plant.profile=\"hardware\"",
+            "--set mppi.temperature=7"
+        ])
+    );
+    let sc = &changed["scenario"];
+    assert_eq!(sc["plant_profile"], "hardware");
+    assert_eq!(sc["seed"], 4);
+    assert_eq!(
+        sc["plant"]["actuator"]["delay_ticks"], 1,
+        "the profile's value"
+    );
+    assert_eq!(plain["scenario"]["plant"]["actuator"]["delay_ticks"], 0);
+    let mppi = &sc["controllers"][0];
+    assert_eq!(
+        (&mppi["name"], &mppi["kind"]),
+        (&"mppi".into(), &"mppi".into())
+    );
+    assert_eq!(mppi["settings"]["temperature"], 7.0);
+    assert_eq!(
+        plain["scenario"]["controllers"][0]["settings"]["temperature"],
+        0.1
+    );
+    assert!(
+        mppi["settings"]["model"]["delay_ticks"].is_number(),
+        "nested tables too"
+    );
+    assert_eq!(
+        sc["controllers"][1]["settings"]["kp"],
+        serde_json::json!([1500.0, 1500.0])
+    );
+    // The inputs by content: the bundled model and weights from this folder.
+    for input in ["model", "weights"] {
+        let hash = &plain["inputs"][input]["fnv1a64"];
+        assert_eq!(hash.as_str().map(str::len), Some(16), "{plain}");
+        assert_eq!(hash, &changed["inputs"][input]["fnv1a64"]);
+    }
+    assert_eq!(plain["program"]["version"], env!("CARGO_PKG_VERSION"));
+    assert!(plain["program"].get("commit").is_some());
+    // A sweep's folder: beside its CSV, with the command line's axes.
+    let o = ankle_mppi(
+        dir.path(),
+        &[
+            "sweep",
+            "--scenario",
+            "mine.toml",
+            "--set",
+            "mppi.rollouts=10,20",
+            "--out",
+            "sw",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let sweep = json(&dir.path().join("sw/sweep.provenance.json"));
+    assert_eq!(
+        sweep["overrides"],
+        serde_json::json!(["--scenario mine.toml", "--set mppi.rollouts=[10, 20]"])
+    );
+    let csv = std::fs::read_to_string(dir.path().join("sw/sweep.csv")).unwrap();
+    let grid = csv.lines().nth(1).unwrap().split(',').next().unwrap();
+    assert_eq!(sweep["grid"], grid);
+    assert_eq!(sweep["scenarios"][0]["controllers"][1]["kind"], "pd");
+    assert_eq!(
+        sweep["inputs"]["model"]["fnv1a64"],
+        plain["inputs"]["model"]["fnv1a64"]
+    );
+}

@@ -8,7 +8,7 @@ use ankle_mppi::sim::bundled::load_scenario;
 use ankle_mppi::sim::episode::Pacing;
 use ankle_mppi::sim::experiment;
 use ankle_mppi::sim::os::RealtimeRequest;
-use ankle_mppi::sim::scenario::Scenario;
+use ankle_mppi::sim::scenario::{MappingKind, Scenario};
 use ankle_mppi::study::figures::write_scenario_outputs;
 
 use crate::cli::common::{MappingArg, print_out};
@@ -66,13 +66,22 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     };
     os.check().map_err(anyhow::Error::msg)?;
     let (mut sc, reference, scenario) = load_scenario(&args.scenario, Path::new("scenarios"))?;
+    // The command line's changes to the file, as given, for the run's provenance record.
+    let mut overrides = Vec::new();
     if let Some(m) = args.mapping {
         sc.mapping = m.into();
+        let name = match sc.mapping {
+            MappingKind::Network => "network",
+            MappingKind::Exact => "exact",
+        };
+        overrides.push(format!("--mapping {name}"));
     }
     if let Some(s) = args.seed {
         sc.seed = s;
+        overrides.push(format!("--seed {s}"));
     }
     for (path, value) in args.set {
+        overrides.push(format!("--set {path}={value}"));
         sc.set(&path, value)
             .map_err(|e| anyhow::anyhow!("--set {e}"))?;
     }
@@ -88,7 +97,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         (true, true) => Pacing::RealTimeSleeping,
     };
     let run = experiment::run_scenario(&mut plant, sc, reference, &scenario, pacing)?;
-    let (dir, written) = write_scenario_outputs(&args.out, &run)?;
+    let (dir, written) = write_scenario_outputs(&args.out, &run, &overrides)?;
     print_out(&experiment::metrics_table(&run))?;
     eprintln!("wrote {}/{{{}}}", dir.display(), written.join(","));
     Ok(())

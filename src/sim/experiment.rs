@@ -24,6 +24,7 @@ use crate::report::series::{Column, write_time_series};
 use crate::sim::episode::{Episode, Pacing, run_episode};
 use crate::sim::fault_metrics::evaluate_faults;
 use crate::sim::metrics::{RunMetrics, evaluate};
+use crate::sim::provenance::RunInputs;
 use crate::sim::reference::Reference;
 use crate::sim::scenario::{MappingKind, Scenario};
 use crate::sim::trace::{RealtimeReport, Trace};
@@ -44,6 +45,8 @@ pub struct ScenarioRun {
     pub metrics: Vec<RunMetrics>,
     /// Whether the controllers' wall-clock deadlines were enforced.
     pub deadline_enforced: bool,
+    /// The files the run read (scenario, model, weights), for its provenance record.
+    pub inputs: RunInputs,
 }
 
 /// The metrics file of a scenario.
@@ -312,6 +315,7 @@ pub fn run_scenario(
 ) -> anyhow::Result<ScenarioRun> {
     let geometry = Experiment::check(plant, &scenario, &reference, scenario_path)?;
     let mapping = scenario_mapping(&scenario, Path::new(DEFAULT_WEIGHTS), &geometry)?;
+    let inputs = RunInputs::read(plant, &scenario, scenario_path, Path::new(DEFAULT_WEIGHTS))?;
     let deadline_enforced = scenario.enforce_deadline || pacing.is_realtime();
     let setup = Setup {
         seed: scenario.seed,
@@ -346,6 +350,7 @@ pub fn run_scenario(
         traces,
         metrics,
         deadline_enforced,
+        inputs,
     })
 }
 

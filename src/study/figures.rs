@@ -12,6 +12,7 @@ use crate::report::plot::{
     render_png,
 };
 use crate::sim::experiment::{self, ScenarioRun};
+use crate::sim::provenance::RunProvenance;
 use crate::sim::reference::ReferenceSpec;
 
 const JOINTS: [&str; 2] = ["pitch", "roll"];
@@ -502,30 +503,39 @@ pub fn save_mechanism(plant: &crate::plant::Plant, path: &Path) -> anyhow::Resul
     Ok(())
 }
 
-/// Writes a scenario's trace, timing, metrics and figures into `<root>/<name>/`, as a whole
-/// ([`crate::report::folder::replace_folder`]: a failure leaves the earlier folder as it was,
-/// and a second writer of the folder is refused); returns the folder and the names of the
-/// files written. Fig. 8 (`compute_time.png`) shows the scenario's first controller (MPPI in
-/// the paper's).
+/// Writes a scenario's trace, timing, metrics, figures and provenance record into
+/// `<root>/<name>/`, as a whole ([`crate::report::folder::replace_folder`]: a failure leaves
+/// the earlier folder as it was, and a second writer of the folder is refused); returns the
+/// folder and the names of the files written. Fig. 8 (`compute_time.png`) shows the
+/// scenario's first controller (MPPI in the paper's). `overrides` are the command line's
+/// changes to the scenario file, as given, for `provenance.json`
+/// ([`crate::sim::provenance`]).
 ///
 /// # Errors
-/// If a file cannot be written, the folder is locked by another process, or it is not a
-/// run's results folder.
+/// If a file cannot be written, the folder is locked by another process, or it holds files
+/// that are not a run's.
 pub fn write_scenario_outputs(
     root: &Path,
     run: &ScenarioRun,
+    overrides: &[String],
 ) -> anyhow::Result<(PathBuf, Vec<&'static str>)> {
     crate::report::folder::replace_folder(root, &run.scenario.name, |dir| {
         experiment::write_trace_csv(&dir.join("trace.csv"), run)?;
         experiment::write_timing_csv(&dir.join("timing.csv"), run)?;
         experiment::write_metrics_json(&dir.join("metrics.json"), run)?;
         save(&response_figure(run), &dir.join("response.png"))?;
+        let provenance = RunProvenance::new(&run.scenario, &run.inputs, overrides);
+        crate::report::output::write_json_atomic(
+            &dir.join(crate::report::provenance::FILE),
+            &provenance,
+        )?;
         let mut written = vec![
             "trace.csv",
             "timing.csv",
             "metrics.json",
             "timing.json",
             "response.png",
+            crate::report::provenance::FILE,
         ];
         let first = run.traces.first().map(|t| t.controller.as_str());
         if let Some(fig) = first.and_then(|c| timing_figure(run, c)) {
@@ -556,6 +566,11 @@ mod tests {
             traces: Vec::new(),
             metrics: Vec::new(),
             deadline_enforced: false,
+            inputs: crate::sim::provenance::RunInputs {
+                scenario_file: "t.toml".into(),
+                model: crate::report::provenance::InputFile::of("m.xml", b""),
+                weights: None,
+            },
         }
     }
 

@@ -356,7 +356,7 @@ pub fn run(
                 .map(|(t, m)| (t.controller.clone(), m.clone()))
                 .collect();
             if on_hardware {
-                write_scenario_outputs(&root, &run)?;
+                write_scenario_outputs(&root, &run, &[])?;
                 scenarios.insert(name.to_string(), per);
                 log(&format!("{name} (hardware) -> {r}/{name}/"));
             } else {

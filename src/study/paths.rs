@@ -74,6 +74,6 @@ pub fn run_committed_scenario(
         .weights
         .get_or_insert_with(|| paths.weights.clone());
     let run = experiment::run_scenario(plant, scenario, reference, file, Pacing::AsFastAsPossible)?;
-    write_scenario_outputs(root, &run)?;
+    write_scenario_outputs(root, &run, &[])?;
     Ok(run)
 }

@@ -200,6 +200,37 @@ pub struct SweepOverrides {
     pub set: Vec<(String, toml::Value)>,
 }
 
+impl SweepOverrides {
+    /// The overrides as the command line writes them (`--scenario step`, `--seeds 1,2`,
+    /// `--set mppi.temperature=[0.1, 1.0]`), in a fixed order; empty for none.
+    pub fn flags(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        if let Some(n) = &self.name {
+            out.push(format!("--name {n}"));
+        }
+        if let Some(s) = &self.scenarios {
+            out.push(format!("--scenario {}", s.join(",")));
+        }
+        if let Some(c) = &self.controller {
+            out.push(format!("--controller {c}"));
+        }
+        if let Some(s) = &self.seeds {
+            let s: Vec<String> = s.iter().map(u64::to_string).collect();
+            out.push(format!("--seeds {}", s.join(",")));
+        }
+        if self.shorten == Some(true) {
+            out.push("--shorten".into());
+        }
+        if let Some(m) = &self.plot_metrics {
+            out.push(format!("--metrics {}", m.join(",")));
+        }
+        for (path, values) in &self.set {
+            out.push(format!("--set {path}={values}"));
+        }
+        out
+    }
+}
+
 /// Errors of a sweep: its file, its grid, resuming or merging result files.
 #[derive(Debug, thiserror::Error)]
 pub enum SweepError {
@@ -293,6 +324,9 @@ pub struct Sweep {
     pub plot_metrics: Vec<String>,
     /// Heatmap (columns, rows) axes, if the file names them.
     pub plot_axes: Option<(Axis, Axis)>,
+    /// The command line's changes to the file, as flags ([`SweepOverrides::flags`]), for the
+    /// provenance record.
+    pub overrides: Vec<String>,
 }
 
 /// Moves a reference's event to `SHORT_LEAD_S` and cuts the lead from the duration.
@@ -755,6 +789,7 @@ impl Sweep {
             shorten: shorten_runs,
             plot_metrics,
             plot_axes,
+            overrides: overrides.flags(),
         };
         sweep.check_size().map_err(invalid)?;
         sweep.try_points().map_err(invalid)?;

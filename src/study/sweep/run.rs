@@ -10,7 +10,6 @@ use std::time::{Duration, Instant};
 use crate::mapping::Mapping;
 use crate::plant::{Plant, PlantError};
 use crate::report::output::write_atomic;
-use crate::report::provenance::Program;
 use crate::sim::episode::Pacing;
 use crate::sim::experiment::{self, DEFAULT_WEIGHTS, Experiment, Setup};
 use crate::sim::metrics::{RunMetrics, evaluate};
@@ -201,13 +200,10 @@ pub fn run(
             duration_words(estimate_s)
         );
     }
-    let record = SweepProvenance {
-        program: Program::this(),
-        grid: grid.clone(),
-        grid_points: total,
-        inputs,
-    };
-    provenance::write(&csv_path, &record)?;
+    provenance::write(
+        &csv_path,
+        &SweepProvenance::new(sweep, &grid, total, &inputs),
+    )?;
     let mut state = SweepProgress {
         done: 0,
         total: pending.len(),
@@ -527,6 +523,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<usize, SweepError> {
         path: out.to_path_buf(),
         message: format!("{e:#}"),
     })?;
+    provenance::write_merged(inputs, out)?;
     Ok(rows.len())
 }
 
