@@ -286,12 +286,89 @@ fn four_shards_merged_equal_one_run() {
         shards.push(out.csv);
     }
     let merged = many.path().join("merged.csv");
-    assert_eq!(sweep::merge(&shards, &merged).unwrap(), n);
+    assert_eq!(sweep::merge(&shards, &merged).unwrap().rows, n);
     assert_eq!(deterministic_rows(&merged), deterministic_rows(&single.csv));
 
     // A missing shard is refused, naming how many points are missing.
     let err = sweep::merge(&shards[..3], &many.path().join("partial.csv")).unwrap_err();
     assert!(err.to_string().contains("missing"), "{err}");
+}
+
+#[test]
+fn merge_checks_each_timing_file_against_its_shard_and_skips_one_passed_as_a_shard() {
+    let scenarios = scenario_dir();
+    let s = load(&sweep_text("[0.3, 1.0]"), scenarios.path());
+    let n = s.points().len();
+    let dir = tempfile::tempdir().unwrap();
+    for k in 1..=2 {
+        sweep::run(
+            &s,
+            &options(dir.path(), Some(Shard { k, m: 2 }), 1),
+            &mut |_| {},
+        )
+        .unwrap();
+    }
+    let shard = |name: &str| dir.path().join(name);
+    // `shard-*.csv` picks up the timing files too: they are skipped, not read as shards.
+    let mut globbed: Vec<PathBuf> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "csv"))
+        .collect();
+    globbed.sort();
+    assert_eq!(globbed.len(), 4, "{globbed:?}");
+    let out = dir.path().join("merged/sweep.csv");
+    let merged = sweep::merge(&globbed, &out).unwrap();
+    assert_eq!(merged.rows, n);
+    assert!(
+        merged
+            .notes
+            .iter()
+            .any(|m| m.contains("shard-1-of-2.timing.csv") && m.contains("timing file")),
+        "{:?}",
+        merged.notes
+    );
+    let (_, rows) = sweep::read_csv(&out).unwrap();
+    assert!(
+        rows.iter().all(|r| !r.last().unwrap().is_empty()),
+        "every row timed"
+    );
+    // A timing file without its shard: refused, naming the shard to pass instead.
+    let err = sweep::merge(
+        &[shard("shard-1-of-2.timing.csv"), shard("shard-2-of-2.csv")],
+        &out,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("timing file") && err.contains("shard-1-of-2.csv"),
+        "{err}"
+    );
+    // Another run's timing file beside a shard (it times other grid points): refused.
+    let theirs = std::fs::read(shard("shard-2-of-2.timing.csv")).unwrap();
+    std::fs::copy(
+        shard("shard-1-of-2.timing.csv"),
+        shard("shard-2-of-2.timing.csv"),
+    )
+    .unwrap();
+    let both = [shard("shard-1-of-2.csv"), shard("shard-2-of-2.csv")];
+    let err = sweep::merge(&both, &out).unwrap_err().to_string();
+    assert!(
+        err.contains("shard-2-of-2.timing.csv") && err.contains("does not belong"),
+        "{err}"
+    );
+    // A missing timing file: merged, and said so (its rows' compute cells are empty).
+    std::fs::remove_file(shard("shard-2-of-2.timing.csv")).unwrap();
+    let merged = sweep::merge(&both, &out).unwrap();
+    assert!(
+        merged
+            .notes
+            .iter()
+            .any(|m| m.contains("no timing file") && m.contains("shard-2-of-2.csv")),
+        "{:?}",
+        merged.notes
+    );
+    std::fs::write(shard("shard-2-of-2.timing.csv"), theirs).unwrap();
 }
 
 #[test]
@@ -532,7 +609,7 @@ fn a_sampling_sweep_writes_names_compares_the_schemes_and_shards_and_resumes() {
         })
         .collect();
     let merged = many.path().join("merged.csv");
-    assert_eq!(sweep::merge(&shards, &merged).unwrap(), n);
+    assert_eq!(sweep::merge(&shards, &merged).unwrap().rows, n);
     assert_eq!(deterministic_rows(&merged), deterministic_rows(&single.csv));
 
     // Killed after three rows: the resume redoes only the rest, to the same rows.
@@ -965,7 +1042,7 @@ fn a_plant_sweep_runs_shards_merge_and_its_boundaries_see_the_delay() {
         })
         .collect();
     let merged = many.path().join("merged.csv");
-    assert_eq!(sweep::merge(&shards, &merged).unwrap(), rows.len());
+    assert_eq!(sweep::merge(&shards, &merged).unwrap().rows, rows.len());
     assert_eq!(deterministic_rows(&merged), deterministic_rows(&single.csv));
     // One summary group per plant point and controller, and the heatmaps.
     assert_eq!(single.summary.len(), 8);
@@ -1130,7 +1207,9 @@ fn a_row_edited_by_hand_is_refused_when_merging_and_resuming() {
     );
     // The untouched shard merges.
     assert_eq!(
-        sweep::merge(&[shard], &dir.path().join("merged.csv")).unwrap(),
+        sweep::merge(&[shard], &dir.path().join("merged.csv"))
+            .unwrap()
+            .rows,
         s.points().len()
     );
 }

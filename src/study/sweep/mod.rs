@@ -93,6 +93,7 @@ mod provenance;
 mod robustness;
 mod rows;
 mod run;
+mod shards;
 mod summary;
 #[cfg(test)]
 mod tests;
@@ -106,4 +107,5 @@ pub use provenance::*;
 pub use robustness::*;
 pub use rows::*;
 pub use run::*;
+pub use shards::MergeOutcome;
 pub use summary::*;

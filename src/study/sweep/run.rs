@@ -24,6 +24,7 @@ use super::rows::{
     KEY_COLUMNS, MEASURED_COLUMNS, check_existing, check_holds, columns, cost, failed_cells,
     point_cells, read_csv, result_cells, with_check, write_csv,
 };
+use super::shards::{self, MergeOutcome};
 use super::summary::{Group, summarise, write_summary_csv};
 
 /// How to run a sweep.
@@ -393,12 +394,16 @@ fn whole_grid_files(
 
 /// Joins shard files into one result file (sorted by index), identical to a single run's file
 /// apart from the [`MEASURED_COLUMNS`]. Refuses files of another version (columns), of
-/// different grids (the `grid` hash or size), conflicting duplicates and missing points.
-/// Returns the number of rows written.
+/// different grids (the `grid` hash or size), conflicting duplicates and missing points, and
+/// a shard's timing file that times other points than the shard holds; skips timing files
+/// given beside their shards (`shard-*.csv`). Returns the number of rows written and notes
+/// for people (a skipped timing file, a shard without one).
 ///
 /// # Errors
 /// [`SweepError::Mismatch`] naming the file and the problem; nothing is written then.
-pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<usize, SweepError> {
+pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeOutcome, SweepError> {
+    let (inputs, mut notes) = shards::shard_files(inputs)?;
+    let inputs = inputs.as_slice();
     // The columns of the first file, if they are a sweep file's for some registered kind
     // (with the scenario axes' columns between the key and the kind's settings); every other
     // file must have the same.
@@ -454,6 +459,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<usize, SweepError> {
                     .into(),
             ));
         }
+        notes.extend(shards::check_timing(path, &file_rows)?);
         for row in file_rows {
             let points: usize = row[1]
                 .parse()
@@ -524,7 +530,10 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<usize, SweepError> {
         message: format!("{e:#}"),
     })?;
     provenance::write_merged(inputs, out)?;
-    Ok(rows.len())
+    Ok(MergeOutcome {
+        rows: rows.len(),
+        notes,
+    })
 }
 
 /// A duration in the largest unit that keeps it readable ("about 3 hours").
