@@ -350,3 +350,136 @@ fn every_run_and_sweep_records_what_made_it_in_its_provenance() {
         plain["inputs"]["model"]["fnv1a64"]
     );
 }
+
+/// Each message names the cause it has, not another one: one case a row, (what is run,
+/// what the message must say, what it must not).
+#[test]
+fn each_message_names_its_own_cause() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("mine.toml"), MINE).unwrap();
+    std::fs::write(d.join("a_file"), "not a folder").unwrap();
+    // A model whose pitch range is written upside down.
+    let model = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/ankle_fourbar.xml"),
+    )
+    .unwrap();
+    let inverted = model.replace(
+        "name=\"ankle_pitch\" type=\"hinge\" axis=\"0 1 0\" range=\"-0.87 0.52\"",
+        "name=\"ankle_pitch\" type=\"hinge\" axis=\"0 1 0\" range=\"0.52 -0.87\"",
+    );
+    assert_ne!(inverted, model);
+    std::fs::write(d.join("inverted.xml"), inverted).unwrap();
+    // A sweep whose scenario axis lists a value twice.
+    std::fs::write(
+        d.join("twice.toml"),
+        "name = \"twice\"\nscenarios = [\"mine.toml\"]\n[axes.scenario]\nmapping = [\"network\", \"network\"]\n",
+    )
+    .unwrap();
+    // A shard that is an empty file (a job that died before it wrote), beside a good one.
+    std::fs::write(d.join("empty.csv"), "").unwrap();
+    let good = ankle_mppi(
+        d,
+        &[
+            "sweep",
+            "--scenario",
+            "mine.toml",
+            "--set",
+            "mppi.rollouts=10",
+            "--out",
+            "sh",
+            "--shard",
+            "1/1",
+        ],
+    );
+    assert!(
+        good.status.success(),
+        "{}",
+        String::from_utf8_lossy(&good.stderr)
+    );
+    // A step of size zero: nothing to settle.
+    std::fs::write(
+        d.join("zero.toml"),
+        MINE.replace("target = [0.1, 0.05]", "target = [0.0, 0.0]"),
+    )
+    .unwrap();
+    let cases: &[(&[&str], &str, &str)] = &[
+        (
+            &["run", "mine.toml", "--out", "a_file"],
+            "a_file is a file, not a folder",
+            "File exists",
+        ),
+        (
+            &[
+                "sweep",
+                "--scenario",
+                "mine.toml",
+                "--set",
+                "mppi.rollouts=10",
+                "--out",
+                "a_file",
+            ],
+            "a_file is a file, not a folder",
+            "File exists",
+        ),
+        (
+            &["run", "mine.toml", "--model", "inverted.xml"],
+            "ankle_pitch joint's range [0.52, -0.87] rad is upside down",
+            "unreachable",
+        ),
+        (
+            &["sweep-merge", "--out", "m.csv", "empty.csv"],
+            "empty.csv: the file is empty",
+            "not a sweep file's of this version",
+        ),
+        (
+            &[
+                "sweep-merge",
+                "--out",
+                "m.csv",
+                "sh/shard-1-of-1.csv",
+                "empty.csv",
+            ],
+            "empty.csv: the file is empty",
+            "another controller kind",
+        ),
+        (
+            &["sweep", "twice.toml"],
+            "axes.scenario.mapping: a value is listed twice",
+            "axes.plant",
+        ),
+        (
+            &["sweep", "--scenario", "mine.toml", "--set", "mppi.lamda=1"],
+            "(one of: temperature (lambda), rollouts",
+            "seed,",
+        ),
+        (
+            &["sweep", "--scenario", "mine.toml", "--set", "mppi.seed=1,2"],
+            "a sweep's seeds are its `seeds` list (--seeds)",
+            "seed,",
+        ),
+        (
+            &["run", "mine.toml", "--set", "mppi.seed=2"],
+            "`seed` is not a controller setting",
+            "unknown setting",
+        ),
+    ];
+    // Every row is tried; the failures are reported together.
+    let mut wrong = Vec::new();
+    for (args, says, not) in cases {
+        let out = ankle_mppi(d, args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        if out.status.success() || !stderr.contains(says) || stderr.contains(not) {
+            wrong.push(format!(
+                "{args:?}: {stderr:?} should say {says:?}, not {not:?}"
+            ));
+        }
+    }
+    // The zero-size step runs, and its table does not say the controllers never settle.
+    let out = ankle_mppi(d, &["run", "zero.toml", "--out", "z"]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    if !out.status.success() || stdout.contains("never") || !stdout.contains("no step") {
+        wrong.push(format!("a zero-size step: {stdout}"));
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}

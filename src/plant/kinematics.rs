@@ -60,6 +60,19 @@ pub enum KinematicsError {
         /// Distance between the rod end and the foot ball point at qpos0, metres.
         gap_m: f64,
     },
+    /// A joint's range is written upside down (lower above upper): every angle would be out
+    /// of it.
+    #[error(
+        "the model's {joint} joint's range [{lower}, {upper}] rad is upside down (lower above upper): write it lower first"
+    )]
+    InvertedRange {
+        /// The joint's name.
+        joint: &'static str,
+        /// The range's first number, rad.
+        lower: f64,
+        /// Its second, rad.
+        upper: f64,
+    },
     /// The joint angles put a foot ball point out of its rod's reach.
     #[error(
         "joint angles (pitch {pitch:.4}, roll {roll:.4}) rad cannot be assembled: the {leg} rod cannot reach"
@@ -193,6 +206,16 @@ impl AnkleGeometry {
             });
         }
         let range = model.jnt_range();
+        for (joint, id) in [(names::JOINTS[0], pitch), (names::JOINTS[1], roll)] {
+            let [lower, upper] = range[id];
+            if lower > upper {
+                return Err(KinematicsError::InvertedRange {
+                    joint,
+                    lower,
+                    upper,
+                });
+            }
+        }
         let mut geometry = Self {
             pitch_anchor: anchor(pitch),
             pitch_axis: axis(pitch),

@@ -75,6 +75,12 @@ fn not_replaceable(dir: &Path) -> std::io::Result<Option<String>> {
     if !dir.exists() {
         return Ok(None);
     }
+    if !dir.is_dir() {
+        return Ok(Some(format!(
+            "{} is a file, not a run's results folder: it is left alone; pick another --out",
+            dir.display()
+        )));
+    }
     let listed: Vec<String> = match std::fs::read_to_string(dir.join(MARKER)) {
         Ok(text) => text.lines().skip(1).map(str::to_string).collect(),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),

@@ -30,6 +30,15 @@ pub enum LockError {
         /// The holder's pid.
         pid: u32,
     },
+    /// The output folder, or a folder above it, is a file.
+    #[error(
+        "{} is a file, not a folder: an output folder (--out) must be a folder, or a path that does not exist yet",
+        path.display()
+    )]
+    NotAFolder {
+        /// The file in the way.
+        path: PathBuf,
+    },
     /// The folder or its lock file cannot be created or read.
     #[error("cannot lock {}", path.display())]
     Io {
@@ -55,6 +64,20 @@ pub(super) fn alive(pid: u32) -> bool {
     !Path::new("/proc/self").exists() || Path::new(&format!("/proc/{pid}")).exists()
 }
 
+/// Creates `dir` and the folders above it; a file where a folder belongs is named as such
+/// (not as the operating system's "File exists" or "Not a directory").
+fn create_folder(dir: &Path) -> Result<(), LockError> {
+    if let Some(file) = dir.ancestors().find(|a| a.is_file()) {
+        return Err(LockError::NotAFolder {
+            path: file.to_path_buf(),
+        });
+    }
+    std::fs::create_dir_all(dir).map_err(|source| LockError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })
+}
+
 impl DirLock {
     /// Locks `dir` for this process, creating it if needed.
     ///
@@ -62,10 +85,7 @@ impl DirLock {
     /// [`LockError::Held`] when another live process holds it; [`LockError::Io`] when the
     /// folder or the file cannot be made.
     pub fn acquire(dir: &Path) -> Result<DirLock, LockError> {
-        std::fs::create_dir_all(dir).map_err(|source| LockError::Io {
-            path: dir.to_path_buf(),
-            source,
-        })?;
+        create_folder(dir)?;
         Self::take(dir.join(LOCK_FILE), dir)
     }
 
@@ -75,10 +95,7 @@ impl DirLock {
     /// # Errors
     /// As for [`DirLock::acquire`].
     pub fn acquire_beside(parent: &Path, name: &str) -> Result<DirLock, LockError> {
-        std::fs::create_dir_all(parent).map_err(|source| LockError::Io {
-            path: parent.to_path_buf(),
-            source,
-        })?;
+        create_folder(parent)?;
         Self::take(parent.join(format!(".{name}.lock")), &parent.join(name))
     }
 
@@ -161,6 +178,18 @@ mod tests {
             assert_eq!(text.trim(), std::process::id().to_string());
             drop(lock);
         }
+        // A file where the folder (or one above it) belongs is named as a file.
+        let file = dir.path().join("a_file");
+        std::fs::write(&file, "x").unwrap();
+        for at in [file.clone(), file.join("below")] {
+            let err = DirLock::acquire(&at).unwrap_err();
+            assert!(
+                matches!(&err, LockError::NotAFolder { path } if *path == file),
+                "{err}"
+            );
+            assert!(err.to_string().contains("is a file, not a folder"), "{err}");
+        }
+        assert!(DirLock::acquire_beside(&file, "step").is_err());
         // Beside a folder: the lock file is a sibling.
         let beside = DirLock::acquire_beside(dir.path(), "step").unwrap();
         assert!(dir.path().join(".step.lock").exists());

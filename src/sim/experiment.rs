@@ -507,13 +507,23 @@ pub fn metrics_table(run: &ScenarioRun) -> String {
         "[ticks]",
         "[ticks]"
     );
+    // Settling and overshoot are measured on a joint that steps (`overshoot_rad` is then
+    // `Some`); without one (a step of size zero, a spline, a sine) there is nothing to settle,
+    // which is not "never".
+    let stepped = |m: &RunMetrics, v: Option<f64>, decimals: usize| {
+        if m.overshoot_rad.is_none() {
+            "no step".to_string()
+        } else {
+            opt(v, 1e3, decimals)
+        }
+    };
     for (t, m) in run.traces.iter().zip(&run.metrics) {
         let steady = crate::sim::metrics::steady_state_error_feasible(t, limits);
         s.push_str(&format!(
             "{:<10} {:>9} {:>10} {:>10.3} {:>10.3} {:>10.3} {:>10.1} {:>10.1} {:>10.1} {:>11} {:>8}\n",
             t.controller,
-            opt(m.settling_time_s, 1e3, 1),
-            opt(m.overshoot_rad, 1e3, 3),
+            stepped(m, m.settling_time_s, 1),
+            stepped(m, m.overshoot_rad, 3),
             steady * 1e3,
             m.rmse_rad * 1e3,
             m.max_violation_rad * 1e3,

@@ -325,6 +325,12 @@ impl Scenario {
                 "setting path '{path}' must be controller.setting, e.g. mppi.temperature"
             ));
         };
+        if key == "seed" {
+            return Err(format!(
+                "{path}: `seed` is not a controller setting: the scenario's top-level `seed` \
+                 (`run --seed N`) seeds every controller"
+            ));
+        }
         let names = self.controller_names();
         let Some(c) = self.controllers.iter_mut().find(|c| c.name == name) else {
             return Err(format!(

@@ -66,6 +66,19 @@ impl Axis {
             .find(|a| a.name() == name || a.field().aliases.contains(&name))
     }
 
+    /// Every sweepable setting of `kind` for a message, its aliases in brackets
+    /// ("temperature (lambda), rollouts, ...").
+    pub fn names_with_aliases(kind: &'static ControllerKind) -> String {
+        Axis::all(kind)
+            .iter()
+            .map(|a| match a.field().aliases {
+                [] => a.name().to_string(),
+                aliases => format!("{} ({})", a.name(), aliases.join(", ")),
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
     /// An MPPI setting by name (the paper's axes: lambda, N, T, nu, sampling, ...).
     ///
     /// # Panics

@@ -101,11 +101,15 @@ fn axes_of_kind(
         let path = format!("axes.{target}.{key}");
         // By the setting's name or an alias (the paper's symbols: `lambda` for temperature).
         let axis = Axis::named(kind, &key).ok_or_else(|| {
-            let names: Vec<&str> = Axis::all(kind).iter().map(|a| a.name()).collect();
             format!(
-                "{path}: '{key}' is not a sweepable setting of kind '{}' (one of: {})",
+                "{path}: '{key}' is not a sweepable setting of kind '{}' (one of: {}){}",
                 kind.kind,
-                names.join(", ")
+                Axis::names_with_aliases(kind),
+                if key == "seed" {
+                    "; a sweep's seeds are its `seeds` list (--seeds)"
+                } else {
+                    ""
+                }
             )
         })?;
         let from_cli = cli.contains(&format!("{target}.{key}"));

@@ -246,15 +246,7 @@ pub fn run(
                 Err(e) => {
                     let what = pending.get(i).map_or_else(
                         || "a worker could not load the model".to_string(),
-                        |p| {
-                            format!(
-                                "grid point {} ({} {} seed {:?})",
-                                p.index,
-                                sweep.scenarios[p.scenario].scenario.name,
-                                p.controller_name(),
-                                p.seed()
-                            )
-                        },
+                        |p| point_label(sweep, p),
                     );
                     failure.get_or_insert(e.context(what));
                     stop.store(true, Ordering::Relaxed);
@@ -289,6 +281,19 @@ pub fn run(
         summary,
         written,
     })
+}
+
+/// A grid point for a message: "grid point 3 (step mppi seed 1)", "... (step pd, no seed)".
+pub(super) fn point_label(sweep: &Sweep, p: &Point) -> String {
+    let seed = p
+        .seed()
+        .map_or_else(|| ", no seed".to_string(), |s| format!(" seed {s}"));
+    format!(
+        "grid point {} ({} {}{seed})",
+        p.index,
+        sweep.scenarios[p.scenario].scenario.name,
+        p.controller_name()
+    )
 }
 
 /// Checks every scenario of the sweep against the model ([`Experiment::check`]) and loads
@@ -446,7 +451,16 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeOutcome, SweepError>
             path: path.clone(),
             message,
         };
+        let empty = std::fs::metadata(path).is_ok_and(|m| m.len() == 0);
         let (header, file_rows) = read_csv(path)?;
+        if empty {
+            return Err(mismatch(
+                "the file is empty (no header, no rows), not a shard as a sweep writes it (a \
+                 shard of no grid point still has its header): was its job killed before it \
+                 wrote? Run that shard again"
+                    .into(),
+            ));
+        }
         if want.is_empty() {
             return Err(mismatch(
                 "its columns are not a sweep file's of this version".into(),

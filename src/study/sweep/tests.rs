@@ -178,6 +178,17 @@ rollouts = [10, 20]
     )
     .unwrap();
     let hash = |s: &Sweep| s.grid_hash(&inputs);
+    // A point in a message names its seed as a number, or says it has none (not
+    // "seed Some(7)").
+    let points = s.points();
+    assert_eq!(
+        super::run::point_label(&s, &points[1]),
+        "grid point 1 (step mppi seed 7)"
+    );
+    assert_eq!(
+        super::run::point_label(&s, &points[0]),
+        "grid point 0 (step pd, no seed)"
+    );
     let other = set(&s, "kp", toml::Value::Float(2001.0));
     assert_ne!(hash(&s), hash(&other), "the hash sees every setting");
     let other = set(&s, "sampling", "independent".into());
