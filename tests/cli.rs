@@ -338,3 +338,240 @@ fn a_controller_on_its_fallback_is_degraded_and_never_best() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Reads a JSON file.
+fn json(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap()
+}
+
+/// A run with `--set plant.profile=hardware --set mppi.temperature=7` wrote a metrics.json
+/// that could not be told from the plain run's: every run folder, and a sweep's folder, now
+/// records what made it.
+#[test]
+fn every_run_and_sweep_records_what_made_it_in_its_provenance() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("mine.toml"), MINE).unwrap();
+    let run = |out: &str, extra: &[&str]| {
+        let mut args = vec!["run", "mine.toml", "--out", out];
+        args.extend_from_slice(extra);
+        let o = ankle_mppi(dir.path(), &args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        json(&dir.path().join(out).join("mine/provenance.json"))
+    };
+    let plain = run("plain", &[]);
+    let changed = run(
+        "changed",
+        &[
+            "--set",
+            "plant.profile=hardware",
+            "--set",
+            "mppi.temperature=7",
+            "--seed",
+            "4",
+        ],
+    );
+    assert_eq!(plain["overrides"], serde_json::json!([]));
+    assert_eq!(
+        changed["overrides"],
+        serde_json::json!([
+            "--seed 4",
+            "--set plant.profile=\"hardware\"",
+            "--set mppi.temperature=7"
+        ])
+    );
+    let sc = &changed["scenario"];
+    assert_eq!(sc["plant_profile"], "hardware");
+    assert_eq!(sc["seed"], 4);
+    assert_eq!(
+        sc["plant"]["actuator"]["delay_ticks"], 1,
+        "the profile's value"
+    );
+    assert_eq!(plain["scenario"]["plant"]["actuator"]["delay_ticks"], 0);
+    let mppi = &sc["controllers"][0];
+    assert_eq!(
+        (&mppi["name"], &mppi["kind"]),
+        (&"mppi".into(), &"mppi".into())
+    );
+    assert_eq!(mppi["settings"]["temperature"], 7.0);
+    assert_eq!(
+        plain["scenario"]["controllers"][0]["settings"]["temperature"],
+        0.1
+    );
+    assert!(
+        mppi["settings"]["model"]["delay_ticks"].is_number(),
+        "nested tables too"
+    );
+    assert_eq!(
+        sc["controllers"][1]["settings"]["kp"],
+        serde_json::json!([1500.0, 1500.0])
+    );
+    // The inputs by content: the bundled model and weights from this folder.
+    for input in ["model", "weights"] {
+        let hash = &plain["inputs"][input]["fnv1a64"];
+        assert_eq!(hash.as_str().map(str::len), Some(16), "{plain}");
+        assert_eq!(hash, &changed["inputs"][input]["fnv1a64"]);
+    }
+    assert_eq!(plain["program"]["version"], env!("CARGO_PKG_VERSION"));
+    assert!(plain["program"].get("commit").is_some());
+    // A sweep's folder: beside its CSV, with the command line's axes.
+    let o = ankle_mppi(
+        dir.path(),
+        &[
+            "sweep",
+            "--scenario",
+            "mine.toml",
+            "--set",
+            "mppi.rollouts=10,20",
+            "--out",
+            "sw",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let sweep = json(&dir.path().join("sw/sweep.provenance.json"));
+    assert_eq!(
+        sweep["overrides"],
+        serde_json::json!(["--scenario mine.toml", "--set mppi.rollouts=[10, 20]"])
+    );
+    let csv = std::fs::read_to_string(dir.path().join("sw/sweep.csv")).unwrap();
+    let grid = csv.lines().nth(1).unwrap().split(',').next().unwrap();
+    assert_eq!(sweep["grid"], grid);
+    assert_eq!(sweep["scenarios"][0]["controllers"][1]["kind"], "pd");
+    assert_eq!(
+        sweep["inputs"]["model"]["fnv1a64"],
+        plain["inputs"]["model"]["fnv1a64"]
+    );
+}
+
+/// Each message names the cause it has, not another one: one case a row, (what is run,
+/// what the message must say, what it must not).
+#[test]
+fn each_message_names_its_own_cause() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("mine.toml"), MINE).unwrap();
+    std::fs::write(d.join("a_file"), "not a folder").unwrap();
+    // A model whose pitch range is written upside down.
+    let model = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/ankle_fourbar.xml"),
+    )
+    .unwrap();
+    let inverted = model.replace(
+        "name=\"ankle_pitch\" type=\"hinge\" axis=\"0 1 0\" range=\"-0.87 0.52\"",
+        "name=\"ankle_pitch\" type=\"hinge\" axis=\"0 1 0\" range=\"0.52 -0.87\"",
+    );
+    assert_ne!(inverted, model);
+    std::fs::write(d.join("inverted.xml"), inverted).unwrap();
+    // A sweep whose scenario axis lists a value twice.
+    std::fs::write(
+        d.join("twice.toml"),
+        "name = \"twice\"\nscenarios = [\"mine.toml\"]\n[axes.scenario]\nmapping = [\"network\", \"network\"]\n",
+    )
+    .unwrap();
+    // A shard that is an empty file (a job that died before it wrote), beside a good one.
+    std::fs::write(d.join("empty.csv"), "").unwrap();
+    let good = ankle_mppi(
+        d,
+        &[
+            "sweep",
+            "--scenario",
+            "mine.toml",
+            "--set",
+            "mppi.rollouts=10",
+            "--out",
+            "sh",
+            "--shard",
+            "1/1",
+        ],
+    );
+    assert!(
+        good.status.success(),
+        "{}",
+        String::from_utf8_lossy(&good.stderr)
+    );
+    // A step of size zero: nothing to settle.
+    std::fs::write(
+        d.join("zero.toml"),
+        MINE.replace("target = [0.1, 0.05]", "target = [0.0, 0.0]"),
+    )
+    .unwrap();
+    let cases: &[(&[&str], &str, &str)] = &[
+        (
+            &["run", "mine.toml", "--out", "a_file"],
+            "a_file is a file, not a folder",
+            "File exists",
+        ),
+        (
+            &[
+                "sweep",
+                "--scenario",
+                "mine.toml",
+                "--set",
+                "mppi.rollouts=10",
+                "--out",
+                "a_file",
+            ],
+            "a_file is a file, not a folder",
+            "File exists",
+        ),
+        (
+            &["run", "mine.toml", "--model", "inverted.xml"],
+            "'ankle_pitch' has its range [0.52, -0.87] rad upside down",
+            "unreachable",
+        ),
+        (
+            &["sweep-merge", "--out", "m.csv", "empty.csv"],
+            "empty.csv: the file is empty",
+            "not a sweep file's of this version",
+        ),
+        (
+            &[
+                "sweep-merge",
+                "--out",
+                "m.csv",
+                "sh/shard-1-of-1.csv",
+                "empty.csv",
+            ],
+            "empty.csv: the file is empty",
+            "another controller kind",
+        ),
+        (
+            &["sweep", "twice.toml"],
+            "axes.scenario.mapping: a value is listed twice",
+            "axes.plant",
+        ),
+        (
+            &["sweep", "--scenario", "mine.toml", "--set", "mppi.lamda=1"],
+            "(one of: temperature (lambda), rollouts",
+            "seed,",
+        ),
+        (
+            &["sweep", "--scenario", "mine.toml", "--set", "mppi.seed=1,2"],
+            "a sweep's seeds are its `seeds` list (--seeds)",
+            "seed,",
+        ),
+        (
+            &["run", "mine.toml", "--set", "mppi.seed=2"],
+            "`seed` is not a controller setting",
+            "unknown setting",
+        ),
+    ];
+    // Every row is tried; the failures are reported together.
+    let mut wrong = Vec::new();
+    for (args, says, not) in cases {
+        let out = ankle_mppi(d, args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        if out.status.success() || !stderr.contains(says) || stderr.contains(not) {
+            wrong.push(format!(
+                "{args:?}: {stderr:?} should say {says:?}, not {not:?}"
+            ));
+        }
+    }
+    // The zero-size step runs, and its table does not say the controllers never settle.
+    let out = ankle_mppi(d, &["run", "zero.toml", "--out", "z"]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    if !out.status.success() || stdout.contains("never") || !stdout.contains("no step") {
+        wrong.push(format!("a zero-size step: {stdout}"));
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}

@@ -286,12 +286,89 @@ fn four_shards_merged_equal_one_run() {
         shards.push(out.csv);
     }
     let merged = many.path().join("merged.csv");
-    assert_eq!(sweep::merge(&shards, &merged).unwrap(), n);
+    assert_eq!(sweep::merge(&shards, &merged).unwrap().rows, n);
     assert_eq!(deterministic_rows(&merged), deterministic_rows(&single.csv));
 
     // A missing shard is refused, naming how many points are missing.
     let err = sweep::merge(&shards[..3], &many.path().join("partial.csv")).unwrap_err();
     assert!(err.to_string().contains("missing"), "{err}");
+}
+
+#[test]
+fn merge_checks_each_timing_file_against_its_shard_and_skips_one_passed_as_a_shard() {
+    let scenarios = scenario_dir();
+    let s = load(&sweep_text("[0.3, 1.0]"), scenarios.path());
+    let n = s.points().len();
+    let dir = tempfile::tempdir().unwrap();
+    for k in 1..=2 {
+        sweep::run(
+            &s,
+            &options(dir.path(), Some(Shard { k, m: 2 }), 1),
+            &mut |_| {},
+        )
+        .unwrap();
+    }
+    let shard = |name: &str| dir.path().join(name);
+    // `shard-*.csv` picks up the timing files too: they are skipped, not read as shards.
+    let mut globbed: Vec<PathBuf> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "csv"))
+        .collect();
+    globbed.sort();
+    assert_eq!(globbed.len(), 4, "{globbed:?}");
+    let out = dir.path().join("merged/sweep.csv");
+    let merged = sweep::merge(&globbed, &out).unwrap();
+    assert_eq!(merged.rows, n);
+    assert!(
+        merged
+            .notes
+            .iter()
+            .any(|m| m.contains("shard-1-of-2.timing.csv") && m.contains("timing file")),
+        "{:?}",
+        merged.notes
+    );
+    let (_, rows) = sweep::read_csv(&out).unwrap();
+    assert!(
+        rows.iter().all(|r| !r.last().unwrap().is_empty()),
+        "every row timed"
+    );
+    // A timing file without its shard: refused, naming the shard to pass instead.
+    let err = sweep::merge(
+        &[shard("shard-1-of-2.timing.csv"), shard("shard-2-of-2.csv")],
+        &out,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("timing file") && err.contains("shard-1-of-2.csv"),
+        "{err}"
+    );
+    // Another run's timing file beside a shard (it times other grid points): refused.
+    let theirs = std::fs::read(shard("shard-2-of-2.timing.csv")).unwrap();
+    std::fs::copy(
+        shard("shard-1-of-2.timing.csv"),
+        shard("shard-2-of-2.timing.csv"),
+    )
+    .unwrap();
+    let both = [shard("shard-1-of-2.csv"), shard("shard-2-of-2.csv")];
+    let err = sweep::merge(&both, &out).unwrap_err().to_string();
+    assert!(
+        err.contains("shard-2-of-2.timing.csv") && err.contains("does not belong"),
+        "{err}"
+    );
+    // A missing timing file: merged, and said so (its rows' compute cells are empty).
+    std::fs::remove_file(shard("shard-2-of-2.timing.csv")).unwrap();
+    let merged = sweep::merge(&both, &out).unwrap();
+    assert!(
+        merged
+            .notes
+            .iter()
+            .any(|m| m.contains("no timing file") && m.contains("shard-2-of-2.csv")),
+        "{:?}",
+        merged.notes
+    );
+    std::fs::write(shard("shard-2-of-2.timing.csv"), theirs).unwrap();
 }
 
 #[test]
@@ -342,6 +419,77 @@ fn an_interrupted_sweep_resumes_and_skips_finished_points() {
     assert!(format!("{err:#}").contains("another grid"), "{err:#}");
 }
 
+/// The committed weights with one output mean nudged: a valid network, other numbers.
+fn nudged_weights(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(root().join("assets/mapping_nn.json")).unwrap();
+    let nudged = text.replacen("0.00011950730064002083", "0.00021950730064002083", 1);
+    assert_ne!(nudged, text);
+    let path = dir.join("nudged_nn.json");
+    std::fs::write(&path, nudged).unwrap();
+    path
+}
+
+#[test]
+fn a_changed_weights_or_model_file_is_refused_on_resume_and_merge_naming_it() {
+    let scenarios = scenario_dir();
+    let s = load(&sweep_text("[1.0]"), scenarios.path());
+    let inputs = tempfile::tempdir().unwrap();
+    let weights = inputs.path().join("nn.json");
+    std::fs::copy(root().join("assets/mapping_nn.json"), &weights).unwrap();
+    let model = inputs.path().join("ankle.xml");
+    std::fs::copy(root().join("assets/ankle_fourbar.xml"), &model).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let with = |shard: Option<Shard>| {
+        let mut o = options(dir.path(), shard, 1);
+        o.weights = weights.clone();
+        o.model = model.clone();
+        o
+    };
+    let first = sweep::run(&s, &with(None), &mut |_| {}).unwrap();
+    assert_eq!(first.ran, s.points().len());
+
+    // The same sweep command after the weights file changed: refused, naming the file.
+    std::fs::copy(nudged_weights(inputs.path()), &weights).unwrap();
+    let err = sweep::run(&s, &with(None), &mut |_| {}).unwrap_err();
+    let text = format!("{err:#}");
+    assert!(
+        text.contains("weights") && text.contains("nn.json") && text.contains("changed"),
+        "{text}"
+    );
+    assert!(!text.contains("model file"), "{text}");
+    // Run with the new weights from scratch, then change the model (a comment is a change
+    // of its bytes too): refused, naming the model.
+    let mut fresh = with(None);
+    fresh.fresh = true;
+    sweep::run(&s, &fresh, &mut |_| {}).unwrap();
+    let xml = std::fs::read_to_string(&model).unwrap();
+    std::fs::write(&model, format!("{xml}<!-- edited -->\n")).unwrap();
+    let err = sweep::run(&s, &with(None), &mut |_| {}).unwrap_err();
+    let text = format!("{err:#}");
+    assert!(
+        text.contains("model") && text.contains("ankle.xml") && text.contains("changed"),
+        "{text}"
+    );
+
+    // Shards run on different weights do not merge, and the message says which input.
+    let shards = tempfile::tempdir().unwrap();
+    let mut csvs = Vec::new();
+    for (k, w) in [
+        (1, root().join("assets/mapping_nn.json")),
+        (2, weights.clone()),
+    ] {
+        let mut o = options(shards.path(), Some(Shard { k, m: 2 }), 1);
+        o.weights = w;
+        csvs.push(sweep::run(&s, &o, &mut |_| {}).unwrap().csv);
+    }
+    let err = sweep::merge(&csvs, &shards.path().join("merged.csv")).unwrap_err();
+    let text = err.to_string();
+    assert!(
+        text.contains("mismatched grids") && text.contains("weights"),
+        "{text}"
+    );
+}
+
 fn sampling_text(schemes: &str) -> String {
     sweep_file(&format!(
         "rollouts = [40]\nhorizon = [2]\nsampling = {schemes}"
@@ -367,10 +515,11 @@ fn a_sampling_sweep_writes_names_compares_the_schemes_and_shards_and_resumes() {
     assert_eq!(n, 1 + 2 * 2);
     // The hash sees the scheme: a sweep of one scheme is not the other's.
     let only = |scheme: &str| load(&sampling_text(&format!("[\"{scheme}\"]")), scenarios.path());
-    assert_ne!(
-        only("antithetic").grid_hash(),
-        only("independent").grid_hash()
-    );
+    let hash = |s: &Sweep| {
+        let o = options(Path::new("."), None, 1);
+        s.grid_hash(&sweep::GridInputs::read(s, &o.model, &o.weights).unwrap())
+    };
+    assert_ne!(hash(&only("antithetic")), hash(&only("independent")));
 
     let one = tempfile::tempdir().unwrap();
     let single = sweep::run(&s, &options(one.path(), None, 2), &mut |_| {}).unwrap();
@@ -460,7 +609,7 @@ fn a_sampling_sweep_writes_names_compares_the_schemes_and_shards_and_resumes() {
         })
         .collect();
     let merged = many.path().join("merged.csv");
-    assert_eq!(sweep::merge(&shards, &merged).unwrap(), n);
+    assert_eq!(sweep::merge(&shards, &merged).unwrap().rows, n);
     assert_eq!(deterministic_rows(&merged), deterministic_rows(&single.csv));
 
     // Killed after three rows: the resume redoes only the rest, to the same rows.
@@ -731,6 +880,138 @@ fn refused_in(text: &str, scenarios: &Path, needle: &str) {
 }
 
 #[test]
+fn an_axis_given_twice_is_refused_and_the_command_line_replaces_the_files_under_any_name() {
+    let scenarios = scenario_dir();
+    let over = |set: &[(&str, &[f64])]| SweepOverrides {
+        set: set
+            .iter()
+            .map(|(p, xs)| {
+                let list = xs.iter().map(|&x| toml::Value::Float(x)).collect();
+                (p.to_string(), toml::Value::Array(list))
+            })
+            .collect(),
+        ..SweepOverrides::default()
+    };
+    let parse = |text: &str, o: &SweepOverrides| Sweep::parse(text, "t.toml", o, scenarios.path());
+    let file = sweep_file("lambda = [0.5]\nrollouts = [20]");
+    // Twice on the command line, under one name or two of its names: refused, not the
+    // first or the last silently.
+    for set in [
+        [
+            ("mppi.temperature", &[1.0, 2.0][..]),
+            ("mppi.temperature", &[3.0, 4.0][..]),
+        ],
+        [
+            ("mppi.lambda", &[1.0, 2.0][..]),
+            ("mppi.temperature", &[3.0, 4.0][..]),
+        ],
+    ] {
+        let msg = parse(&file, &over(&set)).unwrap_err().to_string();
+        assert!(
+            msg.contains("--set") && msg.contains("twice") && msg.contains("temperature"),
+            "{msg}"
+        );
+    }
+    // Both names in the file: refused, as a scenario file refuses them.
+    refused_in(
+        &sweep_file("lambda = [1.0]\ntemperature = [2.0]"),
+        scenarios.path(),
+        "temperature is given twice",
+    );
+    // The command line replaces the file's list of that setting, under either name.
+    for name in ["mppi.temperature", "mppi.lambda"] {
+        let s = parse(&file, &over(&[(name, &[3.0, 4.0])])).unwrap();
+        assert_eq!(
+            s.axes[0],
+            (
+                sweep::Axis::mppi("temperature"),
+                vec![Value::Real(3.0), Value::Real(4.0)]
+            ),
+            "{name}"
+        );
+    }
+    // A plant axis of the file and the command line: one axis, the command line's values
+    // (it was two columns of the same name).
+    let ints = SweepOverrides {
+        set: vec![(
+            "plant.actuator.delay_ticks".into(),
+            toml::Value::Array(vec![2.into()]),
+        )],
+        ..SweepOverrides::default()
+    };
+    let s = parse(&plant_sweep("[0, 1]"), &ints).unwrap();
+    let paths: Vec<&str> = s.variant_axes.iter().map(|a| a.path.as_str()).collect();
+    assert_eq!(
+        paths,
+        [
+            "plant.actuator.delay_ticks",
+            "plant.sensor.encoder_bits",
+            "plant.sensor.velocity"
+        ]
+    );
+    assert_eq!(s.variant_axes[0].values, [toml::Value::Integer(2)]);
+    // A plant axis twice on the command line, or twice in the file (a dotted key beside its
+    // table): refused.
+    let twice = SweepOverrides {
+        set: [ints.set.clone(), ints.set.clone()].concat(),
+        ..SweepOverrides::default()
+    };
+    let msg = parse(&plant_sweep("[0, 1]"), &twice)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("--set plant.actuator.delay_ticks") && msg.contains("twice"),
+        "{msg}"
+    );
+    refused_in(
+        &plant_sweep("[0, 1]").replace(
+            "[axes.plant.sensor]",
+            "[axes.plant]\n\"actuator.delay_ticks\" = [3]\n[axes.plant.sensor]",
+        ),
+        scenarios.path(),
+        "plant.actuator.delay_ticks is given twice",
+    );
+}
+
+#[test]
+fn a_new_grid_into_the_same_folder_leaves_no_figure_of_the_old_one() {
+    let scenarios = scenario_dir();
+    let dir = tempfile::tempdir().unwrap();
+    let pngs = || {
+        let mut names: Vec<String> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.ends_with(".png"))
+            .collect();
+        names.sort();
+        names
+    };
+    let old = load(&sweep_text("[0.3, 1.0]"), scenarios.path());
+    sweep::run(&old, &options(dir.path(), None, 2), &mut |_| {}).unwrap();
+    assert_eq!(
+        pngs(),
+        [
+            "compute_ms_mean.png",
+            "max_violation_rad.png",
+            "settling_final_s.png",
+            "vibration_rad.png"
+        ]
+    );
+    std::fs::write(dir.path().join("my_sketch.png"), "mine").unwrap();
+    // Another grid, other plot metrics, into the same folder.
+    let text = format!(
+        "{}\n[plot]\nmetrics = [\"rmse_rad\"]\n",
+        sweep_text("[0.3, 2.0]")
+    );
+    let new = load(&text, scenarios.path());
+    let mut o = options(dir.path(), None, 2);
+    o.fresh = true;
+    let outcome = sweep::run(&new, &o, &mut |_| {}).unwrap();
+    assert_eq!(pngs(), ["my_sketch.png", "rmse_rad.png"], "only ours go");
+    assert!(outcome.written.iter().any(|p| p.ends_with("rmse_rad.png")));
+}
+
+#[test]
 fn a_plant_sweep_runs_shards_merge_and_its_boundaries_see_the_delay() {
     let scenarios = scenario_dir();
     let s = load(&plant_sweep("[0, 3]"), scenarios.path());
@@ -761,7 +1042,7 @@ fn a_plant_sweep_runs_shards_merge_and_its_boundaries_see_the_delay() {
         })
         .collect();
     let merged = many.path().join("merged.csv");
-    assert_eq!(sweep::merge(&shards, &merged).unwrap(), rows.len());
+    assert_eq!(sweep::merge(&shards, &merged).unwrap().rows, rows.len());
     assert_eq!(deterministic_rows(&merged), deterministic_rows(&single.csv));
     // One summary group per plant point and controller, and the heatmaps.
     assert_eq!(single.summary.len(), 8);
@@ -926,7 +1207,9 @@ fn a_row_edited_by_hand_is_refused_when_merging_and_resuming() {
     );
     // The untouched shard merges.
     assert_eq!(
-        sweep::merge(&[shard], &dir.path().join("merged.csv")).unwrap(),
+        sweep::merge(&[shard], &dir.path().join("merged.csv"))
+            .unwrap()
+            .rows,
         s.points().len()
     );
 }

@@ -687,6 +687,15 @@ impl Indices {
             let m = joint(names::MOTORS[i])?;
             let j = joint(names::JOINTS[i])?;
             let [lo, hi] = model.jnt_range()[j];
+            if lo.is_finite() && hi.is_finite() && lo > hi {
+                return Err(malformed(
+                    names::JOINTS[i],
+                    format!(
+                        "has its range [{lo}, {hi}] rad upside down (lower above upper): write \
+                         it lower first"
+                    ),
+                ));
+            }
             if !(model.jnt_limited()[j] && lo.is_finite() && hi.is_finite() && lo < hi) {
                 return Err(malformed(
                     names::JOINTS[i],

@@ -25,6 +25,7 @@ use crate::report::series::{Column, write_time_series};
 use crate::sim::episode::{Episode, Pacing, run_episode};
 use crate::sim::fault_metrics::evaluate_faults;
 use crate::sim::metrics::{RunMetrics, evaluate};
+use crate::sim::provenance::RunInputs;
 use crate::sim::reference::Reference;
 use crate::sim::scenario::{MappingKind, Scenario};
 use crate::sim::trace::{RealtimeReport, Trace};
@@ -45,6 +46,8 @@ pub struct ScenarioRun {
     pub metrics: Vec<RunMetrics>,
     /// Whether the controllers' wall-clock deadlines were enforced.
     pub deadline_enforced: bool,
+    /// The files the run read (scenario, model, weights), for its provenance record.
+    pub inputs: RunInputs,
 }
 
 /// The metrics file of a scenario.
@@ -323,6 +326,7 @@ pub fn run_scenario(
 ) -> anyhow::Result<ScenarioRun> {
     let geometry = Experiment::check(plant, &scenario, &reference, scenario_path)?;
     let mapping = scenario_mapping(&scenario, Path::new(DEFAULT_WEIGHTS), &geometry)?;
+    let inputs = RunInputs::read(plant, &scenario, scenario_path, Path::new(DEFAULT_WEIGHTS))?;
     let deadline_enforced = scenario.enforce_deadline || pacing.is_realtime();
     let setup = Setup {
         seed: scenario.seed,
@@ -357,6 +361,7 @@ pub fn run_scenario(
         traces,
         metrics,
         deadline_enforced,
+        inputs,
     })
 }
 
@@ -517,13 +522,23 @@ pub fn metrics_table(run: &ScenarioRun) -> String {
         "[ticks]",
         "[ticks]"
     );
+    // Settling and overshoot are measured on a joint that steps (`overshoot_rad` is then
+    // `Some`); without one (a step of size zero, a spline, a sine) there is nothing to settle,
+    // which is not "never".
+    let stepped = |m: &RunMetrics, v: Option<f64>, decimals: usize| {
+        if m.overshoot_rad.is_none() {
+            "no step".to_string()
+        } else {
+            opt(v, 1e3, decimals)
+        }
+    };
     for (t, m) in run.traces.iter().zip(&run.metrics) {
         let steady = crate::sim::metrics::steady_state_error_feasible(t, &run.reference, limits);
         s.push_str(&format!(
             "{:<10} {:>9} {:>10} {:>10.3} {:>10.3} {:>10.3} {:>9} {:>9} {:>10.1} {:>10.1} {:>10.1} {:>11} {:>8}\n",
             t.controller,
-            opt(m.settling_time_s, 1e3, 1),
-            opt(m.overshoot_rad, 1e3, 3),
+            stepped(m, m.settling_time_s, 1),
+            stepped(m, m.overshoot_rad, 3),
             steady * 1e3,
             m.rmse_rad * 1e3,
             m.max_violation_rad * 1e3,

@@ -93,24 +93,48 @@ fn axes_of_kind(
     kind: &'static ControllerKind,
     target: &str,
     table: toml::Table,
+    cli: &HashSet<String>,
 ) -> Result<AxisList, String> {
-    let mut axes = Vec::new();
+    // Each axis with the key it was given under and whether the command line gave it.
+    let mut axes: Vec<(Axis, Vec<Value>, String, bool)> = Vec::new();
     for (key, value) in table {
         let path = format!("axes.{target}.{key}");
         // By the setting's name or an alias (the paper's symbols: `lambda` for temperature).
         let axis = Axis::named(kind, &key).ok_or_else(|| {
-            let names: Vec<&str> = Axis::all(kind).iter().map(|a| a.name()).collect();
             format!(
-                "{path}: '{key}' is not a sweepable setting of kind '{}' (one of: {})",
+                "{path}: '{key}' is not a sweepable setting of kind '{}' (one of: {}){}",
                 kind.kind,
-                names.join(", ")
+                Axis::names_with_aliases(kind),
+                if key == "seed" {
+                    "; a sweep's seeds are its `seeds` list (--seeds)"
+                } else {
+                    ""
+                }
             )
         })?;
-        if axes.iter().any(|(a, _)| *a == axis) {
-            return Err(format!(
-                "{path}: {} is given twice (under two of its names); give it once",
-                axis.name()
-            ));
+        let from_cli = cli.contains(&format!("{target}.{key}"));
+        if let Some(at) = axes.iter().position(|(a, ..)| *a == axis) {
+            let (_, _, first, first_cli) = &axes[at];
+            match (*first_cli, from_cli) {
+                (true, true) => {
+                    return Err(format!(
+                        "--set {target}.{first} and --set {target}.{key} are the same \
+                         setting, {} given twice; give it once",
+                        axis.name()
+                    ));
+                }
+                // The command line's list replaces the file's, under either name.
+                (true, false) => continue,
+                (false, true) => {
+                    axes.remove(at);
+                }
+                (false, false) => {
+                    return Err(format!(
+                        "{path}: {} is given twice (under two of its names); give it once",
+                        axis.name()
+                    ));
+                }
+            }
         }
         let toml::Value::Array(items) = value else {
             return Err(format!("{path} must be a list of values, got {value}"));
@@ -120,8 +144,9 @@ fn axes_of_kind(
             .map(|v| axis.value_of_toml(v))
             .collect::<Result<Vec<Value>, String>>()
             .map_err(|e| format!("{path}: {e}"))?;
-        axes.push((axis, values));
+        axes.push((axis, values, key, from_cli));
     }
+    let mut axes: AxisList = axes.into_iter().map(|(a, v, ..)| (a, v)).collect();
     axes.sort_by_key(|(a, _)| *a);
     Ok(axes)
 }
@@ -177,6 +202,37 @@ pub struct SweepOverrides {
     /// `plant.sensor.delay_ticks`, `scenario.mapping`), each a TOML array of values; each
     /// replaces the file's list for that axis.
     pub set: Vec<(String, toml::Value)>,
+}
+
+impl SweepOverrides {
+    /// The overrides as the command line writes them (`--scenario step`, `--seeds 1,2`,
+    /// `--set mppi.temperature=[0.1, 1.0]`), in a fixed order; empty for none.
+    pub fn flags(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        if let Some(n) = &self.name {
+            out.push(format!("--name {n}"));
+        }
+        if let Some(s) = &self.scenarios {
+            out.push(format!("--scenario {}", s.join(",")));
+        }
+        if let Some(c) = &self.controller {
+            out.push(format!("--controller {c}"));
+        }
+        if let Some(s) = &self.seeds {
+            let s: Vec<String> = s.iter().map(u64::to_string).collect();
+            out.push(format!("--seeds {}", s.join(",")));
+        }
+        if self.shorten == Some(true) {
+            out.push("--shorten".into());
+        }
+        if let Some(m) = &self.plot_metrics {
+            out.push(format!("--metrics {}", m.join(",")));
+        }
+        for (path, values) in &self.set {
+            out.push(format!("--set {path}={values}"));
+        }
+        out
+    }
 }
 
 /// Errors of a sweep: its file, its grid, resuming or merging result files.
@@ -272,6 +328,9 @@ pub struct Sweep {
     pub plot_metrics: Vec<String>,
     /// Heatmap (columns, rows) axes, if the file names them.
     pub plot_axes: Option<(Axis, Axis)>,
+    /// The command line's changes to the file, as flags ([`SweepOverrides::flags`]), for the
+    /// provenance record.
+    pub overrides: Vec<String>,
 }
 
 /// Moves a reference's event to `SHORT_LEAD_S` and cuts the lead from the duration.
@@ -569,8 +628,11 @@ fn checked_axes(
     kind: &'static ControllerKind,
     target: &str,
     table: toml::Table,
+    cli: &HashSet<String>,
 ) -> Result<AxisList, String> {
-    let axes: BTreeMap<Axis, Vec<Value>> = axes_of_kind(kind, target, table)?.into_iter().collect();
+    let axes: BTreeMap<Axis, Vec<Value>> = axes_of_kind(kind, target, table, cli)?
+        .into_iter()
+        .collect();
     for (axis, values) in &axes {
         let key = format!("axes.{target}.{}", axis.name());
         if values.is_empty() {
@@ -694,7 +756,7 @@ impl Sweep {
         let name = overrides.name.clone().unwrap_or(file.name);
         check_name(&name).map_err(invalid)?;
         let shorten_runs = overrides.shorten.unwrap_or(file.shorten);
-        set_axes(&mut file.axes, &overrides.set).map_err(invalid)?;
+        let cli_axes = set_axes(&mut file.axes, &overrides.set).map_err(invalid)?;
 
         let (file_target, file_axes_table, variant_axes) =
             axes_by_controller(file.axes).map_err(invalid)?;
@@ -711,7 +773,7 @@ impl Sweep {
             scenarios_dir,
         };
         let (scenarios, kind) = base.load(&entries, &invalid)?;
-        let axes = checked_axes(kind, &target, file_axes_table).map_err(invalid)?;
+        let axes = checked_axes(kind, &target, file_axes_table, &cli_axes).map_err(invalid)?;
         let (plot_metrics, plot_axes) =
             plot_settings(overrides, file.plot, kind).map_err(invalid)?;
 
@@ -728,6 +790,7 @@ impl Sweep {
             shorten: shorten_runs,
             plot_metrics,
             plot_axes,
+            overrides: overrides.flags(),
         };
         sweep.check_size().map_err(invalid)?;
         sweep.try_points().map_err(invalid)?;

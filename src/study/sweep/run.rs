@@ -15,14 +15,16 @@ use crate::sim::experiment::{self, DEFAULT_WEIGHTS, Experiment, Setup};
 use crate::sim::metrics::{RunMetrics, evaluate};
 
 use super::file::{LARGE_GRID_POINTS, LONG_SWEEP_S, Sweep, SweepError};
-use super::grid::{Point, Shard};
+use super::grid::{GridInputs, Point, Shard};
 use super::metrics::{SweepMetrics, sweep_metrics};
 use super::plots::write_plots;
+use super::provenance::{self, SweepProvenance};
 use super::robustness::{boundaries, boundaries_markdown};
 use super::rows::{
     KEY_COLUMNS, MEASURED_COLUMNS, check_existing, check_holds, columns, cost, failed_cells,
     point_cells, read_csv, result_cells, with_check, write_csv,
 };
+use super::shards::{self, MergeOutcome};
 use super::summary::{Group, summarise, write_summary_csv};
 
 /// How to run a sweep.
@@ -149,9 +151,10 @@ pub fn run(
     // One sweep per folder: a second one into the same --out would replace this one's grid.
     let _lock = crate::report::lock::DirLock::acquire(&opts.out_dir)?;
     let mappings = checked_mappings(sweep, opts)?;
+    let inputs = GridInputs::read(sweep, &opts.model, &opts.weights)?;
 
     let points = sweep.points();
-    let grid = sweep.grid_hash();
+    let grid = sweep.grid_hash(&inputs);
     let total = points.len();
     let mine: Vec<&Point> = points
         .iter()
@@ -165,6 +168,7 @@ pub fn run(
     let csv_path = opts.csv_path();
     let header = sweep.columns();
     let mut rows = if csv_path.exists() && !opts.fresh {
+        provenance::check_inputs(&csv_path, &inputs)?;
         let (h, r) = read_csv(&csv_path)?;
         check_existing(sweep, &csv_path, &h, r, &keys)?
     } else {
@@ -197,6 +201,10 @@ pub fn run(
             duration_words(estimate_s)
         );
     }
+    provenance::write(
+        &csv_path,
+        &SweepProvenance::new(sweep, &grid, total, &inputs),
+    )?;
     let mut state = SweepProgress {
         done: 0,
         total: pending.len(),
@@ -238,15 +246,7 @@ pub fn run(
                 Err(e) => {
                     let what = pending.get(i).map_or_else(
                         || "a worker could not load the model".to_string(),
-                        |p| {
-                            format!(
-                                "grid point {} ({} {} seed {:?})",
-                                p.index,
-                                sweep.scenarios[p.scenario].scenario.name,
-                                p.controller_name(),
-                                p.seed()
-                            )
-                        },
+                        |p| point_label(sweep, p),
                     );
                     failure.get_or_insert(e.context(what));
                     stop.store(true, Ordering::Relaxed);
@@ -281,6 +281,19 @@ pub fn run(
         summary,
         written,
     })
+}
+
+/// A grid point for a message: "grid point 3 (step mppi seed 1)", "... (step pd, no seed)".
+pub(super) fn point_label(sweep: &Sweep, p: &Point) -> String {
+    let seed = p
+        .seed()
+        .map_or_else(|| ", no seed".to_string(), |s| format!(" seed {s}"));
+    format!(
+        "grid point {} ({} {}{seed})",
+        p.index,
+        sweep.scenarios[p.scenario].scenario.name,
+        p.controller_name()
+    )
 }
 
 /// Checks every scenario of the sweep against the model ([`Experiment::check`]) and loads
@@ -359,8 +372,16 @@ fn whole_grid_files(
     written.push(path);
     written.extend(write_plots(sweep, &summary, out_dir)?);
     let bounds = boundaries(sweep, &summary);
-    if !bounds.is_empty() {
-        let path = out_dir.join("robustness.md");
+    let path = out_dir.join("robustness.md");
+    if bounds.is_empty() {
+        // An earlier grid's table must not stay beside this one's rows.
+        match std::fs::remove_file(&path) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                anyhow::bail!("cannot remove the stale {}: {e}", path.display())
+            }
+            _ => {}
+        }
+    } else {
         let text = format!(
             "# {}: where each controller fails
 
@@ -378,12 +399,16 @@ fn whole_grid_files(
 
 /// Joins shard files into one result file (sorted by index), identical to a single run's file
 /// apart from the [`MEASURED_COLUMNS`]. Refuses files of another version (columns), of
-/// different grids (the `grid` hash or size), conflicting duplicates and missing points.
-/// Returns the number of rows written.
+/// different grids (the `grid` hash or size), conflicting duplicates and missing points, and
+/// a shard's timing file that times other points than the shard holds; skips timing files
+/// given beside their shards (`shard-*.csv`). Returns the number of rows written and notes
+/// for people (a skipped timing file, a shard without one).
 ///
 /// # Errors
 /// [`SweepError::Mismatch`] naming the file and the problem; nothing is written then.
-pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<usize, SweepError> {
+pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeOutcome, SweepError> {
+    let (inputs, mut notes) = shards::shard_files(inputs)?;
+    let inputs = inputs.as_slice();
     // The columns of the first file, if they are a sweep file's for some registered kind
     // (with the scenario axes' columns between the key and the kind's settings); every other
     // file must have the same.
@@ -426,7 +451,16 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<usize, SweepError> {
             path: path.clone(),
             message,
         };
+        let empty = std::fs::metadata(path).is_ok_and(|m| m.len() == 0);
         let (header, file_rows) = read_csv(path)?;
+        if empty {
+            return Err(mismatch(
+                "the file is empty (no header, no rows), not a shard as a sweep writes it (a \
+                 shard of no grid point still has its header): was its job killed before it \
+                 wrote? Run that shard again"
+                    .into(),
+            ));
+        }
         if want.is_empty() {
             return Err(mismatch(
                 "its columns are not a sweep file's of this version".into(),
@@ -439,6 +473,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<usize, SweepError> {
                     .into(),
             ));
         }
+        notes.extend(shards::check_timing(path, &file_rows)?);
         for row in file_rows {
             let points: usize = row[1]
                 .parse()
@@ -455,8 +490,10 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<usize, SweepError> {
                 None => first = Some((path.clone(), row[0].clone(), points)),
                 Some((p0, g0, n0)) => {
                     if *g0 != row[0] || *n0 != points {
+                        let why = provenance::explain(p0, path)
+                            .map_or_else(String::new, |w| format!(" ({w})"));
                         return Err(mismatch(format!(
-                            "mismatched grids: this file is grid {} of {points} points, {} is grid {g0} of {n0} points",
+                            "mismatched grids: this file is grid {} of {points} points, {} is grid {g0} of {n0} points{why}",
                             row[0],
                             p0.display()
                         )));
@@ -506,7 +543,11 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<usize, SweepError> {
         path: out.to_path_buf(),
         message: format!("{e:#}"),
     })?;
-    Ok(rows.len())
+    provenance::write_merged(inputs, out)?;
+    Ok(MergeOutcome {
+        rows: rows.len(),
+        notes,
+    })
 }
 
 /// A duration in the largest unit that keeps it readable ("about 3 hours").
