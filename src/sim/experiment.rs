@@ -533,7 +533,7 @@ pub fn metrics_table(run: &ScenarioRun) -> String {
         }
     };
     for (t, m) in run.traces.iter().zip(&run.metrics) {
-        let steady = crate::sim::metrics::steady_state_error_feasible(t, &run.reference, limits);
+        let steady = m.steady_state_feasible_rad;
         s.push_str(&format!(
             "{:<10} {:>9} {:>10} {:>10.3} {:>10.3} {:>10.3} {:>9} {:>9} {:>10.1} {:>10.1} {:>10.1} {:>11} {:>8}\n",
             t.controller,

@@ -268,9 +268,9 @@ fn joint_metrics(
         trace.q_true[i][k] - d
     };
     let rmse_feasible_rad = rms(after.iter().map(|&i| feasible(i)));
-    let steady_state_error_rad = rms((0..t.len())
-        .filter(|&i| t[i] >= steady_window_start(end, reference))
-        .map(err));
+    let from = steady_window_start(end, reference);
+    let steady: Vec<usize> = (0..t.len()).filter(|&i| t[i] >= from).collect();
+    let steady_state_error_rad = rms(steady.iter().map(|&i| err(i)));
 
     let (mut settling_time_s, mut overshoot_rad) = (None, None);
     if let Some((before, target)) = reference.step_values() {
@@ -296,9 +296,6 @@ fn joint_metrics(
     }
 
     let (mut max_violation_rad, mut beyond) = (0.0_f64, 0usize);
-    let steady: Vec<usize> = (0..t.len())
-        .filter(|&i| t[i] >= steady_window_start(end, reference))
-        .collect();
     let (mut violation_standing_rad, mut violation_oscillation_rad) = (0.0, 0.0);
     if let Some(l) = limits {
         let violation = |q: &[f64; 2]| (l.lower()[k] - q[k]).max(q[k] - l.upper()[k]).max(0.0);

@@ -443,7 +443,7 @@ fn winner(
         return None;
     }
     scored.sort_by(|a, b| a.2.total_cmp(&b.2));
-    let (best, bv, bmean) = scored[0].clone();
+    let (best, bv, _) = scored[0].clone();
     let (mut same, mut ties, mut beaten) = (vec![best.to_string()], Vec::new(), Vec::new());
     for (c, v, _) in &scored[1..] {
         match against(&bv, v) {
@@ -465,7 +465,6 @@ fn winner(
         let wins = bv.iter().zip(v.iter()).filter(|(b, o)| b < o).count();
         let _ = write!(line, ", ahead of {c} on {wins}/{} draws", bv.len());
     }
-    let _ = bmean;
     Some(line)
 }
 
