@@ -28,7 +28,8 @@ pub const MARKER: &str = ".ankle-mppi-run";
 
 /// The first line of [`MARKER`].
 const MARKER_HEAD: &str = "ankle-mppi wrote this folder; the next run of the same name \
-                           replaces it whole, and refuses to if it holds files not listed here:";
+                           replaces it whole, unless it holds a file ankle-mppi did not write. \
+                           Written with it:";
 
 /// The names of the files the program writes into a folder it replaces whole (a scenario's
 /// run, the mapping study), for a folder written before [`MARKER`] existed and for `clip.gif`,
@@ -81,15 +82,16 @@ fn not_replaceable(dir: &Path) -> std::io::Result<Option<String>> {
             dir.display()
         )));
     }
-    let listed: Vec<String> = match std::fs::read_to_string(dir.join(MARKER)) {
-        Ok(text) => text.lines().skip(1).map(str::to_string).collect(),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
+    let (marked, listed): (bool, Vec<String>) = match std::fs::read_to_string(dir.join(MARKER)) {
+        Ok(text) => (true, text.lines().skip(1).map(str::to_string).collect()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => (false, Vec::new()),
         Err(e) => return Err(e),
     };
-    let marked = dir.join(MARKER).is_file();
-    let (mut subfolders, mut foreign, mut metrics) = (Vec::new(), Vec::new(), false);
+    let (mut subfolders, mut foreign, mut metrics, mut empty) =
+        (Vec::new(), Vec::new(), false, true);
     for entry in std::fs::read_dir(dir)? {
         let entry = entry?;
+        empty = false;
         let name = entry.file_name().to_string_lossy().into_owned();
         if entry.file_type()?.is_dir() {
             subfolders.push(name);
@@ -117,7 +119,7 @@ fn not_replaceable(dir: &Path) -> std::io::Result<Option<String>> {
              another --out",
             list(&mut foreign)
         ))
-    } else if !marked && !metrics && std::fs::read_dir(dir)?.next().is_some() {
+    } else if !marked && !metrics && !empty {
         Some(format!(
             "{d} exists and is not a run's results folder (no {MARKER} and no metrics.json): \
              it is left alone; pick another --out"

@@ -3,7 +3,7 @@
 //! its folder alone. It records the program ([`Program`]: version and git commit), the
 //! scenario file and the command line's changes to it, the model and weights files by content
 //! ([`RunInputs`]), and the resolved settings in effect: the plant's (every key of the
-//! `[plant]` table after its profile, [`PlantSpec`](crate::plant::spec::PlantSpec)) and every
+//! `[plant]` table after its profile, [`PlantSpec`]) and every
 //! controller's (every setting of its kind, [`controller_settings`]).
 //!
 //! The commit changes with every commit, so the file is not compared by `reproduce --check`

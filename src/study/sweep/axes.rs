@@ -322,11 +322,9 @@ pub(super) fn set_axes(
         };
         let leaf = keys.pop().expect("split gives one part at least");
         let mut t = &mut *axes;
-        let mut at = format!("axes.{table}");
+        let mut at = String::from("axes");
         for k in std::iter::once(table).chain(keys) {
-            if k != table {
-                at = format!("{at}.{k}");
-            }
+            at = format!("{at}.{k}");
             let entry = t
                 .entry(k.to_string())
                 .or_insert_with(|| toml::Value::Table(toml::Table::new()));

@@ -451,9 +451,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeOutcome, SweepError>
             path: path.clone(),
             message,
         };
-        let empty = std::fs::metadata(path).is_ok_and(|m| m.len() == 0);
-        let (header, file_rows) = read_csv(path)?;
-        if empty {
+        if std::fs::metadata(path).is_ok_and(|m| m.len() == 0) {
             return Err(mismatch(
                 "the file is empty (no header, no rows), not a shard as a sweep writes it (a \
                  shard of no grid point still has its header): was its job killed before it \
@@ -461,6 +459,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeOutcome, SweepError>
                     .into(),
             ));
         }
+        let (header, file_rows) = read_csv(path)?;
         if want.is_empty() {
             return Err(mismatch(
                 "its columns are not a sweep file's of this version".into(),
