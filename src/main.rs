@@ -18,6 +18,7 @@ use cli::run::RunArgs;
 use cli::sweep::SweepArgs;
 use cli::sweep_merge::SweepMergeArgs;
 use cli::train::TrainArgs;
+use cli::tune::TuneArgs;
 use cli::tune_pd::TunePdArgs;
 
 /// Real-time MPPI control of a humanoid parallel ankle, simulated in MuJoCo.
@@ -43,6 +44,11 @@ enum Command {
     MappingReport(MappingReportArgs),
     /// Search the PD baseline's gains (or, with --mppi, MPPI's actuator PD gains) for the least step IAE on a plant profile (see src/study/tuning.rs).
     TunePd(TunePdArgs),
+    /// The one tuning protocol: every controller's tunable settings searched by CMA-ES with
+    /// the same trial budget on every profile, scored by IAE over the three steps of Figs. 4-5
+    /// over 3 seeds, subject to admissibility (violation, overshoot, saturation); writes
+    /// results/tuning/ (trials, best settings, Pareto figures; src/study/protocol.rs).
+    Tune(TuneArgs),
     /// Run a scenario: every controller it names on the same plant and reference.
     Run(RunArgs),
     /// Measure MPPI's actuator-loop model on a robot (a profile or a scenario's plant) by
@@ -79,6 +85,7 @@ fn run() -> anyhow::Result<()> {
         Command::Train(args) => cli::train::run(args),
         Command::MappingReport(args) => cli::mapping_report::run(args),
         Command::TunePd(args) => cli::tune_pd::run(args),
+        Command::Tune(args) => cli::tune::run(args),
         Command::Run(args) => cli::run::run(args),
         Command::Identify(args) => cli::identify::run(args),
         Command::Bench(args) => cli::bench::run(args),

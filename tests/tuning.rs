@@ -92,3 +92,120 @@ fn the_mppi_actuator_gain_search_on_the_hardware_robot_returns_admissible_gains(
     assert!(trial(&hw.trials, 200.0, 6.0).admissible);
     assert!(hw.best_iae_rad_s.is_finite());
 }
+
+fn tune(out: &Path, args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_ankle-mppi"))
+        .arg("tune")
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .current_dir(root())
+        .output()
+        .expect("the binary runs")
+}
+
+fn rows(path: &Path) -> Vec<String> {
+    std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .lines()
+        .skip(1)
+        .map(String::from)
+        .collect()
+}
+
+/// The one protocol of `src/study/protocol.rs`: the same budget for every controller, the same
+/// trials from the same seed, and the chosen settings are the admissible trial with the least
+/// IAE (one generation, so the test stays cheap).
+#[test]
+fn the_tuning_protocol_gives_every_controller_the_same_budget_and_the_same_trials_again() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    let args = [
+        "--controllers",
+        "pd_clip,mppi",
+        "--profiles",
+        "ideal",
+        "--budget",
+        "10",
+        "--jobs",
+        "2",
+    ];
+    let out = tune(&a, &args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for c in ["pd_clip", "mppi"] {
+        let trials = rows(&a.join("ideal").join(c).join("trials.csv"));
+        assert_eq!(trials.len(), 10, "{c}: the budget, exactly");
+        assert!(trials[0].starts_with("0,0,"), "{c}: the start is trial 0");
+        let best = std::fs::read_to_string(a.join("ideal").join(c).join("best.toml")).unwrap();
+        let table: toml::Table = toml::from_str(&best).expect("best.toml is TOML");
+        let spec = ControllerSpec::from_table(
+            table["controller"].as_array().unwrap()[0]
+                .as_table()
+                .unwrap()
+                .clone(),
+        );
+        assert!(
+            spec.is_ok(),
+            "{c}: best.toml is a controller table: {:?}",
+            spec.err()
+        );
+        // The chosen trial: admissible with the least IAE, as the header line says.
+        let header = best.lines().next().unwrap();
+        let admissible: Vec<(usize, f64)> = trials
+            .iter()
+            .map(|r| r.split(',').collect::<Vec<_>>())
+            .filter(|f| f.iter().any(|x| *x == "true"))
+            .map(|f| (f[0].parse().unwrap(), f[f.len() - 8].parse().unwrap()))
+            .collect();
+        if let Some(&(i, _)) = admissible.iter().min_by(|x, y| x.1.total_cmp(&y.1)) {
+            assert!(header.contains(&format!("trial {i},")), "{c}: {header}");
+        } else {
+            assert!(header.contains("no trial admissible"), "{c}: {header}");
+        }
+    }
+    assert!(a.join("ideal").join("pareto.png").is_file());
+    assert!(
+        std::fs::read_to_string(a.join("summary.md"))
+            .unwrap()
+            .contains("| ideal | mppi | 10 |")
+    );
+    let out = tune(&b, &args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for c in ["pd_clip", "mppi"] {
+        let f = |root: &Path| std::fs::read(root.join("ideal").join(c).join("trials.csv")).unwrap();
+        assert_eq!(f(&a), f(&b), "{c}: the same seed gives the same trials");
+    }
+}
+
+#[test]
+fn the_tuning_protocol_refuses_bad_input_before_any_trial() {
+    let dir = tempfile::tempdir().unwrap();
+    for (args, needle) in [
+        (&["--controllers", "pd,nope"][..], "no controller 'nope'"),
+        (&["--profiles", "ideal,moon"][..], "unknown profile 'moon'"),
+        (&["--budget", "12"][..], "--budget 12"),
+        (&["--jobs", "0"][..], "--jobs 0"),
+    ] {
+        let out = tune(dir.path(), args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} was accepted");
+        assert!(stderr.contains(needle), "{args:?}: {stderr}");
+        assert!(
+            !stderr.contains("tune ideal"),
+            "{args:?}: work started: {stderr}"
+        );
+    }
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        0,
+        "nothing written"
+    );
+}

@@ -16,4 +16,5 @@ pub mod run;
 pub mod sweep;
 pub mod sweep_merge;
 pub mod train;
+pub mod tune;
 pub mod tune_pd;

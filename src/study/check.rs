@@ -12,8 +12,9 @@
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
-/// Folders of the results that `reproduce` does not write (`ankle-mppi bench`'s), left out.
-pub const NOT_REPRODUCED: [&str; 1] = ["bench"];
+/// Folders of the results that `reproduce` does not write (`ankle-mppi bench`'s, and
+/// `ankle-mppi tune`'s: the one tuning protocol, ~15 min), left out.
+pub const NOT_REPRODUCED: [&str; 2] = ["bench", "tuning"];
 
 /// What the check found for one file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

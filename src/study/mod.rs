@@ -23,6 +23,7 @@ pub mod mapping_study;
 pub mod paper;
 pub mod paths;
 pub mod population;
+pub mod protocol;
 pub mod render;
 pub mod reproduce;
 pub mod robustness;

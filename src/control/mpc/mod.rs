@@ -129,8 +129,10 @@ crate::settings! {
     /// Settings of `mpc`.
     #[derive(Debug, Clone, PartialEq, serde::Serialize)]
     pub struct MpcSettings {
-        /// Prediction steps H (1-100). Default 10.
-        pub horizon: usize = 10 => field().symbol("H").unit("steps").min(1.0).max(100.0).sweep().search(2.0, 40.0),
+        /// Prediction steps H (1-100). Default 10. Tuned over 2-20: at the scenarios' 4 ms
+        /// step that is an 8-80 ms look-ahead, past a step's settling; the QP's cost grows
+        /// with H, and 20 already takes most of the 1 ms tick.
+        pub horizon: usize = 10 => field().symbol("H").unit("steps").min(1.0).max(100.0).sweep().search(2.0, 20.0),
         /// Length of a prediction step h, s: a whole number of 1 ms control ticks (1 to 100).
         /// Default 0.002 (a 20 ms horizon).
         pub step_s: f64 = 0.002 => field().symbol("h").unit("s").positive().sweep(),
