@@ -39,6 +39,16 @@ pub enum PlotError {
         /// Number of y values.
         y_len: usize,
     },
+    /// A band's opacity is not in (0, 1].
+    #[error("panel {panel}: band '{band}' has opacity {alpha}, not in (0, 1]")]
+    BandOpacity {
+        /// Panel index.
+        panel: usize,
+        /// Band label.
+        band: String,
+        /// The opacity given.
+        alpha: f64,
+    },
     /// A fixed range (axis or zoom) is empty, reversed, non-finite or not positive on a log axis.
     #[error("panel {panel}: {what} range ({lo}, {hi}) {reason}")]
     InvalidRange {

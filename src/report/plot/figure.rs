@@ -1,5 +1,6 @@
-//! The public description of a figure: [`Series`] and [`RefLine`]s in [`Panel`]s, a [`Zoom`]
-//! inset, the legend placement, the [`Figure`] grid (the rendered image is [`super::Image`]).
+//! The public description of a figure: [`Series`], [`Band`]s and [`RefLine`]s in [`Panel`]s,
+//! a [`Zoom`] inset, the legend placement, the [`Figure`] grid (the rendered image is
+//! [`super::Image`]).
 
 use super::RGBColor;
 use super::font::{font_scale, title_height};
@@ -30,8 +31,59 @@ impl Series {
     }
 }
 
+/// A shaded region between two curves over shared abscissae (a spread band: the 5th to 95th
+/// percentile of a trace over seeds), filled in `color` at opacity `alpha` beneath the
+/// panel's reference lines and series, so it shows where the series spread without hiding a
+/// line. A non-finite bound breaks the band there.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Band {
+    /// Legend text (a translucent patch); empty keeps the band out of the legend.
+    pub label: String,
+    /// Abscissae; the same length as `lo` and `hi`.
+    pub x: Vec<f64>,
+    /// Lower bound at each abscissa.
+    pub lo: Vec<f64>,
+    /// Upper bound at each abscissa.
+    pub hi: Vec<f64>,
+    /// Fill colour.
+    pub color: RGBColor,
+    /// Opacity of the fill, in (0, 1]; [`Band::ALPHA`] by default.
+    pub alpha: f64,
+}
+
+impl Band {
+    /// The default opacity: light enough that a line of the same colour drawn over it and the
+    /// grid under it both stay visible.
+    pub const ALPHA: f64 = 0.25;
+
+    /// A band of `color` between `lo` and `hi` over `x`, at [`Band::ALPHA`], unlabelled.
+    pub fn new(x: Vec<f64>, lo: Vec<f64>, hi: Vec<f64>, color: RGBColor) -> Self {
+        Self {
+            label: String::new(),
+            x,
+            lo,
+            hi,
+            color,
+            alpha: Self::ALPHA,
+        }
+    }
+
+    /// Sets the legend text.
+    pub fn label(mut self, label: impl Into<String>) -> Self {
+        self.label = label.into();
+        self
+    }
+
+    /// Sets the opacity.
+    pub fn alpha(mut self, alpha: f64) -> Self {
+        self.alpha = alpha;
+        self
+    }
+}
+
 /// A horizontal or vertical line across a panel at `value` (a joint limit, a time budget),
-/// listed in the legend under `label` unless that is empty.
+/// listed in the legend under `label` unless that is empty. Drawn beneath the series (a
+/// trace that rides on a joint limit stays visible), unless [`RefLine::over_data`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct RefLine {
     /// Position in data units.
@@ -40,16 +92,26 @@ pub struct RefLine {
     pub label: String,
     /// Stroke (markers are ignored).
     pub style: LineStyle,
+    /// Drawn over the series instead of beneath them (a budget line across a dense trace of
+    /// compute times, which would hide it).
+    pub over: bool,
 }
 
 impl RefLine {
-    /// A reference line at `value`.
+    /// A reference line at `value`, drawn beneath the series.
     pub fn new(value: f64, label: impl Into<String>, style: LineStyle) -> Self {
         Self {
             value,
             label: label.into(),
             style,
+            over: false,
         }
+    }
+
+    /// Draws the line over the series.
+    pub fn over_data(mut self) -> Self {
+        self.over = true;
+        self
     }
 }
 
@@ -189,6 +251,8 @@ pub struct Panel {
     pub h_lines: Vec<RefLine>,
     /// Vertical reference lines (lines and histograms).
     pub v_lines: Vec<RefLine>,
+    /// Shaded bands beneath the series (lines only), drawn in order.
+    pub bands: Vec<Band>,
     /// Zoom inset (lines only).
     pub zoom: Option<Zoom>,
     /// Legend placement.
@@ -212,6 +276,7 @@ impl Panel {
             log_y: false,
             h_lines: Vec::new(),
             v_lines: Vec::new(),
+            bands: Vec::new(),
             zoom: None,
             legend: LegendPosition::Best,
             color_range: None,
@@ -306,6 +371,12 @@ impl Panel {
     /// Adds a vertical reference line.
     pub fn v_line(mut self, line: RefLine) -> Self {
         self.v_lines.push(line);
+        self
+    }
+
+    /// Adds a shaded band beneath the series (line panels).
+    pub fn band(mut self, band: Band) -> Self {
+        self.bands.push(band);
         self
     }
 

@@ -98,7 +98,7 @@ pub(super) fn draw_histogram_panel(
         canvas.fill_rect(bar, color);
         ink.mark_rect(bar);
     }
-    for p in draw_ref_lines(canvas, &frame, panel, fs) {
+    for p in draw_ref_lines(canvas, &frame, panel, fs, |_| true) {
         ink.mark_path(&p);
     }
     canvas.set_clip(None);

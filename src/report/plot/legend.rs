@@ -12,13 +12,23 @@ use super::text::{HAlign, Sizes, TextFont, VAlign};
 pub(super) enum Swatch {
     Line(LineStyle),
     Patch(RGBColor),
+    /// A band's translucent patch: its colour at its opacity.
+    Shade(RGBColor, f64),
 }
 
+/// The legend's rows: labelled series, then labelled bands, then labelled reference lines.
 pub(super) fn legend_entries(panel: &Panel, series: &[&Series]) -> Vec<(String, Swatch)> {
     series
         .iter()
         .filter(|s| !s.label.is_empty())
         .map(|s| (s.label.clone(), Swatch::Line(s.style)))
+        .chain(
+            panel
+                .bands
+                .iter()
+                .filter(|b| !b.label.is_empty())
+                .map(|b| (b.label.clone(), Swatch::Shade(b.color, b.alpha))),
+        )
         .chain(
             panel
                 .h_lines
@@ -127,6 +137,14 @@ pub(super) fn draw_legend(
                     *color,
                 );
             }
+            Swatch::Shade(color, alpha) => {
+                let half = canvas.cap(font.size) / 2.0 + 2.0 * fs;
+                canvas.blend_rect(
+                    Rect::new(sx0, cy - half, sx0 + sample, cy + half),
+                    *color,
+                    *alpha,
+                );
+            }
         }
         canvas.text(
             label,
@@ -221,6 +239,25 @@ mod tests {
             placed.push(b);
         }
         assert_eq!(placed[4], placed[0], "Best is upper left");
+        // A labelled band: its translucent patch in the legend, the band itself off the axes.
+        let band =
+            crate::report::plot::Band::new(vec![5.0, 6.0], vec![5.0; 2], vec![6.0; 2], PURPLE)
+                .label("spread")
+                .alpha(0.5);
+        let img = render_rgb(&Figure::new(vec![
+            panel(LegendPosition::UpperLeft).band(band),
+        ]))
+        .unwrap();
+        let shade = |c: u8| (255.0 + (f64::from(c) - 255.0) * 0.5).round() as u8;
+        let patch = pixels_where(&img, |p| {
+            p == [shade(PURPLE.0), shade(PURPLE.1), shade(PURPLE.2)]
+        });
+        assert!(
+            patch.len() > 200,
+            "{} pixels of the band's patch",
+            patch.len()
+        );
+        assert!(all_inside(&patch, &plot));
         let hidden = render_rgb(&Figure::new(vec![panel(LegendPosition::Hidden)])).unwrap();
         assert!(pixels_where(&hidden, |p| is(p, PURPLE)).is_empty());
     }

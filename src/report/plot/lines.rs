@@ -1,5 +1,5 @@
-//! Line panels: axis ranges fitted to the series, curves and reference lines stroked into the
-//! axes (clipped), then the zoom inset and the legend.
+//! Line panels: axis ranges fitted to the series and bands, bands, reference lines and curves
+//! drawn into the axes (clipped, in that order), then the zoom inset and the legend.
 
 use super::axes::{draw_axes, draw_grid, draw_titles, layout};
 use super::canvas::{Canvas, Rect};
@@ -25,7 +25,8 @@ pub(super) fn lines_scales(panel: &Panel, series: &[&Series]) -> (Scale, Scale) 
                     .filter(|(_, y)| y.is_finite())
                     .map(|(x, _)| *x)
             })
-            .chain(panel.v_lines.iter().map(|l| l.value));
+            .chain(panel.v_lines.iter().map(|l| l.value))
+            .chain(panel.bands.iter().flat_map(|b| b.x.iter().copied()));
         match data_range(xs, panel.log_x) {
             Some(r) if has_markers || r.0 == r.1 || panel.log_x => {
                 pad_range(r, if has_markers { 0.05 } else { 0.0 }, panel.log_x)
@@ -43,7 +44,13 @@ pub(super) fn lines_scales(panel: &Panel, series: &[&Series]) -> (Scale, Scale) 
                     .filter(|(x, _)| **x >= xr.0 && **x <= xr.1)
                     .map(|(_, y)| *y)
             })
-            .chain(panel.h_lines.iter().map(|l| l.value));
+            .chain(panel.h_lines.iter().map(|l| l.value))
+            .chain(panel.bands.iter().flat_map(|b| {
+                b.x.iter()
+                    .zip(b.lo.iter().zip(&b.hi))
+                    .filter(|(x, _)| **x >= xr.0 && **x <= xr.1)
+                    .flat_map(|(_, (lo, hi))| [*lo, *hi])
+            }));
         data_range(ys, panel.log_y)
             .map(|r| pad_range(r, 0.05, panel.log_y))
             .unwrap_or_else(|| default_range(panel.log_y))

@@ -84,7 +84,9 @@ pub use plotters::style::RGBColor;
 
 pub use canvas::Image;
 pub use error::PlotError;
-pub use figure::{Figure, InsetCorner, LegendPosition, Panel, PanelKind, RefLine, Series, Zoom};
+pub use figure::{
+    Band, Figure, InsetCorner, LegendPosition, Panel, PanelKind, RefLine, Series, Zoom,
+};
 pub use font::embedded_font;
 pub use style::{BLACK, GREEN, GREY, LIMIT_RED, LineStyle, MPPI_BLUE, Marker, PD_ORANGE, PURPLE};
 

@@ -67,6 +67,26 @@ pub(super) fn validate_panel(panel_index: usize, panel: &Panel) -> Result<(), Pl
                     });
                 }
             }
+            for b in &panel.bands {
+                if let Some(y_len) = [b.lo.len(), b.hi.len()]
+                    .into_iter()
+                    .find(|&n| n != b.x.len())
+                {
+                    return Err(PlotError::LengthMismatch {
+                        panel: panel_index,
+                        series: format!("band '{}'", b.label),
+                        x_len: b.x.len(),
+                        y_len,
+                    });
+                }
+                if !(b.alpha > 0.0 && b.alpha <= 1.0) {
+                    return Err(PlotError::BandOpacity {
+                        panel: panel_index,
+                        band: b.label.clone(),
+                        alpha: b.alpha,
+                    });
+                }
+            }
         }
         PanelKind::Histogram { bins, .. } => {
             if *bins == 0 {
