@@ -55,6 +55,10 @@ pub struct RunArgs {
     /// granted --fifo, whose spinning thread the kernel throttles.
     #[arg(long, requires = "realtime")]
     sleep: bool,
+    /// Seeds of the spread bands in response.png and band.csv, the scenario's seed included
+    /// (the seeded controllers run again under each; 1: no bands). A real-time run has none.
+    #[arg(long, default_value_t = ankle_mppi::sim::spread::SPREAD_SEEDS)]
+    spread_seeds: usize,
     /// Exit 0 even when a controller's run is degraded (on a fallback for more than 1 % of
     /// its ticks); the outputs are written and marked either way.
     #[arg(long)]
@@ -101,7 +105,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         (true, true) => Pacing::RealTimeSleeping,
     };
     let run = experiment::run_scenario(&mut plant, sc, reference, &scenario, pacing)?;
-    let (dir, written) = write_scenario_outputs(&args.out, &run, &overrides)?;
+    let spread = ankle_mppi::sim::spread::seed_spread(&mut plant, &run, args.spread_seeds)?;
+    let (dir, written) = write_scenario_outputs(&args.out, &run, spread.as_ref(), &overrides)?;
     print_out(&experiment::metrics_table(&run))?;
     eprintln!("wrote {}/{{{}}}", dir.display(), written.join(","));
     let degraded: Vec<String> = run

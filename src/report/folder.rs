@@ -34,8 +34,9 @@ const MARKER_HEAD: &str = "ankle-mppi wrote this folder; the next run of the sam
 /// The names of the files the program writes into a folder it replaces whole (a scenario's
 /// run, the mapping study), for a folder written before [`MARKER`] existed and for `clip.gif`,
 /// which `render` adds to a run's folder after it was written.
-pub const OUR_FILES: [&str; 11] = [
+pub const OUR_FILES: [&str; 12] = [
     "trace.csv",
+    "band.csv",
     "timing.csv",
     "metrics.json",
     "timing.json",

@@ -340,7 +340,7 @@ pub fn run(ctx: &mut Context<'_>) -> anyhow::Result<ActuatorStudy> {
                     Pacing::AsFastAsPossible,
                 )?;
                 if seed == *SEEDS.start() && profile == "hardware" {
-                    write_scenario_outputs(&root, &run, &[])?;
+                    write_scenario_outputs(&root, &run, None, &[])?;
                 }
                 runs.extend(runs_of(&run, profile, name));
             }

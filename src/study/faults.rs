@@ -67,7 +67,9 @@ pub fn run(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Option<Fa
                 dir.display()
             );
         }
-        let run = run_committed_scenario(&mut plant, scenario, reference, file, paths, &root)?;
+        // No bands: a fault's figure is about one event on a settled foot.
+        let (run, _) =
+            run_committed_scenario(&mut plant, scenario, reference, file, paths, &root, 1)?;
         for (t, m) in run.traces.iter().zip(&run.metrics) {
             let Some(f) = &m.faults else { continue };
             records.push(FaultRecord {

@@ -1,6 +1,12 @@
 //! The paper's figures from runs: Figs. 4-7 (joint responses), Fig. 8 (compute time) and
 //! Fig. 3 (mapping estimates). Paper colours: desired black dashed, joint limits red dashed,
 //! MPPI blue, PD orange; a zoom inset on the event.
+//!
+//! A response figure layers, from the bottom: each seeded controller's spread over seeds (a
+//! translucent band in its colour, [`crate::sim::spread`]), the joint limits, the traces, the
+//! desired path. Controllers whose traces of a joint are the same over the plotted span
+//! ([`SAME_RAD`](crate::sim::spread::SAME_RAD)) are drawn once, labelled with their names joined by " = " ("PD = PD,
+//! clipped ref."), so no line hides another without a word.
 
 use std::path::{Path, PathBuf};
 
@@ -8,12 +14,13 @@ use crate::control::kind::ControllerKind;
 use crate::control::registry::ControllerSpec;
 use crate::mapping::report::MappingTrace;
 use crate::report::plot::{
-    Figure, GREEN, GREY, LineStyle, PURPLE, Panel, PlotError, RGBColor, RefLine, Series, Zoom,
-    render_png,
+    Band, Figure, GREEN, GREY, LineStyle, PURPLE, Panel, PlotError, RGBColor, RefLine, Series,
+    Zoom, render_png,
 };
 use crate::sim::experiment::{self, ScenarioRun};
 use crate::sim::provenance::RunProvenance;
 use crate::sim::reference::ReferenceSpec;
+use crate::sim::spread::{SPREAD_QUANTILES, Spread, same_samples, write_band_csv};
 
 const JOINTS: [&str; 2] = ["pitch", "roll"];
 
@@ -67,8 +74,8 @@ pub fn controller_styles(run: &ScenarioRun) -> Vec<(LineStyle, String)> {
         .collect()
 }
 
-/// The window a response figure shows, and its zoom (none for a sine, whose whole run is the
-/// event).
+/// The window a response figure shows, and its zoom (none here for a sine, whose whole run is
+/// the event: its inset is on a joint's first visit to a limit, [`limit_zoom`]).
 fn windows(run: &ScenarioRun) -> ((f64, f64), Option<(f64, f64)>) {
     let end = run.scenario.duration_s;
     let event = run.reference.event_time();
@@ -92,20 +99,125 @@ fn windows(run: &ScenarioRun) -> ((f64, f64), Option<(f64, f64)>) {
     (view, zoom)
 }
 
-/// Figs. 4-7: pitch and roll against time for every controller of the run.
-pub fn response_figure(run: &ScenarioRun) -> Figure {
+/// The zoom of a sine's joint `k` on its first visit to a joint limit: the span over which
+/// the desired path is beyond the limit, widened by a quarter of it on each side (out to
+/// whole tenths of a second), and in y
+/// the limit with 6 % of the path's range on the inside and 4 % beyond (the traces riding on
+/// the limit, the desired path leaving through the inset's edge). `None` without limits or
+/// where the path stays inside them.
+fn limit_zoom(run: &ScenarioRun, k: usize) -> Option<Zoom> {
+    let limits = run.scenario.limits.as_ref()?;
+    let (lo, hi) = (limits.lower()[k], limits.upper()[k]);
+    let t0 = run.traces.first()?;
+    let event = run.reference.event_time();
+    let beyond = |q: f64| q > hi || q < lo;
+    let samples = || t0.t.iter().zip(&t0.q_desired).map(|(t, q)| (*t, q[k]));
+    let (enter, q_enter) = samples().find(|&(t, q)| t >= event && beyond(q))?;
+    let leave = samples()
+        .find(|&(t, q)| t > enter && !beyond(q))
+        .map_or(run.scenario.duration_s, |(t, _)| t);
+    let bound = if q_enter > hi { hi } else { lo };
+    let (d_min, d_max) = samples().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (_, q)| {
+        (a.min(q), b.max(q))
+    });
+    let span = (d_max - d_min).max(0.01);
+    let (inside, outside) = (0.06 * span, 0.04 * span);
+    let y = if bound == hi {
+        (bound - inside, bound + outside)
+    } else {
+        (bound - outside, bound + inside)
+    };
+    // Out to whole tenths of a second, so the inset's few ticks fall on round times; smaller
+    // than a step's inset, as a sine leaves less of the panel free.
+    let pad = 0.25 * (leave - enter);
+    let x = (
+        ((enter - pad) * 10.0).floor() / 10.0,
+        ((leave + pad) * 10.0).ceil() / 10.0,
+    );
+    Some(Zoom::new(x).y_range(y).size((0.34, 0.42)))
+}
+
+/// Groups the traces `samples` (one joint's, over the plotted span) into runs of the same
+/// samples ([`same_samples`]): each group lists its members in order, the groups in order of
+/// their first member, every trace in exactly one group.
+pub fn identical_groups(samples: &[Vec<f64>]) -> Vec<Vec<usize>> {
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for (i, s) in samples.iter().enumerate() {
+        match groups.iter_mut().find(|g| same_samples(&samples[g[0]], s)) {
+            Some(g) => g.push(i),
+            None => groups.push(vec![i]),
+        }
+    }
+    groups
+}
+
+/// The legend row of the bands: `"<controller>: 5-95 % over N seeds"` where one controller
+/// is banded, `"bands: 5-95 % over N seeds"` where several are (each in its colour).
+fn band_label(spread: &Spread, one: Option<&str>) -> String {
+    let what = format!(
+        "{:.0}-{:.0} % over {} seeds",
+        SPREAD_QUANTILES.0 * 100.0,
+        SPREAD_QUANTILES.1 * 100.0,
+        spread.seeds.len()
+    );
+    match one {
+        Some(label) => format!("{label}: {what}"),
+        None => format!("bands: {what}"),
+    }
+}
+
+/// Figs. 4-7: pitch and roll against time for every controller of the run, with each banded
+/// controller's spread over seeds beneath its line where `spread` is given (module docs).
+pub fn response_figure(run: &ScenarioRun, spread: Option<&Spread>) -> Figure {
     let (view, zoom) = windows(run);
+    let styles = controller_styles(run);
     let mut panels = Vec::new();
     for (k, joint) in JOINTS.iter().enumerate() {
         let t0 = &run.traces[0];
+        let in_view: Vec<Vec<f64>> = run
+            .traces
+            .iter()
+            .map(|tr| {
+                tr.t.iter()
+                    .zip(&tr.q_true)
+                    .filter(|(t, _)| **t >= view.0 && **t <= view.1)
+                    .map(|(_, q)| q[k])
+                    .collect()
+            })
+            .collect();
         let mut series = Vec::new();
-        for (tr, (style, label)) in run.traces.iter().zip(controller_styles(run)) {
+        let mut bands: Vec<(Band, String)> = Vec::new();
+        for group in identical_groups(&in_view) {
+            let first = group[0];
+            let (tr, (style, _)) = (&run.traces[first], &styles[first]);
+            let label = group
+                .iter()
+                .map(|&i| styles[i].1.as_str())
+                .collect::<Vec<_>>()
+                .join(" = ");
             series.push(Series::new(
                 label,
                 tr.t.clone(),
                 tr.q_true.iter().map(|q| q[k]).collect(),
-                style,
+                *style,
             ));
+            // The group's bands, each once (members drawn as one line may still spread
+            // differently under other seeds).
+            for &i in &group {
+                let Some(b) = spread.and_then(|s| s.band(&run.traces[i].controller)) else {
+                    continue;
+                };
+                let lo: Vec<f64> = b.lo.iter().map(|q| q[k]).collect();
+                let hi: Vec<f64> = b.hi.iter().map(|q| q[k]).collect();
+                if bands.iter().any(|(d, _)| d.lo == lo && d.hi == hi) {
+                    continue;
+                }
+                let times = spread.map_or_else(Vec::new, |s| s.t.clone());
+                bands.push((
+                    Band::new(times, lo, hi, styles[i].0.color),
+                    styles[i].1.clone(),
+                ));
+            }
         }
         series.push(Series::new(
             "desired",
@@ -118,6 +230,17 @@ pub fn response_figure(run: &ScenarioRun) -> Figure {
             .x_label("time [s]")
             .y_label(format!("{joint} [rad]"))
             .x_range(view);
+        if let Some(spread) = spread {
+            let one = (bands.len() == 1).then(|| bands[0].1.as_str());
+            let label = band_label(spread, one);
+            for (i, (band, _)) in bands.into_iter().enumerate() {
+                panel = panel.band(if i == 0 {
+                    band.label(label.clone())
+                } else {
+                    band
+                });
+            }
+        }
         for (i, f) in run.scenario.faults.iter().enumerate() {
             let label = if i == 0 { "fault start / end" } else { "" };
             panel = panel
@@ -173,7 +296,12 @@ pub fn response_figure(run: &ScenarioRun) -> Figure {
             .reference
             .step_values()
             .is_some_and(|(before, after)| after[k] == before[k]);
-        if let Some(zoom) = zoom.filter(|_| !still) {
+        if matches!(run.reference.spec(), ReferenceSpec::Sine { .. })
+            && run.scenario.faults.is_empty()
+            && let Some(z) = limit_zoom(run, k)
+        {
+            panel = panel.zoom(z);
+        } else if let Some(zoom) = zoom.filter(|_| !still) {
             // The corner that covers the least data (the legend and the zoomed region kept
             // clear): a fixed one hid the roll trace of a pitch-only step.
             let mut z = Zoom::new(zoom);
@@ -242,6 +370,13 @@ pub fn timing_figure(run: &ScenarioRun, controller: &str) -> Option<Figure> {
             617.0,
             "paper's mean, 617 us",
             LineStyle::dashed(crate::report::plot::PURPLE, 2),
+        );
+        // Over the dense trace of compute times, which would hide them.
+        let (budget, timeout, paper, mean_line) = (
+            budget.over_data(),
+            timeout.over_data(),
+            paper.over_data(),
+            mean_line.over_data(),
         );
         if horizontal {
             p.h_line(budget)
@@ -504,7 +639,8 @@ pub fn save_mechanism(plant: &crate::plant::Plant, path: &Path) -> anyhow::Resul
 }
 
 /// Writes a scenario's trace, timing, metrics, figures and provenance record into
-/// `<root>/<name>/`, as a whole ([`crate::report::folder::replace_folder`]: a failure leaves
+/// `<root>/<name>/`, with `spread` the bands beneath the response figure's lines and their
+/// numbers as `band.csv` ([`write_band_csv`]; none where no controller is banded), as a whole ([`crate::report::folder::replace_folder`]: a failure leaves
 /// the earlier folder as it was, and a second writer of the folder is refused); returns the
 /// folder and the names of the files written. Fig. 8 (`compute_time.png`) shows the
 /// scenario's first controller (MPPI in the paper's). `overrides` are the command line's
@@ -517,13 +653,18 @@ pub fn save_mechanism(plant: &crate::plant::Plant, path: &Path) -> anyhow::Resul
 pub fn write_scenario_outputs(
     root: &Path,
     run: &ScenarioRun,
+    spread: Option<&Spread>,
     overrides: &[String],
 ) -> anyhow::Result<(PathBuf, Vec<&'static str>)> {
     crate::report::folder::replace_folder(root, &run.scenario.name, |dir| {
         experiment::write_trace_csv(&dir.join("trace.csv"), run)?;
         experiment::write_timing_csv(&dir.join("timing.csv"), run)?;
         experiment::write_metrics_json(&dir.join("metrics.json"), run)?;
-        save(&response_figure(run), &dir.join("response.png"))?;
+        save(&response_figure(run, spread), &dir.join("response.png"))?;
+        let banded = spread.filter(|s| !s.bands.is_empty());
+        if let Some(s) = banded {
+            write_band_csv(&dir.join("band.csv"), s)?;
+        }
         let provenance = RunProvenance::new(&run.scenario, &run.inputs, overrides);
         crate::report::output::write_json_atomic(
             &dir.join(crate::report::provenance::FILE),
@@ -537,6 +678,9 @@ pub fn write_scenario_outputs(
             "response.png",
             crate::report::provenance::FILE,
         ];
+        if banded.is_some() {
+            written.push("band.csv");
+        }
         let first = run.traces.first().map(|t| t.controller.as_str());
         if let Some(fig) = first.and_then(|c| timing_figure(run, c)) {
             save(&fig, &dir.join("compute_time.png"))?;
@@ -551,7 +695,7 @@ mod tests {
     use std::path::Path;
 
     use super::*;
-    use crate::report::plot::{MPPI_BLUE, PD_ORANGE};
+    use crate::report::plot::{MPPI_BLUE, PD_ORANGE, PanelKind};
     use crate::sim::scenario::Scenario;
 
     fn run_of(controllers: &str) -> ScenarioRun {
@@ -559,7 +703,11 @@ mod tests {
             "name = \"t\"\nduration_s = 1.0\nseed = 1\n[reference]\nkind = \"step\"\n\
              start = [0.0, 0.0]\ntarget = [0.1, 0.1]\ntime_s = 0.5\n{controllers}"
         );
-        let (scenario, reference) = Scenario::parse(&text, Path::new("t.toml")).unwrap();
+        run_of_text(&text)
+    }
+
+    fn run_of_text(text: &str) -> ScenarioRun {
+        let (scenario, reference) = Scenario::parse(text, Path::new("t.toml")).unwrap();
         ScenarioRun {
             scenario,
             reference,
@@ -600,5 +748,163 @@ mod tests {
             colours[1] != MPPI_BLUE && colours[1] != PD_ORANGE,
             "a second MPPI gets a colour of its own"
         );
+    }
+
+    /// The four controllers of the merge tests.
+    const FOUR: &str = "[[controller]]\nkind = \"mppi\"\n[[controller]]\nkind = \"pd\"\n\
+                        [[controller]]\nkind = \"pd_clip\"\n[[controller]]\nkind = \"pd_cbf\"\n";
+
+    /// `run` with one trace per controller over its duration at 1 kHz: the desired path from
+    /// its reference, each joint's `q_true` from `paths[i](t)`.
+    fn with_traces(mut run: ScenarioRun, paths: &[&dyn Fn(f64) -> f64]) -> ScenarioRun {
+        let n = (run.scenario.duration_s * 1e3).round() as usize;
+        let t: Vec<f64> = (0..n).map(|i| i as f64 * 1e-3).collect();
+        let desired: Vec<[f64; 2]> = t
+            .iter()
+            .map(|&t| {
+                let q = run.reference.at(t).0;
+                [q[0], q[1]]
+            })
+            .collect();
+        run.traces = run
+            .scenario
+            .controllers
+            .iter()
+            .zip(paths)
+            .map(|(c, f)| crate::sim::trace::Trace {
+                controller: c.name.clone(),
+                t: t.clone(),
+                q_desired: desired.clone(),
+                q_true: t.iter().map(|&t| [f(t), f(t)]).collect(),
+                ..Default::default()
+            })
+            .collect();
+        run
+    }
+
+    fn labels(fig: &Figure, panel: usize) -> Vec<String> {
+        match &fig.panels[panel].kind {
+            crate::report::plot::PanelKind::Lines { series } => {
+                series.iter().map(|s| s.label.clone()).collect()
+            }
+            other => panic!("not a line panel: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn identical_traces_are_one_line_with_their_labels_joined() {
+        let rise = |t: f64| {
+            if t < 0.5 {
+                0.0
+            } else {
+                0.1 * (1.0 - (-(t - 0.5) * 40.0).exp())
+            }
+        };
+        let mppi = |t: f64| rise(t) + 1e-3 * (t * 90.0).sin();
+        // The PD, the clipped PD bit for bit, the CBF's within rounding (1e-15 rad).
+        let cbf = |t: f64| rise(t) + 1e-15;
+        let run = with_traces(run_of(FOUR), &[&mppi, &rise, &rise, &cbf]);
+        let fig = response_figure(&run, None);
+        for panel in 0..2 {
+            assert_eq!(
+                labels(&fig, panel),
+                ["MPPI", "PD = PD, clipped ref. = PD + CBF", "desired"],
+                "panel {panel}"
+            );
+        }
+        // The clipped PD 1 urad off in the plotted span: a line of its own.
+        let off = |t: f64| rise(t) + if t > 0.7 { 1e-6 } else { 0.0 };
+        let run = with_traces(run_of(FOUR), &[&mppi, &rise, &off, &cbf]);
+        assert_eq!(
+            labels(&response_figure(&run, None), 0),
+            ["MPPI", "PD = PD + CBF", "PD, clipped ref.", "desired"]
+        );
+        // The merged line keeps the first member's style (the PD's orange).
+        let PanelKind::Lines { series } = &fig.panels[0].kind else {
+            unreachable!()
+        };
+        assert_eq!(series[1].style, LineStyle::PD);
+    }
+
+    #[test]
+    fn groups_of_identical_samples_keep_their_order() {
+        let a = vec![0.0, 1.0];
+        let b = vec![0.0, 2.0];
+        let groups = identical_groups(&[a.clone(), b.clone(), a.clone(), b, vec![0.0]]);
+        assert_eq!(groups, [vec![0, 2], vec![1, 3], vec![4]]);
+        assert_eq!(identical_groups(&[]), Vec::<Vec<usize>>::new());
+    }
+
+    /// A 0.25 rad, 0.5 Hz sine from 0.5 s in both joints, limits at +/-0.15 rad.
+    const SINE: &str = "name = \"s\"\nduration_s = 3.0\nseed = 1\n[reference]\nkind = \"sine\"\n\
+                        offset = [0.0, 0.0]\namplitude = [0.25, 0.25]\nfrequency_hz = [0.5, 0.5]\n\
+                        start_s = 0.5\n[limits]\nlower = [-0.15, -0.15]\nupper = [0.15, 0.15]\n\
+                        [[controller]]\nkind = \"mppi\"\n[[controller]]\nkind = \"pd\"\n";
+
+    #[test]
+    fn the_limits_are_drawn_beneath_the_traces_and_a_sine_zooms_on_its_first_limit() {
+        let clipped = |t: f64| {
+            let q = if t < 0.5 {
+                0.0
+            } else {
+                0.25 * (std::f64::consts::PI * (t - 0.5)).sin()
+            };
+            q.clamp(-0.148, 0.148)
+        };
+        let free = |t: f64| {
+            if t < 0.5 {
+                0.0
+            } else {
+                0.25 * (std::f64::consts::PI * (t - 0.5)).sin()
+            }
+        };
+        let run = with_traces(run_of_text(SINE), &[&clipped, &free]);
+        let fig = response_figure(&run, None);
+        for panel in &fig.panels {
+            let limits: Vec<&RefLine> = panel.h_lines.iter().collect();
+            assert_eq!(limits.len(), 2, "both limits in view");
+            assert!(
+                limits
+                    .iter()
+                    .all(|l| !l.over && l.style == LineStyle::JOINT_LIMIT),
+                "joint limits are drawn beneath the traces"
+            );
+            // The desired path passes 0.15 rad at 0.5 + asin(0.6) / pi = 0.705 s and comes
+            // back at 1.295 s: the inset holds that visit, to whole tenths, and the limit.
+            let zoom = panel.zoom.as_ref().expect("a sine's inset");
+            assert_eq!(zoom.x_range, (0.5, 1.5));
+            let (lo, hi) = zoom.y_range.unwrap();
+            assert!(lo < 0.148 && 0.15 < hi && hi < 0.25, "{lo}..{hi}");
+        }
+    }
+
+    #[test]
+    fn a_spread_is_a_band_beneath_its_controller_with_the_seeds_in_the_legend() {
+        let rise = |t: f64| if t < 0.5 { 0.0 } else { 0.1 };
+        let run = with_traces(run_of(FOUR), &[&rise, &rise, &rise, &rise]);
+        let n = run.traces[0].t.len();
+        let spread = Spread {
+            seeds: (1..=10).collect(),
+            t: run.traces[0].t.clone(),
+            bands: vec![crate::sim::spread::ControllerBand {
+                controller: "mppi".into(),
+                lo: vec![[-0.01, -0.02]; n],
+                hi: vec![[0.01, 0.02]; n],
+            }],
+        };
+        // All four drawn as one line; the band is MPPI's and says so.
+        let fig = response_figure(&run, Some(&spread));
+        assert_eq!(
+            labels(&fig, 0)[0],
+            "MPPI = PD = PD, clipped ref. = PD + CBF"
+        );
+        for (k, panel) in fig.panels.iter().enumerate() {
+            assert_eq!(panel.bands.len(), 1);
+            let band = &panel.bands[0];
+            assert_eq!(band.color, MPPI_BLUE);
+            assert_eq!(band.label, "MPPI: 5-95 % over 10 seeds");
+            assert_eq!(band.hi[0], [0.01, 0.02][k]);
+        }
+        assert!(response_figure(&run, None).panels[0].bands.is_empty());
     }
 }

@@ -34,6 +34,7 @@ use crate::report::output::write_json_atomic;
 use crate::sim::episode::Pacing;
 use crate::sim::experiment;
 use crate::sim::scenario::Scenario;
+use crate::sim::spread::{SPREAD_SEEDS, seed_spread};
 use crate::study::claims::{self, Claim, ScenarioMetrics, Verdict};
 use crate::study::figures::write_scenario_outputs;
 use crate::study::paper;
@@ -132,6 +133,11 @@ pub struct HardwareSummary {
     pub gains_on_ideal_plant: ScenarioMetrics,
     /// Wall time of the part, s.
     pub seconds: f64,
+    /// Of it, the wall time of the figures' spread bands (the scenarios run again under the
+    /// other seeds of [`crate::sim::spread::spread_seeds`]), s; measured, so `timing.md`'s
+    /// and not `summary.json`'s.
+    #[serde(skip)]
+    pub spread_seconds: f64,
 }
 
 fn controller<'a>(scenario: &'a Scenario, name: &str) -> anyhow::Result<&'a ControllerSpec> {
@@ -381,6 +387,7 @@ pub fn run(
     // plant, which tells the gains' part from the robot's.
     let mut scenarios = ScenarioMetrics::new();
     let mut gains_on_ideal_plant = ScenarioMetrics::new();
+    let mut spread_seconds = 0.0;
     for name in paper::SCENARIOS {
         let file = paths.scenarios.join(format!("{name}.toml"));
         for on_hardware in [true, false] {
@@ -400,7 +407,10 @@ pub fn run(
                 .map(|(t, m)| (t.controller.clone(), m.clone()))
                 .collect();
             if on_hardware {
-                write_scenario_outputs(&root, &run, &[])?;
+                let started = Instant::now();
+                let spread = seed_spread(&mut plant, &run, SPREAD_SEEDS)?;
+                spread_seconds += started.elapsed().as_secs_f64();
+                write_scenario_outputs(&root, &run, spread.as_ref(), &[])?;
                 scenarios.insert(name.to_string(), per);
                 log(&format!("{name} (hardware) -> {r}/{name}/"));
             } else {
@@ -415,6 +425,7 @@ pub fn run(
         scenarios,
         gains_on_ideal_plant,
         seconds: start.elapsed().as_secs_f64(),
+        spread_seconds,
     })
 }
 
@@ -667,11 +678,24 @@ impl Study for Part {
     fn wall_times(&self) -> Vec<WallTime> {
         self.0
             .iter()
-            .map(|hw| WallTime {
-                part: "`hardware/` (searches and scenarios)".into(),
-                runs: None,
-                seconds: hw.seconds,
-                threads: None,
+            .flat_map(|hw| {
+                [
+                    WallTime {
+                        part: "`hardware/` (searches and scenarios)".into(),
+                        runs: None,
+                        seconds: hw.seconds,
+                        threads: None,
+                    },
+                    WallTime {
+                        part: format!(
+                            "of it, the figures' spread bands ({} more seeds)",
+                            SPREAD_SEEDS - 1
+                        ),
+                        runs: None,
+                        seconds: hw.spread_seconds,
+                        threads: None,
+                    },
+                ]
             })
             .collect()
     }

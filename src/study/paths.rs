@@ -4,12 +4,14 @@
 //! fault study).
 
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 use crate::plant::Plant;
 use crate::sim::episode::Pacing;
 use crate::sim::experiment::{self, ScenarioRun};
 use crate::sim::reference::Reference;
 use crate::sim::scenario::Scenario;
+use crate::sim::spread::seed_spread;
 use crate::study::figures::write_scenario_outputs;
 use crate::study::sweep::{self, Sweep, SweepOverrides};
 
@@ -58,7 +60,9 @@ pub fn run_sweep_fresh(paths: &Paths, file: &Path) -> anyhow::Result<(Sweep, swe
 }
 
 /// Runs scenario `file` (loaded as `scenario`, `reference`) as fast as it goes, with the
-/// committed network where it names no weights, and writes its outputs under `root`.
+/// committed network where it names no weights, then its spread over `spread_seeds` seeds
+/// ([`seed_spread`]; fewer than 2: none), and writes its outputs under `root`. Returns the
+/// run and the wall time of its spread, s.
 ///
 /// # Errors
 /// A failed run or write.
@@ -69,11 +73,15 @@ pub fn run_committed_scenario(
     file: &Path,
     paths: &Paths,
     root: &Path,
-) -> anyhow::Result<ScenarioRun> {
+    spread_seeds: usize,
+) -> anyhow::Result<(ScenarioRun, f64)> {
     scenario
         .weights
         .get_or_insert_with(|| paths.weights.clone());
     let run = experiment::run_scenario(plant, scenario, reference, file, Pacing::AsFastAsPossible)?;
-    write_scenario_outputs(root, &run, &[])?;
-    Ok(run)
+    let start = Instant::now();
+    let spread = seed_spread(plant, &run, spread_seeds)?;
+    let seconds = start.elapsed().as_secs_f64();
+    write_scenario_outputs(root, &run, spread.as_ref(), &[])?;
+    Ok((run, seconds))
 }

@@ -5,7 +5,8 @@
 //!    along cubic-spline trajectories, with `summary.json`.
 //! 3. `results/pd_tuning/`: the PD gain search and whether it still picks the defaults.
 //! 4. `results/<scenario>/`: Figs. 4-7 for every `scenarios/*.toml`, with Fig. 8 (compute
-//!    time) for each, traces, timing and metrics.
+//!    time) for each, traces, timing and metrics, and the seeded controllers' spread over
+//!    seeds (`band.csv`, the bands of `response.png`: [`crate::sim::spread`]).
 //! 5. `results/sweep/limit_below/`: the default parameter sweep (`scenarios/sweeps/
 //!    limit_below.toml`), lambda x N at the limit below the target, and its answer.
 //!    `results/sweep/sampling/`: mirrored pairs vs independent draws over N
@@ -41,6 +42,7 @@ use crate::plant::spec::PlantSpec;
 use crate::report::measured::write_json_split;
 use crate::report::output::{write_atomic, write_json_atomic};
 use crate::sim::scenario::Scenario;
+use crate::sim::spread::SPREAD_SEEDS;
 use crate::study::figures;
 use crate::study::inspect;
 use crate::study::paper;
@@ -269,6 +271,8 @@ struct Scenarios {
     metrics: claims::ScenarioMetrics,
     /// Every run, in file order.
     runs: Vec<RunRow>,
+    /// The wall time of the figures' spread bands, s (measured).
+    spread_seconds: f64,
 }
 
 impl Study for Scenarios {
@@ -281,8 +285,16 @@ impl Study for Scenarios {
         let root = &paths.results;
         for file in &toml_files(&paths.scenarios)? {
             let (scenario, reference) = Scenario::load(file)?;
-            let run =
-                run_committed_scenario(&mut ctx.plant, scenario, reference, file, paths, root)?;
+            let (run, spread_seconds) = run_committed_scenario(
+                &mut ctx.plant,
+                scenario,
+                reference,
+                file,
+                paths,
+                root,
+                SPREAD_SEEDS,
+            )?;
+            self.spread_seconds += spread_seconds;
             let name = run.scenario.name.clone();
             let mut per = BTreeMap::new();
             for (t, m) in run.traces.iter().zip(&run.metrics) {
@@ -316,6 +328,18 @@ impl Study for Scenarios {
 
     fn timing_markdown(&self, _ctx: &Context<'_>) -> Option<String> {
         Some(fig8_markdown(&self.metrics))
+    }
+
+    fn wall_times(&self) -> Vec<WallTime> {
+        vec![WallTime {
+            part: format!(
+                "the scenarios' figure bands ({} more seeds of the seeded controllers)",
+                SPREAD_SEEDS - 1
+            ),
+            runs: None,
+            seconds: self.spread_seconds,
+            threads: None,
+        }]
     }
 }
 
