@@ -105,7 +105,17 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         (true, true) => Pacing::RealTimeSleeping,
     };
     let run = experiment::run_scenario(&mut plant, sc, reference, &scenario, pacing)?;
+    let started = std::time::Instant::now();
     let spread = ankle_mppi::sim::spread::seed_spread(&mut plant, &run, args.spread_seeds)?;
+    if let Some(s) = &spread {
+        eprintln!(
+            "spread over {} seeds: {} banded ({} more runs each) in {:.1} s",
+            s.seeds.len(),
+            s.bands.len(),
+            s.seeds.len() - 1,
+            started.elapsed().as_secs_f64()
+        );
+    }
     let (dir, written) = write_scenario_outputs(&args.out, &run, spread.as_ref(), &overrides)?;
     print_out(&experiment::metrics_table(&run))?;
     eprintln!("wrote {}/{{{}}}", dir.display(), written.join(","));

@@ -5,8 +5,9 @@
 //!    along cubic-spline trajectories, with `summary.json`.
 //! 3. `results/pd_tuning/`: the PD gain search and whether it still picks the defaults.
 //! 4. `results/<scenario>/`: Figs. 4-7 for every `scenarios/*.toml`, with Fig. 8 (compute
-//!    time) for each, traces, timing and metrics, and the seeded controllers' spread over
-//!    seeds (`band.csv`, the bands of `response.png`: [`crate::sim::spread`]).
+//!    time) for each, traces, timing and metrics, and in the paper's five scenarios the
+//!    seeded controllers' spread over seeds (`band.csv`, the bands of `response.png`:
+//!    [`crate::sim::spread`]).
 //! 5. `results/sweep/limit_below/`: the default parameter sweep (`scenarios/sweeps/
 //!    limit_below.toml`), lambda x N at the limit below the target, and its answer.
 //!    `results/sweep/sampling/`: mirrored pairs vs independent draws over N
@@ -285,6 +286,13 @@ impl Study for Scenarios {
         let root = &paths.results;
         for file in &toml_files(&paths.scenarios)? {
             let (scenario, reference) = Scenario::load(file)?;
+            // Bands on the paper's five only: the other scenarios' MPPI runs again nine times
+            // would add about 50 s, 40 of them `step_n3000`'s N = 3000 (docs/closed-loop.md).
+            let seeds = if paper::SCENARIOS.contains(&scenario.name.as_str()) {
+                SPREAD_SEEDS
+            } else {
+                1
+            };
             let (run, spread_seconds) = run_committed_scenario(
                 &mut ctx.plant,
                 scenario,
@@ -292,7 +300,7 @@ impl Study for Scenarios {
                 file,
                 paths,
                 root,
-                SPREAD_SEEDS,
+                seeds,
             )?;
             self.spread_seconds += spread_seconds;
             let name = run.scenario.name.clone();
@@ -333,7 +341,8 @@ impl Study for Scenarios {
     fn wall_times(&self) -> Vec<WallTime> {
         vec![WallTime {
             part: format!(
-                "the scenarios' figure bands ({} more seeds of the seeded controllers)",
+                "figure bands of the paper's five scenarios, ideal plant ({} more seeds of the \
+                 seeded controllers)",
                 SPREAD_SEEDS - 1
             ),
             runs: None,
