@@ -286,8 +286,8 @@ impl Study for Scenarios {
         let root = &paths.results;
         for file in &toml_files(&paths.scenarios)? {
             let (scenario, reference) = Scenario::load(file)?;
-            // Bands on the paper's five only: the other scenarios' MPPI runs again nine times
-            // would add about 50 s, 40 of them `step_n3000`'s N = 3000 (docs/closed-loop.md).
+            // Bands on the paper's five only: the others' nine more MPPI runs would add as
+            // much time again, most of it `step_n3000`'s N = 3000 (docs/closed-loop.md).
             let seeds = if paper::SCENARIOS.contains(&scenario.name.as_str()) {
                 SPREAD_SEEDS
             } else {
