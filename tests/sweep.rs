@@ -371,6 +371,38 @@ fn merge_checks_each_timing_file_against_its_shard_and_skips_one_passed_as_a_sha
     std::fs::write(shard("shard-2-of-2.timing.csv"), theirs).unwrap();
 }
 
+/// A timing file of another grid of the same size (same indices, same columns) beside a shard
+/// is refused, naming both files: it used to pass the index check and be joined.
+#[test]
+fn merge_refuses_a_timing_file_of_another_grid_of_the_same_size() {
+    let scenarios = scenario_dir();
+    let a = load(&sweep_text("[0.3, 1.0]"), scenarios.path());
+    let b = load(&sweep_text("[0.3, 2.0]"), scenarios.path());
+    assert_eq!(a.points().len(), b.points().len());
+    let (da, db) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let half = |k| Some(Shard { k, m: 2 });
+    let mut shards = Vec::new();
+    for k in 1..=2 {
+        shards.push(
+            sweep::run(&a, &options(da.path(), half(k), 1), &mut |_| {})
+                .unwrap()
+                .csv,
+        );
+    }
+    let theirs = sweep::run(&b, &options(db.path(), half(2), 1), &mut |_| {}).unwrap();
+    let ours = sweep::timing_path(&shards[1]);
+    std::fs::copy(sweep::timing_path(&theirs.csv), &ours).unwrap();
+    let out = da.path().join("merged.csv");
+    let err = sweep::merge(&shards, &out).unwrap_err().to_string();
+    assert!(
+        err.contains("shard-2-of-2.timing.csv")
+            && err.contains(&shards[1].display().to_string())
+            && err.contains("another grid"),
+        "{err}"
+    );
+    assert!(!out.exists(), "nothing is written on refusal");
+}
+
 #[test]
 fn merge_refuses_mismatched_grids() {
     let scenarios = scenario_dir();

@@ -250,14 +250,36 @@ pub(super) fn cost(sweep: &Sweep, p: &Point) -> f64 {
 }
 
 /// The file that holds a sweep CSV's measured columns ([`MEASURED_COLUMNS`], the last
-/// columns of a row), keyed by the grid index: `sweep.csv` -> `sweep.timing.csv`. The CSV
-/// itself then holds only what the seeds decide, the same bytes on every run.
+/// columns of a row), keyed by the grid's identity and the grid index ([`TIMING_KEYS`]):
+/// `sweep.csv` -> `sweep.timing.csv`. The CSV itself then holds only what the seeds decide,
+/// the same bytes on every run.
 pub fn timing_path(path: &Path) -> PathBuf {
     path.with_extension("timing.csv")
 }
 
+/// The columns before the measured ones in a timing file: the grid's identity (the `grid`
+/// hash of the rows it times, so that a timing file of another grid of the same size is not
+/// joined by index) and the grid index. An older timing file has the index alone.
+pub const TIMING_KEYS: [&str; 2] = ["grid", "index"];
+
+/// A timing file's key columns, from its header: the grid's identity and the index, or the
+/// index alone (an older file's); `None` for other columns.
+pub(super) fn timing_keys(header: &[String]) -> Option<usize> {
+    let measured = |from: usize| header.get(from..).is_some_and(|m| m == MEASURED_COLUMNS);
+    if header.len() == TIMING_KEYS.len() + MEASURED_COLUMNS.len()
+        && header[..TIMING_KEYS.len()] == TIMING_KEYS
+        && measured(TIMING_KEYS.len())
+    {
+        Some(TIMING_KEYS.len())
+    } else if header.len() == 1 + MEASURED_COLUMNS.len() && header[0] == "index" && measured(1) {
+        Some(1)
+    } else {
+        None
+    }
+}
+
 /// Writes rows of [`Sweep::columns`] (whose last columns are the measured ones) as two files:
-/// `path` without the measured columns and [`timing_path`] with the index and those.
+/// `path` without the measured columns and [`timing_path`] with the grid, the index and those.
 pub(super) fn write_csv(
     path: &Path,
     header: &[String],
@@ -270,9 +292,9 @@ pub(super) fn write_csv(
     );
     write_atomic_with(&timing_path(path), |w| {
         let mut csv = csv::Writer::from_writer(w);
-        csv.write_record(std::iter::once("index").chain(MEASURED_COLUMNS))?;
+        csv.write_record(TIMING_KEYS.iter().chain(&MEASURED_COLUMNS))?;
         for row in rows.values() {
-            csv.write_record(std::iter::once(&row[2]).chain(&row[split..]))?;
+            csv.write_record([&row[0], &row[2]].into_iter().chain(&row[split..]))?;
         }
         csv.flush()
     })?;
@@ -311,12 +333,13 @@ fn read_records(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), SweepErr
 }
 
 /// Reads a sweep CSV: its header and rows, whole: the measured columns joined back from its
-/// [`timing_path`] by the grid index (empty cells for rows it lacks, or without that file).
-/// A file that holds its measured columns itself (an older sweep's) is read as it is.
+/// [`timing_path`] by the grid's identity and index (empty cells for rows it lacks, rows of
+/// another grid, or without that file; an older timing file without the grid column is
+/// joined by the index). A file that holds its measured columns itself (an older sweep's) is
+/// read as it is.
 ///
 /// # Errors
-/// [`SweepError::Io`] or [`SweepError::Csv`], also for a timing file of other columns or
-/// with an index that is not a number.
+/// [`SweepError::Io`] or [`SweepError::Csv`], also for a timing file of other columns.
 pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), SweepError> {
     let (mut header, mut rows) = read_records(path)?;
     let m = MEASURED_COLUMNS.len();
@@ -324,28 +347,35 @@ pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), SweepErr
         return Ok((header, rows));
     }
     let timing = timing_path(path);
-    let mut measured: BTreeMap<String, Vec<String>> = BTreeMap::new();
+    // Keyed by (grid, index); an older file's by (None, index).
+    let mut measured: BTreeMap<(Option<String>, String), Vec<String>> = BTreeMap::new();
     if timing.is_file() {
         let (h, r) = read_records(&timing)?;
-        if h.len() != m + 1 || h[0] != "index" || h[1..] != MEASURED_COLUMNS {
+        let Some(keys) = timing_keys(&h) else {
             return Err(SweepError::Csv {
                 path: timing,
                 message: format!(
-                    "expected the columns index, {}",
+                    "expected the columns {}, {}",
+                    TIMING_KEYS.join(", "),
                     MEASURED_COLUMNS.join(", ")
                 ),
             });
-        }
+        };
         for mut row in r {
-            let cells = row.split_off(1);
-            measured.insert(row.remove(0), cells);
+            let cells = row.split_off(keys);
+            let index = row.pop().unwrap_or_default();
+            measured.insert((row.pop(), index), cells);
         }
     }
     header.extend(MEASURED_COLUMNS.iter().map(|c| c.to_string()));
     for row in &mut rows {
-        let cells = row
-            .get(2)
-            .and_then(|index| measured.get(index))
+        let (grid, index) = (
+            row.first().cloned(),
+            row.get(2).cloned().unwrap_or_default(),
+        );
+        let cells = measured
+            .get(&(grid, index.clone()))
+            .or_else(|| measured.get(&(None, index)))
             .cloned()
             .unwrap_or_else(|| vec![String::new(); m]);
         row.extend(cells);

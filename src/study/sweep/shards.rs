@@ -7,7 +7,7 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
 use super::file::SweepError;
-use super::rows::{MEASURED_COLUMNS, timing_path};
+use super::rows::{MEASURED_COLUMNS, timing_keys, timing_path};
 
 /// What a merge did: the rows written and what it says about its inputs (timing files passed
 /// as shards and skipped, shards without a timing file).
@@ -58,13 +58,13 @@ pub(super) fn shard_files(inputs: &[PathBuf]) -> Result<(Vec<PathBuf>, Vec<Strin
 }
 
 /// Checks the timing file of the shard `csv` (its `rows` as [`super::read_csv`] gives them,
-/// the timing joined by index) against the shard: it must time exactly the shard's grid
-/// points. Returns a note for a shard without one (its rows' measured cells stay empty);
+/// the timing joined by grid and index) against the shard: it must time the shard's grid
+/// (its `grid` column, where it has one) and exactly the shard's grid points. Returns a note for a shard without one (its rows' measured cells stay empty);
 /// nothing for a shard that holds its measured columns itself (an older version's).
 ///
 /// # Errors
-/// [`SweepError::Mismatch`] for a timing file of other grid points (another run's), or one
-/// that cannot be read.
+/// [`SweepError::Mismatch`] for a timing file of another grid or other grid points (another
+/// run's), or one that cannot be read.
 pub(super) fn check_timing(csv: &Path, rows: &[Vec<String>]) -> Result<Option<String>, SweepError> {
     let timing = timing_path(csv);
     if !timing.is_file() {
@@ -87,15 +87,40 @@ pub(super) fn check_timing(csv: &Path, rows: &[Vec<String>]) -> Result<Option<St
         path: timing.clone(),
         message: e.to_string(),
     })?;
-    let mut timed = BTreeSet::new();
+    let header: Vec<String> = reader
+        .headers()
+        .map_err(|e| SweepError::Csv {
+            path: timing.clone(),
+            message: e.to_string(),
+        })?
+        .iter()
+        .map(String::from)
+        .collect();
+    // An older timing file has the index alone (read_csv has refused other columns).
+    let keys = timing_keys(&header).unwrap_or(1);
+    let (mut timed, mut grids) = (BTreeSet::new(), BTreeSet::new());
     for record in reader.records() {
         let record = record.map_err(|e| SweepError::Csv {
             path: timing.clone(),
             message: e.to_string(),
         })?;
-        timed.insert(record.get(0).unwrap_or("").to_string());
+        if keys == 2 {
+            grids.insert(record.get(0).unwrap_or("").to_string());
+        }
+        timed.insert(record.get(keys - 1).unwrap_or("").to_string());
     }
     let held: BTreeSet<String> = rows.iter().filter_map(|r| r.get(2).cloned()).collect();
+    let held_grids: BTreeSet<String> = rows.iter().filter_map(|r| r.first().cloned()).collect();
+    if let Some(other) = grids.difference(&held_grids).next() {
+        return Err(SweepError::Mismatch {
+            path: timing.clone(),
+            message: format!(
+                "does not belong to {}: it times another grid ({other}) than the shard holds                  ({}); a timing file of another sweep of the same size. Rerun the shard, or                  remove the timing file to merge without its measured columns",
+                csv.display(),
+                held_grids.iter().cloned().collect::<Vec<_>>().join(", ")
+            ),
+        });
+    }
     if timed != held {
         let first = |a: &BTreeSet<String>, b: &BTreeSet<String>| {
             a.difference(b).next().cloned().unwrap_or_default()
