@@ -555,6 +555,23 @@ fn each_message_names_its_own_cause() {
             "`seed` is not a controller setting",
             "unknown setting",
         ),
+        // An unknown setting is named by its path once (it read `mppi.mppi`), with the
+        // kind's settings.
+        (
+            &["run", "mine.toml", "--set", "mppi.foo=1"],
+            "`mppi.foo`: unknown setting (one of: temperature (lambda), rollouts",
+            "mppi.mppi",
+        ),
+        (
+            &["run", "mine.toml", "--set", "pd.foo=1"],
+            "`pd.foo`: unknown setting (one of: kp, kd)",
+            "pd.pd",
+        ),
+        (
+            &["run", "mine.toml", "--set", "mppi.model.foo=1"],
+            "`mppi.model.foo`: unknown setting (one of: inertia_kgm2,",
+            "mppi.mppi",
+        ),
     ];
     // Every row is tried; the failures are reported together.
     let mut wrong = Vec::new();

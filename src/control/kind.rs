@@ -75,9 +75,11 @@ impl ControllerKind {
         (self.parse)(&toml::Table::new()).expect("a kind's defaults are valid")
     }
 
-    /// The error for a key that is no setting of this kind, listing its settings.
+    /// The error for a key that is no setting of this kind, listing its settings. Its path
+    /// is the key alone: the caller puts the controller's name before it
+    /// ([`SettingError::within`]), which is not always the kind's (it read `mppi.mppi.foo`).
     pub fn unknown(&self, key: &str) -> SettingError {
-        settings::unknown(self.fields, self.kind, key)
+        settings::unknown(self.fields, "", key)
     }
 }
 

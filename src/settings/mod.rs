@@ -46,8 +46,8 @@ pub enum SettingError {
         /// What the field takes.
         expected: String,
     },
-    /// A key that is no field of the struct.
-    #[error("`{path}`: unknown setting '{key}' (one of: {known})")]
+    /// A key that is no field of the struct, named by its whole path once (`mppi.foo`).
+    #[error("`{}`: unknown setting (one of: {known})", key_path(path, key))]
     Unknown {
         /// The table's path ("mppi", "plant.sensor").
         path: String,
@@ -69,6 +69,15 @@ pub enum SettingError {
     /// Anything else, in words.
     #[error("{0}")]
     Other(String),
+}
+
+/// `path.key`, or `key` at the top.
+fn key_path(path: &str, key: &str) -> String {
+    if path.is_empty() {
+        key.to_string()
+    } else {
+        format!("{path}.{key}")
+    }
 }
 
 impl SettingError {
