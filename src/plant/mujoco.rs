@@ -316,6 +316,7 @@ impl Plant {
         source: ModelSource,
     ) -> Result<Self, PlantError> {
         let idx = Indices::find(&model, &path)?;
+        check_timestep(&model, &path)?;
         check_inertia(&model, &path)?;
         let ctrl = model.actuator_ctrlrange();
         let torque_limit = [ctrl[idx.actuators[0]], ctrl[idx.actuators[1]]];
@@ -611,6 +612,30 @@ impl Plant {
         self.data.qvel_mut().fill(0.0);
         self.data.forward();
     }
+}
+
+/// The shortest timestep a model may have, s: the loop runs at the model's rate, and a
+/// run's trace is sized by its ticks (at 2 kHz a ten-minute run holds about 290 MB per
+/// controller). A timestep of 0 made the tick count infinite (a capacity overflow).
+pub const MIN_TIMESTEP_S: f64 = 0.0005;
+/// The longest, s (10 Hz): a model 100 times too coarse still loads, and its run stops as
+/// diverged, as the divergence tests need.
+pub const MAX_TIMESTEP_S: f64 = 0.1;
+
+/// The model's timestep must be finite and within [`MIN_TIMESTEP_S`]..=[`MAX_TIMESTEP_S`].
+fn check_timestep(model: &MjModel, path: &Path) -> Result<(), PlantError> {
+    let dt = model.opt().timestep;
+    if dt.is_finite() && (MIN_TIMESTEP_S..=MAX_TIMESTEP_S).contains(&dt) {
+        return Ok(());
+    }
+    Err(PlantError::Malformed {
+        path: path.to_path_buf(),
+        name: "option".into(),
+        problem: format!(
+            "has timestep = {dt} s: it must be {MIN_TIMESTEP_S} to {MAX_TIMESTEP_S} s (the loop \
+             runs at the model's rate; the committed model's is 0.001 s, 1 kHz)"
+        ),
+    })
 }
 
 /// Every body but the world must weigh something finite and positive, with finite,
