@@ -211,7 +211,10 @@ fn a_sweep_takes_its_axes_by_path_and_controller_names_the_swept_one_where_no_ax
 /// A sweep whose values span 300 decades draws its log axes and ends (with R = 1e300 it spun
 /// at 100% CPU in the tick loop of the plot, deaf to SIGINT and SIGTERM). R is now at most 1e6
 /// (its cost overflowed: issue 27 item 2); the actuator PD's kp, a finite gain however absurd
-/// (the torque saturates), spans the decades instead. Killed after 120 s.
+/// (the torque saturates), spans the decades instead. Killed after 120 s. Issue 27: no
+/// command runs longer than its own estimate (printed before the runs), plus a bounded time
+/// for the figures: the runs within 10 times the estimate (a quiet machine's, on a shared
+/// one) and a second, the rest within 5 s (as `tests/fuzz.rs` checks each sweep case).
 #[test]
 fn a_sweep_over_300_decades_draws_its_figures_and_ends() {
     let out = std::env::temp_dir().join(format!("ankle-mppi-decades-{}", std::process::id()));
@@ -230,9 +233,15 @@ fn a_sweep_over_300_decades_draws_its_figures_and_ends() {
         .arg(&out)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
         .spawn()
         .expect("the binary runs");
+    let mut stderr = child.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut s = String::new();
+        std::io::Read::read_to_string(&mut stderr, &mut s).unwrap();
+        s
+    });
     let start = std::time::Instant::now();
     let status = loop {
         if let Some(status) = child.try_wait().unwrap() {
@@ -244,8 +253,24 @@ fn a_sweep_over_300_decades_draws_its_figures_and_ends() {
         }
         std::thread::sleep(std::time::Duration::from_millis(100));
     };
-    assert!(status.success(), "{status}");
+    let wall_s = start.elapsed().as_secs_f64();
+    let stderr = reader.join().unwrap();
+    assert!(status.success(), "{status}: {stderr}");
     assert!(out.join("max_violation_rad.png").exists());
+    // It printed its estimate before the runs; the runs kept to it (within the slack of a
+    // quiet machine's estimate on a shared one) and the figures to their bound.
+    let number_after = |marker: &str| -> f64 {
+        let line = stderr.lines().find(|l| l.contains(marker)).unwrap();
+        let rest = &line[line.find(marker).unwrap() + marker.len()..];
+        rest.split_whitespace().next().unwrap().parse().unwrap()
+    };
+    let (estimate, runs) = (
+        number_after("runs to do, estimated "),
+        number_after(" runs in "),
+    );
+    println!("estimated {estimate} s, ran {runs} s, {wall_s:.1} s in all");
+    assert!(runs <= 10.0 * estimate + 1.0, "{stderr}");
+    assert!(wall_s - runs <= 5.0, "the figures took over 5 s: {stderr}");
     std::fs::remove_dir_all(&out).unwrap();
 }
 

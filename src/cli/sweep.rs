@@ -131,6 +131,18 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
     }
     let progress = work_bar("sweep");
     let outcome = sweep::run(&sweep, &opts, &mut |p| {
+        if p.done == 0 {
+            // Before the first run: what it will take, so that a sweep that runs much longer
+            // is seen to (the figures come after, bounded: report::plot's tick loops).
+            progress.suspend(|| {
+                eprintln!(
+                    "{} runs to do, estimated {} on {} threads",
+                    p.total,
+                    estimate_words(p.estimate_s),
+                    p.threads
+                )
+            });
+        }
         progress.set_length(p.work_total.round() as u64);
         progress.set_position(p.work_done.round() as u64);
         progress.set_message(format!("{}/{} runs", p.done, p.total));
@@ -153,6 +165,16 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
         print_out(&sweep::best_settings_text(&sweep, &outcome.summary))?;
     }
     Ok(())
+}
+
+/// A time estimate in words: to a tenth of a second under two minutes (a quick sweep's is
+/// under a second), else as [`sweep::duration_words`] says it.
+fn estimate_words(seconds: f64) -> String {
+    if seconds < 120.0 {
+        format!("{seconds:.1} s")
+    } else {
+        sweep::duration_words(seconds)
+    }
 }
 
 /// A word for a POSIX shell: as it is when it holds only safe characters, else single-quoted.

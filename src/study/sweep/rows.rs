@@ -245,6 +245,10 @@ pub(super) fn cost(sweep: &Sweep, p: &Point) -> f64 {
     };
     match (count("rollouts"), count("horizon")) {
         (Some(n), Some(t)) => ticks * (4.0 + 0.09 * (n * t) as f64),
+        // The MPC's QP per tick grows as H^2: 431 us at H 10 (docs/speed.md); 0.83, 3.07 and
+        // 11.3 ms at H 5, 10, 20 on one loaded 2-CPU machine. Counted as 4 us per tick it was
+        // underestimated 100-fold.
+        (None, Some(h)) if p.controller.kind.kind == "mpc" => ticks * (4.0 + 4.5 * (h * h) as f64),
         _ => ticks * 4.0,
     }
 }

@@ -82,6 +82,12 @@ pub struct SweepProgress {
     pub work_done: f64,
     /// Estimated work in all.
     pub work_total: f64,
+    /// The estimated wall time of the runs on the threads used, s (the figures come after):
+    /// the time a sweep is refused for without `--yes`, and what `sweep` prints before it
+    /// runs.
+    pub estimate_s: f64,
+    /// Worker threads.
+    pub threads: usize,
 }
 
 /// What a sweep run did.
@@ -210,6 +216,8 @@ pub fn run(
         total: pending.len(),
         work_done: 0.0,
         work_total,
+        estimate_s,
+        threads,
     };
     progress(&state);
     let next = AtomicUsize::new(0);
