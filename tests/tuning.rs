@@ -158,7 +158,7 @@ fn the_tuning_protocol_gives_every_controller_the_same_budget_and_the_same_trial
         let admissible: Vec<(usize, f64)> = trials
             .iter()
             .map(|r| r.split(',').collect::<Vec<_>>())
-            .filter(|f| f.iter().any(|x| *x == "true"))
+            .filter(|f| f.contains(&"true"))
             .map(|f| (f[0].parse().unwrap(), f[f.len() - 8].parse().unwrap()))
             .collect();
         if let Some(&(i, _)) = admissible.iter().min_by(|x, y| x.1.total_cmp(&y.1)) {

@@ -33,6 +33,20 @@ pub struct ReproduceArgs {
     check: bool,
 }
 
+fn copy_tree(from: &std::path::Path, to: &std::path::Path) -> anyhow::Result<()> {
+    std::fs::create_dir_all(to)?;
+    for entry in std::fs::read_dir(from)? {
+        let entry = entry?;
+        let target = to.join(entry.file_name());
+        if entry.file_type()?.is_dir() {
+            copy_tree(&entry.path(), &target)?;
+        } else {
+            std::fs::copy(entry.path(), &target)?;
+        }
+    }
+    Ok(())
+}
+
 /// Regenerates the results (into a temporary folder with `--check`, then compared).
 pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
     let ReproduceArgs {
@@ -52,6 +66,12 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
     let results = if check { fresh.clone() } else { out.clone() };
     if check {
         let _ = std::fs::remove_dir_all(&fresh);
+        // The tuning protocol's outcome is an input of the population study (`ankle-mppi
+        // tune` writes it, not `reproduce`): the fresh run reads the committed one.
+        let tuning = out.join("tuning");
+        if tuning.is_dir() {
+            copy_tree(&tuning, &fresh.join("tuning"))?;
+        }
     }
     let paths = Paths {
         model,

@@ -2,10 +2,13 @@
 //! controller of the paper's five scenarios, on the ideal plant over [`DRAWS`] seeds and under
 //! the hardware profile over [`DRAWS`] draws that each pair a seed with a robot, unit `i` of
 //! the population of [`crate::plant::population`] (its geometry, friction, payload, bus
-//! delay, torque constants and encoder zeros drawn from the profile's tolerances). The
-//! controllers keep their gains: the ideal scenarios' on the ideal plant, the hardware part's
-//! searched ones under the profile, as on a production line where one tuning serves every
-//! unit.
+//! delay, torque constants and encoder zeros drawn from the profile's tolerances). Every
+//! controller runs with the settings the one tuning protocol chose for it on that profile
+//! (`results/tuning/<profile>/<controller>/best.toml`, [`crate::study::protocol`]: the same
+//! budget and objective for all), so no verdict here comes from unequal tuning; where the
+//! protocol has not been run, a controller keeps the scenario files' settings (the hardware
+//! part's searched gains under the profile) and the summary says which. One tuning serves
+//! every unit, as on a production line.
 //!
 //! Every run is shortened as the sweeps do ([`crate::study::sweep::shorten`]: the event at
 //! 0.5 s). Each number is a distribution over the draws: its mean, a 95% percentile-bootstrap
@@ -34,6 +37,7 @@ use crate::study::comparison::HOLDS_RAD;
 use crate::study::hardware::hardware_scenario;
 use crate::study::paper;
 use crate::study::paths::Paths;
+use crate::study::protocol::tuned_settings;
 use crate::study::study::{Context, Study, WallTime, entry_of};
 
 /// Draws per profile: seeds 1..=DRAWS, and under the hardware profile units 0..DRAWS-1 with
@@ -192,6 +196,8 @@ pub struct Population {
     pub cells: Vec<Cell>,
     /// The verdicts, per profile: one line per scenario.
     pub verdicts: Vec<(String, Vec<String>)>,
+    /// The (profile, controller) pairs that ran with the protocol's settings.
+    pub tuned: Vec<(String, String)>,
     /// Runs made.
     pub runs: usize,
     /// Wall time, s (measured: `timing.md` only).
@@ -210,6 +216,47 @@ struct Job {
 /// The scenario of a job: the ideal scenario file with its own gains, or the hardware part's
 /// (searched gains, the profile) with the draw's robot; shortened; the draw's seed.
 fn scenario_of(
+    paths: &Paths,
+    job: Job,
+    gains: &(PdSettings, [f64; 2]),
+) -> anyhow::Result<(Scenario, crate::sim::reference::Reference)> {
+    let (mut scenario, reference) = base_scenario_of(paths, job, gains)?;
+    let names: Vec<String> = scenario
+        .controllers
+        .iter()
+        .map(|c| c.name.clone())
+        .collect();
+    for name in names {
+        if let Some(table) = tuned_settings(&paths.results.join("tuning"), job.profile, &name)? {
+            for (key, value) in table {
+                scenario
+                    .set(&format!("{name}.{key}"), value)
+                    .map_err(|e| anyhow::anyhow!("the tuned settings of '{name}': {e}"))?;
+            }
+        }
+    }
+    Ok((scenario, reference))
+}
+
+/// The (profile, controller) pairs of the paper's scenarios that have the protocol's settings.
+fn tuned_pairs(paths: &Paths) -> anyhow::Result<Vec<(String, String)>> {
+    let mut out = Vec::new();
+    let (step, _) = Scenario::load(
+        paths
+            .scenarios
+            .join(format!("{}.toml", paper::SCENARIOS[0])),
+    )?;
+    for profile in PROFILES {
+        for c in &step.controllers {
+            if tuned_settings(&paths.results.join("tuning"), profile, &c.name)?.is_some() {
+                out.push((profile.to_string(), c.name.clone()));
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn base_scenario_of(
     paths: &Paths,
     job: Job,
     gains: &(PdSettings, [f64; 2]),
@@ -589,7 +636,7 @@ pub fn markdown(p: &Population) -> String {
          robot i of the population (`[plant] unit = i`, `src/plant/population.rs`: linkage \
          geometry errors of either sign within the profile's magnitudes, friction x0.5-1.5, \
          payload 0-0.5 kg, a bus delay of 1-2 ticks, torque constants +-5%, encoder zeros \
-         +-2 counts), with the gains the hardware part searched. Each cell: the mean over the \
+         +-2 counts). {settings} Each cell: the mean over the \
          draws with its 95% bootstrap interval [lo, hi] ({RESAMPLES} resamples, seeded); \
          against the feasible target as in the comparison; violation peak / standing / \
          oscillation; held: draws with a peak under {} mrad. The verdicts below are decided \
@@ -599,6 +646,7 @@ pub fn markdown(p: &Population) -> String {
          draw. `population/runs.csv` holds every run.",
         show(HOLDS_RAD, 1e3),
         n = p.draws,
+        settings = settings_text(&p.tuned),
     );
     s.push('\n');
     for scenario in paper::SCENARIOS {
@@ -638,6 +686,33 @@ pub fn markdown(p: &Population) -> String {
             let _ = writeln!(s, "  - {l}.");
         }
     }
+    s
+}
+
+/// Which settings the controllers ran with, in words.
+fn settings_text(tuned: &[(String, String)]) -> String {
+    if tuned.is_empty() {
+        return "Settings: the scenario files' (the hardware part's searched gains under the \
+                profile); the one tuning protocol (`ankle-mppi tune`) has not been run."
+            .into();
+    }
+    let mut s = String::from(
+        "Settings: those the one tuning protocol chose (`ankle-mppi tune`, \
+         `results/tuning/summary.md`: every controller the same 64-trial CMA-ES search on each \
+         profile, the same objective and bounds) for",
+    );
+    for profile in PROFILES {
+        let names: Vec<&str> = tuned
+            .iter()
+            .filter(|(p, _)| p == profile)
+            .map(|(_, c)| c.as_str())
+            .collect();
+        if !names.is_empty() {
+            let _ = write!(s, " {profile}: {};", names.join(", "));
+        }
+    }
+    s.pop();
+    s.push_str("; any other controller keeps the scenario files' settings.");
     s
 }
 
@@ -699,6 +774,7 @@ pub fn run(
             })
         })
         .collect();
+    let tuned = tuned_pairs(paths)?;
     let samples = run_jobs(paths, &jobs, gains, threads)?;
     let cells = cells(&samples, limited);
     let verdicts = verdicts(&samples, &cells);
@@ -710,6 +786,7 @@ pub fn run(
         draws,
         cells,
         verdicts,
+        tuned,
         runs: samples.len(),
         seconds: start.elapsed().as_secs_f64(),
     })

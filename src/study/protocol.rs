@@ -590,7 +590,7 @@ impl Default for Options {
 /// # Errors
 /// Naming the budget and the nearest ones that work.
 pub fn check_budget(budget: usize) -> anyhow::Result<()> {
-    if budget < 1 + POPULATION || (budget - 1) % POPULATION != 0 {
+    if budget < 1 + POPULATION || !(budget - 1).is_multiple_of(POPULATION) {
         let below = 1 + POPULATION * (budget.saturating_sub(1) / POPULATION).max(1);
         anyhow::bail!(
             "--budget {budget}: a budget is the start and whole generations of {POPULATION},              1 + {POPULATION} k trials (e.g. {below} or {})",
@@ -828,6 +828,46 @@ pub fn best_toml(s: &Outcome) -> String {
     out
 }
 
+/// The settings the protocol chose for `controller` on `profile`, from
+/// `<tuning>/<profile>/<controller>/best.toml` ([`best_toml`]): the table's keys less `kind`
+/// and `name`, ready for `Scenario::set("<controller>.<key>", value)`. `None` where the
+/// protocol has not been run for it.
+///
+/// # Errors
+/// A file that cannot be read, is not TOML, or is another controller's.
+pub fn tuned_settings(
+    tuning: &Path,
+    profile: &str,
+    controller: &str,
+) -> anyhow::Result<Option<toml::Table>> {
+    let file = tuning.join(profile).join(controller).join("best.toml");
+    let text = match std::fs::read_to_string(&file) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(anyhow::anyhow!("{}: {e}", file.display())),
+    };
+    let doc: toml::Table =
+        toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
+    let Some(mut table) = doc
+        .get("controller")
+        .and_then(toml::Value::as_array)
+        .and_then(|a| a.first())
+        .and_then(toml::Value::as_table)
+        .cloned()
+    else {
+        anyhow::bail!("{}: no [[controller]] table", file.display());
+    };
+    let name = table.remove("name");
+    if name.as_ref().and_then(toml::Value::as_str) != Some(controller) {
+        anyhow::bail!(
+            "{}: the table is controller {name:?}'s, not '{controller}''s",
+            file.display()
+        );
+    }
+    table.remove("kind");
+    Ok(Some(table))
+}
+
 /// The Pareto front of IAE against worst violation: the trials no other trial beats in both
 /// (finite ones), by IAE.
 pub fn pareto(trials: &[Trial]) -> Vec<usize> {
@@ -915,7 +955,7 @@ pub fn pareto_png(searches: &[&Outcome], path: &Path) -> anyhow::Result<()> {
             }
             series.retain(|s| !s.x.is_empty());
             Panel::lines(series)
-                .title(&format!(
+                .title(format!(
                     "{} ({} of {} admissible)",
                     s.controller,
                     s.trials.iter().filter(|t| t.admissible).count(),
@@ -935,7 +975,7 @@ pub fn pareto_png(searches: &[&Outcome], path: &Path) -> anyhow::Result<()> {
     let fig = Figure::new(panels)
         .columns(3)
         .panel_size((560, 400))
-        .title(&format!(
+        .title(format!(
             "One tuning protocol, '{profile}' profile: IAE against worst limit violation per trial"
         ));
     render_png(&fig, path)?;
