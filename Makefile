@@ -2,7 +2,7 @@
 # unless MUJOCO_DYNAMIC_LINK_DIR is already set.
 CARGO ?= cargo
 
-.PHONY: reproduce test mujoco build bench lint
+.PHONY: reproduce test mujoco build bench lint tune
 
 mujoco:
 	@./scripts/fetch-mujoco.sh
@@ -13,6 +13,10 @@ build: mujoco
 ## Regenerate everything in results/ (CSV, PNG, summary).
 reproduce: build
 	./target/release/ankle-mppi reproduce
+
+## The one tuning protocol into results/tuning/ (about 25 minutes; reproduce reads its choices).
+tune: build
+	./target/release/ankle-mppi tune
 
 ## The test suite, as CI runs it.
 test: mujoco

@@ -24,6 +24,7 @@ pub mod paper;
 pub mod paths;
 pub mod population;
 pub mod protocol;
+pub mod realtime;
 pub mod render;
 pub mod reproduce;
 pub mod robustness;

@@ -57,7 +57,7 @@ use crate::study::timing::{self, fig8_markdown, tick};
 use crate::study::tuning;
 use crate::study::{
     actuator, claims, comparison, faults, hardware, identify, literal, mapping_study, population,
-    robustness, sampling, variants,
+    realtime, robustness, sampling, variants,
 };
 
 pub use crate::study::summary::{PdTuningSummary, Summary, SweepAnswer, SweepSetting};
@@ -118,6 +118,7 @@ pub fn studies() -> Vec<Box<dyn Study>> {
         Box::new(robustness::Part::default()),
         Box::new(faults::Part::default()),
         Box::new(mapping_study::Part::default()),
+        Box::new(realtime::Part::default()),
     ]
 }
 

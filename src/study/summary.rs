@@ -296,19 +296,14 @@ pub(crate) fn targets_markdown(scenarios: &ScenarioMetrics) -> String {
             yes_no(v > 0.0),
         ));
     }
-    let paper_runs: Vec<&RunMetrics> = paper::SCENARIOS
-        .iter()
-        .filter_map(|name| get(name, "mppi"))
-        .collect();
-    if !paper_runs.is_empty() {
-        let timeouts: usize = paper_runs.iter().map(|m| m.timeouts).sum();
-        rows.push((
-            "MPPI timeouts in the paper scenarios".into(),
-            "none".into(),
-            format!("{timeouts}"),
-            yes_no(timeouts == 0),
-        ));
-    }
+    // MPPI's timeouts are measured with the deadline enforced in paced runs
+    // (`crate::study::realtime`): `timing.md`. Offline, where these runs go, none can happen.
+    rows.push((
+        "MPPI timeouts in the paper scenarios".into(),
+        "none".into(),
+        "measured with the deadline enforced, paced at 1 kHz: `timing.md`".into(),
+        "see `timing.md`",
+    ));
     table("Targets", rows)
 }
 
@@ -414,7 +409,11 @@ mod tests {
     fn the_targets_table_says_which_bound_is_missed() {
         let met = targets_markdown(&scenarios(0.00001, 0.001, 0.02));
         assert!(!met.contains("**no**"), "{met}");
-        assert_eq!(met.matches("| yes |").count(), 5, "{met}");
+        assert_eq!(met.matches("| yes |").count(), 4, "{met}");
+        assert!(
+            row(&met, "MPPI timeouts").ends_with("| see `timing.md` |"),
+            "{met}"
+        );
         assert!(
             !met.contains("tick"),
             "a measured number in the summary: {met}"
