@@ -87,6 +87,9 @@ pub struct Sample {
     pub degraded: bool,
     /// Ticks at a torque limit.
     pub saturated_ticks: usize,
+    /// Every metric of the run, for the paper's claims decided per draw.
+    #[serde(skip)]
+    pub metrics: RunMetrics,
 }
 
 impl Sample {
@@ -116,6 +119,7 @@ impl Sample {
             fallback_ticks: m.health.fallback_ticks,
             degraded: m.health.degraded(),
             saturated_ticks: m.health.saturated_ticks,
+            metrics: m.clone(),
         }
     }
 }
@@ -186,6 +190,105 @@ pub struct Cell {
     pub fallback_ticks_mean: f64,
 }
 
+/// How one of the paper's claims fared over the draws of one profile.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ClaimFraction {
+    /// Draws on which the claim's rule holds.
+    pub holds: usize,
+    /// Draws on which it could be decided (every run it needs present).
+    pub draws: usize,
+    /// The 95 % Wilson interval of the fraction.
+    pub interval: (f64, f64),
+    /// "holds", "does not hold" or "mixed": the interval wholly above one half, wholly below
+    /// it, or neither.
+    pub verdict: &'static str,
+}
+
+impl ClaimFraction {
+    /// The fraction `holds` of `draws`, decided.
+    pub fn of(holds: usize, draws: usize) -> Option<Self> {
+        let interval = crate::math::stats::wilson(holds, draws, 1.96)?;
+        let verdict = if interval.0 > 0.5 {
+            "holds"
+        } else if interval.1 < 0.5 {
+            "does not hold"
+        } else {
+            "mixed"
+        };
+        Some(Self {
+            holds,
+            draws,
+            interval,
+            verdict,
+        })
+    }
+
+    fn text(&self) -> String {
+        let v = if self.verdict == "holds" {
+            "holds".to_string()
+        } else {
+            format!("**{}**", self.verdict)
+        };
+        format!(
+            "{v} on {}/{} [{:.0}, {:.0}] %",
+            self.holds,
+            self.draws,
+            self.interval.0 * 100.0,
+            self.interval.1 * 100.0
+        )
+    }
+}
+
+/// One of the paper's claims over the population.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PopulationClaim {
+    /// The claim's key.
+    pub id: &'static str,
+    /// The figure.
+    pub figure: &'static str,
+    /// What the paper claims.
+    pub claim: &'static str,
+    /// Over the ideal plant's seeds.
+    pub ideal: Option<ClaimFraction>,
+    /// Over the hardware profile's robots.
+    pub hardware: Option<ClaimFraction>,
+}
+
+/// Every claim of [`crate::study::claims::CLAIMS`] decided on each draw's runs (the same rule
+/// as on the one committed seed), counted per profile.
+pub fn claims_over(samples: &[Sample]) -> Vec<PopulationClaim> {
+    use crate::study::claims::{CLAIMS, ScenarioMetrics};
+    let mut per_draw: BTreeMap<(&str, u64), ScenarioMetrics> = BTreeMap::new();
+    for s in samples {
+        per_draw
+            .entry((s.profile, s.draw))
+            .or_default()
+            .entry(s.scenario.clone())
+            .or_default()
+            .insert(s.controller.clone(), s.metrics.clone());
+    }
+    CLAIMS
+        .iter()
+        .map(|c| {
+            let fraction = |profile: &str| {
+                let decided: Vec<bool> = per_draw
+                    .iter()
+                    .filter(|((p, _), _)| *p == profile)
+                    .filter_map(|(_, m)| (c.decide)(m).map(|v| v.holds))
+                    .collect();
+                ClaimFraction::of(decided.iter().filter(|h| **h).count(), decided.len())
+            };
+            PopulationClaim {
+                id: c.id,
+                figure: c.figure,
+                claim: c.claim,
+                ideal: fraction("ideal"),
+                hardware: fraction("hardware"),
+            }
+        })
+        .collect()
+}
+
 /// What the study found.
 #[derive(Debug, Clone, Serialize)]
 pub struct Population {
@@ -198,6 +301,8 @@ pub struct Population {
     pub verdicts: Vec<(String, Vec<String>)>,
     /// The (profile, controller) pairs that ran with the protocol's settings.
     pub tuned: Vec<(String, String)>,
+    /// The paper's claims ([`crate::study::claims::CLAIMS`]) decided on every draw.
+    pub claims: Vec<PopulationClaim>,
     /// Runs made.
     pub runs: usize,
     /// Wall time, s (measured: `timing.md` only).
@@ -679,6 +784,28 @@ pub fn markdown(p: &Population) -> String {
             );
         }
     }
+    if !p.claims.is_empty() {
+        s.push_str(
+            "\n**The paper's claims over the draws** (each claim's rule of the claims table above, \
+             decided on every draw; the fraction of draws on which it holds with its 95% Wilson \
+             interval: *holds* where the interval lies wholly above one half, *does not hold* \
+             wholly below, *mixed* otherwise):\n\n| figure | claim | ideal plant, over the \
+             seeds | hardware profile, over the robots |\n|---|---|---|---|\n",
+        );
+        for c in &p.claims {
+            let t = |f: &Option<ClaimFraction>| {
+                f.as_ref().map_or_else(|| "-".into(), ClaimFraction::text)
+            };
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} |",
+                c.figure,
+                c.claim,
+                t(&c.ideal),
+                t(&c.hardware)
+            );
+        }
+    }
     s.push_str("\n**Who wins where, over the draws:**\n\n");
     for (profile, lines) in &p.verdicts {
         let _ = writeln!(s, "- *{profile}*:");
@@ -778,6 +905,7 @@ pub fn run(
     let samples = run_jobs(paths, &jobs, gains, threads)?;
     let cells = cells(&samples, limited);
     let verdicts = verdicts(&samples, &cells);
+    let claims = claims_over(&samples);
     write_atomic(
         &paths.results.join("population").join("runs.csv"),
         runs_csv(&samples).as_bytes(),
@@ -787,6 +915,7 @@ pub fn run(
         cells,
         verdicts,
         tuned,
+        claims,
         runs: samples.len(),
         seconds: start.elapsed().as_secs_f64(),
     })
@@ -864,7 +993,46 @@ mod tests {
             fallback_ticks: 0,
             degraded: false,
             saturated_ticks: 0,
+            metrics: RunMetrics::default(),
         }
+    }
+
+    #[test]
+    fn a_claim_over_the_draws_is_decided_by_its_interval() {
+        assert_eq!(ClaimFraction::of(20, 20).unwrap().verdict, "holds");
+        assert_eq!(ClaimFraction::of(0, 20).unwrap().verdict, "does not hold");
+        // 12 of 20: the interval [39, 78] % holds one half.
+        let mixed = ClaimFraction::of(12, 20).unwrap();
+        assert_eq!(mixed.verdict, "mixed");
+        assert!(mixed.interval.0 < 0.5 && mixed.interval.1 > 0.5);
+        assert_eq!(ClaimFraction::of(15, 20).unwrap().verdict, "holds");
+        assert!(ClaimFraction::of(0, 0).is_none());
+    }
+
+    #[test]
+    fn each_draw_decides_the_papers_claims_with_the_same_rule() {
+        // MPPI respects the limit below the target on draws 0 and 1, not on draw 2.
+        let mut samples = Vec::new();
+        for (draw, violation) in [(0, 0.001), (1, 0.002), (2, 0.040)] {
+            let mut s = sample("mppi", draw, 0.1, 0.0);
+            s.scenario = "step_limit_below".into();
+            s.metrics.max_violation_rad = violation;
+            samples.push(s);
+        }
+        let claims = claims_over(&samples);
+        let c = claims
+            .iter()
+            .find(|c| c.claim == "MPPI respects a limit below the target")
+            .unwrap();
+        let f = c.ideal.as_ref().unwrap();
+        assert_eq!((f.holds, f.draws), (2, 3));
+        assert!(c.hardware.is_none(), "no hardware draws");
+        // A claim that needs the PD's run is not decided without it.
+        let pd = claims
+            .iter()
+            .find(|c| c.claim == "PD crosses a limit below the target")
+            .unwrap();
+        assert!(pd.ideal.is_none());
     }
 
     #[test]
