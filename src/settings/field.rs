@@ -437,7 +437,7 @@ impl Field {
         };
         v.ok_or_else(|| SettingError::WrongType {
             path: self.name.to_string(),
-            value: t.to_string(),
+            value: super::value::brief_toml(t),
             expected: self.shape.expected(),
         })
     }

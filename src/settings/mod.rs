@@ -218,7 +218,7 @@ pub fn read_nested<S: Settings>(s: &mut S, value: &toml::Value) -> Result<(), Se
         toml::Value::Table(t) => read_table(s, t),
         other => Err(SettingError::WrongType {
             path: String::new(),
-            value: other.to_string(),
+            value: value::brief_toml(other),
             expected: "a table".into(),
         }),
     }

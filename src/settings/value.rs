@@ -60,6 +60,19 @@ pub fn brief(x: f64) -> String {
     }
 }
 
+/// A TOML value as a message shows it: as TOML writes it, but its numbers [`brief`]
+/// (`1e300`, not three hundred digits).
+pub fn brief_toml(t: &toml::Value) -> String {
+    match t {
+        toml::Value::Float(x) => brief(*x),
+        toml::Value::Array(a) => format!(
+            "[{}]",
+            a.iter().map(brief_toml).collect::<Vec<_>>().join(", ")
+        ),
+        other => other.to_string(),
+    }
+}
+
 impl Value {
     /// The value as a message shows it: as [`Value`]'s `Display`, but a number in exponent
     /// form where `Display` would spell out tens of digits (1e300, 1e-320).
@@ -286,4 +299,17 @@ macro_rules! choice_type {
             }
         }
     };
+}
+
+#[cfg(test)]
+mod brief_tests {
+    use super::*;
+
+    #[test]
+    fn a_huge_toml_number_is_shown_in_exponent_form() {
+        assert_eq!(brief_toml(&toml::Value::Float(1e300)), "1e300");
+        let pair = toml::Value::Array(vec![toml::Value::Float(1e308), toml::Value::Integer(2)]);
+        assert_eq!(brief_toml(&pair), "[1e308, 2]");
+        assert_eq!(brief_toml(&toml::Value::Float(0.5)), "0.5");
+    }
 }
