@@ -213,7 +213,29 @@ pub fn hardware_scenario(
     mppi: [f64; 2],
     on_hardware: bool,
 ) -> anyhow::Result<(Scenario, crate::sim::reference::Reference)> {
-    let (mut scenario, reference) = Scenario::load(paths.scenarios.join(format!("{name}.toml")))?;
+    hardware_scenario_file(
+        paths,
+        &paths.scenarios.join(format!("{name}.toml")),
+        pd,
+        mppi,
+        on_hardware,
+    )
+}
+
+/// [`hardware_scenario`] for the scenario file at `file` (any folder: the fault study's
+/// `scenarios/faults/*.toml`).
+///
+/// # Errors
+/// A bad file, or a scenario without controllers named `mppi` and `pd`.
+pub fn hardware_scenario_file(
+    paths: &Paths,
+    file: &std::path::Path,
+    pd: &PdSettings,
+    mppi: [f64; 2],
+    on_hardware: bool,
+) -> anyhow::Result<(Scenario, crate::sim::reference::Reference)> {
+    let (mut scenario, reference) = Scenario::load(file)?;
+    let name = scenario.name.clone();
     if scenario.weights.is_none() {
         scenario.weights = Some(paths.weights.clone());
     }
