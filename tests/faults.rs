@@ -263,3 +263,62 @@ fn a_non_finite_torque_stops_the_run_before_it_reaches_the_plant() {
         "{text}"
     );
 }
+
+/// The committed searched gains of the hardware part (`results/hardware/*/best.json`): the PD's
+/// settings and MPPI's actuator kp, kd.
+fn hardware_gains() -> (ankle_mppi::control::pd::PdSettings, [f64; 2]) {
+    let read = |part: &str| -> serde_json::Value {
+        let path = root().join("results/hardware").join(part).join("best.json");
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+    };
+    let (pd, mppi) = (read("pd_tuning"), read("mppi_tuning"));
+    let pair = |v: &serde_json::Value| [v[0].as_f64().unwrap(), v[1].as_f64().unwrap()];
+    let settings = ankle_mppi::control::pd::PdSettings {
+        kp: pair(&pd["best"]["kp"]),
+        kd: pair(&pd["best"]["kd"]),
+    };
+    (
+        settings,
+        [mppi["kp"].as_f64().unwrap(), mppi["kd"].as_f64().unwrap()],
+    )
+}
+
+#[test]
+fn a_fault_scenario_runs_under_the_hardware_set_up_into_its_folder() {
+    use ankle_mppi::study::paths::Paths;
+    let results = tempfile::tempdir().unwrap();
+    let paths = Paths {
+        model: root().join(ankle_mppi::plant::DEFAULT_MODEL),
+        weights: root().join("assets/mapping_nn.json"),
+        scenarios: root().join("scenarios"),
+        results: results.path().to_path_buf(),
+    };
+    let file = root().join("scenarios/faults/torque_loss.toml");
+    let out = results.path().join("hardware/faults");
+    let gains = hardware_gains();
+    let hw = ankle_mppi::study::faults::run_on_hardware(&mut plant(), &paths, &file, &gains, &out)
+        .unwrap();
+    assert!(
+        hw.scenario.description.contains("hardware profile"),
+        "{}",
+        hw.scenario.description
+    );
+    assert_eq!(hw.scenario.plant.profile_name(), "hardware");
+    let ideal = run("torque_loss", false);
+    assert_eq!(hw.traces.len(), ideal.traces.len());
+    for ((t, m), i) in hw.traces.iter().zip(&hw.metrics).zip(&ideal.traces) {
+        let who = &t.controller;
+        assert_eq!(t.t.len(), 3000, "{who}: the run went to its end");
+        assert!(t.torque.iter().flatten().all(|x| x.is_finite()), "{who}");
+        assert!(m.faults.is_some(), "{who}: no fault metrics");
+        assert_ne!(
+            t.q_true, i.q_true,
+            "{who}: the same run as on the ideal plant"
+        );
+    }
+    assert!(
+        out.join("torque_loss").is_dir(),
+        "nothing written under {}",
+        out.display()
+    );
+}
