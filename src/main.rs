@@ -47,7 +47,7 @@ enum Command {
     /// The one tuning protocol: every controller's tunable settings searched by CMA-ES with
     /// the same trial budget on every profile, scored by IAE over the three steps of Figs. 4-5
     /// over 3 seeds, subject to admissibility (violation, overshoot, saturation); writes
-    /// results/tuning/ (trials, best settings, Pareto figures; src/study/protocol.rs).
+    /// results/tuning/ (trials, best settings, Pareto figures; src/study/protocol/mod.rs).
     Tune(TuneArgs),
     /// Run a scenario: every controller it names on the same plant and reference.
     Run(RunArgs),

@@ -51,16 +51,17 @@ use crate::control::pd::PdSettings;
 use crate::control::registry::{ControllerSpec, lookup};
 use crate::plant::Plant;
 use crate::report::output::write_atomic;
-use crate::report::plot::{Figure, GREY, LineStyle, Marker, Panel, RefLine, Series, render_png};
 use crate::settings::{Field, Shape, Value};
 use crate::sim::episode::Pacing;
 use crate::sim::experiment;
 use crate::sim::metrics::RunStatus;
 use crate::sim::reference::Reference;
 use crate::sim::scenario::Scenario;
-use crate::study::figures::kind_colour;
 use crate::study::hardware::hardware_scenario;
 use crate::study::paths::Paths;
+
+mod report;
+pub use report::{best_toml, markdown, pareto, pareto_png, trials_csv};
 
 /// The scenarios of a trial: the steps of Figs. 4 and 5.
 pub const SCENARIOS: [&str; 3] = ["step", "step_limit_above", "step_limit_below"];
@@ -394,13 +395,13 @@ fn scenario_for(
     controller: &str,
 ) -> anyhow::Result<(Scenario, Reference, ControllerSpec)> {
     let file = paths.scenarios.join(format!("{name}.toml"));
-    let (loaded, _) = Scenario::load(&file)?;
+    let (loaded, loaded_reference) = Scenario::load(&file)?;
     let (mut scenario, reference) =
         match profile {
             "ideal" => {
-                let (mut s, r) = Scenario::load(&file)?;
+                let mut s = loaded;
                 s.weights.get_or_insert_with(|| paths.weights.clone());
-                (s, r)
+                (s, loaded_reference)
             }
             "hardware" => {
                 // The hardware part's set-up (the profile, the MPC's round trip) with the
@@ -753,81 +754,6 @@ pub fn search(
     })
 }
 
-fn num(v: f64) -> String {
-    if v.is_nan() {
-        String::new()
-    } else {
-        crate::settings::cell_number(v)
-    }
-}
-
-/// A search's `trials.csv`: one row per trial, the searched numbers as Rust prints them, the
-/// scores with fixed digits, so the same search gives the same bytes.
-pub fn trials_csv(s: &Outcome) -> String {
-    let mut out = String::from("trial,generation,");
-    for d in &s.dims {
-        out.push_str(d);
-        out.push(',');
-    }
-    out.push_str(
-        "iae_rad_s,violation_rad,overshoot_rad,saturated_share,fallback_share,admissible,objective,reason\n",
-    );
-    for t in &s.trials {
-        let _ = write!(out, "{},{},", t.index, t.generation);
-        for v in &t.values {
-            let _ = write!(out, "{},", num(*v));
-        }
-        let fixed = |v: f64, d: usize| {
-            if v.is_finite() {
-                format!("{v:.d$e}")
-            } else if v.is_nan() {
-                String::new()
-            } else {
-                "inf".into()
-            }
-        };
-        let _ = writeln!(
-            out,
-            "{},{},{},{},{},{},{},\"{}\"",
-            fixed(t.iae_rad_s, 6),
-            fixed(t.violation_rad, 4),
-            fixed(t.overshoot_rad, 4),
-            fixed(t.saturated_share, 4),
-            fixed(t.fallback_share, 4),
-            t.admissible,
-            fixed(t.objective, 6),
-            t.reason.replace('"', "'")
-        );
-    }
-    out
-}
-
-/// The settings a search chose, as a TOML table to paste into a `[[controller]]` table or to
-/// give as `--set` values.
-pub fn best_toml(s: &Outcome) -> String {
-    let mut out = format!(
-        "# `ankle-mppi tune`: controller '{}' ({}) on the '{}' profile, {} trials; {}.\n",
-        s.controller,
-        s.kind,
-        s.profile,
-        s.trials.len(),
-        match s.best {
-            Some(i) => format!("trial {i}, the least IAE of the admissible ones"),
-            None => format!(
-                "no trial admissible: trial {}, the least penalised objective",
-                s.chosen
-            ),
-        }
-    );
-    out.push_str("[[controller]]\n");
-    let _ = writeln!(out, "kind = \"{}\"", s.kind);
-    let _ = writeln!(out, "name = \"{}\"", s.controller);
-    for (k, v) in &s.settings {
-        let _ = writeln!(out, "{k} = {v}");
-    }
-    out
-}
-
 /// The settings the protocol chose for `controller` on `profile`, from
 /// `<tuning>/<profile>/<controller>/best.toml` ([`best_toml`]): the table's keys less `kind`
 /// and `name`, ready for `Scenario::set("<controller>.<key>", value)`. `None` where the
@@ -866,166 +792,6 @@ pub fn tuned_settings(
     }
     table.remove("kind");
     Ok(Some(table))
-}
-
-/// The Pareto front of IAE against worst violation: the trials no other trial beats in both
-/// (finite ones), by IAE.
-pub fn pareto(trials: &[Trial]) -> Vec<usize> {
-    let ok: Vec<&Trial> = trials
-        .iter()
-        .filter(|t| t.iae_rad_s.is_finite() && t.violation_rad.is_finite())
-        .collect();
-    let mut front: Vec<&Trial> = ok
-        .iter()
-        .copied()
-        .filter(|t| {
-            !ok.iter().any(|o| {
-                o.iae_rad_s <= t.iae_rad_s
-                    && o.violation_rad <= t.violation_rad
-                    && (o.iae_rad_s < t.iae_rad_s || o.violation_rad < t.violation_rad)
-            })
-        })
-        .collect();
-    front.sort_by(|a, b| a.iae_rad_s.total_cmp(&b.iae_rad_s));
-    front.iter().map(|t| t.index).collect()
-}
-
-/// The Pareto figure of one profile: a panel per controller, IAE against the worst violation,
-/// admissible trials in the controller's colour, the rest grey, the front as a line, the chosen
-/// trial as a square and the start as a triangle, the 5 mrad bound dashed red.
-///
-/// # Errors
-/// A failed write.
-pub fn pareto_png(searches: &[&Outcome], path: &Path) -> anyhow::Result<()> {
-    let panels: Vec<Panel> = searches
-        .iter()
-        .map(|s| {
-            let colour = lookup(s.kind).map_or(GREY, kind_colour);
-            let finite: Vec<&Trial> = s
-                .trials
-                .iter()
-                .filter(|t| t.iae_rad_s.is_finite() && t.violation_rad.is_finite())
-                .collect();
-            let points = |pick: &dyn Fn(&Trial) -> bool| -> (Vec<f64>, Vec<f64>) {
-                finite
-                    .iter()
-                    .filter(|t| pick(t))
-                    .map(|t| (t.iae_rad_s, t.violation_rad * 1e3))
-                    .unzip()
-            };
-            let (ax, ay) = points(&|t| t.admissible);
-            let (nx, ny) = points(&|t| !t.admissible);
-            let front = pareto(&s.trials);
-            let (fx, fy): (Vec<f64>, Vec<f64>) = front
-                .iter()
-                .map(|&i| (s.trials[i].iae_rad_s, s.trials[i].violation_rad * 1e3))
-                .unzip();
-            let mut series = vec![
-                Series::new(
-                    "not admissible",
-                    nx,
-                    ny,
-                    LineStyle::solid(GREY, 0).with_marker(Marker::Circle),
-                ),
-                Series::new(
-                    "admissible",
-                    ax,
-                    ay,
-                    LineStyle::solid(colour, 0).with_marker(Marker::Circle),
-                ),
-                Series::new("Pareto front", fx, fy, LineStyle::dashed(colour, 1)),
-            ];
-            let start = &s.trials[0];
-            if start.iae_rad_s.is_finite() && start.violation_rad.is_finite() {
-                series.push(Series::new(
-                    "start",
-                    vec![start.iae_rad_s],
-                    vec![start.violation_rad * 1e3],
-                    LineStyle::solid(crate::report::plot::BLACK, 0).with_marker(Marker::Triangle),
-                ));
-            }
-            {
-                let t = &s.trials[s.chosen];
-                series.push(Series::new(
-                    "chosen",
-                    vec![t.iae_rad_s],
-                    vec![t.violation_rad * 1e3],
-                    LineStyle::solid(crate::report::plot::BLACK, 0).with_marker(Marker::Square),
-                ));
-            }
-            series.retain(|s| !s.x.is_empty());
-            Panel::lines(series)
-                .title(format!(
-                    "{} ({} of {} admissible)",
-                    s.controller,
-                    s.trials.iter().filter(|t| t.admissible).count(),
-                    s.trials.len()
-                ))
-                .x_label("IAE, 3 steps [rad s]")
-                .y_label("worst violation [mrad]")
-                .log_x()
-                .h_line(RefLine::new(
-                    MAX_VIOLATION_RAD * 1e3,
-                    "5 mrad bound",
-                    LineStyle::JOINT_LIMIT,
-                ))
-        })
-        .collect();
-    let profile = searches.first().map_or("", |s| s.profile.as_str());
-    let fig = Figure::new(panels)
-        .columns(3)
-        .panel_size((560, 400))
-        .title(format!(
-            "One tuning protocol, '{profile}' profile: IAE against worst limit violation per trial"
-        ));
-    render_png(&fig, path)?;
-    Ok(())
-}
-
-/// The summary table of searches, markdown.
-pub fn markdown(searches: &[Outcome]) -> String {
-    let mut out = String::from(
-        "| profile | controller | trials | seeds per step | admissible | start IAE [rad s] | start admissible | chosen IAE [rad s] | its violation [mrad] | its overshoot [mrad] | its saturation [%] | settings chosen |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
-    );
-    for s in searches {
-        let start = &s.trials[0];
-        let admissible = s.trials.iter().filter(|t| t.admissible).count();
-        let t = &s.trials[s.chosen];
-        let iae = if s.best.is_some() {
-            format!("{:.4e}", t.iae_rad_s)
-        } else {
-            format!("{:.4e} (none admissible: {})", t.iae_rad_s, t.reason)
-        };
-        let v = format!("{:.2}", t.violation_rad * 1e3);
-        let o = format!("{:.2}", t.overshoot_rad * 1e3);
-        let sat = format!("{:.1}", t.saturated_share * 100.0);
-        let settings: Vec<String> = s.settings.iter().map(|(k, v)| format!("{k} {v}")).collect();
-        let _ = writeln!(
-            out,
-            "| {} | {} | {} | {} | {} | {} | {} | {iae} | {v} | {o} | {sat} | {} |",
-            s.profile,
-            s.controller,
-            s.trials.len(),
-            if s.seeds == TRIAL_SEEDS {
-                TRIAL_SEEDS.to_string()
-            } else {
-                format!("{} (the seed changed nothing)", s.seeds)
-            },
-            admissible,
-            if start.iae_rad_s.is_finite() {
-                format!("{:.4e}", start.iae_rad_s)
-            } else {
-                "failed".into()
-            },
-            if start.admissible {
-                "yes".to_string()
-            } else {
-                format!("no ({})", start.reason)
-            },
-            settings.join(", ")
-        );
-    }
-    out
 }
 
 /// Runs the protocol for every controller on every profile given and writes
@@ -1076,7 +842,7 @@ pub fn run(
         all.extend(mine);
     }
     let mut md = String::from(
-        "# One tuning protocol\n\nWritten by `ankle-mppi tune` (`src/study/protocol.rs`, whose module docs state the rule). ",
+        "# One tuning protocol\n\nWritten by `ankle-mppi tune` (`src/study/protocol/mod.rs`, whose module docs state the rule). ",
     );
     let _ = writeln!(
         md,
@@ -1094,114 +860,4 @@ pub fn run(
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::control::registry::{BUILTIN, ControllerSpec};
-
-    #[test]
-    fn a_dim_maps_the_unit_box_onto_its_range_and_back() {
-        let kind = lookup("pd").unwrap();
-        let d = dims(kind);
-        let names: Vec<String> = d.iter().map(Dim::name).collect();
-        assert_eq!(names, ["kp[0]", "kp[1]", "kd[0]", "kd[1]"]);
-        // Kp is searched in its log over [50, 6000]: the middle is the geometric mean.
-        assert_eq!(d[0].value(0.0), 50.0);
-        assert_eq!(d[0].value(1.0), 6000.0);
-        assert_eq!(d[0].value(0.5), round_sig((50.0f64 * 6000.0).sqrt(), 3));
-        assert_eq!(d[0].value(-3.0), 50.0, "clamped into the box");
-        for v in [50.0, 300.0, 1500.0, 6000.0] {
-            assert!((d[0].value(d[0].unit(v)) - v).abs() <= v * 1e-3, "{v}");
-        }
-        // A count is whole.
-        let mppi = dims(lookup("mppi").unwrap());
-        let horizon = mppi.iter().find(|d| d.field.name == "horizon").unwrap();
-        assert_eq!(horizon.value(0.37).fract(), 0.0);
-    }
-
-    #[test]
-    fn every_built_in_kind_is_tunable_over_ranges_its_own_checks_accept() {
-        for kind in BUILTIN {
-            let d = dims(kind);
-            assert!(!d.is_empty(), "{} declares nothing to tune", kind.kind);
-            let spec = ControllerSpec::default_of(kind.kind);
-            for u in [0.0, 0.5, 1.0] {
-                let values: Vec<f64> = d.iter().map(|x| x.value(u)).collect();
-                let tuned = with_values(&spec, &d, &values)
-                    .unwrap_or_else(|e| panic!("{} at {u}: {e:#}", kind.kind));
-                assert_eq!(values_of(&tuned, &d).unwrap(), values, "{}", kind.kind);
-            }
-        }
-    }
-
-    fn score(violation: f64, overshoot: f64, saturated: f64) -> RunScore {
-        RunScore {
-            iae_rad_s: 0.01,
-            violation_rad: violation,
-            overshoot_rad: overshoot,
-            saturated_share: saturated,
-            fallback_share: 0.0,
-            degraded: false,
-        }
-    }
-
-    #[test]
-    fn a_trial_is_admissible_only_within_every_bound_and_pays_for_each_excess() {
-        let ok = Trial::of(1, 1, vec![], Ok(vec![score(0.001, 0.01, 0.01); 3]), 3);
-        assert!(ok.admissible, "{}", ok.reason);
-        assert!((ok.iae_rad_s - 0.01).abs() < 1e-15, "the mean over 3 seeds");
-        assert_eq!(ok.objective, ok.iae_rad_s);
-        // The worst run decides: one of nine runs past the 5 mrad bound.
-        let mut runs = vec![score(0.001, 0.01, 0.01); 9];
-        runs[4] = score(0.010, 0.01, 0.01);
-        let bad = Trial::of(2, 1, vec![], Ok(runs), 3);
-        assert!(!bad.admissible);
-        assert_eq!(bad.reason, "violation");
-        assert!((bad.objective - (bad.iae_rad_s + PENALTY * 1.0)).abs() < 1e-12);
-        let all = Trial::of(3, 1, vec![], Ok(vec![score(0.01, 0.05, 0.5)]), 1);
-        assert_eq!(all.reason, "violation + overshoot + saturation");
-        let mut degraded = score(0.0, 0.0, 0.0);
-        degraded.degraded = true;
-        assert_eq!(
-            Trial::of(4, 1, vec![], Ok(vec![degraded]), 1).reason,
-            "degraded"
-        );
-        let failed = Trial::of(5, 1, vec![], Err("diverged".into()), 1);
-        assert!(!failed.admissible);
-        assert_eq!(failed.objective, FAILED_OBJECTIVE);
-    }
-
-    #[test]
-    fn the_pareto_front_keeps_the_trials_nothing_beats_on_both() {
-        let t = |index: usize, iae: f64, v: f64| Trial {
-            index,
-            generation: 1,
-            values: vec![],
-            iae_rad_s: iae,
-            violation_rad: v,
-            overshoot_rad: 0.0,
-            saturated_share: 0.0,
-            fallback_share: 0.0,
-            admissible: true,
-            reason: String::new(),
-            objective: iae,
-        };
-        let trials = [
-            t(0, 0.05, 0.001),
-            t(1, 0.02, 0.004),
-            t(2, 0.03, 0.005), // beaten by 1 on both
-            t(3, 0.01, 0.020),
-            t(4, f64::INFINITY, f64::NAN),
-        ];
-        assert_eq!(pareto(&trials), [3, 1, 0]);
-    }
-
-    #[test]
-    fn a_budget_is_the_start_and_whole_generations() {
-        assert!(check_budget(BUDGET).is_ok());
-        assert!(check_budget(1 + POPULATION).is_ok());
-        for bad in [0, 1, POPULATION, BUDGET + 1] {
-            let e = check_budget(bad).unwrap_err().to_string();
-            assert!(e.contains(&format!("--budget {bad}")), "{e}");
-        }
-    }
-}
+mod tests;

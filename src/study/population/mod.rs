@@ -40,6 +40,10 @@ use crate::study::paths::Paths;
 use crate::study::protocol::tuned_settings;
 use crate::study::study::{Context, Study, WallTime, entry_of};
 
+mod report;
+pub use report::markdown;
+use report::runs_csv;
+
 /// Draws per profile: seeds 1..=DRAWS, and under the hardware profile units 0..DRAWS-1 with
 /// them (draw `i`: seed `i + 1`, unit `i`).
 pub const DRAWS: u64 = 20;
@@ -320,10 +324,15 @@ struct Job {
 
 /// The scenario of a job: the ideal scenario file with its own gains, or the hardware part's
 /// (searched gains, the profile) with the draw's robot; shortened; the draw's seed.
+/// The protocol's settings per (profile, controller), read once for the whole study, in the
+/// profiles' and the scenario's order.
+type Tuned = Vec<((String, String), toml::Table)>;
+
 fn scenario_of(
     paths: &Paths,
     job: Job,
     gains: &(PdSettings, [f64; 2]),
+    tuned: &Tuned,
 ) -> anyhow::Result<(Scenario, crate::sim::reference::Reference)> {
     let (mut scenario, reference) = base_scenario_of(paths, job, gains)?;
     let names: Vec<String> = scenario
@@ -332,10 +341,13 @@ fn scenario_of(
         .map(|c| c.name.clone())
         .collect();
     for name in names {
-        if let Some(table) = tuned_settings(&paths.results.join("tuning"), job.profile, &name)? {
+        if let Some((_, table)) = tuned
+            .iter()
+            .find(|((p, c), _)| p == job.profile && *c == name)
+        {
             for (key, value) in table {
                 scenario
-                    .set(&format!("{name}.{key}"), value)
+                    .set(&format!("{name}.{key}"), value.clone())
                     .map_err(|e| anyhow::anyhow!("the tuned settings of '{name}': {e}"))?;
             }
         }
@@ -343,9 +355,10 @@ fn scenario_of(
     Ok((scenario, reference))
 }
 
-/// The (profile, controller) pairs of the paper's scenarios that have the protocol's settings.
-fn tuned_pairs(paths: &Paths) -> anyhow::Result<Vec<(String, String)>> {
-    let mut out = Vec::new();
+/// The protocol's settings of every controller of the paper's scenarios on each profile
+/// (those it has been run for).
+fn tuned_tables(paths: &Paths) -> anyhow::Result<Tuned> {
+    let mut out = Tuned::new();
     let (step, _) = Scenario::load(
         paths
             .scenarios
@@ -353,8 +366,8 @@ fn tuned_pairs(paths: &Paths) -> anyhow::Result<Vec<(String, String)>> {
     )?;
     for profile in PROFILES {
         for c in &step.controllers {
-            if tuned_settings(&paths.results.join("tuning"), profile, &c.name)?.is_some() {
-                out.push((profile.to_string(), c.name.clone()));
+            if let Some(t) = tuned_settings(&paths.results.join("tuning"), profile, &c.name)? {
+                out.push(((profile.to_string(), c.name.clone()), t));
             }
         }
     }
@@ -391,8 +404,9 @@ fn run_job(
     plant: &mut Plant,
     job: Job,
     gains: &(PdSettings, [f64; 2]),
+    tuned: &Tuned,
 ) -> anyhow::Result<Vec<Sample>> {
-    let (scenario, reference) = scenario_of(paths, job, gains)?;
+    let (scenario, reference) = scenario_of(paths, job, gains, tuned)?;
     let seed = scenario.seed;
     let file = paths.scenarios.join(format!("{}.toml", job.scenario));
     let run = experiment::run_scenario(plant, scenario, reference, &file, Pacing::AsFastAsPossible)
@@ -427,6 +441,7 @@ fn run_jobs(
     paths: &Paths,
     jobs: &[Job],
     gains: &(PdSettings, [f64; 2]),
+    tuned: &Tuned,
     threads: usize,
 ) -> anyhow::Result<Vec<Sample>> {
     let next = std::sync::atomic::AtomicUsize::new(0);
@@ -441,7 +456,7 @@ fn run_jobs(
                         let Some(&job) = jobs.get(i) else {
                             return Ok(out);
                         };
-                        out.push((i, run_job(paths, &mut plant, job, gains)?));
+                        out.push((i, run_job(paths, &mut plant, job, gains, tuned)?));
                     }
                 })
             })
@@ -725,158 +740,6 @@ pub fn verdicts(samples: &[Sample], cells: &[Cell]) -> Vec<(String, Vec<String>)
     out
 }
 
-fn cell_text(s: &Option<Spread>, scale: f64) -> String {
-    s.as_ref()
-        .map_or_else(|| "-".to_string(), |s| interval(s, scale))
-}
-
-/// The summary's section.
-pub fn markdown(p: &Population) -> String {
-    let mut s = String::from("\n## The comparison over seeds and a population of robots\n\n");
-    let _ = write!(
-        s,
-        "The comparison above is one seed on one robot: a hint. Here every controller of the \
-         paper's five scenarios runs {n} draws per profile (shortened: the event at 0.5 s): on \
-         the ideal plant seeds 1-{n}; under the hardware profile draw i pairs seed i + 1 with \
-         robot i of the population (`[plant] unit = i`, `src/plant/population.rs`: linkage \
-         geometry errors of either sign within the profile's magnitudes, friction x0.5-1.5, \
-         payload 0-0.5 kg, a bus delay of 1-2 ticks, torque constants +-5%, encoder zeros \
-         +-2 counts). {settings} Each cell: the mean over the \
-         draws with its 95% bootstrap interval [lo, hi] ({RESAMPLES} resamples, seeded); \
-         against the feasible target as in the comparison; violation peak / standing / \
-         oscillation; held: draws with a peak under {} mrad. The verdicts below are decided \
-         from the draws by code: a controller is named ahead of another only where the \
-         bootstrap interval of their paired difference (same seed, same robot) excludes zero; \
-         otherwise \"no significant difference\"; \"=\" joins controllers identical on every \
-         draw. `population/runs.csv` holds every run.",
-        show(HOLDS_RAD, 1e3),
-        n = p.draws,
-        settings = settings_text(&p.tuned),
-    );
-    s.push('\n');
-    for scenario in paper::SCENARIOS {
-        let these: Vec<&Cell> = p.cells.iter().filter(|c| c.scenario == scenario).collect();
-        if these.is_empty() {
-            continue;
-        }
-        let _ = write!(
-            s,
-            "\n**{scenario}**\n\n| profile | controller | settling [ms] | never settles | overshoot [mrad] | steady state [mrad] | RMSE [mrad] | violation peak [mrad] | standing [mrad] | oscillation [mrad] | held | degraded |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n"
-        );
-        for c in these {
-            let _ = writeln!(
-                s,
-                "| {} | {} | {} | {}/{} | {} | {} | {} | {} | {} | {} | {}/{} | {} |",
-                c.profile,
-                c.controller,
-                cell_text(&c.settling_s, 1e3),
-                c.never_settles,
-                c.draws,
-                cell_text(&c.overshoot_rad, 1e3),
-                cell_text(&c.steady_state_rad, 1e3),
-                cell_text(&c.rmse_rad, 1e3),
-                cell_text(&c.peak_rad, 1e3),
-                cell_text(&c.standing_rad, 1e3),
-                cell_text(&c.oscillation_rad, 1e3),
-                c.holds,
-                c.draws,
-                c.degraded
-            );
-        }
-    }
-    if !p.claims.is_empty() {
-        s.push_str(
-            "\n**The paper's claims over the draws** (each claim's rule of the claims table above, \
-             decided on every draw; the fraction of draws on which it holds with its 95% Wilson \
-             interval: *holds* where the interval lies wholly above one half, *does not hold* \
-             wholly below, *mixed* otherwise):\n\n| figure | claim | ideal plant, over the \
-             seeds | hardware profile, over the robots |\n|---|---|---|---|\n",
-        );
-        for c in &p.claims {
-            let t = |f: &Option<ClaimFraction>| {
-                f.as_ref().map_or_else(|| "-".into(), ClaimFraction::text)
-            };
-            let _ = writeln!(
-                s,
-                "| {} | {} | {} | {} |",
-                c.figure,
-                c.claim,
-                t(&c.ideal),
-                t(&c.hardware)
-            );
-        }
-    }
-    s.push_str("\n**Who wins where, over the draws:**\n\n");
-    for (profile, lines) in &p.verdicts {
-        let _ = writeln!(s, "- *{profile}*:");
-        for l in lines {
-            let _ = writeln!(s, "  - {l}.");
-        }
-    }
-    s
-}
-
-/// Which settings the controllers ran with, in words.
-fn settings_text(tuned: &[(String, String)]) -> String {
-    if tuned.is_empty() {
-        return "Settings: the scenario files' (the hardware part's searched gains under the \
-                profile); the one tuning protocol (`ankle-mppi tune`) has not been run."
-            .into();
-    }
-    let mut s = String::from(
-        "Settings: those the one tuning protocol chose (`ankle-mppi tune`, \
-         `results/tuning/summary.md`: every controller the same 64-trial CMA-ES search on each \
-         profile, the same objective and bounds) for",
-    );
-    for profile in PROFILES {
-        let names: Vec<&str> = tuned
-            .iter()
-            .filter(|(p, _)| p == profile)
-            .map(|(_, c)| c.as_str())
-            .collect();
-        if !names.is_empty() {
-            let _ = write!(s, " {profile}: {};", names.join(", "));
-        }
-    }
-    s.pop();
-    s.push_str("; any other controller keeps the scenario files' settings.");
-    s
-}
-
-fn opt(v: Option<f64>) -> String {
-    v.map_or_else(String::new, |x| format!("{x:.9}"))
-}
-
-/// `runs.csv`: one row per run.
-fn runs_csv(samples: &[Sample]) -> String {
-    let mut s = String::from(
-        "profile,scenario,controller,draw,seed,unit,settling_feasible_s,overshoot_feasible_rad,steady_state_feasible_rad,rmse_feasible_rad,violation_peak_rad,violation_standing_rad,violation_oscillation_rad,fallback_ticks,degraded,saturated_ticks\n",
-    );
-    for r in samples {
-        let _ = writeln!(
-            s,
-            "{},{},{},{},{},{},{},{},{:.9},{:.9},{:.9},{:.9},{:.9},{},{},{}",
-            r.profile,
-            r.scenario,
-            r.controller,
-            r.draw,
-            r.seed,
-            r.unit.map_or_else(String::new, |u| u.to_string()),
-            opt(r.settling_feasible_s),
-            opt(r.overshoot_feasible_rad),
-            r.steady_state_feasible_rad,
-            r.rmse_feasible_rad,
-            r.violation_peak_rad,
-            r.violation_standing_rad,
-            r.violation_oscillation_rad,
-            r.fallback_ticks,
-            r.degraded,
-            r.saturated_ticks
-        );
-    }
-    s
-}
-
 /// Runs the study into `<results>/population/`.
 ///
 /// # Errors
@@ -901,8 +764,9 @@ pub fn run(
             })
         })
         .collect();
-    let tuned = tuned_pairs(paths)?;
-    let samples = run_jobs(paths, &jobs, gains, threads)?;
+    let tables = tuned_tables(paths)?;
+    let samples = run_jobs(paths, &jobs, gains, &tables, threads)?;
+    let tuned: Vec<(String, String)> = tables.into_iter().map(|(k, _)| k).collect();
     let cells = cells(&samples, limited);
     let verdicts = verdicts(&samples, &cells);
     let claims = claims_over(&samples);
@@ -972,124 +836,4 @@ impl Study for Part {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn sample(controller: &str, draw: u64, settle: f64, steady: f64) -> Sample {
-        Sample {
-            profile: "ideal",
-            scenario: "step".into(),
-            controller: controller.into(),
-            draw,
-            seed: draw + 1,
-            unit: None,
-            settling_feasible_s: Some(settle),
-            overshoot_feasible_rad: Some(0.0),
-            steady_state_feasible_rad: steady,
-            rmse_feasible_rad: 0.01,
-            violation_peak_rad: 0.0,
-            violation_standing_rad: 0.0,
-            violation_oscillation_rad: 0.0,
-            fallback_ticks: 0,
-            degraded: false,
-            saturated_ticks: 0,
-            metrics: RunMetrics::default(),
-        }
-    }
-
-    #[test]
-    fn a_claim_over_the_draws_is_decided_by_its_interval() {
-        assert_eq!(ClaimFraction::of(20, 20).unwrap().verdict, "holds");
-        assert_eq!(ClaimFraction::of(0, 20).unwrap().verdict, "does not hold");
-        // 12 of 20: the interval [39, 78] % holds one half.
-        let mixed = ClaimFraction::of(12, 20).unwrap();
-        assert_eq!(mixed.verdict, "mixed");
-        assert!(mixed.interval.0 < 0.5 && mixed.interval.1 > 0.5);
-        assert_eq!(ClaimFraction::of(15, 20).unwrap().verdict, "holds");
-        assert!(ClaimFraction::of(0, 0).is_none());
-    }
-
-    #[test]
-    fn each_draw_decides_the_papers_claims_with_the_same_rule() {
-        // MPPI respects the limit below the target on draws 0 and 1, not on draw 2.
-        let mut samples = Vec::new();
-        for (draw, violation) in [(0, 0.001), (1, 0.002), (2, 0.040)] {
-            let mut s = sample("mppi", draw, 0.1, 0.0);
-            s.scenario = "step_limit_below".into();
-            s.metrics.max_violation_rad = violation;
-            samples.push(s);
-        }
-        let claims = claims_over(&samples);
-        let c = claims
-            .iter()
-            .find(|c| c.claim == "MPPI respects a limit below the target")
-            .unwrap();
-        let f = c.ideal.as_ref().unwrap();
-        assert_eq!((f.holds, f.draws), (2, 3));
-        assert!(c.hardware.is_none(), "no hardware draws");
-        // A claim that needs the PD's run is not decided without it.
-        let pd = claims
-            .iter()
-            .find(|c| c.claim == "PD crosses a limit below the target")
-            .unwrap();
-        assert!(pd.ideal.is_none());
-    }
-
-    #[test]
-    fn a_win_needs_a_paired_difference_whose_interval_excludes_zero() {
-        let mut samples = Vec::new();
-        for d in 0..20 {
-            let noise = if d % 2 == 0 { 1e-3 } else { -1e-3 };
-            // a settles 10 ms before b on every draw; c is a's twin; e is a plus noise.
-            samples.push(sample("a", d, 0.050 + noise, 0.001));
-            samples.push(sample("b", d, 0.060 + noise, 0.001));
-            samples.push(sample("c", d, 0.050 + noise, 0.001));
-            samples.push(sample("e", d, 0.0502 + 3.0 * noise, 0.001));
-        }
-        let cells = cells(&samples, &[]);
-        let v = verdicts(&samples, &cells);
-        let line = &v[0].1[0];
-        assert!(line.contains("settles first: a = c (50.0 ["), "{line}");
-        assert!(line.contains("no significant difference from e"), "{line}");
-        // The steady state is identical for all four: one name list, no winner over the rest.
-        assert!(
-            line.contains("holds the target best: a = b = c = e"),
-            "{line}"
-        );
-
-        let only_ab: Vec<Sample> = samples
-            .iter()
-            .filter(|s| s.controller == "a" || s.controller == "b")
-            .cloned()
-            .collect();
-        let v = verdicts(&only_ab, &cells_of(&only_ab));
-        assert!(
-            v[0].1[0].contains("ahead of b on 20/20 draws"),
-            "{}",
-            v[0].1[0]
-        );
-    }
-
-    fn cells_of(s: &[Sample]) -> Vec<Cell> {
-        cells(s, &[])
-    }
-
-    #[test]
-    fn a_degraded_controller_wins_nothing() {
-        let mut samples = Vec::new();
-        for d in 0..5 {
-            let mut fast = sample("fast", d, 0.01, 0.0);
-            fast.degraded = d == 3;
-            samples.push(fast);
-            samples.push(sample("slow", d, 0.05, 0.0));
-        }
-        let cells = cells(&samples, &[]);
-        assert_eq!(cells[0].degraded, 1);
-        let line = &verdicts(&samples, &cells)[0].1[0];
-        assert!(line.contains("settles first: slow"), "{line}");
-        assert!(
-            line.contains("left out as degraded: fast (1/5 draws)"),
-            "{line}"
-        );
-    }
-}
+mod tests;
