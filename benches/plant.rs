@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use ankle_mppi::control::kind::BuildContext;
 use ankle_mppi::plant::kinematics::AnkleGeometry;
-use ankle_mppi::plant::table::PlantTable;
+use ankle_mppi::plant::profile::PlantTable;
 use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
 use ankle_mppi::sim::episode::{Episode, Pacing, run_episode};
 use ankle_mppi::sim::experiment::load_mapping;

@@ -13,8 +13,8 @@ use ankle_mppi::control::{
 use ankle_mppi::mapping::Mapping;
 use ankle_mppi::mapping::network::{MPPI_BATCH_PRECISION, MappingNetwork};
 use ankle_mppi::plant::Plant;
+use ankle_mppi::plant::profile::PlantTable;
 use ankle_mppi::plant::spec::Pair;
-use ankle_mppi::plant::table::PlantTable;
 use ankle_mppi::settings::{SettingError, Value};
 use ankle_mppi::sim::episode::{Episode, Pacing};
 use ankle_mppi::sim::experiment::Rig;

@@ -4,8 +4,8 @@
 use std::path::Path;
 
 use ankle_mppi::plant::kinematics::AnkleGeometry;
+use ankle_mppi::plant::profile::PlantTable;
 use ankle_mppi::plant::spec::PlantSpec;
-use ankle_mppi::plant::table::PlantTable;
 use ankle_mppi::plant::{Plant, PlantError, play_joint};
 use ankle_mppi::sim::episode::{Episode, Pacing, run_episode};
 use ankle_mppi::sim::reference::{Reference, ReferenceSpec};

@@ -21,7 +21,7 @@ use ankle_mppi::control::mppi::{
 use ankle_mppi::mapping::Mapping;
 use ankle_mppi::mapping::network::MappingNetwork;
 use ankle_mppi::plant::Plant;
-use ankle_mppi::plant::table::PlantTable;
+use ankle_mppi::plant::profile::PlantTable;
 use ankle_mppi::sim::episode::{Episode, Pacing, run_episode};
 use ankle_mppi::sim::metrics::{RunMetrics, evaluate};
 use ankle_mppi::sim::reference::{Reference, ReferenceSpec};

@@ -222,7 +222,7 @@ fn ticks_do_not_allocate() {
     // limits, pushes and random torques) allocate nothing per tick either.
     let text = "[[disturbance.push]]\ntime_s = 0.05\nduration_s = 0.01\ntorque_nm = [1.0, 0.0]\n\
                 [disturbance]\nrandom_torque_nm = 0.2\n";
-    let mut table = ankle_mppi::plant::table::PlantTable::new(text.parse().unwrap()).unwrap();
+    let mut table = ankle_mppi::plant::profile::PlantTable::new(text.parse().unwrap()).unwrap();
     table
         .set("profile", toml::Value::String("hardware".into()))
         .unwrap();

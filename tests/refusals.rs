@@ -172,8 +172,8 @@ fn an_event_before_the_run_or_in_its_last_ticks_is_refused() {
 // Item 13.
 #[test]
 fn pushes_are_as_faults_are_at_least_one_tick_and_inside_the_run() {
+    use ankle_mppi::plant::profile::PlantTable;
     use ankle_mppi::plant::robot::Robot;
-    use ankle_mppi::plant::table::PlantTable;
     let robot = |push: &str| {
         let spec = PlantTable::new(push.parse().unwrap())
             .unwrap()

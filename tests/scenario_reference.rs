@@ -7,7 +7,7 @@
 //! `b`"), so a file with a bogus key in a table gives that table's keys; the reference kinds
 //! come the same way from an unknown `kind`, the controller kinds from the registry, and the
 //! few keys read before serde sees a table from the constants beside the code that reads them
-//! (`registry::COMMON_KEYS`, `mppi::PRESET_KEY`, `plant::table::PROFILE_KEY`). The `[plant]`
+//! (`registry::COMMON_KEYS`, `mppi::PRESET_KEY`, `plant::profile::PROFILE_KEY`). The `[plant]`
 //! sub-tables are found by trying a bogus key in each key of a table.
 
 use std::collections::BTreeSet;
@@ -15,10 +15,10 @@ use std::path::Path;
 
 use ankle_mppi::control::mppi::{MODEL_FILE_KEY, PRESET_KEY, PRESETS};
 use ankle_mppi::control::registry::{self, COMMON_KEYS};
+use ankle_mppi::plant::profile::PROFILE_KEY;
 use ankle_mppi::plant::spec::{
     ActuatorSpec, DisturbanceSpec, GeometrySpec, MechanismSpec, PlantSpec, SensorSpec,
 };
-use ankle_mppi::plant::table::PROFILE_KEY;
 use ankle_mppi::settings::{Field, Settings, Shape, Value};
 use ankle_mppi::sim::reference::ReferenceSpec;
 use ankle_mppi::sim::scenario::Scenario;

@@ -585,7 +585,7 @@ fn a_sampling_sweep_writes_names_compares_the_schemes_and_shards_and_resumes() {
         assert_ne!(rows[k][error], rows[k + 2][error], "seed {k}");
     }
 
-    // The summary reads the names back: the index for lookups, the name for people.
+    // The summary reads the names back as typed choices; the index is only a plot position.
     let mppi: Vec<&sweep::Group> = single
         .summary
         .iter()
@@ -593,8 +593,11 @@ fn a_sampling_sweep_writes_names_compares_the_schemes_and_shards_and_resumes() {
         .collect();
     assert_eq!(mppi.len(), 2);
     for (g, (index, name)) in mppi.iter().zip([(0.0, "antithetic"), (1.0, "independent")]) {
-        assert_eq!(g.setting(Axis::mppi("sampling")), Some(index));
-        assert_eq!(g.setting_cell(Axis::mppi("sampling")), Some(name));
+        assert_eq!(
+            g.setting(Axis::mppi("sampling")),
+            Some(&ankle_mppi::settings::Value::Choice(name))
+        );
+        assert_eq!(g.position(Axis::mppi("sampling")), Some(index));
         assert_eq!(g.seeds, 2);
     }
     assert_ne!(

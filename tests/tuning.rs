@@ -10,8 +10,8 @@ use ankle_mppi::control::registry::ControllerSpec;
 use ankle_mppi::mapping::Mapping;
 use ankle_mppi::mapping::network::MappingNetwork;
 use ankle_mppi::plant::Plant;
+use ankle_mppi::plant::profile::PlantTable;
 use ankle_mppi::plant::spec::PlantSpec;
-use ankle_mppi::plant::table::PlantTable;
 use ankle_mppi::study::tuning::{self, MAX_SATURATED_FRACTION, TrialResult};
 
 fn root() -> &'static Path {

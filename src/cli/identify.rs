@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 
-use ankle_mppi::plant::table::PlantTable;
+use ankle_mppi::plant::profile::PlantTable;
 use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
 use ankle_mppi::sim::scenario::Scenario;
 use ankle_mppi::study::identify::{self, Plan, output};

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use ankle_mppi::control::kind::BuildContext;
 use ankle_mppi::plant::kinematics::AnkleGeometry;
-use ankle_mppi::plant::table::PlantTable;
+use ankle_mppi::plant::profile::PlantTable;
 use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
 use ankle_mppi::sim::experiment;
 use ankle_mppi::sim::scenario::Scenario;

@@ -17,11 +17,11 @@
 //! Imports [`crate::types`], [`crate::plant`] (the dataset and the exact map need the model's
 //! geometry) and [`crate::report`] (files).
 
+pub mod accuracy;
 pub mod dataset;
 pub mod exact;
 pub mod faulty;
 pub mod network;
-pub mod report;
 #[cfg(test)]
 pub(crate) mod test_support;
 pub mod train;

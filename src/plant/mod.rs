@@ -15,9 +15,9 @@ pub mod faults;
 pub mod kinematics;
 pub mod mujoco;
 pub mod population;
+pub mod profile;
 pub mod robot;
 pub mod spec;
-pub mod table;
 mod variant;
 
 pub use mujoco::{

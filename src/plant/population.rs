@@ -146,7 +146,7 @@ pub fn unit_of(v: &toml::Value) -> Result<u64, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plant::table::PlantTable;
+    use crate::plant::profile::PlantTable;
 
     #[test]
     fn a_unit_is_the_same_robot_every_time_and_another_unit_another() {

@@ -353,7 +353,7 @@ impl Robot {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plant::table::PlantTable;
+    use crate::plant::profile::PlantTable;
 
     fn m(psi: [f64; 2]) -> Measurement {
         Measurement {

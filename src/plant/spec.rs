@@ -22,12 +22,12 @@
 //! ```
 //!
 //! Every key is optional; an absent key is the ideal plant's value (no effect). A scenario
-//! that names a `profile` starts from that profile's table ([`crate::plant::table::PROFILES`]; the `hardware`
+//! that names a `profile` starts from that profile's table ([`crate::plant::profile::PROFILES`]; the `hardware`
 //! values and their sources are in `assets/profiles/hardware.toml`) and overrides any key.
 //! A value given for both motors (or both joints) is a pair `[left, right]` (`[pitch, roll]`)
 //! or one number for both ([`Pair`]), so that one sweep axis can move both.
 //!
-//! The table is kept as written ([`crate::plant::table::PlantTable`]) beside the resolved [`PlantSpec`], so that a
+//! The table is kept as written ([`crate::plant::profile::PlantTable`]) beside the resolved [`PlantSpec`], so that a
 //! sweep or `run --set` can change one key by its path (`plant.sensor.delay_ticks`) and the
 //! result is checked as a file would be. [`PlantSpec::validate`] refuses a bad value before
 //! anything runs, naming its key (a delay < 0, 0 encoder bits, a NaN friction, a geometry

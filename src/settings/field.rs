@@ -442,6 +442,53 @@ impl Field {
         })
     }
 
+    /// Reads a CSV cell back as [`Value::cell`] wrote it for this field: empty is
+    /// [`Value::Absent`], a name of a choice field, one number (both entries of a pair), or
+    /// `l;r` / `x;y;z`. A sweep's groups read their settings columns through it once, so
+    /// what they carry on is typed.
+    ///
+    /// # Errors
+    /// A cell this field's shape does not take, naming the field.
+    pub fn parse_cell(&self, cell: &str) -> Result<Value, SettingError> {
+        let wrong = || SettingError::WrongType {
+            path: self.name.to_string(),
+            value: format!("'{cell}'"),
+            expected: self.shape.expected(),
+        };
+        if cell.is_empty() {
+            return Ok(Value::Absent);
+        }
+        let reals = |n: usize| -> Result<Vec<f64>, SettingError> {
+            let v: Vec<f64> = cell
+                .split(';')
+                .map(|t| t.parse::<f64>().map_err(|_| wrong()))
+                .collect::<Result<_, _>>()?;
+            if v.len() == n { Ok(v) } else { Err(wrong()) }
+        };
+        Ok(match self.shape {
+            Shape::Real => Value::Real(reals(1)?[0]),
+            Shape::Count => Value::Count(cell.parse().map_err(|_| wrong())?),
+            Shape::Whole => Value::Whole(cell.parse().map_err(|_| wrong())?),
+            Shape::Pair if !cell.contains(';') => {
+                let x = reals(1)?[0];
+                Value::Pair([x, x])
+            }
+            Shape::Pair => {
+                let v = reals(2)?;
+                Value::Pair([v[0], v[1]])
+            }
+            Shape::Triple => {
+                let v = reals(3)?;
+                Value::Triple([v[0], v[1], v[2]])
+            }
+            Shape::Choice(names) => {
+                Value::Choice(names.iter().find(|n| **n == cell).ok_or_else(wrong)?)
+            }
+            Shape::Flag => Value::Flag(cell.parse().map_err(|_| wrong())?),
+            Shape::Composite => return Err(wrong()),
+        })
+    }
+
     /// A value as written on the command line or in a CSV cell: a name for a choice, else
     /// TOML (`0.1`, `[1, 2]`, `true`).
     ///

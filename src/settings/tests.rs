@@ -189,3 +189,34 @@ fn values_set_check_and_travel_as_cells_and_toml() {
     );
     assert!(Demo::FIELDS[0].parse_text("fast").is_err());
 }
+
+#[test]
+fn a_cell_reads_back_to_the_value_that_wrote_it() {
+    // Field order in Demo: temperature (real), rollouts (count), weight (pair), ..., scheme.
+    let cases: [(usize, Value); 7] = [
+        (0, Value::Real(0.06)),
+        (0, Value::Real(1e-5)),
+        (0, Value::Real(1e300)),
+        (1, Value::Count(200)),
+        (2, Value::Pair([0.5, 0.5])),
+        (2, Value::Pair([0.5, 1.0])),
+        (4, Value::Choice("free")),
+    ];
+    for (i, v) in cases {
+        let f = &Demo::FIELDS[i];
+        let back = f.parse_cell(&v.cell()).unwrap();
+        assert_eq!(back, v, "{} via '{}'", f.name, v.cell());
+        assert_eq!(back.cell(), v.cell());
+    }
+    assert_eq!(Demo::FIELDS[0].parse_cell("").unwrap(), Value::Absent);
+    for (i, bad) in [
+        (0, "0.1;0.2"),
+        (1, "2.5"),
+        (2, "1;2;3"),
+        (4, "loose"),
+        (0, "x"),
+    ] {
+        let err = Demo::FIELDS[i].parse_cell(bad).unwrap_err();
+        assert!(err.to_string().contains(Demo::FIELDS[i].name), "{err}");
+    }
+}

@@ -52,7 +52,7 @@ use crate::control::JointLimits;
 use crate::control::registry::ControllerSpec;
 use crate::plant::faults::FaultSpec;
 use crate::plant::kinematics::AnkleGeometry;
-use crate::plant::table::PlantTable;
+use crate::plant::profile::PlantTable;
 use crate::sim::reference::{Reference, ReferenceError, ReferenceSpec};
 
 /// The shortest run a scenario may ask for, s: 100 ticks at 1 kHz.

@@ -8,8 +8,8 @@ use std::fmt::Write;
 
 use crate::control::mppi::{MODEL_FILE_KEY, PRESET_KEY, PRESETS};
 use crate::control::registry;
+use crate::plant::profile::{PROFILE_KEY, PROFILES};
 use crate::plant::spec::{ActuatorSpec, DisturbanceSpec, GeometrySpec, MechanismSpec, SensorSpec};
-use crate::plant::table::{PROFILE_KEY, PROFILES};
 use crate::settings::{Field, Settings, Shape};
 
 /// The reference kinds a template can be written for, as `[reference] kind` names them.

@@ -29,7 +29,7 @@ use crate::control::registry::ControllerSpec;
 use crate::mapping::Mapping;
 use crate::plant::Plant;
 use crate::plant::kinematics::AnkleGeometry;
-use crate::plant::table::PlantTable;
+use crate::plant::profile::PlantTable;
 use crate::report::output::write_json_atomic;
 use crate::sim::episode::Pacing;
 use crate::sim::experiment;
@@ -471,10 +471,10 @@ pub fn markdown(hw: &HardwareSummary, ideal: &ScenarioMetrics, claims: &[Claim])
     s.push_str(&format!(
         "The paper's five scenarios again, on the robot as the `{}` profile makes it (`assets/profiles/hardware.toml`: {}; and, as on every plant here, one tick of measurement latency). Files: `results/{DIR}/<scenario>/`, the same as the ideal runs'. The controllers' mapping stays the nominal model's network.\n\n",
         hw.profile,
-        crate::plant::table::PlantTable::profile(&hw.profile)
+        crate::plant::profile::PlantTable::profile(&hw.profile)
             .map_or_else(|e| e.to_string(), |t| t.spec().describe()),
     ));
-    let (delay, bandwidth) = crate::plant::table::PlantTable::profile(&hw.profile)
+    let (delay, bandwidth) = crate::plant::profile::PlantTable::profile(&hw.profile)
         .map_or((0, 0.0), |t| mpc_round_trip(t.spec()));
     s.push_str(&format!("### Gains\n\nGains tuned on the ideal plant are not the ones an engineer would keep on this robot, so both controllers are searched again on it, by the one rule of `src/study/tuning.rs`: the 0.2 rad step, the least IAE over the second after it, trials with a torque at a motor limit (`ctrlrange` or the torque-speed limit) on more than 5% of the ticks excluded. The PD: a common (Kp, Kd) over the grid, then each joint. MPPI: its actuator PD (one Kp, Kd for both motors, the common pass over the same grid), every other setting the `step` scenario's. The searched gains are then set in every hardware scenario (`pd.kp`, `pd.kd` for the PD and the PD family built on its law: `pd_clip`, `pd_ramp`, `pd_cbf`; `mppi.kp`, `mppi.kd`); MPPI's temperature stays each scenario's own, the MPC keeps its weights; its fallback PD (a tick whose QP finds no solution) takes the PD's searched gains, and its model the profile's round trip (`mpc.delay_ticks` {delay}, `mpc.bandwidth_hz` {bandwidth}: `src/study/hardware.rs`, `mpc_round_trip`). Trials: `results/hardware/pd_tuning/trials.csv`, `results/hardware/mppi_tuning/trials.csv`.\n\n"));
     s.push_str("| controller | gains used on the ideal plant | their score on the hardware robot | gains searched on the hardware robot | their score | admissible trials | largest admissible Kp, Kd (common pass) |\n|---|---|---|---|---|---|---|\n");

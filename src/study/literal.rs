@@ -7,12 +7,11 @@
 //! numbers, with the seed spread) and the whole attribution grid.
 
 use std::collections::BTreeMap;
-use std::path::PathBuf;
 
 use serde::Serialize;
 
 use crate::study::paper;
-use crate::study::paths::{Paths, run_sweep_fresh};
+use crate::study::paths::{Paths, SweepRecord, run_committed_sweep};
 use crate::study::study::{SweepPart, SweepStudy};
 use crate::study::sweep::read_csv;
 
@@ -75,12 +74,9 @@ pub struct LiteralRow {
 /// The study's outcome.
 #[derive(Debug, Clone, Serialize)]
 pub struct LiteralStudy {
-    /// The sweep file.
-    pub file: PathBuf,
-    /// Runs.
-    pub grid_points: usize,
-    /// Wall time, s (measured).
-    pub seconds: f64,
+    /// The sweep's run.
+    #[serde(flatten)]
+    pub sweep: SweepRecord,
     /// Per scenario, plant and corner.
     pub rows: Vec<LiteralRow>,
 }
@@ -116,11 +112,10 @@ impl LiteralStudy {
 /// # Errors
 /// A bad sweep file, a failed run or write, a result file without the grid's columns.
 pub fn run(paths: &Paths) -> anyhow::Result<Option<LiteralStudy>> {
-    let file = paths.scenarios.join(LITERAL_SWEEP);
-    if !file.is_file() {
+    let Some(run) = run_committed_sweep(paths, LITERAL_SWEEP)? else {
         return Ok(None);
-    }
-    let (_, outcome) = run_sweep_fresh(paths, &file)?;
+    };
+    let outcome = &run.outcome;
     let (header, records) = read_csv(&outcome.csv)?;
     let col = |name: &str| {
         header
@@ -169,9 +164,7 @@ pub fn run(paths: &Paths) -> anyhow::Result<Option<LiteralStudy>> {
         })
         .collect();
     Ok(Some(LiteralStudy {
-        file,
-        grid_points: outcome.grid_points,
-        seconds: outcome.seconds,
+        sweep: run.record.clone(),
         rows,
     }))
 }
@@ -226,8 +219,8 @@ pub fn markdown(st: &LiteralStudy) -> String {
          limit above (0.21 rad): lambda 0.1.\n\n\
          | MPPI | plant | step settling [ms] | step overshoot [mrad] | step roll steady state [mrad] | limit below: violation [mrad] | limit above: violation [mrad] |\n\
          |---|---|---|---|---|---|---|\n",
-        st.file.display(),
-        st.grid_points,
+        st.sweep.file.display(),
+        st.sweep.grid_points,
     );
     for (name, choices) in [("ours", &DEFAULTS), ("paper_literal", &LITERAL)] {
         for fresh in [false, true] {
@@ -317,14 +310,8 @@ impl SweepStudy for LiteralStudy {
     fn markdown(&self) -> String {
         markdown(self)
     }
-    fn file(&self) -> &std::path::Path {
-        &self.file
-    }
-    fn grid_points(&self) -> usize {
-        self.grid_points
-    }
-    fn seconds(&self) -> f64 {
-        self.seconds
+    fn record(&self) -> &SweepRecord {
+        &self.sweep
     }
 }
 
@@ -348,9 +335,12 @@ mod tests {
 
     fn study(rows: Vec<LiteralRow>) -> LiteralStudy {
         LiteralStudy {
-            file: "literal.toml".into(),
-            grid_points: 0,
-            seconds: 0.0,
+            sweep: SweepRecord {
+                file: "literal.toml".into(),
+                grid_points: 0,
+                threads: None,
+                seconds: 0.0,
+            },
             rows,
         }
     }

@@ -41,6 +41,72 @@ pub fn toml_files(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
     Ok(files)
 }
 
+/// What a study records of a committed sweep's run: the file, its runs, the worker threads
+/// (where the study records them) and the wall time. Each study keeps it flattened into its
+/// own record, so its `summary.json` member keeps these keys at the top.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct SweepRecord {
+    /// The sweep file.
+    pub file: PathBuf,
+    /// Runs in the grid.
+    pub grid_points: usize,
+    /// Worker threads (recorded by the studies that show them).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub threads: Option<usize>,
+    /// Wall time of the sweep, s (measured).
+    pub seconds: f64,
+}
+
+/// A committed sweep run afresh: the checked sweep, its outcome (rows' summary over seeds)
+/// and its record.
+pub struct CommittedSweep {
+    /// The sweep as read.
+    pub sweep: Sweep,
+    /// What the run gave.
+    pub outcome: sweep::SweepOutcome,
+    /// What the study records of it.
+    pub record: SweepRecord,
+}
+
+impl CommittedSweep {
+    /// The groups of `controller` in `scenario`, in grid order.
+    pub fn groups<'a>(
+        &'a self,
+        scenario: &'a str,
+        controller: &'a str,
+    ) -> impl Iterator<Item = &'a sweep::Group> + 'a {
+        self.outcome
+            .summary
+            .iter()
+            .filter(move |g| g.scenario == scenario && g.controller == controller)
+    }
+}
+
+/// Runs the sweep file `file` (relative to the scenarios folder) from scratch into
+/// `<results>/sweep/<name>/` ([`run_sweep_fresh`]); None when the scenarios folder has no
+/// such file (a study that is not part of this reproduction).
+///
+/// # Errors
+/// A bad sweep file, a failed run or write.
+pub fn run_committed_sweep(paths: &Paths, file: &str) -> anyhow::Result<Option<CommittedSweep>> {
+    let file = paths.scenarios.join(file);
+    if !file.is_file() {
+        return Ok(None);
+    }
+    let (sweep, outcome) = run_sweep_fresh(paths, &file)?;
+    let record = SweepRecord {
+        file,
+        grid_points: outcome.grid_points,
+        threads: None,
+        seconds: outcome.seconds,
+    };
+    Ok(Some(CommittedSweep {
+        sweep,
+        outcome,
+        record,
+    }))
+}
+
 /// Runs the sweep file `file` from scratch into `<results>/sweep/<name>/`, with the model and
 /// weights of `paths`.
 ///

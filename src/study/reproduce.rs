@@ -37,7 +37,7 @@ use std::time::Instant;
 
 use crate::control::pd::PdSettings;
 use crate::mapping::Mapping;
-use crate::mapping::report::{self, EstimationErrors, ReportSettings};
+use crate::mapping::accuracy::{self, EstimationErrors, ReportSettings};
 use crate::plant::Plant;
 use crate::plant::spec::PlantSpec;
 use crate::report::measured::write_json_split;
@@ -472,14 +472,14 @@ pub fn write_mapping_report(
     exact: &dyn Mapping,
     dir: &Path,
 ) -> anyhow::Result<(EstimationErrors, EstimationErrors)> {
-    let trace = report::drive(plant, &[network, exact], &ReportSettings::default())?;
-    report::write_csv(&dir.join("trace.csv"), &trace)?;
+    let trace = accuracy::drive(plant, &[network, exact], &ReportSettings::default())?;
+    accuracy::write_csv(&dir.join("trace.csv"), &trace)?;
     figures::save(
         &figures::mapping_figure(&trace, 0),
         &dir.join("estimation.png"),
     )?;
-    let net = report::errors(&trace, 0);
-    let exact = report::errors(&trace, 1);
+    let net = accuracy::errors(&trace, 0);
+    let exact = accuracy::errors(&trace, 1);
     write_json_atomic(
         &dir.join("summary.json"),
         &serde_json::json!({

@@ -10,11 +10,9 @@
 //!   calibrated encoders. The answer: how the limit violation and the steady-state error grow
 //!   with the model error, per controller and mapping.
 
-use std::path::PathBuf;
-
 use serde::Serialize;
 
-use crate::study::paths::{Paths, run_sweep_fresh};
+use crate::study::paths::{Paths, SweepRecord, run_committed_sweep};
 use crate::study::study::{self, Context, WallTime, entry_of};
 use crate::study::sweep::{self, Failure};
 
@@ -42,16 +40,13 @@ pub struct ControllerRecord {
 /// One study's outcome.
 #[derive(Debug, Clone, Serialize)]
 pub struct Study {
-    /// The sweep file.
-    pub file: PathBuf,
+    /// The sweep's run.
+    #[serde(flatten)]
+    pub sweep: SweepRecord,
     /// Its name (results folder).
     pub name: String,
     /// What it varies.
     pub description: String,
-    /// Runs.
-    pub grid_points: usize,
-    /// Wall time, s (measured).
-    pub seconds: f64,
     /// Per scenario and controller.
     pub records: Vec<ControllerRecord>,
     /// The markdown for the summary: the boundary tables (and, for the mismatch study, the
@@ -61,16 +56,15 @@ pub struct Study {
 }
 
 fn run_one(paths: &Paths, file: &str, tables: &[(&str, &str)]) -> anyhow::Result<Option<Study>> {
-    let path = paths.scenarios.join(file);
-    if !path.is_file() {
+    let Some(run) = run_committed_sweep(paths, file)? else {
         return Ok(None);
-    }
-    let (sw, outcome) = run_sweep_fresh(paths, &path)?;
-    let bounds = sweep::boundaries(&sw, &outcome.summary);
-    let mut markdown = sweep::boundaries_markdown(&sw, &bounds);
+    };
+    let (sw, outcome) = (&run.sweep, &run.outcome);
+    let bounds = sweep::boundaries(sw, &outcome.summary);
+    let mut markdown = sweep::boundaries_markdown(sw, &bounds);
     for (metric, scenario) in tables {
         markdown.push_str(&sweep::metric_markdown(
-            &sw,
+            sw,
             &outcome.summary,
             metric,
             scenario,
@@ -99,11 +93,9 @@ fn run_one(paths: &Paths, file: &str, tables: &[(&str, &str)]) -> anyhow::Result
         })
         .collect();
     Ok(Some(Study {
-        file: path,
+        sweep: run.record.clone(),
         name: sw.name.clone(),
         description: sw.description.clone(),
-        grid_points: outcome.grid_points,
-        seconds: outcome.seconds,
         records,
         markdown,
     }))
@@ -137,7 +129,7 @@ pub fn markdown(studies: &[Study]) -> String {
     s.push_str(&format!(
         "A controller fails a bound at a grid point when its limit violation exceeds {} mrad \
          on any seed or it does not settle to its final value within {} s of the event on some \
-         seed (`src/study/sweep/robustness.rs`). Both controllers keep the gains tuned on the \
+         seed (`src/study/sweep/plant_axes.rs`). Both controllers keep the gains tuned on the \
          ideal plant. Figures: `results/sweep/<name>/robustness_<metric>.png`.\n",
         sweep::FAIL_VIOLATION_RAD * 1e3,
         sweep::FAIL_SETTLING_S
@@ -145,7 +137,7 @@ pub fn markdown(studies: &[Study]) -> String {
     for st in studies {
         s.push_str(&format!(
             "\n### {} ({}; {} runs)\n",
-            st.name, st.description, st.grid_points
+            st.name, st.description, st.sweep.grid_points
         ));
         s.push_str(&st.markdown);
     }
@@ -171,11 +163,11 @@ impl study::Study for Part {
                 .collect();
             let line = format!(
                 "sweep {} -> {}/sweep/{}/ ({} runs in {:.1} s): failing points {}",
-                st.file.display(),
+                st.sweep.file.display(),
                 ctx.paths.results.display(),
                 st.name,
-                st.grid_points,
-                st.seconds,
+                st.sweep.grid_points,
+                st.sweep.seconds,
                 failing.join(", ")
             );
             ctx.log(&line);
@@ -195,9 +187,9 @@ impl study::Study for Part {
         self.0
             .iter()
             .map(|st| WallTime {
-                part: format!("sweep `{}`", st.file.display()),
-                runs: Some(st.grid_points),
-                seconds: st.seconds,
+                part: format!("sweep `{}`", st.sweep.file.display()),
+                runs: Some(st.sweep.grid_points),
+                seconds: st.sweep.seconds,
                 threads: None,
             })
             .collect()

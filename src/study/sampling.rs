@@ -7,15 +7,14 @@
 //! scheme and N, the mean, spread and worst case over the seeds, draws
 //! `results/sweep/sampling/steady_state_vs_rollouts.png` and gives the summary its table.
 
-use std::path::PathBuf;
-
 use serde::Serialize;
 
 use crate::report::plot::{Figure, LegendPosition, LineStyle, Marker, Panel, RefLine, Series};
+use crate::settings::Value;
 use crate::study::figures;
 use crate::study::paper::MPPI_ROLL_STEADY_RAD as PAPER_ROLL_STEADY_RAD;
 use crate::study::paper::VIOLATION_BOUND_RAD;
-use crate::study::paths::{Paths, run_sweep_fresh};
+use crate::study::paths::{Paths, SweepRecord, run_committed_sweep};
 use crate::study::study::{SweepPart, SweepStudy};
 use crate::study::sweep::{Axis, Group};
 
@@ -58,14 +57,9 @@ pub struct SamplingRow {
 /// What the study found.
 #[derive(Debug, Clone, Serialize)]
 pub struct SamplingStudy {
-    /// The sweep file.
-    pub file: PathBuf,
-    /// Runs in the grid.
-    pub grid_points: usize,
-    /// Worker threads.
-    pub threads: usize,
-    /// Wall time of the sweep, s.
-    pub seconds: f64,
+    /// The sweep's run (its worker threads recorded).
+    #[serde(flatten)]
+    pub sweep: SweepRecord,
     /// Seconds of simulated time after each step (the shortened runs').
     pub after_event_s: f64,
     /// Per scheme, then by N.
@@ -78,34 +72,29 @@ pub struct SamplingStudy {
 /// # Errors
 /// A bad sweep file, a failed run or write.
 pub fn run(paths: &Paths) -> anyhow::Result<Option<SamplingStudy>> {
-    let file = paths.scenarios.join(SAMPLING_SWEEP);
-    if !file.exists() {
+    let Some(mut run) = run_committed_sweep(paths, SAMPLING_SWEEP)? else {
         return Ok(None);
-    }
-    let (sweep, outcome) = run_sweep_fresh(paths, &file)?;
-    let after_event_s = sweep
+    };
+    run.record.threads = Some(run.outcome.threads);
+    let after_event_s = run
+        .sweep
         .scenarios
         .iter()
         .find(|s| s.scenario.name == STEP)
         .map_or(0.0, |s| s.scenario.duration_s - s.reference.event_time());
-    let mppi = |scenario: &'static str| {
-        outcome
-            .summary
-            .iter()
-            .filter(move |g| g.scenario == scenario && g.controller == "mppi")
-    };
+    let mppi = |scenario: &'static str| run.groups(scenario, "mppi");
     let mut rows: Vec<SamplingRow> = mppi(STEP)
         .filter_map(|step| {
             // The same scheme and N (the scenarios' own lambda differ).
-            let same = |g: &&Group| {
-                [Axis::mppi("sampling"), Axis::mppi("rollouts")]
-                    .iter()
-                    .all(|&a| g.setting_cell(a) == step.setting_cell(a))
-            };
+            let same =
+                |g: &&Group| g.same_on(step, &[Axis::mppi("sampling"), Axis::mppi("rollouts")]);
             let limit = mppi(LIMIT).find(same)?;
             Some(SamplingRow {
-                sampling: step.setting_cell(Axis::mppi("sampling"))?.to_string(),
-                rollouts: step.setting(Axis::mppi("rollouts"))? as usize,
+                sampling: step.setting(Axis::mppi("sampling"))?.cell(),
+                rollouts: match step.setting(Axis::mppi("rollouts"))? {
+                    Value::Count(n) => *n as usize,
+                    _ => return None,
+                },
                 seeds: step.seeds,
                 roll_steady_mean_rad: step.mean_of(ROLL_STEADY)?,
                 roll_steady_std_rad: step.std_of(ROLL_STEADY)?,
@@ -118,15 +107,12 @@ pub fn run(paths: &Paths) -> anyhow::Result<Option<SamplingStudy>> {
         })
         .collect();
     rows.sort_by(|a, b| (&a.sampling, a.rollouts).cmp(&(&b.sampling, b.rollouts)));
+    let dir = run.outcome.csv.parent().unwrap_or(&paths.results);
     let study = SamplingStudy {
-        file,
-        grid_points: outcome.grid_points,
-        threads: outcome.threads,
-        seconds: outcome.seconds,
+        sweep: run.record.clone(),
         after_event_s,
         rows,
     };
-    let dir = outcome.csv.parent().unwrap_or(&paths.results);
     figures::save(&figure(&study), &dir.join("steady_state_vs_rollouts.png"))?;
     Ok(Some(study))
 }
@@ -217,8 +203,8 @@ pub fn figure(study: &SamplingStudy) -> Figure {
 pub fn markdown(study: &SamplingStudy) -> String {
     let mut s = format!(
         "\n## Sampling: mirrored pairs vs independent draws\n\n`{}` ({} runs; shortened runs, {:.0} s after each step; deadline off). Roll steady-state error: RMS over the last second of `step` (the paper's MPPI: 0.29 mrad). Violation: largest distance beyond the limit in `step_limit_below` (bound 5 mrad). Mean +/- standard deviation and worst over the seeds. Figure: `results/sweep/sampling/steady_state_vs_rollouts.png`.\n\n",
-        study.file.display(),
-        study.grid_points,
+        study.sweep.file.display(),
+        study.sweep.grid_points,
         study.after_event_s
     );
     s.push_str("| sampling | N | seeds | roll steady-state [mrad] | worst seed [mrad] | slowest settling [ms] | violation mean [mrad] | worst violation [mrad] |\n|---|---|---|---|---|---|---|---|\n");
@@ -252,24 +238,15 @@ impl SweepStudy for SamplingStudy {
     fn markdown(&self) -> String {
         markdown(self)
     }
-    fn file(&self) -> &std::path::Path {
-        &self.file
-    }
-    fn grid_points(&self) -> usize {
-        self.grid_points
-    }
-    fn seconds(&self) -> f64 {
-        self.seconds
-    }
-    fn threads(&self) -> Option<usize> {
-        Some(self.threads)
+    fn record(&self) -> &SweepRecord {
+        &self.sweep
     }
 
     fn timing_notes(&self) -> Option<String> {
         let mut s = format!(
             "\nMean tick in the sampling study (`{}`, {} at once):\n\n| sampling | N | tick mean [ms] |\n|---|---|---|\n",
-            self.file.display(),
-            self.threads
+            self.sweep.file.display(),
+            self.sweep.threads.unwrap_or(1)
         );
         for r in &self.rows {
             s.push_str(&format!(
@@ -315,10 +292,12 @@ mod tests {
             })
             .collect();
         SamplingStudy {
-            file: PathBuf::from("sweeps/sampling.toml"),
-            grid_points: 14,
-            threads: 2,
-            seconds: 1.0,
+            sweep: SweepRecord {
+                file: "sweeps/sampling.toml".into(),
+                grid_points: 14,
+                threads: Some(2),
+                seconds: 1.0,
+            },
             after_event_s: 2.0,
             rows,
         }

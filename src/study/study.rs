@@ -17,7 +17,7 @@ use crate::mapping::network::MappingNetwork;
 use crate::plant::Plant;
 use crate::plant::kinematics::AnkleGeometry;
 use crate::study::claims::{Claim, ScenarioMetrics};
-use crate::study::paths::Paths;
+use crate::study::paths::{Paths, SweepRecord};
 
 /// One part of `reproduce`.
 pub trait Study {
@@ -180,16 +180,8 @@ pub trait SweepStudy: Serialize + std::fmt::Debug + Sized {
     fn run(paths: &Paths) -> anyhow::Result<Option<Self>>;
     /// Its section of `summary.md`.
     fn markdown(&self) -> String;
-    /// The sweep file it ran.
-    fn file(&self) -> &std::path::Path;
-    /// The runs of its grid.
-    fn grid_points(&self) -> usize;
-    /// Its wall time, s.
-    fn seconds(&self) -> f64;
-    /// The worker threads, where the study records them.
-    fn threads(&self) -> Option<usize> {
-        None
-    }
+    /// What it records of its sweep's run (file, runs, threads, wall time).
+    fn record(&self) -> &SweepRecord;
     /// Its notes in `timing.md` after the wall-time table.
     fn timing_notes(&self) -> Option<String> {
         None
@@ -215,13 +207,14 @@ impl<S: SweepStudy> Study for SweepPart<S> {
     fn run(&mut self, ctx: &mut Context<'_>) -> anyhow::Result<()> {
         self.0 = S::run(ctx.paths)?;
         if let Some(st) = &self.0 {
+            let r = st.record();
             let line = format!(
                 "sweep {} -> {}/sweep/{}/ ({} runs in {:.1} s)",
-                st.file().display(),
+                r.file.display(),
                 ctx.paths.results.display(),
                 S::FOLDER,
-                st.grid_points(),
-                st.seconds()
+                r.grid_points,
+                r.seconds
             );
             ctx.log(&line);
         }
@@ -239,11 +232,14 @@ impl<S: SweepStudy> Study for SweepPart<S> {
     fn wall_times(&self) -> Vec<WallTime> {
         self.0
             .iter()
-            .map(|st| WallTime {
-                part: format!("sweep `{}`", st.file().display()),
-                runs: Some(st.grid_points()),
-                seconds: st.seconds(),
-                threads: st.threads(),
+            .map(|st| {
+                let r = st.record();
+                WallTime {
+                    part: format!("sweep `{}`", r.file.display()),
+                    runs: Some(r.grid_points),
+                    seconds: r.seconds,
+                    threads: r.threads,
+                }
             })
             .collect()
     }

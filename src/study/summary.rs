@@ -10,7 +10,7 @@ use serde::Serialize;
 use serde_json::Value;
 
 use crate::control::pd::PdSettings;
-use crate::mapping::report::EstimationErrors;
+use crate::mapping::accuracy::EstimationErrors;
 use crate::sim::metrics::RunMetrics;
 use crate::study::claims::ScenarioMetrics;
 use crate::study::paper::{self, VIOLATION_BOUND_RAD};
@@ -155,8 +155,8 @@ pub struct SweepSetting {
 impl SweepSetting {
     pub(crate) fn of(g: &sweep::Group) -> Self {
         Self {
-            temperature: g.setting(Axis::mppi("temperature")),
-            rollouts: g.setting(Axis::mppi("rollouts")),
+            temperature: g.position(Axis::mppi("temperature")),
+            rollouts: g.position(Axis::mppi("rollouts")),
             seeds: g.seeds,
             vibration_rad: g.mean_of("vibration_rad"),
             vibration_std_rad: g.std_of("vibration_rad"),

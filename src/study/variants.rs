@@ -4,13 +4,11 @@
 //! of what they change (vibration at the limit, violation, steady state, settling) against
 //! the paper's MPPI (rho 0, fixed lambda).
 
-use std::path::PathBuf;
-
 use serde::Serialize;
 
-use crate::study::paths::{Paths, run_sweep_fresh};
+use crate::study::paths::{Paths, SweepRecord, run_committed_sweep};
 use crate::study::study::{SweepPart, SweepStudy};
-use crate::study::sweep::Group;
+use crate::study::sweep::{Axis, Group};
 
 /// The sweep file, relative to the scenarios folder.
 pub const VARIANTS_SWEEP: &str = "sweeps/mppi_variants.toml";
@@ -37,20 +35,21 @@ pub struct VariantRow {
 /// The study's outcome.
 #[derive(Debug, Clone, Serialize)]
 pub struct VariantsStudy {
-    /// The sweep file.
-    pub file: PathBuf,
-    /// Runs.
-    pub grid_points: usize,
-    /// Wall time, s (measured).
-    pub seconds: f64,
+    /// The sweep's run.
+    #[serde(flatten)]
+    pub sweep: SweepRecord,
     /// Per scenario and variant.
     pub rows: Vec<VariantRow>,
 }
 
 fn row(g: &Group) -> Option<VariantRow> {
+    // The cell as the CSV has it (empty where the setting is absent).
     let cell = |name: &str| {
-        let i = g.setting_names.iter().position(|n| n == name)?;
-        g.settings.get(i).cloned()
+        let axis = Axis::mppi(name);
+        g.settings
+            .iter()
+            .find(|(a, _)| *a == axis)
+            .map(|(_, v)| v.cell())
     };
     Some(VariantRow {
         scenario: g.scenario.clone(),
@@ -68,21 +67,18 @@ fn row(g: &Group) -> Option<VariantRow> {
 /// # Errors
 /// A bad sweep file, a failed run or write.
 pub fn run(paths: &Paths) -> anyhow::Result<Option<VariantsStudy>> {
-    let file = paths.scenarios.join(VARIANTS_SWEEP);
-    if !file.is_file() {
+    let Some(run) = run_committed_sweep(paths, VARIANTS_SWEEP)? else {
         return Ok(None);
-    }
-    let (sweep, outcome) = run_sweep_fresh(paths, &file)?;
-    let rows = outcome
+    };
+    let rows = run
+        .outcome
         .summary
         .iter()
-        .filter(|g| g.controller == sweep.target)
+        .filter(|g| g.controller == run.sweep.target)
         .filter_map(row)
         .collect();
     Ok(Some(VariantsStudy {
-        file,
-        grid_points: outcome.grid_points,
-        seconds: outcome.seconds,
+        sweep: run.record,
         rows,
     }))
 }
@@ -100,8 +96,8 @@ pub fn markdown(st: &VariantsStudy) -> String {
          paper's MPPI.\n\n\
          | scenario | rho | ESS target | vibration [mrad] | max violation [mrad] | steady state [mrad] | settling [ms] |\n\
          |---|---|---|---|---|---|---|\n",
-        st.file.display(),
-        st.grid_points,
+        st.sweep.file.display(),
+        st.sweep.grid_points,
     );
     for r in &st.rows {
         s.push_str(&format!(
@@ -165,13 +161,7 @@ impl SweepStudy for VariantsStudy {
     fn markdown(&self) -> String {
         markdown(self)
     }
-    fn file(&self) -> &std::path::Path {
-        &self.file
-    }
-    fn grid_points(&self) -> usize {
-        self.grid_points
-    }
-    fn seconds(&self) -> f64 {
-        self.seconds
+    fn record(&self) -> &SweepRecord {
+        &self.sweep
     }
 }

@@ -61,7 +61,7 @@
 mod adam;
 mod backprop;
 mod data;
-mod settings;
+mod schedule;
 
 use std::time::Instant;
 
@@ -73,7 +73,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::mapping::network::{MappingNetwork, Metadata, NetworkError, SampleCounts};
 
-pub use settings::{LearningRateSchedule, TrainSettings};
+pub use schedule::{LearningRateSchedule, TrainSettings};
 
 use adam::Trainer;
 use backprop::Shape;

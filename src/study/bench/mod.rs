@@ -31,10 +31,10 @@ use crate::math::stats::quantile;
 use crate::sim::experiment;
 
 mod measure;
-mod table;
+mod report;
 
 pub use measure::*;
-pub use table::*;
+pub use report::*;
 
 /// The paper's tick budget (its timeout), seconds.
 pub const BUDGET_S: f64 = 0.00085;

@@ -10,7 +10,7 @@ use anyhow::Context as _;
 use serde::Serialize;
 
 use crate::control::mppi::ActuatorModel;
-use crate::plant::table::PlantTable;
+use crate::plant::profile::PlantTable;
 use crate::report::output::write_atomic;
 use crate::report::plot::render_png;
 use crate::study::identify::output::{FIGURE_FILE, MODEL_FILE, model_toml, prediction_figure};

@@ -8,7 +8,7 @@
 //! seeded procedure ([`crate::mapping::train`] with its defaults, only `hidden` and
 //! `activation` changed) on the committed dataset, and each is measured:
 //!
-//! - **accuracy** on the Fig. 3 drive ([`crate::mapping::report`]): position and velocity
+//! - **accuracy** on the Fig. 3 drive ([`crate::mapping::accuracy`]): position and velocity
 //!   RMSE and max against MuJoCo's truth;
 //! - **Jacobian error** against the exact map's ([`crate::mapping::exact`]) at every measured
 //!   actuator state of the same drive (10,001 points): RMS over the entries and the largest
@@ -40,7 +40,7 @@
 mod figure;
 pub mod knee;
 pub mod measure;
-mod table;
+mod report;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -51,10 +51,10 @@ use nalgebra::Vector2;
 use serde::Serialize;
 
 use crate::mapping::Mapping;
+use crate::mapping::accuracy::{self, EstimationErrors, MappingTrace, ReportSettings};
 use crate::mapping::dataset::{self, DEFAULT_DATASET};
 use crate::mapping::exact::ExactMapping;
 use crate::mapping::network::{Activation, MPPI_BATCH_PRECISION, MappingNetwork};
-use crate::mapping::report::{self, EstimationErrors, MappingTrace, ReportSettings};
 use crate::mapping::train::{self, TrainSettings};
 use crate::plant::Plant;
 use crate::plant::kinematics::AnkleGeometry;
@@ -69,7 +69,7 @@ use crate::study::study::{Study, entry_of};
 
 pub use knee::{Knee, KneePoint, knee};
 pub use measure::{NetworkTiming, TimingSettings};
-pub use table::markdown;
+pub use report::markdown;
 
 /// Where the study's trained networks live, relative to a checkout.
 pub const STUDY_WEIGHTS_DIR: &str = "assets/mapping_study";
@@ -430,7 +430,7 @@ pub fn run(
         .map(|n| n.as_ref() as &dyn Mapping)
         .collect();
     mappings.push(&exact);
-    let trace = report::drive(&mut plant, &mappings, &ReportSettings::default())?;
+    let trace = accuracy::drive(&mut plant, &mappings, &ReportSettings::default())?;
 
     let mut rows = Vec::new();
     for (k, (spec, network)) in opts.networks.iter().zip(&networks).enumerate() {
@@ -464,7 +464,7 @@ pub fn run(
             paper: spec.is_paper(),
             epochs: m.epochs,
             validation_rmse_rad: m.validation_rmse,
-            fig3: report::errors(&trace, k),
+            fig3: accuracy::errors(&trace, k),
             jacobian_rms,
             jacobian_max,
             step,
@@ -510,12 +510,12 @@ pub fn run(
     };
     replace_folder(&paths.results, "mapping_study", |dir| {
         write_json_atomic(&dir.join("metrics.json"), &study)?;
-        table::write_metrics_csv(&dir.join("metrics.csv"), &study.rows)?;
+        report::write_metrics_csv(&dir.join("metrics.csv"), &study.rows)?;
         write_json_atomic(&dir.join("timing.json"), &measured)?;
-        table::write_timing_csv(&dir.join("timing.csv"), &measured.networks)?;
+        report::write_timing_csv(&dir.join("timing.csv"), &measured.networks)?;
         crate::report::output::write_atomic(
             &dir.join("timing.md"),
-            table::timing_markdown(&study, &measured).as_bytes(),
+            report::timing_markdown(&study, &measured).as_bytes(),
         )?;
         figure::save(
             &study.rows,

@@ -20,12 +20,12 @@
 
 #[cfg(feature = "render")]
 mod encode;
+pub mod options;
 #[cfg(feature = "render")]
 pub mod overlay;
 #[cfg(feature = "render")]
 pub mod panel;
 pub mod rig;
-pub mod settings;
 pub mod trace;
 
 use std::path::{Path, PathBuf};
@@ -33,7 +33,7 @@ use std::path::{Path, PathBuf};
 use crate::plant::Plant;
 use crate::sim::scenario::Scenario;
 
-pub use settings::{CameraSettings, ClipSettings};
+pub use options::{CameraSettings, ClipSettings};
 pub use trace::{Pose, TracePoses};
 
 /// What to install where rendering is not available.

@@ -7,8 +7,8 @@ use mujoco_rs::prelude::*;
 use mujoco_rs::renderer::MjRenderer;
 
 use super::RenderError;
+use super::options::CameraSettings;
 use super::rig::{Projection, Rig};
-use super::settings::CameraSettings;
 use super::trace::Pose;
 
 /// A rendered view: RGB rows top to bottom, the depth along the view axis (m) where asked

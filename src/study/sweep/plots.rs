@@ -10,9 +10,10 @@ use crate::study::figures::{controller_label, kind_colour};
 
 use super::axes::Axis;
 use super::file::Sweep;
-use super::robustness::robustness_figures;
+use super::plant_axes::robustness_figures;
 use super::rows::stat_columns;
 use super::summary::Group;
+use crate::settings::Value;
 
 /// A metric's plot label and the factor to its display unit (rad -> mrad, s -> ms).
 pub fn metric_label(metric: &str) -> (String, f64) {
@@ -123,21 +124,21 @@ pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
         None if swept.len() >= 2 => (swept[0].0, swept[1].0),
         None => (swept[0].0, swept[0].0),
     };
-    let values_of = |a: Axis| -> Vec<f64> {
+    let values_of = |a: Axis| -> Vec<Value> {
         sweep
             .axes
             .iter()
             .find(|(x, _)| *x == a)
-            .map_or_else(Vec::new, |(_, v)| v.iter().map(|v| a.position(v)).collect())
+            .map_or_else(Vec::new, |(_, v)| v.clone())
     };
     let (xs, ys) = (values_of(ax), values_of(ay));
     // The other swept axes: one panel per combination.
-    let others: Vec<(Axis, Vec<f64>)> = swept
+    let others: Vec<(Axis, Vec<Value>)> = swept
         .iter()
         .filter(|(a, _)| *a != ax && *a != ay)
-        .map(|(a, v)| (*a, v.iter().map(|v| a.position(v)).collect()))
+        .map(|(a, v)| (*a, v.to_vec()))
         .collect();
-    let mut combos: Vec<Vec<(Axis, f64)>> = vec![Vec::new()];
+    let mut combos: Vec<Vec<(Axis, Value)>> = vec![Vec::new()];
     for (a, vs) in &others {
         combos = combos
             .into_iter()
@@ -218,7 +219,7 @@ pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
             for combo in &combos {
                 let combo_text: Vec<String> = combo
                     .iter()
-                    .map(|(a, v)| format!("{} = {}", a.symbol(), a.position_label(*v)))
+                    .map(|(a, v)| format!("{} = {}", a.symbol(), a.value_label(v)))
                     .collect();
                 let mut title = name.clone();
                 if !combo_text.is_empty() {
@@ -263,7 +264,7 @@ pub fn plot_figures(sweep: &Sweep, groups: &[Group]) -> Vec<(String, Figure)> {
 /// other swept axes.
 struct PanelMetric<'a> {
     scenario: &'a str,
-    combo: &'a [(Axis, f64)],
+    combo: &'a [(Axis, Value)],
     metric: &'a str,
     scale: f64,
     label: &'a str,
@@ -277,8 +278,8 @@ struct PanelMaker<'a> {
     groups: &'a [Group],
     ax: Axis,
     ay: Axis,
-    xs: Vec<f64>,
-    ys: Vec<f64>,
+    xs: Vec<Value>,
+    ys: Vec<Value>,
     target_label: String,
     target_colour: RGBColor,
     spread: bool,
@@ -286,13 +287,13 @@ struct PanelMaker<'a> {
 
 impl PanelMaker<'_> {
     /// The swept controller's groups of `scenario` at the `fixed` axis values.
-    fn find(&self, scenario: &str, fixed: &[(Axis, f64)]) -> Vec<&Group> {
+    fn find(&self, scenario: &str, fixed: &[(Axis, Value)]) -> Vec<&Group> {
         self.groups
             .iter()
             .filter(|g| {
                 g.scenario == scenario
                     && g.controller == self.sweep.target
-                    && fixed.iter().all(|(a, v)| g.setting(*a) == Some(*v))
+                    && fixed.iter().all(|(a, v)| g.setting(*a) == Some(v))
             })
             .collect()
     }
@@ -301,7 +302,7 @@ impl PanelMaker<'_> {
     /// axis has no scale for a line, so it gets one row of cells).
     fn heatmap(&self, what: &PanelMetric<'_>) -> Panel {
         let (ax, ay) = (self.ax, self.ay);
-        let rows: Vec<Option<f64>> = if ax != ay {
+        let rows: Vec<Option<Value>> = if ax != ay {
             self.ys.iter().copied().map(Some).collect()
         } else {
             vec![None]
@@ -324,14 +325,14 @@ impl PanelMaker<'_> {
         }
         let (y_labels, y_label) = if ax != ay {
             (
-                self.ys.iter().map(|&y| ay.position_label(y)).collect(),
+                self.ys.iter().map(|y| ay.value_label(y)).collect(),
                 ay.label(),
             )
         } else {
             (vec![self.target_label.clone()], String::new())
         };
         Panel::heatmap(
-            self.xs.iter().map(|&x| ax.position_label(x)).collect(),
+            self.xs.iter().map(|x| ax.value_label(x)).collect(),
             y_labels,
             grid,
             what.label.to_string(),
@@ -356,7 +357,7 @@ impl PanelMaker<'_> {
             let Some(g) = g.first() else { continue };
             let m = g.mean_of(what.metric).map_or(f64::NAN, |v| v * what.scale);
             let s = g.std_of(what.metric).map_or(0.0, |v| v * what.scale);
-            px.push(x);
+            px.push(ax.position(&x));
             py.push(m);
             lo.push(m - s);
             hi.push(m + s);
@@ -388,9 +389,9 @@ impl PanelMaker<'_> {
                 LineStyle::dashed(kind_colour(b.kind), 2),
             ));
         }
-        let positive = self.xs.iter().all(|&x| x > 0.0);
-        let (mn, mx) = self
-            .xs
+        let xs: Vec<f64> = self.xs.iter().map(|x| ax.position(x)).collect();
+        let positive = xs.iter().all(|&x| x > 0.0);
+        let (mn, mx) = xs
             .iter()
             .fold((f64::INFINITY, 0.0_f64), |(a, b), &x| (a.min(x), b.max(x)));
         if positive && mx / mn >= 10.0 {

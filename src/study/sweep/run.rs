@@ -17,9 +17,9 @@ use crate::sim::metrics::{RunMetrics, evaluate};
 use super::file::{LARGE_GRID_POINTS, LONG_SWEEP_S, Sweep, SweepError};
 use super::grid::{GridInputs, Point, Shard};
 use super::metrics::{SweepMetrics, sweep_metrics};
+use super::plant_axes::{boundaries, boundaries_markdown};
 use super::plots::write_plots;
 use super::provenance::{self, SweepProvenance};
-use super::robustness::{boundaries, boundaries_markdown};
 use super::rows::{
     KEY_COLUMNS, MEASURED_COLUMNS, check_existing, check_holds, columns, cost, failed_cells,
     point_cells, read_csv, result_cells, with_check, write_csv,
@@ -374,7 +374,7 @@ fn whole_grid_files(
 ) -> anyhow::Result<(Vec<Group>, Vec<PathBuf>)> {
     let mut written = Vec::new();
     let plant = sweep.variant_columns();
-    let summary = summarise(sweep.kind, &plant, all);
+    let summary = summarise(sweep.kind, &plant, all)?;
     let path = out_dir.join("summary.csv");
     write_summary_csv(sweep.kind, &plant, &path, &summary)?;
     written.push(path);

@@ -5,6 +5,7 @@ use std::path::Path;
 
 use crate::control::kind::ControllerKind;
 use crate::report::output::write_atomic_with;
+use crate::settings::{SettingError, Value};
 
 use super::axes::{Axis, opt_num};
 use super::file::Sweep;
@@ -24,10 +25,10 @@ pub struct Group {
     /// [`VariantAxis`](super::axes::VariantAxis)) and this group's cells in them (none without
     /// such axes).
     pub variant: Vec<(String, String)>,
-    /// The names of the settings columns (the swept kind's sweepable settings).
-    pub setting_names: Vec<String>,
-    /// The setting cells, one per name (empty for a baseline).
-    pub settings: Vec<String>,
+    /// The swept kind's sweepable settings, each axis with this group's value, read back from
+    /// the CSV once, typed ([`Field::parse_cell`](crate::settings::Field::parse_cell));
+    /// [`Value::Absent`] for a baseline's empty cells.
+    pub settings: Vec<(Axis, Value)>,
     /// Seeds averaged.
     pub seeds: usize,
     /// Of them, runs whose simulation diverged (a `status` of `diverged: ...`, no numbers).
@@ -63,37 +64,46 @@ impl Group {
         self.max[i]
     }
 
-    /// The value of a setting (None for PD) as its position on a plot's scale: the number,
-    /// or for a categorical axis the index of its name ([`Axis::position`]);
-    /// [`Group::setting_cell`] gives the cell.
-    pub fn setting(&self, axis: Axis) -> Option<f64> {
-        let v = axis.parse_value(self.setting_cell(axis)?).ok()?;
-        Some(axis.position(&v))
+    /// A setting's value (None where absent: a baseline's).
+    pub fn setting(&self, axis: Axis) -> Option<&Value> {
+        self.settings
+            .iter()
+            .find(|(a, _)| *a == axis)
+            .map(|(_, v)| v)
+            .filter(|v| **v != Value::Absent)
     }
 
-    /// A setting as its CSV cell, e.g. "200" or "independent" (None for PD).
-    pub fn setting_cell(&self, axis: Axis) -> Option<&str> {
-        let i = self.setting_names.iter().position(|n| n == axis.name())?;
-        Some(self.settings.get(i)?.as_str()).filter(|c| !c.is_empty())
+    /// A setting as its position on a plot's scale: the number, or for a categorical axis
+    /// the index of its name ([`Axis::position`]); None where absent.
+    pub fn position(&self, axis: Axis) -> Option<f64> {
+        self.setting(axis).map(|v| axis.position(v))
+    }
+
+    /// Whether two groups have the same value on each of `axes`.
+    pub fn same_on(&self, other: &Group, axes: &[Axis]) -> bool {
+        axes.iter().all(|&a| self.setting(a) == other.setting(a))
     }
 }
 
 /// Groups rows (in grid order) by everything but the seed and averages every stat column;
 /// `kind` is the swept controller's (its settings are the settings columns), `plant` the
 /// scenario axes' columns ([`Sweep::variant_columns`]).
+///
+/// # Errors
+/// A settings cell its field does not take (a result file edited by hand).
 pub fn summarise(
     kind: &'static ControllerKind,
     plant: &[String],
     rows: &[Vec<String>],
-) -> Vec<Group> {
+) -> Result<Vec<Group>, SettingError> {
     let header = columns(kind, plant);
     let col = |name: &str| header.iter().position(|c| c == name).expect("a column");
     let stats = stat_columns();
     let stat_idx: Vec<usize> = stats.iter().map(|s| col(s)).collect();
     let status = col(STATUS_COLUMN);
     let plant_range = KEY_COLUMNS.len()..KEY_COLUMNS.len() + plant.len();
-    let settings = plant_range.end..plant_range.end + Axis::all(kind).len();
-    let setting_names: Vec<String> = header[settings.clone()].to_vec();
+    let axes = Axis::all(kind);
+    let settings = plant_range.end..plant_range.end + axes.len();
     let mut order: Vec<Vec<String>> = Vec::new();
     let mut groups: BTreeMap<Vec<String>, Vec<&Vec<String>>> = BTreeMap::new();
     for row in rows {
@@ -134,7 +144,12 @@ pub fn summarise(
                 }
             }
             let n_plant = plant.len();
-            Group {
+            let settings = axes
+                .iter()
+                .zip(&key[2 + n_plant..])
+                .map(|(&a, cell)| Ok((a, a.field().parse_cell(cell)?)))
+                .collect::<Result<_, SettingError>>()?;
+            Ok(Group {
                 scenario: key[0].clone(),
                 controller: key[1].clone(),
                 variant: plant
@@ -142,8 +157,7 @@ pub fn summarise(
                     .cloned()
                     .zip(key[2..2 + n_plant].iter().cloned())
                     .collect(),
-                setting_names: setting_names.clone(),
-                settings: key[2 + n_plant..].to_vec(),
+                settings,
                 seeds: members.len(),
                 diverged: members
                     .iter()
@@ -156,7 +170,7 @@ pub fn summarise(
                 mean,
                 std,
                 max,
-            }
+            })
         })
         .collect()
 }
@@ -189,7 +203,7 @@ pub(super) fn write_summary_csv(
             for g in groups {
                 let mut row = vec![g.scenario.clone(), g.controller.clone()];
                 row.extend(g.variant.iter().map(|(_, c)| c.clone()));
-                row.extend(g.settings.iter().cloned());
+                row.extend(g.settings.iter().map(|(_, v)| v.cell()));
                 row.push(g.seeds.to_string());
                 for (m, s) in g.mean[columns.clone()].iter().zip(&g.std[columns.clone()]) {
                     row.push(opt_num(*m));
@@ -239,7 +253,7 @@ pub fn least_vibration(
         .find(|g| {
             reference.iter().all(|(name, v)| {
                 Axis::named(&crate::control::mppi::KIND, name)
-                    .is_some_and(|a| g.setting(a) == Some(*v))
+                    .is_some_and(|a| g.position(a) == Some(*v))
             })
         })
         .map(|g| (*g).clone());
@@ -307,11 +321,10 @@ pub fn best_settings_text(sweep: &Sweep, groups: &[Group]) -> String {
                 .map(|(k, c)| format!("{k} = {c}"))
                 .collect();
             settings.extend(
-                Axis::all(sweep.kind)
+                g.settings
                     .iter()
-                    .zip(&g.settings)
-                    .filter(|(a, _)| sweep.axes.iter().any(|(b, _)| b == *a))
-                    .map(|(a, cell)| format!("{} = {cell}", a.name())),
+                    .filter(|(a, _)| sweep.axes.iter().any(|(b, _)| b == a))
+                    .map(|(a, v)| format!("{} = {}", a.name(), v.cell())),
             );
             let mut line = format!("  {label}: best {} ({})", show(v), settings.join(", "));
             if left_out > 0 {

@@ -1,6 +1,7 @@
 use std::path::Path;
 
 use crate::control::JointLimits;
+use crate::settings::Value;
 use crate::sim::reference::{Reference, ReferenceSpec};
 use crate::sim::trace::Trace;
 
@@ -333,21 +334,22 @@ fn a_sweep_ends_with_the_best_setting_per_metric_and_the_baselines_beside_it() {
     let s = Sweep::parse(text, "b.toml", &SweepOverrides::default(), &dir).unwrap();
     let stats = stat_columns();
     let at = stats.iter().position(|c| *c == "vibration_rad").unwrap();
-    let group = |controller: &str, temperature: &str, vibration: f64| {
+    let group = |controller: &str, temperature: f64, vibration: f64| {
         let mut mean = vec![None; stats.len()];
         mean[at] = Some(vibration);
-        let mut settings: Vec<String> = Axis::all(s.kind).iter().map(|_| "x".into()).collect();
-        settings[0] = temperature.into();
+        let settings = Axis::all(s.kind)
+            .into_iter()
+            .enumerate()
+            .map(|(i, a)| match i {
+                0 if controller != "pd" => (a, Value::Real(temperature)),
+                _ => (a, Value::Absent),
+            })
+            .collect();
         Group {
             scenario: "step".into(),
             controller: controller.into(),
             variant: Vec::new(),
-            setting_names: Vec::new(),
-            settings: if controller == "pd" {
-                Vec::new()
-            } else {
-                settings
-            },
+            settings,
             seeds: 1,
             diverged: 0,
             degraded: 0,
@@ -357,9 +359,9 @@ fn a_sweep_ends_with_the_best_setting_per_metric_and_the_baselines_beside_it() {
         }
     };
     let groups = [
-        group("mppi", "0.1", 2e-3),
-        group("mppi", "1", 0.5e-3),
-        group("pd", "", 3e-14),
+        group("mppi", 0.1, 2e-3),
+        group("mppi", 1.0, 0.5e-3),
+        group("pd", 0.0, 3e-14),
     ];
     let out = best_settings_text(&s, &groups);
     assert!(

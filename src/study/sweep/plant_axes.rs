@@ -8,6 +8,7 @@
 //! settled).
 
 use crate::report::plot::{Figure, Panel};
+use crate::settings::Value;
 use crate::study::figures::controller_label;
 
 use super::axes::{Axis, VariantAxis};
@@ -88,7 +89,7 @@ fn multi_valued(sweep: &Sweep) -> Vec<usize> {
 struct SeriesKey {
     scenario: String,
     controller: String,
-    settings: Vec<String>,
+    settings: Vec<(Axis, Value)>,
     /// (axis index, cell) of the further axes.
     others: Vec<(usize, String)>,
 }
@@ -139,9 +140,10 @@ fn series_label(sweep: &Sweep, key: &SeriesKey) -> String {
         .swept_axes()
         .iter()
         .filter_map(|(a, _)| {
-            let i = Axis::all(sweep.kind).iter().position(|x| x == a)?;
-            let cell = settings.get(i).filter(|c| !c.is_empty())?;
-            Some(format!("{} = {cell}", a.symbol()))
+            let (_, v) = settings
+                .iter()
+                .find(|(x, v)| x == a && *v != Value::Absent)?;
+            Some(format!("{} = {}", a.symbol(), v.cell()))
         })
         .collect();
     if !swept.is_empty() {
