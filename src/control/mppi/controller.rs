@@ -286,6 +286,62 @@ impl Mppi {
     }
 }
 
+/// The steps of a tick that need the whole controller.
+impl Mppi {
+    /// Step 5: Eq. (4)'s weights over the first `used` rollouts, the adaptive temperature
+    /// (with an ESS target), and u <- u + sum w du. Returns how many rollouts had a finite
+    /// cost (with none, u is left as it was).
+    fn update_plan(&mut self, used: usize) -> usize {
+        let horizon = self.settings.horizon;
+        let c = &mut self.cache;
+        let finite =
+            path_integral_weights(&c.costs[..used], self.temperature, &mut c.weights[..used]);
+        if self.settings.ess_target > 0.0 && finite > 0 {
+            // ESS of the normalised weights, as a fraction of the rollouts used.
+            let ess = 1.0 / c.weights[..used].iter().map(|w| w * w).sum::<f64>();
+            let step =
+                self.settings.temperature_rate * (self.settings.ess_target - ess / used as f64);
+            self.temperature =
+                (self.temperature * step.exp()).clamp(MIN_TEMPERATURE, MAX_TEMPERATURE);
+        }
+        if finite > 0 {
+            with_horizon!(horizon, T => weighted_update::<T>(c, used));
+            for (h, u) in c.nominal.iter_mut().enumerate() {
+                *u += Vector2::new(c.step_left[h], c.step_right[h]);
+            }
+        }
+        finite
+    }
+
+    /// Warm start for the next tick: u_h <- u_{h+1}, the last element repeated, so a
+    /// velocity plan (a ramp, a sine) carries on past the horizon instead of being pulled
+    /// to zero at every shift. With rollout steps of m ticks the plan moves on by one tick,
+    /// a fraction 1/m of a step.
+    fn shift_plan(&mut self) {
+        let c = &mut self.cache;
+        let substeps = self.substeps;
+        if substeps == 1 {
+            c.nominal.copy_within(1.., 0);
+            if self.settings.shift == Shift::Zero
+                && let Some(last) = c.nominal.last_mut()
+            {
+                *last = Vector2::zeros();
+            }
+        } else {
+            let a = 1.0 / substeps as f64;
+            for h in 1..c.nominal.len() {
+                let (prev, next) = (c.nominal[h - 1], c.nominal[h]);
+                c.nominal[h - 1] = prev + (next - prev) * a;
+            }
+            if self.settings.shift == Shift::Zero
+                && let Some(last) = c.nominal.last_mut()
+            {
+                *last *= 1.0 - a;
+            }
+        }
+    }
+}
+
 impl Controller for Mppi {
     fn name(&self) -> &str {
         "mppi"
@@ -331,7 +387,6 @@ impl Controller for Mppi {
 
         let horizon = self.settings.horizon;
         let deadline = self.settings.deadline_s;
-        let chunks = rollouts.div_ceil(chunk);
         let (lower, upper) = limits.map_or(([f64::NEG_INFINITY; 2], [f64::INFINITY; 2]), |l| {
             (l.lower().into(), l.upper().into())
         });
@@ -374,50 +429,18 @@ impl Controller for Mppi {
             .as_ref()
             .filter(|_| rollouts >= self.settings.parallel_min_rollouts);
 
-        // Steps 1-4 chunk by chunk; at least one chunk is always evaluated so that every tick
-        // improves u, and the clock is read only between chunks.
-        let evaluated = if let Some(pool) = parallel {
-            // Chunks are handed out in order, and a thread checks the clock before taking
-            // one, so the chunks evaluated are always a prefix 0..taken.
-            let next = AtomicUsize::new(0);
-            pool.run(&|_| {
-                loop {
-                    if next.load(Ordering::Relaxed) > 0
-                        && deadline.is_finite()
-                        && start.elapsed().as_secs_f64() > deadline
-                    {
-                        break;
-                    }
-                    let k = next.fetch_add(1, Ordering::Relaxed);
-                    if k >= chunks {
-                        break;
-                    }
-                    // SAFETY: chunk k went to this thread alone (fetch_add), and the cache
-                    // outlives `run`.
-                    let out = unsafe { ptrs.rollouts(k * chunk, ((k + 1) * chunk).min(rollouts)) };
-                    evaluate_rollouts(&inputs, out, &mut Laps::new(None));
-                }
-            });
-            (next.into_inner().min(chunks) * chunk).min(rollouts)
-        } else {
-            let mut laps = Laps::new(self.profiling.then_some(&mut self.phases));
-            let mut evaluated = 0;
-            while evaluated < rollouts {
-                let last = (evaluated + chunk).min(rollouts);
-                // SAFETY: one range at a time, inside the cache, which outlives it.
-                let out = unsafe { ptrs.rollouts(evaluated, last) };
-                evaluate_rollouts(&inputs, out, &mut laps);
-                evaluated = last;
-                // No clock read without a deadline (offline runs): the answer is known.
-                if evaluated < rollouts
-                    && deadline.is_finite()
-                    && start.elapsed().as_secs_f64() > deadline
-                {
-                    break;
-                }
-            }
-            evaluated
-        };
+        let serial = parallel.is_none();
+
+        // Steps 1-4 chunk by chunk ([`evaluate_chunks`]).
+        let phases = (self.profiling && serial).then_some(&mut self.phases);
+        let evaluated = evaluate_chunks(
+            &inputs,
+            &ptrs,
+            parallel,
+            (rollouts, chunk),
+            (start, deadline),
+            phases,
+        );
         let timed_out = evaluated < rollouts;
         // With mirrored pairs an unpaired last rollout (an odd N, or a deadline after an odd
         // number of rollouts) would put its draw into u uncancelled: the update leaves it out.
@@ -430,31 +453,15 @@ impl Controller for Mppi {
         let weighting_start = self.profiling.then(Instant::now);
 
         // Step 5, Eq. (4), over the evaluated (and, with pairs, paired) rollouts only.
-        let c = &mut self.cache;
-        let finite =
-            path_integral_weights(&c.costs[..used], self.temperature, &mut c.weights[..used]);
-        if self.settings.ess_target > 0.0 && finite > 0 {
-            // ESS of the normalised weights, as a fraction of the rollouts used.
-            let ess = 1.0 / c.weights[..used].iter().map(|w| w * w).sum::<f64>();
-            let step =
-                self.settings.temperature_rate * (self.settings.ess_target - ess / used as f64);
-            self.temperature =
-                (self.temperature * step.exp()).clamp(MIN_TEMPERATURE, MAX_TEMPERATURE);
-        }
-        if finite > 0 {
-            with_horizon!(horizon, T => weighted_update::<T>(c, used));
-            for (h, u) in c.nominal.iter_mut().enumerate() {
-                *u += Vector2::new(c.step_left[h], c.step_right[h]);
-            }
-        }
+        let finite = self.update_plan(used);
         if let Some(t0) = weighting_start
-            && parallel.is_none()
+            && serial
         {
             self.phases.weighting_s = t0.elapsed().as_secs_f64();
         }
 
         // Step 6: integrate u_0 into psi^d and close the actuator PD on it.
-        let u0 = c.nominal[0];
+        let u0 = self.cache.nominal[0];
         let mut psi_desired = self.psi_desired.unwrap_or(m.psi) + u0 * self.settings.dt;
         if let Some(lead) = self.settings.max_position_lead {
             for i in 0..2 {
@@ -464,30 +471,7 @@ impl Controller for Mppi {
         self.psi_desired = Some(psi_desired);
         let torque = self.settings.kp * (psi_desired - m.psi) + self.settings.kd * (u0 - m.psi_dot);
 
-        // Warm start for the next tick: u_h <- u_{h+1}, the last element repeated, so a
-        // velocity plan (a ramp, a sine) carries on past the horizon instead of being pulled
-        // to zero at every shift. With rollout steps of m ticks the plan moves on by one tick,
-        // a fraction 1/m of a step.
-        let substeps = self.substeps;
-        if substeps == 1 {
-            c.nominal.copy_within(1.., 0);
-            if self.settings.shift == Shift::Zero
-                && let Some(last) = c.nominal.last_mut()
-            {
-                *last = Vector2::zeros();
-            }
-        } else {
-            let a = 1.0 / substeps as f64;
-            for h in 1..c.nominal.len() {
-                let (prev, next) = (c.nominal[h - 1], c.nominal[h]);
-                c.nominal[h - 1] = prev + (next - prev) * a;
-            }
-            if self.settings.shift == Shift::Zero
-                && let Some(last) = c.nominal.last_mut()
-            {
-                *last *= 1.0 - a;
-            }
-        }
+        self.shift_plan();
 
         let mut fault = (finite == 0).then_some(TickFault::NoFiniteRollout);
         let mut torque = torque;
@@ -572,5 +556,62 @@ fn weighted_update<const T: usize>(c: &mut Cache, used: usize) {
             step_left[h] += w * du_left[h];
             step_right[h] += w * du_right[h];
         }
+    }
+}
+
+/// Steps 1-4 of Algorithm 1 chunk by chunk, on the worker pool or on this thread: at least
+/// one chunk is always evaluated so that every tick improves u, and the clock is read only
+/// between chunks, against `deadline` from `start`. Returns the rollouts evaluated, always a
+/// prefix of them; `phases` (this thread only) gets the phase times.
+fn evaluate_chunks(
+    inputs: &TickInputs<'_>,
+    ptrs: &CachePtrs,
+    parallel: Option<&WorkerPool>,
+    (rollouts, chunk): (usize, usize),
+    (start, deadline): (Instant, f64),
+    phases: Option<&mut TickPhases>,
+) -> usize {
+    let chunks = rollouts.div_ceil(chunk);
+    if let Some(pool) = parallel {
+        // Chunks are handed out in order, and a thread checks the clock before taking
+        // one, so the chunks evaluated are always a prefix 0..taken.
+        let next = AtomicUsize::new(0);
+        pool.run(&|_| {
+            loop {
+                if next.load(Ordering::Relaxed) > 0
+                    && deadline.is_finite()
+                    && start.elapsed().as_secs_f64() > deadline
+                {
+                    break;
+                }
+                let k = next.fetch_add(1, Ordering::Relaxed);
+                if k >= chunks {
+                    break;
+                }
+                // SAFETY: chunk k went to this thread alone (fetch_add), and the cache
+                // outlives `run`.
+                let out = unsafe { ptrs.rollouts(k * chunk, ((k + 1) * chunk).min(rollouts)) };
+                evaluate_rollouts(inputs, out, &mut Laps::new(None));
+            }
+        });
+        (next.into_inner().min(chunks) * chunk).min(rollouts)
+    } else {
+        let mut laps = Laps::new(phases);
+        let mut evaluated = 0;
+        while evaluated < rollouts {
+            let last = (evaluated + chunk).min(rollouts);
+            // SAFETY: one range at a time, inside the cache, which outlives it.
+            let out = unsafe { ptrs.rollouts(evaluated, last) };
+            evaluate_rollouts(inputs, out, &mut laps);
+            evaluated = last;
+            // No clock read without a deadline (offline runs): the answer is known.
+            if evaluated < rollouts
+                && deadline.is_finite()
+                && start.elapsed().as_secs_f64() > deadline
+            {
+                break;
+            }
+        }
+        evaluated
     }
 }

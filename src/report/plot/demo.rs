@@ -67,17 +67,13 @@ fn four_panels_of_ten_thousand_points_render() {
     }
 }
 
-/// Renders the demo figures to target/plot-demo/ for a person to look at.
-#[test]
-fn demo_figures() {
-    let dir = demo_dir();
-    let t = ramp(10_001, 1e-3);
-
+/// Fig. 4/5-like: a step response, pitch and roll, with limits and insets.
+fn step_figure(t: &[f64]) -> Figure {
     // Fig. 4/5-like step response, pitch and roll.
-    let pitch_mppi = step_response(&t, 8.0, 0.2, 45.0, 0.95, 0.0);
-    let pitch_pd = step_response(&t, 8.0, 0.2, 28.0, 0.55, 0.0);
-    let roll_mppi = step_response(&t, 8.0, -0.1, 45.0, 0.95, 0.0);
-    let roll_pd = step_response(&t, 8.0, -0.1, 28.0, 0.55, 0.0012);
+    let pitch_mppi = step_response(t, 8.0, 0.2, 45.0, 0.95, 0.0);
+    let pitch_pd = step_response(t, 8.0, 0.2, 28.0, 0.55, 0.0);
+    let roll_mppi = step_response(t, 8.0, -0.1, 45.0, 0.95, 0.0);
+    let roll_pd = step_response(t, 8.0, -0.1, 28.0, 0.55, 0.0012);
     let desired = |v: f64| {
         t.iter()
             .map(|&t| if t < 8.0 { 0.0 } else { v })
@@ -86,9 +82,9 @@ fn demo_figures() {
     let panel =
         |title: &str, y_label: &str, mppi: Vec<f64>, pd: Vec<f64>, target: f64, limit: f64| {
             Panel::lines(vec![
-                Series::new("MPPI (proposed)", t.clone(), mppi, LineStyle::MPPI),
-                Series::new("PD", t.clone(), pd, LineStyle::PD),
-                Series::new("desired", t.clone(), desired(target), LineStyle::DESIRED),
+                Series::new("MPPI (proposed)", t.to_vec(), mppi, LineStyle::MPPI),
+                Series::new("PD", t.to_vec(), pd, LineStyle::PD),
+                Series::new("desired", t.to_vec(), desired(target), LineStyle::DESIRED),
             ])
             .title(title)
             .x_label("time [s]")
@@ -96,7 +92,7 @@ fn demo_figures() {
             .h_line(RefLine::new(limit, "joint limit", LineStyle::JOINT_LIMIT))
             .zoom(Zoom::new((7.95, 8.4)))
         };
-    let step = Figure::new(vec![
+    Figure::new(vec![
         panel(
             "(a) Pitch",
             "pitch angle [rad]",
@@ -114,9 +110,11 @@ fn demo_figures() {
             -0.115,
         ),
     ])
-    .title("Step response with joint limits");
-    render_png(&step, &dir.join("step_demo.png")).unwrap();
+    .title("Step response with joint limits")
+}
 
+/// Fig. 8-like: the tick per tick and its distribution.
+fn timing_figure() -> Figure {
     // Fig. 8-like computation time: per tick, and its distribution.
     let u = uniform(10_000, 11);
     let compute: Vec<f64> = u
@@ -132,7 +130,7 @@ fn demo_figures() {
     let budget = RefLine::new(1.0, "1 ms period (1 kHz)", LineStyle::JOINT_LIMIT);
     let timeout = RefLine::new(0.85, "0.85 ms timeout", LineStyle::dashed(GREY, 2));
     let mean_line = RefLine::new(mean, format!("mean {mean:.3} ms"), LineStyle::DESIRED);
-    let timing = Figure::new(vec![
+    Figure::new(vec![
         Panel::lines(vec![Series::new(
             "MPPI tick",
             ticks_s,
@@ -154,9 +152,11 @@ fn demo_figures() {
             .v_line(budget)
             .v_line(timeout)
             .v_line(mean_line),
-    ]);
-    render_png(&timing, &dir.join("timing_demo.png")).unwrap();
+    ])
+}
 
+/// Tick time against N for several T (log-log), and a heatmap with a missing cell.
+fn scaling_figure() -> Figure {
     // Scaling: tick time vs rollouts N for several horizons T, log-log.
     let n = [25.0, 50.0, 100.0, 200.0, 400.0, 800.0, 1600.0, 3200.0];
     let styles = [
@@ -177,7 +177,7 @@ fn demo_figures() {
             Series::new(format!("T = {horizon}"), n.to_vec(), y, style)
         })
         .collect();
-    let scaling = Figure::new(vec![
+    Figure::new(vec![
         Panel::lines(series)
             .title("Tick time vs rollouts")
             .x_label("rollouts N")
@@ -202,24 +202,26 @@ fn demo_figures() {
         .title("RMSE over N and T")
         .x_label("rollouts N")
         .y_label("horizon"),
-    ]);
-    render_png(&scaling, &dir.join("scaling_demo.png")).unwrap();
+    ])
+}
 
+/// Fig. 3-like: an estimate against the truth, 2x2.
+fn estimation_figure(t: &[f64]) -> Figure {
     // Fig. 3-like: network estimate against ground truth, 2x2 (position, velocity).
     let truth = |f: f64, a: f64| t.iter().map(|&t| a * (f * t).sin()).collect::<Vec<_>>();
     // A smooth estimation error, as a network's is (not white noise).
     let estimate = |v: &[f64], e: f64| {
         v.iter()
-            .zip(&t)
+            .zip(t)
             .map(|(v, t)| v + e * (5.3 * t).sin() * (0.7 * t).cos())
             .collect::<Vec<_>>()
     };
     let pair = |title: &str, y_label: &str, v: Vec<f64>, e: f64| {
         Panel::lines(vec![
-            Series::new("ground truth", t.clone(), v.clone(), LineStyle::TRUTH),
+            Series::new("ground truth", t.to_vec(), v.clone(), LineStyle::TRUTH),
             Series::new(
                 "NN estimate",
-                t.clone(),
+                t.to_vec(),
                 estimate(&v, e),
                 LineStyle::ESTIMATE,
             ),
@@ -228,7 +230,7 @@ fn demo_figures() {
         .x_label("time [s]")
         .y_label(y_label)
     };
-    let estimation = Figure::new(vec![
+    Figure::new(vec![
         pair("(a) Pitch position", "pitch [rad]", truth(1.3, 0.4), 0.01),
         pair("(b) Roll position", "roll [rad]", truth(2.1, 0.2), 0.01),
         pair(
@@ -243,7 +245,21 @@ fn demo_figures() {
             truth(2.1, 0.42),
             0.3,
         ),
-    ]);
+    ])
+}
+
+/// Renders the demo figures to target/plot-demo/ for a person to look at.
+#[test]
+fn demo_figures() {
+    let dir = demo_dir();
+    let t = ramp(10_001, 1e-3);
+    let step = step_figure(&t);
+    render_png(&step, &dir.join("step_demo.png")).unwrap();
+    let timing = timing_figure();
+    render_png(&timing, &dir.join("timing_demo.png")).unwrap();
+    let scaling = scaling_figure();
+    render_png(&scaling, &dir.join("scaling_demo.png")).unwrap();
+    let estimation = estimation_figure(&t);
     render_png(&estimation, &dir.join("estimation_demo.png")).unwrap();
     // The same at a small size (fonts at their lower bound), three to a row.
     let small = Figure {

@@ -410,162 +410,25 @@ pub fn run(
     ));
     let breakdown = breakdown(&mapping, paper.clone(), settings.breakdown_ticks);
 
-    let mut grid = Vec::new();
-    for &horizon in &settings.horizons {
-        for &rollouts in &settings.rollouts {
-            let tick = tick_stats_for(&mapping, grid_settings(rollouts, horizon, 1), settings);
-            grid.push(GridPoint {
-                rollouts,
-                horizon,
-                threads: 1,
-                tick,
-                rollout_steps_per_s: (rollouts * horizon) as f64 / (tick.median_us * 1e-6),
-            });
-        }
-        progress(&format!("grid T {horizon} done"));
-    }
+    let grid = measure_grid(&mapping, settings, progress);
 
-    let mut fits = Vec::new();
-    let mut thread_counts = vec![1];
-    if settings.threads > 1 {
-        thread_counts.push(settings.threads);
-    }
-    for &threads in &thread_counts {
-        for &horizon in &settings.horizons {
-            let hi = settings.rollouts.iter().copied().max().unwrap_or(1);
-            let mut p99 = std::collections::BTreeMap::new();
-            let search = BenchSettings {
-                seconds_per_point: settings.seconds_per_search_point,
-                ..settings.clone()
-            };
-            // A point over the budget is measured once more and the lower p99 kept: on a
-            // shared machine one burst of preemption inside a point's 0.5 s otherwise ends the
-            // bisection below N that fit on every other measurement (the grid's p99 at N =
-            // 10,000, T = 3 was 0.61-0.64 ms in three runs while the search stopped at 7,600).
-            let rollouts = largest_within_budget(settings.budget_s, 10, hi, |n| {
-                let measure =
-                    || tick_stats_for(&mapping, grid_settings(n, horizon, threads), &search).p99_us;
-                let mut p99_us = measure();
-                if p99_us * 1e-6 > settings.budget_s {
-                    p99_us = p99_us.min(measure());
-                }
-                p99.insert(n, p99_us);
-                p99_us * 1e-6
-            });
-            fits.push(BudgetFit {
-                horizon,
-                threads,
-                rollouts,
-                p99_us: p99.get(&rollouts).copied().unwrap_or(f64::NAN),
-            });
-            progress(&format!(
-                "T {horizon}, {threads} thread(s): largest N within {:.0} us at p99: {rollouts}",
-                settings.budget_s * 1e6
-            ));
-        }
-    }
+    let fits = measure_budget_fits(&mapping, settings, progress);
     let max_rollouts_t3_within_budget = fits
         .iter()
         .find(|f| f.horizon == 3 && f.threads == 1)
         .map_or(0, |f| f.rollouts);
 
-    let mut thread_points = Vec::new();
-    for &rollouts in &settings.rollouts {
-        let one = tick_stats_for(&mapping, grid_settings(rollouts, 3, 1), settings);
-        let many = tick_stats_for(
-            &mapping,
-            grid_settings(rollouts, 3, settings.threads),
-            settings,
-        );
-        thread_points.push(ThreadPoint {
-            rollouts,
-            one_thread_median_us: one.median_us,
-            threads_median_us: many.median_us,
-        });
-    }
-    // In the paced loop: N up to what one thread fits in a 1 ms slot, 300 ticks each.
-    let mut paced_points = Vec::new();
-    for &rollouts in settings.rollouts.iter().filter(|&&n| n <= 10_000) {
-        let stats = |threads: usize| {
-            let mut mppi = Mppi::new(grid_settings(rollouts, 3, threads), Arc::clone(&mapping))
-                .expect("valid benchmark settings");
-            time_paced_ticks(&mut mppi, settings.paced_ticks, 1e-3).median_us
-        };
-        paced_points.push(ThreadPoint {
-            rollouts,
-            one_thread_median_us: stats(1),
-            threads_median_us: stats(settings.threads),
-        });
-    }
-    let threads = ThreadCrossover {
-        threads: settings.threads,
-        horizon: 3,
-        crossover_rollouts: crossover(&thread_points),
-        points: thread_points,
-        paced_crossover_rollouts: crossover(&paced_points),
-        paced_points,
-    };
-    progress(&match threads.crossover_rollouts {
-        Some(n) => format!("{} threads pay from N = {n}", settings.threads),
-        None => format!("{} threads never pay on the grid", settings.threads),
-    });
+    let threads = measure_threads(&mapping, settings, progress);
 
-    let vector_lanes = vector_lanes();
-    let clock_mhz = cpuinfo_field("cpu MHz")
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(f64::NAN);
-    let peak_gflops = clock_mhz * 1e-3 * 2.0 * vector_lanes as f64 * 2.0;
-    let paper_setting_floor_us = flops * 600.0 / (peak_gflops * 1e9) * 1e6;
-    let paper_setting_floor_f32_us =
-        (network_flops / (2.0 * peak_gflops) + (flops - network_flops) / peak_gflops) * 600.0 / 1e9
-            * 1e6;
-    // Mirrored pairs draw one normal per input of every other rollout.
-    let normals = match paper.sampling {
-        crate::control::mppi::Sampling::Antithetic => paper.rollouts.div_ceil(2),
-        _ => paper.rollouts,
-    } * paper.horizon
-        * 2;
-    let hardware_floor = HardwareFloor {
-        flops_per_rollout_step: flops,
-        network_flops_per_point: network_flops,
-        peak_gflops,
-        clock_mhz,
-        vector_lanes,
-        paper_setting_floor_us,
-        paper_setting_over_floor: paper_setting.median_us / paper_setting_floor_us,
-        peak_gflops_f32: 2.0 * peak_gflops,
-        paper_setting_floor_f32_us,
-        paper_setting_over_floor_f32: paper_setting.median_us / paper_setting_floor_f32_us,
-        phases: phase_floors(&breakdown, &architecture, normals, clock_mhz, vector_lanes),
-    };
+    let hardware_floor = hardware_floor(
+        (flops, network_flops),
+        &paper,
+        &paper_setting,
+        &breakdown,
+        &architecture,
+    );
 
-    let mut mpc = Vec::new();
-    for &horizon in &settings.mpc_horizons {
-        let s = crate::control::mpc::MpcSettings {
-            horizon,
-            ..Default::default()
-        };
-        let step_s = s.step_s;
-        let mut c = crate::control::mpc::Mpc::new(s, Arc::clone(&mapping));
-        let tick = time_controller_ticks(
-            &mut c,
-            settings.min_ticks,
-            settings.max_ticks,
-            settings.seconds_per_point,
-        );
-        progress(&format!(
-            "linear MPC H {horizon} ({:.0} ms): median {:.1} us, p99 {:.1} us, max {:.1} us",
-            horizon as f64 * step_s * 1e3,
-            tick.median_us,
-            tick.p99_us,
-            tick.max_us
-        ));
-        mpc.push(MpcPoint {
-            horizon,
-            step_s,
-            tick,
-        });
-    }
+    let mpc = measure_mpc(&mapping, settings, progress);
     let mpc_max_horizon_within_budget = mpc
         .iter()
         .filter(|p| p.tick.p99_us <= settings.budget_s * 1e6)
@@ -608,6 +471,201 @@ pub fn run(
         mpc_max_horizon_within_budget,
         bench_seconds: start.elapsed().as_secs_f64(),
     })
+}
+
+/// The tick over the grid of N and T, one thread.
+fn measure_grid(
+    mapping: &Arc<dyn Mapping>,
+    settings: &BenchSettings,
+    progress: &mut dyn FnMut(&str),
+) -> Vec<GridPoint> {
+    let mut grid = Vec::new();
+    for &horizon in &settings.horizons {
+        for &rollouts in &settings.rollouts {
+            let tick = tick_stats_for(mapping, grid_settings(rollouts, horizon, 1), settings);
+            grid.push(GridPoint {
+                rollouts,
+                horizon,
+                threads: 1,
+                tick,
+                rollout_steps_per_s: (rollouts * horizon) as f64 / (tick.median_us * 1e-6),
+            });
+        }
+        progress(&format!("grid T {horizon} done"));
+    }
+    grid
+}
+
+/// The largest N within the budget at p99, per horizon and thread count (bisection).
+fn measure_budget_fits(
+    mapping: &Arc<dyn Mapping>,
+    settings: &BenchSettings,
+    progress: &mut dyn FnMut(&str),
+) -> Vec<BudgetFit> {
+    let mut fits = Vec::new();
+    let mut thread_counts = vec![1];
+    if settings.threads > 1 {
+        thread_counts.push(settings.threads);
+    }
+    for &threads in &thread_counts {
+        for &horizon in &settings.horizons {
+            let hi = settings.rollouts.iter().copied().max().unwrap_or(1);
+            let mut p99 = std::collections::BTreeMap::new();
+            let search = BenchSettings {
+                seconds_per_point: settings.seconds_per_search_point,
+                ..settings.clone()
+            };
+            // A point over the budget is measured once more and the lower p99 kept: on a
+            // shared machine one burst of preemption inside a point's 0.5 s otherwise ends the
+            // bisection below N that fit on every other measurement (the grid's p99 at N =
+            // 10,000, T = 3 was 0.61-0.64 ms in three runs while the search stopped at 7,600).
+            let rollouts = largest_within_budget(settings.budget_s, 10, hi, |n| {
+                let measure =
+                    || tick_stats_for(mapping, grid_settings(n, horizon, threads), &search).p99_us;
+                let mut p99_us = measure();
+                if p99_us * 1e-6 > settings.budget_s {
+                    p99_us = p99_us.min(measure());
+                }
+                p99.insert(n, p99_us);
+                p99_us * 1e-6
+            });
+            fits.push(BudgetFit {
+                horizon,
+                threads,
+                rollouts,
+                p99_us: p99.get(&rollouts).copied().unwrap_or(f64::NAN),
+            });
+            progress(&format!(
+                "T {horizon}, {threads} thread(s): largest N within {:.0} us at p99: {rollouts}",
+                settings.budget_s * 1e6
+            ));
+        }
+    }
+    fits
+}
+
+/// One thread against several, free-running and in the paced loop, and where several pay.
+fn measure_threads(
+    mapping: &Arc<dyn Mapping>,
+    settings: &BenchSettings,
+    progress: &mut dyn FnMut(&str),
+) -> ThreadCrossover {
+    let mut thread_points = Vec::new();
+    for &rollouts in &settings.rollouts {
+        let one = tick_stats_for(mapping, grid_settings(rollouts, 3, 1), settings);
+        let many = tick_stats_for(
+            mapping,
+            grid_settings(rollouts, 3, settings.threads),
+            settings,
+        );
+        thread_points.push(ThreadPoint {
+            rollouts,
+            one_thread_median_us: one.median_us,
+            threads_median_us: many.median_us,
+        });
+    }
+    // In the paced loop: N up to what one thread fits in a 1 ms slot, 300 ticks each.
+    let mut paced_points = Vec::new();
+    for &rollouts in settings.rollouts.iter().filter(|&&n| n <= 10_000) {
+        let stats = |threads: usize| {
+            let mut mppi = Mppi::new(grid_settings(rollouts, 3, threads), Arc::clone(mapping))
+                .expect("valid benchmark settings");
+            time_paced_ticks(&mut mppi, settings.paced_ticks, 1e-3).median_us
+        };
+        paced_points.push(ThreadPoint {
+            rollouts,
+            one_thread_median_us: stats(1),
+            threads_median_us: stats(settings.threads),
+        });
+    }
+    let crossover = ThreadCrossover {
+        threads: settings.threads,
+        horizon: 3,
+        crossover_rollouts: crossover(&thread_points),
+        points: thread_points,
+        paced_crossover_rollouts: crossover(&paced_points),
+        paced_points,
+    };
+    progress(&match crossover.crossover_rollouts {
+        Some(n) => format!("{} threads pay from N = {n}", settings.threads),
+        None => format!("{} threads never pay on the grid", settings.threads),
+    });
+    crossover
+}
+
+/// The paper setting's tick against this CPU's peak: flops per rollout step (all, and the
+/// network's), the paper setting, its phases.
+fn hardware_floor(
+    (flops, network_flops): (f64, f64),
+    paper: &MppiSettings,
+    paper_setting: &TickStats,
+    breakdown: &Breakdown,
+    architecture: &[usize],
+) -> HardwareFloor {
+    let vector_lanes = vector_lanes();
+    let clock_mhz = cpuinfo_field("cpu MHz")
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(f64::NAN);
+    let peak_gflops = clock_mhz * 1e-3 * 2.0 * vector_lanes as f64 * 2.0;
+    let paper_setting_floor_us = flops * 600.0 / (peak_gflops * 1e9) * 1e6;
+    let paper_setting_floor_f32_us =
+        (network_flops / (2.0 * peak_gflops) + (flops - network_flops) / peak_gflops) * 600.0 / 1e9
+            * 1e6;
+    // Mirrored pairs draw one normal per input of every other rollout.
+    let normals = match paper.sampling {
+        crate::control::mppi::Sampling::Antithetic => paper.rollouts.div_ceil(2),
+        _ => paper.rollouts,
+    } * paper.horizon
+        * 2;
+    HardwareFloor {
+        flops_per_rollout_step: flops,
+        network_flops_per_point: network_flops,
+        peak_gflops,
+        clock_mhz,
+        vector_lanes,
+        paper_setting_floor_us,
+        paper_setting_over_floor: paper_setting.median_us / paper_setting_floor_us,
+        peak_gflops_f32: 2.0 * peak_gflops,
+        paper_setting_floor_f32_us,
+        paper_setting_over_floor_f32: paper_setting.median_us / paper_setting_floor_f32_us,
+        phases: phase_floors(breakdown, architecture, normals, clock_mhz, vector_lanes),
+    }
+}
+
+/// The linear MPC's tick per horizon.
+fn measure_mpc(
+    mapping: &Arc<dyn Mapping>,
+    settings: &BenchSettings,
+    progress: &mut dyn FnMut(&str),
+) -> Vec<MpcPoint> {
+    let mut mpc = Vec::new();
+    for &horizon in &settings.mpc_horizons {
+        let s = crate::control::mpc::MpcSettings {
+            horizon,
+            ..Default::default()
+        };
+        let step_s = s.step_s;
+        let mut c = crate::control::mpc::Mpc::new(s, Arc::clone(mapping));
+        let tick = time_controller_ticks(
+            &mut c,
+            settings.min_ticks,
+            settings.max_ticks,
+            settings.seconds_per_point,
+        );
+        progress(&format!(
+            "linear MPC H {horizon} ({:.0} ms): median {:.1} us, p99 {:.1} us, max {:.1} us",
+            horizon as f64 * step_s * 1e3,
+            tick.median_us,
+            tick.p99_us,
+            tick.max_us
+        ));
+        mpc.push(MpcPoint {
+            horizon,
+            step_s,
+            tick,
+        });
+    }
+    mpc
 }
 
 #[cfg(test)]

@@ -1,7 +1,8 @@
 //! A sweep file's `[axes]` tables: split by controller and plant, then each controller
-//! setting's list read through its descriptor into typed values.
+//! setting's list read through its descriptor into typed values and checked (non-empty, in
+//! range, none twice).
 
-use std::collections::HashSet;
+use std::collections::{BTreeMap, HashSet};
 
 use crate::control::kind::ControllerKind;
 use crate::settings::Value;
@@ -73,7 +74,7 @@ pub(super) fn axes_by_controller(table: toml::Table) -> Result<SplitAxes, String
 /// A key that is no sweepable setting of the kind (the message lists them), a value that is
 /// not a list, a name that is not one of the setting's, a number where a name belongs or the
 /// other way round.
-pub(super) fn axes_of_kind(
+fn axes_of_kind(
     kind: &'static ControllerKind,
     target: &str,
     table: toml::Table,
@@ -133,4 +134,34 @@ pub(super) fn axes_of_kind(
     let mut axes: AxisList = axes.into_iter().map(|(a, v, ..)| (a, v)).collect();
     axes.sort_by_key(|(a, _)| *a);
     Ok(axes)
+}
+
+/// The swept controller's axes from the file's table, each a non-empty list of valid values,
+/// none twice, in the kind's order.
+pub(super) fn checked_axes(
+    kind: &'static ControllerKind,
+    target: &str,
+    table: toml::Table,
+    cli: &HashSet<String>,
+) -> Result<AxisList, String> {
+    let axes: BTreeMap<Axis, Vec<Value>> = axes_of_kind(kind, target, table, cli)?
+        .into_iter()
+        .collect();
+    for (axis, values) in &axes {
+        let key = format!("axes.{target}.{}", axis.name());
+        if values.is_empty() {
+            return Err(format!("{key} is empty: give at least one value"));
+        }
+        for v in values {
+            axis.field().check(v).map_err(|e| format!("{key}: {e}"))?;
+        }
+        let mut seen = HashSet::new();
+        for v in values {
+            if !seen.insert(v.cell()) {
+                let v = axis.value_label(v);
+                return Err(format!("{key}: {v} is listed twice"));
+            }
+        }
+    }
+    Ok(axes.into_iter().collect())
 }

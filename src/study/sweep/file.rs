@@ -1,7 +1,7 @@
 //! The sweep file and the command line's overrides and their checks: a checked [`Sweep`]
 //! ([`super::grid`] expands it into its points).
 
-use std::collections::{BTreeMap, HashSet};
+use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
@@ -12,7 +12,7 @@ use crate::sim::reference::{Reference, ReferenceSpec};
 use crate::sim::scenario::{Scenario, ScenarioError};
 
 use super::axes::{Axis, VariantAxis, set_axes};
-use super::axes_table::{AxisList, axes_by_controller, axes_of_kind};
+use super::axes_table::{axes_by_controller, checked_axes};
 use super::rows::stat_columns;
 use super::{DEFAULT_PLOT_METRICS, SHORT_LEAD_S};
 
@@ -495,36 +495,6 @@ impl BaseScenarios<'_> {
             )),
         }
     }
-}
-
-/// The swept controller's axes from the file's table, each a non-empty list of valid values,
-/// none twice, in the kind's order.
-fn checked_axes(
-    kind: &'static ControllerKind,
-    target: &str,
-    table: toml::Table,
-    cli: &HashSet<String>,
-) -> Result<AxisList, String> {
-    let axes: BTreeMap<Axis, Vec<Value>> = axes_of_kind(kind, target, table, cli)?
-        .into_iter()
-        .collect();
-    for (axis, values) in &axes {
-        let key = format!("axes.{target}.{}", axis.name());
-        if values.is_empty() {
-            return Err(format!("{key} is empty: give at least one value"));
-        }
-        for v in values {
-            axis.field().check(v).map_err(|e| format!("{key}: {e}"))?;
-        }
-        let mut seen = HashSet::new();
-        for v in values {
-            if !seen.insert(v.cell()) {
-                let v = axis.value_label(v);
-                return Err(format!("{key}: {v} is listed twice"));
-            }
-        }
-    }
-    Ok(axes.into_iter().collect())
 }
 
 /// The plot metrics and the heatmap's two axes, if named.
