@@ -11,8 +11,7 @@ use crate::settings::Value;
 use crate::sim::reference::{Reference, ReferenceSpec};
 use crate::sim::scenario::{Scenario, ScenarioError};
 
-use super::axes::{Axis, VariantAxis, set_axes};
-use super::axes_table::{axes_by_controller, checked_axes};
+use super::axes::{Axis, VariantAxis, axes_by_controller, checked_axes, set_axes};
 use super::rows::stat_columns;
 use super::{DEFAULT_PLOT_METRICS, SHORT_LEAD_S};
 

@@ -85,7 +85,6 @@ pub const DEFAULT_PLOT_METRICS: [&str; 4] = [
 ];
 
 mod axes;
-mod axes_table;
 mod file;
 pub use file::shorten;
 mod grid;
