@@ -5,20 +5,20 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
-use ankle_mppi::mapping::dataset::{self, DEFAULT_DATASET, DatasetReport, DatasetSettings};
-use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
+use ankle_mppi::mapping::dataset::{self, DatasetReport, DatasetSettings};
+use ankle_mppi::plant::Plant;
 
-use crate::cli::common::{bar, print_out};
+use crate::cli::common::{RobotArgs, bar, print_out};
 
 /// The arguments of `ankle-mppi dataset`.
 #[derive(Debug, clap::Args)]
 pub struct DatasetArgs {
-    /// The MJCF model.
-    #[arg(long, default_value = DEFAULT_MODEL)]
-    model: PathBuf,
-    /// Where to write the CSV.
-    #[arg(long, default_value = DEFAULT_DATASET)]
-    out: PathBuf,
+    #[command(flatten)]
+    robot: RobotArgs,
+    /// Where to write the CSV (default: the robot's dataset, assets/mapping_dataset.csv for
+    /// today's ankle).
+    #[arg(long)]
+    out: Option<PathBuf>,
     /// Grid points per actuator axis.
     #[arg(long, default_value_t = DatasetSettings::default().grid)]
     grid: usize,
@@ -26,12 +26,15 @@ pub struct DatasetArgs {
 
 /// Sweeps the actuators, writes the CSV and prints the report.
 pub fn run(args: DatasetArgs) -> anyhow::Result<()> {
-    let mut plant = Plant::load(&args.model)?;
+    let mut plant = Plant::load(args.robot.path()?)?;
     let settings = DatasetSettings {
         grid: args.grid,
         ..DatasetSettings::default()
     };
-    let report = make_dataset(&mut plant, &settings, &args.out)
+    let out = args
+        .out
+        .map_or_else(|| args.robot.manifest().map(|m| m.dataset), Ok)?;
+    let report = make_dataset(&mut plant, &settings, &out)
         .with_context(|| format!("--grid {}", args.grid))?;
     print_out(&serde_json::to_string_pretty(&report)?)?;
     Ok(())

@@ -5,12 +5,12 @@ use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 
+use ankle_mppi::plant::Plant;
 use ankle_mppi::plant::table::PlantTable;
-use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
 use ankle_mppi::sim::scenario::Scenario;
 use ankle_mppi::study::identify::{self, Plan, output};
 
-use crate::cli::common::print_out;
+use crate::cli::common::{RobotArgs, print_out};
 
 /// The arguments of `ankle-mppi identify`.
 #[derive(Debug, clap::Args)]
@@ -27,9 +27,8 @@ pub struct IdentifyArgs {
     /// The output folder (default results/identify/<profile or scenario file stem>/).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// The MJCF model.
-    #[arg(long, default_value = DEFAULT_MODEL)]
-    model: PathBuf,
+    #[command(flatten)]
+    robot: RobotArgs,
     /// The short plan of the tests (a 3 x 3 grid, 2 s of excitation).
     #[arg(long)]
     quick: bool,
@@ -62,7 +61,7 @@ pub fn run(args: IdentifyArgs) -> anyhow::Result<()> {
     if dir.exists() && !dir.is_dir() {
         bail!("--out {}: exists and is not a folder", dir.display());
     }
-    let mut plant = Plant::load(&args.model)?;
+    let mut plant = Plant::load(args.robot.path()?)?;
     let plan = if args.quick {
         Plan::quick()
     } else {

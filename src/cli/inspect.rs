@@ -2,18 +2,17 @@
 
 use std::path::PathBuf;
 
-use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
+use ankle_mppi::plant::Plant;
 use ankle_mppi::study::figures;
 use ankle_mppi::study::inspect::inspect;
 
-use crate::cli::common::print_out;
+use crate::cli::common::{RobotArgs, print_out};
 
 /// The arguments of `ankle-mppi inspect`.
 #[derive(Debug, clap::Args)]
 pub struct InspectArgs {
-    /// The MJCF model.
-    #[arg(long, default_value = DEFAULT_MODEL)]
-    model: PathBuf,
+    #[command(flatten)]
+    robot: RobotArgs,
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
@@ -24,7 +23,7 @@ pub struct InspectArgs {
 
 /// Prints the model's facts (and draws the diagram if asked).
 pub fn run(args: InspectArgs) -> anyhow::Result<()> {
-    let plant = Plant::load(&args.model)?;
+    let plant = Plant::load(args.robot.path()?)?;
     if let Some(path) = &args.diagram {
         figures::save_mechanism(&plant, path)?;
         eprintln!("wrote {}", path.display());

@@ -5,22 +5,19 @@ use std::path::PathBuf;
 
 use ankle_mppi::mapping::exact::ExactMapping;
 use ankle_mppi::mapping::network::MappingNetwork;
-use ankle_mppi::plant::kinematics::AnkleGeometry;
-use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
-use ankle_mppi::sim::experiment;
+use ankle_mppi::plant::Plant;
 use ankle_mppi::study::reproduce;
 
-use crate::cli::common::print_out;
+use crate::cli::common::{RobotArgs, print_out};
 
 /// The arguments of `ankle-mppi mapping-report`.
 #[derive(Debug, clap::Args)]
 pub struct MappingReportArgs {
-    /// The MJCF model.
-    #[arg(long, default_value = DEFAULT_MODEL)]
-    model: PathBuf,
+    #[command(flatten)]
+    robot: RobotArgs,
     /// The network weights.
-    #[arg(long, default_value = experiment::DEFAULT_WEIGHTS)]
-    weights: PathBuf,
+    #[arg(long)]
+    weights: Option<PathBuf>,
     /// Output folder.
     #[arg(long, default_value = "results/mapping")]
     out: PathBuf,
@@ -28,9 +25,10 @@ pub struct MappingReportArgs {
 
 /// Writes the report's trace, figure and summary, and prints both mappings' errors.
 pub fn run(args: MappingReportArgs) -> anyhow::Result<()> {
-    let mut plant = Plant::load(&args.model)?;
-    let geometry = AnkleGeometry::from_model(plant.model())?;
-    let network = MappingNetwork::load(&args.weights)?;
+    let mut plant = Plant::load(args.robot.path()?)?;
+    let geometry = plant.geometry()?;
+    let weights = args.weights.unwrap_or(args.robot.manifest()?.network);
+    let network = MappingNetwork::load(&weights)?;
     network.check_workspace(&geometry)?;
     let exact = ExactMapping::new(geometry);
     let (net, exact) = reproduce::write_mapping_report(&mut plant, &network, &exact, &args.out)?;

@@ -3,9 +3,7 @@
 
 use std::path::PathBuf;
 
-use ankle_mppi::mapping::dataset::DEFAULT_DATASET;
-use ankle_mppi::mapping::network::DEFAULT_WEIGHTS;
-use ankle_mppi::plant::DEFAULT_MODEL;
+use crate::cli::common::RobotArgs;
 use ankle_mppi::study::mapping_study::{self, NetworkSpec, STUDY_WEIGHTS_DIR, StudyOptions};
 use ankle_mppi::study::paths::Paths;
 
@@ -22,15 +20,14 @@ pub struct MappingStudyArgs {
     /// The study's weights folder.
     #[arg(long, default_value = STUDY_WEIGHTS_DIR)]
     weights_dir: PathBuf,
-    /// The training dataset.
-    #[arg(long, default_value = DEFAULT_DATASET)]
-    data: PathBuf,
+    /// The training dataset (default: the robot's).
+    #[arg(long)]
+    data: Option<PathBuf>,
     /// The results root; the study writes <out>/mapping_study/.
     #[arg(long, default_value = "results")]
     out: PathBuf,
-    /// The MJCF model.
-    #[arg(long, default_value = DEFAULT_MODEL)]
-    model: PathBuf,
+    #[command(flatten)]
+    robot: RobotArgs,
     /// The scenarios folder (step.toml and step_limit_below.toml are run).
     #[arg(long, default_value = "scenarios")]
     scenarios: PathBuf,
@@ -45,6 +42,7 @@ fn parse_network(text: &str) -> Result<NetworkSpec, String> {
 /// # Errors
 /// As [`mapping_study::run`].
 pub fn run(args: MappingStudyArgs) -> anyhow::Result<()> {
+    let manifest = args.robot.manifest()?;
     let opts = StudyOptions {
         networks: if args.networks.is_empty() {
             NetworkSpec::all()
@@ -52,13 +50,13 @@ pub fn run(args: MappingStudyArgs) -> anyhow::Result<()> {
             args.networks
         },
         weights_dir: args.weights_dir,
-        dataset: args.data,
+        dataset: args.data.unwrap_or(manifest.dataset),
         train: args.train,
         ..StudyOptions::default()
     };
     let paths = Paths {
-        model: args.model,
-        weights: PathBuf::from(DEFAULT_WEIGHTS),
+        model: args.robot.path()?,
+        weights: manifest.network,
         scenarios: args.scenarios,
         results: args.out,
     };

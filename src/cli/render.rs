@@ -2,10 +2,9 @@
 
 use std::path::{Path, PathBuf};
 
-use ankle_mppi::plant::DEFAULT_MODEL;
 use ankle_mppi::study::render::{CameraSettings, ClipRequest, ClipSettings};
 
-use crate::cli::common::bar;
+use crate::cli::common::{RobotArgs, bar};
 
 /// The arguments of `ankle-mppi render`.
 #[derive(Debug, clap::Args)]
@@ -49,9 +48,8 @@ pub struct RenderArgs {
     /// The controllers to show, by name (default: all of the scenario's).
     #[arg(long, value_delimiter = ',')]
     controllers: Option<Vec<String>>,
-    /// The MJCF model.
-    #[arg(long, default_value = DEFAULT_MODEL)]
-    model: PathBuf,
+    #[command(flatten)]
+    robot: RobotArgs,
 }
 
 /// `ankle-mppi render`: resolves the scenario and its trace, then hands over to
@@ -82,7 +80,7 @@ pub fn run(a: RenderArgs) -> anyhow::Result<()> {
         out: a
             .out
             .unwrap_or_else(|| Path::new("runs").join(format!("{name}.gif"))),
-        model: a.model,
+        model: a.robot.path()?,
         settings,
     };
     let prepared = ankle_mppi::study::render::prepare(request)?;

@@ -3,23 +3,20 @@
 
 use std::path::PathBuf;
 
-use ankle_mppi::plant::DEFAULT_MODEL;
-use ankle_mppi::sim::experiment;
 use ankle_mppi::study::check::{compare_folders, report};
 use ankle_mppi::study::paths::Paths;
 use ankle_mppi::study::reproduce;
 
-use crate::cli::common::print_out;
+use crate::cli::common::{RobotArgs, print_out};
 
 /// The arguments of `ankle-mppi reproduce`.
 #[derive(Debug, clap::Args)]
 pub struct ReproduceArgs {
-    /// The MJCF model.
-    #[arg(long, default_value = DEFAULT_MODEL)]
-    model: PathBuf,
+    #[command(flatten)]
+    robot: RobotArgs,
     /// The network weights.
-    #[arg(long, default_value = experiment::DEFAULT_WEIGHTS)]
-    weights: PathBuf,
+    #[arg(long)]
+    weights: Option<PathBuf>,
     /// The folder of scenario files.
     #[arg(long, default_value = "scenarios")]
     scenarios: PathBuf,
@@ -50,7 +47,7 @@ fn copy_tree(from: &std::path::Path, to: &std::path::Path) -> anyhow::Result<()>
 /// Regenerates the results (into a temporary folder with `--check`, then compared).
 pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
     let ReproduceArgs {
-        model,
+        robot,
         weights,
         scenarios,
         out,
@@ -73,8 +70,9 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
             copy_tree(&tuning, &fresh.join("tuning"))?;
         }
     }
+    let weights = weights.unwrap_or(robot.manifest()?.network);
     let paths = Paths {
-        model,
+        model: robot.path()?,
         weights,
         scenarios,
         results,

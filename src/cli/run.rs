@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
+use ankle_mppi::plant::Plant;
 use ankle_mppi::sim::bundled::load_scenario;
 use ankle_mppi::sim::episode::Pacing;
 use ankle_mppi::sim::experiment;
@@ -11,7 +11,7 @@ use ankle_mppi::sim::os::RealtimeRequest;
 use ankle_mppi::sim::scenario::{MappingKind, Scenario};
 use ankle_mppi::study::figures::write_scenario_outputs;
 
-use crate::cli::common::{MappingArg, print_out};
+use crate::cli::common::{MappingArg, RobotArgs, print_out};
 use crate::cli::parse::parse_setting;
 
 /// The arguments of `ankle-mppi run`.
@@ -20,9 +20,8 @@ pub struct RunArgs {
     /// A scenario file, or the name of a committed scenario (`step`: scenarios/step.toml
     /// here if it exists, else the copy compiled into the binary).
     scenario: PathBuf,
-    /// The MJCF model (default: the bundled one, from any folder).
-    #[arg(long, default_value = DEFAULT_MODEL)]
-    model: PathBuf,
+    #[command(flatten)]
+    robot: RobotArgs,
     /// Results root: files go to <out>/<scenario name>/. The default, runs/, keeps a run
     /// away from the committed results/, which only `reproduce` writes.
     #[arg(long, default_value = "runs")]
@@ -94,7 +93,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             .map_err(|e| anyhow::anyhow!("--set {e}"))?;
     }
     refuse_inherited_pinning(&os, &sc)?;
-    let mut plant = Plant::load(&args.model)?;
+    let mut plant = Plant::load(args.robot.path_or(sc.robot.as_deref())?)?;
     let applied = os.apply();
     for note in &applied.notes {
         eprintln!("real time: {note}");

@@ -3,12 +3,31 @@
 
 use std::path::PathBuf;
 
-use ankle_mppi::plant::DEFAULT_MODEL;
-use ankle_mppi::sim::experiment;
+use ankle_mppi::plant::RobotManifest;
 use ankle_mppi::study::sweep::{self, RunOptions, Shard, Sweep, SweepOverrides};
 
-use crate::cli::common::{print_out, work_bar};
+use crate::cli::common::{RobotArgs, print_out, work_bar};
 use crate::cli::parse::parse_axis;
+
+/// The robot the sweep's scenarios name (`robot = "..."`), if any.
+///
+/// # Errors
+/// Scenarios that name different robots: a sweep runs one.
+fn sweep_robot(sweep: &Sweep) -> anyhow::Result<Option<String>> {
+    let mut robots: Vec<&str> = sweep
+        .scenarios
+        .iter()
+        .filter_map(|s| s.scenario.robot.as_deref())
+        .collect();
+    robots.sort_unstable();
+    robots.dedup();
+    anyhow::ensure!(
+        robots.len() <= 1,
+        "the sweep's scenarios name different robots ({}): a sweep runs on one robot",
+        robots.join(", ")
+    );
+    Ok(robots.first().map(|r| r.to_string()))
+}
 
 /// The arguments of `ankle-mppi sweep`.
 #[derive(Debug, clap::Args)]
@@ -65,12 +84,11 @@ pub struct SweepArgs {
     /// The folder that scenario names refer to.
     #[arg(long, default_value = "scenarios")]
     scenarios: PathBuf,
-    /// The MJCF model.
-    #[arg(long, default_value = DEFAULT_MODEL)]
-    model: PathBuf,
+    #[command(flatten)]
+    robot: RobotArgs,
     /// Network weights for scenarios that name none.
-    #[arg(long, default_value = experiment::DEFAULT_WEIGHTS)]
-    weights: PathBuf,
+    #[arg(long)]
+    weights: Option<PathBuf>,
 }
 
 /// Loads the sweep (file and flags), runs its grid with a progress bar, says what it wrote and
@@ -92,7 +110,7 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
         yes,
         out,
         scenarios,
-        model,
+        robot,
         weights,
     } = args;
     let overrides = SweepOverrides {
@@ -120,8 +138,8 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     let mut opts = RunOptions::new(&sweep.name);
-    opts.model = model;
-    opts.weights = weights;
+    opts.model = robot.path_or(sweep_robot(&sweep)?.as_deref())?;
+    opts.weights = weights.unwrap_or(RobotManifest::of_model(&opts.model)?.network);
     opts.shard = shard;
     opts.jobs = jobs;
     opts.fresh = fresh;

@@ -3,12 +3,10 @@
 
 use std::path::PathBuf;
 
-use ankle_mppi::plant::DEFAULT_MODEL;
-use ankle_mppi::sim::experiment;
 use ankle_mppi::study::paths::Paths;
 use ankle_mppi::study::protocol::{self, CONTROLLERS, Options, PROFILES};
 
-use crate::cli::common::print_out;
+use crate::cli::common::{RobotArgs, print_out};
 
 /// The arguments of `ankle-mppi tune`.
 #[derive(Debug, clap::Args)]
@@ -29,12 +27,11 @@ pub struct TuneArgs {
     /// Worker threads, each with its own plant (default: the CPUs, at most 4).
     #[arg(long)]
     jobs: Option<usize>,
-    /// The MJCF model.
-    #[arg(long, default_value = DEFAULT_MODEL)]
-    model: PathBuf,
+    #[command(flatten)]
+    robot: RobotArgs,
     /// The network weights.
-    #[arg(long, default_value = experiment::DEFAULT_WEIGHTS)]
-    weights: PathBuf,
+    #[arg(long)]
+    weights: Option<PathBuf>,
     /// The folder of scenario files (the trials' steps: step, step_limit_above,
     /// step_limit_below).
     #[arg(long, default_value = "scenarios")]
@@ -61,8 +58,8 @@ pub fn run(args: TuneArgs) -> anyhow::Result<()> {
         4 * cpus
     );
     let paths = Paths {
-        model: args.model,
-        weights: args.weights,
+        model: args.robot.path()?,
+        weights: args.weights.unwrap_or(args.robot.manifest()?.network),
         scenarios: args.scenarios,
         results: args.out.clone(),
     };

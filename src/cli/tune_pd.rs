@@ -3,27 +3,25 @@
 use std::path::PathBuf;
 
 use ankle_mppi::control::kind::BuildContext;
-use ankle_mppi::plant::kinematics::AnkleGeometry;
+use ankle_mppi::plant::Plant;
 use ankle_mppi::plant::table::PlantTable;
-use ankle_mppi::plant::{DEFAULT_MODEL, Plant};
 use ankle_mppi::sim::experiment;
 use ankle_mppi::sim::scenario::Scenario;
 use ankle_mppi::study::tuning;
 
-use crate::cli::common::{MappingArg, print_out};
+use crate::cli::common::{MappingArg, RobotArgs, print_out};
 
 /// The arguments of `ankle-mppi tune-pd`.
 #[derive(Debug, clap::Args)]
 pub struct TunePdArgs {
-    /// The MJCF model.
-    #[arg(long, default_value = DEFAULT_MODEL)]
-    model: PathBuf,
+    #[command(flatten)]
+    robot: RobotArgs,
     /// The mapping whose Jacobian the PD uses.
     #[arg(long, value_enum, default_value = "network")]
     mapping: MappingArg,
     /// The network weights.
-    #[arg(long, default_value = experiment::DEFAULT_WEIGHTS)]
-    weights: PathBuf,
+    #[arg(long)]
+    weights: Option<PathBuf>,
     /// The robot the trials run on: a `[plant]` profile (ideal, hardware).
     #[arg(long, default_value = "ideal")]
     profile: String,
@@ -35,9 +33,13 @@ pub struct TunePdArgs {
 
 /// Runs the search and prints the best gains.
 pub fn run(args: TunePdArgs) -> anyhow::Result<()> {
-    let mut plant = Plant::load(&args.model)?;
-    let geometry = AnkleGeometry::from_model(plant.model())?;
-    let map = experiment::load_mapping(args.mapping.into(), Some(&args.weights), &geometry)?;
+    let mut plant = Plant::load(args.robot.path()?)?;
+    let geometry = plant.geometry()?;
+    let map = experiment::load_mapping(
+        args.mapping.into(),
+        Some(&args.weights.unwrap_or(plant.manifest().network.clone())),
+        &geometry,
+    )?;
     let table = PlantTable::profile(&args.profile)?;
     let line = if let Some(file) = args.mppi {
         let (sc, _) = Scenario::load(&file)?;

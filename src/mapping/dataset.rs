@@ -14,7 +14,6 @@ use serde::{Deserialize, Serialize};
 
 use crate::mapping::Mapping;
 use crate::mapping::exact::ExactMapping;
-use crate::plant::kinematics::AnkleGeometry;
 use crate::plant::{Plant, PlantError};
 use crate::report::output::{OutputError, write_atomic_with};
 
@@ -192,7 +191,7 @@ pub fn sweep(
 ) -> Result<(Vec<DatasetRow>, DatasetReport), DatasetError> {
     settings.validate()?;
     let start = Instant::now();
-    let geometry = AnkleGeometry::from_model(plant.model())?;
+    let geometry = plant.geometry()?;
     let exact = ExactMapping::new(geometry.clone());
     let range = geometry.actuator_range();
     let g = settings.grid;

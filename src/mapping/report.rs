@@ -15,7 +15,6 @@ use serde::{Deserialize, Serialize};
 use crate::mapping::Mapping;
 use crate::math::spline::CubicSpline;
 use crate::plant::Plant;
-use crate::plant::kinematics::AnkleGeometry;
 use crate::report::series::{Column, write_time_series};
 
 /// Settings of the drive.
@@ -99,7 +98,7 @@ pub fn drive(
     mappings: &[&dyn Mapping],
     settings: &ReportSettings,
 ) -> anyhow::Result<MappingTrace> {
-    let geometry = AnkleGeometry::from_model(plant.model())?;
+    let geometry = plant.geometry()?;
     let mut rng = rand_pcg::Pcg64::seed_from_u64(settings.seed);
     let knots: Vec<f64> = (0..)
         .map(|i| i as f64 * settings.knot_interval_s)

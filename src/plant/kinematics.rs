@@ -23,32 +23,21 @@
 use mujoco_rs::prelude::*;
 use nalgebra::{Matrix2, Rotation3, Unit, Vector2, Vector3};
 
+use crate::plant::manifest::RobotNames;
 use crate::types::OutsideWorkspace;
-
-/// Names in `assets/ankle_fourbar.xml` that the kinematics reads.
-pub mod names {
-    /// Passive foot hinges, in joint-vector order (pitch, roll).
-    pub const JOINTS: [&str; 2] = ["ankle_pitch", "ankle_roll"];
-    /// Crank hinges, in actuator-vector order (left, right).
-    pub const MOTORS: [&str; 2] = ["motor_left", "motor_right"];
-    /// The rods' ball joints at the crank tips (left, right).
-    pub const ROD_BALLS: [&str; 2] = ["rod_left_ball", "rod_right_ball"];
-    /// Sites at the rods' lower ends (left, right).
-    pub const ROD_ENDS: [&str; 2] = ["rod_end_left", "rod_end_right"];
-    /// Ball points on the foot (left, right).
-    pub const FOOT_BALLS: [&str; 2] = ["foot_ball_left", "foot_ball_right"];
-}
 
 /// Errors in reading the geometry or evaluating the kinematics.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum KinematicsError {
     /// The model lacks a joint or site the kinematics needs.
-    #[error("the model has no {kind} named '{name}'")]
+    #[error("the model has no {kind} named '{name}' (its {kind}s: {known})")]
     Missing {
         /// "joint" or "site".
         kind: &'static str,
         /// The name looked for.
-        name: &'static str,
+        name: String,
+        /// The names of that kind the model has, comma-separated.
+        known: String,
     },
     /// The loop is not closed at qpos0, so the rod length is ill-defined.
     #[error(
@@ -67,7 +56,7 @@ pub enum KinematicsError {
     )]
     InvertedRange {
         /// The joint's name.
-        joint: &'static str,
+        joint: String,
         /// The range's first number, rad.
         lower: f64,
         /// Its second, rad.
@@ -130,19 +119,26 @@ pub struct AnkleGeometry {
     pub joint_range: [[f64; 2]; 2],
 }
 
-fn joint_id(model: &MjModel, name: &'static str) -> Result<usize, KinematicsError> {
+fn object_id(model: &MjModel, kind: MjtObjBase, name: &str) -> Result<usize, KinematicsError> {
     model
-        .name_to_id(MjtObjBase::mjOBJ_JOINT, name)
-        .ok_or(KinematicsError::Missing {
-            kind: "joint",
-            name,
+        .name_to_id(kind, name)
+        .ok_or_else(|| KinematicsError::Missing {
+            kind: if kind == MjtObjBase::mjOBJ_JOINT {
+                "joint"
+            } else {
+                "site"
+            },
+            name: name.to_string(),
+            known: crate::plant::model_check::names_of(model, kind),
         })
 }
 
-fn site_id(model: &MjModel, name: &'static str) -> Result<usize, KinematicsError> {
-    model
-        .name_to_id(MjtObjBase::mjOBJ_SITE, name)
-        .ok_or(KinematicsError::Missing { kind: "site", name })
+fn joint_id(model: &MjModel, name: &str) -> Result<usize, KinematicsError> {
+    object_id(model, MjtObjBase::mjOBJ_JOINT, name)
+}
+
+fn site_id(model: &MjModel, name: &str) -> Result<usize, KinematicsError> {
+    object_id(model, MjtObjBase::mjOBJ_SITE, name)
 }
 
 fn v3(a: &[f64; 3]) -> Vector3<f64> {
@@ -159,26 +155,36 @@ struct FootPose {
 }
 
 impl AnkleGeometry {
-    /// Reads the geometry from a compiled model at qpos0.
+    /// Reads the geometry from a compiled model of the default robot (today's ankle's names,
+    /// [`RobotNames::default`]) at qpos0. A plant knows its own robot's:
+    /// [`crate::plant::Plant::geometry`].
+    ///
+    /// # Errors
+    /// As [`AnkleGeometry::from_model_named`].
+    pub fn from_model(model: &MjModel) -> Result<Self, KinematicsError> {
+        Self::from_model_named(model, &RobotNames::default())
+    }
+
+    /// Reads the geometry from a compiled model at qpos0, its objects named by `names`.
     ///
     /// # Errors
     /// [`KinematicsError::Missing`] for a missing joint or site,
     /// [`KinematicsError::NotAssembled`] when a loop is open at qpos0.
-    pub fn from_model(model: &MjModel) -> Result<Self, KinematicsError> {
+    pub fn from_model_named(model: &MjModel, names: &RobotNames) -> Result<Self, KinematicsError> {
         let mut data = MjData::new(model);
         data.forward();
         let anchor = |id: usize| v3(&data.xanchor()[id]);
         let axis = |id: usize| v3(&data.xaxis()[id]).normalize();
         let site = |id: usize| v3(&data.site_xpos()[id]);
 
-        let pitch = joint_id(model, names::JOINTS[0])?;
-        let roll = joint_id(model, names::JOINTS[1])?;
+        let pitch = joint_id(model, &names.joints[0])?;
+        let roll = joint_id(model, &names.joints[1])?;
         let mut legs = Vec::with_capacity(2);
         for i in 0..2 {
-            let motor = joint_id(model, names::MOTORS[i])?;
-            let ball = joint_id(model, names::ROD_BALLS[i])?;
-            let rod_end = site(site_id(model, names::ROD_ENDS[i])?);
-            let foot_ball = site(site_id(model, names::FOOT_BALLS[i])?);
+            let motor = joint_id(model, &names.motors[i])?;
+            let ball = joint_id(model, &names.rod_balls[i])?;
+            let rod_end = site(site_id(model, &names.rod_ends[i])?);
+            let foot_ball = site(site_id(model, &names.foot_balls[i])?);
             let pivot = anchor(motor);
             let n = axis(motor);
             let tip = anchor(ball);
@@ -206,11 +212,11 @@ impl AnkleGeometry {
             });
         }
         let range = model.jnt_range();
-        for (joint, id) in [(names::JOINTS[0], pitch), (names::JOINTS[1], roll)] {
+        for (joint, id) in [(&names.joints[0], pitch), (&names.joints[1], roll)] {
             let [lower, upper] = range[id];
             if lower > upper {
                 return Err(KinematicsError::InvertedRange {
-                    joint,
+                    joint: joint.clone(),
                     lower,
                     upper,
                 });

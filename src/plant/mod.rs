@@ -1,5 +1,6 @@
-//! The robot as the simulator has it: the MuJoCo model of the closed four-bar ankle
-//! (`assets/ankle_fourbar.xml`) stepped at 1 kHz ([`mujoco`]), and the exact kinematics read
+//! The robot as the simulator has it: the MuJoCo model of a closed-chain ankle
+//! (`assets/ankle_fourbar.xml` by default; any two-motor ankle through its manifest,
+//! [`manifest`], checked as [`model_check`] says) stepped at 1 kHz ([`mujoco`]), and the exact kinematics read
 //! from the compiled model ([`kinematics`]: the closed-form inverse map, its Jacobian, Newton's
 //! forward map), and the robot interface between the plant and the controller ([`robot`]:
 //! the sensor and actuator stages a real robot puts between mechanism and control law, and
@@ -13,6 +14,8 @@
 
 pub mod faults;
 pub mod kinematics;
+pub mod manifest;
+pub mod model_check;
 pub mod mujoco;
 pub mod population;
 pub mod robot;
@@ -20,8 +23,9 @@ pub mod spec;
 pub mod table;
 mod variant;
 
+pub use manifest::{RobotManifest, RobotNames};
 pub use mujoco::{
-    BUNDLED_MODEL_XML, DEFAULT_MODEL, JointState, LOOPS, MAX_JOINT_RAD, MAX_LOOP_GAP_M,
+    BUNDLED_MODEL_XML, DEFAULT_MODEL, JointState, MAX_JOINT_RAD, MAX_LOOP_GAP_M,
     MAX_PAST_RANGE_RAD, ModelSource, Plant, PlantError,
 };
 pub use variant::play_joint;

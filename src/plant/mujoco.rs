@@ -1,9 +1,11 @@
-//! The simulated plant: MuJoCo running `assets/ankle_fourbar.xml` at 1 kHz.
+//! The simulated plant: MuJoCo running a robot's model (`assets/ankle_fourbar.xml` by default,
+//! or the model of a robot manifest, [`crate::plant::manifest`]) at its timestep (1 kHz).
 //!
 //! The plant reports two things apart: what a real robot measures (motor angles and
-//! velocities, from the encoder sensors) and the ground truth for evaluation (the passive
-//! pitch and roll joints, and how far the closed loops have opened). Controllers get only the
-//! first.
+//! velocities, from the encoder sensors or the motor hinges' state) and the ground truth for
+//! evaluation (the passive pitch and roll joints, and how far the closed loops have opened).
+//! Controllers get only the first. What a model must be to load is checked in
+//! [`crate::plant::model_check`].
 
 use std::cell::RefCell;
 use std::ffi::{CStr, c_char};
@@ -14,7 +16,9 @@ use std::sync::{Arc, Once};
 use mujoco_rs::prelude::*;
 use nalgebra::Vector2;
 
-use crate::plant::kinematics::names;
+use super::manifest::{RobotManifest, RobotNames};
+use super::model_check::{Indices, Readout, check_inertia, check_timestep};
+use crate::plant::kinematics::{AnkleGeometry, KinematicsError};
 use crate::types::Measurement;
 
 /// The bundled model, relative to the package root.
@@ -77,7 +81,8 @@ pub enum PlantError {
     },
     /// The model lacks an object the ankle needs.
     #[error(
-        "the model {path} has no {kind} named '{name}' (see assets/ankle_fourbar.xml for the expected names)"
+        "the model {path} has no {kind} named '{name}' (its {kind}s: {known}); name the \
+         model's own in the robot's manifest (docs/robots.md)"
     )]
     Missing {
         /// The model's path.
@@ -86,7 +91,12 @@ pub enum PlantError {
         kind: &'static str,
         /// The name looked for.
         name: String,
+        /// The names of that kind the model has, comma-separated.
+        known: String,
     },
+    /// The robot's manifest cannot be read.
+    #[error(transparent)]
+    Manifest(#[from] crate::plant::manifest::ManifestError),
     /// An object has the right name but the wrong kind.
     #[error("in the model {path}, '{name}' {problem}")]
     Malformed {
@@ -158,22 +168,6 @@ pub struct JointState {
     pub q_dot: Vector2<f64>,
 }
 
-/// Indices of everything the plant reads and writes, found by name once.
-#[derive(Debug, Clone)]
-struct Indices {
-    motor_pos: [usize; 2],
-    motor_vel: [usize; 2],
-    joint_pos: [usize; 2],
-    joint_vel: [usize; 2],
-    actuators: [usize; 2],
-    joints: [usize; 2],
-    motor_qpos: [usize; 2],
-    joint_qpos: [usize; 2],
-    joint_dofs: [usize; 2],
-    motor_dofs: [usize; 2],
-    loops: [usize; 2],
-}
-
 /// Where a plant's model came from, so that a variant can be built from the same text.
 #[derive(Debug, Clone)]
 pub enum ModelSource {
@@ -182,9 +176,6 @@ pub enum ModelSource {
     /// MJCF text.
     Xml(String),
 }
-
-/// Equality constraints that close the two loops.
-pub const LOOPS: [&str; 2] = ["loop_left", "loop_right"];
 
 /// The MuJoCo plant.
 pub struct Plant {
@@ -198,6 +189,20 @@ pub struct Plant {
     source: ModelSource,
     /// The start pose when it is not qpos0 (a variant with geometry errors).
     initial_qpos: Option<Vec<f64>>,
+    /// The robot: its manifest, whose names found [`Indices`].
+    manifest: Arc<RobotManifest>,
+    /// With `sensors = "joint_state"`: the state where MuJoCo would have computed its
+    /// sensors (the start of the last step).
+    latched: Latched,
+}
+
+/// The motors' and joints' positions and velocities, read from the state.
+#[derive(Debug, Clone, Copy, Default)]
+struct Latched {
+    psi: Vector2<f64>,
+    psi_dot: Vector2<f64>,
+    q: Vector2<f64>,
+    q_dot: Vector2<f64>,
 }
 
 impl std::fmt::Debug for Plant {
@@ -274,48 +279,111 @@ fn compile(xml: Option<&str>, path: &Path) -> Result<MjModel, PlantError> {
     Ok(model)
 }
 
+/// Compiles the model of `source` (`path` names it in errors), through MuJoCo's model
+/// editing where the manifest overrides its limits.
+fn compile_robot(
+    source: &ModelSource,
+    path: &Path,
+    manifest: &RobotManifest,
+) -> Result<MjModel, PlantError> {
+    if manifest.limits.is_empty() {
+        return match source {
+            ModelSource::File(p) => compile(None, p),
+            ModelSource::Xml(text) => compile(Some(text), path),
+        };
+    }
+    let mut spec = super::variant::spec_of(source, path)?;
+    super::variant::apply_limits(&mut spec, manifest, path)?;
+    let (model, warnings) = mujoco_warnings_of(|| spec.compile().map_err(|e| e.to_string()));
+    let model = model.map_err(|message| PlantError::Load {
+        path: path.to_path_buf(),
+        message,
+    })?;
+    if !warnings.is_empty() {
+        return Err(PlantError::Warned {
+            path: path.to_path_buf(),
+            warnings: warnings.join("; "),
+        });
+    }
+    Ok(model)
+}
+
 impl Plant {
-    /// Loads a model file and checks that it has every joint, actuator, sensor and equality
-    /// the ankle needs. [`DEFAULT_MODEL`] where no such file exists (the binary run from
-    /// another folder) is the bundled model compiled into the binary ([`BUNDLED_MODEL_XML`]).
+    /// Loads a robot: a manifest (a `.toml` file, [`crate::plant::manifest`]) or an MJCF
+    /// model, which then has the default robot's names. Checks that the model has every
+    /// joint, actuator, sensor and equality the ankle needs, each of the right kind, and that
+    /// its loops are closed at qpos0. [`DEFAULT_MODEL`] where no such file exists (the
+    /// binary run from another folder) is the bundled model compiled into the binary
+    /// ([`BUNDLED_MODEL_XML`]).
     ///
     /// # Errors
-    /// [`PlantError::Io`] for a missing file, [`PlantError::Load`] for a file MuJoCo refuses,
+    /// [`PlantError::Io`] for a missing file, [`PlantError::Manifest`] for a manifest that
+    /// cannot be read, [`PlantError::Load`] for a file MuJoCo refuses,
     /// [`PlantError::Missing`] / [`PlantError::Malformed`] for a model without the expected
-    /// objects (or a motor without torque limits: a `ctrlrange` with lower < 0 < upper).
+    /// objects (or a motor without torque limits: a `ctrlrange` with lower < 0 < upper, or
+    /// an actuator that is no plain torque motor), [`PlantError::Kinematics`] for a loop
+    /// open at qpos0 (with the gap).
     pub fn load(path: impl AsRef<Path>) -> Result<Self, PlantError> {
-        let path = path.as_ref().to_path_buf();
-        if path == Path::new(DEFAULT_MODEL) && !path.exists() {
-            // Outside a checkout: the copy compiled into the binary, under the same name.
-            let model = compile(Some(BUNDLED_MODEL_XML), &path)?;
-            let source = ModelSource::Xml(BUNDLED_MODEL_XML.to_string());
-            return Self::from_compiled(Arc::new(model), path, source);
-        }
-        // Check readability first: MuJoCo's message for a missing file is less clear.
-        std::fs::metadata(&path).map_err(|source| PlantError::Io {
-            path: path.clone(),
-            source,
-        })?;
-        let model = compile(None, &path)?;
-        Self::from_compiled(Arc::new(model), path.clone(), ModelSource::File(path))
+        Self::load_robot(&RobotManifest::of_model(path.as_ref())?)
     }
 
-    /// Builds a plant from MJCF text (tests, embedded models).
+    /// Loads the robot `manifest` describes (its model, with its names and limits).
+    ///
+    /// # Errors
+    /// As for [`Plant::load`].
+    pub fn load_robot(manifest: &RobotManifest) -> Result<Self, PlantError> {
+        let path = manifest.model.clone();
+        let source = if path == Path::new(DEFAULT_MODEL) && !path.exists() {
+            // Outside a checkout: the copy compiled into the binary, under the same name.
+            ModelSource::Xml(BUNDLED_MODEL_XML.to_string())
+        } else {
+            // Check readability first: MuJoCo's message for a missing file is less clear.
+            std::fs::metadata(&path).map_err(|source| PlantError::Io {
+                path: path.clone(),
+                source,
+            })?;
+            ModelSource::File(path.clone())
+        };
+        Self::from_source(source, path, manifest)
+    }
+
+    /// Builds a plant from MJCF text (tests, embedded models) with the default robot's names.
     ///
     /// # Errors
     /// As for [`Plant::load`].
     pub fn from_xml_str(xml: &str) -> Result<Self, PlantError> {
-        let path = PathBuf::from("<string>");
-        let model = compile(Some(xml), &path)?;
-        Self::from_compiled(Arc::new(model), path, ModelSource::Xml(xml.to_string()))
+        Self::from_xml_str_robot(xml, &RobotManifest::bundled())
+    }
+
+    /// Builds a plant from MJCF text with `manifest`'s names and limits (its model file is
+    /// not read).
+    ///
+    /// # Errors
+    /// As for [`Plant::load`].
+    pub fn from_xml_str_robot(xml: &str, manifest: &RobotManifest) -> Result<Self, PlantError> {
+        let source = ModelSource::Xml(xml.to_string());
+        Self::from_source(source, PathBuf::from("<string>"), manifest)
+    }
+
+    fn from_source(
+        source: ModelSource,
+        path: PathBuf,
+        manifest: &RobotManifest,
+    ) -> Result<Self, PlantError> {
+        let model = compile_robot(&source, &path, manifest)?;
+        let plant = Self::from_compiled(Arc::new(model), path, source, Arc::new(manifest.clone()))?;
+        // A loop open at qpos0 is refused here, with its gap, before anything runs.
+        plant.geometry()?;
+        Ok(plant)
     }
 
     pub(super) fn from_compiled(
         model: Arc<MjModel>,
         path: PathBuf,
         source: ModelSource,
+        manifest: Arc<RobotManifest>,
     ) -> Result<Self, PlantError> {
-        let idx = Indices::find(&model, &path)?;
+        let idx = Indices::find(&model, &path, &manifest.names)?;
         check_timestep(&model, &path)?;
         check_inertia(&model, &path)?;
         let ctrl = model.actuator_ctrlrange();
@@ -324,7 +392,7 @@ impl Plant {
         let joint_range = [range[idx.joints[0]], range[idx.joints[1]]];
         let mut data = MjData::new(Arc::clone(&model));
         data.forward();
-        Ok(Self {
+        let mut plant = Self {
             model,
             data,
             idx,
@@ -333,7 +401,50 @@ impl Plant {
             path,
             source,
             initial_qpos: None,
-        })
+            manifest,
+            latched: Latched::default(),
+        };
+        plant.latch();
+        Ok(plant)
+    }
+
+    /// With `sensors = "joint_state"`, reads the motors' and joints' state as MuJoCo's
+    /// sensors would now (a no-op with named sensors).
+    fn latch(&mut self) {
+        if let Readout::State = self.idx.readout {
+            let (p, v) = (self.data.qpos(), self.data.qvel());
+            let (mq, jq) = (self.idx.motor_qpos, self.idx.joint_qpos);
+            let (md, jd) = (self.idx.motor_dofs, self.idx.joint_dofs);
+            self.latched = Latched {
+                psi: Vector2::new(p[mq[0]], p[mq[1]]),
+                psi_dot: Vector2::new(v[md[0]], v[md[1]]),
+                q: Vector2::new(p[jq[0]], p[jq[1]]),
+                q_dot: Vector2::new(v[jd[0]], v[jd[1]]),
+            };
+        }
+    }
+
+    /// The robot this plant runs: its manifest.
+    pub fn manifest(&self) -> &RobotManifest {
+        &self.manifest
+    }
+
+    /// A shared handle to the manifest (a variant keeps its plant's).
+    pub fn manifest_arc(&self) -> Arc<RobotManifest> {
+        Arc::clone(&self.manifest)
+    }
+
+    /// The names of the robot's objects in the model.
+    pub fn names(&self) -> &RobotNames {
+        &self.manifest.names
+    }
+
+    /// The exact kinematics of this plant's model at qpos0, read with its robot's names.
+    ///
+    /// # Errors
+    /// [`KinematicsError`] for a missing joint or site or a loop open at qpos0.
+    pub fn geometry(&self) -> Result<AnkleGeometry, KinematicsError> {
+        AnkleGeometry::from_model_named(self.model(), self.names())
     }
 
     /// Where the model came from.
@@ -385,6 +496,7 @@ impl Plant {
             self.data.qpos_mut().copy_from_slice(q);
         }
         self.data.forward();
+        self.latch();
     }
 
     /// The motors' true velocities (rad/s), for the actuator stage's torque-speed limit.
@@ -441,19 +553,44 @@ impl Plant {
     /// has one tick of measurement latency built in, as a sampled drive on a bus has; the
     /// sensor stage's `delay_ticks` adds to it (`tests/hardware.rs` measures it).
     pub fn measure(&self) -> Measurement {
-        let s = self.data.sensordata();
-        Measurement {
-            psi: Vector2::new(s[self.idx.motor_pos[0]], s[self.idx.motor_pos[1]]),
-            psi_dot: Vector2::new(s[self.idx.motor_vel[0]], s[self.idx.motor_vel[1]]),
+        match &self.idx.readout {
+            Readout::Sensors {
+                motor_pos: p,
+                motor_vel: v,
+                ..
+            } => {
+                let s = self.data.sensordata();
+                Measurement {
+                    psi: Vector2::new(s[p[0]], s[p[1]]),
+                    psi_dot: Vector2::new(s[v[0]], s[v[1]]),
+                }
+            }
+            Readout::State => Measurement {
+                psi: self.latched.psi,
+                psi_dot: self.latched.psi_dot,
+            },
         }
     }
 
-    /// The true pitch and roll (evaluation only: never give this to a controller).
+    /// The true pitch and roll (evaluation only: never give this to a controller), with the
+    /// measurement's latency.
     pub fn joint_truth(&self) -> JointState {
-        let s = self.data.sensordata();
-        JointState {
-            q: Vector2::new(s[self.idx.joint_pos[0]], s[self.idx.joint_pos[1]]),
-            q_dot: Vector2::new(s[self.idx.joint_vel[0]], s[self.idx.joint_vel[1]]),
+        match &self.idx.readout {
+            Readout::Sensors {
+                joint_pos: p,
+                joint_vel: v,
+                ..
+            } => {
+                let s = self.data.sensordata();
+                JointState {
+                    q: Vector2::new(s[p[0]], s[p[1]]),
+                    q_dot: Vector2::new(s[v[0]], s[v[1]]),
+                }
+            }
+            Readout::State => JointState {
+                q: self.latched.q,
+                q_dot: self.latched.q_dot,
+            },
         }
     }
 
@@ -477,6 +614,8 @@ impl Plant {
     /// # Errors
     /// [`PlantError::Diverged`] if the state is no longer a valid one ([`Plant::check_state`]).
     pub fn step(&mut self) -> Result<(), PlantError> {
+        // MuJoCo's sensors read the state the step starts from: so does the latch.
+        self.latch();
         self.data.step();
         self.check_state()
     }
@@ -494,6 +633,7 @@ impl Plant {
     pub fn step_fresh(&mut self) -> Result<(), PlantError> {
         self.data.step2();
         self.data.step1();
+        self.latch();
         self.check_state()
     }
 
@@ -537,7 +677,7 @@ impl Plant {
             return fail("a non-finite position or velocity".into());
         }
         let qpos = self.data.qpos();
-        for (i, joint) in names::JOINTS.iter().enumerate() {
+        for (i, joint) in self.manifest.names.joints.iter().enumerate() {
             let q = qpos[self.idx.joint_qpos[i]];
             let [lo, hi] = self.joint_range[i];
             let past = (lo - q).max(q - hi);
@@ -611,210 +751,6 @@ impl Plant {
         }
         self.data.qvel_mut().fill(0.0);
         self.data.forward();
-    }
-}
-
-/// The shortest timestep a model may have, s: the loop runs at the model's rate, and a
-/// run's trace is sized by its ticks (at 2 kHz a ten-minute run holds about 290 MB per
-/// controller). A timestep of 0 made the tick count infinite (a capacity overflow).
-pub const MIN_TIMESTEP_S: f64 = 0.0005;
-/// The longest, s (10 Hz): a model 100 times too coarse still loads, and its run stops as
-/// diverged, as the divergence tests need.
-pub const MAX_TIMESTEP_S: f64 = 0.1;
-
-/// The model's timestep must be finite and within [`MIN_TIMESTEP_S`]..=[`MAX_TIMESTEP_S`].
-fn check_timestep(model: &MjModel, path: &Path) -> Result<(), PlantError> {
-    let dt = model.opt().timestep;
-    if dt.is_finite() && (MIN_TIMESTEP_S..=MAX_TIMESTEP_S).contains(&dt) {
-        return Ok(());
-    }
-    Err(PlantError::Malformed {
-        path: path.to_path_buf(),
-        name: "option".into(),
-        problem: format!(
-            "has timestep = {dt} s: it must be {MIN_TIMESTEP_S} to {MAX_TIMESTEP_S} s (the loop \
-             runs at the model's rate; the committed model's is 0.001 s, 1 kHz)"
-        ),
-    })
-}
-
-/// Every body but the world must weigh something finite and positive, with finite,
-/// non-negative principal inertias: what MuJoCo compiled, whatever the file wrote.
-fn check_inertia(model: &MjModel, path: &Path) -> Result<(), PlantError> {
-    for b in 1..model.body_mass().len() {
-        let (mass, inertia) = (model.body_mass()[b], model.body_inertia()[b]);
-        if !(mass.is_finite() && mass > 0.0 && inertia.iter().all(|i| i.is_finite() && *i >= 0.0)) {
-            let name = model
-                .id_to_name(MjtObjBase::mjOBJ_BODY, b)
-                .map_or_else(|| format!("body {b}"), str::to_string);
-            return Err(PlantError::Malformed {
-                path: path.to_path_buf(),
-                name,
-                problem: format!(
-                    "is a body of mass {mass} kg and inertia {inertia:?} kg m^2: every body \
-                     must have a finite mass > 0 and finite inertias >= 0"
-                ),
-            });
-        }
-    }
-    Ok(())
-}
-
-impl Indices {
-    fn find(model: &MjModel, path: &Path) -> Result<Self, PlantError> {
-        let missing = |kind: &'static str, name: &str| PlantError::Missing {
-            path: path.to_path_buf(),
-            kind,
-            name: name.to_string(),
-        };
-        let malformed = |name: &str, problem: String| PlantError::Malformed {
-            path: path.to_path_buf(),
-            name: name.to_string(),
-            problem,
-        };
-        let joint = |name: &str| -> Result<usize, PlantError> {
-            let id = model
-                .name_to_id(MjtObjBase::mjOBJ_JOINT, name)
-                .ok_or_else(|| missing("joint", name))?;
-            if model.jnt_type()[id] != MjtJoint::mjJNT_HINGE {
-                return Err(malformed(name, "is not a hinge joint".into()));
-            }
-            Ok(id)
-        };
-        let sensor =
-            |name: String, joint_id: usize, kind: MjtSensor| -> Result<usize, PlantError> {
-                let id = model
-                    .name_to_id(MjtObjBase::mjOBJ_SENSOR, &name)
-                    .ok_or_else(|| missing("sensor", &name))?;
-                if model.sensor_type()[id] != kind || model.sensor_objid()[id] as usize != joint_id
-                {
-                    return Err(malformed(
-                        &name,
-                        format!("is not a {kind:?} sensor on the expected joint"),
-                    ));
-                }
-                Ok(model.sensor_adr()[id] as usize)
-            };
-        let mut idx = Self {
-            motor_pos: [0; 2],
-            motor_vel: [0; 2],
-            joint_pos: [0; 2],
-            joint_vel: [0; 2],
-            actuators: [0; 2],
-            joints: [0; 2],
-            motor_qpos: [0; 2],
-            joint_qpos: [0; 2],
-            joint_dofs: [0; 2],
-            motor_dofs: [0; 2],
-            loops: [0; 2],
-        };
-        for i in 0..2 {
-            let m = joint(names::MOTORS[i])?;
-            let j = joint(names::JOINTS[i])?;
-            let [lo, hi] = model.jnt_range()[j];
-            if lo.is_finite() && hi.is_finite() && lo > hi {
-                return Err(malformed(
-                    names::JOINTS[i],
-                    format!(
-                        "has its range [{lo}, {hi}] rad upside down (lower above upper): write \
-                         it lower first"
-                    ),
-                ));
-            }
-            if !(model.jnt_limited()[j] && lo.is_finite() && hi.is_finite() && lo < hi) {
-                return Err(malformed(
-                    names::JOINTS[i],
-                    "is a joint without a range: the reference's reachability and the \
-                     divergence guard are read from it; give it range=\"LOWER UPPER\" in rad \
-                     as assets/ankle_fourbar.xml does"
-                        .into(),
-                ));
-            }
-            idx.joints[i] = j;
-            idx.motor_qpos[i] = model.jnt_qposadr()[m] as usize;
-            idx.joint_qpos[i] = model.jnt_qposadr()[j] as usize;
-            idx.motor_dofs[i] = model.jnt_dofadr()[m] as usize;
-            idx.joint_dofs[i] = model.jnt_dofadr()[j] as usize;
-            idx.motor_pos[i] = sensor(
-                format!("{}_pos", names::MOTORS[i]),
-                m,
-                MjtSensor::mjSENS_JOINTPOS,
-            )?;
-            idx.motor_vel[i] = sensor(
-                format!("{}_vel", names::MOTORS[i]),
-                m,
-                MjtSensor::mjSENS_JOINTVEL,
-            )?;
-            idx.joint_pos[i] = sensor(
-                format!("{}_pos", names::JOINTS[i]),
-                j,
-                MjtSensor::mjSENS_JOINTPOS,
-            )?;
-            idx.joint_vel[i] = sensor(
-                format!("{}_vel", names::JOINTS[i]),
-                j,
-                MjtSensor::mjSENS_JOINTVEL,
-            )?;
-            let a = model
-                .name_to_id(MjtObjBase::mjOBJ_ACTUATOR, names::MOTORS[i])
-                .ok_or_else(|| missing("actuator", names::MOTORS[i]))?;
-            if model.actuator_trnid()[a][0] as usize != m {
-                return Err(malformed(
-                    names::MOTORS[i],
-                    format!(
-                        "is an actuator that does not drive joint '{}'",
-                        names::MOTORS[i]
-                    ),
-                ));
-            }
-            // gear x ctrl is the torque on the crank: the controllers command it in N m.
-            let gear = model.actuator_gear()[model.actuator_outadr()[a] as usize][0];
-            if gear != 1.0 {
-                return Err(malformed(
-                    names::MOTORS[i],
-                    format!(
-                        "is a motor with gear=\"{gear}\": the controllers command the crank's \
-                         torque in N m and MuJoCo applies gear x ctrl, so a gear other than +1 \
-                         scales every torque (a negative one reverses it: the feedback turns \
-                         positive); give it gear=\"1\" (a gearbox's ratio belongs in \
-                         ctrlrange and the armature)"
-                    ),
-                ));
-            }
-            // The motor's torque limits (N m): without `ctrlrange` MuJoCo leaves [0, 0] (and
-            // does not limit), which `Plant::set_torque` would turn into no torque at all.
-            let [lo, hi] = model.actuator_ctrlrange()[a];
-            if !(model.actuator_ctrllimited()[a]
-                && lo.is_finite()
-                && hi.is_finite()
-                && lo < 0.0
-                && hi > 0.0)
-            {
-                let given = if model.actuator_ctrllimited()[a] {
-                    format!("its ctrlrange is [{lo}, {hi}] N m")
-                } else {
-                    "it has no ctrlrange".to_string()
-                };
-                return Err(malformed(
-                    names::MOTORS[i],
-                    format!(
-                        "is a motor without torque limits that push both ways ({given}): the \
-                         plant saturates every torque at them (at 0 without a ctrlrange), so the \
-                         controllers' torques would not reach the motor; give it \
-                         ctrlrange=\"LOWER UPPER\" in N m with LOWER < 0 < UPPER, e.g. \
-                         ctrlrange=\"-45 45\" as assets/ankle_fourbar.xml does"
-                    ),
-                ));
-            }
-            idx.actuators[i] = a;
-            let e = model
-                .name_to_id(MjtObjBase::mjOBJ_EQUALITY, LOOPS[i])
-                .ok_or_else(|| missing("equality", LOOPS[i]))?;
-            if model.eq_type()[e] != MjtEq::mjEQ_CONNECT {
-                return Err(malformed(LOOPS[i], "is not an equality <connect>".into()));
-            }
-            idx.loops[i] = e;
-        }
-        Ok(idx)
+        self.latch();
     }
 }

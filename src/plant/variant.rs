@@ -26,8 +26,9 @@ use mujoco_rs::prelude::*;
 use mujoco_rs::wrappers::mj_editing::{MjSpec, MjtLimited, SpecItem};
 use nalgebra::{Matrix3, UnitQuaternion, Vector2, Vector3};
 
+use super::manifest::{RobotManifest, RobotNames};
 use super::mujoco::{ModelSource, Plant, PlantError};
-use crate::plant::kinematics::{AnkleGeometry, names};
+use crate::plant::kinematics::AnkleGeometry;
 use crate::plant::robot::Robot;
 use crate::plant::spec::{PlantSpec, PlantSpecError};
 
@@ -93,16 +94,15 @@ impl Plant {
     /// not close its loops.
     pub fn variant(&self, spec: &PlantSpec) -> Result<Plant, PlantError> {
         let path = self.path().to_path_buf();
-        let mut mjs = match self.source() {
-            ModelSource::File(p) => MjSpec::from_xml(p),
-            ModelSource::Xml(text) => MjSpec::from_xml_string(text),
-        }
-        .map_err(|e| edit_error(&path, e))?;
+        let mut mjs = spec_of(self.source(), &path)?;
+        apply_limits(&mut mjs, self.manifest(), &path)?;
         let model = self.model();
+        let names = self.names();
         let missing = |kind: &'static str, name: &str| PlantError::Missing {
             path: path.clone(),
             kind,
             name: name.to_string(),
+            known: super::model_check::names_of(model, kind_of(kind)),
         };
         let body_of_joint = |joint: &str| -> Result<String, PlantError> {
             let j = model
@@ -119,13 +119,13 @@ impl Plant {
         // Friction, damping, armature: added to the model's own.
         let hinges = [
             (
-                names::MOTORS,
+                &names.motors,
                 m.motor_friction_nm,
                 m.motor_damping_nms,
                 Some(m.motor_armature_kgm2),
             ),
             (
-                names::JOINTS,
+                &names.joints,
                 m.joint_friction_nm,
                 m.joint_damping_nms,
                 None,
@@ -134,8 +134,8 @@ impl Plant {
         for (joints, friction, damping, armature) in hinges {
             for i in 0..2 {
                 let j = mjs
-                    .joint_mut(joints[i])
-                    .ok_or_else(|| missing("joint", joints[i]))?;
+                    .joint_mut(&joints[i])
+                    .ok_or_else(|| missing("joint", &joints[i]))?;
                 if friction.0[i] > 0.0 {
                     j.set_frictionloss(j.frictionloss() + friction.0[i]);
                     // Stiff dry friction: MuJoCo's default (solref 20 ms) lets a loaded joint
@@ -151,7 +151,7 @@ impl Plant {
         }
 
         // Geometry: crank radius, rod length, ball points.
-        let geometry = AnkleGeometry::from_model(model)?;
+        let geometry = self.geometry()?;
         let g = &m.geometry;
         let mut perturbed = geometry.clone();
         for i in 0..2 {
@@ -166,20 +166,20 @@ impl Plant {
             let length_scale = (nominal.rod_length + dl) / nominal.rod_length;
             // The crank tip: the rod body's origin in the crank's frame, its radial part
             // scaled (the crank axis is the motor hinge's, through the crank body's origin).
-            let rod_body = body_of_joint(names::ROD_BALLS[i])?;
+            let rod_body = body_of_joint(&names.rod_balls[i])?;
             let b = mjs
                 .body_mut(&rod_body)
                 .ok_or_else(|| missing("body", &rod_body))?;
             let p = *b.pos();
-            *b.pos_mut() = scale_radial(p, model_motor_axis(model, i)?, radius_scale);
+            *b.pos_mut() = scale_radial(p, model_motor_axis(model, names, i)?, radius_scale);
             for (site, scale, radial) in [
                 (format!("crank_tip_{leg}"), radius_scale, true),
-                (names::ROD_ENDS[i].to_string(), length_scale, false),
+                (names.rod_ends[i].clone(), length_scale, false),
             ] {
                 if let Some(s) = mjs.site_mut(&site) {
                     let p = *s.pos();
                     *s.pos_mut() = if radial {
-                        scale_radial(p, model_motor_axis(model, i)?, scale)
+                        scale_radial(p, model_motor_axis(model, names, i)?, scale)
                     } else {
                         p.map(|x| x * scale)
                     };
@@ -198,8 +198,8 @@ impl Plant {
                 }
             }
             let s = mjs
-                .site_mut(names::FOOT_BALLS[i])
-                .ok_or_else(|| missing("site", names::FOOT_BALLS[i]))?;
+                .site_mut(&names.foot_balls[i])
+                .ok_or_else(|| missing("site", &names.foot_balls[i]))?;
             let p = *s.pos();
             *s.pos_mut() = [p[0] + dball.x, p[1] + dball.y, p[2] + dball.z];
             let l = &mut perturbed.legs[i];
@@ -214,10 +214,10 @@ impl Plant {
             if play == 0.0 {
                 continue;
             }
-            let crank = body_of_joint(names::MOTORS[i])?;
+            let crank = body_of_joint(&names.motors[i])?;
             let motor = model
-                .name_to_id(MjtObjBase::mjOBJ_JOINT, names::MOTORS[i])
-                .ok_or_else(|| missing("joint", names::MOTORS[i]))?;
+                .name_to_id(MjtObjBase::mjOBJ_JOINT, &names.motors[i])
+                .ok_or_else(|| missing("joint", &names.motors[i]))?;
             let (pos, axis) = (model.jnt_pos()[motor], model.jnt_axis()[motor]);
             let b = mjs
                 .body_mut(&crank)
@@ -238,7 +238,7 @@ impl Plant {
 
         // Payload on the foot.
         if m.payload_kg > 0.0 {
-            let foot = body_of_joint(names::JOINTS[1])?;
+            let foot = body_of_joint(&names.joints[1])?;
             let b = mjs.body_mut(&foot).ok_or_else(|| missing("body", &foot))?;
             let geom = b.add_geom();
             geom.set_name("payload").map_err(|e| edit_error(&path, e))?;
@@ -253,7 +253,7 @@ impl Plant {
 
         // Torque bandwidth: first-order actuator dynamics.
         if let Some(hz) = spec.actuator.bandwidth_hz {
-            for name in names::MOTORS {
+            for name in &names.actuators {
                 let a = mjs
                     .actuator_mut(name)
                     .ok_or_else(|| missing("actuator", name))?;
@@ -263,8 +263,12 @@ impl Plant {
         }
 
         let compiled = mjs.compile().map_err(|e| edit_error(&path, e))?;
-        let mut plant =
-            Plant::from_compiled(Arc::new(compiled), path.clone(), self.source().clone())?;
+        let mut plant = Plant::from_compiled(
+            Arc::new(compiled),
+            path.clone(),
+            self.source().clone(),
+            self.manifest_arc(),
+        )?;
         if !g.is_nominal() {
             let qpos = assembled_pose(&plant, &perturbed)?;
             plant.set_initial_qpos(qpos);
@@ -274,18 +278,75 @@ impl Plant {
     }
 }
 
+/// The MuJoCo object type of a [`PlantError::Missing`]'s kind.
+fn kind_of(kind: &str) -> MjtObjBase {
+    match kind {
+        "joint" => MjtObjBase::mjOBJ_JOINT,
+        "site" => MjtObjBase::mjOBJ_SITE,
+        "actuator" => MjtObjBase::mjOBJ_ACTUATOR,
+        _ => MjtObjBase::mjOBJ_BODY,
+    }
+}
+
+/// MuJoCo's editable model of `source` (`path` names it in errors).
+pub(super) fn spec_of(source: &ModelSource, path: &std::path::Path) -> Result<MjSpec, PlantError> {
+    match source {
+        ModelSource::File(p) => MjSpec::from_xml(p),
+        ModelSource::Xml(text) => MjSpec::from_xml_string(text),
+    }
+    .map_err(|e| edit_error(path, e))
+}
+
+/// Writes the manifest's overrides of the joint ranges and torque limits into the model, as
+/// if the MJCF had them.
+pub(super) fn apply_limits(
+    mjs: &mut MjSpec,
+    manifest: &RobotManifest,
+    path: &std::path::Path,
+) -> Result<(), PlantError> {
+    let (names, limits) = (&manifest.names, &manifest.limits);
+    let missing = |kind: &'static str, name: &str| PlantError::Missing {
+        path: path.to_path_buf(),
+        kind,
+        name: name.to_string(),
+        known: "see the model".into(),
+    };
+    for (name, range) in names.joints.iter().zip(limits.joint_range()) {
+        if let Some(r) = range {
+            let j = mjs.joint_mut(name).ok_or_else(|| missing("joint", name))?;
+            *j.range_mut() = r;
+            j.set_limited(MjtLimited::mjLIMITED_TRUE);
+        }
+    }
+    for (name, range) in names.actuators.iter().zip(limits.torque()) {
+        if let Some(r) = range {
+            let a = mjs
+                .actuator_mut(name)
+                .ok_or_else(|| missing("actuator", name))?;
+            *a.ctrlrange_mut() = r;
+            a.set_ctrllimited(MjtLimited::mjLIMITED_TRUE);
+        }
+    }
+    Ok(())
+}
+
 /// The name of leg `i`'s backlash hinge.
 pub fn play_joint(i: usize) -> String {
     format!("play_{}", ["left", "right"][i])
 }
 
-fn model_motor_axis(model: &MjModel, i: usize) -> Result<Vector3<f64>, PlantError> {
+fn model_motor_axis(
+    model: &MjModel,
+    names: &RobotNames,
+    i: usize,
+) -> Result<Vector3<f64>, PlantError> {
     let id = model
-        .name_to_id(MjtObjBase::mjOBJ_JOINT, names::MOTORS[i])
+        .name_to_id(MjtObjBase::mjOBJ_JOINT, &names.motors[i])
         .ok_or_else(|| PlantError::Missing {
             path: PathBuf::from("<model>"),
             kind: "joint",
-            name: names::MOTORS[i].into(),
+            name: names.motors[i].clone(),
+            known: super::model_check::names_of(model, MjtObjBase::mjOBJ_JOINT),
         })?;
     Ok(v3(&model.jnt_axis()[id]).normalize())
 }
@@ -308,6 +369,7 @@ fn assembled_pose(plant: &Plant, geometry: &AnkleGeometry) -> Result<Vec<f64>, P
             reason: format!("{e} at the level foot (q = 0)"),
         })?;
     let model = plant.model();
+    let names = plant.names();
     let mut data = MjData::new(model);
     data.reset();
     let joint = |name: &str| {
@@ -316,22 +378,22 @@ fn assembled_pose(plant: &Plant, geometry: &AnkleGeometry) -> Result<Vec<f64>, P
             .expect("checked")
     };
     for i in 0..2 {
-        let adr = model.jnt_qposadr()[joint(names::MOTORS[i])] as usize;
+        let adr = model.jnt_qposadr()[joint(&names.motors[i])] as usize;
         data.qpos_mut()[adr] = psi[i];
     }
     data.forward();
     for i in 0..2 {
-        let ball = joint(names::ROD_BALLS[i]);
-        let crank_body = model.jnt_bodyid()[joint(names::MOTORS[i])] as usize;
+        let ball = joint(&names.rod_balls[i]);
+        let crank_body = model.jnt_bodyid()[joint(&names.motors[i])] as usize;
         let r = data.xmat()[crank_body];
         let r_crank = Matrix3::new(r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8]);
         let tip = v3(&data.xanchor()[ball]);
         let site = model
-            .name_to_id(MjtObjBase::mjOBJ_SITE, names::FOOT_BALLS[i])
+            .name_to_id(MjtObjBase::mjOBJ_SITE, &names.foot_balls[i])
             .expect("checked");
         let target = v3(&data.site_xpos()[site]);
         let rod_end = model
-            .name_to_id(MjtObjBase::mjOBJ_SITE, names::ROD_ENDS[i])
+            .name_to_id(MjtObjBase::mjOBJ_SITE, &names.rod_ends[i])
             .expect("checked");
         // The rod's own direction (the rod-end site in the rod's frame), and where it must
         // point, in the rod body's default frame (its quaternion relative to the crank).
@@ -360,7 +422,7 @@ fn assembled_pose(plant: &Plant, geometry: &AnkleGeometry) -> Result<Vec<f64>, P
                 .name_to_id(MjtObjBase::mjOBJ_SITE, n)
                 .expect("checked")])
         };
-        let gap = (site(names::ROD_ENDS[i]) - site(names::FOOT_BALLS[i])).norm();
+        let gap = (site(&names.rod_ends[i]) - site(&names.foot_balls[i])).norm();
         if gap > ASSEMBLY_TOLERANCE_M {
             return Err(PlantError::Assembly {
                 path: plant.path().to_path_buf(),

@@ -109,6 +109,7 @@ pub fn load_mapping(
             })?;
             network
                 .check_workspace(geometry)
+                .and_then(|()| network.check_accuracy(geometry))
                 .with_context(|| format!("network weights {}", path.display()))?;
             Arc::new(network.with_batch_precision(MPPI_BATCH_PRECISION))
         }
@@ -247,7 +248,7 @@ impl<'p> Experiment<'p> {
         reference: &Reference,
         path: &Path,
     ) -> anyhow::Result<AnkleGeometry> {
-        let geometry = AnkleGeometry::from_model(plant.model())?;
+        let geometry = plant.geometry()?;
         scenario.check_reachable(reference, &geometry, path)?;
         scenario.check_rate(reference, plant.timestep(), path)?;
         plant.reset();
@@ -325,8 +326,11 @@ pub fn run_scenario(
     pacing: Pacing,
 ) -> anyhow::Result<ScenarioRun> {
     let geometry = Experiment::check(plant, &scenario, &reference, scenario_path)?;
-    let mapping = scenario_mapping(&scenario, Path::new(DEFAULT_WEIGHTS), &geometry)?;
-    let inputs = RunInputs::read(plant, &scenario, scenario_path, Path::new(DEFAULT_WEIGHTS))?;
+    // The robot's own network unless the scenario names one (the default robot's is
+    // `DEFAULT_WEIGHTS`).
+    let default_weights = plant.manifest().network.clone();
+    let mapping = scenario_mapping(&scenario, &default_weights, &geometry)?;
+    let inputs = RunInputs::read(plant, &scenario, scenario_path, &default_weights)?;
     let deadline_enforced = scenario.enforce_deadline || pacing.is_realtime();
     let setup = Setup {
         seed: scenario.seed,

@@ -8,6 +8,7 @@
 use std::path::Path;
 
 use crate::mapping::network::{BUNDLED_WEIGHTS_JSON, DEFAULT_WEIGHTS};
+use crate::plant::manifest::{RobotManifest, is_manifest};
 use crate::plant::{BUNDLED_MODEL_XML, DEFAULT_MODEL};
 pub use crate::report::provenance::InputFile;
 
@@ -24,11 +25,22 @@ fn read(path: &Path, default: &str, bundled: &str) -> std::io::Result<InputFile>
     Ok(InputFile::of(path.display().to_string(), &bytes))
 }
 
-/// The MJCF model at `path`.
+/// The MJCF model at `path`, or for a robot manifest (`.toml`), the manifest and its model
+/// together (a change to either is seen).
 ///
 /// # Errors
 /// The file cannot be read.
 pub fn model_file(path: &Path) -> std::io::Result<InputFile> {
+    if is_manifest(path) {
+        let manifest = RobotManifest::load(path).map_err(std::io::Error::other)?;
+        let model = read(&manifest.model, DEFAULT_MODEL, BUNDLED_MODEL_XML)?;
+        let mut bytes = std::fs::read(path)?;
+        bytes.extend_from_slice(model.fnv1a64.as_bytes());
+        return Ok(InputFile::of(
+            format!("{} ({})", path.display(), model.path),
+            &bytes,
+        ));
+    }
     read(path, DEFAULT_MODEL, BUNDLED_MODEL_XML)
 }
 

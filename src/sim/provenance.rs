@@ -32,6 +32,10 @@ pub struct RunInputs {
     pub model: InputFile,
     /// The network weights; None for the exact mapping.
     pub weights: Option<InputFile>,
+    /// The robot's manifest, for a robot other than the default one (whose names and files
+    /// a plain model path has).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub robot: Option<InputFile>,
 }
 
 impl RunInputs {
@@ -73,10 +77,20 @@ impl RunInputs {
                 })?)
             }
         };
+        let manifest = &plant.manifest().path;
+        let robot = if manifest == Path::new(crate::plant::manifest::BUNDLED_MANIFEST_PATH) {
+            None
+        } else {
+            let bytes = std::fs::read(manifest).map_err(|e| {
+                anyhow::anyhow!("cannot read the robot manifest {}: {e}", manifest.display())
+            })?;
+            Some(InputFile::of(manifest.display().to_string(), &bytes))
+        };
         Ok(Self {
             scenario_file: scenario_file.display().to_string(),
             model,
             weights,
+            robot,
         })
     }
 }

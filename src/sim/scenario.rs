@@ -95,6 +95,9 @@ pub struct Scenario {
     pub mapping: MappingKind,
     /// The network weights file, for `mapping = "network"`.
     pub weights: Option<PathBuf>,
+    /// The robot it runs on (`robot = "NAME|PATH"`, [`crate::plant::manifest`]); None: the
+    /// command's `--robot` or `--model`, else today's ankle.
+    pub robot: Option<String>,
     /// The controllers to run, in the file's order, names unique.
     pub controllers: Vec<ControllerSpec>,
     /// The joint reference.
@@ -126,6 +129,8 @@ struct ScenarioFile {
     mapping: MappingKind,
     #[serde(default)]
     weights: Option<PathBuf>,
+    #[serde(default)]
+    robot: Option<String>,
     #[serde(default)]
     controller: Vec<toml::Table>,
     reference: ReferenceSpec,
@@ -260,6 +265,7 @@ impl Scenario {
             seed: file.seed,
             mapping: file.mapping,
             weights: file.weights,
+            robot: file.robot,
             controllers,
             reference: file.reference,
             limits: file.limits,

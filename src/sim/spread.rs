@@ -19,10 +19,9 @@ use std::path::Path;
 
 use crate::math::stats::quantile;
 use crate::plant::Plant;
-use crate::plant::kinematics::AnkleGeometry;
 use crate::report::series::{Column, write_time_series};
 use crate::sim::episode::Pacing;
-use crate::sim::experiment::{DEFAULT_WEIGHTS, Experiment, ScenarioRun, Setup, scenario_mapping};
+use crate::sim::experiment::{Experiment, ScenarioRun, Setup, scenario_mapping};
 
 /// Seeds per spread, the committed one included.
 pub const SPREAD_SEEDS: usize = 10;
@@ -123,8 +122,8 @@ pub fn seed_spread(
         return Ok(None);
     }
     let seeds = spread_seeds(scenario.seed, n);
-    let geometry = AnkleGeometry::from_model(plant.model())?;
-    let mapping = scenario_mapping(scenario, Path::new(DEFAULT_WEIGHTS), &geometry)?;
+    let geometry = plant.geometry()?;
+    let mapping = scenario_mapping(scenario, &plant.manifest().network.clone(), &geometry)?;
     // Per moved controller, its joint trace under each seed, the committed run's first.
     let mut traces: Vec<Vec<Vec<[f64; 2]>>> = moved
         .iter()

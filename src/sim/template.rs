@@ -186,6 +186,13 @@ fn top_level(out: &mut String, kind: &str, paper: &Paper) {
     key(
         out,
         false,
+        "robot",
+        "\"ankle_fourbar\"",
+        "the robot: a name under assets/robots/ or a robot.toml",
+    );
+    key(
+        out,
+        false,
         "enforce_deadline",
         "false",
         "true: MPPI's deadline_s binds offline too",

@@ -718,6 +718,7 @@ mod tests {
                 scenario_file: "t.toml".into(),
                 model: crate::report::provenance::InputFile::of("m.xml", b""),
                 weights: None,
+                robot: None,
             },
         }
     }

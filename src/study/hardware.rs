@@ -28,7 +28,6 @@ use crate::control::pd::PdSettings;
 use crate::control::registry::ControllerSpec;
 use crate::mapping::Mapping;
 use crate::plant::Plant;
-use crate::plant::kinematics::AnkleGeometry;
 use crate::plant::table::PlantTable;
 use crate::report::output::write_json_atomic;
 use crate::sim::episode::Pacing;
@@ -352,7 +351,7 @@ pub fn run(
 
     // 2. MPPI's actuator PD, the mapping and seed as the step scenario's run has them.
     let mppi_spec = controller(&step, "mppi")?;
-    let geometry = AnkleGeometry::from_model(plant.model())?;
+    let geometry = plant.geometry()?;
     let weights = step
         .weights
         .clone()

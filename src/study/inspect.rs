@@ -5,7 +5,7 @@ use serde::Serialize;
 
 use crate::mapping::Mapping;
 use crate::mapping::exact::ExactMapping;
-use crate::plant::kinematics::{AnkleGeometry, KinematicsError};
+use crate::plant::kinematics::KinematicsError;
 use crate::plant::{Plant, PlantError};
 
 /// Errors of the inspection.
@@ -95,7 +95,7 @@ fn arr(m: &Matrix2<f64>) -> [[f64; 2]; 2] {
 /// # Errors
 /// [`InspectError`] if the model cannot be loaded or its geometry read.
 pub fn inspect(mut plant: Plant) -> Result<ModelFacts, InspectError> {
-    let geometry = AnkleGeometry::from_model(plant.model())?;
+    let geometry = plant.geometry()?;
     let exact = ExactMapping::new(geometry.clone());
 
     plant.reset();

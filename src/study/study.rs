@@ -15,7 +15,6 @@ use crate::mapping::Mapping;
 use crate::mapping::exact::ExactMapping;
 use crate::mapping::network::MappingNetwork;
 use crate::plant::Plant;
-use crate::plant::kinematics::AnkleGeometry;
 use crate::study::claims::{Claim, ScenarioMetrics};
 use crate::study::paths::Paths;
 
@@ -141,7 +140,7 @@ impl<'a> Context<'a> {
         started: Instant,
     ) -> anyhow::Result<Self> {
         let plant = Plant::load(&paths.model)?;
-        let geometry = AnkleGeometry::from_model(plant.model())?;
+        let geometry = plant.geometry()?;
         let network: Arc<dyn Mapping> = Arc::new(MappingNetwork::load(&paths.weights)?);
         let exact: Arc<dyn Mapping> = Arc::new(ExactMapping::new(geometry));
         Ok(Self {

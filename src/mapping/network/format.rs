@@ -140,6 +140,25 @@ pub enum NetworkError {
         /// "" for the f64 path, " in f32" for the rollouts' kernel.
         precision: &'static str,
     },
+    /// The network misses the accuracy bound against the exact map of the plant it is loaded
+    /// for (a network trained for another robot, or a training that did not converge).
+    #[error(
+        "the network's joint estimate misses the exact map of this robot's model by an RMSE \
+         of ({pitch_mrad:.2}, {roll_mrad:.2}) mrad (pitch, roll) over {poses} poses of the joint \
+         range; the bound is {bound_mrad} mrad (the paper's Fig. 3): train one for this robot \
+         (`ankle-mppi dataset --robot R` then `ankle-mppi train --robot R`, docs/robots.md), \
+         or use mapping = \"exact\""
+    )]
+    Inaccurate {
+        /// Pitch RMSE, mrad.
+        pitch_mrad: f64,
+        /// Roll RMSE, mrad.
+        roll_mrad: f64,
+        /// Poses compared.
+        poses: usize,
+        /// The bound, mrad.
+        bound_mrad: f64,
+    },
     /// A normalisation standard deviation is zero or negative.
     #[error("{field} = {value} must be > 0")]
     NonPositiveStd {

@@ -144,6 +144,11 @@ pub const MIN_SPREAD_RAD: f64 = 1e-6;
 /// (about 3e-4 rad), so that only a network of another ankle, or with a bias, fails.
 pub const MAX_RANGE_EXCESS_RAD: f64 = 0.1;
 
+/// The largest position RMSE a network may have against the exact map of the robot it runs
+/// on, per joint, [`MappingNetwork::check_accuracy`], rad: the paper's Fig. 3 network RMSE,
+/// 3.6 mrad (the committed network's is about 0.3 mrad).
+pub const ACCURACY_BOUND_RAD: f64 = 0.0036;
+
 /// The batch precision the experiments and `ankle-mppi bench` give the network's MPPI
 /// rollouts (`experiment::load_mapping`); [`MappingNetwork::new`] and
 /// [`MappingNetwork::load`] themselves default to [`Precision::F64`].
@@ -239,6 +244,38 @@ impl MappingNetwork {
                     spread: hi - lo,
                 });
             }
+        }
+        Ok(())
+    }
+
+    /// Checks that the network's position RMSE against `geometry`'s exact forward map, over
+    /// an 11 x 11 grid of the joint range (the exact inverse map's actuator angles in), is
+    /// within [`ACCURACY_BOUND_RAD`] on each joint.
+    ///
+    /// # Errors
+    /// [`NetworkError::Inaccurate`] with both RMSEs.
+    pub fn check_accuracy(&self, geometry: &AnkleGeometry) -> Result<(), NetworkError> {
+        let mut sum = [0.0_f64; 2];
+        let mut poses = 0_usize;
+        for i in 0..=10 {
+            for j in 0..=10 {
+                let q = geometry.joint_at_fraction(f64::from(i) / 10.0, f64::from(j) / 10.0);
+                if let Ok(psi) = geometry.inverse(q) {
+                    let e = self.forward(psi) - q;
+                    sum[0] += e[0] * e[0];
+                    sum[1] += e[1] * e[1];
+                    poses += 1;
+                }
+            }
+        }
+        let rmse = sum.map(|s| (s / poses.max(1) as f64).sqrt());
+        if poses == 0 || rmse.iter().any(|r| !(*r <= ACCURACY_BOUND_RAD)) {
+            return Err(NetworkError::Inaccurate {
+                pitch_mrad: rmse[0] * 1e3,
+                roll_mrad: rmse[1] * 1e3,
+                poses,
+                bound_mrad: ACCURACY_BOUND_RAD * 1e3,
+            });
         }
         Ok(())
     }

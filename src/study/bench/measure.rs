@@ -438,7 +438,7 @@ pub(super) fn episode_times(
     let (mut scenario, reference) = Scenario::load(&settings.scenario)?;
     scenario.duration_s = 10.0;
     let mut plant = Plant::load(&settings.model)?;
-    let geometry = crate::plant::kinematics::AnkleGeometry::from_model(plant.model())?;
+    let geometry = plant.geometry()?;
     let mapping = experiment::load_mapping(
         crate::sim::scenario::MappingKind::Network,
         Some(&settings.weights),

@@ -57,7 +57,6 @@ use crate::mapping::network::{Activation, MPPI_BATCH_PRECISION, MappingNetwork};
 use crate::mapping::report::{self, EstimationErrors, MappingTrace, ReportSettings};
 use crate::mapping::train::{self, TrainSettings};
 use crate::plant::Plant;
-use crate::plant::kinematics::AnkleGeometry;
 use crate::report::folder::replace_folder;
 use crate::report::output::write_json_atomic;
 use crate::sim::episode::Pacing;
@@ -422,7 +421,7 @@ pub fn run(
     }
     let mut plant = Plant::load(&paths.model)?;
     let networks = load_networks(opts, log)?;
-    let geometry = AnkleGeometry::from_model(plant.model())?;
+    let geometry = plant.geometry()?;
     let exact = ExactMapping::new(geometry);
 
     let mut mappings: Vec<&dyn Mapping> = networks

@@ -9,7 +9,6 @@ use super::encode::GifBuilder;
 use super::overlay::{self, Forbidden, Label, Sole};
 use super::panel::Panel;
 use super::{ClipReport, Prepared, RenderError};
-use crate::plant::kinematics::AnkleGeometry;
 use crate::report::output::write_atomic;
 
 /// The camera's viewing direction for an orbit at `azimuth`, `elevation` (degrees), as
@@ -27,13 +26,15 @@ pub(super) fn render(
     let start = Instant::now();
     let s = &p.request.settings;
     let model = p.plant.model_arc();
-    let geometry =
-        AnkleGeometry::from_model(&model).map_err(|e| RenderError::Model(e.to_string()))?;
+    let geometry = p
+        .plant
+        .geometry()
+        .map_err(|e| RenderError::Model(e.to_string()))?;
     let sole = Sole::from_model(&model).map_err(RenderError::Model)?;
     let limits = p.request.scenario.limits.map(|l| (l.lower(), l.upper()));
     let forbidden = Forbidden::new(&geometry, limits);
     let look = forward(s.camera.azimuth_deg, s.camera.elevation_deg);
-    let mut panel = Panel::new(model, s.panel_px, &s.camera, false)?;
+    let mut panel = Panel::for_robot(model, p.plant.names(), s.panel_px, &s.camera, false)?;
 
     let (pw, ph) = s.panel_px;
     let (w, h) = p.size;

@@ -10,6 +10,7 @@ use super::RenderError;
 use super::rig::{Projection, Rig};
 use super::settings::CameraSettings;
 use super::trace::Pose;
+use crate::plant::RobotNames;
 
 /// A rendered view: RGB rows top to bottom, the depth along the view axis (m) where asked
 /// for, and the camera that drew it.
@@ -63,11 +64,25 @@ impl Panel {
     /// what to install; [`RenderError::Model`] for a model without the ankle's joints.
     pub fn new(
         model: Arc<MjModel>,
+        size: (u32, u32),
+        camera: &CameraSettings,
+        depth: bool,
+    ) -> Result<Self, RenderError> {
+        Self::for_robot(model, &RobotNames::default(), size, camera, depth)
+    }
+
+    /// [`Panel::new`] for a robot whose objects `names` names.
+    ///
+    /// # Errors
+    /// As [`Panel::new`].
+    pub fn for_robot(
+        model: Arc<MjModel>,
+        names: &RobotNames,
         (width, height): (u32, u32),
         camera: &CameraSettings,
         depth: bool,
     ) -> Result<Self, RenderError> {
-        let rig = Rig::new(&model).map_err(RenderError::Model)?;
+        let rig = Rig::named(&model, names).map_err(RenderError::Model)?;
         let mut cam = MjvCamera::new_free(&model);
         cam.azimuth = camera.azimuth_deg;
         cam.elevation = camera.elevation_deg;

@@ -14,7 +14,7 @@ use mujoco_rs::wrappers::mj_model::traits::ModelType;
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 use super::trace::Pose;
-use crate::plant::kinematics::names;
+use crate::plant::RobotNames;
 
 /// The name of the visual-only marker on the toe (`assets/ankle_fourbar.xml`).
 pub const TOE_MARKER: &str = "toe_marker";
@@ -39,11 +39,19 @@ fn find(model: &MjModel, kind: MjtObjBase, name: &str) -> Result<usize, String> 
 }
 
 impl Rig {
-    /// Finds the joints, bodies and sites of the ankle in `model`.
+    /// Finds the joints, bodies and sites of the default robot's ankle in `model`.
     ///
     /// # Errors
     /// A message naming what the model lacks.
     pub fn new(model: &MjModel) -> Result<Self, String> {
+        Self::named(model, &RobotNames::default())
+    }
+
+    /// Finds the joints, bodies and sites of the ankle in `model` by `names`.
+    ///
+    /// # Errors
+    /// A message naming what the model lacks.
+    pub fn named(model: &MjModel, names: &RobotNames) -> Result<Self, String> {
         let joint = |name: &str| find(model, MjtObjBase::mjOBJ_JOINT, name);
         let site = |name: &str| find(model, MjtObjBase::mjOBJ_SITE, name);
         let qpos = |id: usize| model.jnt_qposadr()[id] as usize;
@@ -56,23 +64,23 @@ impl Rig {
             foot_ball_site: [0; 2],
         };
         for i in 0..2 {
-            rig.motor_qpos[i] = qpos(joint(names::MOTORS[i])?);
-            rig.joint_qpos[i] = qpos(joint(names::JOINTS[i])?);
-            let ball = joint(names::ROD_BALLS[i])?;
+            rig.motor_qpos[i] = qpos(joint(&names.motors[i])?);
+            rig.joint_qpos[i] = qpos(joint(&names.joints[i])?);
+            let ball = joint(&names.rod_balls[i])?;
             if model.jnt_type()[ball] != MjtJoint::mjJNT_BALL {
-                return Err(format!("'{}' is not a ball joint", names::ROD_BALLS[i]));
+                return Err(format!("'{}' is not a ball joint", names.rod_balls[i]));
             }
             rig.rod_ball_qpos[i] = qpos(ball);
             rig.rod_body[i] = model.jnt_bodyid()[ball] as usize;
-            let end = site(names::ROD_ENDS[i])?;
+            let end = site(&names.rod_ends[i])?;
             if model.site_bodyid()[end] as usize != rig.rod_body[i] {
-                return Err(format!("'{}' is not on the rod", names::ROD_ENDS[i]));
+                return Err(format!("'{}' is not on the rod", names.rod_ends[i]));
             }
             let axis = Vector3::from(model.site_pos()[end]);
             rig.rod_axis[i] = axis
                 .try_normalize(1e-9)
-                .ok_or_else(|| format!("'{}' sits at its rod's origin", names::ROD_ENDS[i]))?;
-            rig.foot_ball_site[i] = site(names::FOOT_BALLS[i])?;
+                .ok_or_else(|| format!("'{}' sits at its rod's origin", names.rod_ends[i]))?;
+            rig.foot_ball_site[i] = site(&names.foot_balls[i])?;
         }
         Ok(rig)
     }
