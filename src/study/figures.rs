@@ -625,7 +625,7 @@ pub fn mechanism_figure(
 /// If the model lacks the `sole` geom or the ankle's joints, or the file cannot be written.
 pub fn save_mechanism(plant: &crate::plant::Plant, path: &Path) -> anyhow::Result<()> {
     let model = plant.model();
-    let geometry = crate::plant::kinematics::AnkleGeometry::from_model(model)?;
+    let geometry = plant.geometry()?;
     let mut boxes = Vec::new();
     for name in ["sole", "ankle_bracket"] {
         let id = model
