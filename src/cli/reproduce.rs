@@ -20,9 +20,11 @@ pub struct ReproduceArgs {
     /// The folder of scenario files.
     #[arg(long, default_value = "scenarios")]
     scenarios: PathBuf,
-    /// The results root (with --check: the committed results to compare with).
-    #[arg(long, default_value = "results")]
-    out: PathBuf,
+    /// The results root (with --check: the committed results to compare with); default
+    /// results/, and results/robots/<name>/ for a robot other than today's ankle, so that
+    /// another robot's results never overwrite the committed ones.
+    #[arg(long)]
+    out: Option<PathBuf>,
     /// Regenerate into a temporary folder and compare every deterministic file with the
     /// one under --out, byte for byte (measured files are listed, not compared); exit 1 on
     /// any difference. --out is not written.
@@ -53,6 +55,14 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
         out,
         check,
     } = args;
+    let manifest = robot.manifest()?;
+    let out = out.unwrap_or_else(|| {
+        if manifest.is_default() {
+            PathBuf::from("results")
+        } else {
+            PathBuf::from("results/robots").join(&manifest.name)
+        }
+    });
     anyhow::ensure!(
         !check || out.is_dir(),
         "--check compares with the committed results, but {} is not a folder",
@@ -70,7 +80,7 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
             copy_tree(&tuning, &fresh.join("tuning"))?;
         }
     }
-    let weights = weights.unwrap_or(robot.manifest()?.network);
+    let weights = weights.unwrap_or(manifest.network);
     let paths = Paths {
         model: robot.path()?,
         weights,
