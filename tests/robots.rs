@@ -122,7 +122,11 @@ fn ok(out: &Output) -> String {
 }
 
 fn refused(out: &Output) -> String {
-    assert!(!out.status.success(), "{}", String::from_utf8_lossy(&out.stdout));
+    assert!(
+        !out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
@@ -164,14 +168,16 @@ fn a_model_with_only_its_names_in_a_manifest_loads_with_the_sensors_latency() {
     assert!(moved > 0.0);
     plant.step().unwrap();
     assert_eq!(plant.measure().psi[0], moved);
-    assert!(plant.joint_truth().q[0] != 0.0, "the foot moved with both motors");
+    assert!(
+        plant.joint_truth().q[0] != 0.0,
+        "the foot moved with both motors"
+    );
 }
 
 #[test]
 fn the_manifest_overrides_the_models_limits() {
-    let manifest = format!(
-        "{MANIFEST}[limits]\nroll_rad = [-0.2, 0.25]\ntorque_left_nm = [-30, 35]\n"
-    );
+    let manifest =
+        format!("{MANIFEST}[limits]\nroll_rad = [-0.2, 0.25]\ntorque_left_nm = [-30, 35]\n");
     // The folder stays while the variant reads the model again.
     let dir = robot_dir(MY_ANKLE, &manifest);
     let plant = Plant::load(dir.path().join("robot/robot.toml")).unwrap();
@@ -204,7 +210,10 @@ fn models_that_cannot_run_are_refused_naming_the_problem() {
     assert!(e.contains("pitch_hinge, roll_hinge"), "{e}");
     let typo = MANIFEST.replace("\"heel_a\"", "\"heel\"");
     let e = load(MY_ANKLE, &typo).unwrap_err().to_string();
-    assert!(e.contains("no site named 'heel'") && e.contains("heel_a, heel_b"), "{e}");
+    assert!(
+        e.contains("no site named 'heel'") && e.contains("heel_a, heel_b"),
+        "{e}"
+    );
     // A servo instead of a torque motor: says how to write it as a motor.
     let servo = MY_ANKLE.replace(
         r#"<motor name="drive_a" joint="crank_a_hinge" gear="1" ctrlrange="-40 40"/>"#,
@@ -212,7 +221,10 @@ fn models_that_cannot_run_are_refused_naming_the_problem() {
     );
     let e = load(&servo, MANIFEST).unwrap_err().to_string();
     assert!(e.contains("'drive_a' is not a plain torque motor"), "{e}");
-    assert!(e.contains("<motor name=\"drive_a\" joint=\"crank_a_hinge\""), "{e}");
+    assert!(
+        e.contains("<motor name=\"drive_a\" joint=\"crank_a_hinge\""),
+        "{e}"
+    );
     // A manifest naming sensors the model does not have.
     let sensors = format!(
         "{MANIFEST}[sensors]\nmotor_pos = [\"a\", \"b\"]\nmotor_vel = [\"c\", \"d\"]\n\
@@ -242,14 +254,23 @@ fn the_robot_runs_through_run_sweep_and_the_mapping_commands() {
     assert!(record.contains("my_ankle.xml"), "the model is the robot's");
 
     // The workspace a grid too coarse cannot cover is refused before any sweep.
-    let e = refused(&ankle_mppi(d, &["dataset", "--robot", "robot", "--grid", "5"]));
+    let e = refused(&ankle_mppi(
+        d,
+        &["dataset", "--robot", "robot", "--grid", "5"],
+    ));
     assert!(e.contains("reachable pairs"), "{e}");
     // The dataset and the network go beside the manifest by default.
-    ok(&ankle_mppi(d, &["dataset", "--robot", "robot", "--grid", "61"]));
+    ok(&ankle_mppi(
+        d,
+        &["dataset", "--robot", "robot", "--grid", "61"],
+    ));
     assert!(d.join("robot/mapping_dataset.csv").is_file());
 
     // A network trained for one epoch misses the accuracy bound: refused before any run.
-    ok(&ankle_mppi(d, &["train", "--robot", "robot", "--epochs", "1"]));
+    ok(&ankle_mppi(
+        d,
+        &["train", "--robot", "robot", "--epochs", "1"],
+    ));
     let e = refused(&ankle_mppi(d, &["run", "network.toml", "--robot", "robot"]));
     assert!(e.contains("misses the exact map"), "{e}");
 
@@ -260,7 +281,14 @@ fn the_robot_runs_through_run_sweep_and_the_mapping_commands() {
     assert!(d.join("fig3/estimation.png").is_file());
     ok(&ankle_mppi(
         d,
-        &["run", "network.toml", "--robot", "robot", "--spread-seeds", "1"],
+        &[
+            "run",
+            "network.toml",
+            "--robot",
+            "robot",
+            "--spread-seeds",
+            "1",
+        ],
     ));
 
     let sweep = r#"

@@ -56,7 +56,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
     if report
         .validation_rmse
         .iter()
-        .any(|r| !(*r <= ACCURACY_BOUND_RAD))
+        .any(|r| r.is_nan() || *r > ACCURACY_BOUND_RAD)
     {
         eprintln!(
             "warning: the validation RMSE ({:.2}, {:.2}) mrad misses the bound of {} mrad: \

@@ -1,7 +1,7 @@
 //! What a model must be for the plant to run it, checked once when it is loaded: every
 //! object the robot's manifest names present and of the right kind (a missing one is named
 //! with the names the model has), the actuators plain torque motors, the joints with ranges,
-//! a timestep the loop can run at, and bodies with mass. [`Indices`] is what the checks find:
+//! a timestep the loop can run at, and bodies with mass. `Indices` is what the checks find:
 //! where the plant reads and writes each object.
 
 use std::path::Path;

@@ -269,7 +269,7 @@ impl MappingNetwork {
             }
         }
         let rmse = sum.map(|s| (s / poses.max(1) as f64).sqrt());
-        if poses == 0 || rmse.iter().any(|r| !(*r <= ACCURACY_BOUND_RAD)) {
+        if poses == 0 || rmse.iter().any(|r| r.is_nan() || *r > ACCURACY_BOUND_RAD) {
             return Err(NetworkError::Inaccurate {
                 pitch_mrad: rmse[0] * 1e3,
                 roll_mrad: rmse[1] * 1e3,
