@@ -316,3 +316,49 @@ horizon = [2]
     let csv = std::fs::read_to_string(d.join("swept/sweep.csv")).unwrap();
     assert!(csv.lines().count() >= 3, "{csv}");
 }
+
+/// One short run of the bundled limit step on `plant`: each controller's joint angles and
+/// torques, tick by tick.
+fn limit_step_on(mut plant: Plant) -> Vec<(Vec<[f64; 2]>, Vec<[f64; 2]>)> {
+    use ankle_mppi::sim::episode::Pacing;
+    use ankle_mppi::sim::experiment;
+    use ankle_mppi::sim::scenario::Scenario;
+    let text = ankle_mppi::sim::bundled::scenario("step_limit_below")
+        .expect("bundled")
+        .0;
+    let (mut sc, reference) = Scenario::parse(text, Path::new("s.toml")).unwrap();
+    sc.duration_s = 0.3;
+    let run = experiment::run_scenario(
+        &mut plant,
+        sc,
+        reference,
+        Path::new("s.toml"),
+        Pacing::AsFastAsPossible,
+    )
+    .unwrap();
+    run.traces
+        .into_iter()
+        .map(|t| (t.q_true, t.torque))
+        .collect()
+}
+
+#[test]
+fn the_default_robots_manifest_is_todays_ankle_bit_for_bit() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let by_model = Plant::load(root.join(ankle_mppi::plant::DEFAULT_MODEL)).unwrap();
+    let manifest = root.join(ankle_mppi::plant::manifest::BUNDLED_MANIFEST_PATH);
+    let by_manifest = Plant::load(&manifest).unwrap();
+    assert_eq!(by_manifest.manifest().name, "ankle_fourbar");
+    assert_eq!(by_manifest.path(), by_model.path());
+    // The same model, the same names, the same weights: the same run, bit for bit.
+    assert_eq!(limit_step_on(by_model), limit_step_on(by_manifest));
+    // An unknown robot is refused, listing the committed ones.
+    let e = RobotManifest::resolve("no_such_ankle")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("no robot 'no_such_ankle'"), "{e}");
+    let dir = tempfile::tempdir().unwrap();
+    let out = ankle_mppi(dir.path(), &["inspect", "--robot", "no_such_ankle"]);
+    let e = refused(&out);
+    assert!(e.contains("robots here: ankle_fourbar"), "{e}");
+}
