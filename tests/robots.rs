@@ -362,3 +362,33 @@ fn the_default_robots_manifest_is_todays_ankle_bit_for_bit() {
     let e = refused(&out);
     assert!(e.contains("robots here: ankle_fourbar"), "{e}");
 }
+
+#[test]
+fn a_scenario_without_a_robot_keeps_the_committed_sweeps_grid_identity() {
+    use ankle_mppi::study::sweep::{GridInputs, Sweep, SweepOverrides};
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let model = root.join(ankle_mppi::plant::DEFAULT_MODEL);
+    let weights = root.join(ankle_mppi::mapping::network::DEFAULT_WEIGHTS);
+    let mut compared = 0;
+    for entry in std::fs::read_dir(root.join("scenarios/sweeps")).unwrap() {
+        let file = entry.unwrap().path();
+        let sweep = Sweep::load(
+            Some(&file),
+            &SweepOverrides::default(),
+            &root.join("scenarios"),
+        )
+        .unwrap();
+        let csv = root
+            .join("results/sweep")
+            .join(&sweep.name)
+            .join("sweep.csv");
+        let Ok(text) = std::fs::read_to_string(&csv) else {
+            continue;
+        };
+        let committed = text.lines().nth(1).unwrap().split(',').next().unwrap();
+        let inputs = GridInputs::read(&sweep, &model, &weights).unwrap();
+        assert_eq!(sweep.grid_hash(&inputs), committed, "{}", csv.display());
+        compared += 1;
+    }
+    assert!(compared >= 6, "{compared} committed sweeps compared");
+}

@@ -81,7 +81,7 @@ pub enum MappingKind {
 
 /// A scenario as read from its file. Build it with [`Scenario::load`] or [`Scenario::parse`],
 /// which check every key.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Clone, PartialEq)]
 pub struct Scenario {
     /// Short name; results go to `results/<name>/`.
     pub name: String,
@@ -113,6 +113,32 @@ pub struct Scenario {
     pub plant: PlantTable,
     /// The faults injected (`[[faults]]`, [`crate::plant::faults`]); none by default.
     pub faults: Vec<FaultSpec>,
+}
+
+impl std::fmt::Debug for Scenario {
+    /// Every field in order, as `derive(Debug)` writes them, but `robot` only when set: a
+    /// sweep's grid identity hashes this text (`Sweep::grid_hash`), so a scenario that names
+    /// no robot keeps the identity it had before the key existed (the committed sweeps'
+    /// files stay byte-identical), and the robot's model is in that identity by content.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mut d = f.debug_struct("Scenario");
+        d.field("name", &self.name)
+            .field("description", &self.description)
+            .field("duration_s", &self.duration_s)
+            .field("seed", &self.seed)
+            .field("mapping", &self.mapping)
+            .field("weights", &self.weights);
+        if let Some(robot) = &self.robot {
+            d.field("robot", robot);
+        }
+        d.field("controllers", &self.controllers)
+            .field("reference", &self.reference)
+            .field("limits", &self.limits)
+            .field("enforce_deadline", &self.enforce_deadline)
+            .field("plant", &self.plant)
+            .field("faults", &self.faults)
+            .finish()
+    }
 }
 
 /// The file's shape. The old `controllers = [...]` list with `[mppi]` / `[pd]` tables is read
