@@ -317,9 +317,11 @@ horizon = [2]
     assert!(csv.lines().count() >= 3, "{csv}");
 }
 
-/// One short run of the bundled limit step on `plant`: each controller's joint angles and
-/// torques, tick by tick.
-fn limit_step_on(mut plant: Plant) -> Vec<(Vec<[f64; 2]>, Vec<[f64; 2]>)> {
+/// A controller's run, tick by tick: its true joint angles and its torques.
+type Ticks = (Vec<[f64; 2]>, Vec<[f64; 2]>);
+
+/// One short run of the bundled limit step on `plant`, per controller.
+fn limit_step_on(mut plant: Plant) -> Vec<Ticks> {
     use ankle_mppi::sim::episode::Pacing;
     use ankle_mppi::sim::experiment;
     use ankle_mppi::sim::scenario::Scenario;
