@@ -3,29 +3,28 @@
 
 use std::path::PathBuf;
 
-use ankle_mppi::plant::DEFAULT_MODEL;
-use ankle_mppi::sim::experiment;
 use ankle_mppi::study::check::{compare_folders, report};
 use ankle_mppi::study::paths::Paths;
 use ankle_mppi::study::reproduce;
 
-use crate::cli::common::print_out;
+use crate::cli::common::{RobotArgs, print_out};
 
 /// The arguments of `ankle-mppi reproduce`.
 #[derive(Debug, clap::Args)]
 pub struct ReproduceArgs {
-    /// The MJCF model.
-    #[arg(long, default_value = DEFAULT_MODEL)]
-    model: PathBuf,
+    #[command(flatten)]
+    robot: RobotArgs,
     /// The network weights.
-    #[arg(long, default_value = experiment::DEFAULT_WEIGHTS)]
-    weights: PathBuf,
+    #[arg(long)]
+    weights: Option<PathBuf>,
     /// The folder of scenario files.
     #[arg(long, default_value = "scenarios")]
     scenarios: PathBuf,
-    /// The results root (with --check: the committed results to compare with).
-    #[arg(long, default_value = "results")]
-    out: PathBuf,
+    /// The results root (with --check: the committed results to compare with); default
+    /// results/, and results/robots/<name>/ for a robot other than today's ankle, so that
+    /// another robot's results never overwrite the committed ones.
+    #[arg(long)]
+    out: Option<PathBuf>,
     /// Regenerate into a temporary folder and compare every deterministic file with the
     /// one under --out, byte for byte (measured files are listed, not compared); exit 1 on
     /// any difference. --out is not written.
@@ -50,12 +49,20 @@ fn copy_tree(from: &std::path::Path, to: &std::path::Path) -> anyhow::Result<()>
 /// Regenerates the results (into a temporary folder with `--check`, then compared).
 pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
     let ReproduceArgs {
-        model,
+        robot,
         weights,
         scenarios,
         out,
         check,
     } = args;
+    let manifest = robot.manifest()?;
+    let out = out.unwrap_or_else(|| {
+        if manifest.is_default() {
+            PathBuf::from("results")
+        } else {
+            PathBuf::from("results/robots").join(&manifest.name)
+        }
+    });
     anyhow::ensure!(
         !check || out.is_dir(),
         "--check compares with the committed results, but {} is not a folder",
@@ -73,8 +80,9 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
             copy_tree(&tuning, &fresh.join("tuning"))?;
         }
     }
+    let weights = weights.unwrap_or(manifest.network);
     let paths = Paths {
-        model,
+        model: robot.path()?,
         weights,
         scenarios,
         results,

@@ -81,7 +81,7 @@ pub enum MappingKind {
 
 /// A scenario as read from its file. Build it with [`Scenario::load`] or [`Scenario::parse`],
 /// which check every key.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Clone, PartialEq)]
 pub struct Scenario {
     /// Short name; results go to `results/<name>/`.
     pub name: String,
@@ -95,6 +95,9 @@ pub struct Scenario {
     pub mapping: MappingKind,
     /// The network weights file, for `mapping = "network"`.
     pub weights: Option<PathBuf>,
+    /// The robot it runs on (`robot = "NAME|PATH"`, [`crate::plant::manifest`]); None: the
+    /// command's `--robot` or `--model`, else today's ankle.
+    pub robot: Option<String>,
     /// The controllers to run, in the file's order, names unique.
     pub controllers: Vec<ControllerSpec>,
     /// The joint reference.
@@ -112,6 +115,32 @@ pub struct Scenario {
     pub faults: Vec<FaultSpec>,
 }
 
+impl std::fmt::Debug for Scenario {
+    /// Every field in order, as `derive(Debug)` writes them, but `robot` only when set: a
+    /// sweep's grid identity hashes this text (`Sweep::grid_hash`), so a scenario that names
+    /// no robot keeps the identity it had before the key existed (the committed sweeps'
+    /// files stay byte-identical), and the robot's model is in that identity by content.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mut d = f.debug_struct("Scenario");
+        d.field("name", &self.name)
+            .field("description", &self.description)
+            .field("duration_s", &self.duration_s)
+            .field("seed", &self.seed)
+            .field("mapping", &self.mapping)
+            .field("weights", &self.weights);
+        if let Some(robot) = &self.robot {
+            d.field("robot", robot);
+        }
+        d.field("controllers", &self.controllers)
+            .field("reference", &self.reference)
+            .field("limits", &self.limits)
+            .field("enforce_deadline", &self.enforce_deadline)
+            .field("plant", &self.plant)
+            .field("faults", &self.faults)
+            .finish()
+    }
+}
+
 /// The file's shape. The old `controllers = [...]` list with `[mppi]` / `[pd]` tables is read
 /// only to refuse it with the new form.
 #[derive(Debug, Deserialize)]
@@ -126,6 +155,8 @@ struct ScenarioFile {
     mapping: MappingKind,
     #[serde(default)]
     weights: Option<PathBuf>,
+    #[serde(default)]
+    robot: Option<String>,
     #[serde(default)]
     controller: Vec<toml::Table>,
     reference: ReferenceSpec,
@@ -260,6 +291,7 @@ impl Scenario {
             seed: file.seed,
             mapping: file.mapping,
             weights: file.weights,
+            robot: file.robot,
             controllers,
             reference: file.reference,
             limits: file.limits,

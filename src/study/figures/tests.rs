@@ -24,6 +24,7 @@ fn run_of_text(text: &str) -> ScenarioRun {
             scenario_file: "t.toml".into(),
             model: crate::report::provenance::InputFile::of("m.xml", b""),
             weights: None,
+            robot: None,
         },
     }
 }
