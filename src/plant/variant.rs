@@ -30,7 +30,7 @@ use super::manifest::{RobotManifest, RobotNames};
 use super::mujoco::{ModelSource, Plant, PlantError};
 use crate::plant::kinematics::AnkleGeometry;
 use crate::plant::robot::Robot;
-use crate::plant::spec::{PlantSpec, PlantSpecError};
+use crate::plant::spec::{GeometrySpec, MechanismSpec, PlantSpec, PlantSpecError};
 
 /// Constraint impedance of the stiff elements (dry friction, the ends of the play), as the
 /// model's loop equalities have it: a constraint that gives ~nothing under load.
@@ -96,171 +96,18 @@ impl Plant {
         let path = self.path().to_path_buf();
         let mut mjs = spec_of(self.source(), &path)?;
         apply_limits(&mut mjs, self.manifest(), &path)?;
-        let model = self.model();
-        let names = self.names();
-        let missing = |kind: &'static str, name: &str| PlantError::Missing {
-            path: path.clone(),
-            kind,
-            name: name.to_string(),
-            known: super::model_check::names_of(model, kind_of(kind)),
-        };
-        let body_of_joint = |joint: &str| -> Result<String, PlantError> {
-            let j = model
-                .name_to_id(MjtObjBase::mjOBJ_JOINT, joint)
-                .ok_or_else(|| missing("joint", joint))?;
-            let b = model.jnt_bodyid()[j] as usize;
-            model
-                .id_to_name(MjtObjBase::mjOBJ_BODY, b)
-                .map(str::to_string)
-                .ok_or_else(|| missing("named body of joint", joint))
+        let edit = Edit {
+            model: self.model(),
+            names: self.names(),
+            path: &path,
         };
         let m = &spec.mechanism;
-
-        // Friction, damping, armature: added to the model's own.
-        let hinges = [
-            (
-                &names.motors,
-                m.motor_friction_nm,
-                m.motor_damping_nms,
-                Some(m.motor_armature_kgm2),
-            ),
-            (
-                &names.joints,
-                m.joint_friction_nm,
-                m.joint_damping_nms,
-                None,
-            ),
-        ];
-        for (joints, friction, damping, armature) in hinges {
-            for i in 0..2 {
-                let j = mjs
-                    .joint_mut(&joints[i])
-                    .ok_or_else(|| missing("joint", &joints[i]))?;
-                if friction.0[i] > 0.0 {
-                    j.set_frictionloss(j.frictionloss() + friction.0[i]);
-                    // Stiff dry friction: MuJoCo's default (solref 20 ms) lets a loaded joint
-                    // creep; 2 ms (the loops' time constant) holds it as real friction does.
-                    *j.solref_friction_mut() = [0.002, 1.0];
-                    *j.solimp_friction_mut() = STIFF_SOLIMP;
-                }
-                j.damping_mut()[0] += damping.0[i];
-                if let Some(a) = armature {
-                    j.set_armature(j.armature() + a.0[i]);
-                }
-            }
-        }
-
-        // Geometry: crank radius, rod length, ball points.
+        add_friction(&mut mjs, &edit, m)?;
         let geometry = self.geometry()?;
-        let g = &m.geometry;
-        let mut perturbed = geometry.clone();
-        for i in 0..2 {
-            let leg = ["left", "right"][i];
-            let (dr, dl) = (g.crank_radius_mm.0[i] * 1e-3, g.rod_length_mm.0[i] * 1e-3);
-            let dball = Vector3::new(g.ball_x_mm.0[i], g.ball_y_mm.0[i], g.ball_z_mm.0[i]) * 1e-3;
-            if dr == 0.0 && dl == 0.0 && dball == Vector3::zeros() {
-                continue;
-            }
-            let nominal = &geometry.legs[i];
-            let radius_scale = (nominal.crank_radius + dr) / nominal.crank_radius;
-            let length_scale = (nominal.rod_length + dl) / nominal.rod_length;
-            // The crank tip: the rod body's origin in the crank's frame, its radial part
-            // scaled (the crank axis is the motor hinge's, through the crank body's origin).
-            let rod_body = body_of_joint(&names.rod_balls[i])?;
-            let b = mjs
-                .body_mut(&rod_body)
-                .ok_or_else(|| missing("body", &rod_body))?;
-            let p = *b.pos();
-            *b.pos_mut() = scale_radial(p, model_motor_axis(model, names, i)?, radius_scale);
-            for (site, scale, radial) in [
-                (format!("crank_tip_{leg}"), radius_scale, true),
-                (names.rod_ends[i].clone(), length_scale, false),
-            ] {
-                if let Some(s) = mjs.site_mut(&site) {
-                    let p = *s.pos();
-                    *s.pos_mut() = if radial {
-                        scale_radial(p, model_motor_axis(model, names, i)?, scale)
-                    } else {
-                        p.map(|x| x * scale)
-                    };
-                } else if !radial {
-                    return Err(missing("site", &site));
-                }
-            }
-            for (geom, scale) in [
-                (format!("crank_{leg}"), radius_scale),
-                (format!("rod_{leg}"), length_scale),
-            ] {
-                if let Some(gm) = mjs.geom_mut(&geom) {
-                    let f = *gm.fromto();
-                    // fromto starts at the body origin: scale the far end.
-                    *gm.fromto_mut() = [f[0], f[1], f[2], f[3] * scale, f[4] * scale, f[5] * scale];
-                }
-            }
-            let s = mjs
-                .site_mut(&names.foot_balls[i])
-                .ok_or_else(|| missing("site", &names.foot_balls[i]))?;
-            let p = *s.pos();
-            *s.pos_mut() = [p[0] + dball.x, p[1] + dball.y, p[2] + dball.z];
-            let l = &mut perturbed.legs[i];
-            l.crank_radius += dr;
-            l.rod_length += dl;
-            l.foot_ball += dball;
-        }
-
-        // Backlash: a limited second hinge on each crank, about the motor's axis.
-        for i in 0..2 {
-            let play = m.backlash_rad.0[i];
-            if play == 0.0 {
-                continue;
-            }
-            let crank = body_of_joint(&names.motors[i])?;
-            let motor = model
-                .name_to_id(MjtObjBase::mjOBJ_JOINT, &names.motors[i])
-                .ok_or_else(|| missing("joint", &names.motors[i]))?;
-            let (pos, axis) = (model.jnt_pos()[motor], model.jnt_axis()[motor]);
-            let b = mjs
-                .body_mut(&crank)
-                .ok_or_else(|| missing("body", &crank))?;
-            let j = b.add_joint();
-            j.set_name(&play_joint(i))
-                .map_err(|e| edit_error(&path, e))?;
-            j.set_type(MjtJoint::mjJNT_HINGE);
-            *j.pos_mut() = pos;
-            *j.axis_mut() = axis;
-            *j.range_mut() = [-0.5 * play, 0.5 * play];
-            j.set_limited(MjtLimited::mjLIMITED_TRUE);
-            *j.solref_limit_mut() = [0.002, 1.0];
-            *j.solimp_limit_mut() = STIFF_SOLIMP;
-            j.damping_mut()[0] = 1e-3;
-            j.set_armature(1e-5);
-        }
-
-        // Payload on the foot.
-        if m.payload_kg > 0.0 {
-            let foot = body_of_joint(&names.joints[1])?;
-            let b = mjs.body_mut(&foot).ok_or_else(|| missing("body", &foot))?;
-            let geom = b.add_geom();
-            geom.set_name("payload").map_err(|e| edit_error(&path, e))?;
-            geom.set_type(MjtGeomBase::mjGEOM_SPHERE);
-            *geom.size_mut() = [0.012, 0.0, 0.0];
-            *geom.pos_mut() = m.payload_pos_m;
-            geom.set_mass(m.payload_kg);
-            geom.set_contype(0);
-            geom.set_conaffinity(0);
-            *geom.rgba_mut() = [0.8, 0.2, 0.2, 1.0];
-        }
-
-        // Torque bandwidth: first-order actuator dynamics.
-        if let Some(hz) = spec.actuator.bandwidth_hz {
-            for name in &names.actuators {
-                let a = mjs
-                    .actuator_mut(name)
-                    .ok_or_else(|| missing("actuator", name))?;
-                a.set_dyntype(MjtDyn::mjDYN_FILTEREXACT);
-                a.dynprm_mut()[0] = 1.0 / (2.0 * std::f64::consts::PI * hz);
-            }
-        }
+        let perturbed = perturb_geometry(&mut mjs, &edit, &geometry, &m.geometry)?;
+        add_backlash(&mut mjs, &edit, m)?;
+        add_payload(&mut mjs, &edit, m)?;
+        add_bandwidth(&mut mjs, &edit, spec)?;
 
         let compiled = mjs.compile().map_err(|e| edit_error(&path, e))?;
         let mut plant = Plant::from_compiled(
@@ -269,13 +116,220 @@ impl Plant {
             self.source().clone(),
             self.manifest_arc(),
         )?;
-        if !g.is_nominal() {
+        if !m.geometry.is_nominal() {
             let qpos = assembled_pose(&plant, &perturbed)?;
             plant.set_initial_qpos(qpos);
         }
         plant.reset();
         Ok(plant)
     }
+}
+
+/// What a variant's edits need of the base plant: its compiled model (to find bodies, axes
+/// and the names it has), the robot's names, and the model file for messages.
+struct Edit<'a> {
+    model: &'a MjModel,
+    names: &'a RobotNames,
+    path: &'a std::path::Path,
+}
+
+impl Edit<'_> {
+    /// A name the edit needs that the model lacks, listing those it has.
+    fn missing(&self, kind: &'static str, name: &str) -> PlantError {
+        PlantError::Missing {
+            path: self.path.to_path_buf(),
+            kind,
+            name: name.to_string(),
+            known: super::model_check::names_of(self.model, kind_of(kind)),
+        }
+    }
+
+    /// The name of the body a joint moves.
+    fn body_of_joint(&self, joint: &str) -> Result<String, PlantError> {
+        let j = self
+            .model
+            .name_to_id(MjtObjBase::mjOBJ_JOINT, joint)
+            .ok_or_else(|| self.missing("joint", joint))?;
+        let b = self.model.jnt_bodyid()[j] as usize;
+        self.model
+            .id_to_name(MjtObjBase::mjOBJ_BODY, b)
+            .map(str::to_string)
+            .ok_or_else(|| self.missing("named body of joint", joint))
+    }
+}
+
+/// Friction, damping, armature: added to the model's own, on the motor hinges and the ankle
+/// joints.
+fn add_friction(mjs: &mut MjSpec, edit: &Edit<'_>, m: &MechanismSpec) -> Result<(), PlantError> {
+    let hinges = [
+        (
+            &edit.names.motors,
+            m.motor_friction_nm,
+            m.motor_damping_nms,
+            Some(m.motor_armature_kgm2),
+        ),
+        (
+            &edit.names.joints,
+            m.joint_friction_nm,
+            m.joint_damping_nms,
+            None,
+        ),
+    ];
+    for (joints, friction, damping, armature) in hinges {
+        for i in 0..2 {
+            let j = mjs
+                .joint_mut(&joints[i])
+                .ok_or_else(|| edit.missing("joint", &joints[i]))?;
+            if friction.0[i] > 0.0 {
+                j.set_frictionloss(j.frictionloss() + friction.0[i]);
+                // Stiff dry friction: MuJoCo's default (solref 20 ms) lets a loaded joint
+                // creep; 2 ms (the loops' time constant) holds it as real friction does.
+                *j.solref_friction_mut() = [0.002, 1.0];
+                *j.solimp_friction_mut() = STIFF_SOLIMP;
+            }
+            j.damping_mut()[0] += damping.0[i];
+            if let Some(a) = armature {
+                j.set_armature(j.armature() + a.0[i]);
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Geometry: crank radius, rod length and ball points moved by the table's errors; returns
+/// the perturbed geometry (the nominal one where nothing moves).
+fn perturb_geometry(
+    mjs: &mut MjSpec,
+    edit: &Edit<'_>,
+    geometry: &AnkleGeometry,
+    g: &GeometrySpec,
+) -> Result<AnkleGeometry, PlantError> {
+    let mut perturbed = geometry.clone();
+    for i in 0..2 {
+        let leg = ["left", "right"][i];
+        let (dr, dl) = (g.crank_radius_mm.0[i] * 1e-3, g.rod_length_mm.0[i] * 1e-3);
+        let dball = Vector3::new(g.ball_x_mm.0[i], g.ball_y_mm.0[i], g.ball_z_mm.0[i]) * 1e-3;
+        if dr == 0.0 && dl == 0.0 && dball == Vector3::zeros() {
+            continue;
+        }
+        let nominal = &geometry.legs[i];
+        let radius_scale = (nominal.crank_radius + dr) / nominal.crank_radius;
+        let length_scale = (nominal.rod_length + dl) / nominal.rod_length;
+        // The crank tip: the rod body's origin in the crank's frame, its radial part
+        // scaled (the crank axis is the motor hinge's, through the crank body's origin).
+        let rod_body = edit.body_of_joint(&edit.names.rod_balls[i])?;
+        let b = mjs
+            .body_mut(&rod_body)
+            .ok_or_else(|| edit.missing("body", &rod_body))?;
+        let p = *b.pos();
+        *b.pos_mut() = scale_radial(
+            p,
+            model_motor_axis(edit.model, edit.names, i)?,
+            radius_scale,
+        );
+        for (site, scale, radial) in [
+            (format!("crank_tip_{leg}"), radius_scale, true),
+            (edit.names.rod_ends[i].clone(), length_scale, false),
+        ] {
+            if let Some(s) = mjs.site_mut(&site) {
+                let p = *s.pos();
+                *s.pos_mut() = if radial {
+                    scale_radial(p, model_motor_axis(edit.model, edit.names, i)?, scale)
+                } else {
+                    p.map(|x| x * scale)
+                };
+            } else if !radial {
+                return Err(edit.missing("site", &site));
+            }
+        }
+        for (geom, scale) in [
+            (format!("crank_{leg}"), radius_scale),
+            (format!("rod_{leg}"), length_scale),
+        ] {
+            if let Some(gm) = mjs.geom_mut(&geom) {
+                let f = *gm.fromto();
+                // fromto starts at the body origin: scale the far end.
+                *gm.fromto_mut() = [f[0], f[1], f[2], f[3] * scale, f[4] * scale, f[5] * scale];
+            }
+        }
+        let s = mjs
+            .site_mut(&edit.names.foot_balls[i])
+            .ok_or_else(|| edit.missing("site", &edit.names.foot_balls[i]))?;
+        let p = *s.pos();
+        *s.pos_mut() = [p[0] + dball.x, p[1] + dball.y, p[2] + dball.z];
+        let l = &mut perturbed.legs[i];
+        l.crank_radius += dr;
+        l.rod_length += dl;
+        l.foot_ball += dball;
+    }
+    Ok(perturbed)
+}
+
+/// Backlash: a limited second hinge on each crank, about the motor's axis.
+fn add_backlash(mjs: &mut MjSpec, edit: &Edit<'_>, m: &MechanismSpec) -> Result<(), PlantError> {
+    for i in 0..2 {
+        let play = m.backlash_rad.0[i];
+        if play == 0.0 {
+            continue;
+        }
+        let crank = edit.body_of_joint(&edit.names.motors[i])?;
+        let motor = edit
+            .model
+            .name_to_id(MjtObjBase::mjOBJ_JOINT, &edit.names.motors[i])
+            .ok_or_else(|| edit.missing("joint", &edit.names.motors[i]))?;
+        let (pos, axis) = (edit.model.jnt_pos()[motor], edit.model.jnt_axis()[motor]);
+        let b = mjs
+            .body_mut(&crank)
+            .ok_or_else(|| edit.missing("body", &crank))?;
+        let j = b.add_joint();
+        j.set_name(&play_joint(i))
+            .map_err(|e| edit_error(edit.path, e))?;
+        j.set_type(MjtJoint::mjJNT_HINGE);
+        *j.pos_mut() = pos;
+        *j.axis_mut() = axis;
+        *j.range_mut() = [-0.5 * play, 0.5 * play];
+        j.set_limited(MjtLimited::mjLIMITED_TRUE);
+        *j.solref_limit_mut() = [0.002, 1.0];
+        *j.solimp_limit_mut() = STIFF_SOLIMP;
+        j.damping_mut()[0] = 1e-3;
+        j.set_armature(1e-5);
+    }
+    Ok(())
+}
+
+/// Payload on the foot: a small sphere of the payload's mass, with no contact.
+fn add_payload(mjs: &mut MjSpec, edit: &Edit<'_>, m: &MechanismSpec) -> Result<(), PlantError> {
+    if m.payload_kg > 0.0 {
+        let foot = edit.body_of_joint(&edit.names.joints[1])?;
+        let b = mjs
+            .body_mut(&foot)
+            .ok_or_else(|| edit.missing("body", &foot))?;
+        let geom = b.add_geom();
+        geom.set_name("payload")
+            .map_err(|e| edit_error(edit.path, e))?;
+        geom.set_type(MjtGeomBase::mjGEOM_SPHERE);
+        *geom.size_mut() = [0.012, 0.0, 0.0];
+        *geom.pos_mut() = m.payload_pos_m;
+        geom.set_mass(m.payload_kg);
+        geom.set_contype(0);
+        geom.set_conaffinity(0);
+        *geom.rgba_mut() = [0.8, 0.2, 0.2, 1.0];
+    }
+    Ok(())
+}
+
+/// Torque bandwidth: first-order actuator dynamics (MuJoCo's filterexact).
+fn add_bandwidth(mjs: &mut MjSpec, edit: &Edit<'_>, spec: &PlantSpec) -> Result<(), PlantError> {
+    if let Some(hz) = spec.actuator.bandwidth_hz {
+        for name in &edit.names.actuators {
+            let a = mjs
+                .actuator_mut(name)
+                .ok_or_else(|| edit.missing("actuator", name))?;
+            a.set_dyntype(MjtDyn::mjDYN_FILTEREXACT);
+            a.dynprm_mut()[0] = 1.0 / (2.0 * std::f64::consts::PI * hz);
+        }
+    }
+    Ok(())
 }
 
 /// The MuJoCo object type of a [`PlantError::Missing`]'s kind.
