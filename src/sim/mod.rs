@@ -2,7 +2,7 @@
 //! it with the limits, mapping and controllers ([`scenario`]), the 1 kHz closed loop
 //! ([`episode`]) and what it logs ([`trace`]), the closed-loop metrics ([`metrics`]) and what faults did ([`fault_metrics`]), the run
 //! of every controller of a scenario with its output files ([`experiment`]), the model and
-//! weights files by content ([`inputs`]), the traces' spread over seeds ([`spread`]), what made a run's outputs ([`provenance`]), and
+//! weights files by content ([`inputs`]), the traces' spread over seeds ([`spread`]), the loop one tick at a time with the torque from outside ([`stepper`]), what made a run's outputs ([`provenance`]), and
 //! commented scenario files to start from ([`template`]).
 //!
 //! Imports [`crate::types`], [`crate::plant`], [`crate::mapping`], [`crate::control`] and
@@ -20,5 +20,6 @@ pub mod provenance;
 pub mod reference;
 pub mod scenario;
 pub mod spread;
+pub mod stepper;
 pub mod template;
 pub mod trace;
