@@ -34,16 +34,15 @@ from . import _core
 
 PathLike = Union[str, os.PathLike]
 
+#: The observation's length: motor angles and velocities, the reference and its rate.
+OBS = 8
+
 
 def _spaces(core) -> tuple[spaces.Box, spaces.Box]:
     lim = np.asarray(core.torque_limit, dtype=np.float64)
     action = spaces.Box(low=lim[:, 0].copy(), high=lim[:, 1].copy(), dtype=np.float64)
-    obs = spaces.Box(low=-np.inf, high=np.inf, shape=(_core_obs(),), dtype=np.float64)
+    obs = spaces.Box(low=-np.inf, high=np.inf, shape=(OBS,), dtype=np.float64)
     return action, obs
-
-
-def _core_obs() -> int:
-    return 8
 
 
 class AnkleEnv(gym.Env):

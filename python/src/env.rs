@@ -8,7 +8,9 @@
 //! angles after the step); the true joint state goes to `info`.
 
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
+use ankle_mppi::control::pool::WorkerPool;
 use ankle_mppi::plant::Plant;
 use ankle_mppi::plant::faults::FaultSpec;
 use ankle_mppi::sim::bundled::load_scenario;
@@ -20,7 +22,7 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{message, to_toml, value_error};
+use crate::convert::{to_toml, value_error};
 use crate::signals::{PyMapping, array2, pair};
 
 /// Observation length: motor angles and velocities, the reference and its rate.
@@ -248,20 +250,66 @@ fn info_dict<'py>(
 }
 
 /// Many environments of one scenario, stepped in one call across threads
-/// (`ankle_mppi.AnkleVecEnv` wraps it).
+/// (`ankle_mppi.AnkleVecEnv` wraps it): the environments split into one contiguous share per
+/// thread, the shares run on a persistent worker pool (MPPI's, [`WorkerPool`]: no thread
+/// spawned per call) with the interpreter released.
 #[pyclass(module = "ankle_mppi")]
 pub struct VecEnv {
-    steppers: Vec<Stepper>,
-    threads: usize,
+    shares: Vec<Mutex<Share>>,
+    pool: WorkerPool,
+    num_envs: usize,
     broken: bool,
 }
 
-/// What one batched step wrote, per environment.
-struct Batch {
+/// One thread's environments and what their last step wrote.
+struct Share {
+    /// The index of its first environment.
+    first: usize,
+    steppers: Vec<Stepper>,
     obs: Vec<f64>,
     reward: Vec<f64>,
     done: Vec<bool>,
     q_true: Vec<f64>,
+    error: Option<String>,
+}
+
+impl Share {
+    fn new(first: usize, steppers: Vec<Stepper>) -> Self {
+        let n = steppers.len();
+        Self {
+            first,
+            steppers,
+            obs: vec![0.0; n * OBS],
+            reward: vec![0.0; n],
+            done: vec![false; n],
+            q_true: vec![0.0; n * 2],
+            error: None,
+        }
+    }
+
+    fn step(&mut self, torques: &[Vector2<f64>]) {
+        self.error = None;
+        let tau = &torques[self.first..self.first + self.steppers.len()];
+        for (i, (st, t)) in self.steppers.iter_mut().zip(tau).enumerate() {
+            match st.step(*t) {
+                Ok(step) => {
+                    write_obs(&step.observation, &mut self.obs[i * OBS..(i + 1) * OBS]);
+                    self.reward[i] = -step.cost;
+                    self.done[i] = step.done;
+                    self.q_true[2 * i] = step.observation.truth.q[0];
+                    self.q_true[2 * i + 1] = step.observation.truth.q[1];
+                }
+                Err(e) => {
+                    self.error = Some(format!("environment {}: {e}", self.first + i));
+                    return;
+                }
+            }
+        }
+    }
+}
+
+fn lock(share: &Mutex<Share>) -> std::sync::MutexGuard<'_, Share> {
+    share.lock().unwrap_or_else(|p| p.into_inner())
 }
 
 #[pymethods]
@@ -284,8 +332,7 @@ impl VecEnv {
         }
         let mut steppers = Vec::with_capacity(num_envs);
         for i in 0..num_envs {
-            // Environment i draws from seed + i: each its own noise.
-            let s = build(
+            let mut s = build(
                 &scenario,
                 profile.as_deref(),
                 &faults,
@@ -294,7 +341,7 @@ impl VecEnv {
                 &model,
                 StepCost::default(),
             )?;
-            let mut s = s;
+            // Environment i draws from seed + i: each its own noise.
             let base = seed.unwrap_or(s.scenario().seed);
             s.reseed(base.wrapping_add(i as u64))
                 .map_err(|e| value_error(&e))?;
@@ -302,9 +349,17 @@ impl VecEnv {
         }
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         let threads = threads.unwrap_or(cores).clamp(1, num_envs);
+        let per = num_envs.div_ceil(threads);
+        let mut shares = Vec::with_capacity(threads);
+        let mut rest = steppers.into_iter();
+        for k in 0..threads {
+            let own: Vec<Stepper> = rest.by_ref().take(per).collect();
+            shares.push(Mutex::new(Share::new(k * per, own)));
+        }
         Ok(Self {
-            steppers,
-            threads,
+            pool: WorkerPool::new(shares.len() - 1),
+            shares,
+            num_envs,
             broken: false,
         })
     }
@@ -312,23 +367,28 @@ impl VecEnv {
     /// The number of environments.
     #[getter]
     fn num_envs(&self) -> usize {
-        self.steppers.len()
+        self.num_envs
     }
 
     /// The threads a step runs on.
     #[getter]
     fn threads(&self) -> usize {
-        self.threads
+        self.shares.len()
     }
 
     /// Every environment back to its start: the observations, `(num_envs, 8)`.
     fn reset<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let mut obs = vec![0.0; self.steppers.len() * OBS];
-        for (s, o) in self.steppers.iter_mut().zip(obs.chunks_mut(OBS)) {
-            write_obs(&s.reset(), o);
+        let mut obs = vec![0.0; self.num_envs * OBS];
+        for share in &self.shares {
+            let mut sh = lock(share);
+            let first = sh.first;
+            for (i, s) in sh.steppers.iter_mut().enumerate() {
+                let k = first + i;
+                write_obs(&s.reset(), &mut obs[k * OBS..(k + 1) * OBS]);
+            }
         }
         self.broken = false;
-        Array2::from_shape_vec((self.steppers.len(), OBS), obs)
+        Array2::from_shape_vec((self.num_envs, OBS), obs)
             .expect("n x 8")
             .into_pyarray(py)
     }
@@ -346,101 +406,52 @@ impl VecEnv {
         Bound<'py, PyArray1<bool>>,
         Bound<'py, PyArray2<f64>>,
     )> {
-        let n = self.steppers.len();
+        let n = self.num_envs;
         if self.broken {
             return Err(PyRuntimeError::new_err(
                 "the last step failed: reset the environments first",
             ));
         }
-        if actions.as_array().shape() != [n, 2] {
+        let a = actions.as_array();
+        if a.shape() != [n, 2] {
             return Err(PyValueError::new_err(format!(
                 "actions must have shape ({n}, 2), got {:?}",
-                actions.as_array().shape()
+                a.shape()
             )));
         }
-        let torques: Vec<Vector2<f64>> = actions
-            .as_array()
+        let torques: Vec<Vector2<f64>> = a
             .rows()
             .into_iter()
             .map(|r| Vector2::new(r[0], r[1]))
             .collect();
-        let threads = self.threads;
-        let steppers = &mut self.steppers;
-        let result = py.detach(|| step_all(steppers, &torques, threads));
-        let batch = result.map_err(|e| {
-            self.broken = true;
-            PyRuntimeError::new_err(message(&e))
-        })?;
+        let (shares, pool) = (&self.shares, &self.pool);
+        py.detach(|| pool.run(&|k| lock(&shares[k]).step(&torques)));
+        let mut obs = Vec::with_capacity(n * OBS);
+        let mut reward = Vec::with_capacity(n);
+        let mut done = Vec::with_capacity(n);
+        let mut q_true = Vec::with_capacity(n * 2);
+        for share in &self.shares {
+            let sh = lock(share);
+            if let Some(e) = &sh.error {
+                self.broken = true;
+                return Err(PyRuntimeError::new_err(format!(
+                    "{e} (reset the environments before the next step)"
+                )));
+            }
+            obs.extend_from_slice(&sh.obs);
+            reward.extend_from_slice(&sh.reward);
+            done.extend_from_slice(&sh.done);
+            q_true.extend_from_slice(&sh.q_true);
+        }
         Ok((
-            Array2::from_shape_vec((n, OBS), batch.obs)
+            Array2::from_shape_vec((n, OBS), obs)
                 .expect("n x 8")
                 .into_pyarray(py),
-            PyArray1::from_vec(py, batch.reward),
-            PyArray1::from_vec(py, batch.done),
-            Array2::from_shape_vec((n, 2), batch.q_true)
+            PyArray1::from_vec(py, reward),
+            PyArray1::from_vec(py, done),
+            Array2::from_shape_vec((n, 2), q_true)
                 .expect("n x 2")
                 .into_pyarray(py),
         ))
     }
-}
-
-/// Steps every stepper with its torque, in `threads` contiguous chunks.
-fn step_all(
-    steppers: &mut [Stepper],
-    torques: &[Vector2<f64>],
-    threads: usize,
-) -> anyhow::Result<Batch> {
-    let n = steppers.len();
-    let mut batch = Batch {
-        obs: vec![0.0; n * OBS],
-        reward: vec![0.0; n],
-        done: vec![false; n],
-        q_true: vec![0.0; n * 2],
-    };
-    let chunk = n.div_ceil(threads);
-    let work = |s: &mut [Stepper],
-                tau: &[Vector2<f64>],
-                obs: &mut [f64],
-                reward: &mut [f64],
-                done: &mut [bool],
-                q: &mut [f64]|
-     -> anyhow::Result<()> {
-        for (i, (st, t)) in s.iter_mut().zip(tau).enumerate() {
-            let step = st.step(*t)?;
-            write_obs(&step.observation, &mut obs[i * OBS..(i + 1) * OBS]);
-            reward[i] = -step.cost;
-            done[i] = step.done;
-            q[2 * i] = step.observation.truth.q[0];
-            q[2 * i + 1] = step.observation.truth.q[1];
-        }
-        Ok(())
-    };
-    if threads <= 1 {
-        work(
-            steppers,
-            torques,
-            &mut batch.obs,
-            &mut batch.reward,
-            &mut batch.done,
-            &mut batch.q_true,
-        )?;
-        return Ok(batch);
-    }
-    std::thread::scope(|scope| -> anyhow::Result<()> {
-        let handles: Vec<_> = steppers
-            .chunks_mut(chunk)
-            .zip(torques.chunks(chunk))
-            .zip(batch.obs.chunks_mut(chunk * OBS))
-            .zip(batch.reward.chunks_mut(chunk))
-            .zip(batch.done.chunks_mut(chunk))
-            .zip(batch.q_true.chunks_mut(chunk * 2))
-            .map(|(((((s, t), o), r), d), q)| scope.spawn(move || work(s, t, o, r, d, q)))
-            .collect();
-        for h in handles {
-            h.join()
-                .map_err(|_| anyhow::anyhow!("a worker thread panicked"))??;
-        }
-        Ok(())
-    })?;
-    Ok(batch)
 }

@@ -7,6 +7,7 @@
 //! | [`signals`] | the signals a Python controller sees (`Measurement`, `Reference`) and the `Mapping` |
 //! | [`controller`] | a Python object as a controller kind of a scenario |
 //! | [`run`] | `run`: a scenario's run, as the CLI's `run` does it |
+//! | [`sweep`] | `sweep`: a grid of settings, as the CLI's `sweep` does it |
 //! | [`env`] | the stepped loop behind the Gymnasium environment, one and many at once |
 
 mod controller;
@@ -14,6 +15,7 @@ mod convert;
 mod env;
 mod run;
 mod signals;
+mod sweep;
 
 use pyo3::prelude::*;
 
@@ -23,6 +25,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     controller::register_kind();
     m.add_function(wrap_pyfunction!(run::run, m)?)?;
     m.add_function(wrap_pyfunction!(run::scenario_names, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep, m)?)?;
     m.add_class::<signals::Measurement>()?;
     m.add_class::<signals::Reference>()?;
     m.add_class::<signals::PyMapping>()?;
