@@ -109,10 +109,7 @@ impl PyConfig {
 
     /// The first exception the object raised in the run, if any.
     pub fn take_error(&self) -> Option<PyErr> {
-        self.error
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .take()
+        self.error.lock().unwrap_or_else(|p| p.into_inner()).take()
     }
 }
 
@@ -200,10 +197,10 @@ impl PyController {
                 psi: m.psi,
                 psi_dot: m.psi_dot,
             };
-            let out = self.object.bind(py).call_method1(
-                "tick",
-                (measurement, Reference::of(r, limits)),
-            )?;
+            let out = self
+                .object
+                .bind(py)
+                .call_method1("tick", (measurement, Reference::of(r, limits)))?;
             let nan = Vector2::repeat(f64::NAN);
             let mut command = Command {
                 torque: nan,

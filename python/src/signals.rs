@@ -33,7 +33,9 @@ pub fn pair(value: &Bound<'_, PyAny>, what: &str) -> PyResult<Vector2<f64>> {
     let v: Vec<f64> = value.extract().map_err(|_| {
         PyValueError::new_err(format!(
             "{what} must be two numbers (left, right), got {}",
-            value.repr().map_or_else(|_| "?".to_string(), |r| r.to_string())
+            value
+                .repr()
+                .map_or_else(|_| "?".to_string(), |r| r.to_string())
         ))
     })?;
     if v.len() != 2 {
@@ -135,7 +137,9 @@ pub struct PyMapping {
     pub inner: Arc<dyn Mapping>,
 }
 
-fn model_geometry(model: Option<PathBuf>) -> anyhow::Result<ankle_mppi::plant::kinematics::AnkleGeometry> {
+fn model_geometry(
+    model: Option<PathBuf>,
+) -> anyhow::Result<ankle_mppi::plant::kinematics::AnkleGeometry> {
     let plant = Plant::load(model.unwrap_or_else(|| PathBuf::from(DEFAULT_MODEL)))?;
     Ok(ankle_mppi::plant::kinematics::AnkleGeometry::from_model(
         plant.model(),
