@@ -98,6 +98,8 @@ class Env:
     def mapping(self) -> Mapping: ...
     @property
     def cost_weights(self) -> tuple[float, float, float]: ...
+    def pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """The true ``(psi, q)`` now, rad."""
 
 class VecEnv:
     """Many environments stepped in one call; see ``ankle_mppi.AnkleVecEnv``."""
@@ -137,3 +139,10 @@ def sweep(
     out: Optional[_Path] = None,
 ) -> dict[str, Any]:
     """A sweep as ``ankle-mppi sweep`` runs it; see ``ankle_mppi.sweep``."""
+
+class Renderer:
+    """An offscreen view of the model through MuJoCo's renderer (EGL)."""
+
+    def __init__(self, width: int = 480, height: int = 360, model: _Path = ...) -> None: ...
+    def render(self, psi: _Pair, q: _Pair) -> np.ndarray:
+        """The ankle at ``psi`` (motors) and ``q`` (joints): RGB ``uint8 (height, width, 3)``."""

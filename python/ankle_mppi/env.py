@@ -58,10 +58,13 @@ class AnkleEnv(gym.Env):
             ``reset(seed=...)`` seeds them anew.
         overrides: settings by path, as ``run``'s (``{"plant.sensor.delay_ticks": 2}``).
         tracking_weight, limit_penalty, limit_slope: the reward's weights (MPPI's defaults).
-        render_mode: None (``render()`` is not provided yet).
+        render_mode: None, or ``"rgb_array"``: ``render()`` returns the ankle in its true pose
+            now as an RGB array ``(render_height, render_width, 3)``, drawn by MuJoCo's
+            renderer offscreen (EGL; Mesa's software rasteriser where there is no GPU).
+        render_width, render_height: the picture's size, px.
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
 
     def __init__(
         self,
@@ -74,9 +77,11 @@ class AnkleEnv(gym.Env):
         limit_penalty: Optional[float] = None,
         limit_slope: Optional[float] = None,
         render_mode: Optional[str] = None,
+        render_width: int = 480,
+        render_height: int = 360,
     ) -> None:
-        if render_mode is not None:
-            raise ValueError(f"render_mode {render_mode!r}: no render mode is provided yet")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode {render_mode!r}: the one mode is 'rgb_array'")
         self._core = _core.Env(
             os.fspath(scenario),
             profile=profile,
@@ -87,7 +92,9 @@ class AnkleEnv(gym.Env):
             limit_penalty=limit_penalty,
             limit_slope=limit_slope,
         )
-        self.render_mode = None
+        self.render_mode = render_mode
+        self._render_size = (render_width, render_height)
+        self._renderer = None
         self.action_space, self.observation_space = _spaces(self._core)
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
@@ -100,6 +107,21 @@ class AnkleEnv(gym.Env):
         """One 1 ms tick with motor torques ``action`` (left, right, N m).
         Returns ``(observation, reward, terminated, truncated, info)``."""
         return self._core.step(action)
+
+    def render(self):
+        """The ankle in its true pose now, an RGB ``uint8`` array ``(height, width, 3)``
+        (``render_mode="rgb_array"``); None without a render mode. Raises RuntimeError where
+        no EGL display opens, saying what to install."""
+        if self.render_mode is None:
+            return None
+        if self._renderer is None:
+            width, height = self._render_size
+            self._renderer = _core.Renderer(width, height)
+        psi, q = self._core.pose()
+        return self._renderer.render(psi, q)
+
+    def close(self):
+        self._renderer = None
 
     @property
     def dt(self) -> float:

@@ -230,6 +230,17 @@ impl Env {
         }
     }
 
+    /// The true pose now: `(psi, q)`, the motor angles (left, right) and the joint angles
+    /// (pitch, roll), rad (what `render()` draws).
+    #[allow(clippy::type_complexity)]
+    fn pose<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+        let plant = self.stepper.plant();
+        (
+            array2(py, plant.measure().psi),
+            array2(py, plant.joint_truth().q),
+        )
+    }
+
     /// The weights of the reward: `(tracking_weight, limit_penalty, limit_slope)`.
     #[getter]
     fn cost_weights(&self) -> (f64, f64, f64) {

@@ -8,11 +8,13 @@
 //! | [`controller`] | a Python object as a controller kind of a scenario |
 //! | [`run`] | `run`: a scenario's run, as the CLI's `run` does it |
 //! | [`sweep`] | `sweep`: a grid of settings, as the CLI's `sweep` does it |
+//! | [`render`] | pictures of the ankle through MuJoCo's renderer, for `render()` |
 //! | [`env`] | the stepped loop behind the Gymnasium environment, one and many at once |
 
 mod controller;
 mod convert;
 mod env;
+mod render;
 mod run;
 mod signals;
 mod sweep;
@@ -31,6 +33,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<signals::PyMapping>()?;
     m.add_class::<env::Env>()?;
     m.add_class::<env::VecEnv>()?;
+    m.add_class::<render::Renderer>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

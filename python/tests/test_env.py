@@ -158,3 +158,23 @@ def test_the_batched_form_steps_each_env_as_one(short):
     assert not np.array_equal(seen[:, 0], seen[:, 1])
     with pytest.raises(ValueError, match="shape"):
         vec.step(np.zeros((n + 1, 2)))
+
+
+def test_render_draws_the_true_pose():
+    env = ankle_mppi.AnkleEnv(
+        "step", render_mode="rgb_array", render_width=160, render_height=120
+    )
+    env.reset()
+    try:
+        rest = env.render()
+    except RuntimeError as e:  # no EGL display on this machine: the library says what to install
+        pytest.skip(f"MuJoCo's offscreen renderer is unavailable here: {e}")
+    assert rest.shape == (120, 160, 3) and rest.dtype == np.uint8
+    assert rest.std() > 1.0, "a picture, not a blank"
+    assert np.array_equal(rest, env.render()), "the same pose, the same picture"
+    for _ in range(300):
+        env.step([8.0, 8.0])
+    moved = env.render()
+    assert np.mean(np.any(moved != rest, axis=2)) > 0.001, "the foot moved, so did the picture"
+    assert ankle_mppi.AnkleEnv("step").render() is None
+    check_env(ankle_mppi.AnkleEnv("step", render_mode="rgb_array", render_width=64, render_height=48))
