@@ -29,6 +29,8 @@ def scenario_names() -> list[str]:
 class Measurement:
     """What the robot measures at one tick."""
 
+    def __init__(self, psi: _Pair, psi_dot: _Pair) -> None: ...
+
     @property
     def psi(self) -> np.ndarray:
         """The motor angles (left, right), rad."""
@@ -38,6 +40,10 @@ class Measurement:
 
 class Reference:
     """The joint reference at one tick and the scenario's limits."""
+
+    def __init__(
+        self, q: _Pair, q_dot: _Pair, limits: Optional[tuple[_Pair, _Pair]] = None
+    ) -> None: ...
 
     @property
     def q(self) -> np.ndarray:

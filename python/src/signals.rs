@@ -57,6 +57,16 @@ pub struct Measurement {
 
 #[pymethods]
 impl Measurement {
+    /// A measurement of motor angles `psi` and velocities `psi_dot` (left, right), e.g. from
+    /// an `AnkleEnv` observation: `Measurement(obs[0:2], obs[2:4])`.
+    #[new]
+    fn new(psi: &Bound<'_, PyAny>, psi_dot: &Bound<'_, PyAny>) -> PyResult<Self> {
+        Ok(Self {
+            psi: pair(psi, "psi")?,
+            psi_dot: pair(psi_dot, "psi_dot")?,
+        })
+    }
+
     /// The motor angles (left, right), rad.
     #[getter]
     fn psi<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
@@ -99,6 +109,26 @@ impl Reference {
 
 #[pymethods]
 impl Reference {
+    /// A reference `q`, `q_dot` (pitch, roll) with optional `limits` `(lower, upper)`, e.g.
+    /// from an `AnkleEnv` observation: `Reference(obs[4:6], obs[6:8], env.limits)`.
+    #[new]
+    #[pyo3(signature = (q, q_dot, limits=None))]
+    fn new(
+        q: &Bound<'_, PyAny>,
+        q_dot: &Bound<'_, PyAny>,
+        limits: Option<(Bound<'_, PyAny>, Bound<'_, PyAny>)>,
+    ) -> PyResult<Self> {
+        let limits = match limits {
+            Some((l, u)) => Some((pair(&l, "limits' lower")?, pair(&u, "limits' upper")?)),
+            None => None,
+        };
+        Ok(Self {
+            q: pair(q, "q")?,
+            q_dot: pair(q_dot, "q_dot")?,
+            limits,
+        })
+    }
+
     /// The desired joint angles (pitch, roll), rad.
     #[getter]
     fn q<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {

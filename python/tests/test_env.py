@@ -39,8 +39,8 @@ def test_stepping_with_a_controller_is_the_scenarios_run(short, pd_class):
     torques = []
     truncated = False
     while not truncated:
-        m = ankle_mppi_measurement(obs)
-        ref = ankle_mppi_reference(obs)
+        m = ankle_mppi.Measurement(obs[0:2], obs[2:4])
+        ref = ankle_mppi.Reference(obs[4:6], obs[6:8], env.limits)
         tau = pd.tick(m, ref)
         obs, reward, terminated, truncated, info = env.step(tau)
         assert not terminated
@@ -50,24 +50,6 @@ def test_stepping_with_a_controller_is_the_scenarios_run(short, pd_class):
     assert len(q) == 600
     assert np.array_equal(q, r.traces["mypd"]["q_true"])
     assert np.array_equal(np.array(torques), r.traces["mypd"]["torque"])
-
-
-class _Obs:
-    def __init__(self, psi, psi_dot):
-        self.psi, self.psi_dot = psi, psi_dot
-
-
-class _Ref:
-    def __init__(self, q, q_dot):
-        self.q, self.q_dot = q, q_dot
-
-
-def ankle_mppi_measurement(obs):
-    return _Obs(obs[0:2], obs[2:4])
-
-
-def ankle_mppi_reference(obs):
-    return _Ref(obs[4:6], obs[6:8])
 
 
 def test_the_reward_is_minus_the_tracking_cost_with_the_limit_penalty(short):
