@@ -14,19 +14,21 @@ import numpy as np
 import ankle_mppi
 
 
-def single(seconds: float) -> float:
+def single(seconds: float) -> tuple[float, float]:
+    """Steps per wall-clock second and per CPU second of this process (on a loaded machine
+    the second is the step's own cost)."""
     env = ankle_mppi.AnkleEnv("step")
     env.reset(seed=1)
     action = np.zeros(2)
     step = env.step
-    n, start = 0, time.perf_counter()
+    n, start, cpu = 0, time.perf_counter(), time.process_time()
     while time.perf_counter() - start < seconds:
         for _ in range(1000):
             _, _, _, truncated, _ = step(action)
             if truncated:
                 env.reset()
         n += 1000
-    return n / (time.perf_counter() - start)
+    return n / (time.perf_counter() - start), n / (time.process_time() - cpu)
 
 
 def batched(num_envs: int, seconds: float, threads=None) -> float:
@@ -45,7 +47,8 @@ def batched(num_envs: int, seconds: float, threads=None) -> float:
 
 if __name__ == "__main__":
     seconds = float(sys.argv[1]) if len(sys.argv) > 1 else 3.0
-    print(f"AnkleEnv.step: {single(seconds):,.0f} steps/s")
+    wall, cpu = single(seconds)
+    print(f"AnkleEnv.step: {wall:,.0f} steps/s ({cpu:,.0f} per CPU second)")
     for n, threads in [(64, 1), (64, None)]:
         vec = ankle_mppi.AnkleVecEnv("step", num_envs=n, threads=threads)
         print(
