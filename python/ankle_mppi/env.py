@@ -171,8 +171,7 @@ class AnkleVecEnv:
             overrides=list((overrides or {}).items()),
             threads=threads,
         )
-        one = _core.Env(os.fspath(scenario), profile=profile)
-        self.single_action_space, self.single_observation_space = _spaces(one)
+        self.single_action_space, self.single_observation_space = _spaces(self._core)
         self.num_envs = num_envs
 
     @property

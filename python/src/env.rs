@@ -393,6 +393,17 @@ impl VecEnv {
         self.shares.len()
     }
 
+    /// The motors' torque limits, N m, as `Env.torque_limit` (every environment's plant is
+    /// the same variant).
+    #[getter]
+    fn torque_limit<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let first = lock(&self.shares[0]);
+        let l = first.steppers[0].plant().torque_limit();
+        Array2::from_shape_vec((2, 2), vec![l[0][0], l[0][1], l[1][0], l[1][1]])
+            .expect("2 x 2")
+            .into_pyarray(py)
+    }
+
     /// Every environment back to its start: the observations, `(num_envs, 8)`.
     fn reset<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         let mut obs = vec![0.0; self.num_envs * OBS];

@@ -111,6 +111,10 @@ def test_bad_arguments_raise():
     env.step([0.0, 0.0])
 
 
+def singles_high(short):
+    return ankle_mppi.AnkleEnv(short, profile="hardware").action_space.high
+
+
 def test_the_batched_form_steps_each_env_as_one(short):
     n = 5
     noise = {"plant.sensor.noise_rad": [1e-4, 1e-4]}
@@ -119,6 +123,7 @@ def test_the_batched_form_steps_each_env_as_one(short):
     )
     obs = vec.reset()
     assert obs.shape == (n, 8) and vec.threads == 2
+    assert np.array_equal(vec.single_action_space.high, singles_high(short))
     rng = np.random.default_rng(0)
     actions = rng.uniform(-2.0, 2.0, size=(20, n, 2))
     singles = [
