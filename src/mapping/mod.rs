@@ -12,7 +12,7 @@
 //! | [`network`] | the 2-32-16-2 network: its file format, batch kernels (f64 and f32) and the trait |
 //! | [`dataset`] | the training set sampled from the exact map |
 //! | [`train`] | the seeded Adam training of the network |
-//! | [`report`] | the Fig. 3 test trajectories: network against the simulator |
+//! | [`accuracy`] | Fig. 3: the test trajectories, each mapping against the simulator |
 //!
 //! Imports [`crate::types`], [`crate::plant`] (the dataset and the exact map need the model's
 //! geometry) and [`crate::report`] (files).

@@ -5,7 +5,7 @@
 //! forward map), and the robot interface between the plant and the controller ([`robot`]:
 //! the sensor and actuator stages a real robot puts between mechanism and control law, and
 //! the disturbances; [`faults`]: the faults a scenario injects through it), the scenario's `[plant]` table that configures them ([`spec`]: its keys;
-//! [`table`]: the table as written, the `ideal` and `hardware` profiles), and the MuJoCo model variant that puts the mechanism's
+//! [`profile`]: the table as written, the `ideal` and `hardware` profiles), and the MuJoCo model variant that puts the mechanism's
 //! effects into the model (`variant`: [`Plant::variant`]).
 //!
 //! The plant reports what a real robot measures (motor angles and velocities) apart from the

@@ -187,7 +187,7 @@ pub struct Cell {
     pub standing_rad: Option<Spread>,
     /// Oscillating violation, rad.
     pub oscillation_rad: Option<Spread>,
-    /// Draws whose peak violation stays below [`HOLDS_RAD`].
+    /// Draws whose peak violation stays below [`HOLDS_RAD`](crate::study::comparison::HOLDS_RAD).
     pub holds: usize,
     /// Degraded draws.
     pub degraded: usize,

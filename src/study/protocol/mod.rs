@@ -4,8 +4,9 @@
 //! This protocol gives every controller the same search on every robot:
 //!
 //! - **What is searched**: the settings the kind declares tunable, each with its range, beside
-//!   the setting ([`Field::search`], listed by [`ControllerKind::tunables`]): the PD's Kp and
-//!   Kd per joint; the clipped, ramped and CBF-filtered PDs' the same plus their margin, the
+//!   the setting ([`Field::search`](crate::settings::Field::search), listed by
+//!   [`ControllerKind::tunables`](crate::control::kind::ControllerKind::tunables)): the PD's
+//!   Kp and Kd per joint; the clipped, ramped and CBF-filtered PDs' the same plus their margin, the
 //!   ramp's speed and acceleration, the barrier's rate; the MPC's horizon and weights; MPPI's
 //!   temperature, horizon, control weight and actuator Kp, Kd. A pair (pitch, roll) is two
 //!   searched numbers; a gain or weight spanning decades is searched in its logarithm.

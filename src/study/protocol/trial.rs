@@ -64,7 +64,7 @@ pub struct Trial {
     pub index: usize,
     /// CMA-ES's generation (0: the start).
     pub generation: usize,
-    /// The searched numbers, in [`dims`] order.
+    /// The searched numbers, in [`dims`](super::dims) order.
     pub values: Vec<f64>,
     /// IAE, summed over the scenarios, mean over the seeds, rad s (infinite if a run failed).
     pub iae_rad_s: f64,

@@ -15,7 +15,7 @@
 //! clip is drawn, so neither is needed to build or to run anything else. Without them the
 //! command says what is missing ([`RenderError::Unavailable`]).
 //!
-//! Settings ([`settings::ClipSettings`]) are checked before any work starts: the window
+//! Settings ([`options::ClipSettings`]) are checked before any work starts: the window
 //! against the run, the rates, the sizes against the model's offscreen buffer.
 
 #[cfg(feature = "render")]
