@@ -489,6 +489,14 @@ fn opt(v: Option<f64>, scale: f64, decimals: usize) -> String {
 /// the steady-state error is against the reference clipped to them (the target beyond a
 /// limit is not reachable by a controller that respects it).
 pub fn metrics_table(run: &ScenarioRun) -> String {
+    // The name column fits the longest controller name (10 at least).
+    let w = run
+        .traces
+        .iter()
+        .map(|t| t.controller.len())
+        .max()
+        .unwrap_or(0)
+        .max(10);
     let limits = run.scenario.limits.as_ref();
     let ss = if limits.is_some() {
         "ss vs clip"
@@ -496,7 +504,7 @@ pub fn metrics_table(run: &ScenarioRun) -> String {
         "ss err"
     };
     let mut s = format!(
-        "{}: {}\n{:<10} {:>9} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9} {:>10} {:>10} {:>10} {:>11} {:>8}\n{:<10} {:>9} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9} {:>10} {:>10} {:>10} {:>11} {:>8}\n",
+        "{}: {}\n{:<w$} {:>9} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9} {:>10} {:>10} {:>10} {:>11} {:>8}\n{:<w$} {:>9} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9} {:>10} {:>10} {:>10} {:>11} {:>8}\n",
         run.scenario.name,
         run.scenario.description,
         "controller",
@@ -539,7 +547,7 @@ pub fn metrics_table(run: &ScenarioRun) -> String {
     for (t, m) in run.traces.iter().zip(&run.metrics) {
         let steady = m.steady_state_feasible_rad;
         s.push_str(&format!(
-            "{:<10} {:>9} {:>10} {:>10.3} {:>10.3} {:>10.3} {:>9} {:>9} {:>10.1} {:>10.1} {:>10.1} {:>11} {:>8}\n",
+            "{:<w$} {:>9} {:>10} {:>10.3} {:>10.3} {:>10.3} {:>9} {:>9} {:>10.1} {:>10.1} {:>10.1} {:>11} {:>8}\n",
             t.controller,
             stepped(m, m.settling_time_s, 1),
             stepped(m, m.overshoot_rad, 3),
@@ -566,7 +574,7 @@ pub fn metrics_table(run: &ScenarioRun) -> String {
     }
     if let Some(f) = run.metrics.iter().find_map(|m| m.faults.as_ref()) {
         s.push_str(&format!(
-            "faults: {}\n{:<10} {:>10} {:>10} {:>10} {:>10} {:>10}\n{:<10} {:>10} {:>10} {:>10} {:>10} {:>10}\n",
+            "faults: {}\n{:<w$} {:>10} {:>10} {:>10} {:>10} {:>10}\n{:<w$} {:>10} {:>10} {:>10} {:>10} {:>10}\n",
             f.faults.join("; "),
             "controller",
             "viol. pre",
@@ -584,7 +592,7 @@ pub fn metrics_table(run: &ScenarioRun) -> String {
         for (t, m) in run.traces.iter().zip(&run.metrics) {
             if let Some(f) = &m.faults {
                 s.push_str(&format!(
-                    "{:<10} {:>10.3} {:>10.3} {:>10.3} {:>10} {:>10}\n",
+                    "{:<w$} {:>10.3} {:>10.3} {:>10.3} {:>10} {:>10}\n",
                     t.controller,
                     f.violation_before_rad * 1e3,
                     f.violation_after_rad * 1e3,
