@@ -117,7 +117,7 @@ def main():
     scenarios = args.scenario or ["step", "step_limit_above", "step_limit_below", "spline", "sine"]
     for name in scenarios:
         ctrl = TorchMppi(seed=args.seed)
-        r = ankle_mppi.run(name, controllers={"pytorch_mppi": ctrl}, out=f"{args.out}/{name}")
+        r = ankle_mppi.run(name, controllers={"pytorch_mppi": ctrl}, out=args.out)
         ticks = np.array(ctrl.ticks_s) * 1e3
         print(f"## {name}\n")
         print(r.table)
