@@ -8,6 +8,8 @@
 
 use std::time::{Duration, Instant};
 
+use nalgebra::Vector2;
+
 use crate::control::{Controller, JointLimits, JointReference};
 use crate::plant::robot::Robot;
 use crate::plant::{Plant, PlantError};
@@ -168,11 +170,8 @@ pub fn run_episode(
                 right: cmd.torque[1],
             });
         }
-        let asked = robot.actuate(cmd.torque, plant.motor_velocity());
-        let applied = plant.set_torque(asked);
-        if disturbed {
-            let tau = robot.disturbance(k);
-            plant.set_external_torque(tau);
+        let (asked, applied, tau) = apply_torque(plant, robot, cmd.torque, k, disturbed);
+        if let Some(tau) = tau {
             trace.external_torque.push(tau.into());
         }
         let truth = plant.joint_truth();
@@ -195,11 +194,7 @@ pub fn run_episode(
         if let Some(fault) = &status.fault {
             trace.fallbacks.count(fault);
         }
-        if fresh {
-            plant.step_fresh()?;
-        } else {
-            plant.step()?;
-        }
+        advance(plant, fresh)?;
         if realtime {
             ends.push(due.elapsed().as_secs_f64());
         }
@@ -210,4 +205,39 @@ pub fn run_episode(
         trace.realtime = Some(RealtimeReport::from_ticks(&lateness, &ends, dt, timeouts));
     }
     Ok(trace)
+}
+
+/// One tick's torque into the plant: through the robot's actuator stage and the plant's
+/// saturation, and (`disturbed`) the robot's disturbance of tick `k`. Returns the torque
+/// asked of the motors, the torque applied and the disturbance. [`run_episode`] and the
+/// outside-driven [`Stepper`](crate::sim::stepper::Stepper) share it.
+#[inline]
+pub(crate) fn apply_torque(
+    plant: &mut Plant,
+    robot: &mut Robot,
+    torque: Vector2<f64>,
+    k: usize,
+    disturbed: bool,
+) -> (Vector2<f64>, Vector2<f64>, Option<Vector2<f64>>) {
+    let asked = robot.actuate(torque, plant.motor_velocity());
+    let applied = plant.set_torque(asked);
+    let tau = disturbed.then(|| robot.disturbance(k));
+    if let Some(tau) = tau {
+        plant.set_external_torque(tau);
+    }
+    (asked, applied, tau)
+}
+
+/// One MuJoCo step, with the sensors read after it (`fresh`) or, as a sampled drive reads
+/// them, before it.
+///
+/// # Errors
+/// A diverging simulation.
+#[inline]
+pub(crate) fn advance(plant: &mut Plant, fresh: bool) -> Result<(), PlantError> {
+    if fresh {
+        plant.step_fresh()
+    } else {
+        plant.step()
+    }
 }

@@ -20,11 +20,11 @@ use nalgebra::Vector2;
 use crate::control::mppi::MppiSettings;
 use crate::control::{JointLimits, Measurement};
 use crate::mapping::Mapping;
-use crate::mapping::faulty::FaultyMapping;
-use crate::plant::faults::{Faults, MappingSwitch};
+use crate::plant::faults::Faults;
 use crate::plant::robot::Robot;
 use crate::plant::{JointState, Plant, PlantError};
-use crate::sim::experiment::{DEFAULT_WEIGHTS, Experiment, scenario_mapping};
+use crate::sim::episode::{advance, apply_torque};
+use crate::sim::experiment::{DEFAULT_WEIGHTS, Experiment, arm_faults, scenario_mapping};
 use crate::sim::reference::Reference;
 use crate::sim::scenario::Scenario;
 
@@ -108,7 +108,9 @@ pub struct Stepper {
     scenario: Scenario,
     reference: Reference,
     mapping: Arc<dyn Mapping>,
-    switch: Option<MappingSwitch>,
+    /// The scenario's faults as armed, unstarted: each reseed's robot gets a copy (sharing
+    /// the mapping fault's switch).
+    faults: Faults,
     cost: StepCost,
     ticks: usize,
     tick: usize,
@@ -130,11 +132,7 @@ impl Stepper {
     ) -> anyhow::Result<Self> {
         let geometry = Experiment::check(&mut plant, &scenario, &reference, path)?;
         let mapping = scenario_mapping(&scenario, Path::new(DEFAULT_WEIGHTS), &geometry)?;
-        let switch = Faults::needs_switch(&scenario.faults).then(MappingSwitch::default);
-        let mapping: Arc<dyn Mapping> = match &switch {
-            Some(s) => Arc::new(FaultyMapping::new(mapping, Arc::clone(s))),
-            None => mapping,
-        };
+        let (mapping, faults) = arm_faults(&mapping, &scenario.faults, plant.timestep());
         let plant = plant.variant_for(scenario.plant.spec())?.unwrap_or(plant);
         let ticks = (scenario.duration_s / plant.timestep()).round() as usize;
         let robot = Robot::ideal();
@@ -143,7 +141,7 @@ impl Stepper {
             robot,
             reference,
             mapping,
-            switch,
+            faults,
             cost: StepCost::default(),
             ticks,
             tick: 0,
@@ -168,15 +166,10 @@ impl Stepper {
     /// # Errors
     /// A robot spec that does not validate.
     pub fn reseed(&mut self, seed: u64) -> anyhow::Result<Observation> {
-        let faults = Faults::new(
-            &self.scenario.faults,
-            self.plant.timestep(),
-            self.switch.clone(),
-        );
         self.robot = self
             .plant
             .robot(self.scenario.plant.spec(), seed)?
-            .with_faults(faults);
+            .with_faults(self.faults.clone());
         Ok(self.reset())
     }
 
@@ -220,18 +213,16 @@ impl Stepper {
                 right: torque[1],
             });
         }
-        let asked = self.robot.actuate(torque, self.plant.motor_velocity());
-        let applied = self.plant.set_torque(asked);
+        let disturbed = self.robot.spec().disturbance.is_active();
+        let (asked, applied, _) = apply_torque(
+            &mut self.plant,
+            &mut self.robot,
+            torque,
+            self.tick,
+            disturbed,
+        );
         let saturated = self.robot.speed_limited() || applied != asked;
-        if self.robot.spec().disturbance.is_active() {
-            let tau = self.robot.disturbance(self.tick);
-            self.plant.set_external_torque(tau);
-        }
-        if self.robot.spec().sensor.fresh {
-            self.plant.step_fresh()?;
-        } else {
-            self.plant.step()?;
-        }
+        advance(&mut self.plant, self.robot.spec().sensor.fresh)?;
         self.plant.check_loop_gap()?;
         self.tick += 1;
         self.reading = self.robot.sense(self.plant.measure());
