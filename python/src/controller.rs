@@ -99,11 +99,11 @@ impl PyConfig {
             class,
             error: ErrorSlot::default(),
         });
-        let spec = ControllerSpec {
-            name: name.to_string(),
-            kind: &PYTHON_KIND,
-            config: Arc::clone(&config) as Arc<dyn ControllerConfig>,
-        };
+        let spec = ControllerSpec::new(
+            name,
+            &PYTHON_KIND,
+            Arc::clone(&config) as Arc<dyn ControllerConfig>,
+        );
         Ok((spec, config))
     }
 

@@ -28,6 +28,7 @@ use std::sync::{Arc, RwLock};
 
 use crate::control::kind::{BuildContext, ControllerConfig, ControllerKind};
 use crate::control::{Controller, mpc, mppi, pd, pd_cbf, pd_shaped};
+use crate::plant::manifest::RobotGains;
 use crate::settings::{SettingError, Value};
 
 /// The kinds built into the crate, in the order `kinds()` lists them.
@@ -94,7 +95,7 @@ pub const COMMON_KEYS: [&str; 2] = ["kind", "name"];
 
 /// One controller of a scenario: its name, its kind and its configuration, typed and checked
 /// from the first parse on.
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct ControllerSpec {
     /// Unique in the scenario: trace columns, metrics, legends and sweeps name it so.
     pub name: String,
@@ -102,6 +103,23 @@ pub struct ControllerSpec {
     pub kind: &'static ControllerKind,
     /// Its settings, checked by the kind.
     pub config: Arc<dyn ControllerConfig>,
+    /// The settings written for it (the scenario's table, `--set`, a sweep's axes, a
+    /// search's trial), by their field names: a robot's own gains
+    /// ([`crate::plant::manifest::RobotGains`]) fill only the others.
+    written: Arc<[&'static str]>,
+}
+
+/// As `derive(Debug)` wrote it before `written` existed: the committed sweeps' grid
+/// identities read this text, and which settings were written is already in `config`'s
+/// values.
+impl std::fmt::Debug for ControllerSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ControllerSpec")
+            .field("name", &self.name)
+            .field("kind", &self.kind)
+            .field("config", &self.config)
+            .finish()
+    }
 }
 
 impl PartialEq for ControllerSpec {
@@ -156,7 +174,77 @@ impl ControllerSpec {
         }
         let config =
             (kind.parse)(&table).map_err(|e| format!("controller '{name}' ({kind_name}): {e}"))?;
-        Ok(Self { name, kind, config })
+        let written = table
+            .keys()
+            .filter_map(|k| kind.field(k).map(|f| f.name))
+            .collect();
+        Ok(Self {
+            name,
+            kind,
+            config,
+            written,
+        })
+    }
+
+    /// A spec of `kind` named `name` with `config`, none of its settings written (a
+    /// controller built in code: a Python object, a test's).
+    pub fn new(
+        name: impl Into<String>,
+        kind: &'static ControllerKind,
+        config: Arc<dyn ControllerConfig>,
+    ) -> Self {
+        Self {
+            name: name.into(),
+            kind,
+            config,
+            written: Arc::from([]),
+        }
+    }
+
+    /// The same controller with the robot's own gains ([`RobotGains`], the manifest's
+    /// `[gains]`) in the settings that were not written for it: the PD's joint gains for
+    /// every kind built on the PD's law and for the MPC's fallback PD, MPPI's actuator gains
+    /// for MPPI. Written settings stay; the applied ones count as not written, so applying
+    /// again changes nothing.
+    ///
+    /// # Errors
+    /// The kind's refusal of a gain (the manifest checks its gains, so none in practice).
+    pub fn with_robot_gains(&self, gains: &RobotGains) -> Result<Self, SettingError> {
+        let mut settings: Vec<(&str, Value)> = Vec::new();
+        if let Some(g) = &gains.pd {
+            if pd::has_pd_gains(self.kind) {
+                settings.push(("kp", Value::Pair(g.kp)));
+                settings.push(("kd", Value::Pair(g.kd)));
+            }
+            if std::ptr::eq(self.kind, &mpc::KIND) {
+                settings.push(("fallback_kp", Value::Pair(g.kp)));
+                settings.push(("fallback_kd", Value::Pair(g.kd)));
+            }
+        }
+        if let Some(g) = &gains.mppi
+            && std::ptr::eq(self.kind, &mppi::KIND)
+        {
+            settings.push(("kp", Value::Real(g.kp)));
+            settings.push(("kd", Value::Real(g.kd)));
+        }
+        let mut config = Arc::clone(&self.config);
+        for (key, value) in settings {
+            if !self.is_written(key) {
+                config = config.with(key, value).map_err(|e| e.within(&self.name))?;
+            }
+        }
+        Ok(Self {
+            config,
+            ..self.clone()
+        })
+    }
+
+    /// Whether the setting `key` (a field name or alias) was written for this controller
+    /// rather than left at the kind's default.
+    pub fn is_written(&self, key: &str) -> bool {
+        self.kind
+            .field(key)
+            .is_some_and(|f| self.written.contains(&f.name))
     }
 
     /// A spec of `kind` with its default settings, named as the kind.
@@ -165,11 +253,7 @@ impl ControllerSpec {
     /// If no such kind is registered (a programming error).
     pub fn default_of(kind: &str) -> Self {
         let kind = lookup(kind).unwrap_or_else(|| panic!("no controller kind '{kind}'"));
-        Self {
-            name: kind.kind.to_string(),
-            kind,
-            config: kind.default_config(),
-        }
+        Self::new(kind.kind, kind, kind.default_config())
     }
 
     /// The same controller with one setting (by name or alias) replaced, checked.
@@ -181,8 +265,15 @@ impl ControllerSpec {
             SettingError::Unknown { key, .. } => self.kind.unknown(&key).within(&self.name),
             other => other.within(&self.name),
         })?;
+        let mut written = self.written.to_vec();
+        if let Some(f) = self.kind.field(key)
+            && !written.contains(&f.name)
+        {
+            written.push(f.name);
+        }
         Ok(Self {
             config,
+            written: written.into(),
             ..self.clone()
         })
     }

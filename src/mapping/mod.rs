@@ -13,6 +13,7 @@
 //! | [`dataset`] | the training set sampled from the exact map |
 //! | [`train`] | the seeded Adam training of the network |
 //! | [`accuracy`] | Fig. 3: the test trajectories, each mapping against the simulator |
+//! | [`jacobian_check`] | each mapping's Jacobian against the simulator's finite differences |
 //!
 //! Imports [`crate::types`], [`crate::plant`] (the dataset and the exact map need the model's
 //! geometry) and [`crate::report`] (files).
@@ -21,6 +22,7 @@ pub mod accuracy;
 pub mod dataset;
 pub mod exact;
 pub mod faulty;
+pub mod jacobian_check;
 pub mod network;
 #[cfg(test)]
 pub(crate) mod test_support;

@@ -185,6 +185,68 @@ impl LimitOverrides {
     }
 }
 
+/// A robot's own gains, for the controllers of a scenario that leave them at their kinds'
+/// defaults (today's ankle's): what the project's tuning rule ([`crate::study::tuning`])
+/// chose on this robot. `reproduce --robot NAME` runs the rule again and says whether it
+/// still picks them. None: the kinds' defaults.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotGains {
+    /// The PD's joint gains (`kp`, `kd`, pairs for pitch and roll): the PD and every kind
+    /// built on its law (`pd_clip`, `pd_ramp`, `pd_cbf`), and the MPC's fallback PD.
+    pub pd: Option<JointGains>,
+    /// MPPI's actuator PD (`kp`, `kd`, one for both motors).
+    pub mppi: Option<ActuatorGains>,
+}
+
+/// A PD's joint gains, (pitch, roll).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointGains {
+    /// Stiffness, N m/rad.
+    pub kp: [f64; 2],
+    /// Damping, N m s/rad.
+    pub kd: [f64; 2],
+}
+
+/// An actuator PD's gains, the same for both motors.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActuatorGains {
+    /// Stiffness, N m/rad.
+    pub kp: f64,
+    /// Damping, N m s/rad.
+    pub kd: f64,
+}
+
+impl RobotGains {
+    /// Whether the robot has no gains of its own.
+    pub fn is_empty(&self) -> bool {
+        *self == Self::default()
+    }
+
+    fn check(&self) -> Result<(), String> {
+        let ok = |x: f64| x.is_finite() && x >= 0.0;
+        if let Some(g) = &self.pd
+            && !g.kp.iter().chain(&g.kd).all(|&x| ok(x))
+        {
+            return Err(format!(
+                "gains.pd = {{ kp = {:?}, kd = {:?} }} must be finite and non-negative",
+                g.kp, g.kd
+            ));
+        }
+        if let Some(g) = &self.mppi
+            && !(ok(g.kp) && ok(g.kd))
+        {
+            return Err(format!(
+                "gains.mppi = {{ kp = {}, kd = {} }} must be finite and non-negative",
+                g.kp, g.kd
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// A robot: its name, its files and the names of its objects.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobotManifest {
@@ -206,6 +268,8 @@ pub struct RobotManifest {
     pub names: RobotNames,
     /// The model's ranges and limits, overridden.
     pub limits: LimitOverrides,
+    /// The robot's own gains (`[gains]`), for settings a scenario leaves at their defaults.
+    pub gains: RobotGains,
 }
 
 #[derive(Deserialize)]
@@ -226,6 +290,8 @@ struct ManifestFile {
     kinematics: KinematicsFile,
     #[serde(default)]
     limits: LimitOverrides,
+    #[serde(default)]
+    gains: RobotGains,
 }
 
 #[derive(Deserialize)]
@@ -300,6 +366,7 @@ impl RobotManifest {
             }
         };
         file.limits.check().map_err(err)?;
+        file.gains.check().map_err(err)?;
         let dir = path.parent().unwrap_or(Path::new(""));
         let beside =
             |p: Option<PathBuf>, default: &str| clean(&dir.join(p.unwrap_or(default.into())));
@@ -321,6 +388,7 @@ impl RobotManifest {
                 foot_balls: file.kinematics.foot_balls,
             },
             limits: file.limits,
+            gains: file.gains,
         })
     }
 

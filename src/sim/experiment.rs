@@ -17,6 +17,7 @@ use crate::mapping::faulty::FaultyMapping;
 use crate::mapping::network::{MPPI_BATCH_PRECISION, MappingNetwork, NetworkError};
 use crate::plant::faults::{FaultSpec, Faults, MappingSwitch};
 use crate::plant::kinematics::AnkleGeometry;
+use crate::plant::manifest::RobotGains;
 use crate::plant::robot::Robot;
 use crate::plant::spec::PlantSpec;
 use crate::plant::{Plant, PlantError};
@@ -233,6 +234,9 @@ pub struct Experiment<'p> {
     pub ctx: BuildContext,
     /// The plant and the robot the episodes run on.
     pub rig: Rig<'p>,
+    /// The robot's own gains (its manifest's `[gains]`), for the settings a controller's spec
+    /// leaves at their defaults.
+    gains: RobotGains,
 }
 
 impl<'p> Experiment<'p> {
@@ -274,16 +278,18 @@ impl<'p> Experiment<'p> {
             seed: setup.seed,
             enforce_deadline: setup.enforce_deadline,
         };
+        let gains = plant.manifest().gains;
         let rig = Rig::new(plant, scenario.plant.spec(), setup.seed)?.with_faults(faults);
-        Ok(Self { ctx, rig })
+        Ok(Self { ctx, rig, gains })
     }
 
-    /// Builds one of the controllers with the set-up's context.
+    /// Builds one of the controllers with the set-up's context, the robot's own gains in the
+    /// settings its spec leaves at their defaults.
     ///
     /// # Errors
     /// Invalid settings.
     pub fn controller(&self, spec: &ControllerSpec) -> anyhow::Result<Box<dyn Controller>> {
-        spec.build(&self.ctx)
+        spec.with_robot_gains(&self.gains)?.build(&self.ctx)
     }
 
     /// The episode of `scenario`: its reference, limits and duration, at `pacing`.
@@ -326,6 +332,11 @@ pub fn run_scenario(
     pacing: Pacing,
 ) -> anyhow::Result<ScenarioRun> {
     let geometry = Experiment::check(plant, &scenario, &reference, scenario_path)?;
+    // The robot's own gains where the scenario leaves a controller's at their defaults, so
+    // that the records and the metrics name the gains that ran.
+    let scenario = scenario
+        .with_robot_gains(&plant.manifest().gains)
+        .map_err(anyhow::Error::msg)?;
     // The robot's own network unless the scenario names one (the default robot's is
     // `DEFAULT_WEIGHTS`).
     let default_weights = plant.manifest().network.clone();

@@ -52,6 +52,7 @@ use crate::control::JointLimits;
 use crate::control::registry::ControllerSpec;
 use crate::plant::faults::FaultSpec;
 use crate::plant::kinematics::AnkleGeometry;
+use crate::plant::manifest::RobotGains;
 use crate::plant::profile::PlantTable;
 use crate::sim::reference::{Reference, ReferenceError, ReferenceSpec};
 
@@ -369,6 +370,22 @@ impl Scenario {
     pub fn controller_names(&self) -> String {
         let names: Vec<&str> = self.controllers.iter().map(|c| c.name.as_str()).collect();
         names.join(", ")
+    }
+
+    /// The scenario with the robot's own gains ([`RobotGains`], its manifest's `[gains]`) in
+    /// every controller setting the scenario leaves at its kind's default
+    /// ([`ControllerSpec::with_robot_gains`]); no gains: unchanged.
+    ///
+    /// # Errors
+    /// A gain a controller's kind refuses, naming the controller.
+    pub fn with_robot_gains(mut self, gains: &RobotGains) -> Result<Self, String> {
+        if gains.is_empty() {
+            return Ok(self);
+        }
+        for c in &mut self.controllers {
+            *c = c.with_robot_gains(gains).map_err(|e| e.to_string())?;
+        }
+        Ok(self)
     }
 
     /// Sets one setting by its path: `controller.setting` (a controller's name in this

@@ -2,7 +2,9 @@
 //!
 //! 1. `results/model.json`: the model's facts (`inspect`).
 //! 2. `results/mapping/`: Fig. 3, the network's (and the exact map's) joint state estimates
-//!    along cubic-spline trajectories, with `summary.json`.
+//!    along cubic-spline trajectories, with `summary.json`; `jacobian.json`, both mappings'
+//!    Jacobians against the simulator's finite differences
+//!    ([`crate::mapping::jacobian_check`]).
 //! 3. `results/pd_tuning/`: the PD gain search and whether it still picks the defaults.
 //! 4. `results/<scenario>/`: Figs. 4-7 for every `scenarios/*.toml`, with Fig. 8 (compute
 //!    time) for each, traces, timing and metrics, and in the paper's five scenarios the
@@ -38,6 +40,7 @@ use std::time::Instant;
 use crate::control::pd::PdSettings;
 use crate::mapping::Mapping;
 use crate::mapping::accuracy::{self, EstimationErrors, ReportSettings};
+use crate::mapping::jacobian_check::{self, JacobianCheck};
 use crate::plant::Plant;
 use crate::plant::spec::PlantSpec;
 use crate::report::measured::write_json_split;
@@ -122,7 +125,79 @@ pub fn studies() -> Vec<Box<dyn Study>> {
     ]
 }
 
-/// Runs every study of [`studies`] in turn, then writes `summary.{json,md}` and their measured
+/// The studies of a robot other than today's ankle (`reproduce --robot NAME`, into
+/// `results/robots/<name>/`), in the order they run: the shortened set of
+/// [`ROBOT_STUDIES`]. The committed studies of today's ankle ([`studies`]) need hours of
+/// sweeps and populations on it; these are what makes another robot's Figs. 3-7 trustworthy
+/// on their own: its model's facts, the network against the simulator (values and
+/// Jacobian), the PD gain search against the robot's own gains, the paper's five scenarios
+/// with their seed bands, the paper's claims decided on them, and the clip.
+pub fn robot_studies() -> Vec<Box<dyn Study>> {
+    vec![
+        Box::new(ModelFacts),
+        Box::new(Fig3::default()),
+        Box::new(PdSearch::default()),
+        Box::new(Scenarios::paper_only()),
+        Box::new(Clip),
+        Box::new(RobotClaims::default()),
+    ]
+}
+
+/// The paper's claims decided on another robot's ideal-plant runs ([`claims::decide`], as
+/// for today's ankle), with a section of their own: today's ankle shows them in its
+/// hardware section, which this robot's shortened set does not have.
+#[derive(Default)]
+struct RobotClaims(claims::Part);
+
+impl Study for RobotClaims {
+    fn name(&self) -> &'static str {
+        self.0.name()
+    }
+
+    fn run(&mut self, ctx: &mut Context<'_>) -> anyhow::Result<()> {
+        self.0.run(ctx)
+    }
+
+    fn entry(&self) -> anyhow::Result<Option<serde_json::Value>> {
+        self.0.entry()
+    }
+
+    fn markdown(&self, _ctx: &Context<'_>) -> Option<String> {
+        let mut s = String::from(
+            "\n## The paper's claims on this robot\n\nEach decided by code from the runs above \
+             (`src/study/claims.rs`), with the same rules as for today's ankle.\n\n\
+             | figure | claim | paper | rule | verdict |\n|---|---|---|---|---|\n",
+        );
+        for c in &self.0.0 {
+            s.push_str(&format!(
+                "| {} | {} | {} | {} | {} |\n",
+                c.figure,
+                c.claim,
+                c.paper,
+                c.rule,
+                claims::verdict_text(c.ideal.as_ref())
+            ));
+        }
+        Some(s)
+    }
+}
+
+/// What [`robot_studies`] runs, for the docs and the summary's header.
+pub const ROBOT_STUDIES: &str = "the model's facts, Fig. 3 with the Jacobian check, the PD \
+    gain search, the paper's five scenarios (Figs. 4-7) with their seed bands, the paper's \
+    claims decided on them, and the clip";
+
+/// The studies for the robot of `manifest`: [`studies`] for today's ankle, else
+/// [`robot_studies`].
+pub fn studies_for(manifest: &crate::plant::manifest::RobotManifest) -> Vec<Box<dyn Study>> {
+    if manifest.is_default() {
+        studies()
+    } else {
+        robot_studies()
+    }
+}
+
+/// Runs every study of [`studies_for`] the robot in turn, then writes `summary.{json,md}` and their measured
 /// twins `timing.{json,md}`; `log` gets one line per step.
 ///
 /// # Errors
@@ -133,11 +208,12 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
     // One reproduction per results folder at a time.
     let _lock = crate::report::lock::DirLock::acquire(root)?;
     let mut ctx = Context::new(paths, log, start)?;
-    let mut studies = studies();
+    let mut studies = studies_for(ctx.plant.manifest());
     for study in &mut studies {
         study.run(&mut ctx)?;
     }
     ctx.shared.timings.seconds = ctx.elapsed();
+    ctx.shared.timings.shortened = !ctx.plant.manifest().is_default();
     let summary = Summary::of(&studies, &ctx)?;
     write_json_split(
         &root.join("summary.json"),
@@ -194,11 +270,28 @@ impl Study for Fig3 {
             ctx.exact.as_ref(),
             &dir,
         )?;
+        let jacobian = write_jacobian_check(
+            &mut ctx.plant,
+            ctx.network.as_ref(),
+            ctx.exact.as_ref(),
+            &dir,
+        )?;
         let line = format!(
-            "Fig. 3 -> {}/mapping/ (network position RMSE {:.5} rad, velocity RMSE {:.4} rad/s)",
+            "Fig. 3 -> {}/mapping/ (network position RMSE {:.5} rad, velocity RMSE {:.4} rad/s; \
+             Jacobian vs the simulator's: network max {:.2} %, exact max {:.2} %)",
             ctx.paths.results.display(),
             net.pos_rmse_rad,
-            net.vel_rmse_rad_s
+            net.vel_rmse_rad_s,
+            jacobian.mappings[0].rel_max * 100.0,
+            jacobian.mappings[1].rel_max * 100.0,
+        );
+        anyhow::ensure!(
+            jacobian.passes(),
+            "a mapping's Jacobian misses the simulator's by more than {:.0} % RMS or {:.0} % at a \
+             pose ({}/jacobian.json)",
+            jacobian.bound_rms * 100.0,
+            jacobian.bound_max * 100.0,
+            dir.display()
         );
         ctx.log(&line);
         self.0 = BTreeMap::from([("network".to_string(), net), ("exact".to_string(), exact)]);
@@ -229,7 +322,11 @@ impl Study for PdSearch {
         let tuning = tuning::tune_pd(&mut ctx.plant, network, &PlantSpec::default(), 1)?;
         let dir = ctx.paths.results.join("pd_tuning");
         tuning::write_trials_csv(&dir.join("trials.csv"), &tuning.trials, true)?;
-        let defaults = PdSettings::default();
+        // The gains in use: the robot's own (its manifest's `[gains]`), else the defaults.
+        let defaults = match ctx.plant.manifest().gains.pd {
+            Some(g) => PdSettings { kp: g.kp, kd: g.kd },
+            None => PdSettings::default(),
+        };
         // The defaults' score in the same search (NaN if the grid does not hold them).
         let defaults_iae = tuning
             .trials
@@ -269,12 +366,24 @@ impl Study for PdSearch {
 /// scenario's controllers and the scenarios with limits go to the shared context.
 #[derive(Default)]
 struct Scenarios {
+    /// Only the paper's five ([`paper::SCENARIOS`]), not every file of the folder.
+    paper_only: bool,
     /// Per scenario, per controller.
     metrics: claims::ScenarioMetrics,
     /// Every run, in file order.
     runs: Vec<RunRow>,
     /// The wall time of the figures' spread bands, s (measured).
     spread_seconds: f64,
+}
+
+impl Scenarios {
+    /// The paper's five scenarios only.
+    fn paper_only() -> Self {
+        Self {
+            paper_only: true,
+            ..Self::default()
+        }
+    }
 }
 
 impl Study for Scenarios {
@@ -287,6 +396,9 @@ impl Study for Scenarios {
         let root = &paths.results;
         for file in &toml_files(&paths.scenarios)? {
             let (scenario, reference) = Scenario::load(file)?;
+            if self.paper_only && !paper::SCENARIOS.contains(&scenario.name.as_str()) {
+                continue;
+            }
             // Bands on the paper's five only: the others' nine more MPPI runs would add as
             // much time again, most of it `step_n3000`'s N = 3000 (docs/closed-loop.md).
             let seeds = if paper::SCENARIOS.contains(&scenario.name.as_str()) {
@@ -332,7 +444,9 @@ impl Study for Scenarios {
     }
 
     fn markdown(&self, _ctx: &Context<'_>) -> Option<String> {
-        Some(scenarios_markdown(&self.runs, &self.metrics))
+        // The timeouts are measured by the real-time study, which another robot's set lacks.
+        let with_timeouts = !self.paper_only;
+        Some(scenarios_markdown(&self.runs, &self.metrics, with_timeouts))
     }
 
     fn timing_markdown(&self, _ctx: &Context<'_>) -> Option<String> {
@@ -498,4 +612,20 @@ pub fn write_mapping_report(
         }),
     )?;
     Ok((net, exact))
+}
+
+/// The mappings' Jacobians against the simulator's ([`jacobian_check`]) into
+/// `dir/jacobian.json`; returns the check.
+///
+/// # Errors
+/// If the simulation fails or the file cannot be written.
+pub fn write_jacobian_check(
+    plant: &mut Plant,
+    network: &dyn Mapping,
+    exact: &dyn Mapping,
+    dir: &Path,
+) -> anyhow::Result<JacobianCheck> {
+    let check = jacobian_check::check(plant, &[network, exact])?;
+    write_json_atomic(&dir.join("jacobian.json"), &check)?;
+    Ok(check)
 }

@@ -88,6 +88,9 @@ pub struct Timings {
     pub ideal_seconds: f64,
     /// The whole reproduction.
     pub seconds: f64,
+    /// Whether this was another robot's shortened set (no hardware part: only the whole
+    /// wall time is reported).
+    pub shortened: bool,
 }
 
 /// What a study gives the later ones.

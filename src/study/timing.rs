@@ -49,6 +49,9 @@ pub fn measured_targets_markdown(scenarios: &ScenarioMetrics, timings: &Timings)
             yes_no(slowest * SPEEDUP_BOUND <= paper::TICK_MEAN_MS),
         ));
     }
+    if timings.shortened {
+        return table("Measured targets", rows);
+    }
     rows.push((
         "`make reproduce` after the build, all but `results/hardware/`".into(),
         format!("under {REPRODUCE_BOUND_S} s"),
@@ -133,7 +136,13 @@ pub fn timing_markdown(studies: &[Box<dyn Study>], ctx: &Context<'_>) -> String 
         threads: None,
     });
     let or_dash = |v: Option<usize>| v.map_or_else(|| "-".to_string(), |v| v.to_string());
-    for w in studies.iter().flat_map(|st| st.wall_times()).chain(whole) {
+    // Another robot's set has no hardware part: "all but hardware/" would be the whole.
+    let skip = usize::from(timings.shortened);
+    for w in studies
+        .iter()
+        .flat_map(|st| st.wall_times())
+        .chain(whole.into_iter().skip(skip))
+    {
         s.push_str(&format!(
             "| {} | {} | {:.1} | {} |\n",
             w.part,
@@ -163,6 +172,7 @@ mod tests {
         let t = Timings {
             ideal_seconds: 20.0,
             seconds: 70.0,
+            shortened: false,
         };
         let measured = measured_targets_markdown(&scenarios(0.00001, 0.001, 0.02), &t);
         assert_eq!(measured.matches("| yes |").count(), 3, "{measured}");
@@ -177,6 +187,7 @@ mod tests {
         let mut s = Timings {
             ideal_seconds: 65.0,
             seconds: 100.0,
+            shortened: false,
         };
         let t = measured_targets_markdown(&m, &s);
         assert!(row(&t, "`make reproduce` after the build, all but").ends_with("| **no** |"));
@@ -186,5 +197,10 @@ mod tests {
         let t = measured_targets_markdown(&m, &s);
         assert!(row(&t, "`make reproduce` after the build, all but").ends_with("| yes |"));
         assert!(row(&t, "the whole `make reproduce`").ends_with("| **no** |"));
+        // Another robot's shortened set has no hardware part to time apart.
+        s.shortened = true;
+        let t = measured_targets_markdown(&m, &s);
+        assert!(!t.contains("make reproduce"), "{t}");
+        assert!(t.contains("MPPI mean tick"), "{t}");
     }
 }

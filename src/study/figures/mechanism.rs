@@ -37,6 +37,7 @@ fn seg(
 pub fn mechanism_figure(
     geometry: &crate::plant::kinematics::AnkleGeometry,
     foot_boxes: &[([f64; 3], [f64; 3])],
+    model_file: &str,
 ) -> Result<Figure, crate::plant::kinematics::KinematicsError> {
     use crate::report::plot::{BLACK, GREEN, GREY, LIMIT_RED, MPPI_BLUE, PD_ORANGE};
     use nalgebra::{Vector2, Vector3};
@@ -148,7 +149,9 @@ pub fn mechanism_figure(
     Ok(Figure::new(panels)
         .columns(2)
         .panel_size((800, 900))
-        .title("The parallel ankle of assets/ankle_fourbar.xml, drawn from the compiled model"))
+        .title(format!(
+            "The parallel ankle of {model_file}, drawn from the compiled model"
+        )))
 }
 
 /// Draws [`mechanism_figure`] for a plant's model into `path`.
@@ -165,7 +168,15 @@ pub fn save_mechanism(plant: &crate::plant::Plant, path: &Path) -> anyhow::Resul
             .ok_or_else(|| anyhow::anyhow!("the model has no geom named '{name}'"))?;
         boxes.push((model.geom_pos()[id], model.geom_size()[id]));
     }
-    let fig = mechanism_figure(&geometry, &boxes)?;
+    // Today's ankle is named as its committed figure always named it, wherever it was loaded
+    // from; another robot by its model file.
+    let manifest = plant.manifest();
+    let model_file = if manifest.is_default() {
+        crate::plant::DEFAULT_MODEL.to_string()
+    } else {
+        manifest.model.display().to_string()
+    };
+    let fig = mechanism_figure(&geometry, &boxes, &model_file)?;
     save(&fig, path)?;
     Ok(())
 }
