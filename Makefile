@@ -17,9 +17,11 @@ mujoco:
 build: mujoco
 	$(CARGO) build --release
 
-## Regenerate everything in results/ (CSV, PNG, summary).
+## Regenerate everything in results/ (CSV, PNG, summary), then the second shipped robot's
+## shortened set into results/robots/g1_ankle/.
 reproduce: build
 	./target/release/ankle-mppi reproduce
+	./target/release/ankle-mppi reproduce --robot g1_ankle
 
 ## The one tuning protocol into results/tuning/ (about 25 minutes; reproduce reads its choices).
 tune: build

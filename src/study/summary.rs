@@ -55,7 +55,7 @@ pub struct Summary {
     pub sections: Vec<(&'static str, String)>,
     /// Wall time of the whole reproduction, s.
     pub seconds: f64,
-    /// `summary.md`'s header: [`HEADER`] for today's ankle, else one naming the robot.
+    /// `summary.md`'s header: the fixed one for today's ankle, else one naming the robot.
     pub header: String,
 }
 
