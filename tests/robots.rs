@@ -262,7 +262,7 @@ fn the_robot_runs_through_run_sweep_and_the_mapping_commands() {
     // The dataset and the network go beside the manifest by default.
     ok(&ankle_mppi(
         d,
-        &["dataset", "--robot", "robot", "--grid", "61"],
+        &["dataset", "--robot", "robot", "--grid", "201"],
     ));
     assert!(d.join("robot/mapping_dataset.csv").is_file());
 
@@ -277,8 +277,15 @@ fn the_robot_runs_through_run_sweep_and_the_mapping_commands() {
     let report = ok(&ankle_mppi(d, &["train", "--robot", "robot"]));
     assert!(report.contains("validation_rmse"), "{report}");
     let out = ankle_mppi(d, &["mapping-report", "--robot", "robot", "--out", "fig3"]);
-    ok(&out);
+    let fig3 = ok(&out);
     assert!(d.join("fig3/estimation.png").is_file());
+    // The network's slopes against the simulator's finite differences, within the bounds.
+    let jacobian = fig3
+        .lines()
+        .find(|l| l.starts_with("network Jacobian"))
+        .unwrap();
+    assert!(jacobian.ends_with("passes"), "{fig3}");
+    assert!(d.join("fig3/jacobian.json").is_file());
     ok(&ankle_mppi(
         d,
         &[
