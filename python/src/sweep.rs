@@ -53,9 +53,6 @@ pub fn sweep<'py>(
         plot_metrics: metrics,
         set,
     };
-    if file.is_none() && overrides.scenarios.is_none() {
-        return Err(PyValueError::new_err("give a sweep file or --scenario"));
-    }
     let outcome = py.detach(|| -> anyhow::Result<_> {
         let sweep = Sweep::load(file.as_deref(), &overrides, Path::new("scenarios"))?;
         let mut opts = RunOptions::new(&sweep.name);

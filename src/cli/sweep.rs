@@ -122,9 +122,6 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
         plot_metrics: metrics,
         set,
     };
-    if file.is_none() && overrides.scenarios.is_none() {
-        anyhow::bail!("give a sweep file or --scenario");
-    }
     let sweep = Sweep::load(file.as_deref(), &overrides, &scenarios)?;
     if let Some(m) = list_tasks {
         anyhow::ensure!(

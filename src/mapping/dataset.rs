@@ -180,6 +180,56 @@ impl DatasetSettings {
     }
 }
 
+/// The stiff servo that holds the motors at a pair of angles, as a rig's position loop
+/// would: the sweep's, and the Jacobian check's ([`crate::mapping::jacobian_check`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Servo {
+    /// Stiffness, N m/rad.
+    pub kp: f64,
+    /// Damping, N m s/rad.
+    pub kd: f64,
+    /// Steps held at the target before a reading.
+    pub settle_steps: usize,
+}
+
+impl Servo {
+    /// Setpoint slew: at most 2 mrad of setpoint motion per step, so jumps between targets
+    /// stay smooth and the loops stay closed.
+    pub const SLEW_RAD: f64 = 0.002;
+
+    /// The sweep's servo.
+    pub fn of(settings: &DatasetSettings) -> Self {
+        Self {
+            kp: settings.servo_kp,
+            kd: settings.servo_kd,
+            settle_steps: settings.settle_steps,
+        }
+    }
+
+    /// Moves the setpoint from `*setpoint` to `target` at [`Servo::SLEW_RAD`] per step, then
+    /// holds it for `settle_steps`; returns the steps taken. `*setpoint` ends at `target`.
+    ///
+    /// # Errors
+    /// A failing simulation step.
+    pub fn hold(
+        &self,
+        plant: &mut Plant,
+        setpoint: &mut Vector2<f64>,
+        target: Vector2<f64>,
+    ) -> Result<usize, PlantError> {
+        let from = *setpoint;
+        let ramp = ((target - from).abs().max() / Self::SLEW_RAD).ceil() as usize;
+        for k in 1..=ramp + self.settle_steps {
+            let f = (k as f64 / ramp.max(1) as f64).min(1.0);
+            *setpoint = from + (target - from) * f;
+            let m = plant.measure();
+            plant.set_torque(self.kp * (*setpoint - m.psi) - self.kd * m.psi_dot);
+            plant.step()?;
+        }
+        Ok(ramp + self.settle_steps)
+    }
+}
+
 /// Sweeps the actuator box in the plant. `progress(done, total)` is called as it goes.
 ///
 /// # Errors
@@ -238,22 +288,9 @@ pub fn sweep(
     let mut steps = 0;
     let mut setpoint = plant.measure().psi;
     let (mut worst, mut sum2) = (0.0_f64, 0.0_f64);
-    // Servo slew: at most 2 mrad of setpoint motion per step, so jumps between raster rows
-    // stay smooth and the loops stay closed.
-    let slew = 0.002;
+    let servo = Servo::of(settings);
     for (n, &target) in targets.iter().enumerate() {
-        let distance = (target - setpoint).abs().max();
-        let ramp = (distance / slew).ceil() as usize;
-        let from = setpoint;
-        for k in 1..=ramp + settings.settle_steps {
-            let f = (k as f64 / ramp.max(1) as f64).min(1.0);
-            setpoint = from + (target - from) * f;
-            let m = plant.measure();
-            plant
-                .set_torque(settings.servo_kp * (setpoint - m.psi) - settings.servo_kd * m.psi_dot);
-            plant.step()?;
-            steps += 1;
-        }
+        steps += servo.hold(plant, &mut setpoint, target)?;
         let psi = plant.measure().psi;
         let q = plant.joint_truth().q;
         let q_exact = exact.joint(psi).unwrap_or(Vector2::new(f64::NAN, f64::NAN));

@@ -18,6 +18,7 @@ use nalgebra::{Matrix2, Vector2};
 use serde::Serialize;
 
 use crate::mapping::Mapping;
+use crate::mapping::dataset::{DatasetSettings, Servo};
 use crate::plant::{Plant, PlantError};
 
 /// Poses per joint axis (a square grid).
@@ -37,13 +38,8 @@ pub const BOUND_RMS: f64 = 0.05;
 /// off by far more (see the tests).
 pub const BOUND_MAX: f64 = 0.25;
 
-/// The servo that holds the motors, as the dataset sweep's.
-const SERVO_KP: f64 = 400.0;
-const SERVO_KD: f64 = 8.0;
-/// Steps held at each point before reading (the loops settle to ~1e-9 rad).
+/// Steps the servo holds each point before reading (the loops settle to ~1e-9 rad).
 const SETTLE_STEPS: usize = 300;
-/// Setpoint slew, rad per step.
-const SLEW: f64 = 0.002;
 
 /// One mapping's errors against the simulator's Jacobian.
 #[derive(Debug, Clone, Serialize)]
@@ -84,22 +80,15 @@ impl JacobianCheck {
     }
 }
 
-/// Holds the motors at `target` and returns the measured motor angles and the true joint
-/// angles once settled.
+/// Holds the motors at `target` with `servo` and returns the measured motor angles and the
+/// true joint angles once settled.
 fn hold(
     plant: &mut Plant,
+    servo: &Servo,
     setpoint: &mut Vector2<f64>,
     target: Vector2<f64>,
 ) -> Result<(Vector2<f64>, Vector2<f64>), PlantError> {
-    let from = *setpoint;
-    let ramp = ((target - from).abs().max() / SLEW).ceil() as usize;
-    for k in 1..=ramp + SETTLE_STEPS {
-        let f = (k as f64 / ramp.max(1) as f64).min(1.0);
-        *setpoint = from + (target - from) * f;
-        let m = plant.measure();
-        plant.set_torque(SERVO_KP * (*setpoint - m.psi) - SERVO_KD * m.psi_dot);
-        plant.step()?;
-    }
+    servo.hold(plant, setpoint, target)?;
     Ok((plant.measure().psi, plant.joint_truth().q))
 }
 
@@ -111,6 +100,11 @@ pub fn check(plant: &mut Plant, mappings: &[&dyn Mapping]) -> Result<JacobianChe
     let geometry = plant.geometry()?;
     plant.reset();
     let mut setpoint = plant.measure().psi;
+    // The dataset sweep's servo, held longer: a slope needs a closer settle than a value.
+    let servo = Servo {
+        settle_steps: SETTLE_STEPS,
+        ..Servo::of(&DatasetSettings::default())
+    };
     let n = POSES_PER_AXIS;
     let at = |i: usize| RANGE_MARGIN + (1.0 - 2.0 * RANGE_MARGIN) * i as f64 / (n - 1) as f64;
     let mut errors = vec![Vec::new(); mappings.len()];
@@ -124,14 +118,14 @@ pub fn check(plant: &mut Plant, mappings: &[&dyn Mapping]) -> Result<JacobianChe
                 unreachable += 1;
                 continue;
             };
-            let (centre, q) = hold(plant, &mut setpoint, psi)?;
+            let (centre, q) = hold(plant, &servo, &mut setpoint, psi)?;
             let mut dpsi = Matrix2::zeros();
             let mut dq = Matrix2::zeros();
             for k in 0..2 {
                 let mut e = Vector2::zeros();
                 e[k] = STEP_RAD;
-                let (psi_plus, q_plus) = hold(plant, &mut setpoint, psi + e)?;
-                let (psi_minus, q_minus) = hold(plant, &mut setpoint, psi - e)?;
+                let (psi_plus, q_plus) = hold(plant, &servo, &mut setpoint, psi + e)?;
+                let (psi_minus, q_minus) = hold(plant, &servo, &mut setpoint, psi - e)?;
                 dpsi.set_column(k, &(psi_plus - psi_minus));
                 dq.set_column(k, &(q_plus - q_minus));
             }

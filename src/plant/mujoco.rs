@@ -559,17 +559,23 @@ impl Plant {
                 motor_vel: v,
                 ..
             } => {
-                let s = self.data.sensordata();
-                Measurement {
-                    psi: Vector2::new(s[p[0]], s[p[1]]),
-                    psi_dot: Vector2::new(s[v[0]], s[v[1]]),
-                }
+                let (psi, psi_dot) = self.sensor_pairs(p, v);
+                Measurement { psi, psi_dot }
             }
             Readout::State => Measurement {
                 psi: self.latched.psi,
                 psi_dot: self.latched.psi_dot,
             },
         }
+    }
+
+    /// Two sensor pairs' readings, (positions, velocities), from their sensordata addresses.
+    fn sensor_pairs(&self, pos: &[usize; 2], vel: &[usize; 2]) -> (Vector2<f64>, Vector2<f64>) {
+        let s = self.data.sensordata();
+        (
+            Vector2::new(s[pos[0]], s[pos[1]]),
+            Vector2::new(s[vel[0]], s[vel[1]]),
+        )
     }
 
     /// The true pitch and roll (evaluation only: never give this to a controller), with the
@@ -581,11 +587,8 @@ impl Plant {
                 joint_vel: v,
                 ..
             } => {
-                let s = self.data.sensordata();
-                JointState {
-                    q: Vector2::new(s[p[0]], s[p[1]]),
-                    q_dot: Vector2::new(s[v[0]], s[v[1]]),
-                }
+                let (q, q_dot) = self.sensor_pairs(p, v);
+                JointState { q, q_dot }
             }
             Readout::State => JointState {
                 q: self.latched.q,

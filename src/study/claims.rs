@@ -757,7 +757,9 @@ mod tests {
 }
 
 /// The claims' part of `reproduce` ([`Study`]): decided on the scenarios' and the hardware
-/// profile's metrics; the hardware section of the summary writes them.
+/// profile's metrics. The hardware section of the summary writes them beside its own; where
+/// no hardware part ran (another robot's shortened set) this part writes the ideal plant's
+/// verdicts in a section of its own.
 #[derive(Debug, Default)]
 pub struct Part(pub Vec<Claim>);
 
@@ -779,5 +781,27 @@ impl Study for Part {
 
     fn entry(&self) -> anyhow::Result<Option<serde_json::Value>> {
         entry_of(&self.0)
+    }
+
+    fn markdown(&self, ctx: &Context<'_>) -> Option<String> {
+        if ctx.shared.hardware_scenarios.is_some() {
+            return None;
+        }
+        let mut s = String::from(
+            "\n## The paper's claims on this robot\n\nEach decided by code from the runs above \
+             (`src/study/claims.rs`), with the same rules as for today's ankle.\n\n\
+             | figure | claim | paper | rule | verdict |\n|---|---|---|---|---|\n",
+        );
+        for c in &self.0 {
+            s.push_str(&format!(
+                "| {} | {} | {} | {} | {} |\n",
+                c.figure,
+                c.claim,
+                c.paper,
+                c.rule,
+                verdict_text(c.ideal.as_ref())
+            ));
+        }
+        Some(s)
     }
 }

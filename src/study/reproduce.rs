@@ -139,47 +139,8 @@ pub fn robot_studies() -> Vec<Box<dyn Study>> {
         Box::new(PdSearch::default()),
         Box::new(Scenarios::paper_only()),
         Box::new(Clip),
-        Box::new(RobotClaims::default()),
+        Box::new(claims::Part::default()),
     ]
-}
-
-/// The paper's claims decided on another robot's ideal-plant runs ([`claims::decide`], as
-/// for today's ankle), with a section of their own: today's ankle shows them in its
-/// hardware section, which this robot's shortened set does not have.
-#[derive(Default)]
-struct RobotClaims(claims::Part);
-
-impl Study for RobotClaims {
-    fn name(&self) -> &'static str {
-        self.0.name()
-    }
-
-    fn run(&mut self, ctx: &mut Context<'_>) -> anyhow::Result<()> {
-        self.0.run(ctx)
-    }
-
-    fn entry(&self) -> anyhow::Result<Option<serde_json::Value>> {
-        self.0.entry()
-    }
-
-    fn markdown(&self, _ctx: &Context<'_>) -> Option<String> {
-        let mut s = String::from(
-            "\n## The paper's claims on this robot\n\nEach decided by code from the runs above \
-             (`src/study/claims.rs`), with the same rules as for today's ankle.\n\n\
-             | figure | claim | paper | rule | verdict |\n|---|---|---|---|---|\n",
-        );
-        for c in &self.0.0 {
-            s.push_str(&format!(
-                "| {} | {} | {} | {} | {} |\n",
-                c.figure,
-                c.claim,
-                c.paper,
-                c.rule,
-                claims::verdict_text(c.ideal.as_ref())
-            ));
-        }
-        Some(s)
-    }
 }
 
 /// What [`robot_studies`] runs, for the docs and the summary's header.
@@ -213,7 +174,6 @@ pub fn reproduce(paths: &Paths, log: &mut dyn FnMut(&str)) -> anyhow::Result<Sum
         study.run(&mut ctx)?;
     }
     ctx.shared.timings.seconds = ctx.elapsed();
-    ctx.shared.timings.shortened = !ctx.plant.manifest().is_default();
     let summary = Summary::of(&studies, &ctx)?;
     write_json_split(
         &root.join("summary.json"),
@@ -564,7 +524,7 @@ impl Study for IdealPart {
 
     fn run(&mut self, ctx: &mut Context<'_>) -> anyhow::Result<()> {
         let seconds = ctx.elapsed();
-        ctx.shared.timings.ideal_seconds = seconds;
+        ctx.shared.timings.ideal_seconds = Some(seconds);
         self.0 = Some(seconds);
         Ok(())
     }

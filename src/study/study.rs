@@ -84,13 +84,11 @@ pub struct WallTime {
 /// The reproduction's wall times, s.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Timings {
-    /// Everything before the hardware part.
-    pub ideal_seconds: f64,
+    /// Everything before the hardware part (None: the set has no ideal part to time apart,
+    /// as another robot's shortened one).
+    pub ideal_seconds: Option<f64>,
     /// The whole reproduction.
     pub seconds: f64,
-    /// Whether this was another robot's shortened set (no hardware part: only the whole
-    /// wall time is reported).
-    pub shortened: bool,
 }
 
 /// What a study gives the later ones.

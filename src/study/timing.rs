@@ -49,14 +49,16 @@ pub fn measured_targets_markdown(scenarios: &ScenarioMetrics, timings: &Timings)
             yes_no(slowest * SPEEDUP_BOUND <= paper::TICK_MEAN_MS),
         ));
     }
-    if timings.shortened {
+    // The wall-time targets are the committed set's: without its ideal part (another
+    // robot's shortened set) there is nothing to hold to them.
+    let Some(ideal_seconds) = timings.ideal_seconds else {
         return table("Measured targets", rows);
-    }
+    };
     rows.push((
         "`make reproduce` after the build, all but `results/hardware/`".into(),
         format!("under {REPRODUCE_BOUND_S} s"),
-        format!("{:.1} s", timings.ideal_seconds),
-        yes_no(timings.ideal_seconds < REPRODUCE_BOUND_S),
+        format!("{ideal_seconds:.1} s"),
+        yes_no(ideal_seconds < REPRODUCE_BOUND_S),
     ));
     rows.push((
         "the whole `make reproduce` after the build, `results/hardware/` included".into(),
@@ -126,9 +128,11 @@ pub fn timing_markdown(studies: &[Box<dyn Study>], ctx: &Context<'_>) -> String 
         "\n## Wall time of each part\n\n| part | runs | wall time [s] | threads |\n|---|---|---|---|\n",
     );
     let whole = [
-        ("all but `hardware/`", timings.ideal_seconds),
-        ("the whole reproduction", timings.seconds),
+        timings.ideal_seconds.map(|t| ("all but `hardware/`", t)),
+        Some(("the whole reproduction", timings.seconds)),
     ]
+    .into_iter()
+    .flatten()
     .map(|(part, seconds)| WallTime {
         part: part.into(),
         runs: None,
@@ -136,13 +140,7 @@ pub fn timing_markdown(studies: &[Box<dyn Study>], ctx: &Context<'_>) -> String 
         threads: None,
     });
     let or_dash = |v: Option<usize>| v.map_or_else(|| "-".to_string(), |v| v.to_string());
-    // Another robot's set has no hardware part: "all but hardware/" would be the whole.
-    let skip = usize::from(timings.shortened);
-    for w in studies
-        .iter()
-        .flat_map(|st| st.wall_times())
-        .chain(whole.into_iter().skip(skip))
-    {
+    for w in studies.iter().flat_map(|st| st.wall_times()).chain(whole) {
         s.push_str(&format!(
             "| {} | {} | {:.1} | {} |\n",
             w.part,
@@ -170,9 +168,8 @@ mod tests {
     #[test]
     fn the_measured_targets_say_which_bound_is_missed() {
         let t = Timings {
-            ideal_seconds: 20.0,
+            ideal_seconds: Some(20.0),
             seconds: 70.0,
-            shortened: false,
         };
         let measured = measured_targets_markdown(&scenarios(0.00001, 0.001, 0.02), &t);
         assert_eq!(measured.matches("| yes |").count(), 3, "{measured}");
@@ -185,20 +182,19 @@ mod tests {
     fn the_wall_time_targets_are_the_ideal_part_and_the_whole() {
         let m = scenarios(0.00001, 0.001, 0.02);
         let mut s = Timings {
-            ideal_seconds: 65.0,
+            ideal_seconds: Some(65.0),
             seconds: 100.0,
-            shortened: false,
         };
         let t = measured_targets_markdown(&m, &s);
         assert!(row(&t, "`make reproduce` after the build, all but").ends_with("| **no** |"));
         assert!(row(&t, "the whole `make reproduce`").ends_with("| yes |"));
-        s.ideal_seconds = 50.0;
+        s.ideal_seconds = Some(50.0);
         s.seconds = 130.0;
         let t = measured_targets_markdown(&m, &s);
         assert!(row(&t, "`make reproduce` after the build, all but").ends_with("| yes |"));
         assert!(row(&t, "the whole `make reproduce`").ends_with("| **no** |"));
-        // Another robot's shortened set has no hardware part to time apart.
-        s.shortened = true;
+        // Another robot's shortened set has no ideal part to time apart.
+        s.ideal_seconds = None;
         let t = measured_targets_markdown(&m, &s);
         assert!(!t.contains("make reproduce"), "{t}");
         assert!(t.contains("MPPI mean tick"), "{t}");

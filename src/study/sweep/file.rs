@@ -539,7 +539,8 @@ fn plot_settings(
 }
 
 impl Sweep {
-    /// Reads a sweep file (or none: everything from `overrides`), applies the overrides, and
+    /// Reads a sweep file (or none: everything from `overrides`, which must then name the
+    /// scenarios), applies the overrides, and
     /// checks everything a run needs: every scenario exists and loads, every axis is a
     /// non-empty list of valid values, every grid point's settings pass their
     /// kind's rules ([`crate::control::kind::ControllerConfig::with`]), the plot metrics and axes exist.
@@ -576,6 +577,12 @@ impl Sweep {
                 })?,
                 path.display().to_string(),
             ),
+            (None, None) if overrides.scenarios.is_none() => {
+                return Err(SweepError::Invalid {
+                    source_name: "command line".to_string(),
+                    message: "give a sweep file or --scenario".to_string(),
+                });
+            }
             (None, None) => (String::new(), "command line".to_string()),
         };
         Self::parse(&text, &source_name, overrides, scenarios_dir)
