@@ -22,6 +22,7 @@ use crate::plant::Plant;
 use crate::report::series::{Column, write_time_series};
 use crate::sim::episode::Pacing;
 use crate::sim::experiment::{Experiment, ScenarioRun, Setup, scenario_mapping};
+use crate::sim::metrics::{RunMetrics, evaluate};
 
 /// Seeds per spread, the committed one included.
 pub const SPREAD_SEEDS: usize = 10;
@@ -56,6 +57,9 @@ pub struct Spread {
     pub t: Vec<f64>,
     /// The controllers the seed moves, in the scenario's order.
     pub bands: Vec<ControllerBand>,
+    /// Per controller the seed can move (banded or not), its metrics under each seed, the
+    /// committed run's first: what a claim decided over seeds reads.
+    pub metrics: Vec<(String, Vec<RunMetrics>)>,
 }
 
 impl Spread {
@@ -124,10 +128,15 @@ pub fn seed_spread(
     let seeds = spread_seeds(scenario.seed, n);
     let geometry = plant.geometry()?;
     let mapping = scenario_mapping(scenario, &plant.manifest().network.clone(), &geometry)?;
-    // Per moved controller, its joint trace under each seed, the committed run's first.
+    // Per moved controller, its joint trace and its metrics under each seed, the committed
+    // run's first.
     let mut traces: Vec<Vec<Vec<[f64; 2]>>> = moved
         .iter()
         .map(|&i| vec![run.traces[i].q_true.clone()])
+        .collect();
+    let mut metrics: Vec<Vec<RunMetrics>> = moved
+        .iter()
+        .map(|&i| vec![run.metrics[i].clone()])
         .collect();
     for &seed in &seeds[1..] {
         let mut sc = scenario.clone();
@@ -138,13 +147,14 @@ pub fn seed_spread(
         };
         let mut experiment = Experiment::prepare(plant, &sc, &mapping, setup)?;
         let episode = Experiment::episode(&sc, &run.reference, Pacing::AsFastAsPossible);
-        for (slot, &i) in traces.iter_mut().zip(&moved) {
+        for ((slot, m), &i) in traces.iter_mut().zip(&mut metrics).zip(&moved) {
             let spec = &sc.controllers[i];
             let mut controller = experiment.controller(spec)?;
             let trace = experiment
                 .rig
                 .run(controller.as_mut(), &spec.name, &episode)
                 .map_err(|e| anyhow::anyhow!("seed {seed}, controller '{}': {e}", spec.name))?;
+            m.push(evaluate(&trace, &run.reference, sc.limits.as_ref()));
             slot.push(trace.q_true);
         }
     }
@@ -165,10 +175,16 @@ pub fn seed_spread(
             hi,
         });
     }
+    let metrics = moved
+        .iter()
+        .zip(metrics)
+        .map(|(&i, m)| (scenario.controllers[i].name.clone(), m))
+        .collect();
     Ok(Some(Spread {
         seeds,
         t: run.traces[0].t.clone(),
         bands,
+        metrics,
     }))
 }
 

@@ -630,6 +630,44 @@ mod tests {
         t
     }
 
+    #[test]
+    fn a_claim_over_seeds_counts_the_seeds_it_holds_on_and_names_the_exception() {
+        let committed = paper_like();
+        let mppi = |overshoot: f64| RunMetrics {
+            overshoot_rad: Some(overshoot),
+            ..committed["step"]["mppi"].clone()
+        };
+        // MPPI's step under three seeds: the third overshoots more than the PD's 40 mrad.
+        let seeds = BTreeMap::from([(
+            "step".to_string(),
+            BTreeMap::from([(
+                "mppi".to_string(),
+                vec![mppi(0.005), mppi(0.006), mppi(0.05)],
+            )]),
+        )]);
+        let over = over_seeds(&committed, &seeds);
+        let ids: Vec<&str> = CLAIMS.iter().map(|c| c.id).collect();
+        let at = |id: &str| &over[ids.iter().position(|i| *i == id).unwrap()];
+        let o = at("step_overshoot");
+        assert_eq!((o.seeds, o.holds), (3, Some(2)));
+        let (i, numbers) = o.exception.as_ref().unwrap();
+        assert_eq!(*i, 2);
+        assert!(numbers.contains("50.00 mrad"), "{numbers}");
+        assert_eq!(
+            o.text(),
+            format!("holds on 2 of 3; not on seed s+2: {numbers}")
+        );
+        // A claim no seed moves holds on every seed, without an exception.
+        let pd = at("pd_overshoot");
+        assert_eq!((pd.holds, pd.exception.clone()), (Some(3), None));
+        // No spreads: the committed seed alone.
+        assert!(
+            over_seeds(&committed, &BTreeMap::new())
+                .iter()
+                .all(|o| o.seeds == 1)
+        );
+    }
+
     fn verdict<'a>(claims: &'a [Claim], id: &str) -> &'a Verdict {
         claims
             .iter()
@@ -756,6 +794,85 @@ mod tests {
     }
 }
 
+/// One claim decided on each seed of a spread.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OverSeeds {
+    /// Seeds decided on.
+    pub seeds: usize,
+    /// On how many it holds (None: a run is missing on some seed).
+    pub holds: Option<usize>,
+    /// The first seed (by position, 0 the committed one) on which it goes the other way
+    /// from the majority, with that seed's numbers.
+    pub exception: Option<(usize, String)>,
+}
+
+impl OverSeeds {
+    /// The table cell: "holds on k of n", and the first exception's numbers.
+    pub fn text(&self) -> String {
+        let Some(k) = self.holds else {
+            return "-".into();
+        };
+        let mut s = format!("holds on {k} of {}", self.seeds);
+        if let Some((i, numbers)) = &self.exception {
+            s.push_str(&format!("; not on seed s+{i}: {numbers}"));
+        }
+        s
+    }
+}
+
+/// Each claim of [`decide`] on the ideal plant, decided again on every seed of the spreads in
+/// `seed_metrics`: the committed metrics of `scenarios`, with each seeded controller's
+/// replaced by its run under that seed. In [`decide`]'s claim order.
+pub fn over_seeds(
+    scenarios: &ScenarioMetrics,
+    seed_metrics: &BTreeMap<String, BTreeMap<String, Vec<RunMetrics>>>,
+) -> Vec<OverSeeds> {
+    let paper = paper::scenarios_of(scenarios);
+    let n = seed_metrics
+        .values()
+        .flat_map(|per| per.values().map(Vec::len))
+        .min()
+        .unwrap_or(1);
+    let per_seed: Vec<Vec<Claim>> = (0..n)
+        .map(|k| {
+            let mut seeded = paper.clone();
+            for (scenario, per) in seed_metrics {
+                if let Some(runs) = seeded.get_mut(scenario) {
+                    for (controller, m) in per {
+                        runs.insert(controller.clone(), m[k].clone());
+                    }
+                }
+            }
+            decide(&seeded, None, None)
+        })
+        .collect();
+    let claims = per_seed.first().map_or(0, Vec::len);
+    (0..claims)
+        .map(|c| {
+            let verdicts: Option<Vec<&Verdict>> =
+                per_seed.iter().map(|cl| cl[c].ideal.as_ref()).collect();
+            let Some(verdicts) = verdicts else {
+                return OverSeeds {
+                    seeds: n,
+                    holds: None,
+                    exception: None,
+                };
+            };
+            let holds = verdicts.iter().filter(|v| v.holds).count();
+            let majority = 2 * holds >= n;
+            let exception = verdicts
+                .iter()
+                .position(|v| v.holds != majority)
+                .map(|i| (i, verdicts[i].numbers.clone()));
+            OverSeeds {
+                seeds: n,
+                holds: Some(holds),
+                exception,
+            }
+        })
+        .collect()
+}
+
 /// The claims' part of `reproduce` ([`Study`]): decided on the scenarios' and the hardware
 /// profile's metrics. The hardware section of the summary writes them beside its own; where
 /// no hardware part ran (another robot's shortened set) this part writes the ideal plant's
@@ -787,19 +904,27 @@ impl Study for Part {
         if ctx.shared.hardware_scenarios.is_some() {
             return None;
         }
-        let mut s = String::from(
+        let over = over_seeds(&ctx.shared.scenarios, &ctx.shared.seed_metrics);
+        let n = over.first().map_or(1, |o| o.seeds);
+        let mut s = format!(
             "\n## The paper's claims on this robot\n\nEach decided by code from the runs above \
-             (`src/study/claims.rs`), with the same rules as for today's ankle.\n\n\
-             | figure | claim | paper | rule | verdict |\n|---|---|---|---|---|\n",
+             (`src/study/claims.rs`), with the same rules as for today's ankle: on the committed \
+             seed s, and again on each of the {n} seeds s, s+1, ... of the figures' bands (the \
+             seeded controllers run again, MPPI; the others draw nothing and run once). \
+             Where a seed goes the other way from the most, the first such seed's numbers are \
+             given.\n\n\
+             | figure | claim | paper | rule | verdict (committed seed) | over {n} seeds |\n\
+             |---|---|---|---|---|---|\n",
         );
-        for c in &self.0 {
+        for (c, o) in self.0.iter().zip(&over) {
             s.push_str(&format!(
-                "| {} | {} | {} | {} | {} |\n",
+                "| {} | {} | {} | {} | {} | {} |\n",
                 c.figure,
                 c.claim,
                 c.paper,
                 c.rule,
-                verdict_text(c.ideal.as_ref())
+                verdict_text(c.ideal.as_ref()),
+                o.text()
             ));
         }
         Some(s)

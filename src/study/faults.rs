@@ -92,7 +92,7 @@ pub fn run_on_hardware(
     root: &Path,
 ) -> anyhow::Result<ScenarioRun> {
     let (scenario, reference) = hardware_scenario_file(paths, file, &gains.0, gains.1, true)?;
-    let (run, _) = run_committed_scenario(plant, scenario, reference, file, paths, root, 1)?;
+    let (run, _, _) = run_committed_scenario(plant, scenario, reference, file, paths, root, 1)?;
     Ok(run)
 }
 
@@ -125,7 +125,7 @@ pub fn run(
             );
         }
         // No bands: a fault's figure is about one event on a settled foot.
-        let (run, _) =
+        let (run, _, _) =
             run_committed_scenario(&mut plant, scenario, reference, file, paths, &root, 1)?;
         records.extend(records_of(&run, IDEAL));
         log(&format!(

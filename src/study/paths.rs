@@ -11,7 +11,7 @@ use crate::sim::episode::Pacing;
 use crate::sim::experiment::{self, ScenarioRun};
 use crate::sim::reference::Reference;
 use crate::sim::scenario::Scenario;
-use crate::sim::spread::seed_spread;
+use crate::sim::spread::{Spread, seed_spread};
 use crate::study::figures::write_scenario_outputs;
 use crate::study::sweep::{self, Sweep, SweepOverrides};
 
@@ -128,7 +128,7 @@ pub fn run_sweep_fresh(paths: &Paths, file: &Path) -> anyhow::Result<(Sweep, swe
 /// Runs scenario `file` (loaded as `scenario`, `reference`) as fast as it goes, with the
 /// committed network where it names no weights, then its spread over `spread_seeds` seeds
 /// ([`seed_spread`]; fewer than 2: none), and writes its outputs under `root`. Returns the
-/// run and the wall time of its spread, s.
+/// run, its spread and the spread's wall time, s.
 ///
 /// # Errors
 /// A failed run or write.
@@ -140,7 +140,7 @@ pub fn run_committed_scenario(
     paths: &Paths,
     root: &Path,
     spread_seeds: usize,
-) -> anyhow::Result<(ScenarioRun, f64)> {
+) -> anyhow::Result<(ScenarioRun, Option<Spread>, f64)> {
     scenario
         .weights
         .get_or_insert_with(|| paths.weights.clone());
@@ -149,5 +149,5 @@ pub fn run_committed_scenario(
     let spread = seed_spread(plant, &run, spread_seeds)?;
     let seconds = start.elapsed().as_secs_f64();
     write_scenario_outputs(root, &run, spread.as_ref(), &[])?;
-    Ok((run, seconds))
+    Ok((run, spread, seconds))
 }

@@ -366,7 +366,7 @@ impl Study for Scenarios {
             } else {
                 1
             };
-            let (run, spread_seconds) = run_committed_scenario(
+            let (run, spread, spread_seconds) = run_committed_scenario(
                 &mut ctx.plant,
                 scenario,
                 reference,
@@ -377,6 +377,11 @@ impl Study for Scenarios {
             )?;
             self.spread_seconds += spread_seconds;
             let name = run.scenario.name.clone();
+            if let Some(spread) = spread {
+                ctx.shared
+                    .seed_metrics
+                    .insert(name.clone(), spread.metrics.into_iter().collect());
+            }
             let mut per = BTreeMap::new();
             for (t, m) in run.traces.iter().zip(&run.metrics) {
                 per.insert(t.controller.clone(), m.clone());

@@ -5,6 +5,7 @@
 //! small [`Context`] they share, in the order `reproduce` runs them
 //! ([`crate::study::reproduce::studies`]).
 
+use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -96,6 +97,9 @@ pub struct Timings {
 pub struct Shared {
     /// Every scenario's metrics, per controller (the scenarios of `scenarios/*.toml`).
     pub scenarios: ScenarioMetrics,
+    /// Per scenario with a spread, per controller the seed moves, its metrics under each of
+    /// the spread's seeds, the committed one first ([`crate::sim::spread::Spread::metrics`]).
+    pub seed_metrics: BTreeMap<String, BTreeMap<String, Vec<crate::sim::metrics::RunMetrics>>>,
     /// The `step` scenario's controllers, in its order.
     pub controllers: Vec<String>,
     /// The scenarios with joint limits.

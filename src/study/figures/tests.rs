@@ -198,6 +198,7 @@ fn a_spread_is_a_band_beneath_its_controller_with_the_seeds_in_the_legend() {
             lo: vec![[-0.01, -0.02]; n],
             hi: vec![[0.01, 0.02]; n],
         }],
+        metrics: Vec::new(),
     };
     // All four drawn as one line; the band is MPPI's and says so.
     let fig = response_figure(&run, Some(&spread));
