@@ -210,3 +210,17 @@ fn a_manifests_gains_are_checked() {
         .to_string();
     assert!(e.contains("mpc"), "{e}");
 }
+
+#[test]
+fn a_stepped_episode_on_another_robot_sees_through_that_robots_network() {
+    use ankle_mppi::sim::stepper::Stepper;
+    let file = root().join("scenarios/step.toml");
+    let (sc, reference) = Scenario::load(&file).unwrap();
+    let stepper = Stepper::new(g1(), sc, reference, &file).unwrap();
+    let own = MappingNetwork::load(root().join("assets/robots/g1_ankle/mapping_nn.json")).unwrap();
+    let other = MappingNetwork::load(root().join("assets/mapping_nn.json")).unwrap();
+    let psi = nalgebra::Vector2::new(0.2, -0.1);
+    let seen = stepper.mapping().joint(psi).unwrap();
+    assert_eq!(seen, own.joint(psi).unwrap());
+    assert_ne!(seen, other.joint(psi).unwrap());
+}

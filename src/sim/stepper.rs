@@ -24,7 +24,7 @@ use crate::plant::faults::Faults;
 use crate::plant::robot::Robot;
 use crate::plant::{JointState, Plant, PlantError};
 use crate::sim::episode::{advance, apply_torque};
-use crate::sim::experiment::{DEFAULT_WEIGHTS, Experiment, arm_faults, scenario_mapping};
+use crate::sim::experiment::{Experiment, arm_faults, scenario_mapping};
 use crate::sim::reference::Reference;
 use crate::sim::scenario::Scenario;
 
@@ -131,7 +131,9 @@ impl Stepper {
         path: &Path,
     ) -> anyhow::Result<Self> {
         let geometry = Experiment::check(&mut plant, &scenario, &reference, path)?;
-        let mapping = scenario_mapping(&scenario, Path::new(DEFAULT_WEIGHTS), &geometry)?;
+        // The robot's own network unless the scenario names one, as `run_scenario` has it.
+        let default_weights = plant.manifest().network.clone();
+        let mapping = scenario_mapping(&scenario, &default_weights, &geometry)?;
         let (mapping, faults) = arm_faults(&mapping, &scenario.faults, plant.timestep());
         let plant = plant.variant_for(scenario.plant.spec())?.unwrap_or(plant);
         let ticks = (scenario.duration_s / plant.timestep()).round() as usize;
